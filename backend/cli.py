@@ -1,0 +1,220 @@
+"""``routekit corpus ...``, ``routekit map ...`` and ``routekit demo``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from segment.cli import print_json
+from segment.corpus import (
+    PAPER_CORPUS,
+    PAPER_TABLE3,
+    corpus_stats,
+    read_corpus,
+    to_bracketed,
+    write_conll,
+    write_jsonl,
+)
+from segment.errors import CorpusError, MapError
+from segment.labels import ACTION_LABELS
+
+from .actions import execute
+from .gold_paths import check_instructions, follow_gold, maps_for, start_pose
+from .maps import Pose, load_floor
+
+__all__ = ["register", "default_corpus", "maps_dir_for"]
+
+
+def default_corpus() -> Path:
+    """The embedded office corpus: ``annotations/office`` in the working directory or the source checkout."""
+    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
+        candidate = base / "annotations" / "office"
+        if candidate.is_dir():
+            return candidate
+    raise CorpusError("cannot find annotations/office; run from the routekit checkout or pass a corpus path")
+
+
+def maps_dir_for(corpus, maps: str | None) -> Path:
+    """``--maps`` if given, else ``maps/`` inside a corpus directory or beside a corpus file."""
+    if maps:
+        return Path(maps)
+    corpus = Path(corpus)
+    return corpus / "maps" if corpus.is_dir() else corpus.parent / "maps"
+
+
+def _cmd_check(args) -> int:
+    instructions = read_corpus(args.corpus)
+    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))
+    failures = check_instructions(instructions, maps)
+    for f in failures:
+        print(f, file=sys.stderr)
+    n = len(instructions)
+    summary = {"instructions": n, "failures": len(failures), "ok": n - len(failures)}
+    if args.json:
+        print_json({**summary, "messages": [str(f) for f in failures]})
+    else:
+        print(f"{n - len(failures)} of {n} instructions reach their goal" + ("" if failures else "; corpus OK"))
+    return 1 if failures else 0
+
+
+def _stats_table(stats: dict) -> str:
+    rows = [f"{'label':6} {'steps':>6} {'mean len':>9}   {'paper steps':>11} {'paper len':>9}"]
+    for lab in ACTION_LABELS:
+        n = stats["label_counts"].get(lab, 0)
+        length = stats["label_mean_length"].get(lab, 0.0)
+        pn, plen = PAPER_TABLE3[lab]
+        rows.append(f"{lab:6} {n:6d} {length:9.1f}   {pn:11d} {plen:9.1f}")
+    rows.append("")
+    rows.append(f"instructions           {stats['instructions']:7d}   paper {PAPER_CORPUS['instructions']}")
+    rows.append(f"maps                   {stats['maps']:7d}")
+    rows.append(f"steps                  {stats['steps']:7d}   paper {sum(v[0] for v in PAPER_TABLE3.values())}")
+    rows.append(f"steps per instruction  {stats['steps_per_instruction']:7.2f}   paper {PAPER_CORPUS['steps_per_instruction']}")
+    rows.append(f"cross-sentence steps   {stats['cross_sentence_steps']:7d}   paper {PAPER_CORPUS['cross_sentence_steps']}")
+    rows.append(f"distinct trigram ratio {stats['distinct_trigram_ratio']:7.3f}")
+    return "\n".join(rows)
+
+
+def _cmd_stats(args) -> int:
+    stats = corpus_stats(read_corpus(args.corpus))
+    if args.json:
+        keys = ("instructions", "maps", "steps", "steps_per_instruction", "label_counts",
+                "cross_sentence_steps", "distinct_trigram_ratio", "tokens", "label_mean_length")
+        print_json({k: stats[k] for k in keys})
+    else:
+        print(_stats_table(stats))
+    return 0
+
+
+def _cmd_convert(args) -> int:
+    instructions = read_corpus(args.input)
+    out = Path(args.output)
+    if out.suffix.lower() == ".jsonl":
+        write_jsonl(instructions, out)
+    elif out.suffix.lower() in (".conll", ".txt", ".tsv", ".bio"):
+        write_conll(instructions, out)
+    else:
+        raise CorpusError("output must end in .jsonl or .conll", path=out)
+    print(f"wrote {len(instructions)} instructions to {out}", file=sys.stderr)
+    return 0
+
+
+def _find(instructions, ident: str):
+    for inst in instructions:
+        if inst.id == ident:
+            return inst
+    raise CorpusError(f"no instruction with id {ident!r}")
+
+
+def _cmd_show(args) -> int:
+    from .draw import draw_map
+
+    floor = load_floor(args.map)
+    kwargs = {"place_ids": args.ids}
+    if args.instruction:
+        if not args.corpus:
+            raise CorpusError("--instruction needs --corpus")
+        inst = _find(read_corpus(args.corpus), args.instruction)
+        if inst.map != floor.name:
+            raise CorpusError(f"instruction {inst.id} is on map {inst.map!r}, not {floor.name!r}")
+        moves, failure = follow_gold(inst, floor)
+        kwargs.update(moves=moves, start=start_pose(inst), goal=inst.goal,
+                      title=f"{floor.name}: {inst.id} (goal {inst.goal})",
+                      caption=to_bracketed(inst.tokens, inst.labels))
+        if failure is not None:
+            print(f"warning: {failure}", file=sys.stderr)
+    draw_map(floor, args.output, **kwargs)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def _cmd_moves(args) -> int:
+    floor = load_floor(args.map)
+    try:
+        pose = Pose.parse(args.pose)
+    except ValueError as exc:
+        raise MapError(str(exc)) from None
+    if pose.place not in floor.graph:
+        raise MapError(f"no place {pose.place!r}", path=args.map)
+    rows = []
+    for label in ACTION_LABELS:
+        move = execute(label, pose, floor)
+        end = None if move is None else move.end
+        rows.append({"label": label, "end": None if end is None else str(end),
+                     "office": None if end is None else floor.office_of(end.place)})
+    if args.json:
+        print_json({"pose": str(pose), "moves": rows})
+    else:
+        for r in rows:
+            where = "-" if r["end"] is None else r["end"] + (f"  office {r['office']}" if r["office"] else "")
+            print(f"{r['label']}  {where}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from .draw import draw_map
+
+    corpus = Path(args.corpus) if args.corpus else default_corpus()
+    out = Path(args.output)
+    instructions = read_corpus(corpus)
+    maps = maps_for(instructions, maps_dir_for(corpus, args.maps))
+    failures = check_instructions(instructions, maps)
+    print(f"== corpus check: {corpus}")
+    print(f"{len(instructions) - len(failures)} of {len(instructions)} instructions reach their goal")
+    for f in failures:
+        print(f"  {f}")
+    print("\n== corpus statistics (next to the CRF paper's Table 3)")
+    print(_stats_table(corpus_stats(instructions)))
+    inst = next((i for i in instructions if len(set(i.labels)) > 4), instructions[0])
+    floor = maps[inst.map]
+    moves, _ = follow_gold(inst, floor)
+    picture = out / f"{floor.name}-{inst.id}.png"
+    draw_map(floor, picture, moves=moves, start=start_pose(inst), goal=inst.goal,
+             title=f"{floor.name}: {inst.id} (goal {inst.goal})", caption=to_bracketed(inst.tokens, inst.labels))
+    print(f"\n== picture: {picture}  ({inst.id}: {inst.text})")
+    return 1 if failures else 0
+
+
+def register(sub) -> None:
+    """Add the ``corpus``, ``map`` and ``demo`` command groups."""
+    corpus = sub.add_parser("corpus", help="check, describe and convert annotated corpora")
+    csub = corpus.add_subparsers(dest="corpus_command", metavar="SUBCOMMAND")
+    csub.required = True
+
+    p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
+    p.add_argument("corpus", help="corpus directory or .jsonl file")
+    p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_check)
+
+    p = csub.add_parser("stats", help="corpus statistics (the CRF paper's Section 5 and Table 3)")
+    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.set_defaults(func=_cmd_stats)
+
+    p = csub.add_parser("convert", help="convert between JSONL (also bracketed markup) and CoNLL")
+    p.add_argument("input", help="corpus directory, .jsonl or CoNLL file")
+    p.add_argument("-o", "--output", required=True, help="output .jsonl or .conll")
+    p.set_defaults(func=_cmd_convert)
+
+    mp = sub.add_parser("map", help="draw maps and inspect actions on them")
+    msub = mp.add_subparsers(dest="map_command", metavar="SUBCOMMAND")
+    msub.required = True
+    p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path")
+    p.add_argument("map", help="map .json file")
+    p.add_argument("--corpus", help="corpus holding --instruction")
+    p.add_argument("--instruction", help="id of the instruction whose gold path to draw")
+    p.add_argument("--ids", action="store_true", help="label hallway places with their ids")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png, .svg, .pdf)")
+    p.set_defaults(func=_cmd_show)
+    p = msub.add_parser("moves", help="what each of the 15 labels does from a pose")
+    p.add_argument("map", help="map .json file")
+    p.add_argument("--pose", required=True, help="PLACE@HEADING, heading in degrees counter-clockwise from +x")
+    p.add_argument("--json", action="store_true", help="print as JSON")
+    p.set_defaults(func=_cmd_moves)
+
+    p = sub.add_parser("demo", help="validate the embedded office corpus, print its statistics, draw one path")
+    p.add_argument("--corpus", help="corpus directory (default: annotations/office)")
+    p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
+    p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")
+    p.set_defaults(func=_cmd_demo)
+

@@ -1,0 +1,126 @@
+"""The 15 action labels of the CRF paper and BIO chunk handling.
+
+The labels (Table 3 of *Semantic Discourse Segmentation and Labeling for Route
+Instructions*) name one action with respect to one landmark:
+
+* ``GH`` go to a hallway, ``ED`` enter a door;
+* ``L`` / ``R`` / ``S`` the side (left, right, straight ahead);
+* ``1``, ``2``, ``3`` the ordinal, ``Z`` the one at the end of the hallway.
+
+Tokens carry BIO tags (``B-GHR1``, ``I-GHR1``, ``O``). Chunks are read with
+conlleval semantics, so that exact match agrees with the official scorer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+from .errors import UnknownLabelError
+
+__all__ = [
+    "ACTION_LABELS",
+    "GO_HALL_LABELS",
+    "ENTER_DOOR_LABELS",
+    "BIO_TAGS",
+    "Chunk",
+    "chunks",
+    "chunk_labels",
+    "split_tag",
+    "bio_problem",
+    "check_action_label",
+]
+
+GO_HALL_LABELS = ("GHL1", "GHL2", "GHLZ", "GHR1", "GHR2", "GHRZ")
+ENTER_DOOR_LABELS = ("EDL1", "EDL2", "EDL3", "EDLZ", "EDR1", "EDR2", "EDR3", "EDRZ", "EDSZ")
+ACTION_LABELS = GO_HALL_LABELS + ENTER_DOOR_LABELS
+"""The paper's 15 actions, in the order of its Table 3 grouped by kind."""
+
+BIO_TAGS = ("O",) + tuple(f"{p}-{a}" for a in ACTION_LABELS for p in ("B", "I"))
+"""Every token tag of the office domain: ``O`` then ``B-``/``I-`` of each action."""
+
+
+@dataclass(frozen=True, order=True)
+class Chunk:
+    """A labelled token span ``[start, end)`` of one instruction."""
+
+    start: int
+    end: int
+    label: str
+
+    def overlaps(self, other: "Chunk") -> bool:
+        """True when the two spans share at least one token."""
+        return self.start < other.end and other.start < self.end
+
+
+def check_action_label(label: str, inventory: Sequence[str] = ACTION_LABELS) -> str:
+    """Return ``label`` if it is in ``inventory``, else raise :class:`UnknownLabelError`."""
+    if label not in inventory:
+        raise UnknownLabelError(f"unknown action label {label!r} (expected one of {', '.join(inventory)})")
+    return label
+
+
+def split_tag(tag: str) -> tuple[str, str | None]:
+    """Split a BIO tag into its prefix and action: ``"B-GHR1" -> ("B", "GHR1")``, ``"O" -> ("O", None)``."""
+    if tag == "O":
+        return "O", None
+    prefix, sep, action = tag.partition("-")
+    if not sep or prefix not in ("B", "I") or not action:
+        raise UnknownLabelError(f"malformed BIO tag {tag!r} (expected O, B-LABEL or I-LABEL)")
+    return prefix, action
+
+
+def chunks(tags: Sequence[str]) -> list[Chunk]:
+    """Chunks of a BIO tag sequence, read as conlleval reads them.
+
+    A chunk starts at ``B-X``, and also at ``I-X`` that follows ``O`` or a tag of
+    another action (conlleval's ``startOfChunk``); it ends before ``O``, ``B-``
+    or a tag of another action.
+
+    Examples
+    --------
+    >>> chunks(["B-GHL1", "I-GHL1", "O", "I-EDR1", "B-EDR1"])
+    [Chunk(start=0, end=2, label='GHL1'), Chunk(start=3, end=4, label='EDR1'), Chunk(start=4, end=5, label='EDR1')]
+    """
+    found: list[Chunk] = []
+    start = None
+    current = None
+    for i, tag in enumerate(tags):
+        prefix, action = split_tag(tag)
+        if current is not None and (prefix != "I" or action != current):
+            found.append(Chunk(start, i, current))
+            current = None
+        if prefix != "O" and current is None:
+            start, current = i, action
+    if current is not None:
+        found.append(Chunk(start, len(tags), current))
+    return found
+
+
+def chunk_labels(tags: Sequence[str]) -> list[str]:
+    """The action of each chunk, in order: the label sequence the back end executes."""
+    return [c.label for c in chunks(tags)]
+
+
+def bio_problem(tags: Sequence[str], inventory: Sequence[str] = ACTION_LABELS) -> tuple[int, str] | None:
+    """First problem of a gold BIO sequence, as ``(token index, message)``, or None.
+
+    Gold annotation is strict: ``I-X`` must continue a chunk of ``X``; it may not
+    follow ``O``, the start of the sequence, or a chunk of another action.
+    """
+    previous = None
+    for i, tag in enumerate(tags):
+        try:
+            prefix, action = split_tag(tag)
+        except UnknownLabelError as exc:
+            return i, exc.problem
+        if action is not None and action not in inventory:
+            return i, f"unknown label {action!r} in tag {tag!r}"
+        if prefix == "I":
+            if previous is None:
+                where = "at the start" if i == 0 else "after O"
+                return i, f"{tag} {where} (an I- tag must continue a chunk of the same label)"
+            if previous != action:
+                return i, f"{tag} after a chunk of {previous} (an I- tag must continue a chunk of the same label)"
+        previous = action
+    return None
