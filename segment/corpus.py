@@ -164,7 +164,7 @@ def _lines(path: Path) -> Iterator[tuple[int, str]]:
             raise CorpusError(f"not UTF-8 text (byte {exc.start})", path=path, line=number) from None
 
 
-def read_jsonl(path, *, inventory: Sequence[str] = ACTION_LABELS) -> list[Instruction]:
+def read_jsonl(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list[Instruction]:
     """Read a JSON Lines corpus, validating every line.
 
     Raises
@@ -200,7 +200,7 @@ def write_jsonl(instructions: Iterable[Instruction], path) -> None:
             fh.write(json.dumps(inst.to_json(), ensure_ascii=False) + "\n")
 
 
-def read_conll(path, *, inventory: Sequence[str] = ACTION_LABELS) -> list[Instruction]:
+def read_conll(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list[Instruction]:
     """Read two-column CoNLL (``token<TAB>label``, blank line between instructions).
 
     Instructions get ids ``<file stem>-<n>`` (1-based) and no map, start or goal.
@@ -272,7 +272,7 @@ def corpus_files(path) -> list[Path]:
     return [path]
 
 
-def read_corpus(path, *, inventory: Sequence[str] = ACTION_LABELS) -> list[Instruction]:
+def read_corpus(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list[Instruction]:
     """Read a corpus directory (all its ``*.jsonl``) or one JSONL or CoNLL file.
 
     Ids must be unique across the files of a directory.
@@ -295,7 +295,7 @@ def read_corpus(path, *, inventory: Sequence[str] = ACTION_LABELS) -> list[Instr
 _BRACKET = re.compile(r"\[([A-Za-z0-9]+)\s+|\]")
 
 
-def parse_bracketed(markup: str, *, inventory: Sequence[str] = ACTION_LABELS) -> tuple[str, list[str], list[str]]:
+def parse_bracketed(markup: str, *, inventory: Sequence[str] | None = ACTION_LABELS) -> tuple[str, list[str], list[str]]:
     """Turn ``"[GHR1 take the first right.] [EDL2 then the second door on the left]"`` into text, tokens, BIO tags.
 
     The text is the markup without the brackets and labels. Each chunk must
@@ -329,7 +329,7 @@ def parse_bracketed(markup: str, *, inventory: Sequence[str] = ACTION_LABELS) ->
             if open_at is not None:
                 raise CorpusError(f"nested '[' at character {m.start()}")
             label = m.group(1)
-            if label not in inventory:
+            if inventory is not None and label not in inventory:
                 raise CorpusError(f"unknown action label {label!r} at character {m.start()}")
             open_at = length
         else:

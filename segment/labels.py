@@ -102,11 +102,12 @@ def chunk_labels(tags: Sequence[str]) -> list[str]:
     return [c.label for c in chunks(tags)]
 
 
-def bio_problem(tags: Sequence[str], inventory: Sequence[str] = ACTION_LABELS) -> tuple[int, str] | None:
+def bio_problem(tags: Sequence[str], inventory: Sequence[str] | None = ACTION_LABELS) -> tuple[int, str] | None:
     """First problem of a gold BIO sequence, as ``(token index, message)``, or None.
 
     Gold annotation is strict: ``I-X`` must continue a chunk of ``X``; it may not
     follow ``O``, the start of the sequence, or a chunk of another action.
+    ``inventory=None`` accepts any label (e.g. CoNLL-2000's NP, VP, ...).
     """
     previous = None
     for i, tag in enumerate(tags):
@@ -114,7 +115,7 @@ def bio_problem(tags: Sequence[str], inventory: Sequence[str] = ACTION_LABELS) -
             prefix, action = split_tag(tag)
         except UnknownLabelError as exc:
             return i, exc.problem
-        if action is not None and action not in inventory:
+        if action is not None and inventory is not None and action not in inventory:
             return i, f"unknown label {action!r} in tag {tag!r}"
         if prefix == "I":
             if previous is None:
