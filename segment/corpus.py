@@ -74,9 +74,17 @@ class Instruction:
     map: str | None = None
     start: tuple[str, float] | None = None
     goal: str | None = None
+    columns: tuple[tuple[str, ...], ...] = ()
     source: str | None = field(default=None, compare=False)
     line: int | None = field(default=None, compare=False)
     extra: dict = field(default_factory=dict, compare=False)
+
+    def sequence(self) -> list:
+        """The chunker's input: the tokens, or per-token tuples ``(token, column 1, ...)`` when there are
+        further columns (e.g. CoNLL-2000's POS tags)."""
+        if not self.columns:
+            return list(self.tokens)
+        return list(zip(self.tokens, *self.columns))
 
     def to_json(self) -> dict:
         """The instruction as the canonical JSON object."""
@@ -204,13 +212,15 @@ def read_conll(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list
     """Read two-column CoNLL (``token<TAB>label``, blank line between instructions).
 
     Instructions get ids ``<file stem>-<n>`` (1-based) and no map, start or goal.
-    A line of more than two columns keeps the first and the last, so files with
-    POS columns in between read too.
+    A line of more than two columns keeps the middle ones as ``columns`` (so
+    CoNLL-2000's ``word POS chunk`` reads with its POS tags); every line of an
+    instruction must have the same number of columns.
     """
     path = Path(path)
     found: list[Instruction] = []
     tokens: list[str] = []
     labels: list[str] = []
+    middle: list[list[str]] = []
     first_line = None
 
     def flush():
@@ -225,12 +235,14 @@ def read_conll(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list
                     id=f"{path.stem}-{len(found) + 1}",
                     tokens=tuple(tokens),
                     labels=tuple(labels),
+                    columns=tuple(zip(*middle)) if middle and middle[0] else (),
                     source=str(path),
                     line=first_line,
                 )
             )
         tokens.clear()
         labels.clear()
+        middle.clear()
 
     for number, line in _lines(path):
         if not line.strip():
@@ -241,18 +253,22 @@ def read_conll(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list
             raise CorpusError("expected 'token<TAB>label'", path=path, line=number)
         if not tokens:
             first_line = number
+        elif len(cols) - 2 != len(middle[0]):
+            raise CorpusError(f"{len(cols)} columns, but the instruction began with {len(middle[0]) + 2}",
+                              path=path, line=number)
         tokens.append(cols[0])
         labels.append(cols[-1])
+        middle.append(cols[1:-1])
     flush()
     return found
 
 
 def write_conll(instructions: Iterable[Instruction], path) -> None:
-    """Write instructions as two-column CoNLL, atomically."""
+    """Write instructions as CoNLL (token, any further columns, label; tab-separated), atomically."""
     with atomic_output(path) as fh:
         for inst in instructions:
-            for tok, lab in zip(inst.tokens, inst.labels):
-                fh.write(f"{tok}\t{lab}\n")
+            rows = zip(inst.tokens, *inst.columns, inst.labels)
+            fh.write("".join("\t".join(row) + "\n" for row in rows))
             fh.write("\n")
 
 
