@@ -1,0 +1,308 @@
+"""A linear-chain CRF chunker: CRFsuite (python-crfsuite) behind a scikit-learn estimator.
+
+The CRF paper (Section 4.1.3) trains its chunker as a CRF, maximising
+``sum_i log P(y_i | x_i)`` with ``P(y|x) = exp(s(x,y)) / sum_y' exp(s(x,y'))``,
+where ``s`` sums the weights of node and transition parts (its Table 1). The
+paper used CRF++; routekit uses CRFsuite, which fits the same model (L-BFGS
+with L1/L2 regularisation by default; ``l2sgd``, ``ap``, ``pa`` and ``arow``
+are also selectable) and is far faster.
+
+Like sklearn-crfsuite's ``CRF``: the constructor only stores its arguments,
+:meth:`CrfChunker.fit` returns ``self``, fitted attributes end in ``_``, and
+the estimator pickles (as the CRFsuite model's bytes, never the C handle).
+:meth:`save` / :meth:`load` use routekit's own model file instead of pickle.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import pycrfsuite
+from sklearn.base import BaseEstimator
+
+from .atomic_write import atomic_output
+from .errors import ModelError
+from .features import PRESETS, Template, compile_template
+
+__all__ = ["CrfChunker", "as_columns", "MODEL_MAGIC", "MODEL_FORMAT_VERSION"]
+
+MODEL_MAGIC = b"ROUTEKIT-CRF-MODEL\n"
+MODEL_FORMAT_VERSION = 1
+ALGORITHMS = ("lbfgs", "l2sgd", "ap", "pa", "arow")
+
+
+def as_columns(sequence) -> tuple[list[str], list[list[str]]]:
+    """Split one input sequence into its tokens and its extra columns.
+
+    A sequence is a list of tokens (``["take", "the", "first", "right"]``) or a
+    list of per-token tuples whose first item is the token and the rest are
+    further columns (``[("He", "PRP"), ("ran", "VBD")]``).
+    """
+    if not sequence:
+        return [], []
+    first = sequence[0]
+    if isinstance(first, str):
+        return list(sequence), []
+    cols = list(zip(*sequence))
+    return list(cols[0]), [list(c) for c in cols[1:]]
+
+
+class _ProgressTrainer(pycrfsuite.Trainer):
+    """A CRFsuite trainer that reports every tenth iteration's loss on stderr (never stdout)."""
+
+    every = 10
+    _iteration = 0
+
+    def message(self, s):
+        if s.startswith("***** Iteration #"):
+            self._iteration = int(s.split("#")[1].split()[0])
+        elif s.startswith("Loss: ") and (self._iteration == 1 or self._iteration % self.every == 0):
+            print(f"  crf: iteration {self._iteration} loss {float(s[6:]):.2f}", file=sys.stderr, flush=True)
+        elif s.startswith("Total seconds required for training"):
+            print(f"  crf: done after {self._iteration} iterations", file=sys.stderr, flush=True)
+
+
+class CrfChunker(BaseEstimator):
+    """BIO chunker: a first-order linear-chain CRF over CRF++-style feature templates.
+
+    Parameters
+    ----------
+    template : str or sequence of str, default "paper"
+        A preset name (``"paper"``: the CRF paper's Table 2; ``"rich"``;
+        ``"conll"``) or template lines (see :mod:`segment.features`).
+    algorithm : {"lbfgs", "l2sgd", "ap", "pa", "arow"}, default "lbfgs"
+        CRFsuite's training algorithm.
+    c1, c2 : float, default 0.0 and 1.0
+        L1 and L2 regularisation (``lbfgs``; ``l2sgd`` uses ``c2``).
+    max_iterations : int, optional
+        Stop after this many iterations (CRFsuite's default otherwise).
+    min_freq : float, default 0
+        Drop features seen fewer times than this.
+    all_possible_transitions, all_possible_states : bool, default False
+        CRFsuite's ``feature.possible_*`` switches.
+    progress : bool, default False
+        Report training iterations on stderr.
+
+    Attributes
+    ----------
+    classes_ : list of str
+        The labels the model knows.
+    model_bytes_ : bytes
+        The trained CRFsuite model.
+
+    Examples
+    --------
+    >>> X = [["take", "the", "first", "right"], ["enter", "the", "door", "ahead"]]
+    >>> y = [["B-GHR1", "I-GHR1", "I-GHR1", "I-GHR1"], ["B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ"]]
+    >>> crf = CrfChunker(max_iterations=50).fit(X, y)
+    >>> crf.predict([["take", "the", "first", "right"]])
+    [['B-GHR1', 'I-GHR1', 'I-GHR1', 'I-GHR1']]
+    """
+
+    def __init__(
+        self,
+        *,
+        template="paper",
+        algorithm: str = "lbfgs",
+        c1: float = 0.0,
+        c2: float = 1.0,
+        max_iterations: int | None = None,
+        min_freq: float = 0,
+        all_possible_transitions: bool = False,
+        all_possible_states: bool = False,
+        progress: bool = False,
+    ):
+        self.template = template
+        self.algorithm = algorithm
+        self.c1 = c1
+        self.c2 = c2
+        self.max_iterations = max_iterations
+        self.min_freq = min_freq
+        self.all_possible_transitions = all_possible_transitions
+        self.all_possible_states = all_possible_states
+        self.progress = progress
+
+    # -- features ---------------------------------------------------------
+    def compiled_template(self) -> Template:
+        """The template, compiled (cached per template value)."""
+        key = self.template if isinstance(self.template, str) else tuple(self.template)
+        cached = getattr(self, "_compiled", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        lines = PRESETS.get(self.template) if isinstance(self.template, str) else self.template
+        if lines is None:
+            lines = self.template  # a template given as one multi-line string
+            if "\n" not in lines and ":" not in lines:
+                raise ValueError(f"unknown template preset {self.template!r} (presets: {', '.join(PRESETS)})")
+        compiled = compile_template(lines)
+        self._compiled = (key, compiled)
+        return compiled
+
+    def features(self, sequence) -> list[list[str]]:
+        """CRFsuite attributes of one sequence (tokens, or per-token tuples)."""
+        tokens, extra = as_columns(sequence)
+        return self.compiled_template().extract(tokens, extra)
+
+    def _trainer_params(self) -> dict:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
+        params = {
+            "feature.minfreq": self.min_freq,
+            "feature.possible_transitions": self.all_possible_transitions,
+            "feature.possible_states": self.all_possible_states,
+        }
+        if self.algorithm == "lbfgs":
+            params.update(c1=self.c1, c2=self.c2)
+        elif self.algorithm == "l2sgd":
+            params.update(c2=self.c2)
+        if self.max_iterations is not None:
+            params["max_iterations"] = self.max_iterations
+        return params
+
+    # -- fitting ----------------------------------------------------------
+    def fit(self, X: Sequence, y: Sequence[Sequence[str]], *, X_features: Iterable | None = None) -> "CrfChunker":
+        """Train on sequences ``X`` with BIO tag sequences ``y``; returns ``self``.
+
+        ``X_features``, if given, are pre-extracted attribute lists (from
+        :meth:`features`) used instead of extracting them again.
+        """
+        if len(X) != len(y):
+            raise ValueError(f"{len(X)} sequences but {len(y)} label sequences")
+        trainer = _ProgressTrainer(verbose=False) if self.progress else pycrfsuite.Trainer(verbose=False)
+        trainer.select(self.algorithm, "crf1d")
+        trainer.set_params(self._trainer_params())
+        feats = X_features if X_features is not None else (self.features(x) for x in X)
+        for k, (xf, yseq) in enumerate(zip(feats, y)):
+            if len(xf) != len(yseq):
+                raise ValueError(f"sequence {k}: {len(xf)} tokens but {len(yseq)} labels")
+            trainer.append(pycrfsuite.ItemSequence(xf), list(yseq))
+        fd, tmp = tempfile.mkstemp(suffix=".crfsuite")
+        os.close(fd)
+        try:
+            trainer.train(tmp)
+            self.model_bytes_ = Path(tmp).read_bytes()
+        finally:
+            os.unlink(tmp)
+        self._tagger = None
+        self.classes_ = list(self.tagger_.labels())
+        return self
+
+    @property
+    def tagger_(self) -> pycrfsuite.Tagger:
+        """CRFsuite's tagger over the fitted model (opened lazily, not pickled)."""
+        tagger = getattr(self, "_tagger", None)
+        if tagger is None:
+            if not hasattr(self, "model_bytes_"):
+                raise AttributeError("CrfChunker is not fitted yet: call fit() or load()")
+            tagger = pycrfsuite.Tagger()
+            tagger.open_inmemory(self.model_bytes_)
+            self._tagger = tagger
+        return tagger
+
+    # -- inference --------------------------------------------------------
+    def predict_one(self, sequence) -> list[str]:
+        """BIO tags of one sequence (Viterbi)."""
+        feats = self.features(sequence)
+        if not feats:
+            return []
+        return self.tagger_.tag(pycrfsuite.ItemSequence(feats))
+
+    def predict(self, X: Sequence) -> list[list[str]]:
+        """BIO tags of each sequence (Viterbi)."""
+        return [self.predict_one(x) for x in X]
+
+    def predict_marginals(self, X: Sequence) -> list[list[dict[str, float]]]:
+        """For each sequence and token, ``{label: P(label at this token | x)}``."""
+        tagger = self.tagger_
+        out = []
+        for x in X:
+            feats = self.features(x)
+            tagger.set(pycrfsuite.ItemSequence(feats))
+            out.append([{lab: tagger.marginal(lab, i) for lab in self.classes_} for i in range(len(feats))])
+        return out
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_tagger", None)
+        state.pop("_compiled", None)
+        return state
+
+    # -- model files ------------------------------------------------------
+    def save(self, path) -> None:
+        """Write the model atomically: a header, JSON metadata with a SHA-256, then CRFsuite's own model bytes.
+
+        Nothing in the file is ever unpickled: :meth:`load` reads the JSON and hands the bytes to CRFsuite.
+        """
+        if not hasattr(self, "model_bytes_"):
+            raise ModelError("cannot save an unfitted model", path=path)
+        params = self.get_params()
+        params["template"] = list(self.compiled_template().lines)
+        meta = {
+            "format": "routekit-crf",
+            "format_version": MODEL_FORMAT_VERSION,
+            "params": params,
+            "classes": self.classes_,
+            "crfsuite_bytes": len(self.model_bytes_),
+            "crfsuite_sha256": hashlib.sha256(self.model_bytes_).hexdigest(),
+        }
+        with atomic_output(path, "wb", encoding=None) as fh:
+            fh.write(MODEL_MAGIC)
+            fh.write(json.dumps(meta, sort_keys=True).encode("utf-8") + b"\n")
+            fh.write(self.model_bytes_)
+
+    @classmethod
+    def load(cls, path) -> "CrfChunker":
+        """Read a model written by :meth:`save`; reject a missing, truncated, foreign or tampered file.
+
+        Raises
+        ------
+        ModelError
+            Naming the file and what is wrong with it.
+        """
+        path = Path(path)
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            raise ModelError("no such model file", path=path) from None
+        except IsADirectoryError:
+            raise ModelError("is a directory, not a model file", path=path) from None
+        if not raw:
+            raise ModelError("empty file (0 bytes), not a routekit model", path=path)
+        if not raw.startswith(MODEL_MAGIC):
+            raise ModelError("not a routekit CRF model file (wrong header; made by another tool?)", path=path)
+        rest = raw[len(MODEL_MAGIC):]
+        head, sep, body = rest.partition(b"\n")
+        try:
+            meta = json.loads(head.decode("utf-8")) if sep else None
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            meta = None
+        if not isinstance(meta, dict) or meta.get("format") != "routekit-crf":
+            raise ModelError("corrupt model file: unreadable metadata", path=path, line=2)
+        if meta.get("format_version") != MODEL_FORMAT_VERSION:
+            raise ModelError(
+                f"model format version {meta.get('format_version')!r}; this routekit reads {MODEL_FORMAT_VERSION}",
+                path=path,
+            )
+        if len(body) != meta.get("crfsuite_bytes"):
+            raise ModelError(f"truncated model file: {len(body)} of {meta.get('crfsuite_bytes')} model bytes", path=path)
+        if hashlib.sha256(body).hexdigest() != meta.get("crfsuite_sha256"):
+            raise ModelError("model file checksum mismatch (modified or damaged)", path=path)
+        try:
+            params = dict(meta["params"])
+            model = cls(**params)
+        except (KeyError, TypeError) as exc:
+            raise ModelError(f"corrupt model file: bad parameters ({exc})", path=path) from None
+        model.model_bytes_ = body
+        model._tagger = None
+        try:
+            model.compiled_template()
+            model.classes_ = list(model.tagger_.labels())
+        except (ValueError, OSError) as exc:
+            raise ModelError(f"corrupt model file: {exc}", path=path) from None
+        return model

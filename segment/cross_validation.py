@@ -1,0 +1,155 @@
+"""k-fold cross-validation of chunkers over whole instructions (the CRF paper uses 6 folds).
+
+Folds are deterministic for a given seed: instructions (or, with ``groups``,
+whole groups such as maps or subjects) are shuffled by
+``numpy.random.default_rng(seed)`` and dealt to folds. Folds run in parallel
+with joblib; each fold trains a fresh clone of the front end on the other
+folds and tags its own instructions. Scores are pooled over all folds' test
+predictions, as conlleval pools one file.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from .corpus import Instruction
+from .metrics import exact_match, overlap_match
+
+__all__ = ["fold_indices", "FoldPrediction", "cross_val_predict", "cross_validate", "make_front_end", "FRONT_ENDS"]
+
+FRONT_ENDS = ("crf", "baseline")
+
+
+def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | None = None) -> list[np.ndarray]:
+    """Test indices of each fold: a partition of ``range(n)`` into ``folds`` parts.
+
+    With ``groups`` (one key per item), items of one group always share a fold;
+    groups are shuffled, then each goes to the fold with the fewest items so
+    far. If there are fewer groups than folds, there are as many folds as groups.
+
+    Examples
+    --------
+    >>> [f.tolist() for f in fold_indices(6, 3, seed=0)]
+    [[1, 4], [0, 3], [2, 5]]
+    """
+    if n < 2:
+        raise ValueError(f"cross-validation needs at least 2 instructions, got {n}")
+    if folds < 2:
+        raise ValueError(f"folds must be at least 2, got {folds}")
+    rng = np.random.default_rng(seed)
+    if groups is None:
+        if folds > n:
+            raise ValueError(f"{folds} folds for {n} instructions")
+        order = rng.permutation(n)
+        return [np.sort(part) for part in np.array_split(order, folds)]
+    groups = list(groups)
+    if len(groups) != n:
+        raise ValueError(f"{len(groups)} group keys for {n} items")
+    keys = sorted(set(groups), key=str)
+    keys = [keys[i] for i in rng.permutation(len(keys))]
+    folds = min(folds, len(keys))
+    if folds < 2:
+        raise ValueError("grouped cross-validation needs at least 2 groups")
+    members = {k: [] for k in keys}
+    for i, g in enumerate(groups):
+        members[g].append(i)
+    parts: list[list[int]] = [[] for _ in range(folds)]
+    for k in sorted(keys, key=lambda k: -len(members[k])):  # stable: ties keep the shuffled order
+        min(parts, key=len).extend(members[k])
+    return [np.array(sorted(p), dtype=np.int64) for p in parts]
+
+
+@dataclass(frozen=True)
+class FoldPrediction:
+    """One fold's test instructions and the tags the front end predicted for them."""
+
+    fold: int
+    test: np.ndarray
+    predicted: list[list[str]]
+    model: object
+
+
+def make_front_end(name: str, **params):
+    """A fresh front end by name: ``"crf"`` (:class:`segment.crf.CrfChunker` with ``params``) or ``"baseline"``."""
+    if name == "crf":
+        from .crf import CrfChunker
+
+        return CrfChunker(**params)
+    if name == "baseline":
+        from .baseline import RuleBaseline
+
+        return RuleBaseline()
+    raise ValueError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
+
+
+def _run_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], factory: Callable, keep_model: bool):
+    mask = np.ones(len(instructions), dtype=bool)
+    mask[test] = False
+    train = [instructions[i] for i in np.flatnonzero(mask)]
+    model = factory()
+    model.fit([i.sequence() for i in train], [list(i.labels) for i in train])
+    predicted = model.predict([instructions[i].sequence() for i in test])
+    return FoldPrediction(k, test, predicted, model if keep_model else None)
+
+
+def cross_val_predict(
+    instructions: Sequence[Instruction],
+    factory: Callable[[], object],
+    *,
+    folds: int = 6,
+    seed: int = 0,
+    groups: Sequence | None = None,
+    jobs: int = 1,
+    keep_models: bool = False,
+    progress: bool = True,
+) -> list[FoldPrediction]:
+    """Train ``factory()`` on each fold's complement and tag the fold; one :class:`FoldPrediction` per fold."""
+    parts = fold_indices(len(instructions), folds, seed=seed, groups=groups)
+    tasks = (delayed(_run_fold)(k, test, instructions, factory, keep_models) for k, test in enumerate(parts))
+    results = []
+    for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
+        if progress:
+            print(f"  cv: fold {done}/{len(parts)} done ({len(res.test)} instructions)", file=sys.stderr, flush=True)
+        results.append(res)
+    return sorted(results, key=lambda r: r.fold)
+
+
+def cross_validate(
+    instructions: Sequence[Instruction],
+    front_end: str = "crf",
+    *,
+    folds: int = 6,
+    seed: int = 0,
+    group_by: str | None = None,
+    jobs: int = 1,
+    progress: bool = True,
+    **params,
+) -> dict:
+    """Cross-validate a front end; the ``segment cv --json`` result.
+
+    Returns ``{"front_end", "folds", "exact": {...} or None, "overlap": {...}}``;
+    exact match is None for the baseline, which marks no chunk boundaries (as
+    in the paper's Table 4).
+    """
+    groups = None
+    if group_by is not None:
+        groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
+        if any(g is None for g in groups):
+            raise ValueError(f"--group-by {group_by}: some instructions have no {group_by}")
+    results = cross_val_predict(instructions, lambda: make_front_end(front_end, **params), folds=folds, seed=seed,
+                                groups=groups, jobs=jobs, progress=progress)
+    gold, pred = [], []
+    for r in results:
+        gold.extend(list(instructions[i].labels) for i in r.test)
+        pred.extend(r.predicted)
+    return {
+        "front_end": front_end,
+        "folds": len(results),
+        "exact": exact_match(gold, pred).to_json() if front_end != "baseline" else None,
+        "overlap": overlap_match(gold, pred).to_json(),
+    }

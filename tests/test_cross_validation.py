@@ -1,0 +1,80 @@
+"""Folds: a deterministic partition over whole instructions, optionally grouped; pooled scores."""
+
+import json
+
+import numpy as np
+import pytest
+
+from segment.cli import main
+from segment.corpus import read_corpus
+from segment.cross_validation import cross_val_predict, cross_validate, fold_indices, make_front_end
+from conftest import OFFICE
+
+
+def test_folds_partition_and_are_deterministic():
+    a = fold_indices(100, 6, seed=3)
+    assert len(a) == 6 and sorted(np.concatenate(a).tolist()) == list(range(100))
+    assert {len(f) for f in a} <= {16, 17}
+    b = fold_indices(100, 6, seed=3)
+    assert all((x == y).all() for x, y in zip(a, b))
+    c = fold_indices(100, 6, seed=4)
+    assert any((x != y).any() for x, y in zip(a, c))
+
+
+def test_grouped_folds_keep_groups_together():
+    groups = ["a"] * 10 + ["b"] * 7 + ["c"] * 5 + ["d"] * 3
+    folds = fold_indices(len(groups), 2, seed=0, groups=groups)
+    for f in folds:
+        assert len({groups[i] for i in f}) == len({g for g in groups if g in {groups[i] for i in f}})
+    seen = [{groups[i] for i in f} for f in folds]
+    assert not (seen[0] & seen[1])
+    # fewer groups than folds: one fold per group (leave-one-map-out)
+    assert len(fold_indices(len(groups), 6, seed=0, groups=groups)) == 4
+
+
+def test_fold_errors():
+    with pytest.raises(ValueError, match="at least 2"):
+        fold_indices(1, 6)
+    with pytest.raises(ValueError, match="folds must be"):
+        fold_indices(10, 1)
+
+
+@pytest.fixture(scope="module")
+def small_office():
+    # every 9th instruction of the office corpus: 50 instructions on all three floors
+    return read_corpus(OFFICE)[::9]
+
+
+def test_cross_val_predict_tags_every_instruction_once(small_office):
+    res = cross_val_predict(small_office, lambda: make_front_end("baseline"), folds=5, seed=0, progress=False)
+    tested = np.concatenate([r.test for r in res])
+    assert sorted(tested.tolist()) == list(range(len(small_office)))
+    for r in res:
+        assert [len(p) for p in r.predicted] == [len(small_office[i].tokens) for i in r.test]
+
+
+def test_cv_result_shape_and_baseline_exact_is_null(small_office):
+    base = cross_validate(small_office, "baseline", folds=3, progress=False)
+    assert base["exact"] is None and set(base["overlap"]) == {"precision", "recall", "f1"}
+    crf = cross_validate(small_office, "crf", folds=3, progress=False, max_iterations=30)
+    assert list(crf) == ["front_end", "folds", "exact", "overlap"] and crf["folds"] == 3
+    assert 0 < crf["exact"]["f1"] <= crf["overlap"]["f1"] <= 100
+
+
+def test_group_by_map(small_office):
+    res = cross_validate(small_office, "baseline", folds=6, group_by="map", progress=False)
+    assert res["folds"] == 3
+
+
+def test_cli_cv_is_deterministic_and_parallel(small_office, tmp_path, capsys):
+    from segment.corpus import write_jsonl
+
+    path = tmp_path / "small.jsonl"
+    write_jsonl(small_office, path)
+    args = ["segment", "cv", str(path), "--front-end", "crf", "--folds", "3", "--max-iterations", "20", "--json"]
+    assert main(args + ["--jobs", "2"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(args + ["--jobs", "1"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out) == first
+    assert "fold 3/3 done" in err  # progress on stderr

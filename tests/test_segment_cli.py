@@ -1,0 +1,69 @@
+"""routekit segment train / tag / conll on small data."""
+
+import json
+
+import pytest
+
+from segment.cli import main
+from conftest import OFFICE, shared_data
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    path = tmp_path_factory.mktemp("model") / "office.crf"
+    assert main(["segment", "train", str(OFFICE / "a1.jsonl"), "-o", str(path), "--max-iterations", "40"]) == 0
+    return path
+
+
+def test_train_writes_a_loadable_model(model):
+    from segment.crf import CrfChunker
+
+    crf = CrfChunker.load(model)
+    assert crf.max_iterations == 40 and "B-GHR1" in crf.classes_
+
+
+def test_tag_prints_tokens_labels_and_chunks(model, capsys):
+    assert main(["segment", "tag", "--model", str(model), "--json",
+                 "Take the first right, then enter the second door on the left."]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["tokens"][:3] == ["Take", "the", "first"] and len(out["labels"]) == len(out["tokens"])
+    assert [c["label"] for c in out["chunks"]] == ["GHR1", "EDL2"]
+    assert main(["segment", "tag", "--model", str(model), "Take the first right, then enter the second door",
+                 "on the left."]) == 0
+    rows, chunk_lines = capsys.readouterr().out.rstrip().split("\n\n")
+    assert [r.split() for r in rows.splitlines()] == [[t, l] for t, l in zip(out["tokens"], out["labels"])]
+    assert chunk_lines.splitlines() == [f"{c['label']}: {c['text']}" for c in out["chunks"]]
+
+
+def test_tag_errors(model, tmp_path, capsys):
+    assert main(["segment", "tag", "--model", str(model), "   "]) == 1
+    assert "empty instruction" in capsys.readouterr().err
+    bad = tmp_path / "zero.crf"
+    bad.write_bytes(b"")
+    assert main(["segment", "tag", "--model", str(bad), "go left"]) == 1
+    assert "zero.crf: empty file" in capsys.readouterr().err
+
+
+def test_template_file_option(tmp_path, capsys):
+    tpl = tmp_path / "t.txt"
+    tpl.write_text("# words and lower case\nU00:%x[0,0]\nU01:%x[0,lower]\nB\n")
+    out = tmp_path / "m.crf"
+    assert main(["segment", "train", str(OFFICE / "c2.jsonl"), "-o", str(out), "--template", str(tpl),
+                 "--max-iterations", "5"]) == 0
+    from segment.crf import CrfChunker
+
+    loaded = CrfChunker.load(out)
+    assert loaded.template == ["U00:%x[0,0]", "U01:%x[0,lower]", "B"]
+    assert loaded.features(["Door"]) == [["U00=Door", "U01=door"]]
+
+
+def test_conll2000_slice(tmp_path, capsys):
+    folder = shared_data("conll2000")
+    pred = tmp_path / "pred.txt"
+    assert main(["segment", "conll", str(folder / "train.txt"), str(folder / "test.txt"), "--limit", "1500",
+                 "--max-iterations", "60", "--predictions", str(pred), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res) >= {"precision", "recall", "f1", "train_s", "tag_tokens_per_s"}
+    assert res["f1"] > 85  # a sixth of the training data still chunks well
+    first = pred.read_text().splitlines()[0].split(" ")
+    assert len(first) == 4 and first[0] == "Rockwell" and first[1] == "NNP"  # word POS gold predicted
