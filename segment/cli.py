@@ -71,20 +71,20 @@ def _template_arg(value: str):
 
 
 def _crf_params(args) -> dict:
-    params = {"template": args.template, "algorithm": args.algorithm, "c1": args.c1, "c2": args.c2}
-    if args.max_iterations is not None:
-        params["max_iterations"] = args.max_iterations
-    return params
+    return {"template": args.template, "algorithm": args.algorithm, "c1": args.c1, "c2": args.c2,
+            "max_iterations": args.max_iterations or None}
 
 
-def _add_crf_options(p) -> None:
+def _add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
     p.add_argument("--template", type=_template_arg, default="paper",
                    help="feature template: a preset (paper = the CRF paper's Table 2, default; rich; conll) or a file")
     p.add_argument("--algorithm", default="lbfgs", choices=("lbfgs", "l2sgd", "ap", "pa", "arow"),
                    help="CRFsuite training algorithm (default lbfgs)")
-    p.add_argument("--c1", type=float, default=0.0, help="L1 regularisation (lbfgs; default 0)")
-    p.add_argument("--c2", type=float, default=1.0, help="L2 regularisation (lbfgs, l2sgd; default 1)")
-    p.add_argument("--max-iterations", type=int, help="stop training after this many iterations")
+    p.add_argument("--c1", type=float, default=c1, help=f"L1 regularisation (lbfgs; default {c1:g})")
+    p.add_argument("--c2", type=float, default=c2, help=f"L2 regularisation (lbfgs, l2sgd; default {c2:g})")
+    p.add_argument("--max-iterations", type=int, default=max_iterations,
+                   help=f"stop training after this many iterations (default {max_iterations or 'until convergence'};"
+                        " 0 = until convergence)")
 
 
 def _cmd_train(args) -> int:
@@ -153,7 +153,7 @@ def _cmd_conll(args) -> int:
     from .conll2000 import run_conll2000
 
     result = run_conll2000(args.train, args.test, predictions=args.predictions, template=args.template,
-                           c1=args.c1, c2=args.c2, algorithm=args.algorithm, max_iterations=args.max_iterations,
+                           c1=args.c1, c2=args.c2, algorithm=args.algorithm, max_iterations=args.max_iterations or None,
                            limit=args.limit)
     if args.json:
         print_json(result)
@@ -198,7 +198,7 @@ def register(sub) -> None:
     p.add_argument("--predictions", help="write 'word POS gold predicted' lines for conlleval")
     p.add_argument("--limit", type=int, help="use only the first N training sentences (for quick runs)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    _add_crf_options(p)
+    _add_crf_options(p, c1=0.0, c2=1.0, max_iterations=None)
     p.set_defaults(func=_cmd_conll, template="conll")
 
 

@@ -78,10 +78,13 @@ class CrfChunker(BaseEstimator):
         ``"conll"``) or template lines (see :mod:`segment.features`).
     algorithm : {"lbfgs", "l2sgd", "ap", "pa", "arow"}, default "lbfgs"
         CRFsuite's training algorithm.
-    c1, c2 : float, default 0.0 and 1.0
-        L1 and L2 regularisation (``lbfgs``; ``l2sgd`` uses ``c2``).
-    max_iterations : int, optional
-        Stop after this many iterations (CRFsuite's default otherwise).
+    c1, c2 : float, default 0.1 and 0.1
+        L1 and L2 regularisation (``lbfgs``; ``l2sgd`` uses ``c2``). The
+        defaults won a small 6-fold sweep on the office corpus (README); for
+        CoNLL-2000 ``routekit segment conll`` uses c1=0, c2=1.
+    max_iterations : int or None, default 200
+        Stop after this many iterations; None runs to CRFsuite's convergence
+        test (with ``c1 > 0``, OWL-QN then takes thousands of iterations).
     min_freq : float, default 0
         Drop features seen fewer times than this.
     all_possible_transitions, all_possible_states : bool, default False
@@ -110,9 +113,9 @@ class CrfChunker(BaseEstimator):
         *,
         template="paper",
         algorithm: str = "lbfgs",
-        c1: float = 0.0,
-        c2: float = 1.0,
-        max_iterations: int | None = None,
+        c1: float = 0.1,
+        c2: float = 0.1,
+        max_iterations: int | None = 200,
         min_freq: float = 0,
         all_possible_transitions: bool = False,
         all_possible_states: bool = False,
