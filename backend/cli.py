@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from segment.cli import print_json
+from segment.cli import add_crf_options, crf_params_from_args, print_json
 from segment.corpus import (
     PAPER_CORPUS,
     PAPER_TABLE3,
@@ -150,6 +150,22 @@ def _cmd_moves(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from .comparison import compare_front_ends, format_table4
+
+    instructions = read_corpus(args.corpus)
+    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))
+    print(f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
+          file=sys.stderr)
+    result = compare_front_ends(instructions, maps, folds=args.folds, seed=args.seed, jobs=args.jobs,
+                                **crf_params_from_args(args))
+    if args.json:
+        print_json(result)
+    else:
+        print(format_table4(result))
+    return 0
+
+
 def _cmd_demo(args) -> int:
     from .draw import draw_map
 
@@ -171,6 +187,10 @@ def _cmd_demo(args) -> int:
     draw_map(floor, picture, moves=moves, start=start_pose(inst), goal=inst.goal,
              title=f"{floor.name}: {inst.id} (goal {inst.goal})", caption=to_bracketed(inst.tokens, inst.labels))
     print(f"\n== picture: {picture}  ({inst.id}: {inst.text})")
+    from .comparison import compare_front_ends, format_table4
+
+    print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
+    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2)))
     return 1 if failures else 0
 
 
@@ -212,7 +232,17 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_moves)
 
-    p = sub.add_parser("demo", help="validate the embedded office corpus, print its statistics, draw one path")
+    p = sub.add_parser("compare", help="cross-validate every front end on the same folds: exact, overlap, follow-through")
+    p.add_argument("corpus", help="corpus directory or .jsonl file (with maps)")
+    p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
+    p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
+    p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    add_crf_options(p)
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
     p.add_argument("--corpus", help="corpus directory (default: annotations/office)")
     p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
     p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")

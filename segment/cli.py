@@ -19,7 +19,7 @@ from importlib.metadata import entry_points
 
 from .errors import RoutekitError
 
-__all__ = ["main", "register", "print_json"]
+__all__ = ["main", "register", "print_json", "add_crf_options", "crf_params_from_args"]
 
 
 def print_json(obj) -> None:
@@ -70,12 +70,14 @@ def _template_arg(value: str):
     return tuple(path.read_text(encoding="utf-8").splitlines())
 
 
-def _crf_params(args) -> dict:
+def crf_params_from_args(args) -> dict:
+    """The :class:`segment.crf.CrfChunker` parameters given by :func:`add_crf_options`'s flags."""
     return {"template": args.template, "algorithm": args.algorithm, "c1": args.c1, "c2": args.c2,
             "max_iterations": args.max_iterations or None}
 
 
-def _add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
+def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
+    """Add the CRF's --template, --algorithm, --c1, --c2 and --max-iterations flags to a sub-command."""
     p.add_argument("--template", type=_template_arg, default="paper",
                    help="feature template: a preset (paper = the CRF paper's Table 2, default; rich; conll) or a file")
     p.add_argument("--algorithm", default="lbfgs", choices=("lbfgs", "l2sgd", "ap", "pa", "arow"),
@@ -93,7 +95,7 @@ def _cmd_train(args) -> int:
 
     instructions = read_corpus(args.corpus)
     print(f"training on {len(instructions)} instructions from {args.corpus}", file=sys.stderr)
-    model = CrfChunker(**_crf_params(args), progress=True)
+    model = CrfChunker(**crf_params_from_args(args), progress=True)
     model.fit([i.sequence() for i in instructions], [list(i.labels) for i in instructions])
     model.save(args.output)
     print(f"wrote {args.output} ({len(model.classes_)} labels)", file=sys.stderr)
@@ -133,7 +135,7 @@ def _cmd_cv(args) -> int:
     instructions = read_corpus(args.corpus)
     print(f"{args.folds}-fold cross-validation of {args.front_end} on {len(instructions)} instructions",
           file=sys.stderr)
-    params = _crf_params(args) if args.front_end == "crf" else {}
+    params = crf_params_from_args(args) if args.front_end == "crf" else {}
     result = cross_validate(instructions, args.front_end, folds=args.folds, seed=args.seed,
                             group_by=args.group_by, jobs=args.jobs, **params)
     if args.json:
@@ -172,7 +174,7 @@ def register(sub) -> None:
     p = ssub.add_parser("train", help="train a CRF chunker on a corpus and save it")
     p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
     p.add_argument("-o", "--output", required=True, help="model file to write")
-    _add_crf_options(p)
+    add_crf_options(p)
     p.set_defaults(func=_cmd_train)
 
     p = ssub.add_parser("tag", help="tag an instruction with a saved model: tokens with labels, then the chunks")
@@ -189,7 +191,7 @@ def register(sub) -> None:
     p.add_argument("--group-by", choices=("map", "subject"), help="keep each map's (or writer's) instructions in one fold")
     p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
-    _add_crf_options(p)
+    add_crf_options(p)
     p.set_defaults(func=_cmd_cv)
 
     p = ssub.add_parser("conll", help="train on CoNLL-2000 train, score test (chunk F1)")
@@ -198,7 +200,7 @@ def register(sub) -> None:
     p.add_argument("--predictions", help="write 'word POS gold predicted' lines for conlleval")
     p.add_argument("--limit", type=int, help="use only the first N training sentences (for quick runs)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    _add_crf_options(p, c1=0.0, c2=1.0, max_iterations=None)
+    add_crf_options(p, c1=0.0, c2=1.0, max_iterations=None)
     p.set_defaults(func=_cmd_conll, template="conll")
 
 

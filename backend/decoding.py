@@ -1,0 +1,344 @@
+"""Map-constrained decoding: the best BIO labelling that is also a legal path on the map.
+
+The CRF paper's key idea (Section 4.1.2): decode labels and motion together.
+Executing a labelling means running ``go(action, pose)`` at the start of every
+chunk; a labelling is *legal* when every chunk executes. Three decoders:
+
+* :func:`paper_viterbi` -- Algorithm 4.1 as printed: Viterbi that keeps one
+  end position per (token, label) and only accepts moves that execute.
+* :func:`constrained_viterbi` -- the exact version: dynamic programming over
+  the product of labels and the poses reachable from the start, so the result
+  is the highest-scoring legal labelling (and the k best, with ``k``).
+* :func:`end_distribution` -- the forward pass over the same product space:
+  the probability, among legal labellings, that the robot ends at each place.
+
+Chunks follow BIO as conlleval reads it: a chunk starts at ``B-X``, and at
+``I-X`` that follows ``O`` or a tag of another action (so such an ``I-X``
+executes ``X``); ``O`` and continuing ``I-X`` tags leave the pose unchanged.
+
+All decoders take per-token state scores ``state`` (T x L), the L x L
+``transitions`` and the ``labels`` (from :mod:`backend.crf_scores`), the
+start :class:`~backend.maps.Pose` and a ``go(action, pose) -> pose | None``
+function (:func:`backend.actions.bind`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from segment.labels import split_tag
+
+from .maps import Pose
+
+__all__ = ["DecodedPath", "LabelStructure", "PoseTable", "paper_viterbi", "constrained_viterbi", "end_distribution",
+           "execute_tags"]
+
+GoFunction = Callable[[str, Pose], "Pose | None"]
+_NEG = -np.inf
+
+
+@dataclass(frozen=True)
+class DecodedPath:
+    """A decoded labelling: its tags, its score ``s(x, y)``, and the pose it ends in (None if it cannot execute)."""
+
+    tags: tuple[str, ...]
+    score: float
+    end: Pose | None
+
+
+@dataclass(frozen=True, eq=False)
+class LabelStructure:
+    """Which tag transitions start a chunk, and the action each tag executes.
+
+    ``action[y]`` is the index (into ``actions``) of tag y's action, -1 for ``O``;
+    ``starts[a, b]`` is True when tag b after tag a starts a new chunk;
+    ``starts_first[b]`` the same for the first token.
+    """
+
+    tags: tuple[str, ...]
+    actions: tuple[str, ...]
+    action: np.ndarray
+    starts: np.ndarray
+    starts_first: np.ndarray
+
+    @classmethod
+    def of(cls, tags: Sequence[str]) -> "LabelStructure":
+        parts = [split_tag(t) for t in tags]
+        actions = tuple(sorted({a for _, a in parts if a is not None}))
+        index = {a: i for i, a in enumerate(actions)}
+        action = np.array([index[a] if a is not None else -1 for _, a in parts], dtype=np.int64)
+        is_b = np.array([p == "B" for p, _ in parts])
+        is_i = np.array([p == "I" for p, _ in parts])
+        # b starts a chunk after a: b is B-X, or b is I-X and a is not a tag of X
+        starts = is_b[None, :] | (is_i[None, :] & (action[:, None] != action[None, :]))
+        return cls(tuple(tags), actions, action, starts, is_b | is_i)
+
+
+class PoseTable:
+    """The poses reachable from a start by any sequence of actions, with ``next[p, a]`` (-1: cannot execute).
+
+    Built by breadth-first search with ``go``; grows on demand when asked for
+    a new start, so one table serves every instruction on a map.
+    """
+
+    def __init__(self, go: GoFunction, actions: Sequence[str]):
+        self.go = go
+        self.actions = tuple(actions)
+        self.poses: list[Pose] = []
+        self.index: dict[Pose, int] = {}
+        self._next: list[list[int]] = []
+        self._array = None
+
+    def add(self, start: Pose) -> int:
+        """Index of ``start``, exploring everything reachable from it if it is new."""
+        if start in self.index:
+            return self.index[start]
+        queue = [start]
+        self._intern(start)
+        while queue:
+            pose = queue.pop()
+            row = []
+            for a in self.actions:
+                nxt = self.go(a, pose)
+                if nxt is None:
+                    row.append(-1)
+                    continue
+                if nxt not in self.index:
+                    self._intern(nxt)
+                    queue.append(nxt)
+                row.append(self.index[nxt])
+            self._next[self.index[pose]] = row
+        self._array = None
+        return self.index[start]
+
+    def _intern(self, pose: Pose) -> None:
+        self.index[pose] = len(self.poses)
+        self.poses.append(pose)
+        self._next.append([])
+
+    @property
+    def next(self) -> np.ndarray:
+        """``next[p, a]``: index of ``go(actions[a], poses[p])``, or -1."""
+        if self._array is None:
+            self._array = np.array(self._next, dtype=np.int64).reshape(len(self.poses), len(self.actions))
+        return self._array
+
+
+def _table(go: GoFunction, structure: LabelStructure, table: PoseTable | None) -> PoseTable:
+    if table is None:
+        return PoseTable(go, structure.actions)
+    if table.actions != structure.actions:
+        raise ValueError("pose table was built for other actions than these labels")
+    return table
+
+
+def execute_tags(tags: Sequence[str], start: Pose, go: GoFunction) -> Pose | None:
+    """Run ``go`` at every chunk start of ``tags``; the end pose, or None if a chunk cannot execute."""
+    from segment.labels import chunks
+
+    pose = start
+    for c in chunks(tags):
+        pose = go(c.label, pose)
+        if pose is None:
+            return None
+    return pose
+
+
+def paper_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose, go: GoFunction,
+                  *, table: PoseTable | None = None) -> DecodedPath | None:
+    """Algorithm 4.1 of the CRF paper (DECODE PATH): Viterbi keeping one end position per (token, label).
+
+    For each token j and label y it keeps the best-scoring predecessor whose
+    move executes (``cost > bestc and end != null``) and only that
+    predecessor's end pose. This is the paper's greedy approximation: when the
+    best prefix into (j, y) ends where later chunks cannot execute, a
+    lower-scoring prefix whose end would have let them is already forgotten,
+    so the decoder can return a worse legal path than the best, or none at all
+    (None) although legal labellings exist. :func:`constrained_viterbi` is exact.
+
+    Two readings of the printed pseudocode: ``go`` is applied wherever a new
+    chunk starts (by BIO, including the first token; as printed, ``node[0][y].end``
+    is the start pose and the first action would never run), and the end
+    stored for (j+1, y) is the winning predecessor's (as printed, ``end`` is
+    overwritten by every predecessor tried).
+    """
+    s = LabelStructure.of(labels)
+    table = _table(go, s, table)
+    p0 = table.add(start)
+    nxt = table.next
+    n, n_labels = state.shape
+    if n == 0:
+        return DecodedPath((), 0.0, start)
+    cols = np.arange(n_labels)
+    act = s.action
+    # token 0: go at every chunk start
+    end = np.where(s.starts_first, nxt[p0, np.maximum(act, 0)], p0)
+    cost = np.where(end >= 0, state[0], _NEG)
+    back = np.zeros((n, n_labels), dtype=np.int64)
+    for j in range(1, n):
+        prev_end = end
+        cand_end = np.where(s.starts, nxt[np.maximum(prev_end, 0)[:, None], np.maximum(act, 0)[None, :]],
+                            prev_end[:, None])
+        cand_end = np.where(prev_end[:, None] >= 0, cand_end, -1)
+        cand = np.where(cand_end >= 0, cost[:, None] + transitions, _NEG)
+        best = cand.argmax(axis=0)
+        cost = cand[best, cols] + state[j]
+        end = np.where(np.isfinite(cost), cand_end[best, cols], -1)
+        back[j] = best
+    if not np.isfinite(cost).any():
+        return None
+    last = int(cost.argmax())
+    path = [last]
+    for j in range(n - 1, 0, -1):
+        path.append(int(back[j, path[-1]]))
+    path.reverse()
+    return DecodedPath(tuple(labels[k] for k in path), float(cost[last]), table.poses[int(end[last])])
+
+
+def _backward_bound(state: np.ndarray, transitions: np.ndarray) -> np.ndarray:
+    """``bound[t, y]``: best score of tokens t+1.. given tag y at t, ignoring the map (an upper bound)."""
+    n, n_labels = state.shape
+    bound = np.zeros((n, n_labels))
+    for t in range(n - 2, -1, -1):
+        bound[t] = (transitions + (state[t + 1] + bound[t + 1])[None, :]).max(axis=1)
+    return bound
+
+
+def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
+                        go: GoFunction, *, k: int = 1, table: PoseTable | None = None,
+                        prune: bool = True) -> list[DecodedPath]:
+    """The k highest-scoring legal labellings, best first, each with its end pose (exact).
+
+    Dynamic programming over product states (pose, tag) for the poses
+    reachable from ``start``: a tag that starts a chunk moves the pose by
+    ``go``; any other tag keeps it. A product state keeps its k best prefixes.
+    Every returned labelling executes on the map; scores are sorted and the
+    labellings distinct. An empty list means no legal labelling exists.
+
+    With ``k=1`` and ``prune`` the search drops product states that cannot
+    beat a legal labelling already known (the :func:`paper_viterbi` result):
+    a state's score plus the best map-free completion (backward Viterbi) is an
+    upper bound on any legal completion, so the pruning never loses the optimum.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from backend.maps import Pose
+    >>> tags = ["O", "B-GHL1", "B-GHR1"]
+    >>> go = lambda a, p: Pose("X", 180) if a == "GHL1" else None   # only left turns exist here
+    >>> state = np.array([[0.0, 1.0, 2.0]])                           # the CRF prefers B-GHR1
+    >>> [(p.tags, p.end) for p in constrained_viterbi(state, np.zeros((3, 3)), tags, Pose("S", 90), go, k=2)]
+    [(('B-GHL1',), Pose(place='X', heading=180.0)), (('O',), Pose(place='S', heading=90.0))]
+    """
+    if k < 1:
+        raise ValueError(f"k must be at least 1, got {k}")
+    s = LabelStructure.of(labels)
+    table = _table(go, s, table)
+    p0 = table.add(start)
+    nxt = table.next
+    n, n_labels = state.shape
+    if n == 0:
+        return [DecodedPath((), 0.0, start)]
+    act0 = np.maximum(s.action, 0)
+    lower = _NEG
+    bound = None
+    if k == 1 and prune:
+        known = paper_viterbi(state, transitions, labels, start, go, table=table)
+        if known is not None:
+            lower = known.score - 1e-9 * max(1.0, abs(known.score))
+            bound = _backward_bound(state, transitions)
+
+    # token 0 -- kept states as parallel arrays: pose, tag, score, predecessor row (-1 at t=0)
+    pose = np.where(s.starts_first, nxt[p0, act0], p0)
+    ok = pose >= 0
+    if bound is not None:
+        ok &= state[0] + bound[0] >= lower
+    tag = np.flatnonzero(ok)
+    kept = [(pose[tag], tag, state[0][tag], np.full(tag.size, -1, dtype=np.int64))]
+    for t in range(1, n):
+        ppose, ptag, pscore, _ = kept[-1]
+        if ppose.size == 0:
+            break
+        # expand every kept state by every tag
+        dst = np.where(s.starts[ptag], nxt[ppose[:, None], act0[None, :]], ppose[:, None])
+        score = pscore[:, None] + transitions[ptag] + state[t][None, :]
+        src = np.broadcast_to(np.arange(ppose.size)[:, None], dst.shape)
+        tags = np.broadcast_to(np.arange(n_labels)[None, :], dst.shape)
+        ok = dst >= 0
+        if bound is not None:
+            ok &= score + bound[t][None, :] >= lower
+        dst, score, src, tags = dst[ok], score[ok], src[ok], tags[ok]
+        key = dst * n_labels + tags
+        order = np.lexsort((-score, key))
+        key_sorted = key[order]
+        first = np.r_[True, key_sorted[1:] != key_sorted[:-1]]
+        group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
+        rank = np.arange(key_sorted.size) - group_start
+        keep = order[rank < k]
+        kept.append((dst[keep], tags[keep], score[keep], src[keep]))
+    if len(kept) < n or kept[-1][0].size == 0:
+        return []
+    fpose, ftag, fscore, _ = kept[-1]
+    best = np.argsort(-fscore, kind="stable")[:k]
+    out = []
+    for row in best:
+        path = []
+        r = int(row)
+        for t in range(n - 1, -1, -1):
+            path.append(int(kept[t][1][r]))
+            r = int(kept[t][3][r])
+        path.reverse()
+        out.append(DecodedPath(tuple(labels[y] for y in path), float(fscore[row]), table.poses[int(fpose[row])]))
+    return out
+
+
+def end_distribution(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
+                     go: GoFunction, *, table: PoseTable | None = None) -> tuple[dict[str, float], float]:
+    """Where the robot is likely to end: ``({place: P(end there | x, legal)}, P(legal | x))``.
+
+    The forward algorithm over the same product space as
+    :func:`constrained_viterbi`, in log space: the mass of legal labellings
+    ending at each pose, normalised by the mass of all legal labellings;
+    ``P(legal | x)`` divides that by the CRF's partition function over every
+    labelling. Places with zero probability are left out.
+    """
+    s = LabelStructure.of(labels)
+    table = _table(go, s, table)
+    p0 = table.add(start)
+    nxt = table.next
+    n, n_labels = state.shape
+    n_poses = len(table.poses)
+    act0 = np.maximum(s.action, 0)
+    alpha = np.full((n_poses, n_labels), _NEG)
+    pose0 = np.where(s.starts_first, nxt[p0, act0], p0)
+    ok = pose0 >= 0
+    alpha[pose0[ok], np.flatnonzero(ok)] = state[0][ok]
+    # moves[q, a, b]: pose after tag b follows tag a at pose q
+    for t in range(1, n):
+        new = np.full((n_poses, n_labels), _NEG)
+        live = np.flatnonzero(np.isfinite(alpha).any(axis=1))
+        for q in live:
+            dst = np.where(s.starts, nxt[q, act0][None, :], q)  # (L, L): [prev tag, tag]
+            val = alpha[q][:, None] + transitions + state[t][None, :]
+            good = (dst >= 0) & np.isfinite(val)
+            d, b = dst[good], np.broadcast_to(np.arange(n_labels)[None, :], dst.shape)[good]
+            np.logaddexp.at(new, (d, b), val[good])
+        alpha = new
+    per_pose = np.logaddexp.reduce(alpha, axis=1)
+    log_legal = np.logaddexp.reduce(per_pose)
+    # the CRF's partition function over all labellings (map-free forward pass)
+    free = state[0].copy()
+    for t in range(1, n):
+        free = np.logaddexp.reduce(free[:, None] + transitions, axis=0) + state[t]
+    log_z = np.logaddexp.reduce(free)
+    if not np.isfinite(log_legal):
+        return {}, 0.0
+    places: dict[str, float] = {}
+    for p in np.flatnonzero(np.isfinite(per_pose)):
+        place = table.poses[p].place
+        places[place] = places.get(place, 0.0) + float(np.exp(per_pose[p] - log_legal))
+    ordered = dict(sorted(places.items(), key=lambda kv: -kv[1]))
+    return ordered, float(np.exp(log_legal - log_z))
