@@ -39,8 +39,8 @@ class CrfArrays:
         Label of each index (CRFsuite's label ids).
     transitions : ndarray of shape (L, L)
         ``transitions[a, b]``: weight of label ``a`` followed by label ``b``.
-    state_weights : ndarray of shape (A, L)
-        Weight of each (attribute, label) pair.
+    state_weights : ndarray of shape (A + 1, L)
+        Weight of each (attribute, label) pair; the last row, all zeros, stands for unknown attributes.
     attribute_index : dict
         Attribute string to row of ``state_weights``.
     """
@@ -52,20 +52,20 @@ class CrfArrays:
 
     def state_scores(self, attributes) -> np.ndarray:
         """``S[j, y]`` for one sequence of attribute lists (unknown attributes weigh nothing, as in CRFsuite)."""
-        n = len(attributes)
-        index = self.attribute_index
-        ids, counts = [], np.zeros(n, dtype=np.int64)
-        for j, attrs in enumerate(attributes):
-            known = [index[a] for a in attrs if a in index]
-            ids.extend(known)
-            counts[j] = len(known)
-        n_labels = len(self.labels)
-        if not ids:
+        n, n_labels = len(attributes), len(self.labels)
+        if n == 0:
+            return np.zeros((0, n_labels))
+        unknown = len(self.attribute_index)  # the zero row appended to the weights
+        get = self.attribute_index.get
+        counts = np.fromiter(map(len, attributes), dtype=np.int64, count=n)
+        ids = np.fromiter((get(a, unknown) for attrs in attributes for a in attrs), dtype=np.int64,
+                          count=int(counts.sum()))
+        if ids.size == 0:
             return np.zeros((n, n_labels))
-        rows = self.state_weights[np.asarray(ids, dtype=np.int64)]
-        cum = np.vstack([np.zeros((1, n_labels)), np.cumsum(rows, axis=0)])
-        ends = np.cumsum(counts)
-        return cum[ends] - cum[ends - counts]
+        offsets = np.cumsum(counts) - counts
+        out = np.add.reduceat(self.state_weights[ids], np.minimum(offsets, ids.size - 1), axis=0)
+        out[counts == 0] = 0.0  # reduceat gives an empty segment its next row
+        return out
 
     def score(self, state: np.ndarray, path) -> float:
         """``s(x, y)`` of label indices ``path`` under ``state`` scores."""
@@ -100,7 +100,7 @@ def crf_arrays(model) -> CrfArrays:
     attr_of = {int(i): a for a, i in info.attributes.items()}
     state = feats[feats["type"] == 0]
     trans = feats[feats["type"] == 1]
-    weights = np.zeros((n_attrs, n_labels))
+    weights = np.zeros((n_attrs + 1, n_labels))  # the last row weighs attributes the model has never seen
     weights[state["src"], state["dst"]] = state["weight"]
     transitions = np.zeros((n_labels, n_labels))
     transitions[trans["src"], trans["dst"]] = trans["weight"]

@@ -63,6 +63,7 @@ class LabelStructure:
     action: np.ndarray
     starts: np.ndarray
     starts_first: np.ndarray
+    o_index: int = -1
 
     @classmethod
     def of(cls, tags: Sequence[str]) -> "LabelStructure":
@@ -74,7 +75,8 @@ class LabelStructure:
         is_i = np.array([p == "I" for p, _ in parts])
         # b starts a chunk after a: b is B-X, or b is I-X and a is not a tag of X
         starts = is_b[None, :] | (is_i[None, :] & (action[:, None] != action[None, :]))
-        return cls(tuple(tags), actions, action, starts, is_b | is_i)
+        o_index = tags.index("O") if "O" in tags else -1
+        return cls(tuple(tags), actions, action, starts, is_b | is_i, o_index)
 
 
 class PoseTable:
@@ -202,9 +204,75 @@ def _backward_bound(state: np.ndarray, transitions: np.ndarray) -> np.ndarray:
     """``bound[t, y]``: best score of tokens t+1.. given tag y at t, ignoring the map (an upper bound)."""
     n, n_labels = state.shape
     bound = np.zeros((n, n_labels))
+    ahead = np.empty(n_labels)
+    work = np.empty((n_labels, n_labels))
     for t in range(n - 2, -1, -1):
-        bound[t] = (transitions + (state[t + 1] + bound[t + 1])[None, :]).max(axis=1)
+        np.add(state[t + 1], bound[t + 1], out=ahead)
+        np.add(transitions, ahead, out=work)
+        work.max(axis=1, out=bound[t])
     return bound
+
+
+def _forward_path(state: np.ndarray, transitions: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """The map-free Viterbi labelling, read forward off the backward scores ``bound``."""
+    ahead = state + bound
+    path = [int(ahead[0].argmax())]
+    for t in range(1, state.shape[0]):
+        path.append(int((transitions[path[-1]] + ahead[t]).argmax()))
+    return np.array(path, dtype=np.int64)
+
+
+def _path_score(state: np.ndarray, transitions: np.ndarray, path: np.ndarray) -> float:
+    return float(state[np.arange(len(path)), path].sum() + transitions[path[:-1], path[1:]].sum())
+
+
+def _run(path: np.ndarray, s: "LabelStructure", nxt: np.ndarray, p0: int) -> tuple[int, int | None]:
+    """Execute tag indices on the pose table: ``(end pose index, None)`` or ``(pose reached, token of the first
+    chunk that cannot execute)``."""
+    pose = p0
+    prev = -1
+    for t, y in enumerate(path.tolist()):
+        start = s.starts_first[y] if prev < 0 else s.starts[prev, y]
+        if start:
+            q = nxt[pose, s.action[y]]
+            if q < 0:
+                return pose, t
+            pose = q
+        prev = y
+    return pose, None
+
+
+def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "LabelStructure", nxt, p0: int):
+    """Score of a legal labelling close to ``path``: each chunk that cannot execute is relabelled with the
+    best-scoring action that can (keeping its B/I shape), or with O; None if the labels have neither."""
+    path = path.copy()
+    tag_of = {(s.action[y], s.tags[y][0]): y for y in range(len(s.tags)) if s.action[y] >= 0}
+    while failed_at is not None:
+        pose, t = _run(path[:failed_at], s, nxt, p0)[0], failed_at
+        end = t + 1
+        while end < len(path) and not s.starts[path[end - 1], path[end]] and s.action[path[end]] >= 0:
+            end += 1
+        best, best_score = None, _NEG
+        options = [a for a in range(len(s.actions)) if nxt[pose, a] >= 0]
+        for a in options:
+            trial = path.copy()
+            for j in range(t, end):
+                y = tag_of.get((a, "B" if j == t else "I"), tag_of.get((a, "I")))
+                if y is None:
+                    break
+                trial[j] = y
+            else:
+                score = _path_score(state, transitions, trial)
+                if score > best_score:
+                    best, best_score = trial, score
+        if best is None:
+            if s.o_index < 0:
+                return None
+            best = path.copy()
+            best[t:end] = s.o_index
+        path = best
+        _, failed_at = _run(path, s, nxt, p0)
+    return _path_score(state, transitions, path)
 
 
 def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
@@ -218,10 +286,14 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     Every returned labelling executes on the map; scores are sorted and the
     labellings distinct. An empty list means no legal labelling exists.
 
-    With ``k=1`` and ``prune`` the search drops product states that cannot
-    beat a legal labelling already known (the :func:`paper_viterbi` result):
-    a state's score plus the best map-free completion (backward Viterbi) is an
-    upper bound on any legal completion, so the pruning never loses the optimum.
+    With ``k=1`` and ``prune`` two exact shortcuts apply. If the map-free
+    Viterbi labelling is legal it is returned at once (no legal labelling can
+    score higher). Otherwise the search drops product states that cannot beat
+    a legal labelling already known -- the free labelling with each chunk that
+    cannot execute relabelled by the best-scoring action that can, or ``O``:
+    a state's score plus the best map-free completion (the backward Viterbi
+    scores) bounds every legal completion from above, so the pruning never
+    loses the optimum.
 
     Examples
     --------
@@ -246,39 +318,58 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     lower = _NEG
     bound = None
     if k == 1 and prune:
-        known = paper_viterbi(state, transitions, labels, start, go, table=table)
+        bound = _backward_bound(state, transitions)
+        free = _forward_path(state, transitions, bound)
+        end, failed_at = _run(free, s, nxt, p0)
+        if failed_at is None:
+            # the best labelling of all is legal, so it is the best legal one
+            return [DecodedPath(tuple(labels[y] for y in free), _path_score(state, transitions, free),
+                                table.poses[end])]
+        # a legal labelling to prune against: the free path with every tag from its first failing chunk on set to O
+        known = _repaired_score(free, failed_at, state, transitions, s, nxt, p0)
         if known is not None:
-            lower = known.score - 1e-9 * max(1.0, abs(known.score))
-            bound = _backward_bound(state, transitions)
+            lower = known - 1e-7 * max(1.0, abs(known))
+        else:
+            bound = None
 
+    # successor of each pose under each tag when that tag starts a chunk: (P, L)
+    move = nxt[:, act0]
+    ahead = state + bound if bound is not None else state  # score plus best free completion
     # token 0 -- kept states as parallel arrays: pose, tag, score, predecessor row (-1 at t=0)
-    pose = np.where(s.starts_first, nxt[p0, act0], p0)
+    pose = np.where(s.starts_first, move[p0], p0)
     ok = pose >= 0
     if bound is not None:
-        ok &= state[0] + bound[0] >= lower
+        ok &= ahead[0] >= lower
     tag = np.flatnonzero(ok)
     kept = [(pose[tag], tag, state[0][tag], np.full(tag.size, -1, dtype=np.int64))]
     for t in range(1, n):
         ppose, ptag, pscore, _ = kept[-1]
         if ppose.size == 0:
             break
-        # expand every kept state by every tag
-        dst = np.where(s.starts[ptag], nxt[ppose[:, None], act0[None, :]], ppose[:, None])
-        score = pscore[:, None] + transitions[ptag] + state[t][None, :]
-        src = np.broadcast_to(np.arange(ppose.size)[:, None], dst.shape)
-        tags = np.broadcast_to(np.arange(n_labels)[None, :], dst.shape)
+        # candidate c = (kept state c // L, tag c % L): its pose, and its score plus the best free completion
+        dst = np.where(s.starts[ptag], move[ppose], ppose[:, None]).ravel()
+        total = (pscore[:, None] + transitions[ptag] + ahead[t]).ravel()
         ok = dst >= 0
         if bound is not None:
-            ok &= score + bound[t][None, :] >= lower
-        dst, score, src, tags = dst[ok], score[ok], src[ok], tags[ok]
+            ok &= total >= lower
+        idx = np.flatnonzero(ok)
+        src, tags = np.divmod(idx, n_labels)
+        dst = dst[idx]
+        total = total[idx]
         key = dst * n_labels + tags
-        order = np.lexsort((-score, key))
+        order = np.lexsort((-total, key))
         key_sorted = key[order]
-        first = np.r_[True, key_sorted[1:] != key_sorted[:-1]]
-        group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
-        rank = np.arange(key_sorted.size) - group_start
-        keep = order[rank < k]
-        kept.append((dst[keep], tags[keep], score[keep], src[keep]))
+        first = np.empty(key_sorted.size, dtype=bool)
+        first[:1] = True
+        np.not_equal(key_sorted[1:], key_sorted[:-1], out=first[1:])
+        if k == 1:
+            keep = order[first]
+        else:
+            group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
+            keep = order[(np.arange(key_sorted.size) - group_start) < k]
+        tags = tags[keep]
+        score = total[keep] - (bound[t][tags] if bound is not None else 0.0)
+        kept.append((dst[keep], tags, score, src[keep]))
     if len(kept) < n or kept[-1][0].size == 0:
         return []
     fpose, ftag, fscore, _ = kept[-1]
