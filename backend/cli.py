@@ -166,6 +166,45 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_sail_labels(args) -> int:
+    from .sail import label_report
+
+    report = label_report(args.data)
+    if args.json:
+        print_json(report)
+    else:
+        print(f"inventory ({report['inventory_size']} labels): {' '.join(report['inventory'])}")
+        for task in ("single", "paragraph"):
+            r = report[task]
+            print(f"{task}: {r['examples']} examples, labels reproduce {r['reproduced']} paths "
+                  f"({100 * r['reproduced_share']:.2f} %); {r['without_motion']} without motion; "
+                  f"non-primitive steps in {', '.join(r['non_primitive_steps']) or 'none'}")
+            print("  " + ", ".join(f"{k} {v}" for k, v in r["label_counts"].items()))
+    return 0
+
+
+def _cmd_sail_eval(args) -> int:
+    from segment.atomic_write import atomic_output
+
+    from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
+
+    result = evaluate_sail(args.data, args.task, jobs=args.jobs, **crf_params_from_args(args))
+    failures = result.pop("failures")
+    if args.failures:
+        import json
+
+        with atomic_output(args.failures) as fh:
+            for row in failures["crf+constrained"]:
+                fh.write(json.dumps(row, ensure_ascii=False) + "\n")
+    if args.json:
+        print_json(result)
+    elif args.markdown:
+        print(sail_markdown(result))
+    else:
+        print(format_sail_table(result))
+    return 0
+
+
 def _cmd_demo(args) -> int:
     from .draw import draw_map
 
@@ -241,6 +280,24 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     add_crf_options(p)
     p.set_defaults(func=_cmd_compare)
+
+    sp = sub.add_parser("sail", help="SAIL (MacMahon et al. 2006): label inventory and leave-one-map-out evaluation")
+    ssub = sp.add_subparsers(dest="sail_command", metavar="SUBCOMMAND")
+    ssub.required = True
+    p = ssub.add_parser("labels", help="the action-label inventory derived from SAIL's paths")
+    p.add_argument("--data", required=True, help="SAIL data directory (maps/, SingleSentence.xml, Paragraph.xml)")
+    p.add_argument("--json", action="store_true", help="print as JSON")
+    p.set_defaults(func=_cmd_sail_labels)
+    p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
+    p.add_argument("--data", required=True, help="SAIL data directory")
+    p.add_argument("--task", choices=("single", "paragraph"), default="single")
+    p.add_argument("--jobs", type=int, default=1, help="test maps run in parallel (default 1)")
+    p.add_argument("--failures", help="write the exact decoder's failures as JSON lines (for error analysis)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print the result as JSON")
+    out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")
+    add_crf_options(p)
+    p.set_defaults(func=_cmd_sail_eval)
 
     p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
     p.add_argument("--corpus", help="corpus directory (default: annotations/office)")

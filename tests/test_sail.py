@@ -1,0 +1,169 @@
+"""SAIL: map loading, primitive replay of every corpus path, label derivation and alignment, go, evaluation."""
+
+import pytest
+
+from backend.maps import Pose
+from backend.sail import (
+    SAIL_LABELS,
+    align_labels,
+    derive_labels,
+    execute_labels,
+    forward,
+    go,
+    load_sail_map,
+    load_sail_maps,
+    read_sail_examples,
+    replay_primitives,
+    reproduces,
+    sail_pose,
+    turn,
+)
+from segment.errors import DataDirError, UnknownLabelError
+from conftest import shared_data
+
+# a 3 x 2 grid: (0,0)-(1,0)-(2,0) along x, and (1,0)-(1,1) down; SAIL's y grows downward
+GRID = """<?xml version="1.0"?>
+<map name="Tiny"><nodes>
+  <node x="0" y="0" item="sofa"></node><node x="1" y="0" item=""></node>
+  <node x="2" y="0" item="lamp"></node><node x="1" y="1" item="easel"></node>
+</nodes><edges>
+  <edge node1="0,0" node2="1,0" wall="fish" floor="blue"></edge>
+  <edge node1="1,0" node2="2,0" wall="fish" floor="brick"></edge>
+  <edge node1="1,0" node2="1,1" wall="tower" floor="wood"></edge>
+</edges></map>"""
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    path = tmp_path / "map-tiny.xml"
+    path.write_text(GRID)
+    return load_sail_map(path)
+
+
+def test_map_loads_objects_floors_and_walls(tiny):
+    g = tiny.graph
+    assert tiny.name == "tiny" and g.number_of_nodes() == 4 and g.number_of_edges() == 3
+    assert g.nodes["0,0"]["objects"] == ("sofa",) and g.nodes["1,0"]["objects"] == ()
+    assert g.edges["1,0", "2,0"]["floor"] == "brick" and g.edges["1,0", "1,1"]["wall"] == "tower"
+    assert g.nodes["1,1"]["y"] == -1.0  # +y up in routekit's frame
+
+
+def test_heading_convention():
+    # SAIL: 90 = x+, 0 = y-; "turn left" takes 90 to 0
+    assert sail_pose(0, 0, 90) == Pose("0,0", 0) and sail_pose(0, 0, 0) == Pose("0,0", 90)
+    assert turn(sail_pose(3, 3, 90), 90) == sail_pose(3, 3, 0)
+    assert turn(sail_pose(3, 3, 90), -90) == sail_pose(3, 3, 180)
+    with pytest.raises(ValueError):
+        sail_pose(0, 0, -1)
+
+
+def test_forward_follows_edges_only(tiny):
+    assert forward(tiny, sail_pose(0, 0, 90)) == sail_pose(1, 0, 90)
+    assert forward(tiny, sail_pose(1, 0, 180)) == sail_pose(1, 1, 180)  # 180 = y+, "down" the grid
+    assert forward(tiny, sail_pose(1, 0, 0)) is None
+    assert forward(tiny, sail_pose(2, 0, 90)) is None
+
+
+def test_go_every_label(tiny):
+    start = sail_pose(0, 0, 90)
+    assert go("TL", start, tiny) == sail_pose(0, 0, 0)
+    assert go("TR", start, tiny) == sail_pose(0, 0, 180)
+    assert go("TA", start, tiny) == sail_pose(0, 0, 270)
+    assert go("F1", start, tiny) == sail_pose(1, 0, 90)
+    assert go("F2", start, tiny) == sail_pose(2, 0, 90)
+    assert go("FE", start, tiny) == sail_pose(2, 0, 90)
+    for label in ("F3", "F4", "F5", "F6", "F7", "F8"):
+        assert go(label, start, tiny) is None
+    assert go("FE", sail_pose(1, 0, 180), tiny) is None  # only one place to the end: that is F1
+    assert execute_labels(["F1", "TR", "F1"], start, tiny) == sail_pose(1, 1, 180)
+    with pytest.raises(UnknownLabelError):
+        go("JUMP", start, tiny)
+    assert len(SAIL_LABELS) == 12
+
+
+def test_derive_labels_merges_turn_runs_and_forward_runs(tiny):
+    path = [(0, 0, -1), (0, 0, 90), (1, 0, 90), (1, 0, 180), (1, 1, 180), (1, 1, 90), (1, 1, 0), (1, 1, 270)]
+    moves, odd = replay_primitives(tiny, path)
+    assert moves == ["INIT", "FORWARD", "RIGHT", "FORWARD", "LEFT", "LEFT", "LEFT"] and odd == []
+    assert derive_labels(tiny, path) == ["F1", "TR", "F1", "TR"]  # three lefts are one right
+    assert derive_labels(tiny, [(0, 0, 90), (1, 0, 90), (2, 0, 90)]) == ["FE"]
+    assert derive_labels(tiny, [(0, 0, 90), (0, 0, 0), (0, 0, 270)]) == ["TA"]
+    assert reproduces(tiny, path, ["F1", "TR", "F1", "TR"])
+
+
+def test_align_labels_puts_cue_words_in_their_chunk():
+    tokens = "turn left and walk forward two segments".split()
+    assert align_labels(tokens, ["TL", "F2"]) == ["B-TL", "I-TL", "B-F2", "I-F2", "I-F2", "I-F2", "I-F2"]
+    assert align_labels(["face", "the", "lamp"], []) == ["O", "O", "O"]
+    with pytest.raises(ValueError):
+        align_labels(["go"], ["F1", "TL"])
+
+
+def test_bad_map_files(tmp_path):
+    bad = tmp_path / "map-bad.xml"
+    bad.write_text(GRID.replace('node2="2,0"', 'node2="9,9"'))
+    with pytest.raises(DataDirError, match=r"map-bad\.xml: edge\[1\]: dangling edge: no node '9,9'"):
+        load_sail_map(bad)
+    bad.write_text(GRID.replace('x="2"', 'x="two"'))
+    with pytest.raises(DataDirError, match="must be integers"):
+        load_sail_map(bad)
+    bad.write_text("<map name='x'><nodes>")
+    with pytest.raises(DataDirError, match="bad XML"):
+        load_sail_map(bad)
+    with pytest.raises(DataDirError, match="not a SAIL data directory"):
+        load_sail_maps(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def sail():
+    folder = shared_data("sail")
+    maps = load_sail_maps(folder)
+    return folder, maps, read_sail_examples(folder / "SingleSentence.xml", maps), \
+        read_sail_examples(folder / "Paragraph.xml", maps)
+
+
+def test_corpus_counts(sail):
+    _, maps, single, para = sail
+    assert len(single) == 3237 and len(para) == 706
+    assert {m: sum(e.map == m for e in single) for m in maps} == {"grid": 874, "jelly": 1293, "l": 1070}
+    assert [maps[m].graph.number_of_nodes() for m in ("grid", "jelly", "l")] == [28, 38, 34]
+
+
+def test_every_path_replays_with_primitives(sail):
+    _, maps, single, para = sail
+    odd = {e.id: replay_primitives(maps[e.map], e.path)[1] for e in single + para}
+    odd = {k: v for k, v in odd.items() if v}
+    # two steps in the whole corpus are no single primitive: a one-step turn around, and a jump in paragraph 807
+    assert odd == {"1286-6": [0], "807": [3]}
+
+
+def test_labels_reproduce_the_paths(sail):
+    _, maps, single, para = sail
+    assert sum(not reproduces(maps[e.map], e.path, e.labels) for e in single) == 1
+    assert sum(not reproduces(maps[e.map], e.path, e.labels) for e in para) == 1
+    used = {lab for e in single for lab in e.labels}
+    assert used <= set(SAIL_LABELS) and {"TL", "TR", "TA", "FE", "F1"} <= used
+
+
+def test_tags_agree_with_labels(sail):
+    from segment.labels import chunk_labels
+
+    _, _, single, _ = sail
+    aligned = [e for e in single if e.tags]
+    assert len(aligned) >= 3200
+    assert all(chunk_labels(e.tags) == list(e.labels) and len(e.tags) == len(e.tokens) for e in aligned)
+
+
+@pytest.mark.parametrize("task, published", [("single", 54.40), ("paragraph", 16.18)])
+def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
+    from backend.sail_eval import evaluate_sail
+
+    folder = sail[0]
+    result = evaluate_sail(folder, task, jobs=2, progress=False)
+    rows = {r["front_end"]: r for r in result["rows"]}
+    assert result["protocol"] == "leave-one-map-out" and set(rows) == {"crf", "crf+paper-viterbi", "crf+constrained"}
+    best = rows["crf+constrained"]
+    assert set(best["per_map"]) == {"grid", "jelly", "l"}
+    assert best["accuracy"] == pytest.approx(sum(best["per_map"].values()) / 3, abs=0.01)
+    assert best["accuracy"] > published
+    assert best["accuracy"] >= rows["crf"]["accuracy"]
