@@ -165,8 +165,137 @@ def _cmd_conll(args) -> int:
     return 0
 
 
+def _gold_annotator(floor, name: str | None) -> str:
+    from .errors import DataDirError
+
+    humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
+    if name is None:
+        name = "stefie10" if "stefie10" in humans else (humans[0] if humans else None)
+    if name not in floor.annotations:
+        raise DataDirError(f"no annotations by {name!r} (found: {', '.join(sorted(floor.annotations)) or 'none'})",
+                           path=floor.path / "annotations")
+    return name
+
+
+def _cmd_sdc_train(args) -> int:
+    from .sdc_tagger import SdcTagger
+    from .stata import load_stata_floor
+
+    floor = load_stata_floor(args.data)
+    gold = _gold_annotator(floor, args.annotator)
+    idx = floor.annotated_by(gold)
+    print(f"training the SDC tagger on {len(idx)} directions annotated by {gold}", file=sys.stderr)
+    tagger = SdcTagger().fit([list(floor.directions[i].tokens) for i in idx], [floor.annotations[gold][i] for i in idx])
+    tagger.save(args.output)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def _cmd_sdc_eval(args) -> int:
+    from .sdc import RuleSdcExtractor, group_fields, score_sdcs, spans_from_tags
+    from .sdc_tagger import SdcTagger, cross_validate_sdcs
+    from .stata import load_stata_floor
+
+    floor = load_stata_floor(args.data)
+    gold_name = _gold_annotator(floor, args.annotator)
+    gold = floor.annotations[gold_name]
+    idx = floor.annotated_by(gold_name)
+    toks = [list(floor.directions[i].tokens) for i in idx]
+    truth = [gold[i] for i in idx]
+    if args.model:
+        print(f"scoring {args.model} on {len(idx)} directions of {floor.path}", file=sys.stderr)
+        predicted = SdcTagger.load(args.model).predict(toks)
+        protocol = "saved model"
+    else:
+        subjects = [floor.directions[i].subject for i in idx]
+        print(f"{args.folds}-fold cross-validation by subject on {len(idx)} directions ({gold_name})", file=sys.stderr)
+        predicted = cross_validate_sdcs(toks, truth, subjects, folds=args.folds, seed=args.seed, jobs=args.jobs)
+        protocol = f"{args.folds}-fold cross-validation by subject"
+    ours = score_sdcs(truth, predicted)
+    rule = score_sdcs(truth, [group_fields(spans_from_tags(t, RuleSdcExtractor().predict_one(t))) for t in toks])
+    result = {"sdc": ours["sdc"], "lenient": ours["lenient"], "fields": ours["fields"],
+              "gold": gold_name, "protocol": protocol, "directions": len(idx),
+              "rule_baseline": {k: rule[k] for k in ("sdc", "lenient", "fields")},
+              "snapped_spans": floor.snapped.get(gold_name, 0)}
+    def versus(other):
+        both = [i for i in idx if i in floor.annotations[other]]
+        sc = score_sdcs([gold[i] for i in both], [floor.annotations[other][i] for i in both])
+        return {"annotator": other, "directions": len(both), **{k: sc[k] for k in ("sdc", "lenient", "fields")}}
+    if "crf_chunker" in floor.annotations:
+        result["peer"] = versus("crf_chunker")
+    humans = [a for a in sorted(floor.annotations) if a not in ("crf_chunker", gold_name)]
+    if humans:
+        result["inter_annotator"] = versus(humans[0])
+    if args.json:
+        print_json(result)
+    else:
+        print(_sdc_table(result))
+    return 0
+
+
+def _sdc_table(result: dict) -> str:
+    rows = [("routekit SDC tagger (" + result["protocol"] + ")", result)]
+    rows.append(("rule-only extractor", result["rule_baseline"]))
+    for key, label in (("peer", "peer: crf_chunker"), ("inter_annotator", "inter-annotator")):
+        if key in result:
+            rows.append((f"{label} ({result[key]['annotator']})", result[key]))
+    out = [f"gold: {result['gold']}, {result['directions']} directions",
+           f"{'':52} {'SDC P':>6} {'R':>6} {'F1':>6} {'lenient F1':>10} {'figure':>7} {'verb':>6} {'SR':>6} {'landm.':>6}"]
+    for name, r in rows:
+        f = r["fields"]
+        out.append(f"{name:52} {r['sdc']['precision']:6.2f} {r['sdc']['recall']:6.2f} {r['sdc']['f1']:6.2f} "
+                   f"{r['lenient']['f1']:10.2f} {f['figure']:7.2f} {f['verb']:6.2f} {f['spatial_relation']:6.2f} "
+                   f"{f['landmark']:6.2f}")
+    return "\n".join(out)
+
+
+def _cmd_sdc_extract(args) -> int:
+    from .errors import CorpusError
+    from .sdc import RuleSdcExtractor, group_fields, spans_from_tags
+    from .sdc_tagger import SdcTagger
+    from .tokenize import tokenize
+
+    text = " ".join(args.text)
+    tokens = tokenize(text)
+    if not tokens:
+        raise CorpusError("empty direction: nothing to extract")
+    tags = SdcTagger.load(args.model).predict_tags(tokens) if args.model else RuleSdcExtractor().predict_one(tokens)
+    sdcs = group_fields(spans_from_tags(tokens, tags))
+    if args.json:
+        print_json({"tokens": tokens, "sdcs": [{f: None if s is None else {"start": s.start, "end": s.end,
+                                                                          "text": s.text}
+                                                for f, s in sdc.fields().items()} for sdc in sdcs]})
+    else:
+        for sdc in sdcs:
+            print(sdc)
+    return 0
+
+
 def register(sub) -> None:
-    """Add the ``segment`` command group: train, tag, cv, conll."""
+    """Add the ``segment`` and ``sdc`` command groups."""
+    sd = sub.add_parser("sdc", help="Spatial Description Clauses: train, score and extract")
+    dsub = sd.add_subparsers(dest="sdc_command", metavar="SUBCOMMAND")
+    dsub.required = True
+    p = dsub.add_parser("train", help="train the SDC tagger on a Stata-style floor directory")
+    p.add_argument("--data", required=True, help="floor directory (directions.csv, annotations/, map/)")
+    p.add_argument("--annotator", help="whose SDCs are gold (default stefie10, else the first human annotator)")
+    p.add_argument("-o", "--output", required=True, help="model file to write")
+    p.set_defaults(func=_cmd_sdc_train)
+    p = dsub.add_parser("eval", help="SDC precision/recall/F1 with the peer and the inter-annotator ceiling")
+    p.add_argument("--data", required=True, help="floor directory")
+    p.add_argument("--model", help="score this saved model (default: cross-validate by subject on this floor)")
+    p.add_argument("--annotator", help="gold annotator (default stefie10)")
+    p.add_argument("--folds", type=int, default=5, help="folds over subjects (default 5)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--json", action="store_true", help="print the scores as JSON")
+    p.set_defaults(func=_cmd_sdc_eval)
+    p = dsub.add_parser("extract", help="the SDCs of a direction (rule extractor without --model)")
+    p.add_argument("--model", help="model file from 'sdc train'")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("text", nargs="+")
+    p.set_defaults(func=_cmd_sdc_extract)
+
     seg = sub.add_parser("segment", help="the front end: train, tag, cross-validate chunkers")
     ssub = seg.add_subparsers(dest="segment_command", metavar="SUBCOMMAND")
     ssub.required = True

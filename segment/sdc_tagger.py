@@ -1,0 +1,111 @@
+"""The SDC tagger: the front end's CRF marks figure / verb / spatial-relation / landmark spans, then
+:func:`segment.sdc.group_fields` groups them into SDCs.
+
+Features: the ``rich`` template (the CRF paper's Table 2 plus lower case, shape, ordinals, suffixes) plus two
+lexicon columns, whether a token is a spatial relation and whether it is a motion verb
+(:data:`segment.sdc.SPATIAL_RELATIONS`, :data:`segment.sdc.MOTION_VERBS`), in a +-2 window. Training tags
+come from the annotators' SDCs by :func:`segment.sdc.sdc_tags` (each token takes its innermost field), so SDCs
+nested inside another's landmark are learnt and the outer one loses its landmark.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .crf import CrfChunker
+from .features import RICH_TEMPLATE
+from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, Span, group_fields, sdc_tags, spans_from_tags
+
+__all__ = ["SDC_TEMPLATE", "SdcTagger", "sdc_columns", "cross_validate_sdcs"]
+
+SDC_TEMPLATE = RICH_TEMPLATE[:-1] + (
+    "U40:%x[-2,1]", "U41:%x[-1,1]", "U42:%x[0,1]", "U43:%x[1,1]", "U44:%x[2,1]",
+    "U45:%x[-1,2]", "U46:%x[0,2]", "U47:%x[1,2]",
+    "U48:%x[-1,1]/%x[0,lower]", "U49:%x[0,lower]/%x[1,1]",
+    "B",
+)
+"""The SDC tagger's template: ``rich`` plus the spatial-relation (column 1) and motion-verb (column 2) lexicon flags."""
+
+
+def sdc_columns(tokens: Sequence[str]) -> list[tuple[str, str, str]]:
+    """``(token, spatial-relation flag, motion-verb flag)`` per token: the tagger's input sequence."""
+    low = [t.lower() for t in tokens]
+    return [(t, "sr" if w in SPATIAL_RELATIONS else "-", "v" if w in MOTION_VERBS else "-")
+            for t, w in zip(tokens, low)]
+
+
+class SdcTagger:
+    """Tag SDC fields with a CRF and group them into SDCs.
+
+    Parameters
+    ----------
+    c1, c2, max_iterations
+        As :class:`segment.crf.CrfChunker` (same defaults).
+
+    Examples
+    --------
+    >>> toks = "walk through the door".split()
+    >>> sdc = [Sdc(verb=Span(0, 1), spatial_relation=Span(1, 2), landmark=Span(2, 4))]
+    >>> tagger = SdcTagger(max_iterations=20).fit([toks] * 3, [sdc] * 3)
+    >>> [str(s) for s in tagger.predict([toks])[0]]
+    ["SDC(verb='walk', spatial_relation='through', landmark='the door')"]
+    """
+
+    def __init__(self, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200):
+        self.c1 = c1
+        self.c2 = c2
+        self.max_iterations = max_iterations
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {"c1": self.c1, "c2": self.c2, "max_iterations": self.max_iterations}
+
+    def fit(self, token_lists: Sequence[Sequence[str]], sdcs: Sequence[Sequence[Sdc]]) -> "SdcTagger":
+        """Train on tokenised directions and their gold SDCs; returns ``self``."""
+        self.crf_ = CrfChunker(template=SDC_TEMPLATE, **self.get_params())
+        self.crf_.fit([sdc_columns(t) for t in token_lists], [sdc_tags(len(t), s) for t, s in zip(token_lists, sdcs)])
+        return self
+
+    def predict_tags(self, tokens: Sequence[str]) -> list[str]:
+        """BIO field tags of one direction."""
+        if not tokens:
+            return []
+        return self.crf_.predict_one(sdc_columns(tokens))
+
+    def predict(self, token_lists: Sequence[Sequence[str]]) -> list[list[Sdc]]:
+        """The SDCs of each direction."""
+        return [group_fields(spans_from_tags(t, self.predict_tags(t))) for t in token_lists]
+
+    def save(self, path) -> None:
+        """Write the model (routekit's CRF model file; see :meth:`segment.crf.CrfChunker.save`)."""
+        self.crf_.save(path)
+
+    @classmethod
+    def load(cls, path) -> "SdcTagger":
+        """Read a model written by :meth:`save`."""
+        crf = CrfChunker.load(path)
+        tagger = cls(c1=crf.c1, c2=crf.c2, max_iterations=crf.max_iterations)
+        tagger.crf_ = crf
+        return tagger
+
+
+def cross_validate_sdcs(token_lists, sdcs, subjects, *, folds: int = 5, seed: int = 0, jobs: int = 1,
+                        factory=SdcTagger) -> list[list[Sdc]]:
+    """Predicted SDCs of every direction, each from a tagger trained on the other subjects' directions."""
+    from joblib import Parallel, delayed
+
+    from .cross_validation import fold_indices
+
+    parts = fold_indices(len(token_lists), folds, seed=seed, groups=subjects)
+
+    def run(test):
+        train = np.setdiff1d(np.arange(len(token_lists)), test)
+        model = factory().fit([token_lists[i] for i in train], [sdcs[i] for i in train])
+        return test, model.predict([token_lists[i] for i in test])
+
+    out: list[list[Sdc] | None] = [None] * len(token_lists)
+    for test, predicted in Parallel(n_jobs=jobs)(delayed(run)(t) for t in parts):
+        for i, p in zip(test, predicted):
+            out[i] = p
+    return out

@@ -1,0 +1,173 @@
+"""A Stata-style floor directory (Kollar, Tellex, Roy & Roy 2010): directions and annotators' SDCs.
+
+Layout (any floor laid out the same way): ``directions.csv`` with header ``Timestamp, Which Subject?, Which
+Floor?`` then route columns ``R<start> to R<goal>`` and one row per subject; ``annotations/<annotator>/
+subject_row_KK.xml`` with the SDCs of data row KK (0-based), one ``<instruction>`` per route column, each
+``<annotation>`` holding ``<verb>``, ``<spatialRelation>``, ``<landmark>``, ``<figure>`` as character spans
+(``start == end``, usually both 0: empty); and ``map/occupancy.cmf.gz``, ``map/objects.tag``, ``map/regions.tag`` (required
+to be present; the SDC work does not read them).
+
+Character spans become token spans of routekit's tokenizer: a span covers every token it overlaps, after its
+own leading and trailing white space is dropped; a span that starts or ends inside a token is *snapped* outward
+to whole tokens, and counted in :attr:`StataFloor.snapped`.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataDirError
+from .sdc import FIELDS, Sdc, Span
+from .tokenize import tokenize_with_offsets
+
+__all__ = ["Direction", "StataFloor", "load_stata_floor", "REQUIRED_FILES"]
+
+REQUIRED_FILES = ("directions.csv", "map/occupancy.cmf.gz", "map/objects.tag", "map/regions.tag")
+_ROUTE = re.compile(r"^\s*R(\d+)\s+to\s+R(\d+)\s*$")
+_XML_FIELDS = {"verb": "verb", "spatialRelation": "spatial_relation", "landmark": "landmark", "figure": "figure"}
+
+
+@dataclass(frozen=True)
+class Direction:
+    """One human-written direction: who wrote it, the route (start and goal regions), its text and tokens."""
+
+    index: int
+    subject: str
+    row: int
+    route: int
+    start_region: str
+    goal_region: str
+    text: str
+    tokens: tuple[str, ...]
+    offsets: tuple[int, ...] = field(repr=False)
+
+    def sequence(self) -> list[str]:
+        return list(self.tokens)
+
+
+@dataclass
+class StataFloor:
+    """A floor directory's directions and every annotator's SDCs (``annotations[name][direction index]``)."""
+
+    path: Path
+    floor: str
+    directions: list[Direction]
+    annotations: dict[str, dict[int, list[Sdc]]]
+    snapped: dict[str, int]
+    spans: dict[str, int]
+
+    def annotated_by(self, name: str) -> list[int]:
+        """Indices of the directions an annotator covered."""
+        return sorted(self.annotations.get(name, {}))
+
+
+def _token_span(direction: Direction, start: int, end: int) -> tuple[Span | None, bool]:
+    text = direction.text
+    while start < end and text[start].isspace():
+        start += 1
+    while end > start and text[end - 1].isspace():
+        end -= 1
+    if start >= end:
+        return None, False
+    starts = np.asarray(direction.offsets)
+    ends = starts + np.array([len(t) for t in direction.tokens])
+    inside = np.flatnonzero((ends > start) & (starts < end))
+    if inside.size == 0:
+        return None, True
+    a, b = int(inside[0]), int(inside[-1]) + 1
+    snapped = starts[a] != start or ends[b - 1] != end
+    return Span(a, b, " ".join(direction.tokens[a:b])), bool(snapped)
+
+
+def load_stata_floor(path) -> StataFloor:
+    """Load a Stata-style floor directory.
+
+    Raises
+    ------
+    DataDirError
+        When a required file is missing, the CSV header has no route columns, or an annotation file is
+        malformed or has spans outside its direction; the error names the file and element.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise DataDirError("no such floor directory", path=path)
+    for rel in REQUIRED_FILES:
+        if not (path / rel).is_file():
+            raise DataDirError(f"not a Stata-style floor directory: {rel} is missing", path=path)
+    csv_path = path / "directions.csv"
+    try:
+        with open(csv_path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise DataDirError(f"not UTF-8 text (byte {exc.start})", path=csv_path) from None
+    if not rows:
+        raise DataDirError("empty file", path=csv_path)
+    header = rows[0]
+    routes = [(k, _ROUTE.match(h)) for k, h in enumerate(header)]
+    routes = [(k, m.group(1), m.group(2)) for k, m in routes if m]
+    if not routes:
+        raise DataDirError("no route columns named 'R<start> to R<goal>' in the header", path=csv_path, line=1)
+    floor = rows[1][2] if len(rows) > 1 and len(rows[1]) > 2 else path.name
+    directions = []
+    for r, row in enumerate(rows[1:]):
+        if not any(cell.strip() for cell in row):
+            continue
+        subject = row[1] if len(row) > 1 else f"row {r}"
+        for j, (k, a, b) in enumerate(routes):
+            text = row[k] if k < len(row) else ""
+            toks = tokenize_with_offsets(text)
+            directions.append(Direction(len(directions), subject, r, j, f"R{a}", f"R{b}", text,
+                                        tuple(t for t, _ in toks), tuple(o for _, o in toks)))
+    by_cell = {(d.row, d.route): d for d in directions}
+    annotations: dict[str, dict[int, list[Sdc]]] = {}
+    snapped: dict[str, int] = {}
+    counted: dict[str, int] = {}
+    folder = path / "annotations"
+    for ann_dir in sorted(p for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []:
+        name = ann_dir.name
+        annotations[name], snapped[name], counted[name] = {}, 0, 0
+        for file in sorted(ann_dir.glob("subject_row_*.xml")):
+            m = re.search(r"subject_row_(\d+)\.xml$", file.name)
+            row = int(m.group(1))
+            try:
+                session = ET.parse(file).getroot()
+            except ET.ParseError as exc:
+                raise DataDirError(f"bad XML: {exc}", path=file, line=exc.position[0]) from None
+            for j, instr in enumerate(session.findall("instruction")):
+                d = by_cell.get((row, j))
+                if d is None:
+                    raise DataDirError(f"no direction for data row {row}, route column {j + 1}", path=file,
+                                       element=f"instruction[{j}]")
+                sdcs = []
+                for i, ann in enumerate(instr.findall("annotation")):
+                    spans = {}
+                    for tag, fname in _XML_FIELDS.items():
+                        el = ann.find(tag)
+                        if el is None:
+                            spans[fname] = None
+                            continue
+                        try:
+                            s, e = int(el.get("start")), int(el.get("end"))
+                        except (TypeError, ValueError):
+                            raise DataDirError(f"{tag} start/end must be integers", path=file,
+                                               element=f"instruction[{j}]/annotation[{i}]") from None
+                        if s == e:  # (0, 0) and any other zero-length span: the field is empty
+                            spans[fname] = None
+                            continue
+                        if not 0 <= s < e <= len(d.text):
+                            raise DataDirError(f"{tag} span {s}-{e} lies outside the direction's "
+                                               f"{len(d.text)} characters", path=file,
+                                               element=f"instruction[{j}]/annotation[{i}]")
+                        span, moved = _token_span(d, s, e)
+                        spans[fname] = span
+                        counted[name] += 1
+                        snapped[name] += moved
+                    sdcs.append(Sdc(**{f: spans[f] for f in FIELDS}))
+                annotations[name][d.index] = sdcs
+    return StataFloor(path, floor, directions, annotations, snapped, counted)
