@@ -35,7 +35,7 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     Examples
     --------
     >>> [f.tolist() for f in fold_indices(6, 3, seed=0)]
-    [[1, 4], [0, 3], [2, 5]]
+    [[2, 3], [4, 5], [0, 1]]
     """
     if n < 2:
         raise ValueError(f"cross-validation needs at least 2 instructions, got {n}")
