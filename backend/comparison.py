@@ -27,6 +27,7 @@ from segment.baseline import RuleBaseline
 from segment.corpus import Instruction
 from segment.cross_validation import fold_indices
 from segment.crf import CrfChunker
+from segment.errors import CorpusError
 from segment.metrics import exact_match, overlap_match
 
 from .actions import bind
@@ -97,8 +98,8 @@ def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map]
     """
     missing = [i.id for i in instructions if i.map is None or i.start is None or i.goal is None]
     if missing:
-        raise ValueError(f"follow-through needs a map, start and goal; {len(missing)} instructions lack them "
-                         f"(first: {missing[0]})")
+        raise CorpusError(f"follow-through needs a map, start and goal; {len(missing)} instructions lack them "
+                          f"(first: {missing[0]})")
     parts = fold_indices(len(instructions), folds, seed=seed)
     tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params) for k, test in enumerate(parts))
     results = []

@@ -25,6 +25,7 @@ import pycrfsuite
 from joblib import Parallel, delayed
 
 from segment.crf import CrfChunker
+from segment.errors import UsageError
 from segment.labels import chunk_labels
 from segment.tokenize import sentence_index
 
@@ -117,7 +118,7 @@ def evaluate_sail(data_dir, task: str = "single", *, jobs: int = 1, progress: bo
                   **crf_params) -> dict:
     """Leave-one-map-out accuracy of each front end; the ``routekit sail eval --json`` result (plus ``failures``)."""
     if task not in ("single", "paragraph"):
-        raise ValueError(f"task must be 'single' or 'paragraph', got {task!r}")
+        raise UsageError(f"task must be 'single' or 'paragraph', got {task!r}")
     from pathlib import Path
 
     data_dir = Path(data_dir)

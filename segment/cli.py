@@ -17,7 +17,7 @@ import json
 import sys
 from importlib.metadata import entry_points
 
-from .errors import RoutekitError
+from .errors import RoutekitError, UsageError
 
 __all__ = ["main", "register", "print_json", "add_crf_options", "crf_params_from_args"]
 
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"routekit: error: {exc.location_message()}", file=sys.stderr)
-        return 1
+        return 2 if isinstance(exc, UsageError) else 1
     except KeyboardInterrupt:
         print("routekit: interrupted", file=sys.stderr)
         return 130
@@ -64,10 +64,20 @@ def _template_arg(value: str):
 
     if value in PRESETS:
         return value
+    from .errors import TemplateError
+    from .features import compile_template
+
     path = Path(value)
     if not path.is_file():
         raise argparse.ArgumentTypeError(f"{value!r} is neither a preset ({', '.join(PRESETS)}) nor a template file")
-    return tuple(path.read_text(encoding="utf-8").splitlines())
+    try:
+        lines = tuple(path.read_text(encoding="utf-8").splitlines())
+        compile_template(lines)
+    except UnicodeDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    except TemplateError as exc:
+        raise argparse.ArgumentTypeError(f"{path}:{exc.line}: {exc.problem}" if exc.line else f"{path}: {exc.problem}")
+    return lines
 
 
 def crf_params_from_args(args) -> dict:

@@ -27,7 +27,7 @@ import pycrfsuite
 from sklearn.base import BaseEstimator
 
 from .atomic_write import atomic_output
-from .errors import ModelError
+from .errors import ModelError, UsageError
 from .features import PRESETS, Template, compile_template
 
 __all__ = ["CrfChunker", "as_columns", "MODEL_MAGIC", "MODEL_FORMAT_VERSION"]
@@ -142,7 +142,7 @@ class CrfChunker(BaseEstimator):
         if lines is None:
             lines = self.template  # a template given as one multi-line string
             if "\n" not in lines and ":" not in lines:
-                raise ValueError(f"unknown template preset {self.template!r} (presets: {', '.join(PRESETS)})")
+                raise UsageError(f"unknown template preset {self.template!r} (presets: {', '.join(PRESETS)})")
         compiled = compile_template(lines)
         self._compiled = (key, compiled)
         return compiled
@@ -154,7 +154,7 @@ class CrfChunker(BaseEstimator):
 
     def _trainer_params(self) -> dict:
         if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
+            raise UsageError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
         params = {
             "feature.minfreq": self.min_freq,
             "feature.possible_transitions": self.all_possible_transitions,

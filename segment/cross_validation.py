@@ -18,6 +18,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from .corpus import Instruction
+from .errors import UsageError
 from .metrics import exact_match, overlap_match
 
 __all__ = ["fold_indices", "FoldPrediction", "cross_val_predict", "cross_validate", "make_front_end", "FRONT_ENDS"]
@@ -38,13 +39,13 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     [[2, 3], [4, 5], [0, 1]]
     """
     if n < 2:
-        raise ValueError(f"cross-validation needs at least 2 instructions, got {n}")
+        raise UsageError(f"cross-validation needs at least 2 instructions, got {n}")
     if folds < 2:
-        raise ValueError(f"folds must be at least 2, got {folds}")
+        raise UsageError(f"folds must be at least 2, got {folds}")
     rng = np.random.default_rng(seed)
     if groups is None:
         if folds > n:
-            raise ValueError(f"{folds} folds for {n} instructions")
+            raise UsageError(f"{folds} folds for {n} instructions")
         order = rng.permutation(n)
         return [np.sort(part) for part in np.array_split(order, folds)]
     groups = list(groups)
@@ -54,7 +55,7 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     keys = [keys[i] for i in rng.permutation(len(keys))]
     folds = min(folds, len(keys))
     if folds < 2:
-        raise ValueError("grouped cross-validation needs at least 2 groups")
+        raise UsageError("grouped cross-validation needs at least 2 groups")
     members = {k: [] for k in keys}
     for i, g in enumerate(groups):
         members[g].append(i)
@@ -84,7 +85,7 @@ def make_front_end(name: str, **params):
         from .baseline import RuleBaseline
 
         return RuleBaseline()
-    raise ValueError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
+    raise UsageError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
 
 
 def _run_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], factory: Callable, keep_model: bool):
@@ -140,7 +141,7 @@ def cross_validate(
     if group_by is not None:
         groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
         if any(g is None for g in groups):
-            raise ValueError(f"--group-by {group_by}: some instructions have no {group_by}")
+            raise UsageError(f"--group-by {group_by}: some instructions have no {group_by}")
     results = cross_val_predict(instructions, lambda: make_front_end(front_end, **params), folds=folds, seed=seed,
                                 groups=groups, jobs=jobs, progress=progress)
     gold, pred = [], []

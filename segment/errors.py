@@ -14,6 +14,8 @@ __all__ = [
     "ModelError",
     "DataDirError",
     "UnknownLabelError",
+    "UsageError",
+    "TemplateError",
 ]
 
 
@@ -66,3 +68,11 @@ class DataDirError(RoutekitError):
 
 class UnknownLabelError(RoutekitError, ValueError):
     """An action label outside the inventory was given to ``go`` or found in a corpus."""
+
+
+class UsageError(RoutekitError, ValueError):
+    """An option value that cannot work (too few folds, an unknown algorithm...); the CLI exits with status 2."""
+
+
+class TemplateError(RoutekitError, ValueError):
+    """A feature template line that does not parse; names the template file (if any) and line."""

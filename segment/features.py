@@ -32,6 +32,8 @@ import re
 from dataclasses import dataclass
 from typing import Sequence
 
+from .errors import TemplateError
+
 __all__ = [
     "Template",
     "compile_template",
@@ -215,9 +217,10 @@ def compile_template(lines: Sequence[str] | str) -> Template:
 
     Raises
     ------
-    ValueError
-        On a line that is neither ``U...:`` nor ``B``, an unknown column name,
-        a duplicate feature name, or a template without ``B``.
+    TemplateError
+        (a ``ValueError``) On a line that is neither ``U...:`` nor ``B``, an
+        unknown column name, a duplicate feature name, or a template without
+        ``B``; it names the line.
 
     Examples
     --------
@@ -228,25 +231,25 @@ def compile_template(lines: Sequence[str] | str) -> Template:
     if isinstance(lines, str):
         lines = lines.splitlines()
     cleaned = []
-    for raw in lines:
-        line = raw.strip()
-        if line and not line.startswith("#"):
-            cleaned.append(line)
     features = []
     names = set()
     has_b = False
     columns: list[int | str] = []
-    for line in cleaned:
+    for number, raw in enumerate(lines, start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        cleaned.append(line)
         if line.startswith("B"):
-            if line not in ("B",) and not re.fullmatch(r"B\d*:?", line):
-                raise ValueError(f"template line {line!r}: only first-order 'B' transitions are supported")
+            if not re.fullmatch(r"B\d*:?", line):
+                raise TemplateError(f"template line {line!r}: only first-order 'B' transitions are supported", line=number)
             has_b = True
             continue
         if not line.startswith("U") or ":" not in line:
-            raise ValueError(f"template line {line!r}: expected 'U<name>:<macros>' or 'B'")
+            raise TemplateError(f"template line {line!r}: expected 'U<name>:<macros>' or 'B'", line=number)
         name, body = line.split(":", 1)
         if name in names:
-            raise ValueError(f"template line {line!r}: duplicate feature name {name!r}")
+            raise TemplateError(f"template line {line!r}: duplicate feature name {name!r}", line=number)
         names.add(name)
         literals: list[str] = []
         macros: list[tuple[int, int | str]] = []
@@ -261,19 +264,20 @@ def compile_template(lines: Sequence[str] | str) -> Template:
             elif col_text in DERIVED_COLUMNS:
                 col = col_text
             else:
-                raise ValueError(
+                raise TemplateError(
                     f"template line {line!r}: unknown column {col_text!r} "
-                    f"(use a number, word, pos, or one of {', '.join(DERIVED_COLUMNS)})"
+                    f"(use a number, word, pos, or one of {', '.join(DERIVED_COLUMNS)})",
+                    line=number,
                 )
             macros.append((int(m.group(1)), col))
             columns.append(col)
             pos = m.end()
         literals.append(body[pos:])
         if "%x" in "".join(literals):
-            raise ValueError(f"template line {line!r}: malformed %x[row,col] macro")
+            raise TemplateError(f"template line {line!r}: malformed %x[row,col] macro", line=number)
         features.append((name, tuple(literals), tuple(macros)))
     if not has_b:
-        raise ValueError("template has no 'B' line; add 'B' for first-order transitions (CRFsuite always uses them)")
+        raise TemplateError("template has no 'B' line; add 'B' for first-order transitions (CRFsuite always uses them)")
     if not features:
-        raise ValueError("template has no 'U' feature")
+        raise TemplateError("template has no 'U' feature")
     return Template(tuple(cleaned), tuple(features), tuple(dict.fromkeys(columns)))
