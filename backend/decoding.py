@@ -80,53 +80,55 @@ class LabelStructure:
 
 
 class PoseTable:
-    """The poses reachable from a start by any sequence of actions, with ``next[p, a]`` (-1: cannot execute).
+    """Poses met while decoding, with ``rows(p)[a]``: the pose ``go(actions[a], poses[p])`` leads to (-1: cannot).
 
-    Built by breadth-first search with ``go``; grows on demand when asked for
-    a new start, so one table serves every instruction on a map.
+    Rows are computed lazily, the first time a search reaches a pose, so decoding on a large map touches only
+    the poses it needs; one table serves every instruction on a map. :attr:`next` completes the table over
+    everything reachable from the poses added so far (breadth-first).
     """
+
+    _UNKNOWN = -2
 
     def __init__(self, go: GoFunction, actions: Sequence[str]):
         self.go = go
         self.actions = tuple(actions)
         self.poses: list[Pose] = []
         self.index: dict[Pose, int] = {}
-        self._next: list[list[int]] = []
-        self._array = None
+        self._rows = np.full((64, len(self.actions)), self._UNKNOWN, dtype=np.int64)
+        self._done = np.zeros(64, dtype=bool)
 
     def add(self, start: Pose) -> int:
-        """Index of ``start``, exploring everything reachable from it if it is new."""
-        if start in self.index:
-            return self.index[start]
-        queue = [start]
-        self._intern(start)
-        while queue:
-            pose = queue.pop()
-            row = []
-            for a in self.actions:
-                nxt = self.go(a, pose)
-                if nxt is None:
-                    row.append(-1)
-                    continue
-                if nxt not in self.index:
-                    self._intern(nxt)
-                    queue.append(nxt)
-                row.append(self.index[nxt])
-            self._next[self.index[pose]] = row
-        self._array = None
-        return self.index[start]
+        """Index of ``start`` (interned if new)."""
+        i = self.index.get(start)
+        if i is None:
+            i = self.index[start] = len(self.poses)
+            self.poses.append(start)
+            if i >= len(self._done):
+                grow = len(self._done)
+                self._rows = np.vstack([self._rows, np.full((grow, len(self.actions)), self._UNKNOWN, dtype=np.int64)])
+                self._done = np.concatenate([self._done, np.zeros(grow, dtype=bool)])
+        return i
 
-    def _intern(self, pose: Pose) -> None:
-        self.index[pose] = len(self.poses)
-        self.poses.append(pose)
-        self._next.append([])
+    def rows(self, indices) -> np.ndarray:
+        """Successor rows of the poses ``indices`` (computed on first use): shape ``indices.shape + (A,)``."""
+        indices = np.asarray(indices, dtype=np.int64)
+        if not self._done[indices].all():
+            for p in np.unique(indices[~self._done[indices]]).tolist():
+                pose = self.poses[p]
+                row = []
+                for a in self.actions:
+                    nxt = self.go(a, pose)
+                    row.append(-1 if nxt is None else self.add(nxt))
+                self._rows[p] = row
+                self._done[p] = True
+        return self._rows[indices]
 
     @property
     def next(self) -> np.ndarray:
-        """``next[p, a]``: index of ``go(actions[a], poses[p])``, or -1."""
-        if self._array is None:
-            self._array = np.array(self._next, dtype=np.int64).reshape(len(self.poses), len(self.actions))
-        return self._array
+        """The complete table over every pose reachable from those added: ``next[p, a]``."""
+        while not self._done[: len(self.poses)].all():
+            self.rows(np.flatnonzero(~self._done[: len(self.poses)]))
+        return self._rows[: len(self.poses)].copy()
 
 
 def _table(go: GoFunction, structure: LabelStructure, table: PoseTable | None) -> PoseTable:
@@ -170,20 +172,18 @@ def paper_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[s
     s = LabelStructure.of(labels)
     table = _table(go, s, table)
     p0 = table.add(start)
-    nxt = table.next
     n, n_labels = state.shape
     if n == 0:
         return DecodedPath((), 0.0, start)
     cols = np.arange(n_labels)
-    act = s.action
+    act0 = np.maximum(s.action, 0)
     # token 0: go at every chunk start
-    end = np.where(s.starts_first, nxt[p0, np.maximum(act, 0)], p0)
+    end = np.where(s.starts_first, table.rows(p0)[act0], p0)
     cost = np.where(end >= 0, state[0], _NEG)
     back = np.zeros((n, n_labels), dtype=np.int64)
     for j in range(1, n):
         prev_end = end
-        cand_end = np.where(s.starts, nxt[np.maximum(prev_end, 0)[:, None], np.maximum(act, 0)[None, :]],
-                            prev_end[:, None])
+        cand_end = np.where(s.starts, table.rows(np.maximum(prev_end, 0))[:, act0], prev_end[:, None])
         cand_end = np.where(prev_end[:, None] >= 0, cand_end, -1)
         cand = np.where(cand_end >= 0, cost[:, None] + transitions, _NEG)
         best = cand.argmax(axis=0)
@@ -226,7 +226,7 @@ def _path_score(state: np.ndarray, transitions: np.ndarray, path: np.ndarray) ->
     return float(state[np.arange(len(path)), path].sum() + transitions[path[:-1], path[1:]].sum())
 
 
-def _run(path: np.ndarray, s: "LabelStructure", nxt: np.ndarray, p0: int) -> tuple[int, int | None]:
+def _run(path: np.ndarray, s: "LabelStructure", table: "PoseTable", p0: int) -> tuple[int, int | None]:
     """Execute tag indices on the pose table: ``(end pose index, None)`` or ``(pose reached, token of the first
     chunk that cannot execute)``."""
     pose = p0
@@ -234,7 +234,7 @@ def _run(path: np.ndarray, s: "LabelStructure", nxt: np.ndarray, p0: int) -> tup
     for t, y in enumerate(path.tolist()):
         start = s.starts_first[y] if prev < 0 else s.starts[prev, y]
         if start:
-            q = nxt[pose, s.action[y]]
+            q = int(table.rows(pose)[s.action[y]])
             if q < 0:
                 return pose, t
             pose = q
@@ -242,18 +242,19 @@ def _run(path: np.ndarray, s: "LabelStructure", nxt: np.ndarray, p0: int) -> tup
     return pose, None
 
 
-def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "LabelStructure", nxt, p0: int):
+def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "LabelStructure", table, p0: int):
     """Score of a legal labelling close to ``path``: each chunk that cannot execute is relabelled with the
     best-scoring action that can (keeping its B/I shape), or with O; None if the labels have neither."""
     path = path.copy()
     tag_of = {(s.action[y], s.tags[y][0]): y for y in range(len(s.tags)) if s.action[y] >= 0}
     while failed_at is not None:
-        pose, t = _run(path[:failed_at], s, nxt, p0)[0], failed_at
+        pose, t = _run(path[:failed_at], s, table, p0)[0], failed_at
         end = t + 1
         while end < len(path) and not s.starts[path[end - 1], path[end]] and s.action[path[end]] >= 0:
             end += 1
         best, best_score = None, _NEG
-        options = [a for a in range(len(s.actions)) if nxt[pose, a] >= 0]
+        row = table.rows(pose)
+        options = [a for a in range(len(s.actions)) if row[a] >= 0]
         for a in options:
             trial = path.copy()
             for j in range(t, end):
@@ -271,7 +272,7 @@ def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "La
             best = path.copy()
             best[t:end] = s.o_index
         path = best
-        _, failed_at = _run(path, s, nxt, p0)
+        _, failed_at = _run(path, s, table, p0)
     return _path_score(state, transitions, path)
 
 
@@ -310,7 +311,6 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     s = LabelStructure.of(labels)
     table = _table(go, s, table)
     p0 = table.add(start)
-    nxt = table.next
     n, n_labels = state.shape
     if n == 0:
         return [DecodedPath((), 0.0, start)]
@@ -320,23 +320,21 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     if k == 1 and prune:
         bound = _backward_bound(state, transitions)
         free = _forward_path(state, transitions, bound)
-        end, failed_at = _run(free, s, nxt, p0)
+        end, failed_at = _run(free, s, table, p0)
         if failed_at is None:
             # the best labelling of all is legal, so it is the best legal one
             return [DecodedPath(tuple(labels[y] for y in free), _path_score(state, transitions, free),
                                 table.poses[end])]
         # a legal labelling to prune against: the free path with every tag from its first failing chunk on set to O
-        known = _repaired_score(free, failed_at, state, transitions, s, nxt, p0)
+        known = _repaired_score(free, failed_at, state, transitions, s, table, p0)
         if known is not None:
             lower = known - 1e-7 * max(1.0, abs(known))
         else:
             bound = None
 
-    # successor of each pose under each tag when that tag starts a chunk: (P, L)
-    move = nxt[:, act0]
     ahead = state + bound if bound is not None else state  # score plus best free completion
     # token 0 -- kept states as parallel arrays: pose, tag, score, predecessor row (-1 at t=0)
-    pose = np.where(s.starts_first, move[p0], p0)
+    pose = np.where(s.starts_first, table.rows(p0)[act0], p0)
     ok = pose >= 0
     if bound is not None:
         ok &= ahead[0] >= lower
@@ -347,7 +345,7 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
         if ppose.size == 0:
             break
         # candidate c = (kept state c // L, tag c % L): its pose, and its score plus the best free completion
-        dst = np.where(s.starts[ptag], move[ppose], ppose[:, None]).ravel()
+        dst = np.where(s.starts[ptag], table.rows(ppose)[:, act0], ppose[:, None]).ravel()
         total = (pscore[:, None] + transitions[ptag] + ahead[t]).ravel()
         ok = dst >= 0
         if bound is not None:
@@ -399,7 +397,7 @@ def end_distribution(state: np.ndarray, transitions: np.ndarray, labels: Sequenc
     s = LabelStructure.of(labels)
     table = _table(go, s, table)
     p0 = table.add(start)
-    nxt = table.next
+    nxt = table.next  # the forward pass spans every reachable pose
     n, n_labels = state.shape
     n_poses = len(table.poses)
     act0 = np.maximum(s.action, 0)
