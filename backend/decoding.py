@@ -25,18 +25,18 @@ function (:func:`backend.actions.bind`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
-from segment.labels import split_tag
+from segment.labels import chunks, split_tag
 
+from .actions import GoFunction
 from .maps import Pose
 
 __all__ = ["DecodedPath", "LabelStructure", "PoseTable", "paper_viterbi", "constrained_viterbi", "end_distribution",
            "execute_tags"]
 
-GoFunction = Callable[[str, Pose], "Pose | None"]
 _NEG = -np.inf
 
 
@@ -141,8 +141,6 @@ def _table(go: GoFunction, structure: LabelStructure, table: PoseTable | None) -
 
 def execute_tags(tags: Sequence[str], start: Pose, go: GoFunction) -> Pose | None:
     """Run ``go`` at every chunk start of ``tags``; the end pose, or None if a chunk cannot execute."""
-    from segment.labels import chunks
-
     pose = start
     for c in chunks(tags):
         pose = go(c.label, pose)

@@ -56,6 +56,16 @@ def sail_pose(x: int, y: int, heading: int) -> Pose:
     return Pose(f"{x},{y}", (90 - heading) % 360)
 
 
+def _parse_xml(path: Path, what: str) -> ET.Element:
+    """The root element of an XML file, or a :class:`DataDirError` naming the file (and line) and the problem."""
+    try:
+        return ET.parse(path).getroot()
+    except FileNotFoundError:
+        raise DataDirError(f"no such {what}", path=path) from None
+    except ET.ParseError as exc:
+        raise DataDirError(f"bad XML: {exc}", path=path, line=exc.position[0]) from None
+
+
 def load_sail_map(path) -> Map:
     """Load one SAIL map XML file.
 
@@ -65,12 +75,7 @@ def load_sail_map(path) -> Map:
         Naming the file and element: unreadable XML, a non-integer coordinate, an edge to an unknown node.
     """
     path = Path(path)
-    try:
-        root = ET.parse(path).getroot()
-    except FileNotFoundError:
-        raise DataDirError("no such SAIL map file", path=path) from None
-    except ET.ParseError as exc:
-        raise DataDirError(f"bad XML: {exc}", path=path, line=exc.position[0]) from None
+    root = _parse_xml(path, "SAIL map file")
     name = root.get("name")
     if root.tag != "map" or not name:
         raise DataDirError('expected a <map name="..."> root element', path=path)
@@ -336,12 +341,7 @@ def read_sail_examples(path, maps: dict[str, Map]) -> list[SailExample]:
         Naming the file and the example: bad XML, an unknown map, a malformed path.
     """
     path = Path(path)
-    try:
-        root = ET.parse(path).getroot()
-    except FileNotFoundError:
-        raise DataDirError("no such SAIL file", path=path) from None
-    except ET.ParseError as exc:
-        raise DataDirError(f"bad XML: {exc}", path=path, line=exc.position[0]) from None
+    root = _parse_xml(path, "SAIL file")
     out = []
     for ex in root.iter("example"):
         ident = ex.get("id") or "?"
