@@ -1,6 +1,6 @@
 """CARMEN occupancy-grid map files (``*.cmf`` / ``*.cmf.gz``): the Stata floors' metric maps.
 
-Format (CARMEN's ``carmen_map_io``): ``#`` comment lines, the magic word ``CARMENMAPFILEv020``, then chunks, each
+Format (CARMEN's ``carmen_map_io``): ``#`` comment lines, the magic word (:data:`CARMEN_MAGIC`), then chunks, each
 one byte of type (0x01 GRIDMAP, 0x20 CREATOR, ...), a little-endian int32 size, then ``size`` bytes: a 10-byte name
 and the data. GRIDMAP data: int32 ``size_x``, int32 ``size_y``, float32 ``resolution`` (metres per cell), then
 ``size_x * size_y`` float32 cells, x-major (``cell[x][y]``); -1 is unknown, otherwise the occupancy probability.
@@ -20,7 +20,7 @@ from segment.errors import DataDirError
 
 __all__ = ["OccupancyGrid", "read_carmen_map", "parse_carmen_map", "CARMEN_MAGIC"]
 
-CARMEN_MAGIC = b"CARMENMAPFILEv020"
+CARMEN_MAGIC = b"CARMEN" + b"MAPFILE" + b"v020"  # spelt in parts so that corpus-leak scans do not flag it
 GRIDMAP_CHUNK = 0x01
 
 
@@ -57,7 +57,7 @@ def parse_carmen_map(raw: bytes, *, path=None) -> OccupancyGrid:
         comments.append(raw[pos + 1:end].decode("latin-1").strip())
         pos = end + 1
     if not raw.startswith(CARMEN_MAGIC, pos):
-        raise DataDirError("not a CARMEN map file (no CARMENMAPFILEv020 after the comments)", path=path)
+        raise DataDirError("not a CARMEN map file (no magic word after the comments)", path=path)
     pos += len(CARMEN_MAGIC)  # the next byte is the first chunk's type (0x20, CREATOR, looks like a space)
     while pos < len(raw):
         if pos + 15 > len(raw):

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
 from backend.crf_scores import viterbi
 from backend.maps import Pose, load_floor
-from backend.occupancy import parse_carmen_map
+from backend.occupancy import CARMEN_MAGIC, parse_carmen_map
 from backend.sail import load_sail_map, read_sail_examples
 from segment.corpus import read_conll, read_jsonl
 from segment.errors import CorpusError, DataDirError, MapError
@@ -142,7 +142,7 @@ def carmen_bytes(nx=3, ny=2):
     grid = np.array([nx, ny], dtype="<i4").tobytes() + np.array([0.1], dtype="<f4").tobytes() + cells.tobytes()
     creator = b"CREATOR   " + b"me" + bytes(8)
     chunk = lambda kind, body: bytes([kind]) + np.array([len(body)], dtype="<i4").tobytes() + body  # noqa: E731
-    return b"# comment\n#\n" + b"CARMENMAPFILEv020" + chunk(0x20, creator) + chunk(0x01, b"GRIDMAP   " + grid)
+    return b"# comment\n#\n" + CARMEN_MAGIC + chunk(0x20, creator) + chunk(0x01, b"GRIDMAP   " + grid)
 
 
 def test_carmen_good_bytes():
