@@ -35,6 +35,7 @@ from .maps import Map, Pose
 from .sail import SAIL_MAPS, SailExample, execute_labels, go, load_sail_maps, read_sail_examples, sail_pose
 
 __all__ = ["FRONT_ENDS", "PUBLISHED", "evaluate_sail", "format_sail_table", "sail_markdown"]
+# Rows: "stand-still" (never move: a floor for the position-only success measure), then each front end.
 
 FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained")
 PUBLISHED = {
@@ -138,6 +139,9 @@ def evaluate_sail(data_dir, task: str = "single", *, jobs: int = 1, progress: bo
                   flush=True)
         per_map[res["map"]] = res["results"]
     rows, failures = [], {}
+    still = {m: round(100.0 * sum(e.path[0][:2] == e.goal for e in tests if e.map == m)
+                      / sum(e.map == m for e in tests), 2) for m in SAIL_MAPS}
+    rows.append({"front_end": "stand-still", "accuracy": round(sum(still.values()) / 3, 2), "per_map": still})
     for f in FRONT_ENDS:
         accs = {m: round(100.0 * sum(r["ok"] for r in per_map[m][f]) / len(per_map[m][f]), 2) for m in SAIL_MAPS}
         rows.append({"front_end": f, "accuracy": round(sum(accs.values()) / len(accs), 2), "per_map": accs})

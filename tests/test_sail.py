@@ -161,7 +161,9 @@ def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
     folder = sail[0]
     result = evaluate_sail(folder, task, jobs=2, progress=False)
     rows = {r["front_end"]: r for r in result["rows"]}
-    assert result["protocol"] == "leave-one-map-out" and set(rows) == {"crf", "crf+paper-viterbi", "crf+constrained"}
+    assert result["protocol"] == "leave-one-map-out"
+    assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained"}
+    assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
     best = rows["crf+constrained"]
     assert set(best["per_map"]) == {"grid", "jelly", "l"}
     assert best["accuracy"] == pytest.approx(sum(best["per_map"].values()) / 3, abs=0.01)
