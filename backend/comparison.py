@@ -21,11 +21,11 @@ from typing import Sequence
 
 import numpy as np
 import pycrfsuite
-from joblib import Parallel, delayed
+from joblib import delayed
 
 from segment.baseline import RuleBaseline
 from segment.corpus import Instruction
-from segment.cross_validation import fold_indices
+from segment.cross_validation import complement, fold_indices, run_parallel
 from segment.crf import CrfChunker
 from segment.errors import CorpusError
 from segment.metrics import exact_match, overlap_match
@@ -57,9 +57,7 @@ def decode_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], m
 
     Returns ``{"test": indices, front end: [(tags, success), ...]}``.
     """
-    mask = np.ones(len(instructions), dtype=bool)
-    mask[test] = False
-    train = [instructions[i] for i in np.flatnonzero(mask)]
+    train = [instructions[i] for i in complement(len(instructions), test)]
     model = CrfChunker(**crf_params).fit([i.sequence() for i in train], [list(i.labels) for i in train])
     arrays = crf_arrays(model)
     structure = LabelStructure.of(arrays.labels)
@@ -102,11 +100,7 @@ def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map]
                           f"(first: {missing[0]})")
     parts = fold_indices(len(instructions), folds, seed=seed)
     tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params) for k, test in enumerate(parts))
-    results = []
-    for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
-        if progress:
-            print(f"  compare: fold {done}/{len(parts)} done", file=sys.stderr, flush=True)
-        results.append(res)
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="compare: fold")
     rows = []
     for front_end in FRONT_ENDS:
         gold, pred, ok = [], [], 0

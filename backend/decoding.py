@@ -25,6 +25,7 @@ function (:func:`backend.actions.bind`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -67,6 +68,11 @@ class LabelStructure:
 
     @classmethod
     def of(cls, tags: Sequence[str]) -> "LabelStructure":
+        """The structure of a tag inventory (built once per inventory: every decoder call asks for it)."""
+        return _label_structure(tuple(tags))
+
+    @classmethod
+    def _build(cls, tags: tuple[str, ...]) -> "LabelStructure":
         parts = [split_tag(t) for t in tags]
         actions = tuple(sorted({a for _, a in parts if a is not None}))
         index = {a: i for i, a in enumerate(actions)}
@@ -77,6 +83,11 @@ class LabelStructure:
         starts = is_b[None, :] | (is_i[None, :] & (action[:, None] != action[None, :]))
         o_index = tags.index("O") if "O" in tags else -1
         return cls(tuple(tags), actions, action, starts, is_b | is_i, o_index)
+
+
+@lru_cache(maxsize=64)
+def _label_structure(tags: tuple[str, ...]) -> LabelStructure:
+    return LabelStructure._build(tags)
 
 
 class PoseTable:

@@ -22,8 +22,9 @@ import sys
 from typing import Sequence
 
 import pycrfsuite
-from joblib import Parallel, delayed
+from joblib import delayed
 
+from segment.cross_validation import run_parallel
 from segment.crf import CrfChunker
 from segment.errors import UsageError
 from segment.labels import chunk_labels
@@ -132,12 +133,9 @@ def evaluate_sail(data_dir, task: str = "single", *, jobs: int = 1, progress: bo
         train = [e for e in trainable if e.map != m]
         test = [e for e in tests if e.map == m]
         jobs_list.append(delayed(_run_map)(m, train, test, maps[m], crf_params))
-    per_map = {}
-    for res in Parallel(n_jobs=jobs, return_as="generator")(jobs_list):
-        if progress:
-            print(f"  sail: tested on {res['map']} ({len(res['results']['crf'])} examples)", file=sys.stderr,
-                  flush=True)
-        per_map[res["map"]] = res["results"]
+    done = run_parallel(jobs_list, jobs=jobs, progress=progress, name="sail: map",
+                        describe=lambda r: f"tested on {r['map']}, {len(r['results']['crf'])} examples")
+    per_map = {res["map"]: res["results"] for res in done}
     rows, failures = [], {}
     still = {m: round(100.0 * sum(e.path[0][:2] == e.goal for e in tests if e.map == m)
                       / sum(e.map == m for e in tests), 2) for m in SAIL_MAPS}

@@ -21,7 +21,8 @@ from .corpus import Instruction
 from .errors import UsageError
 from .metrics import exact_match, overlap_match
 
-__all__ = ["fold_indices", "FoldPrediction", "cross_val_predict", "cross_validate", "make_front_end", "FRONT_ENDS"]
+__all__ = ["fold_indices", "complement", "run_parallel", "FoldPrediction", "cross_val_predict", "cross_validate",
+           "make_front_end", "FRONT_ENDS"]
 
 FRONT_ENDS = ("crf", "baseline")
 
@@ -65,6 +66,26 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     return [np.array(sorted(p), dtype=np.int64) for p in parts]
 
 
+def complement(n: int, test: np.ndarray) -> np.ndarray:
+    """The training indices of a fold: ``range(n)`` without ``test``, in order."""
+    mask = np.ones(n, dtype=bool)
+    mask[test] = False
+    return np.flatnonzero(mask)
+
+
+def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "task", describe=None) -> list:
+    """Run joblib ``delayed`` tasks on ``jobs`` processes, in order of completion; with ``progress``, one line
+    ``name k/n done (describe(result))`` on stderr per finished task."""
+    tasks = list(tasks)
+    results = []
+    for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
+        if progress:
+            extra = f" ({describe(res)})" if describe else ""
+            print(f"  {name} {done}/{len(tasks)} done{extra}", file=sys.stderr, flush=True)
+        results.append(res)
+    return results
+
+
 @dataclass(frozen=True)
 class FoldPrediction:
     """One fold's test instructions and the tags the front end predicted for them."""
@@ -89,9 +110,7 @@ def make_front_end(name: str, **params):
 
 
 def _run_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], factory: Callable, keep_model: bool):
-    mask = np.ones(len(instructions), dtype=bool)
-    mask[test] = False
-    train = [instructions[i] for i in np.flatnonzero(mask)]
+    train = [instructions[i] for i in complement(len(instructions), test)]
     model = factory()
     model.fit([i.sequence() for i in train], [list(i.labels) for i in train])
     predicted = model.predict([instructions[i].sequence() for i in test])
@@ -112,11 +131,8 @@ def cross_val_predict(
     """Train ``factory()`` on each fold's complement and tag the fold; one :class:`FoldPrediction` per fold."""
     parts = fold_indices(len(instructions), folds, seed=seed, groups=groups)
     tasks = (delayed(_run_fold)(k, test, instructions, factory, keep_models) for k, test in enumerate(parts))
-    results = []
-    for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
-        if progress:
-            print(f"  cv: fold {done}/{len(parts)} done ({len(res.test)} instructions)", file=sys.stderr, flush=True)
-        results.append(res)
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="cv: fold",
+                           describe=lambda r: f"{len(r.test)} instructions")
     return sorted(results, key=lambda r: r.fold)
 
 

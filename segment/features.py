@@ -150,6 +150,7 @@ class Template:
     lines: tuple[str, ...]
     features: tuple[tuple[str, tuple[str, ...], tuple[tuple[int, int | str], ...]], ...]
     columns: tuple[int | str, ...]
+    max_offset: int = 0
 
     @property
     def n_columns(self) -> int:
@@ -172,10 +173,7 @@ class Template:
             if len(col) != n:
                 raise ValueError(f"column {k} has {len(col)} values for {n} tokens")
             data[k] = list(col)
-        max_off = 0
-        for _, _, macros in self.features:
-            for off, _ in macros:
-                max_off = max(max_off, abs(off))
+        max_off = self.max_offset
         left = [f"_B{-i}" for i in range(max_off, 0, -1)]
         right = [f"_B+{i}" for i in range(1, max_off + 1)]
         padded: dict[int | str, list[str]] = {}
@@ -280,4 +278,5 @@ def compile_template(lines: Sequence[str] | str) -> Template:
         raise TemplateError("template has no 'B' line; add 'B' for first-order transitions (CRFsuite always uses them)")
     if not features:
         raise TemplateError("template has no 'U' feature")
-    return Template(tuple(cleaned), tuple(features), tuple(dict.fromkeys(columns)))
+    max_offset = max((abs(off) for _, _, macros in features for off, _ in macros), default=0)
+    return Template(tuple(cleaned), tuple(features), tuple(dict.fromkeys(columns)), max_offset)

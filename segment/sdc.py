@@ -193,7 +193,6 @@ def score_sdcs(gold: Sequence[Sequence[Sdc]], predicted: Sequence[Sequence[Sdc]]
         "sdc": _prf(strict[0], strict[1], strict[0], strict[2]),
         "lenient": _prf(lenient[0], lenient[1], lenient[0], lenient[2]),
         "fields": {f: _prf(c[0], c[1], c[0], c[2])["f1"] for f, c in per_field.items()},
-        "fields_prf": {f: _prf(c[0], c[1], c[0], c[2]) for f, c in per_field.items()},
     }
 
 

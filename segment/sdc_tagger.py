@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import numpy as np
+from joblib import delayed
 
 from .crf import CrfChunker
+from .cross_validation import complement, fold_indices, run_parallel
 from .features import RICH_TEMPLATE
 from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, Span, group_fields, sdc_tags, spans_from_tags
 
@@ -90,22 +91,21 @@ class SdcTagger:
         return tagger
 
 
+def _sdc_fold(test, token_lists, sdcs, factory):
+    train = complement(len(token_lists), test)
+    model = factory().fit([token_lists[i] for i in train], [sdcs[i] for i in train])
+    return test, model.predict([token_lists[i] for i in test])
+
+
 def cross_validate_sdcs(token_lists, sdcs, subjects, *, folds: int = 5, seed: int = 0, jobs: int = 1,
-                        factory=SdcTagger) -> list[list[Sdc]]:
+                        factory=SdcTagger, progress: bool = True) -> list[list[Sdc]]:
     """Predicted SDCs of every direction, each from a tagger trained on the other subjects' directions."""
-    from joblib import Parallel, delayed
-
-    from .cross_validation import fold_indices
-
     parts = fold_indices(len(token_lists), folds, seed=seed, groups=subjects)
-
-    def run(test):
-        train = np.setdiff1d(np.arange(len(token_lists)), test)
-        model = factory().fit([token_lists[i] for i in train], [sdcs[i] for i in train])
-        return test, model.predict([token_lists[i] for i in test])
-
+    tasks = (delayed(_sdc_fold)(t, token_lists, sdcs, factory) for t in parts)
     out: list[list[Sdc] | None] = [None] * len(token_lists)
-    for test, predicted in Parallel(n_jobs=jobs)(delayed(run)(t) for t in parts):
+    for test, predicted in run_parallel(tasks, jobs=jobs, progress=progress,
+                                        name="sdc: fold",
+                                        describe=lambda r: f"{len(r[0])} directions"):
         for i, p in zip(test, predicted):
             out[i] = p
     return out

@@ -24,8 +24,10 @@ def test_folds_partition_and_are_deterministic():
 def test_grouped_folds_keep_groups_together():
     groups = ["a"] * 10 + ["b"] * 7 + ["c"] * 5 + ["d"] * 3
     folds = fold_indices(len(groups), 2, seed=0, groups=groups)
-    for f in folds:
-        assert len({groups[i] for i in f}) == len({g for g in groups if g in {groups[i] for i in f}})
+    for g in set(groups):
+        # every member of a group lands in exactly one fold, and that fold holds all of them
+        holding = [f for f in folds if any(groups[i] == g for i in f)]
+        assert len(holding) == 1 and sum(groups[i] == g for i in holding[0]) == groups.count(g)
     seen = [{groups[i] for i in f} for f in folds]
     assert not (seen[0] & seen[1])
     # fewer groups than folds: one fold per group (leave-one-map-out)
