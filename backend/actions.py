@@ -36,8 +36,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-from segment.errors import UnknownLabelError
-from segment.labels import ACTION_LABELS, check_action_label
+from routekit.segment.errors import UnknownLabelError
+from routekit.segment.labels import ACTION_LABELS, check_action_label
 
 from .maps import Map, Pose
 
@@ -196,7 +196,7 @@ def go(label: str, pose: Pose, floor: Map) -> Pose | None:
     Examples
     --------
     >>> import networkx as nx
-    >>> from backend.maps import Map, Pose
+    >>> from routekit.backend.maps import Map, Pose
     >>> g = nx.Graph()
     >>> for n, x, y, kind in [("S", 0, 0, "hall_end"), ("J", 0, 5, "junction"), ("E", 0, 10, "hall_end"),
     ...                       ("D1", 1, 5, "door")]:

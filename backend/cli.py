@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from segment.cli import add_crf_options, crf_params_from_args, print_json
-from segment.corpus import (
+from routekit.segment.cli import add_crf_options, crf_params_from_args, print_json
+from routekit.segment.corpus import (
     PAPER_CORPUS,
     PAPER_TABLE3,
     corpus_stats,
@@ -15,8 +15,8 @@ from segment.corpus import (
     write_conll,
     write_jsonl,
 )
-from segment.errors import CorpusError, MapError
-from segment.labels import ACTION_LABELS
+from routekit.segment.errors import CorpusError, MapError
+from routekit.segment.labels import ACTION_LABELS
 
 from .actions import execute
 from .gold_paths import check_instructions, follow_gold, maps_for, start_pose
@@ -26,12 +26,18 @@ __all__ = ["register", "default_corpus", "maps_dir_for"]
 
 
 def default_corpus() -> Path:
-    """The embedded office corpus: ``annotations/office`` in the working directory or the source checkout."""
-    for base in (Path.cwd(), Path(__file__).resolve().parent.parent):
-        candidate = base / "annotations" / "office"
-        if candidate.is_dir():
-            return candidate
-    raise CorpusError("cannot find annotations/office; run from the routekit checkout or pass a corpus path")
+    """The embedded office corpus, shipped as the ``routekit`` package's data (``annotations/office``).
+
+    Read through :mod:`importlib.resources`, so it is found wherever routekit is installed and whatever the
+    working directory.
+    """
+    from importlib.resources import files
+
+    candidate = files("routekit") / "annotations" / "office"
+    if not candidate.is_dir():
+        raise CorpusError(f"the embedded office corpus is missing from the installed package (looked in {candidate}); "
+                          "reinstall routekit or pass a corpus path")
+    return Path(str(candidate))
 
 
 def maps_dir_for(corpus, maps: str | None) -> Path:
@@ -184,7 +190,7 @@ def _cmd_sail_labels(args) -> int:
 
 
 def _cmd_sail_eval(args) -> int:
-    from segment.atomic_write import atomic_output
+    from routekit.segment.atomic_write import atomic_output
 
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 

@@ -5,9 +5,9 @@ trained on the other folds and decoded three ways:
 
 * ``crf``: plain Viterbi (CRFsuite's tagger), then executed; a labelling with
   a chunk that cannot execute fails;
-* ``crf+paper-viterbi``: Algorithm 4.1 (:func:`backend.decoding.paper_viterbi`);
+* ``crf+paper-viterbi``: Algorithm 4.1 (:func:`routekit.backend.decoding.paper_viterbi`);
 * ``crf+constrained``: the exact map-constrained decoder
-  (:func:`backend.decoding.constrained_viterbi`);
+  (:func:`routekit.backend.decoding.constrained_viterbi`);
 
 and the rule baseline is executed the same way. *Follow-through success*: the
 labelling, executed from the instruction's start, ends at its goal office.
@@ -23,12 +23,12 @@ import numpy as np
 import pycrfsuite
 from joblib import delayed
 
-from segment.baseline import RuleBaseline
-from segment.corpus import Instruction
-from segment.cross_validation import complement, fold_indices, run_parallel
-from segment.crf import CrfChunker
-from segment.errors import CorpusError
-from segment.metrics import exact_match, overlap_match
+from routekit.segment.baseline import RuleBaseline
+from routekit.segment.corpus import Instruction
+from routekit.segment.cross_validation import complement, fold_indices, run_parallel
+from routekit.segment.crf import CrfChunker
+from routekit.segment.errors import CorpusError
+from routekit.segment.metrics import exact_match, overlap_match
 
 from .actions import bind
 from .crf_scores import crf_arrays

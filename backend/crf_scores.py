@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from segment.errors import ModelError
+from routekit.segment.errors import ModelError
 
 __all__ = ["CrfArrays", "crf_arrays", "viterbi"]
 
@@ -75,7 +75,7 @@ class CrfArrays:
 
 
 def crf_arrays(model) -> CrfArrays:
-    """Read a fitted :class:`segment.crf.CrfChunker`'s weights into arrays.
+    """Read a fitted :class:`routekit.segment.crf.CrfChunker`'s weights into arrays.
 
     Raises
     ------

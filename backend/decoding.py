@@ -17,9 +17,9 @@ Chunks follow BIO as conlleval reads it: a chunk starts at ``B-X``, and at
 executes ``X``); ``O`` and continuing ``I-X`` tags leave the pose unchanged.
 
 All decoders take per-token state scores ``state`` (T x L), the L x L
-``transitions`` and the ``labels`` (from :mod:`backend.crf_scores`), the
-start :class:`~backend.maps.Pose` and a ``go(action, pose) -> pose | None``
-function (:func:`backend.actions.bind`).
+``transitions`` and the ``labels`` (from :mod:`routekit.backend.crf_scores`), the
+start :class:`~routekit.backend.maps.Pose` and a ``go(action, pose) -> pose | None``
+function (:func:`routekit.backend.actions.bind`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from typing import Sequence
 
 import numpy as np
 
-from segment.labels import chunks, split_tag
+from routekit.segment.labels import chunks, split_tag
 
 from .actions import GoFunction
 from .maps import Pose
@@ -308,7 +308,7 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     Examples
     --------
     >>> import numpy as np
-    >>> from backend.maps import Pose
+    >>> from routekit.backend.maps import Pose
     >>> tags = ["O", "B-GHL1", "B-GHR1"]
     >>> go = lambda a, p: Pose("X", 180) if a == "GHL1" else None   # only left turns exist here
     >>> state = np.array([[0.0, 1.0, 2.0]])                           # the CRF prefers B-GHR1

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from segment.atomic_write import atomic_output
+from routekit.segment.atomic_write import atomic_output
 
 from .actions import Move
 from .maps import Map, Pose

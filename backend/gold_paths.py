@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from segment.corpus import Instruction
-from segment.errors import CorpusError
-from segment.labels import chunk_labels
-from segment.tokenize import tokenize
+from routekit.segment.corpus import Instruction
+from routekit.segment.errors import CorpusError
+from routekit.segment.labels import chunk_labels
+from routekit.segment.tokenize import tokenize
 
 from .actions import Move, execute_sequence
 from .maps import Map, Pose, load_maps

@@ -30,7 +30,7 @@ from typing import Any, Iterable
 import networkx as nx
 import numpy as np
 
-from segment.errors import MapError
+from routekit.segment.errors import MapError
 
 __all__ = [
     "Pose",

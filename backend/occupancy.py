@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from segment.errors import DataDirError
+from routekit.segment.errors import DataDirError
 
 __all__ = ["OccupancyGrid", "read_carmen_map", "parse_carmen_map", "CARMEN_MAGIC"]
 

@@ -1,7 +1,7 @@
 """SAIL (MacMahon et al. 2006; Chen & Mooney 2011 release): maps, primitive moves, action labels, examples.
 
 Maps: ``map-{grid,jelly,l}.xml`` have ``<node x y item>`` and ``<edge node1 node2 wall floor>``. They load into
-the project's :class:`~backend.maps.Map`: a place ``"x,y"`` per node (kind ``place``, coordinates ``(x, -y)`` so
+the project's :class:`~routekit.backend.maps.Map`: a place ``"x,y"`` per node (kind ``place``, coordinates ``(x, -y)`` so
 that +y is up, ``objects`` the node's item), a ``hallway`` edge per edge with its ``floor`` and ``wall``.
 
 Headings: SAIL's are a compass on screen coordinates (0 = y-, 90 = x+, 180 = y+, 270 = x-; "turn left" takes 90
@@ -32,8 +32,8 @@ from typing import Sequence
 import networkx as nx
 import numpy as np
 
-from segment.errors import DataDirError, UnknownLabelError
-from segment.tokenize import tokenize
+from routekit.segment.errors import DataDirError, UnknownLabelError
+from routekit.segment.tokenize import tokenize
 
 from .maps import Map, Pose
 

@@ -2,7 +2,7 @@
 
 Single-sentence task: success when the final position equals the path's last position. Paragraph task: the same
 for whole paragraphs from the paragraph's start. The chunker is always trained on the single sentences of the two
-training maps (with labels derived from their paths, :mod:`backend.sail`). A paragraph is cut into sentences by
+training maps (with labels derived from their paths, :mod:`routekit.backend.sail`). A paragraph is cut into sentences by
 spaCy's sentencizer (not by the corpus's own segmentation), each sentence is tagged on its own, and the decoders
 run sentence after sentence, each from the pose the previous one ended in.
 
@@ -24,11 +24,11 @@ from typing import Sequence
 import pycrfsuite
 from joblib import delayed
 
-from segment.cross_validation import run_parallel
-from segment.crf import CrfChunker
-from segment.errors import UsageError
-from segment.labels import chunk_labels
-from segment.tokenize import sentence_index
+from routekit.segment.cross_validation import run_parallel
+from routekit.segment.crf import CrfChunker
+from routekit.segment.errors import UsageError
+from routekit.segment.labels import chunk_labels
+from routekit.segment.tokenize import sentence_index
 
 from .crf_scores import crf_arrays
 from .decoding import LabelStructure, PoseTable, constrained_viterbi, paper_viterbi

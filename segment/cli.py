@@ -5,7 +5,7 @@ commands through the ``routekit.commands`` entry-point group (see
 ``pyproject.toml``), each a ``register(subparsers)`` function, so this module
 never imports ``backend`` or ``follow``.
 
-Errors in the user's input (:class:`segment.errors.RoutekitError`) print one
+Errors in the user's input (:class:`routekit.segment.errors.RoutekitError`) print one
 line, ``routekit: error: FILE:LINE: problem``, and exit with status 1; usage
 errors exit with 2; ``--debug`` shows the traceback instead.
 """
@@ -81,7 +81,7 @@ def _template_arg(value: str):
 
 
 def crf_params_from_args(args) -> dict:
-    """The :class:`segment.crf.CrfChunker` parameters given by :func:`add_crf_options`'s flags."""
+    """The :class:`routekit.segment.crf.CrfChunker` parameters given by :func:`add_crf_options`'s flags."""
     return {"template": args.template, "algorithm": args.algorithm, "c1": args.c1, "c2": args.c2,
             "max_iterations": args.max_iterations or None}
 

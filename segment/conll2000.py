@@ -1,9 +1,9 @@
 """Train and score the chunker on CoNLL-2000 (``word POS chunk`` files), the standard check of the CRF engine.
 
 A first-order CRF with CRF++'s chunking template (word and POS unigrams in a
-+-2 window, and bigrams; :data:`segment.features.CONLL_CHUNKING_TEMPLATE`)
++-2 window, and bigrams; :data:`routekit.segment.features.CONLL_CHUNKING_TEMPLATE`)
 reaches about 93.5-94 chunk F1 on the test set; conlleval is the scorer,
-which :func:`segment.metrics.exact_match` reproduces.
+which :func:`routekit.segment.metrics.exact_match` reproduces.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ The canonical format is JSON Lines, one instruction per line::
      "goal": "A114", "text": "Take the first right. Enter the second door on the left.",
      "tokens": ["Take", "the", ...], "labels": ["B-GHR1", "I-GHR1", ...]}
 
-``tokens`` are what :func:`segment.tokenize.tokenize` produces from ``text``;
+``tokens`` are what :func:`routekit.segment.tokenize.tokenize` produces from ``text``;
 ``labels`` holds one BIO tag per token. Any further fields are kept in
 ``Instruction.extra`` and written back unchanged.
 
@@ -315,7 +315,7 @@ def parse_bracketed(markup: str, *, inventory: Sequence[str] | None = ACTION_LAB
     """Turn ``"[GHR1 take the first right.] [EDL2 then the second door on the left]"`` into text, tokens, BIO tags.
 
     The text is the markup without the brackets and labels. Each chunk must
-    begin and end on token boundaries of :func:`segment.tokenize.tokenize`.
+    begin and end on token boundaries of :func:`routekit.segment.tokenize.tokenize`.
 
     Raises
     ------

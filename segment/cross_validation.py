@@ -97,7 +97,7 @@ class FoldPrediction:
 
 
 def make_front_end(name: str, **params):
-    """A fresh front end by name: ``"crf"`` (:class:`segment.crf.CrfChunker` with ``params``) or ``"baseline"``."""
+    """A fresh front end by name: ``"crf"`` (:class:`routekit.segment.crf.CrfChunker` with ``params``) or ``"baseline"``."""
     if name == "crf":
         from .crf import CrfChunker
 

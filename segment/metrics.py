@@ -2,7 +2,7 @@
 
 * **Exact match**: conlleval's chunk precision, recall and F1 -- a predicted
   chunk is correct when its span and its label both equal a gold chunk's.
-  Chunks are read with conlleval's rules (:func:`segment.labels.chunks`), and
+  Chunks are read with conlleval's rules (:func:`routekit.segment.labels.chunks`), and
   the figures are pooled over all sequences, as conlleval pools a file.
 * **Overlap match**: the paper's lenient measure -- a predicted chunk is
   correct when it shares at least one token with a gold chunk of the same

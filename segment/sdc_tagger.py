@@ -1,10 +1,10 @@
 """The SDC tagger: the front end's CRF marks figure / verb / spatial-relation / landmark spans, then
-:func:`segment.sdc.group_fields` groups them into SDCs.
+:func:`routekit.segment.sdc.group_fields` groups them into SDCs.
 
 Features: the ``rich`` template (the CRF paper's Table 2 plus lower case, shape, ordinals, suffixes) plus two
 lexicon columns, whether a token is a spatial relation and whether it is a motion verb
-(:data:`segment.sdc.SPATIAL_RELATIONS`, :data:`segment.sdc.MOTION_VERBS`), in a +-2 window. Training tags
-come from the annotators' SDCs by :func:`segment.sdc.sdc_tags` (each token takes its innermost field), so SDCs
+(:data:`routekit.segment.sdc.SPATIAL_RELATIONS`, :data:`routekit.segment.sdc.MOTION_VERBS`), in a +-2 window. Training tags
+come from the annotators' SDCs by :func:`routekit.segment.sdc.sdc_tags` (each token takes its innermost field), so SDCs
 nested inside another's landmark are learnt and the outer one loses its landmark.
 """
 
@@ -43,7 +43,7 @@ class SdcTagger:
     Parameters
     ----------
     c1, c2, max_iterations
-        As :class:`segment.crf.CrfChunker` (same defaults).
+        As :class:`routekit.segment.crf.CrfChunker` (same defaults).
 
     Examples
     --------
@@ -79,7 +79,7 @@ class SdcTagger:
         return [group_fields(spans_from_tags(t, self.predict_tags(t))) for t in token_lists]
 
     def save(self, path) -> None:
-        """Write the model (routekit's CRF model file; see :meth:`segment.crf.CrfChunker.save`)."""
+        """Write the model (routekit's CRF model file; see :meth:`routekit.segment.crf.CrfChunker.save`)."""
         self.crf_.save(path)
 
     @classmethod

@@ -79,6 +79,6 @@ def write_json(path: Path, doc) -> Path:
 
 @pytest.fixture
 def corridor(tmp_path):
-    from backend.maps import load_floor
+    from routekit.backend.maps import load_floor
 
     return load_floor(write_json(tmp_path / "corridor.json", corridor_doc()))

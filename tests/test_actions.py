@@ -2,10 +2,10 @@
 
 import pytest
 
-from backend.actions import execute, execute_sequence, forward_walk, go, relative_side
-from backend.maps import Pose
-from segment.errors import UnknownLabelError
-from segment.labels import ACTION_LABELS
+from routekit.backend.actions import execute, execute_sequence, forward_walk, go, relative_side
+from routekit.backend.maps import Pose
+from routekit.segment.errors import UnknownLabelError
+from routekit.segment.labels import ACTION_LABELS
 
 FROM_SOUTH = {
     "GHL1": Pose("X1", 180), "GHL2": Pose("E", 180), "GHLZ": Pose("E", 180),

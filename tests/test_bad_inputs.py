@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from segment.cli import main
+from routekit.segment.cli import main
 
 HERE = Path(__file__).parent / "bad_inputs"
 EXPECTED = json.loads((HERE / "expected.json").read_text())
@@ -35,7 +35,7 @@ def test_every_broken_file_is_listed():
 
 
 def test_debug_shows_the_traceback():
-    from segment.errors import CorpusError
+    from routekit.segment.errors import CorpusError
 
     with pytest.raises(CorpusError):
         main(["--debug", "corpus", "stats", str(HERE / "bad_json.jsonl")])

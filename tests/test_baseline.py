@@ -2,9 +2,9 @@
 
 import pytest
 
-from segment.baseline import CONCEPTS, RuleBaseline, baseline_chunks
-from segment.labels import chunk_labels
-from segment.tokenize import tokenize
+from routekit.segment.baseline import CONCEPTS, RuleBaseline, baseline_chunks
+from routekit.segment.labels import chunk_labels
+from routekit.segment.tokenize import tokenize
 
 
 def labels(text):

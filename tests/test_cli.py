@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from segment.cli import main
-from segment.tokenize import tokenize
+from routekit.segment.cli import main
+from routekit.segment.tokenize import tokenize
 from conftest import corridor_doc, write_json
 
 

@@ -2,8 +2,8 @@
 
 import json
 
-from segment.cli import main
-from segment.corpus import read_corpus, write_jsonl
+from routekit.segment.cli import main
+from routekit.segment.corpus import read_corpus, write_jsonl
 from conftest import OFFICE
 
 

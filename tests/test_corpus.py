@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from segment.corpus import (
+from routekit.segment.corpus import (
     Instruction,
     corpus_stats,
     parse_bracketed,
@@ -15,9 +15,9 @@ from segment.corpus import (
     write_conll,
     write_jsonl,
 )
-from segment.errors import CorpusError
-from segment.labels import Chunk, bio_problem, chunk_labels, chunks
-from segment.tokenize import tokenize
+from routekit.segment.errors import CorpusError
+from routekit.segment.labels import Chunk, bio_problem, chunk_labels, chunks
+from routekit.segment.tokenize import tokenize
 
 GOOD = {
     "id": "x-1", "map": "corridor", "start": {"place": "S", "heading": 90}, "goal": "102",

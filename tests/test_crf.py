@@ -6,8 +6,8 @@ import pickle
 import pytest
 from sklearn.base import clone
 
-from segment.crf import MODEL_MAGIC, CrfChunker
-from segment.errors import ModelError
+from routekit.segment.crf import MODEL_MAGIC, CrfChunker
+from routekit.segment.errors import ModelError
 
 X = [
     ["take", "the", "first", "right"],
@@ -97,7 +97,7 @@ def test_saving_is_atomic(fitted, tmp_path, monkeypatch):
     def explode(*a, **k):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("segment.crf.json.dumps", explode)
+    monkeypatch.setattr("routekit.segment.crf.json.dumps", explode)
     with pytest.raises(RuntimeError):
         fitted.save(path)
     assert path.read_bytes() == before

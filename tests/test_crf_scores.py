@@ -4,10 +4,10 @@ import numpy as np
 import pycrfsuite
 import pytest
 
-from backend.crf_scores import crf_arrays, viterbi
-from segment.corpus import read_conll, read_corpus
-from segment.crf import CrfChunker
-from segment.errors import ModelError
+from routekit.backend.crf_scores import crf_arrays, viterbi
+from routekit.segment.corpus import read_conll, read_corpus
+from routekit.segment.crf import CrfChunker
+from routekit.segment.errors import ModelError
 from conftest import OFFICE, shared_data
 
 

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from segment.cli import main
-from segment.corpus import read_corpus
-from segment.cross_validation import cross_val_predict, cross_validate, fold_indices, make_front_end
+from routekit.segment.cli import main
+from routekit.segment.corpus import read_corpus
+from routekit.segment.cross_validation import cross_val_predict, cross_validate, fold_indices, make_front_end
 from conftest import OFFICE
 
 
@@ -69,7 +69,7 @@ def test_group_by_map(small_office):
 
 
 def test_cli_cv_is_deterministic_and_parallel(small_office, tmp_path, capsys):
-    from segment.corpus import write_jsonl
+    from routekit.segment.corpus import write_jsonl
 
     path = tmp_path / "small.jsonl"
     write_jsonl(small_office, path)

@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from backend.actions import bind
-from backend.crf_scores import viterbi
-from backend.decoding import (
+from routekit.backend.actions import bind
+from routekit.backend.crf_scores import viterbi
+from routekit.backend.decoding import (
     LabelStructure,
     PoseTable,
     constrained_viterbi,
@@ -15,8 +15,8 @@ from backend.decoding import (
     execute_tags,
     paper_viterbi,
 )
-from backend.maps import Pose
-from segment.labels import ACTION_LABELS
+from routekit.backend.maps import Pose
+from routekit.segment.labels import ACTION_LABELS
 
 TAGS = ["O", "B-GHL1", "I-GHL1", "B-GHR1", "I-GHR1", "B-EDL1", "I-EDL1", "B-EDSZ", "I-EDSZ", "B-EDR2", "I-EDR2"]
 

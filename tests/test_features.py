@@ -2,7 +2,7 @@
 
 import pytest
 
-from segment.features import (
+from routekit.segment.features import (
     CONLL_CHUNKING_TEMPLATE,
     PAPER_TEMPLATE,
     RICH_TEMPLATE,

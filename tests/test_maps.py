@@ -5,8 +5,8 @@ import copy
 import networkx as nx
 import pytest
 
-from backend.maps import Map, MapObject, Pose, load_floor, load_maps
-from segment.errors import MapError
+from routekit.backend.maps import Map, MapObject, Pose, load_floor, load_maps
+from routekit.segment.errors import MapError
 from conftest import corridor_doc, write_json
 
 

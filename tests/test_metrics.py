@@ -10,7 +10,7 @@ import tarfile
 
 import pytest
 
-from segment.metrics import exact_match, overlap_match, score_chunks
+from routekit.segment.metrics import exact_match, overlap_match, score_chunks
 
 
 def pr(score):

@@ -3,9 +3,9 @@
 import networkx as nx
 import pytest
 
-from backend.gold_paths import check_instructions, maps_for
-from backend.maps import load_maps
-from segment.corpus import corpus_stats, read_corpus
+from routekit.backend.gold_paths import check_instructions, maps_for
+from routekit.backend.maps import load_maps
+from routekit.segment.corpus import corpus_stats, read_corpus
 from conftest import OFFICE
 
 

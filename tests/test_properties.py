@@ -9,14 +9,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
-from backend.crf_scores import viterbi
-from backend.maps import Pose, load_floor
-from backend.occupancy import CARMEN_MAGIC, parse_carmen_map
-from backend.sail import load_sail_map, read_sail_examples
-from segment.corpus import read_conll, read_jsonl
-from segment.errors import CorpusError, DataDirError, MapError
-from segment.stata import load_stata_floor
+from routekit.backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
+from routekit.backend.crf_scores import viterbi
+from routekit.backend.maps import Pose, load_floor
+from routekit.backend.occupancy import CARMEN_MAGIC, parse_carmen_map
+from routekit.backend.sail import load_sail_map, read_sail_examples
+from routekit.segment.corpus import read_conll, read_jsonl
+from routekit.segment.errors import CorpusError, DataDirError, MapError
+from routekit.segment.stata import load_stata_floor
 from conftest import corridor_doc
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from segment.atomic_write import atomic_output
-from segment.cli import main
-from segment.corpus import read_corpus, write_jsonl
+from routekit.segment.atomic_write import atomic_output
+from routekit.segment.cli import main
+from routekit.segment.corpus import read_corpus, write_jsonl
 from conftest import OFFICE
 
 
@@ -67,8 +67,8 @@ def test_corpus_writer_interrupted_half_way(tmp_path):
 def test_picture_writer_interrupted_half_way(tmp_path, monkeypatch):
     import matplotlib.figure
 
-    from backend.draw import draw_map
-    from backend.maps import load_floor
+    from routekit.backend.draw import draw_map
+    from routekit.backend.maps import load_floor
 
     floor = load_floor(OFFICE / "maps" / "floor-b.json")
     target = tmp_path / "floor.png"
@@ -88,8 +88,8 @@ def test_picture_writer_interrupted_half_way(tmp_path, monkeypatch):
 
 
 def test_predictions_file_interrupted_half_way(tmp_path, monkeypatch):
-    from segment import conll2000
-    from segment.corpus import Instruction
+    from routekit.segment import conll2000
+    from routekit.segment.corpus import Instruction
 
     target = tmp_path / "pred.txt"
     target.write_text("previous run\n")

@@ -2,8 +2,8 @@
 
 import pytest
 
-from backend.maps import Pose
-from backend.sail import (
+from routekit.backend.maps import Pose
+from routekit.backend.sail import (
     SAIL_LABELS,
     align_labels,
     derive_labels,
@@ -18,7 +18,7 @@ from backend.sail import (
     sail_pose,
     turn,
 )
-from segment.errors import DataDirError, UnknownLabelError
+from routekit.segment.errors import DataDirError, UnknownLabelError
 from conftest import shared_data
 
 # a 3 x 2 grid: (0,0)-(1,0)-(2,0) along x, and (1,0)-(1,1) down; SAIL's y grows downward
@@ -146,7 +146,7 @@ def test_labels_reproduce_the_paths(sail):
 
 
 def test_tags_agree_with_labels(sail):
-    from segment.labels import chunk_labels
+    from routekit.segment.labels import chunk_labels
 
     _, _, single, _ = sail
     aligned = [e for e in single if e.tags]
@@ -156,7 +156,7 @@ def test_tags_agree_with_labels(sail):
 
 @pytest.mark.parametrize("task, published", [("single", 54.40), ("paragraph", 16.18)])
 def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
-    from backend.sail_eval import evaluate_sail
+    from routekit.backend.sail_eval import evaluate_sail
 
     folder = sail[0]
     result = evaluate_sail(folder, task, jobs=2, progress=False)

@@ -5,9 +5,9 @@ import shutil
 
 import pytest
 
-from segment.errors import DataDirError
-from segment.labels import Chunk
-from segment.sdc import (
+from routekit.segment.errors import DataDirError
+from routekit.segment.labels import Chunk
+from routekit.segment.sdc import (
     RuleSdcExtractor,
     Sdc,
     Span,
@@ -17,7 +17,7 @@ from segment.sdc import (
     spans_from_tags,
     to_sdcs,
 )
-from segment.stata import load_stata_floor
+from routekit.segment.stata import load_stata_floor
 from conftest import shared_data
 
 
@@ -177,7 +177,7 @@ def test_stata8_loads(stata):
 
 
 def test_sdc_eval_beats_the_peer_and_nears_agreement(capsys):
-    from segment.cli import main
+    from routekit.segment.cli import main
 
     folder = shared_data("stata8")
     assert main(["sdc", "eval", "--data", str(folder), "--jobs", "2", "--json"]) == 0
@@ -190,7 +190,7 @@ def test_sdc_eval_beats_the_peer_and_nears_agreement(capsys):
 
 
 def test_model_trained_on_one_floor_scores_another(tmp_path, capsys):
-    from segment.cli import main
+    from routekit.segment.cli import main
 
     folder = shared_data("stata8")
     model = tmp_path / "sdc.crf"

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from segment.cli import main
+from routekit.segment.cli import main
 from conftest import OFFICE, shared_data
 
 
@@ -16,7 +16,7 @@ def model(tmp_path_factory):
 
 
 def test_train_writes_a_loadable_model(model):
-    from segment.crf import CrfChunker
+    from routekit.segment.crf import CrfChunker
 
     crf = CrfChunker.load(model)
     assert crf.max_iterations == 40 and "B-GHR1" in crf.classes_
@@ -50,7 +50,7 @@ def test_template_file_option(tmp_path, capsys):
     out = tmp_path / "m.crf"
     assert main(["segment", "train", str(OFFICE / "c2.jsonl"), "-o", str(out), "--template", str(tpl),
                  "--max-iterations", "5"]) == 0
-    from segment.crf import CrfChunker
+    from routekit.segment.crf import CrfChunker
 
     loaded = CrfChunker.load(out)
     assert loaded.template == ["U00:%x[0,0]", "U01:%x[0,lower]", "B"]

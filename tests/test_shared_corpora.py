@@ -1,7 +1,7 @@
 """The corpus readers on the public corpora in ../shared/data (skipped without them, unless required)."""
 
-from segment.corpus import read_conll
-from segment.labels import chunks
+from routekit.segment.corpus import read_conll
+from routekit.segment.labels import chunks
 from conftest import shared_data
 
 

@@ -18,12 +18,12 @@ import time
 import numpy as np
 import pycrfsuite
 
-from backend.actions import bind
-from backend.crf_scores import crf_arrays
-from backend.decoding import LabelStructure, PoseTable, constrained_viterbi, execute_tags, paper_viterbi
-from backend.gold_paths import maps_for, start_pose
-from segment.corpus import read_corpus
-from segment.crf import CrfChunker
+from routekit.backend.actions import bind
+from routekit.backend.crf_scores import crf_arrays
+from routekit.backend.decoding import LabelStructure, PoseTable, constrained_viterbi, execute_tags, paper_viterbi
+from routekit.backend.gold_paths import maps_for, start_pose
+from routekit.segment.corpus import read_corpus
+from routekit.segment.crf import CrfChunker
 
 
 def best_of(fn, repeat):

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pycrfsuite
 
-from segment.corpus import read_conll
-from segment.crf import CrfChunker
+from routekit.segment.corpus import read_conll
+from routekit.segment.crf import CrfChunker
 
 
 def main() -> None:

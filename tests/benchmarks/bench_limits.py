@@ -18,14 +18,14 @@ import time
 import tracemalloc
 from pathlib import Path
 
-from backend.actions import bind, go
-from backend.crf_scores import crf_arrays
-from backend.decoding import LabelStructure, PoseTable, constrained_viterbi, end_distribution, paper_viterbi
-from backend.gold_paths import maps_for, start_pose
-from backend.maps import Pose, load_floor
-from segment.corpus import read_corpus
-from segment.crf import CrfChunker
-from segment.tokenize import tokenize
+from routekit.backend.actions import bind, go
+from routekit.backend.crf_scores import crf_arrays
+from routekit.backend.decoding import LabelStructure, PoseTable, constrained_viterbi, end_distribution, paper_viterbi
+from routekit.backend.gold_paths import maps_for, start_pose
+from routekit.backend.maps import Pose, load_floor
+from routekit.segment.corpus import read_corpus
+from routekit.segment.crf import CrfChunker
+from routekit.segment.tokenize import tokenize
 
 
 def grid_floor(n: int) -> dict:

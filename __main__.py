@@ -1,0 +1,8 @@
+"""``python -m routekit``: the command line, as the ``routekit`` script runs it."""
+
+import sys
+
+from routekit.segment.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())
