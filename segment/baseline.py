@@ -40,8 +40,8 @@ __all__ = ["RuleBaseline", "CONCEPTS", "FORWARD", "BACKWARD", "baseline_chunks"]
 FORWARD = 6
 BACKWARD = 4
 CONCEPTS = {
-    **{w: "LEFT" for w in ("left", "lft", "leftmost")},
-    **{w: "RIGHT" for w in ("right", "rigth", "rite", "rightmost")},
+    **{w: "LEFT" for w in ("left", "leftmost")},
+    **{w: "RIGHT" for w in ("right", "rightmost")},
     **{w: "DOOR" for w in ("door", "doors", "office", "offices", "room", "rooms", "doorway", "doorways")},
     **{w: "1" for w in ("first", "1st")},
     **{w: "2" for w in ("second", "2nd")},
@@ -49,7 +49,10 @@ CONCEPTS = {
     "last": "LAST",
     "end": "END",
 }
-"""The concept dictionary: lower-cased word -> LEFT, RIGHT, DOOR, an ordinal, LAST or END."""
+"""The concept dictionary: lower-cased word -> LEFT, RIGHT, DOOR, an ordinal, LAST or END.
+
+English words only: no misspellings, which would be tuned to whichever corpus has them (the office corpus's
+"rigth" was here; ``tests/test_lexicons.py`` checks every entry against WordNet)."""
 
 
 def baseline_chunks(tokens: Sequence[str]) -> list[tuple[int, int, str]]:

@@ -107,11 +107,12 @@ PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKI
 
 _ORDINALS = {
     "first": "1", "1st": "1", "one": "1",
-    "second": "2", "2nd": "2", "two": "2", "secnd": "2", "seond": "2",
+    "second": "2", "2nd": "2", "two": "2",
     "third": "3", "3rd": "3", "three": "3",
     "last": "LAST", "final": "LAST",
     "end": "END", "ends": "END",
 }
+"""Words of the ``ordinal`` column: English only, no corpus's misspellings (``tests/test_lexicons.py``)."""
 _MACRO = re.compile(r"%x\[\s*(-?\d+)\s*,\s*([A-Za-z_][A-Za-z0-9_]*|\d+)\s*\]")
 DERIVED_COLUMNS = ("lower", "shape", "ordinal", "suffix3")
 COLUMN_ALIASES = {"word": 0, "pos": 1}

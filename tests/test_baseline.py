@@ -28,7 +28,6 @@ def test_paper_example():
         ("take the third left", ["GHL2"]),  # there is no GHL3: clamped
         ("go left , then enter the room at the end of the hall", ["GHL1", "EDSZ"]),  # DOOR at the end, no side
         ("walk down the hallway to the doorways", ["EDSZ"]),
-        ("turn rigth", ["GHR1"]),  # the dictionary knows a common typo
     ],
 )
 def test_rules(text, expected):
