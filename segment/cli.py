@@ -161,6 +161,53 @@ def _cmd_cv(args) -> int:
     return 0
 
 
+def _grid_point(value: str) -> dict:
+    """One ``--grid`` setting: ``c1=0.1,c2=0.1,max_iterations=200`` (``max_iterations=0``: until convergence)."""
+    point = {}
+    for item in value.split(","):
+        name, sep, text = item.partition("=")
+        name, text = name.strip().replace("-", "_"), text.strip()
+        if not sep or not name or not text:
+            raise argparse.ArgumentTypeError(f"{value!r}: expected NAME=VALUE[,NAME=VALUE...], e.g. c1=0.1,c2=0.1")
+        try:
+            number = float(text)
+        except ValueError:
+            point[name] = None if text.lower() == "none" else text
+            continue
+        point[name] = int(number) if name == "max_iterations" else number
+    if point.get("max_iterations") == 0:
+        point["max_iterations"] = None
+    return point
+
+
+def _cmd_tune(args) -> int:
+    from .corpus import read_corpus
+    from .crf import CrfChunker
+    from .model_selection import CRF_SWEEP, nested_cross_validate
+
+    instructions = read_corpus(args.corpus)
+    grid = args.grid or [dict(p) for p in CRF_SWEEP]
+    print(f"nested cross-validation of crf on {len(instructions)} instructions: {args.folds} outer folds, "
+          f"{args.inner_folds} inner folds, {len(grid)} settings", file=sys.stderr)
+    result = nested_cross_validate(instructions, CrfChunker(**crf_params_from_args(args)), grid, folds=args.folds,
+                                   inner_folds=args.inner_folds, seed=args.seed, select_by=args.select_by,
+                                   jobs=args.jobs)
+    if args.json:
+        print_json(result)
+        return 0
+    def setting(p):
+        return ", ".join(f"{k} {'until convergence' if v is None else v}" for k, v in p.items())
+    print(f"{result['folds']} outer folds x {result['inner_folds']} inner folds (seed {result['seed']}), "
+          f"chosen by inner {result['select_by']} F1")
+    for f in result["outer_folds"]:
+        inner = "   ".join(f"{s['exact_f1']:.2f}/{s['overlap_f1']:.2f}" for s in f["inner"])
+        print(f"  outer fold {f['fold'] + 1}: inner exact/overlap F1 {inner}  -> {setting(f['chosen'])}")
+    for name, r in (("nested (tuned inside each fold)", result["nested"]),
+                    (f"untuned default ({setting(result['default']['params'])})", result["default"])):
+        print(f"{name}: exact F1 {r['exact']['f1']:.2f}  overlap F1 {r['overlap']['f1']:.2f}")
+    return 0
+
+
 def _cmd_conll(args) -> int:
     from .conll2000 import run_conll2000
 
@@ -332,6 +379,21 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     add_crf_options(p)
     p.set_defaults(func=_cmd_cv)
+
+    p = ssub.add_parser("tune", help="choose the CRF's settings by nested cross-validation and score the choice")
+    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    p.add_argument("--grid", type=_grid_point, action="append", metavar="NAME=VALUE,...",
+                   help="one setting to choose from, e.g. c1=0.1,c2=0.1,max_iterations=200 (repeat the option; "
+                        "default: the README's three-point sweep)")
+    p.add_argument("--folds", type=int, default=6, help="outer folds, the reported ones (default 6)")
+    p.add_argument("--inner-folds", type=int, default=3, help="folds inside each outer training part (default 3)")
+    p.add_argument("--select-by", choices=("exact", "overlap"), default="exact",
+                   help="inner F1 that chooses the setting (default exact)")
+    p.add_argument("--seed", type=int, default=0, help="shuffling seed of outer and inner folds (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="fits run in parallel (default 1)")
+    p.add_argument("--json", action="store_true", help="print the scores and choices as JSON")
+    add_crf_options(p)
+    p.set_defaults(func=_cmd_tune)
 
     p = ssub.add_parser("conll", help="train on CoNLL-2000 train, score test (chunk F1)")
     p.add_argument("train", help="CoNLL-2000 train.txt (word POS chunk)")
