@@ -124,6 +124,13 @@ def test_cli_tune_default_figure_equals_segment_cv(small_office, tmp_path, capsy
     assert main(["segment", "cv", str(path), "--folds", "3", "--max-iterations", "20", "--json"]) == 0
     plain = json.loads(capsys.readouterr().out)
     assert tuned["default"]["exact"] == plain["exact"] and tuned["default"]["overlap"] == plain["overlap"]
+    # the table prints the same figures and choices
+    assert main(args[:-1]) == 0
+    table = capsys.readouterr().out
+    assert f"nested (tuned inside each fold): exact F1 {tuned['nested']['exact']['f1']:.2f}  overlap F1 " \
+           f"{tuned['nested']['overlap']['f1']:.2f}" in table
+    assert f"exact F1 {plain['exact']['f1']:.2f}  overlap F1 {plain['overlap']['f1']:.2f}" in table.splitlines()[-1]
+    assert table.count("  outer fold ") == 3
     # a fold that chose the default scores as the default does: where all folds chose it, the figures agree
     if all(f["chosen"] == {"c1": 0.1, "c2": 0.1, "max_iterations": 20} for f in tuned["outer_folds"]):
         assert tuned["nested"] == {k: plain[k] for k in ("exact", "overlap")}
