@@ -194,7 +194,8 @@ def _cmd_sail_eval(args) -> int:
 
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
-    result = evaluate_sail(args.data, args.task, jobs=args.jobs, **crf_params_from_args(args))
+    result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
+                           start_heading=args.start_heading, jobs=args.jobs, **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
         import json
@@ -202,10 +203,12 @@ def _cmd_sail_eval(args) -> int:
         with atomic_output(args.failures) as fh:
             for row in failures["crf+constrained"]:
                 fh.write(json.dumps(row, ensure_ascii=False) + "\n")
+    if args.markdown:
+        print(sail_markdown(result))
+        return 0
+    result.pop("rows_by_criterion")
     if args.json:
         print_json(result)
-    elif args.markdown:
-        print(sail_markdown(result))
     else:
         print(format_sail_table(result))
     return 0
@@ -297,6 +300,15 @@ def register(sub) -> None:
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
     p.add_argument("--data", required=True, help="SAIL data directory")
     p.add_argument("--task", choices=("single", "paragraph"), default="single")
+    p.add_argument("--criterion", choices=("pose", "place"),
+                   help="success: final place and heading (pose; default for --task single) or final place only "
+                        "(place; default for --task paragraph), as the published systems score them")
+    p.add_argument("--segmentation", choices=("data", "spacy"), default="data",
+                   help="sentences an item is executed on: the data's own (paragraph P = examples P-1, P-2, ...; "
+                        "default) or spaCy's split of its text")
+    p.add_argument("--start-heading", choices=("unknown", "given"), default="unknown",
+                   help="where the first heading is -1: try all four (unknown, default) or take the first heading "
+                        "the path records (given: tells the system which way the follower faced)")
     p.add_argument("--jobs", type=int, default=1, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the exact decoder's failures as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()

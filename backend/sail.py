@@ -39,7 +39,7 @@ from .maps import Map, Pose
 
 __all__ = [
     "SAIL_LABELS", "SAIL_MAPS", "SailExample", "load_sail_map", "load_sail_maps", "read_sail_examples",
-    "sail_pose", "forward", "turn", "replay_primitives", "derive_labels", "go", "align_labels", "CUES",
+    "sail_pose", "sail_triple", "forward", "turn", "replay_primitives", "derive_labels", "go", "align_labels", "CUES",
     "execute_labels", "known_start", "reproduces", "label_report",
 ]
 
@@ -54,6 +54,16 @@ def sail_pose(x: int, y: int, heading: int) -> Pose:
     if heading not in (0, 90, 180, 270):
         raise ValueError(f"SAIL heading {heading} is not one of 0, 90, 180, 270")
     return Pose(f"{x},{y}", (90 - heading) % 360)
+
+
+def sail_triple(pose: Pose) -> tuple[int, int, int]:
+    """SAIL's ``(x, y, heading)`` for a routekit pose (the inverse of :func:`sail_pose`).
+
+    >>> sail_triple(sail_pose(3, 5, 180))
+    (3, 5, 180)
+    """
+    x, y = (int(v) for v in pose.place.split(","))
+    return x, y, int(90 - pose.heading) % 360
 
 
 def _parse_xml(path: Path, what: str) -> ET.Element:
