@@ -162,6 +162,8 @@ def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
     result = evaluate_sail(folder, task, jobs=2, progress=False)
     rows = {r["front_end"]: r for r in result["rows"]}
     assert result["protocol"] == "leave-one-map-out"
+    assert (result["criterion"], result["segmentation"], result["start_heading"]) == \
+        ("pose" if task == "single" else "place", "data", "unknown")
     assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained"}
     assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
     best = rows["crf+constrained"]
