@@ -50,7 +50,7 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import UsageError
+from routekit.segment.errors import DataDirError, UsageError
 from routekit.segment.labels import chunk_labels
 from routekit.segment.tokenize import sentence_index
 
@@ -103,7 +103,8 @@ def succeeds(end: Pose | None, path: Sequence[tuple[int, int, int]], criterion: 
     """Did a follower that stopped at ``end`` do what the path did (see the module docstring)?
 
     >>> path = [(1, 1, -1), (1, 1, 90), (2, 1, 90)]
-    >>> succeeds(sail_pose(2, 1, 90), path), succeeds(sail_pose(2, 1, 0), path), succeeds(sail_pose(2, 1, 0), path, "place")
+    >>> here, wrong_way = sail_pose(2, 1, 90), sail_pose(2, 1, 0)
+    >>> succeeds(here, path), succeeds(wrong_way, path), succeeds(wrong_way, path, "place")
     (True, False, True)
     >>> succeeds(sail_pose(1, 1, 90), path, "place"), succeeds(None, path, "place")
     (False, False)
@@ -319,6 +320,10 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     done = run_parallel(tasks, jobs=jobs, progress=progress, name="sail: map",
                         describe=lambda r: f"tested on {r['map']}, {len(r['results']['stand-still'])} items")
     per_map = {res["map"]: res["results"] for res in done}
+    for m in SAIL_MAPS:
+        if not per_map[m]:
+            raise DataDirError(f"no {task} examples on map {m!r}: leave-one-map-out needs all three maps",
+                               path=data_dir)
     by_criterion = {c: _rows(per_map, c) for c in CRITERIA}
     failures = {row: [r | {"map": m} for m in SAIL_MAPS for r in per_map[m][row] if not r["ok"][criterion]]
                 for row in per_map[SAIL_MAPS[0]]}
@@ -357,7 +362,8 @@ def format_sail_table(result: dict) -> str:
     lines.append(f"\npublished ({'single sentence, final pose' if col == 0 else 'paragraph, final place'}):")
     for name, figures in PUBLISHED.items():
         v = figures[col]
-        lines.append(f"{name:26} {'-' if v is None else f'{v:.2f}':>9}   start heading: {PUBLISHED_START_HEADING[name]}")
+        shown = "-" if v is None else f"{v:.2f}"
+        lines.append(f"{name:26} {shown:>9}   start heading: {PUBLISHED_START_HEADING[name]}")
     return "\n".join(lines)
 
 

@@ -316,6 +316,15 @@ def test_front_end_and_crf_options_do_not_mix(data):
         evaluate_sail(data, segmentation="commas", progress=False)
 
 
+def test_a_map_without_examples_is_an_error_not_a_zero(data):
+    from routekit.segment.errors import DataDirError
+
+    (data / "SingleSentence.xml").write_text(
+        examples_xml([(m, s) for m in ("grid", "jelly") for s in sentences_of(m)], paragraph=False))
+    with pytest.raises(DataDirError, match="no single examples on map 'l'"):
+        evaluate_sail(data, front_end=Memoriser, progress=False)
+
+
 # --- the corpus --------------------------------------------------------------------------------------------------
 
 
@@ -365,3 +374,4 @@ def test_corpus_paragraph_segmentation_report():
     report = result["data_segmentation"]
     assert (report["paragraphs"], report["with_gaps"], report["without_sentences"]) == (706, 15, 4)
     assert sum(result["examples"].values()) == 706
+
