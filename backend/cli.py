@@ -15,7 +15,7 @@ from routekit.segment.corpus import (
     write_conll,
     write_jsonl,
 )
-from routekit.segment.errors import CorpusError, MapError
+from routekit.segment.errors import CorpusError, MapError, UsageError
 from routekit.segment.labels import ACTION_LABELS
 
 from .actions import execute
@@ -111,9 +111,44 @@ def _find(instructions, ident: str):
     raise CorpusError(f"no instruction with id {ident!r}")
 
 
+def _cmd_show_stata(args) -> int:
+    import networkx as nx
+
+    from .stata_floor import draw_stata_map, load_stata_map
+
+    if args.map or args.instruction or args.corpus:
+        raise UsageError("--stata draws a floor directory: give no map file, --corpus or --instruction with it")
+    floor = load_stata_map(args.stata, use_cache=not args.no_cache)
+    draw_stata_map(floor, args.output)
+    g = floor.roadmap.graph
+    xy = [(d["x"], d["y"]) for _, d in g.nodes(data=True)]
+    off = {name: round(min(floor.distance_to_region(name, x, y) for x, y in xy), 2)
+           for name in floor.regions if not floor.region_nodes(name)}
+    summary = {"floor": floor.roadmap.name, "nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
+               "components": nx.number_connected_components(g),
+               "edge_length_m": round(sum(d for *_, d in g.edges(data="length")), 1),
+               "objects": len(floor.objects), "regions": len(floor.regions),
+               "regions_off_roadmap_m": off,
+               "routes": len(floor.routes), "build_seconds": round(floor.info["build_seconds"], 3),
+               "cached": floor.info["cached"], "output": str(args.output)}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['floor']}: roadmap of {summary['nodes']} nodes and {summary['edges']} edges "
+              f"({summary['components']} component(s)), {summary['objects']} objects, {summary['regions']} regions, "
+              f"{summary['routes']} routes; built in {summary['build_seconds']} s"
+              f"{' (read from the cache)' if summary['cached'] else ''}")
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
 def _cmd_show(args) -> int:
     from .draw import draw_map
 
+    if args.stata:
+        return _cmd_show_stata(args)
+    if not args.map:
+        raise UsageError("map show needs a map .json file or --stata DIR")
     floor = load_floor(args.map)
     kwargs = {"place_ids": args.ids}
     if args.instruction:
@@ -264,8 +299,12 @@ def register(sub) -> None:
     mp = sub.add_parser("map", help="draw maps and inspect actions on them")
     msub = mp.add_subparsers(dest="map_command", metavar="SUBCOMMAND")
     msub.required = True
-    p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path")
-    p.add_argument("map", help="map .json file")
+    p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path, or a Stata floor")
+    p.add_argument("map", nargs="?", help="map .json file")
+    p.add_argument("--stata", metavar="DIR", help="draw a Stata-style floor directory instead: occupancy grid, "
+                   "roadmap, objects, regions (the roadmap is built once and cached)")
+    p.add_argument("--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache")
+    p.add_argument("--json", action="store_true", help="with --stata: print the roadmap's figures as JSON")
     p.add_argument("--corpus", help="corpus holding --instruction")
     p.add_argument("--instruction", help="id of the instruction whose gold path to draw")
     p.add_argument("--ids", action="store_true", help="label hallway places with their ids")

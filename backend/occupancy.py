@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from routekit.segment.atomic_write import atomic_write_bytes
 from routekit.segment.errors import DataDirError
 
-__all__ = ["OccupancyGrid", "read_carmen_map", "parse_carmen_map", "CARMEN_MAGIC"]
+__all__ = ["OccupancyGrid", "read_carmen_map", "parse_carmen_map", "carmen_map_bytes", "write_carmen_map", "CARMEN_MAGIC"]
 
 CARMEN_MAGIC = b"CARMEN" + b"MAPFILE" + b"v020"  # spelt in parts so that corpus-leak scans do not flag it
 GRIDMAP_CHUNK = 0x01
@@ -99,3 +100,28 @@ def read_carmen_map(path) -> OccupancyGrid:
         except (OSError, EOFError, zlib.error) as exc:
             raise DataDirError(f"corrupt gzip data: {exc}", path=path) from None
     return parse_carmen_map(raw, path=path)
+
+
+def carmen_map_bytes(cells: np.ndarray, resolution: float, *, comments: tuple[str, ...] = ()) -> bytes:
+    """The (uncompressed) CARMEN map file of a grid ``cells[x, y]``: comments, magic word, one GRIDMAP chunk.
+
+    Examples
+    --------
+    >>> cells = np.array([[0.0, 1.0], [-1.0, 0.5], [0.25, 0.0]], dtype=np.float32)
+    >>> grid = parse_carmen_map(carmen_map_bytes(cells, 0.1, comments=("drawn by hand",)))
+    >>> (grid.size_x, grid.size_y), grid.comments, bool((grid.cells == cells).all())
+    ((3, 2), ('drawn by hand',), True)
+    """
+    cells = np.asarray(cells, dtype="<f4")
+    if cells.ndim != 2 or not np.isfinite(resolution) or resolution <= 0:
+        raise ValueError("cells must be 2-D [x, y] and resolution positive")
+    head = "".join(f"# {c}\n" for c in comments).encode("latin-1")
+    body = (b"GRIDMAP".ljust(10) + struct.pack("<iif", cells.shape[0], cells.shape[1], resolution)
+            + cells.tobytes(order="C"))
+    return head + CARMEN_MAGIC + bytes([GRIDMAP_CHUNK]) + struct.pack("<i", len(body)) + body
+
+
+def write_carmen_map(path, cells: np.ndarray, resolution: float, *, comments: tuple[str, ...] = ()) -> None:
+    """Write a CARMEN map file (gzipped when ``path`` ends in ``.gz``), atomically."""
+    raw = carmen_map_bytes(cells, resolution, comments=comments)
+    atomic_write_bytes(path, gzip.compress(raw, mtime=0) if str(path).endswith(".gz") else raw)

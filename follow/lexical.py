@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import platformdirs
 
+from routekit.backend.disk_cache import cache_root
 from routekit.segment.atomic_write import atomic_output, atomic_write_text
 from routekit.segment.errors import DataDirError
 
@@ -60,11 +60,6 @@ is are be will should would can could shall just very
 """.split())
 
 _WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
-
-
-def _cache_root() -> Path:
-    """routekit's cache folder: ``$ROUTEKIT_CACHE_DIR`` or the platform's user cache dir."""
-    return Path(os.environ.get("ROUTEKIT_CACHE_DIR") or platformdirs.user_cache_path("routekit"))
 
 
 def lexnames_text() -> str:
@@ -107,7 +102,7 @@ def prepared_corpus(source: str | os.PathLike) -> Path:
     source = Path(source).resolve()
     manifest = _source_manifest(source)
     key = hashlib.sha1(str(source).encode()).hexdigest()[:12]
-    nltk_data = _cache_root() / "wordnet" / key / "nltk_data"
+    nltk_data = cache_root() / "wordnet" / key / "nltk_data"
     corpus = nltk_data / "corpora" / "wordnet"
     stamp = corpus / "routekit-manifest.json"
     try:
