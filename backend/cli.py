@@ -113,6 +113,7 @@ def _find(instructions, ident: str):
 
 def _cmd_show_stata(args) -> int:
     import networkx as nx
+    import numpy as np
 
     from .stata_floor import draw_stata_map, load_stata_map
 
@@ -124,10 +125,16 @@ def _cmd_show_stata(args) -> int:
     xy = [(d["x"], d["y"]) for _, d in g.nodes(data=True)]
     off = {name: round(min(floor.distance_to_region(name, x, y) for x, y in xy), 2)
            for name in floor.regions if not floor.region_nodes(name)}
+    from collections import Counter
+
+    seen = [len(floor.visible_objects(x, y)) for x, y in xy]
     summary = {"floor": floor.roadmap.name, "nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
+               "node_kinds": dict(sorted(Counter(k for _, k in g.nodes(data="kind")).items())),
                "components": nx.number_connected_components(g),
                "edge_length_m": round(sum(d for *_, d in g.edges(data="length")), 1),
                "objects": len(floor.objects), "regions": len(floor.regions),
+               "objects_visible_per_node": {"mean": round(float(np.mean(seen)), 2) if seen else 0.0,
+                                            "max": max(seen, default=0)},
                "regions_off_roadmap_m": off,
                "routes": len(floor.routes), "build_seconds": round(floor.info["build_seconds"], 3),
                "cached": floor.info["cached"], "output": str(args.output)}

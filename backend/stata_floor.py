@@ -156,11 +156,12 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
     """The roadmap of ``grid`` (read from ``map_file``), from the disk cache when it is current.
 
     Returns ``(graph, free mask, info)`` where ``info`` has ``cache_file``, ``cached`` (bool) and
-    ``build_seconds`` (the time of the build that produced the graph).
+    ``build_seconds`` (free-space mask and roadmap, in the build that produced the graph).
     """
     map_file = Path(map_file).resolve()
     digest = hashlib.sha256(map_file.read_bytes()).hexdigest()
     params = _roadmap_params(spacing, min_spur, min_edge, free_below, min_area)
+    t0 = time.perf_counter()
     free = free_space(grid.cells, free_below=free_below,
                       min_area_cells=max(1, int(round(min_area / grid.resolution ** 2))))
     key = hashlib.sha1(json.dumps([str(map_file), params], sort_keys=True).encode()).hexdigest()[:16]
@@ -174,7 +175,6 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
         except (OSError, ValueError, KeyError, TypeError):
             pass
     print(f"building the roadmap of {map_file} ...", file=sys.stderr)
-    t0 = time.perf_counter()
     graph = skeleton_roadmap(free, grid.resolution, spacing=spacing, min_spur=min_spur, min_edge=min_edge)
     seconds = time.perf_counter() - t0
     doc = {"schema": ROADMAP_SCHEMA, "map_file": str(map_file), "map_sha256": digest, "params": params,
