@@ -15,10 +15,10 @@ def cache_root() -> Path:
 
     Examples
     --------
-    >>> import os
+    >>> saved = os.environ.get("ROUTEKIT_CACHE_DIR")
     >>> os.environ["ROUTEKIT_CACHE_DIR"] = "/tmp/rk-cache"
     >>> str(cache_root())
     '/tmp/rk-cache'
-    >>> del os.environ["ROUTEKIT_CACHE_DIR"]
+    >>> _ = os.environ.pop("ROUTEKIT_CACHE_DIR") if saved is None else os.environ.update(ROUTEKIT_CACHE_DIR=saved)
     """
     return Path(os.environ.get("ROUTEKIT_CACHE_DIR") or platformdirs.user_cache_path("routekit"))

@@ -137,14 +137,9 @@ def _trace_branches(g: nx.Graph) -> tuple[dict[int, int], list[list[int]]]:
         if not comp & key:
             key.add(min(comp))
     junction = g.subgraph(p for p in key if degree[p] >= 3)
-    node_of: dict[int, int] = {}
-    for comp in sorted(nx.connected_components(junction), key=min):
-        n = len(set(node_of.values()))
-        for p in comp:
-            node_of[p] = n
-    for p in sorted(key):
-        if p not in node_of:
-            node_of[p] = len(set(node_of.values()))
+    groups = sorted(nx.connected_components(junction), key=min)
+    groups += [{p} for p in sorted(key) if degree[p] < 3]
+    node_of = {p: n for n, group in enumerate(groups) for p in group}
     chains, used = [], set()
     for start in sorted(key):
         for first in sorted(g[start]):

@@ -217,6 +217,8 @@ class StataMap:
         ``map/regions.tag``: region name to polygon :class:`Tag`.
     routes : tuple of (str, str)
         The distinct ``(start region, goal region)`` pairs of ``directions.csv``'s route columns, in column order.
+    info : dict
+        ``cache_file``, ``cached``, ``build_seconds`` (see :func:`cached_roadmap`) and the roadmap ``params``.
     """
 
     path: Path
@@ -227,15 +229,15 @@ class StataMap:
     regions: dict[str, Tag] = field(repr=False)
     routes: tuple[tuple[str, str], ...] = ()
     info: dict = field(default_factory=dict, repr=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def blocked(self) -> np.ndarray:
         """Cells that stop a ray: unknown, or occupancy at least the free threshold (``[x, y]``)."""
-        key = "_blocked"
-        if key not in self.info:
+        if "blocked" not in self._cache:
             threshold = self.info.get("params", {}).get("free_below", FREE_BELOW)
-            self.info[key] = (self.grid.cells < 0) | (self.grid.cells >= threshold)
-        return self.info[key]
+            self._cache["blocked"] = (self.grid.cells < 0) | (self.grid.cells >= threshold)
+        return self._cache["blocked"]
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
         """The grid cell of a point in metres."""
@@ -255,10 +257,12 @@ class StataMap:
 
     def visible_objects(self, x: float, y: float, *, max_range: float = DEFAULT_MAX_RANGE) -> list[int]:
         """Indices (into :attr:`objects`) of the objects seen from ``(x, y)`` metres (see the module docstring)."""
-        if "_vertices" not in self.info:
-            self.info["_vertices"] = np.vstack([np.rint(t.cells).astype(np.int64) for t in self.objects])
-            self.info["_owner"] = np.repeat(np.arange(len(self.objects)), [len(t.cells) for t in self.objects])
-        vertices, owner = self.info["_vertices"], self.info["_owner"]
+        if not self.objects:
+            return []
+        if "vertices" not in self._cache:
+            self._cache["vertices"] = np.vstack([np.rint(t.cells).astype(np.int64) for t in self.objects])
+            self._cache["owner"] = np.repeat(np.arange(len(self.objects)), [len(t.cells) for t in self.objects])
+        vertices, owner = self._cache["vertices"], self._cache["owner"]
         seen = visible_points(self.blocked, self.cell(x, y), vertices, max_cells=max_range / self.grid.resolution)
         found = set(owner[seen].tolist())
         here = Point(x, y)
