@@ -19,6 +19,7 @@ import os
 import re
 import shutil
 import warnings
+from collections import deque
 from pathlib import Path
 from typing import Sequence
 
@@ -213,6 +214,8 @@ class LexicalSimilarity:
         self._lemmas: dict[str, str] = {}
         self._synsets: dict[str, tuple] = {}
         self._pairs: dict[tuple[str, str], tuple[float, float]] = {}
+        self._up: dict = {}
+        self._depth: dict = {}
 
     def _wordnet(self):
         if self.reader is None:
@@ -235,6 +238,50 @@ class LexicalSimilarity:
         compounds = [f"{a}_{b}" for a, b in zip(words, words[1:]) if self._noun_synsets(f"{a}_{b}")]
         return words + compounds
 
+    def _ancestors(self, synset) -> dict:
+        """Fewest hypernym (or instance-hypernym) steps from ``synset`` up to each ancestor; itself at 0."""
+        up = self._up.get(synset)
+        if up is None:
+            up, queue = {}, deque([(synset, 0)])
+            while queue:
+                s, d = queue.popleft()
+                if s not in up:
+                    up[s] = d
+                    queue.extend((h, d + 1) for h in s.hypernyms() + s.instance_hypernyms())
+            self._up[synset] = up
+        return up
+
+    def _depths(self, synset) -> tuple[int, int]:
+        """NLTK's ``(min_depth(), max_depth())``, computed once per synset."""
+        got = self._depth.get(synset)
+        if got is None:
+            got = self._depth[synset] = (synset.min_depth(), synset.max_depth())
+        return got
+
+    def _distance(self, s, t) -> int:
+        """NLTK's ``shortest_path_distance``: fewest steps from s up to a common ancestor and down to t."""
+        ds, dt = self._ancestors(s), self._ancestors(t)
+        if len(ds) > len(dt):
+            ds, dt = dt, ds
+        return min(d + dt[a] for a, d in ds.items() if a in dt)
+
+    def _synset_similarity(self, s, t) -> tuple[float, float]:
+        """``(s.path_similarity(t), s.wup_similarity(t))`` for noun synsets, as NLTK defines them (WordNet 3.0's
+        nouns share one root, so no root is simulated), from cached ancestor tables: the same values, far fewer
+        graph walks. 0 when the two have no common ancestor."""
+        ds, dt = self._ancestors(s), self._ancestors(t)
+        common = ds.keys() & dt.keys()
+        if not common:
+            return 0.0, 0.0
+        path = 1.0 / (min(ds[a] + dt[a] for a in common) + 1)
+        min_depth = {a: self._depths(a)[0] for a in common}
+        deepest = max(min_depth.values())
+        lowest = sorted(a for a in common if min_depth[a] == deepest)
+        subsumer = s if s in lowest else lowest[0]
+        depth = self._depths(subsumer)[1] + 1
+        wup = 2.0 * depth / (self._distance(s, subsumer) + self._distance(t, subsumer) + 2 * depth)
+        return path, wup
+
     def _pair(self, a: str, b: str) -> tuple[float, float]:
         """Best (path, wup) similarity over the noun synsets of two words."""
         key = (a, b) if a <= b else (b, a)
@@ -242,8 +289,8 @@ class LexicalSimilarity:
             path = wup = 0.0
             for s in self._noun_synsets(a):
                 for t in self._noun_synsets(b):
-                    path = max(path, s.path_similarity(t) or 0.0)
-                    wup = max(wup, s.wup_similarity(t) or 0.0)
+                    p, w = self._synset_similarity(s, t)
+                    path, wup = max(path, p), max(wup, w)
             self._pairs[key] = (path, wup)
         return self._pairs[key]
 

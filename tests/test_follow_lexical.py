@@ -129,3 +129,16 @@ def test_corpus_folder_built_once_and_rebuilt_when_the_database_changes(tmp_path
     stat = (source / "data.noun").stat()
     os.utime(source / "data.noun", ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))
     assert lexical.prepared_corpus(source) == first and len(builds) == 2  # a changed database is copied again
+
+
+def test_synset_similarities_equal_nltks(wn):
+    """The cached-ancestor path and Wu-Palmer similarities give exactly NLTK's values on every synset pair."""
+    sim = LexicalSimilarity(reader=wn)
+    words = ["sofa", "chair", "door", "elevator", "hall", "room", "window", "fountain", "stairs", "office", "blue",
+             "entity", "dog"]
+    synsets = [s for w in words for s in wn.synsets(w, pos="n")]
+    for s in synsets:
+        for t in synsets:
+            path, wup = sim._synset_similarity(s, t)
+            assert path == pytest.approx(s.path_similarity(t), abs=1e-12), (s, t)
+            assert wup == pytest.approx(s.wup_similarity(t), abs=1e-12), (s, t)
