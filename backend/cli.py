@@ -127,7 +127,7 @@ def _cmd_show_stata(args) -> int:
            for name in floor.regions if not floor.region_nodes(name)}
     from collections import Counter
 
-    seen = [len(floor.visible_objects(x, y)) for x, y in xy]
+    seen = [len(floor.seen_from(n)) for n in g]
     summary = {"floor": floor.roadmap.name, "nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
                "node_kinds": dict(sorted(Counter(k for _, k in g.nodes(data="kind")).items())),
                "components": nx.number_connected_components(g),

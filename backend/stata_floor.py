@@ -270,6 +270,15 @@ class StataMap:
         return sorted(found)
 
 
+    def seen_from(self, node: str, *, max_range: float = DEFAULT_MAX_RANGE) -> tuple[int, ...]:
+        """:meth:`visible_objects` from a roadmap node, memoised per node and range."""
+        key = ("seen", node, max_range)
+        if key not in self._cache:
+            d = self.roadmap.graph.nodes[node]
+            self._cache[key] = tuple(self.visible_objects(d["x"], d["y"], max_range=max_range))
+        return self._cache[key]
+
+
 def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edge: float = 0.5,
                    free_below: float = FREE_BELOW, min_area: float = 1.0, use_cache: bool = True) -> StataMap:
     """Load a Stata-style floor directory's map: roadmap (cached), objects, regions and routes.
@@ -329,12 +338,19 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
 # drawing
 
 
+def _outline(shape) -> tuple:
+    """x and y of a polygon's exterior (the convex hull's for what make_valid split into several parts)."""
+    ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
+    return ring.xy
+
+
 def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True) -> None:
     """Draw a floor: occupancy grid, roadmap, objects (with names) and regions; save as PNG (or by suffix)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
 
     from routekit.segment.atomic_write import atomic_output
 
@@ -348,23 +364,21 @@ def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels:
     ax.imshow(shade.T, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(0, width, 0, height),
               interpolation="nearest", zorder=0)
     for name, region in floor.regions.items():
-        xs, ys = region.shape.exterior.xy if region.shape.geom_type == "Polygon" else region.shape.convex_hull.exterior.xy
+        xs, ys = _outline(region.shape)
         ax.fill(xs, ys, color="#2ca02c", alpha=0.18, zorder=1)
         ax.plot(xs, ys, color="#2ca02c", lw=0.8, zorder=1)
         cx, cy = region.centroid
         ax.annotate(name, (cx, cy), fontsize=6, color="#145a14", ha="center", va="center", fontweight="bold", zorder=6)
     g = floor.roadmap.graph
-    for u, v in g.edges:
-        ax.plot([g.nodes[u]["x"], g.nodes[v]["x"]], [g.nodes[u]["y"], g.nodes[v]["y"]], color="#1f4fbf", lw=0.6,
-                zorder=2)
+    ax.add_collection(LineCollection([[(g.nodes[u]["x"], g.nodes[u]["y"]), (g.nodes[v]["x"], g.nodes[v]["y"])]
+                                      for u, v in g.edges], colors="#1f4fbf", linewidths=0.6, zorder=2))
     xy = np.array([[d["x"], d["y"]] for _, d in g.nodes(data=True)]).reshape(-1, 2)
     ax.plot(xy[:, 0], xy[:, 1], ".", color="#1f4fbf", ms=2, zorder=3)
+    points = np.array([[t.shape.x, t.shape.y] for t in floor.objects if t.kind == "point"]).reshape(-1, 2)
+    ax.plot(points[:, 0], points[:, 1], "o", color="#d62728", ms=2.5, zorder=4)
+    outlines = [np.column_stack(_outline(t.shape)) for t in floor.objects if t.kind == "polygon"]
+    ax.add_collection(LineCollection(outlines, colors="#d62728", linewidths=0.6, zorder=4))
     for t in floor.objects:
-        if t.kind == "point":
-            ax.plot(t.shape.x, t.shape.y, "o", color="#d62728", ms=2.5, zorder=4)
-        else:
-            xs, ys = t.shape.exterior.xy if t.shape.geom_type == "Polygon" else t.shape.convex_hull.exterior.xy
-            ax.plot(xs, ys, color="#d62728", lw=0.6, zorder=4)
         if labels:
             cx, cy = t.centroid
             ax.annotate(t.name, (cx, cy), fontsize=3.5, color="#8b1a1a", ha="left", va="bottom", zorder=5,

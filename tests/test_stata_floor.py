@@ -155,6 +155,8 @@ def test_floor_directory_objects_regions_and_perception(tmp_path, cache):
     assert seen(5.0, 1.5, max_range=3.9) == {"sofa", "door"}  # the trash is 4 m away along the corridor
     assert "sofa" not in seen(1.5, 1.5)  # from the corridor's end the wall hides the room
     assert "sofa" in seen(5.0, 5.0)  # inside the sofa's polygon
+    for n in g:
+        assert floor.seen_from(n) == tuple(floor.visible_objects(*xy(g, n)))
     assert floor.distance_to_region("R2", 5.0, 5.0) == 0 and floor.distance_to_region("R2", 5.0, 1.5) > 2
 
 
