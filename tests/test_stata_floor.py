@@ -186,10 +186,13 @@ def test_route_naming_a_missing_region(tmp_path, cache):
     assert info.value.path == str(root / "directions.csv") and info.value.line == 1
 
 
-def test_parse_tags_reads_metres():
+def test_parse_tags_reads_metres(tmp_path):
     (sofa,) = parse_tags("tag:blue sofa polygon:10,10:30,10:30,20:10,20:", resolution=0.05)
     assert sofa.name == "blue sofa" and sofa.shape.area == pytest.approx(1.0 * 0.5)
     assert sofa.centroid == pytest.approx((1.0, 0.75))
+    with pytest.raises(MapError, match="no such tag file") as info:
+        read_tags(tmp_path / "absent.tag", resolution=0.1)
+    assert info.value.path == str(tmp_path / "absent.tag")
 
 
 # ---------------------------------------------------------------------------
