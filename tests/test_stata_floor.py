@@ -94,7 +94,7 @@ def test_bent_corridor_edges_stay_straight_and_free():
     cells[5:15, 5:75] = 0.0
     cells[5:75, 65:75] = 0.0
     free = free_space(cells)
-    g = skeleton_roadmap(free, RES, spacing=6.0)
+    g = skeleton_roadmap(free, RES, spacing=4.5)  # waypoints a third of the way along: one pair straddles the bend
     assert nx.is_connected(g)
     for u, v in g.edges:
         xs, ys = sampled_cells(xy(g, u), xy(g, v))
