@@ -45,7 +45,9 @@ def maps_for(instructions: Sequence[Instruction], maps_dir) -> dict[str, Map]:
     """Load the maps the instructions name from ``maps_dir``; an unknown map is a corpus error."""
     maps_dir = Path(maps_dir)
     names = {i.map for i in instructions if i.map is not None}
-    available = {p.stem for p in maps_dir.glob("*.json")} if maps_dir.is_dir() else set()
+    if not maps_dir.is_dir():
+        return load_maps(maps_dir, names)  # raises, naming the folder it looked in
+    available = {p.stem for p in maps_dir.glob("*.json")}
     for inst in instructions:
         if inst.map is not None and inst.map not in available:
             raise CorpusError(

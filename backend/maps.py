@@ -355,7 +355,7 @@ def load_maps(folder, names: Iterable[str] | None = None) -> dict[str, Map]:
     """
     folder = Path(folder)
     if not folder.is_dir():
-        raise MapError("no such maps folder", path=folder)
+        raise MapError("no such maps folder", path=folder.absolute())  # the absolute path says where it looked
     if names is None:
         files = sorted(folder.glob("*.json"))
     else:

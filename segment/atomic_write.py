@@ -2,17 +2,30 @@
 
 Output goes to a temporary file in the destination's folder and is renamed
 into place only once it is complete; on any error the temporary file is
-removed and the previous file, if any, is left untouched.
+removed and the previous file, if any, is left untouched. The file gets the
+permissions ``open()`` would give it: an existing file keeps its mode, a new
+one gets 0666 less the umask (the temporary file's private 0600 is not kept).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 __all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes"]
+
+
+def _mode_like_open(path: Path) -> int:
+    """The permission bits ``open(path, "w")`` leaves: the existing file's, else 0666 without the umask."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0o022)  # reading the umask means setting it; put it straight back
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 @contextlib.contextmanager
@@ -36,6 +49,7 @@ def atomic_output(path, mode: str = "w", encoding: str | None = "utf-8"):
         with os.fdopen(fd, mode, encoding=None if binary else encoding) as fh:
             yield fh
             fh.flush()
+            os.fchmod(fh.fileno(), _mode_like_open(path))
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:

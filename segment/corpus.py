@@ -292,6 +292,11 @@ def read_corpus(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> lis
     """Read a corpus directory (all its ``*.jsonl``) or one JSONL or CoNLL file.
 
     Ids must be unique across the files of a directory.
+
+    Raises
+    ------
+    CorpusError
+        On a malformed file, a duplicate id, or a corpus with no instructions at all.
     """
     found: list[Instruction] = []
     seen: dict[str, Instruction] = {}
@@ -305,6 +310,8 @@ def read_corpus(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> lis
                 )
             seen[inst.id] = inst
             found.append(inst)
+    if not found:
+        raise CorpusError("no instructions: the corpus is empty", path=path)
     return found
 
 
