@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_crf_options, crf_params_from_args, print_json
+from routekit.segment.cli import add_crf_options, add_quiet_option, crf_params_from_args, print_json
 from routekit.segment.corpus import (
     PAPER_CORPUS,
     PAPER_TABLE3,
@@ -164,7 +164,7 @@ def _cmd_compare(args) -> int:
     print(f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
           file=sys.stderr)
     result = compare_front_ends(instructions, maps, folds=args.folds, seed=args.seed, jobs=args.jobs,
-                                **crf_params_from_args(args))
+                                progress=not args.quiet, **crf_params_from_args(args))
     if args.json:
         print_json(result)
     else:
@@ -194,7 +194,8 @@ def _cmd_sail_eval(args) -> int:
 
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
-    result = evaluate_sail(args.data, args.task, jobs=args.jobs, **crf_params_from_args(args))
+    result = evaluate_sail(args.data, args.task, jobs=args.jobs, progress=not args.quiet,
+                           **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
         import json
@@ -235,7 +236,7 @@ def _cmd_demo(args) -> int:
     from .comparison import compare_front_ends, format_table4
 
     print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
-    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2)))
+    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)))
     return 1 if failures else 0
 
 
@@ -285,6 +286,7 @@ def register(sub) -> None:
     p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_compare)
 
     sp = sub.add_parser("sail", help="SAIL (MacMahon et al. 2006): label inventory and leave-one-map-out evaluation")
@@ -296,18 +298,21 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_sail_labels)
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
     p.add_argument("--data", required=True, help="SAIL data directory")
-    p.add_argument("--task", choices=("single", "paragraph"), default="single")
+    p.add_argument("--task", choices=("single", "paragraph"), default="single",
+                   help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by sentence")
     p.add_argument("--jobs", type=int, default=1, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the exact decoder's failures as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_sail_eval)
 
     p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
     p.add_argument("--corpus", help="corpus directory (default: annotations/office)")
     p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
     p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_demo)
 

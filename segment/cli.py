@@ -19,7 +19,7 @@ from importlib.metadata import entry_points
 
 from .errors import RoutekitError, UsageError
 
-__all__ = ["main", "register", "print_json", "add_crf_options", "crf_params_from_args"]
+__all__ = ["main", "register", "print_json", "add_crf_options", "add_quiet_option", "crf_params_from_args"]
 
 
 def print_json(obj) -> None:
@@ -27,8 +27,22 @@ def print_json(obj) -> None:
     print(json.dumps(obj, indent=2, ensure_ascii=False))
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose sub-commands report their own unknown arguments, with their own usage line.
+
+    argparse leaves a sub-command's unrecognised arguments to the top-level parser, which then prints the top-level
+    usage (``routekit [-h] [--debug] COMMAND ...``) for ``routekit corpus stats DIR --jsn``.
+    """
+
+    def parse_known_args(self, args=None, namespace=None):
+        namespace, extras = super().parse_known_args(args, namespace)
+        if extras and self.get_default("func") is not None:  # a leaf sub-command: nothing may be left over
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace, extras
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="routekit",
         description="Natural-language route directions to motion through a building.",
     )
@@ -86,6 +100,12 @@ def crf_params_from_args(args) -> dict:
             "max_iterations": args.max_iterations or None}
 
 
+def add_quiet_option(p) -> None:
+    """Add --quiet: no progress bar or per-fold lines on stderr (they are off anyway when stderr is not a terminal,
+    except for one line per finished unit)."""
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
     """Add the CRF's --template, --algorithm, --c1, --c2 and --max-iterations flags to a sub-command."""
     p.add_argument("--template", type=_template_arg, default="paper",
@@ -105,7 +125,7 @@ def _cmd_train(args) -> int:
 
     instructions = read_corpus(args.corpus)
     print(f"training on {len(instructions)} instructions from {args.corpus}", file=sys.stderr)
-    model = CrfChunker(**crf_params_from_args(args), progress=True)
+    model = CrfChunker(**crf_params_from_args(args), progress=not args.quiet)
     model.fit([i.sequence() for i in instructions], [list(i.labels) for i in instructions])
     model.save(args.output)
     print(f"wrote {args.output} ({len(model.classes_)} labels)", file=sys.stderr)
@@ -140,14 +160,19 @@ def _cmd_tag(args) -> int:
 
 def _cmd_cv(args) -> int:
     from .corpus import read_corpus
-    from .cross_validation import cross_validate
+    from .cross_validation import cross_validate, fold_groups, fold_indices
 
     instructions = read_corpus(args.corpus)
-    print(f"{args.folds}-fold cross-validation of {args.front_end} on {len(instructions)} instructions",
+    groups = fold_groups(instructions, args.group_by)
+    runs = len(fold_indices(len(instructions), args.folds, seed=args.seed, groups=groups))
+    grouped = "" if groups is None else f", grouped by {args.group_by}"
+    if runs != args.folds:
+        grouped += f" (--folds {args.folds}, but there are only {len(set(groups))} {args.group_by}s)"
+    print(f"{runs}-fold cross-validation of {args.front_end} on {len(instructions)} instructions{grouped}",
           file=sys.stderr)
     params = crf_params_from_args(args) if args.front_end == "crf" else {}
     result = cross_validate(instructions, args.front_end, folds=args.folds, seed=args.seed,
-                            group_by=args.group_by, jobs=args.jobs, **params)
+                            group_by=args.group_by, jobs=args.jobs, progress=not args.quiet, **params)
     if args.json:
         print_json(result)
     else:
@@ -219,7 +244,8 @@ def _cmd_sdc_eval(args) -> int:
     else:
         subjects = [floor.directions[i].subject for i in idx]
         print(f"{args.folds}-fold cross-validation by subject on {len(idx)} directions ({gold_name})", file=sys.stderr)
-        predicted = cross_validate_sdcs(toks, truth, subjects, folds=args.folds, seed=args.seed, jobs=args.jobs)
+        predicted = cross_validate_sdcs(toks, truth, subjects, folds=args.folds, seed=args.seed, jobs=args.jobs,
+                                        progress=not args.quiet)
         protocol = f"{args.folds}-fold cross-validation by subject"
     ours = score_sdcs(truth, predicted)
     rule = score_sdcs(truth, [group_fields(spans_from_tags(t, RuleSdcExtractor().predict_one(t))) for t in toks])
@@ -249,11 +275,12 @@ def _sdc_table(result: dict) -> str:
     for key, label in (("peer", "peer: crf_chunker"), ("inter_annotator", "inter-annotator")):
         if key in result:
             rows.append((f"{label} ({result[key]['annotator']})", result[key]))
+    w = max(len(name) for name, _ in rows)  # the first column is as wide as its longest name
     out = [f"gold: {result['gold']}, {result['directions']} directions",
-           f"{'':52} {'SDC P':>6} {'R':>6} {'F1':>6} {'lenient F1':>10} {'figure':>7} {'verb':>6} {'SR':>6} {'landm.':>6}"]
+           f"{'':{w}} {'SDC P':>6} {'R':>6} {'F1':>6} {'lenient F1':>10} {'figure':>7} {'verb':>6} {'SR':>6} {'landm.':>6}"]
     for name, r in rows:
         f = r["fields"]
-        out.append(f"{name:52} {r['sdc']['precision']:6.2f} {r['sdc']['recall']:6.2f} {r['sdc']['f1']:6.2f} "
+        out.append(f"{name:{w}} {r['sdc']['precision']:6.2f} {r['sdc']['recall']:6.2f} {r['sdc']['f1']:6.2f} "
                    f"{r['lenient']['f1']:10.2f} {f['figure']:7.2f} {f['verb']:6.2f} {f['spatial_relation']:6.2f} "
                    f"{f['landmark']:6.2f}")
     return "\n".join(out)
@@ -296,14 +323,15 @@ def register(sub) -> None:
     p.add_argument("--model", help="score this saved model (default: cross-validate by subject on this floor)")
     p.add_argument("--annotator", help="gold annotator (default stefie10)")
     p.add_argument("--folds", type=int, default=5, help="folds over subjects (default 5)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0, help="seed that deals subjects to folds (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_sdc_eval)
     p = dsub.add_parser("extract", help="the SDCs of a direction (rule extractor without --model)")
-    p.add_argument("--model", help="model file from 'sdc train'")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("text", nargs="+")
+    p.add_argument("--model", help="model file from 'sdc train' (default: the rule-only extractor)")
+    p.add_argument("--json", action="store_true", help="print tokens and SDC fields as JSON")
+    p.add_argument("text", nargs="+", help="the direction")
     p.set_defaults(func=_cmd_sdc_extract)
 
     seg = sub.add_parser("segment", help="the front end: train, tag, cross-validate chunkers")
@@ -314,6 +342,7 @@ def register(sub) -> None:
     p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
     p.add_argument("-o", "--output", required=True, help="model file to write")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
 
     p = ssub.add_parser("tag", help="tag an instruction with a saved model: tokens with labels, then the chunks")
@@ -324,13 +353,15 @@ def register(sub) -> None:
 
     p = ssub.add_parser("cv", help="k-fold cross-validation: exact and overlap match")
     p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
-    p.add_argument("--front-end", choices=("crf", "baseline"), default="crf")
+    p.add_argument("--front-end", choices=("crf", "baseline"), default="crf",
+                   help="crf: the CRF chunker (default); baseline: the paper's rule baseline (System 2)")
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     p.add_argument("--group-by", choices=("map", "subject"), help="keep each map's (or writer's) instructions in one fold")
     p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_cv)
 
     p = ssub.add_parser("conll", help="train on CoNLL-2000 train, score test (chunk F1)")

@@ -21,7 +21,7 @@ from .corpus import Instruction
 from .errors import UsageError
 from .metrics import exact_match, overlap_match
 
-__all__ = ["fold_indices", "complement", "run_parallel", "FoldPrediction", "cross_val_predict", "cross_validate",
+__all__ = ["fold_indices", "fold_groups", "complement", "run_parallel", "FoldPrediction", "cross_val_predict", "cross_validate",
            "make_front_end", "FRONT_ENDS"]
 
 FRONT_ENDS = ("crf", "baseline")
@@ -66,6 +66,16 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     return [np.array(sorted(p), dtype=np.int64) for p in parts]
 
 
+def fold_groups(instructions: Sequence[Instruction], group_by: str | None) -> list | None:
+    """Each instruction's group key for :func:`fold_indices` (its ``map`` or its writer's ``subject``), or None."""
+    if group_by is None:
+        return None
+    groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
+    if any(g is None for g in groups):
+        raise UsageError(f"--group-by {group_by}: some instructions have no {group_by}")
+    return groups
+
+
 def complement(n: int, test: np.ndarray) -> np.ndarray:
     """The training indices of a fold: ``range(n)`` without ``test``, in order."""
     mask = np.ones(n, dtype=bool)
@@ -74,15 +84,32 @@ def complement(n: int, test: np.ndarray) -> np.ndarray:
 
 
 def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "task", describe=None) -> list:
-    """Run joblib ``delayed`` tasks on ``jobs`` processes, in order of completion; with ``progress``, one line
-    ``name k/n done (describe(result))`` on stderr per finished task."""
+    """Run joblib ``delayed`` tasks on ``jobs`` processes; the results in order of completion.
+
+    With ``progress``, a tqdm bar on stderr (done / total, elapsed, ETA, and ``describe(result)`` of the last
+    finished task) when stderr is a terminal, else one line ``name k/n done (describe(result))`` per finished task.
+    """
     tasks = list(tasks)
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), desc=name, unit=name.split()[-1], file=sys.stderr, dynamic_ncols=True)
     results = []
-    for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
-        if progress:
-            extra = f" ({describe(res)})" if describe else ""
-            print(f"  {name} {done}/{len(tasks)} done{extra}", file=sys.stderr, flush=True)
-        results.append(res)
+    try:
+        for done, res in enumerate(Parallel(n_jobs=jobs, return_as="generator")(tasks), start=1):
+            extra = describe(res) if (progress and describe) else ""
+            if bar is not None:
+                if extra:
+                    bar.set_postfix_str(extra, refresh=False)
+                bar.update(1)
+            elif progress:
+                print(f"  {name} {done}/{len(tasks)} done" + (f" ({extra})" if extra else ""), file=sys.stderr,
+                      flush=True)
+            results.append(res)
+    finally:
+        if bar is not None:
+            bar.close()
     return results
 
 
@@ -153,11 +180,7 @@ def cross_validate(
     exact match is None for the baseline, which marks no chunk boundaries (as
     in the paper's Table 4).
     """
-    groups = None
-    if group_by is not None:
-        groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
-        if any(g is None for g in groups):
-            raise UsageError(f"--group-by {group_by}: some instructions have no {group_by}")
+    groups = fold_groups(instructions, group_by)
     results = cross_val_predict(instructions, lambda: make_front_end(front_end, **params), folds=folds, seed=seed,
                                 groups=groups, jobs=jobs, progress=progress)
     gold, pred = [], []
