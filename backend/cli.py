@@ -11,7 +11,6 @@ from routekit.segment.corpus import (
     PAPER_TABLE3,
     corpus_stats,
     read_corpus,
-    to_bracketed,
     write_conll,
     write_jsonl,
 )
@@ -111,6 +110,12 @@ def _find(instructions, ident: str):
     raise CorpusError(f"no instruction with id {ident!r}")
 
 
+def _picture_of(inst, floor, moves) -> dict:
+    """:func:`draw_map` arguments for one instruction's gold path: its start, steps, goal, and its text as caption."""
+    return {"moves": moves, "start": start_pose(inst), "goal": inst.goal,
+            "title": f"{floor.name}: instruction {inst.id}", "caption": inst.text}
+
+
 def _cmd_show(args) -> int:
     from .draw import draw_map
 
@@ -123,9 +128,7 @@ def _cmd_show(args) -> int:
         if inst.map != floor.name:
             raise CorpusError(f"instruction {inst.id} is on map {inst.map!r}, not {floor.name!r}")
         moves, failure = follow_gold(inst, floor)
-        kwargs.update(moves=moves, start=start_pose(inst), goal=inst.goal,
-                      title=f"{floor.name}: {inst.id} (goal {inst.goal})",
-                      caption=to_bracketed(inst.tokens, inst.labels))
+        kwargs.update(_picture_of(inst, floor, moves))
         if failure is not None:
             print(f"warning: {failure}", file=sys.stderr)
     draw_map(floor, args.output, **kwargs)
@@ -230,8 +233,7 @@ def _cmd_demo(args) -> int:
     floor = maps[inst.map]
     moves, _ = follow_gold(inst, floor)
     picture = out / f"{floor.name}-{inst.id}.png"
-    draw_map(floor, picture, moves=moves, start=start_pose(inst), goal=inst.goal,
-             title=f"{floor.name}: {inst.id} (goal {inst.goal})", caption=to_bracketed(inst.tokens, inst.labels))
+    draw_map(floor, picture, **_picture_of(inst, floor, moves))
     print(f"\n== picture: {picture}  ({inst.id}: {inst.text})")
     from .comparison import compare_front_ends, format_table4
 

@@ -29,6 +29,7 @@ __all__ = [
     "split_tag",
     "bio_problem",
     "check_action_label",
+    "describe_label",
 ]
 
 GO_HALL_LABELS = ("GHL1", "GHL2", "GHLZ", "GHR1", "GHR2", "GHRZ")
@@ -58,6 +59,34 @@ def check_action_label(label: str, inventory: Sequence[str] = ACTION_LABELS) -> 
     if label not in inventory:
         raise UnknownLabelError(f"unknown action label {label!r} (expected one of {', '.join(inventory)})")
     return label
+
+
+_ORDINALS = {"1": "first", "2": "second", "3": "third"}
+_SIDES = {"L": "on the left", "R": "on the right", "S": "straight ahead"}
+
+
+def describe_label(label: str) -> str:
+    """What an action label means, in words (the CRF paper's Table 3 naming).
+
+    Examples
+    --------
+    >>> describe_label("GHL1")
+    'first hallway on the left'
+    >>> describe_label("GHRZ")
+    'turn right at the end of the hallway'
+    >>> describe_label("EDRZ")
+    'door on the right at the end of the hallway'
+    >>> describe_label("EDSZ")
+    'door straight ahead at the end of the hallway'
+    """
+    check_action_label(label)
+    thing = "hallway" if label.startswith("GH") else "door"
+    side, which = _SIDES[label[2]], label[3]
+    if which == "Z":
+        if thing == "hallway":
+            return f"turn {'left' if label[2] == 'L' else 'right'} at the end of the hallway"
+        return f"door {side} at the end of the hallway"
+    return f"{_ORDINALS[which]} {thing} {side}"
 
 
 def split_tag(tag: str) -> tuple[str, str | None]:
