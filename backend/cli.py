@@ -48,8 +48,9 @@ def maps_dir_for(corpus, maps: str | None) -> Path:
 
 
 def _cmd_check(args) -> int:
-    instructions = read_corpus(args.corpus)
-    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))
+    corpus = args.corpus or default_corpus()
+    instructions = read_corpus(corpus)
+    maps = maps_for(instructions, maps_dir_for(corpus, args.maps))
     failures = check_instructions(instructions, maps)
     for f in failures:
         print(f, file=sys.stderr)
@@ -80,7 +81,7 @@ def _stats_table(stats: dict) -> str:
 
 
 def _cmd_stats(args) -> int:
-    stats = corpus_stats(read_corpus(args.corpus))
+    stats = corpus_stats(read_corpus(args.corpus or default_corpus()))
     if args.json:
         keys = ("instructions", "maps", "steps", "steps_per_instruction", "label_counts",
                 "cross_sentence_steps", "distinct_trigram_ratio", "tokens", "label_mean_length")
@@ -249,13 +250,14 @@ def register(sub) -> None:
     csub.required = True
 
     p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
-    p.add_argument("corpus", help="corpus directory or .jsonl file")
+    p.add_argument("corpus", nargs="?", help="corpus directory or .jsonl file (default: the embedded office corpus)")
     p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_check)
 
     p = csub.add_parser("stats", help="corpus statistics (the CRF paper's Section 5 and Table 3)")
-    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    p.add_argument("corpus", nargs="?",
+                   help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_cmd_stats)
 
@@ -312,7 +314,7 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_sail_eval)
 
     p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
-    p.add_argument("--corpus", help="corpus directory (default: annotations/office)")
+    p.add_argument("--corpus", help="corpus directory (default: the embedded office corpus, annotations/office)")
     p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
     p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")
     add_quiet_option(p)

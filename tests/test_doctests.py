@@ -30,3 +30,11 @@ def test_module_doctests(name):
 def test_doctests_are_collected():
     """The walk finds the sub-packages' modules (a packaging mistake would leave it with only the root)."""
     assert {"routekit.segment.crf", "routekit.backend.decoding", "routekit.follow"} <= set(MODULES)
+
+
+def test_readme_python_section():
+    """The README's Python section runs as written (against the installed package and its embedded corpus)."""
+    result = doctest.testfile(str(ROOT / "README.md"), module_relative=False,
+                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 25, "the README lost its Python examples"
+    assert result.failed == 0, f"{result.failed} of {result.attempted} README examples failed"
