@@ -16,7 +16,7 @@ def test_a_sub_command_usage_error_prints_that_sub_command_usage(capsys):
         main(["corpus", "stats", str(OFFICE), "--jsn"])
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith("usage: routekit corpus stats [-h] [--json] corpus\n")
+    assert err.startswith("usage: routekit corpus stats [-h] [--json] [corpus]\n")
     assert err.splitlines()[-1] == "routekit corpus stats: error: unrecognized arguments: --jsn"
 
 
