@@ -98,10 +98,11 @@ def _check_cqdb(raw: np.ndarray, offset: int, n_items: int, what: str) -> None:
     chunk = raw[offset:offset + size]
     refs = np.frombuffer(chunk, dtype="<u4", count=512, offset=_CQDB_HEADER.size).reshape(256, 2).astype(np.int64)
     used = refs[:, 0] != 0
-    if (refs[~used, 1] != 0).any() or (refs[used, 1] < 1).any() or (refs[used, 0] + 8 * refs[used, 1] > size).any() or (refs[used, 0] < _CQDB_DATA).any():
+    start, n = refs[used, 0], refs[used, 1]
+    if (refs[~used, 1] != 0).any() or (n < 1).any() or (start < _CQDB_DATA).any() or (start + 8 * n > size).any():
         raise ModelError(f"corrupt CRFsuite model: a {what} hash table lies outside its table")
-    for start, n in refs[used]:
-        buckets = np.frombuffer(chunk, dtype="<u4", count=2 * int(n), offset=int(start))[1::2]
+    for table_start, table_size in refs[used]:
+        buckets = np.frombuffer(chunk, dtype="<u4", count=2 * int(table_size), offset=int(table_start))[1::2]
         if buckets.all():  # a lookup of an absent string would probe forever
             raise ModelError(f"corrupt CRFsuite model: a {what} hash table has no free bucket")
         _check_records(chunk, buckets[buckets != 0], n_items, what)

@@ -21,8 +21,8 @@ from .corpus import Instruction
 from .errors import UsageError
 from .metrics import exact_match, overlap_match
 
-__all__ = ["fold_indices", "fold_groups", "complement", "run_parallel", "FoldPrediction", "cross_val_predict", "cross_validate",
-           "make_front_end", "FRONT_ENDS"]
+__all__ = ["fold_indices", "fold_groups", "complement", "run_parallel", "FoldPrediction", "cross_val_predict",
+           "cross_validate", "make_front_end", "FRONT_ENDS"]
 
 FRONT_ENDS = ("crf", "baseline")
 
