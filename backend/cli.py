@@ -5,13 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_crf_options, crf_params_from_args, print_json
+from routekit.segment.cli import add_crf_options, add_quiet_option, crf_params_from_args, print_json
 from routekit.segment.corpus import (
     PAPER_CORPUS,
     PAPER_TABLE3,
     corpus_stats,
     read_corpus,
-    to_bracketed,
     write_conll,
     write_jsonl,
 )
@@ -49,8 +48,9 @@ def maps_dir_for(corpus, maps: str | None) -> Path:
 
 
 def _cmd_check(args) -> int:
-    instructions = read_corpus(args.corpus)
-    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))
+    corpus = args.corpus or default_corpus()
+    instructions = read_corpus(corpus)
+    maps = maps_for(instructions, maps_dir_for(corpus, args.maps))
     failures = check_instructions(instructions, maps)
     for f in failures:
         print(f, file=sys.stderr)
@@ -81,7 +81,7 @@ def _stats_table(stats: dict) -> str:
 
 
 def _cmd_stats(args) -> int:
-    stats = corpus_stats(read_corpus(args.corpus))
+    stats = corpus_stats(read_corpus(args.corpus or default_corpus()))
     if args.json:
         keys = ("instructions", "maps", "steps", "steps_per_instruction", "label_counts",
                 "cross_sentence_steps", "distinct_trigram_ratio", "tokens", "label_mean_length")
@@ -149,6 +149,12 @@ def _cmd_show_stata(args) -> int:
     return 0
 
 
+def _picture_of(inst, floor, moves) -> dict:
+    """:func:`draw_map` arguments for one instruction's gold path: its start, steps, goal, and its text as caption."""
+    return {"moves": moves, "start": start_pose(inst), "goal": inst.goal,
+            "title": f"{floor.name}: instruction {inst.id}", "caption": inst.text}
+
+
 def _cmd_show(args) -> int:
     from .draw import draw_map
 
@@ -165,9 +171,7 @@ def _cmd_show(args) -> int:
         if inst.map != floor.name:
             raise CorpusError(f"instruction {inst.id} is on map {inst.map!r}, not {floor.name!r}")
         moves, failure = follow_gold(inst, floor)
-        kwargs.update(moves=moves, start=start_pose(inst), goal=inst.goal,
-                      title=f"{floor.name}: {inst.id} (goal {inst.goal})",
-                      caption=to_bracketed(inst.tokens, inst.labels))
+        kwargs.update(_picture_of(inst, floor, moves))
         if failure is not None:
             print(f"warning: {failure}", file=sys.stderr)
     draw_map(floor, args.output, **kwargs)
@@ -206,7 +210,7 @@ def _cmd_compare(args) -> int:
     print(f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
           file=sys.stderr)
     result = compare_front_ends(instructions, maps, folds=args.folds, seed=args.seed, jobs=args.jobs,
-                                **crf_params_from_args(args))
+                                progress=not args.quiet, **crf_params_from_args(args))
     if args.json:
         print_json(result)
     else:
@@ -237,7 +241,8 @@ def _cmd_sail_eval(args) -> int:
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
-                           start_heading=args.start_heading, jobs=args.jobs, **crf_params_from_args(args))
+                           start_heading=args.start_heading, jobs=args.jobs, progress=not args.quiet,
+                           **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
         import json
@@ -274,13 +279,12 @@ def _cmd_demo(args) -> int:
     floor = maps[inst.map]
     moves, _ = follow_gold(inst, floor)
     picture = out / f"{floor.name}-{inst.id}.png"
-    draw_map(floor, picture, moves=moves, start=start_pose(inst), goal=inst.goal,
-             title=f"{floor.name}: {inst.id} (goal {inst.goal})", caption=to_bracketed(inst.tokens, inst.labels))
+    draw_map(floor, picture, **_picture_of(inst, floor, moves))
     print(f"\n== picture: {picture}  ({inst.id}: {inst.text})")
     from .comparison import compare_front_ends, format_table4
 
     print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
-    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2)))
+    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)))
     return 1 if failures else 0
 
 
@@ -291,13 +295,14 @@ def register(sub) -> None:
     csub.required = True
 
     p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
-    p.add_argument("corpus", help="corpus directory or .jsonl file")
+    p.add_argument("corpus", nargs="?", help="corpus directory or .jsonl file (default: the embedded office corpus)")
     p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_check)
 
     p = csub.add_parser("stats", help="corpus statistics (the CRF paper's Section 5 and Table 3)")
-    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    p.add_argument("corpus", nargs="?",
+                   help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_cmd_stats)
 
@@ -334,6 +339,7 @@ def register(sub) -> None:
     p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_compare)
 
     sp = sub.add_parser("sail", help="SAIL (MacMahon et al. 2006): label inventory and leave-one-map-out evaluation")
@@ -345,7 +351,8 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_sail_labels)
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
     p.add_argument("--data", required=True, help="SAIL data directory")
-    p.add_argument("--task", choices=("single", "paragraph"), default="single")
+    p.add_argument("--task", choices=("single", "paragraph"), default="single",
+                   help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by sentence")
     p.add_argument("--criterion", choices=("pose", "place"),
                    help="success: final place and heading (pose; default for --task single) or final place only "
                         "(place; default for --task paragraph), as the published systems score them")
@@ -361,11 +368,13 @@ def register(sub) -> None:
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")
     add_crf_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_sail_eval)
 
     p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
-    p.add_argument("--corpus", help="corpus directory (default: annotations/office)")
+    p.add_argument("--corpus", help="corpus directory (default: the embedded office corpus, annotations/office)")
     p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
     p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_demo)
 
