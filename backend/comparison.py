@@ -10,8 +10,16 @@ trained on the other folds and decoded three ways:
   (:func:`routekit.backend.decoding.constrained_viterbi`);
 
 and the rule baseline is executed the same way. *Follow-through success*: the
-labelling, executed from the instruction's start, ends at its goal office.
-Figures are percentages.
+labelling, executed from the instruction's start, ends at its goal office
+(:func:`follows_through`; every row's labellings are judged by it). Figures
+are percentages.
+
+``front_end=`` replaces routekit's CRF by any estimator with scikit-learn's
+``fit`` / ``predict`` over token sequences, cloned for each fold: its own
+``predict`` gives the plain row, and if its weights can be read as CRF arrays
+(a :class:`~routekit.segment.crf.CrfChunker` or
+:class:`~routekit.segment.crf.DictFeatureChunker`) the two map-constrained rows
+decode them too.
 """
 
 from __future__ import annotations
@@ -20,23 +28,22 @@ import sys
 from typing import Sequence
 
 import numpy as np
-import pycrfsuite
 from joblib import delayed
 
 from routekit.segment.baseline import RuleBaseline
 from routekit.segment.corpus import Instruction
-from routekit.segment.cross_validation import complement, fold_indices, run_parallel
+from routekit.segment.cross_validation import complement, fold_indices, front_end_factory, run_parallel
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import CorpusError
+from routekit.segment.errors import CorpusError, UsageError
 from routekit.segment.metrics import exact_match, overlap_match
 
-from .actions import bind
+from .actions import GoFunction, bind
 from .crf_scores import crf_arrays
 from .decoding import LabelStructure, PoseTable, constrained_viterbi, execute_tags, paper_viterbi
 from .gold_paths import start_pose
 from .maps import Map
 
-__all__ = ["FRONT_ENDS", "decode_fold", "compare_front_ends", "format_table4", "PAPER_TABLE4"]
+__all__ = ["FRONT_ENDS", "follows_through", "decode_fold", "compare_front_ends", "format_table4", "PAPER_TABLE4"]
 
 FRONT_ENDS = ("baseline", "crf", "crf+paper-viterbi", "crf+constrained")
 PAPER_TABLE4 = {
@@ -47,49 +54,66 @@ PAPER_TABLE4 = {
 """The paper's Table 4 (its CRF row decodes with Algorithm 4.1, "CRFs")."""
 
 
-def _reaches_goal(floor: Map, end, goal: str) -> bool:
-    return end is not None and floor.office_of(end.place) == goal
+def follows_through(tags: Sequence[str], inst: Instruction, floor: Map, go: GoFunction | None = None) -> bool:
+    """Follow-through success: ``tags``, executed from the instruction's start, end in its goal office.
+
+    A labelling with a chunk that cannot execute fails, and so does one that ends anywhere else (another
+    office, a hallway, or in front of the goal's door without entering it).
+    """
+    end = execute_tags(tags, start_pose(inst), go or bind(floor))
+    return end is not None and floor.office_of(end.place) == inst.goal
+
+
+def _readable_crf(model):
+    """The model's CRF arrays, or None for a front end whose weights routekit cannot read."""
+    try:
+        return crf_arrays(model)
+    except TypeError:
+        return None
 
 
 def decode_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], maps: dict[str, Map],
-                crf_params: dict) -> dict:
+                crf_params: dict | None = None, front_end=None) -> dict:
     """Train on the fold's complement, then tag and execute its test instructions with every front end.
 
-    Returns ``{"test": indices, front end: [(tags, success), ...]}``.
+    ``front_end`` (a function returning an unfitted estimator) replaces ``CrfChunker(**crf_params)``.
+    Returns ``{"test": indices, front end: [(tags, success), ...]}``; the map-constrained rows are present
+    only when the front end's CRF weights can be read.
     """
     train = [instructions[i] for i in complement(len(instructions), test)]
-    model = CrfChunker(**crf_params).fit([i.sequence() for i in train], [list(i.labels) for i in train])
-    arrays = crf_arrays(model)
-    structure = LabelStructure.of(arrays.labels)
+    model = front_end() if front_end is not None else CrfChunker(**(crf_params or {}))
+    model.fit([i.sequence() for i in train], [list(i.labels) for i in train])
+    arrays = _readable_crf(model)
     gos = {name: bind(floor) for name, floor in maps.items()}
-    tables = {name: PoseTable(gos[name], structure.actions) for name in maps}
-    baseline = RuleBaseline()
-    out = {"test": test, **{f: [] for f in FRONT_ENDS}}
-    for i in test:
-        inst = instructions[i]
-        floor, go, start = maps[inst.map], gos[inst.map], start_pose(inst)
-        feats = model.features(inst.sequence())
-        tags = baseline.predict_one(list(inst.tokens))
-        out["baseline"].append((tags, _reaches_goal(floor, execute_tags(tags, start, go), inst.goal)))
-        tags = model.tagger_.tag(pycrfsuite.ItemSequence(feats))
-        out["crf"].append((tags, _reaches_goal(floor, execute_tags(tags, start, go), inst.goal)))
-        state = arrays.state_scores(feats)
-        paper = paper_viterbi(state, arrays.transitions, arrays.labels, start, go, table=tables[inst.map])
-        if paper is None:
-            out["crf+paper-viterbi"].append((list(tags), False))
-        else:
-            out["crf+paper-viterbi"].append((list(paper.tags), _reaches_goal(floor, paper.end, inst.goal)))
-        best = constrained_viterbi(state, arrays.transitions, arrays.labels, start, go, table=tables[inst.map])
-        if not best:
-            out["crf+constrained"].append((list(tags), False))
-        else:
-            out["crf+constrained"].append((list(best[0].tags), _reaches_goal(floor, best[0].end, inst.goal)))
+    rows = FRONT_ENDS if arrays is not None else FRONT_ENDS[:2]
+    out = {"test": test, **{f: [] for f in rows}}
+    tested = [instructions[i] for i in test]
+    labellings = {"baseline": RuleBaseline().predict([list(inst.tokens) for inst in tested]),
+                  "crf": [list(t) for t in model.predict([inst.sequence() for inst in tested])]}
+    if arrays is not None:
+        structure = LabelStructure.of(arrays.labels)
+        tables = {name: PoseTable(gos[name], structure.actions) for name in maps}
+        labellings["crf+paper-viterbi"], labellings["crf+constrained"] = [], []
+        for inst, plain in zip(tested, labellings["crf"]):
+            start, go, table = start_pose(inst), gos[inst.map], tables[inst.map]
+            state = arrays.state_scores(model.features(inst.sequence()))
+            paper = paper_viterbi(state, arrays.transitions, arrays.labels, start, go, table=table)
+            best = constrained_viterbi(state, arrays.transitions, arrays.labels, start, go, table=table)
+            # no legal labelling found: the decoder falls back to the plain one (which then cannot execute)
+            labellings["crf+paper-viterbi"].append(list(paper.tags) if paper is not None else plain)
+            labellings["crf+constrained"].append(list(best[0].tags) if best else plain)
+    for row in rows:
+        for inst, tags in zip(tested, labellings[row]):
+            out[row].append((tags, follows_through(tags, inst, maps[inst.map], gos[inst.map])))
     return out
 
 
 def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map], *, folds: int = 6, seed: int = 0,
-                       jobs: int = 1, progress: bool = True, **crf_params) -> dict:
+                       jobs: int = 1, progress: bool = True, front_end=None, **crf_params) -> dict:
     """Cross-validate every front end on the same folds; the ``routekit compare --json`` result.
+
+    ``front_end``: an estimator with ``fit`` / ``predict`` over token sequences (cloned per fold) or a function
+    returning one, instead of ``CrfChunker(**crf_params)``.
 
     Returns ``{"folds", "seed", "instructions", "rows": [{"front_end", "exact", "overlap", "follow_through"}]}``;
     ``exact`` is None for the baseline, which marks no chunk boundaries.
@@ -98,20 +122,23 @@ def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map]
     if missing:
         raise CorpusError(f"follow-through needs a map, start and goal; {len(missing)} instructions lack them "
                           f"(first: {missing[0]})")
+    if front_end is not None and crf_params:
+        raise UsageError(f"parameters {', '.join(sorted(crf_params))} apply to routekit's CRF, not to front_end=")
+    factory = front_end_factory(front_end) if front_end is not None else None
     parts = fold_indices(len(instructions), folds, seed=seed)
-    tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params) for k, test in enumerate(parts))
+    tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params, factory) for k, test in enumerate(parts))
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="compare: fold")
     rows = []
-    for front_end in FRONT_ENDS:
+    for front_end_row in [f for f in FRONT_ENDS if all(f in res for res in results)]:
         gold, pred, ok = [], [], 0
         for res in results:
-            for i, (tags, success) in zip(res["test"], res[front_end]):
+            for i, (tags, success) in zip(res["test"], res[front_end_row]):
                 gold.append(list(instructions[i].labels))
                 pred.append(list(tags))
                 ok += success
         rows.append({
-            "front_end": front_end,
-            "exact": None if front_end == "baseline" else exact_match(gold, pred).to_json(),
+            "front_end": front_end_row,
+            "exact": None if front_end_row == "baseline" else exact_match(gold, pred).to_json(),
             "overlap": overlap_match(gold, pred).to_json(),
             "follow_through": round(100.0 * ok / len(gold), 2),
         })

@@ -11,6 +11,14 @@ binary model file holds every feature as (type, source id, destination id,
 float64 weight), exactly as the tagger uses them (the text dump rounds to six
 decimals, which can flip near-ties). Attribute and label ids are mapped to
 strings through the dump.
+
+Any CRFsuite model will do: routekit's :class:`~routekit.segment.crf.CrfChunker`,
+a fitted ``sklearn_crfsuite.CRF`` (read from the model file it keeps), or a
+:class:`~routekit.segment.crf.DictFeatureChunker` wrapping one. Attributes are
+either strings (weight 1) or, as sklearn-crfsuite and python-crfsuite take
+them, one dict per token (``{"word.lower()": "take", "bias": 1.0}``), which
+CRFsuite flattens to ``"word.lower():take"`` with weight 1 and ``"bias"`` with
+weight 1.0; a token's state score is then ``sum_a value_a * W[a, y]``.
 """
 
 from __future__ import annotations
@@ -18,12 +26,14 @@ from __future__ import annotations
 import struct
 import weakref
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
+import pycrfsuite
 
 from routekit.segment.errors import ModelError
 
-__all__ = ["CrfArrays", "crf_arrays", "viterbi"]
+__all__ = ["CrfArrays", "crf_arrays", "sequence_scores", "viterbi"]
 
 _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _FEATURE = np.dtype([("type", "<u4"), ("src", "<u4"), ("dst", "<u4"), ("weight", "<f8")])
@@ -51,19 +61,39 @@ class CrfArrays:
     attribute_index: dict
 
     def state_scores(self, attributes) -> np.ndarray:
-        """``S[j, y]`` for one sequence of attribute lists (unknown attributes weigh nothing, as in CRFsuite)."""
+        """``S[j, y]`` for one sequence of per-token attributes (unknown attributes weigh nothing, as in CRFsuite).
+
+        Each token's attributes are a list of strings (each of value 1) or anything python-crfsuite takes for
+        one item, such as sklearn-crfsuite's feature dict; values multiply the weights.
+        """
         n, n_labels = len(attributes), len(self.labels)
         if n == 0:
             return np.zeros((0, n_labels))
+        first = attributes[0]
+        if not (isinstance(first, (list, tuple)) and all(isinstance(v, str) for v in first)):
+            return self._weighted_state_scores(pycrfsuite.ItemSequence(list(attributes)).items())
         unknown = len(self.attribute_index)  # the zero row appended to the weights
         get = self.attribute_index.get
         counts = np.fromiter(map(len, attributes), dtype=np.int64, count=n)
         ids = np.fromiter((get(a, unknown) for attrs in attributes for a in attrs), dtype=np.int64,
                           count=int(counts.sum()))
-        if ids.size == 0:
-            return np.zeros((n, n_labels))
+        return self._sum_rows(self.state_weights[ids], counts)
+
+    def _weighted_state_scores(self, items: list[dict]) -> np.ndarray:
+        unknown = len(self.attribute_index)
+        get = self.attribute_index.get
+        counts = np.fromiter(map(len, items), dtype=np.int64, count=len(items))
+        total = int(counts.sum())
+        ids = np.fromiter((get(a, unknown) for item in items for a in item), dtype=np.int64, count=total)
+        values = np.fromiter((v for item in items for v in item.values()), dtype=np.float64, count=total)
+        return self._sum_rows(self.state_weights[ids] * values[:, None], counts)
+
+    def _sum_rows(self, rows: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        """Per token, the sum of its ``counts[j]`` consecutive weight rows."""
+        if rows.shape[0] == 0:
+            return np.zeros((len(counts), len(self.labels)))
         offsets = np.cumsum(counts) - counts
-        out = np.add.reduceat(self.state_weights[ids], np.minimum(offsets, ids.size - 1), axis=0)
+        out = np.add.reduceat(rows, np.minimum(offsets, rows.shape[0] - 1), axis=0)
         out[counts == 0] = 0.0  # reduceat gives an empty segment its next row
         return out
 
@@ -74,18 +104,50 @@ class CrfArrays:
         return float(total + self.transitions[path[:-1], path[1:]].sum())
 
 
+def _crfsuite_model(model) -> tuple[object, bytes, Callable[[], pycrfsuite.Tagger]]:
+    """``(cache token, model bytes, a function opening its tagger)`` of a fitted CRFsuite-backed model."""
+    inner = getattr(model, "crf_", None)
+    if inner is not None and not hasattr(model, "model_bytes_"):
+        return _crfsuite_model(inner)  # a DictFeatureChunker: its fitted sklearn_crfsuite.CRF
+    if hasattr(model, "model_bytes_"):  # routekit's CrfChunker
+        return model.model_bytes_, model.model_bytes_, lambda: model.tagger_
+    modelfile = getattr(model, "modelfile", None)
+    if modelfile is not None and hasattr(model, "tagger_"):  # sklearn_crfsuite.CRF keeps its model in a file
+        try:
+            tagger = model.tagger_
+        except (ValueError, OSError) as exc:
+            raise ModelError(f"CRFsuite cannot read the CRF's model file: {exc}", path=modelfile.name) from None
+        if tagger is None or modelfile.name is None:
+            raise ModelError("the sklearn_crfsuite.CRF is not fitted yet: call fit()")
+        try:
+            with open(modelfile.name, "rb") as fh:
+                raw = fh.read()
+        except OSError as exc:
+            raise ModelError(f"cannot read the CRF's model file: {exc}", path=modelfile.name) from None
+        return tagger, raw, lambda: tagger
+    if hasattr(model, "fit") and (hasattr(model, "crf") or hasattr(model, "template")):
+        raise ModelError(f"this {type(model).__name__} is not fitted yet: call fit()")
+    raise TypeError(f"not a CRFsuite model: {type(model).__name__} (expected a fitted CrfChunker, "
+                    "DictFeatureChunker or sklearn_crfsuite.CRF)")
+
+
 def crf_arrays(model) -> CrfArrays:
-    """Read a fitted :class:`routekit.segment.crf.CrfChunker`'s weights into arrays.
+    """Read a fitted CRF's weights into arrays.
+
+    ``model`` is a :class:`routekit.segment.crf.CrfChunker`, a fitted ``sklearn_crfsuite.CRF`` or a
+    :class:`routekit.segment.crf.DictFeatureChunker`.
 
     Raises
     ------
     ModelError
-        If the CRFsuite model bytes are not a first-order CRF model routekit can read.
+        If the model is not fitted, or its bytes are not a first-order CRF model routekit can read.
+    TypeError
+        If ``model`` is not a CRFsuite model at all.
     """
+    token, raw, tagger = _crfsuite_model(model)
     cached = _CACHE.get(model)
-    if cached is not None and cached[0] is model.model_bytes_:
+    if cached is not None and cached[0] is token:
         return cached[1]
-    raw = model.model_bytes_
     try:
         magic, _size, kind, _version, _nf, n_labels, n_attrs, off_features = struct.unpack_from("<4sI4sIIIII", raw, 0)
         chunk, _chunk_size, n_features = struct.unpack_from("<4sII", raw, off_features)
@@ -94,7 +156,10 @@ def crf_arrays(model) -> CrfArrays:
     if magic != b"lCRF" or kind != b"FOMC" or chunk != b"FEAT":
         raise ModelError("not a CRFsuite first-order CRF model")
     feats = np.frombuffer(raw, dtype=_FEATURE, count=n_features, offset=off_features + 12)
-    info = model.tagger_.info()
+    try:
+        info = tagger().info()
+    except ValueError as exc:  # CRFsuite cannot open the bytes
+        raise ModelError(f"CRFsuite cannot read the model: {exc}") from None
     label_of = {int(i): lab for lab, i in info.labels.items()}
     labels = tuple(label_of[i] for i in range(n_labels))
     attr_of = {int(i): a for a, i in info.attributes.items()}
@@ -105,8 +170,24 @@ def crf_arrays(model) -> CrfArrays:
     transitions = np.zeros((n_labels, n_labels))
     transitions[trans["src"], trans["dst"]] = trans["weight"]
     arrays = CrfArrays(labels, transitions, weights, {attr_of[i]: i for i in range(n_attrs)})
-    _CACHE[model] = (raw, arrays)
+    _CACHE[model] = (token, arrays)
     return arrays
+
+
+def sequence_scores(model, sequence, *, features=None) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """``(state, transitions, labels)`` of one sequence: the first three arguments of every decoder.
+
+    ``model`` is anything :func:`crf_arrays` reads. The sequence's attributes come from ``features(sequence)``
+    when given (for a bare ``sklearn_crfsuite.CRF``: the user's function from a token sequence to one feature
+    dict per token), else from the model's own ``features`` method (``CrfChunker``, ``DictFeatureChunker``).
+    Use it as ``constrained_viterbi(*sequence_scores(crf, tokens, features=f), start, go)``.
+    """
+    arrays = crf_arrays(model)
+    if features is None:
+        features = getattr(model, "features", None)
+        if not callable(features):
+            raise TypeError(f"{type(model).__name__} has no feature function: pass features=")
+    return arrays.state_scores(features(sequence)), arrays.transitions, arrays.labels
 
 
 def viterbi(state: np.ndarray, transitions: np.ndarray) -> tuple[np.ndarray, float]:

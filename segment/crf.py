@@ -11,6 +11,10 @@ Like sklearn-crfsuite's ``CRF``: the constructor only stores its arguments,
 :meth:`CrfChunker.fit` returns ``self``, fitted attributes end in ``_``, and
 the estimator pickles (as the CRFsuite model's bytes, never the C handle).
 :meth:`save` / :meth:`load` use routekit's own model file instead of pickle.
+
+:class:`DictFeatureChunker` brings your own CRF instead: an ``sklearn_crfsuite.CRF``
+over your own dict-feature function, usable wherever routekit takes a front end
+(cross-validation, ``compare``, the map-constrained decoders).
 """
 
 from __future__ import annotations
@@ -24,13 +28,13 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import pycrfsuite
-from sklearn.base import BaseEstimator
+from sklearn.base import BaseEstimator, clone
 
 from .atomic_write import atomic_output
 from .errors import ModelError, UsageError
 from .features import PRESETS, Template, compile_template
 
-__all__ = ["CrfChunker", "as_columns", "MODEL_MAGIC", "MODEL_FORMAT_VERSION"]
+__all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "MODEL_MAGIC", "MODEL_FORMAT_VERSION"]
 
 MODEL_MAGIC = b"ROUTEKIT-CRF-MODEL\n"
 MODEL_FORMAT_VERSION = 1
@@ -309,3 +313,67 @@ class CrfChunker(BaseEstimator):
         except (ValueError, OSError) as exc:
             raise ModelError(f"corrupt model file: {exc}", path=path) from None
         return model
+
+
+class DictFeatureChunker(BaseEstimator):
+    """Bring your own CRF: an ``sklearn_crfsuite.CRF`` over your own dict-feature function, as a front end.
+
+    It fits and predicts over token sequences like :class:`CrfChunker`, so cross-validation and
+    ``compare`` take it as ``front_end=``, and :func:`routekit.backend.crf_scores.crf_arrays` reads its
+    weights for the map-constrained decoders.
+
+    Parameters
+    ----------
+    features : callable
+        ``features(sequence) -> list of dict``: one python-crfsuite feature dict per token (what
+        sklearn-crfsuite's tutorials call ``sent2features``).
+    crf : sklearn_crfsuite.CRF, optional
+        The CRF's settings; :meth:`fit` trains a clone of it (so a fitted CRF passed here is left as it is).
+        Default: ``sklearn_crfsuite.CRF(algorithm="lbfgs", c1=0.1, c2=0.1, max_iterations=200)``, routekit's
+        defaults.
+
+    Attributes
+    ----------
+    crf_ : sklearn_crfsuite.CRF
+        The trained CRF.
+    classes_ : list of str
+        The labels it knows.
+
+    Examples
+    --------
+    >>> def features(tokens):
+    ...     return [{"word": t.lower(), "prev": tokens[i - 1].lower() if i else "<s>"} for i, t in enumerate(tokens)]
+    >>> X = [["take", "the", "first", "right"], ["enter", "the", "door", "ahead"]]
+    >>> y = [["B-GHR1", "I-GHR1", "I-GHR1", "I-GHR1"], ["B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ"]]
+    >>> DictFeatureChunker(features=features).fit(X, y).predict([["enter", "the", "door", "ahead"]])
+    [['B-EDSZ', 'I-EDSZ', 'I-EDSZ', 'I-EDSZ']]
+    """
+
+    def __init__(self, *, features=None, crf=None):
+        self.features = features
+        self.crf = crf
+
+    def _features(self, X: Sequence) -> list:
+        if not callable(self.features):
+            raise UsageError("DictFeatureChunker needs features=: a function from a token sequence to feature dicts")
+        return [self.features(x) for x in X]
+
+    def fit(self, X: Sequence, y: Sequence[Sequence[str]]) -> "DictFeatureChunker":
+        """Train a clone of ``crf`` on ``features(x)`` of each sequence and its BIO tags; returns ``self``."""
+        if len(X) != len(y):
+            raise ValueError(f"{len(X)} sequences but {len(y)} label sequences")
+        if self.crf is None:
+            import sklearn_crfsuite
+
+            crf = sklearn_crfsuite.CRF(algorithm="lbfgs", c1=0.1, c2=0.1, max_iterations=200)
+        else:
+            crf = clone(self.crf)
+        self.crf_ = crf.fit(self._features(X), [list(t) for t in y])
+        self.classes_ = list(self.crf_.classes_)
+        return self
+
+    def predict(self, X: Sequence) -> list[list[str]]:
+        """BIO tags of each sequence (the CRF's own Viterbi)."""
+        if not hasattr(self, "crf_"):
+            raise AttributeError("DictFeatureChunker is not fitted yet: call fit()")
+        return [[str(t) for t in tags] for tags in self.crf_.predict(self._features(X))]

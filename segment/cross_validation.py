@@ -6,6 +6,12 @@ whole groups such as maps or subjects) are shuffled by
 with joblib; each fold trains a fresh clone of the front end on the other
 folds and tags its own instructions. Scores are pooled over all folds' test
 predictions, as conlleval pools one file.
+
+A front end is routekit's ``"crf"`` or ``"baseline"``, or any estimator with
+scikit-learn's ``fit(X, y)`` / ``predict(X)`` over token sequences (``X``: lists
+of tokens, ``y``: lists of BIO tags), such as
+:class:`routekit.segment.crf.DictFeatureChunker`; each fold fits a
+``sklearn.base.clone`` of it.
 """
 
 from __future__ import annotations
@@ -16,13 +22,14 @@ from typing import Callable, Sequence
 
 import numpy as np
 from joblib import Parallel, delayed
+from sklearn.base import clone
 
 from .corpus import Instruction
 from .errors import UsageError
 from .metrics import exact_match, overlap_match
 
 __all__ = ["fold_indices", "complement", "run_parallel", "FoldPrediction", "cross_val_predict", "cross_validate",
-           "make_front_end", "FRONT_ENDS"]
+           "make_front_end", "front_end_factory", "FRONT_ENDS"]
 
 FRONT_ENDS = ("crf", "baseline")
 
@@ -109,17 +116,30 @@ def make_front_end(name: str, **params):
     raise UsageError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
 
 
+def front_end_factory(front_end) -> Callable[[], object]:
+    """A function making a fresh, unfitted front end for each fold.
+
+    ``front_end`` is an estimator with ``fit`` / ``predict`` (each call returns ``sklearn.base.clone`` of it) or
+    already such a function.
+    """
+    if hasattr(front_end, "fit") and hasattr(front_end, "predict"):
+        return lambda: clone(front_end)
+    if callable(front_end):
+        return front_end
+    raise UsageError(f"a front end needs fit() and predict(); got {type(front_end).__name__}")
+
+
 def _run_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], factory: Callable, keep_model: bool):
     train = [instructions[i] for i in complement(len(instructions), test)]
     model = factory()
     model.fit([i.sequence() for i in train], [list(i.labels) for i in train])
-    predicted = model.predict([instructions[i].sequence() for i in test])
+    predicted = [list(p) for p in model.predict([instructions[i].sequence() for i in test])]
     return FoldPrediction(k, test, predicted, model if keep_model else None)
 
 
 def cross_val_predict(
     instructions: Sequence[Instruction],
-    factory: Callable[[], object],
+    factory,
     *,
     folds: int = 6,
     seed: int = 0,
@@ -128,7 +148,11 @@ def cross_val_predict(
     keep_models: bool = False,
     progress: bool = True,
 ) -> list[FoldPrediction]:
-    """Train ``factory()`` on each fold's complement and tag the fold; one :class:`FoldPrediction` per fold."""
+    """Train a fresh front end on each fold's complement and tag the fold; one :class:`FoldPrediction` per fold.
+
+    ``factory`` is a function returning an unfitted front end, or an estimator that each fold clones.
+    """
+    factory = front_end_factory(factory)
     parts = fold_indices(len(instructions), folds, seed=seed, groups=groups)
     tasks = (delayed(_run_fold)(k, test, instructions, factory, keep_models) for k, test in enumerate(parts))
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="cv: fold",
@@ -138,7 +162,7 @@ def cross_val_predict(
 
 def cross_validate(
     instructions: Sequence[Instruction],
-    front_end: str = "crf",
+    front_end="crf",
     *,
     folds: int = 6,
     seed: int = 0,
@@ -149,6 +173,9 @@ def cross_validate(
 ) -> dict:
     """Cross-validate a front end; the ``segment cv --json`` result.
 
+    ``front_end`` is a name of :data:`FRONT_ENDS` (built with ``params``) or an estimator with ``fit`` /
+    ``predict`` over token sequences (cloned for each fold; ``params`` must then be empty).
+
     Returns ``{"front_end", "folds", "exact": {...} or None, "overlap": {...}}``;
     exact match is None for the baseline, which marks no chunk boundaries (as
     in the paper's Table 4).
@@ -158,15 +185,21 @@ def cross_validate(
         groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
         if any(g is None for g in groups):
             raise UsageError(f"--group-by {group_by}: some instructions have no {group_by}")
-    results = cross_val_predict(instructions, lambda: make_front_end(front_end, **params), folds=folds, seed=seed,
+    if isinstance(front_end, str):
+        name, factory = front_end, (lambda: make_front_end(front_end, **params))
+    elif params:
+        raise UsageError(f"parameters {', '.join(sorted(params))} apply to a named front end, not to an estimator")
+    else:
+        name, factory = type(front_end).__name__, front_end
+    results = cross_val_predict(instructions, factory, folds=folds, seed=seed,
                                 groups=groups, jobs=jobs, progress=progress)
     gold, pred = [], []
     for r in results:
         gold.extend(list(instructions[i].labels) for i in r.test)
         pred.extend(r.predicted)
     return {
-        "front_end": front_end,
+        "front_end": name,
         "folds": len(results),
-        "exact": exact_match(gold, pred).to_json() if front_end != "baseline" else None,
+        "exact": exact_match(gold, pred).to_json() if name != "baseline" else None,
         "overlap": overlap_match(gold, pred).to_json(),
     }
