@@ -189,29 +189,41 @@ def test_sdc_eval_beats_the_peer_and_nears_agreement(capsys):
     assert r["rule_baseline"]["sdc"]["f1"] < r["sdc"]["f1"]
 
 
+def _floor_of_rows(folder, dest, rows):
+    """A floor directory of the same layout holding only some subjects' rows of ``folder`` (made here, never
+    committed): the CSV rows and stefie10's annotation files, renumbered."""
+    import csv
+    import io
+
+    (dest / "annotations" / "stefie10").mkdir(parents=True)
+    shutil.copytree(folder / "map", dest / "map")
+    table = list(csv.reader(io.StringIO((folder / "directions.csv").read_text(encoding="utf-8"))))
+    with open(dest / "directions.csv", "w", newline="", encoding="utf-8") as fh:
+        csv.writer(fh).writerows([table[0]] + [table[1 + k] for k in rows])
+    for new, k in enumerate(rows):
+        shutil.copy(folder / "annotations" / "stefie10" / f"subject_row_{k:02d}.xml",
+                    dest / "annotations" / "stefie10" / f"subject_row_{new:02d}.xml")
+    return dest
+
+
 def test_model_trained_on_one_floor_scores_another(tmp_path, capsys):
     from routekit.segment.cli import main
 
     folder = shared_data("stata8")
+    # train on twelve subjects, score the other three: no direction, and no writer, on both sides
+    train = _floor_of_rows(folder, tmp_path / "train", range(3, 15))
+    other = _floor_of_rows(folder, tmp_path / "other", range(3))
+    train_subjects = {d.subject for d in load_stata_floor(train).directions}
+    other_floor = load_stata_floor(other)
+    assert len(train_subjects) == 12 and not train_subjects & {d.subject for d in other_floor.directions}
     model = tmp_path / "sdc.crf"
-    assert main(["sdc", "train", "--data", str(folder), "-o", str(model)]) == 0
-    # another floor directory of the same layout, made here from a part of this one (never committed)
-    other = tmp_path / "other"
-    (other / "annotations" / "stefie10").mkdir(parents=True)
-    shutil.copytree(folder / "map", other / "map")
-    lines = (folder / "directions.csv").read_text(encoding="utf-8").splitlines(keepends=True)
-    import csv
-    import io
-
-    rows = list(csv.reader(io.StringIO("".join(lines))))
-    with open(other / "directions.csv", "w", newline="", encoding="utf-8") as fh:
-        csv.writer(fh).writerows([rows[0]] + rows[1:4])
-    for k in range(3):
-        shutil.copy(folder / "annotations" / "stefie10" / f"subject_row_{k:02d}.xml", other / "annotations" / "stefie10")
+    assert main(["sdc", "train", "--data", str(train), "-o", str(model)]) == 0
     assert main(["sdc", "eval", "--data", str(other), "--model", str(model), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["directions"] == 30 and r["protocol"] == "saved model" and r["sdc"]["f1"] > 50
+    assert r["directions"] == 30 and r["protocol"] == "saved model"
     assert "peer" not in r and "inter_annotator" not in r
+    # the held-out subjects score well above the rule extractor on the same directions
+    assert r["sdc"]["f1"] > r["rule_baseline"]["sdc"]["f1"] + 10
     assert main(["sdc", "extract", "--model", str(model), "--json", "walk through the doors"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["sdcs"][0]["verb"]["text"] == "walk"
