@@ -24,7 +24,6 @@ decode them too.
 
 from __future__ import annotations
 
-import sys
 from typing import Sequence
 
 import numpy as np

@@ -82,3 +82,13 @@ def corridor(tmp_path):
     from routekit.backend.maps import load_floor
 
     return load_floor(write_json(tmp_path / "corridor.json", corridor_doc()))
+
+
+@pytest.fixture(scope="session")
+def office():
+    """The office corpus's instructions and its floors (read once; both are read-only)."""
+    from routekit.backend.gold_paths import maps_for
+    from routekit.segment.corpus import read_corpus
+
+    instructions = read_corpus(OFFICE)
+    return instructions, maps_for(instructions, OFFICE / "maps")

@@ -3,6 +3,8 @@ cross-validation and compare."""
 
 from __future__ import annotations
 
+import doctest
+
 import numpy as np
 import pytest
 
@@ -12,13 +14,12 @@ from routekit.backend.actions import bind
 from routekit.backend.comparison import compare_front_ends
 from routekit.backend.crf_scores import crf_arrays, sequence_scores, viterbi
 from routekit.backend.decoding import constrained_viterbi, execute_tags, paper_viterbi
-from routekit.backend.gold_paths import maps_for, start_pose
-from routekit.segment.corpus import read_corpus
+from routekit.backend.gold_paths import start_pose
 from routekit.segment.crf import CrfChunker, DictFeatureChunker
 from routekit.segment.cross_validation import complement, cross_validate, fold_indices
 from routekit.segment.errors import ModelError
 from routekit.segment.metrics import exact_match, overlap_match
-from conftest import OFFICE
+from conftest import ROOT
 
 
 def word2features(tokens, i):
@@ -39,12 +40,6 @@ def word2features(tokens, i):
 
 def sent2features(tokens):
     return [word2features(tokens, i) for i in range(len(tokens))]
-
-
-@pytest.fixture(scope="module")
-def office():
-    instructions = read_corpus(OFFICE)
-    return instructions, maps_for(instructions, OFFICE / "maps")
 
 
 @pytest.fixture(scope="module")
@@ -161,3 +156,13 @@ def test_unfitted_and_foreign_models():
     crf = sklearn_crfsuite.CRF(max_iterations=5).fit([sent2features(["go", "left"])], [["B-GHL1", "I-GHL1"]])
     with pytest.raises(TypeError, match="features="):
         sequence_scores(crf, ["go", "left"])
+
+
+def test_readme_example_runs():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("**Bring your own CRF.**"):]
+    block = section[section.index("```python\n") + len("```python\n"):section.index("\n```\n")]
+    test = doctest.DocTestParser().get_doctest(block, {}, "README: bring your own CRF", "README.md", 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner.run(test)
+    assert runner.failures == 0 and runner.tries > 10

@@ -9,7 +9,6 @@ office, in the hallway in front of the goal's door, and on no legal path, and re
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from sklearn.base import BaseEstimator
 

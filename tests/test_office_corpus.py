@@ -3,16 +3,10 @@
 import networkx as nx
 import pytest
 
-from routekit.backend.gold_paths import check_instructions, maps_for
+from routekit.backend.gold_paths import check_instructions
 from routekit.backend.maps import load_maps
-from routekit.segment.corpus import corpus_stats, read_corpus
+from routekit.segment.corpus import corpus_stats
 from conftest import OFFICE
-
-
-@pytest.fixture(scope="module")
-def office():
-    instructions = read_corpus(OFFICE)
-    return instructions, maps_for(instructions, OFFICE / "maps")
 
 
 @pytest.fixture(scope="module")
