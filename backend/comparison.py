@@ -33,7 +33,7 @@ from routekit.segment.baseline import RuleBaseline
 from routekit.segment.corpus import Instruction
 from routekit.segment.cross_validation import complement, fold_indices, front_end_factory, run_parallel
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import CorpusError, UsageError
+from routekit.segment.errors import CorpusError, ModelError, UsageError
 from routekit.segment.metrics import exact_match, overlap_match
 
 from .actions import GoFunction, bind
@@ -67,7 +67,7 @@ def _readable_crf(model):
     """The model's CRF arrays, or None for a front end whose weights routekit cannot read."""
     try:
         return crf_arrays(model)
-    except TypeError:
+    except (TypeError, ModelError):
         return None
 
 

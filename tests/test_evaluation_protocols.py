@@ -262,3 +262,24 @@ def test_fold_trains_without_its_test_items(office_fold):
     out = decode_fold(0, test, instructions, maps, front_end=MemorisingChunker)
     assert all(set(tags) == {"O"} for tags, _ in out["crf"])
     assert not any(success for _, success in out["crf"])
+
+
+def test_sdc_eval_command_folds_by_subject(tmp_path, monkeypatch, capsys):
+    """`routekit sdc eval` (cross-validation) with the memoriser: writers who repeat a direction score nothing."""
+    import json
+
+    from routekit.segment import sdc_tagger
+    from routekit.segment.cli import main
+    from test_sdc import make_floor, sdc_xml
+
+    texts = {"Walk through the doors.": {"v": (0, 4), "sr": (5, 12), "l": (13, 22)},
+             "Go past the kitchen.": {"v": (0, 2), "sr": (3, 7), "l": (8, 19)},
+             "Turn at the sofa.": {"v": (0, 4), "sr": (5, 7), "l": (8, 16)}}
+    floor = make_floor(tmp_path / "floor", [(f"Subject {k}", [t, t]) for k, t in enumerate(texts)],
+                       {k: sdc_xml([span], [span]) for k, span in enumerate(texts.values())})
+    real = sdc_tagger.cross_validate_sdcs
+    monkeypatch.setattr(sdc_tagger, "cross_validate_sdcs",
+                        lambda *a, **kw: real(*a, **{**kw, "factory": MemorisingSdcTagger}))
+    assert main(["sdc", "eval", "--data", str(floor), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["directions"] == 6 and r["sdc"]["recall"] == 0.0 and r["lenient"]["recall"] == 0.0
