@@ -13,7 +13,7 @@ sklearn_crfsuite = pytest.importorskip("sklearn_crfsuite")
 from routekit.backend.actions import bind
 from routekit.backend.comparison import compare_front_ends
 from routekit.backend.crf_scores import crf_arrays, sequence_scores, viterbi
-from routekit.backend.decoding import constrained_viterbi, execute_tags, paper_viterbi
+from routekit.backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
 from routekit.backend.gold_paths import start_pose
 from routekit.segment.crf import CrfChunker, DictFeatureChunker
 from routekit.segment.cross_validation import complement, cross_validate, fold_indices
@@ -102,6 +102,8 @@ def test_map_constrained_decoding_keeps_the_crfs_labels_where_the_map_allows(use
         else:
             repaired += 1
     assert agree > 150 and repaired > 0  # both kinds of instruction occur
+    places, p_legal = end_distribution(*scores, start, go)  # the last instruction's end places
+    assert 0 < p_legal <= 1 and sum(places.values()) == pytest.approx(1.0) and best.end.place in places
 
 
 def test_a_wrapped_crf_is_a_front_end(office):
