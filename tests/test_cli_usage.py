@@ -74,3 +74,17 @@ def test_sdc_table_columns_line_up_whatever_the_row_names():
     for row in lines[1:]:
         number_ends = [m.end() for m in re.finditer(r"\d+\.\d\d", row)]
         assert number_ends == header_ends
+
+
+def test_closed_stdout_pipe_is_no_traceback():
+    """``routekit ... --json | head``: the reader leaves early; routekit stops without a traceback, exit 1."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "routekit", "corpus", "stats", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader goes away before routekit writes anything
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    assert proc.returncode == 1
