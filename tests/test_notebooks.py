@@ -7,9 +7,11 @@ table are each compared with the JSON of the same command (6 folds, seed 0, ever
 import ast
 import io
 import json
+import os
 import re
 import sys
 from contextlib import redirect_stdout
+from pathlib import Path
 
 import pytest
 
@@ -26,12 +28,20 @@ DISCUSSION_ROWS = {"baseline": "baseline", "crf (plain Viterbi)": "crf", "crf + 
 
 
 def _kernel_for_this_interpreter(tmp_path, monkeypatch) -> str:
-    """A kernelspec running this test's Python, so the notebook imports the same routekit (the working tree's)."""
+    """A kernelspec running this test's Python with the working tree first on its path, so the notebook imports
+    the working tree's routekit even where the suite runs against an installed (non-editable) copy, as in CI.
+
+    The checkout's root *is* the ``routekit`` package (``package-dir`` in pyproject.toml), so a folder holding a
+    link ``routekit -> ROOT`` makes ``import routekit`` read the working tree."""
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    (tree / "routekit").symlink_to(ROOT, target_is_directory=True)
     spec = tmp_path / "jupyter" / "kernels" / "routekit-tree"
     spec.mkdir(parents=True)
+    path = os.pathsep.join(p for p in (str(tree), os.environ.get("PYTHONPATH", "")) if p)
     spec.joinpath("kernel.json").write_text(json.dumps({
         "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "display_name": "routekit (working tree)", "language": "python"}))
+        "env": {"PYTHONPATH": path}, "display_name": "routekit (working tree)", "language": "python"}))
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
     return "routekit-tree"
 
@@ -64,7 +74,8 @@ def test_front_ends_notebook_shows_the_commands_figures(tmp_path, monkeypatch, c
     kernel = _kernel_for_this_interpreter(tmp_path, monkeypatch)
     nbclient.NotebookClient(nb, timeout=900, kernel_name=kernel,
                             resources={"metadata": {"path": str(ROOT / "notebooks")}}).execute()
-    assert nb.cells[-1].outputs[0]["text"].strip() == str(ROOT / "__init__.py")  # the working tree's routekit ran
+    ran = Path(nb.cells[-1].outputs[0]["text"].strip()).resolve()
+    assert ran == (ROOT / "__init__.py").resolve()  # the working tree's routekit ran
     check_figures(nb, command_json)
 
 
