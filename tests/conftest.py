@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -92,3 +93,22 @@ def office():
 
     instructions = read_corpus(OFFICE)
     return instructions, maps_for(instructions, OFFICE / "maps")
+
+
+def working_tree_kernel(tmp_path, monkeypatch) -> str:
+    """A kernelspec running this test's Python with the working tree first on its path, so the notebook imports
+    the working tree's routekit even where the suite runs against an installed (non-editable) copy, as in CI.
+
+    The checkout's root *is* the ``routekit`` package (``package-dir`` in pyproject.toml), so a folder holding a
+    link ``routekit -> ROOT`` makes ``import routekit`` read the working tree."""
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    (tree / "routekit").symlink_to(ROOT, target_is_directory=True)
+    spec = tmp_path / "jupyter" / "kernels" / "routekit-tree"
+    spec.mkdir(parents=True)
+    path = os.pathsep.join(p for p in (str(tree), os.environ.get("PYTHONPATH", "")) if p)
+    spec.joinpath("kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "env": {"PYTHONPATH": path}, "display_name": "routekit (working tree)", "language": "python"}))
+    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
+    return "routekit-tree"

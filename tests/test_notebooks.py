@@ -7,16 +7,14 @@ table are each compared with the JSON of the same command (6 folds, seed 0, ever
 import ast
 import io
 import json
-import os
 import re
-import sys
 from contextlib import redirect_stdout
 from pathlib import Path
 
 import pytest
 
 from routekit.segment.cli import main
-from conftest import OFFICE, ROOT
+from conftest import OFFICE, ROOT, working_tree_kernel
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -25,25 +23,6 @@ pytest.importorskip("ipykernel")
 # the discussion table's row names
 DISCUSSION_ROWS = {"baseline": "baseline", "crf (plain Viterbi)": "crf", "crf + Algorithm 4.1": "crf+paper-viterbi",
                    "crf + exact constrained decoding": "crf+constrained"}
-
-
-def _kernel_for_this_interpreter(tmp_path, monkeypatch) -> str:
-    """A kernelspec running this test's Python with the working tree first on its path, so the notebook imports
-    the working tree's routekit even where the suite runs against an installed (non-editable) copy, as in CI.
-
-    The checkout's root *is* the ``routekit`` package (``package-dir`` in pyproject.toml), so a folder holding a
-    link ``routekit -> ROOT`` makes ``import routekit`` read the working tree."""
-    tree = tmp_path / "tree"
-    tree.mkdir()
-    (tree / "routekit").symlink_to(ROOT, target_is_directory=True)
-    spec = tmp_path / "jupyter" / "kernels" / "routekit-tree"
-    spec.mkdir(parents=True)
-    path = os.pathsep.join(p for p in (str(tree), os.environ.get("PYTHONPATH", "")) if p)
-    spec.joinpath("kernel.json").write_text(json.dumps({
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "env": {"PYTHONPATH": path}, "display_name": "routekit (working tree)", "language": "python"}))
-    monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
-    return "routekit-tree"
 
 
 def _numbers(text: str) -> list[float | None]:
@@ -71,7 +50,7 @@ def command_json():
 def test_front_ends_notebook_shows_the_commands_figures(tmp_path, monkeypatch, command_json):
     nb = nbformat.read(ROOT / "notebooks" / "front_ends.ipynb", as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell("import routekit; print(routekit.__file__)"))
-    kernel = _kernel_for_this_interpreter(tmp_path, monkeypatch)
+    kernel = working_tree_kernel(tmp_path, monkeypatch)
     nbclient.NotebookClient(nb, timeout=900, kernel_name=kernel,
                             resources={"metadata": {"path": str(ROOT / "notebooks")}}).execute()
     ran = Path(nb.cells[-1].outputs[0]["text"].strip()).resolve()
