@@ -220,8 +220,10 @@ def _cmd_compare(args) -> int:
 
 def _cmd_sail_labels(args) -> int:
     from .sail import label_report
+    from .sail_grounded import grounded_label_report
 
     report = label_report(args.data)
+    report["grounded"] = grounded_label_report(args.data)
     if args.json:
         print_json(report)
     else:
@@ -232,6 +234,11 @@ def _cmd_sail_labels(args) -> int:
                   f"({100 * r['reproduced_share']:.2f} %); {r['without_motion']} without motion; "
                   f"non-primitive steps in {', '.join(r['non_primitive_steps']) or 'none'}")
             print("  " + ", ".join(f"{k} {v}" for k, v in r["label_counts"].items()))
+            g = report["grounded"][task]
+            print(f"  grounded readings: {g['with_a_grounded_reading']} of {g['labels']} labels "
+                  f"({100 * g['with_a_grounded_reading_share']:.2f} %), {g['ambiguity_readings_per_explained_label']}"
+                  f" readings per explained label; every label grounded in {g['examples_every_label_grounded']}"
+                  " examples")
     return 0
 
 
@@ -241,14 +248,15 @@ def _cmd_sail_eval(args) -> int:
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
-                           start_heading=args.start_heading, jobs=args.jobs, progress=not args.quiet,
+                           start_heading=args.start_heading, actions=args.actions, jobs=args.jobs,
+                           progress=not args.quiet,
                            **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
         import json
 
         with atomic_output(args.failures) as fh:
-            for row in failures["crf+constrained"]:
+            for row in failures.get("crf+grounded", failures["crf+constrained"]):
                 fh.write(json.dumps(row, ensure_ascii=False) + "\n")
     if args.markdown:
         print(sail_markdown(result))
@@ -362,8 +370,12 @@ def register(sub) -> None:
     p.add_argument("--start-heading", choices=("unknown", "given"), default="unknown",
                    help="where the first heading is -1: try all four (unknown, default) or take the first heading "
                         "the path records (given: tells the system which way the follower faced)")
+    p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
+                   help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
+                        "by grounding scores; counts: the count labels' rows only")
     p.add_argument("--jobs", type=int, default=1, help="test maps run in parallel (default 1)")
-    p.add_argument("--failures", help="write the exact decoder's failures as JSON lines (for error analysis)")
+    p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
+                        "crf+constrained) as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")

@@ -45,28 +45,34 @@ from functools import partial
 from pathlib import Path
 from typing import Callable, Sequence
 
+import numpy as np
+
 import pycrfsuite
 from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 from routekit.segment.crf import CrfChunker
 from routekit.segment.errors import DataDirError, UsageError
-from routekit.segment.labels import chunk_labels
+from routekit.segment.labels import chunk_labels, chunks
 from routekit.segment.tokenize import sentence_index
 
 from .crf_scores import crf_arrays
 from .decoding import LabelStructure, PoseTable, constrained_viterbi, paper_viterbi
 from .maps import Map, Pose
 from .sail import SAIL_MAPS, SailExample, execute_labels, go, load_sail_maps, read_sail_examples, sail_pose, sail_triple
+from .sail_grounded import FEATURES, GroundedReranker, Lexicon, grounding_features, learn_lexicon
 
-__all__ = ["CRITERIA", "SEGMENTATIONS", "START_HEADINGS", "FRONT_ENDS", "PUBLISHED", "PUBLISHED_START_HEADING",
+__all__ = ["CRITERIA", "SEGMENTATIONS", "START_HEADINGS", "FRONT_ENDS", "ACTIONS", "PUBLISHED", "PUBLISHED_START_HEADING",
            "SailItem", "succeeds", "start_poses", "single_items", "data_segmentation", "spacy_segmentation",
            "evaluate_sail", "format_sail_table", "sail_markdown"]
 
 CRITERIA = ("pose", "place")
 SEGMENTATIONS = ("data", "spacy")
 START_HEADINGS = ("unknown", "given")
-FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained")
+FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded")
+ACTIONS = ("counts", "grounded")
+_TURN_LABELS = ("TL", "TR", "TA")
+_MOVE_LABELS = ("FE",) + tuple(f"F{k}" for k in range(1, 9))
 _SAIL_HEADINGS = (0, 90, 180, 270)
 
 PUBLISHED = {
@@ -235,25 +241,126 @@ def _follow(item: SailItem, model, name: str, arrays, floor: Map, table: PoseTab
     return out
 
 
+def _candidates(tokens: Sequence[str], feats, arrays, floor: Map, table: PoseTable, start: Pose,
+                lexicon: Lexicon) -> list[tuple[tuple[str, ...], Pose, np.ndarray]]:
+    """Legal labellings of one sentence from ``start``, each with its end pose and features.
+
+    The exact decoder's best legal labelling comes first; then its neighbours: the same chunks with one chunk's
+    action replaced by another of its kind (a turn by another turn, a move by another move), kept when they
+    execute. Their CRF scores are computed on the same state and transition scores.
+    """
+    if not tokens:
+        return [((), start, grounding_features((), (), 0.0, start, floor, lexicon))]
+    bound = lambda label, pose: go(label, pose, floor)  # noqa: E731
+    state = arrays.state_scores(feats)
+    got = constrained_viterbi(state, arrays.transitions, arrays.labels, start, bound, table=table)
+    if not got:
+        return []
+    index = {t: i for i, t in enumerate(arrays.labels)}
+    best = got[0].tags
+    variants = [best]
+    for c in chunks(best):
+        kind = _TURN_LABELS if c.label in _TURN_LABELS else _MOVE_LABELS
+        for other in kind:
+            if other == c.label or f"B-{other}" not in index or (c.end - c.start > 1 and f"I-{other}" not in index):
+                continue
+            tags = list(best)
+            tags[c.start:c.end] = [f"B-{other}"] + [f"I-{other}"] * (c.end - c.start - 1)
+            variants.append(tuple(tags))
+    out = []
+    rows = np.arange(len(tokens))
+    for tags in variants:
+        y = np.array([index[t] for t in tags])
+        score = float(state[rows, y].sum() + arrays.transitions[y[:-1], y[1:]].sum())
+        x = grounding_features(tokens, tags, score, start, floor, lexicon)
+        if x is not None:
+            out.append((tags, execute_labels(chunk_labels(tags), start, floor), x))
+    return out
+
+
+def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front_end: Callable, start_heading: str,
+                       lexicon: Lexicon) -> GroundedReranker:
+    """Re-ranker weights from the training maps only: each training map's sentences are decoded by a CRF trained
+    on the other training map(s) (cross-fitting), and the perceptron learns which candidate succeeds."""
+    groups = []
+    for held in sorted({e.map for e in train}):
+        fit_on = [e for e in train if e.map != held]
+        if not fit_on:
+            continue
+        model = front_end().fit([e.sequence() for e in fit_on], [list(e.tags) for e in fit_on])
+        arrays = crf_arrays(model)
+        floor = maps[held]
+        table = PoseTable(lambda label, pose: go(label, pose, floor), LabelStructure.of(arrays.labels).actions)
+        for e in train:
+            if e.map != held:
+                continue
+            feats = model.features(list(e.tokens))
+            xs, ok = [], []
+            for start in start_poses(e.path, start_heading):
+                for _, end, x in _candidates(e.tokens, feats, arrays, floor, table, start, lexicon):
+                    xs.append(x)
+                    ok.append(succeeds(end, e.path, "pose"))
+            if xs:
+                groups.append((np.array(xs), np.array(ok)))
+    return GroundedReranker().fit(groups)
+
+
+def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable, starts: Sequence[Pose],
+                     lexicon: Lexicon, reranker: GroundedReranker) -> tuple[list[str], Pose | None]:
+    """The grounded row: sentence by sentence, the re-ranker's best of the legal candidates; the best start."""
+    best = None
+    for start in starts:
+        pose, total, got_labels = start, 0.0, []
+        for tokens, f in zip(item.sentences, feats):
+            cands = _candidates(tokens, f, arrays, floor, table, pose, lexicon)
+            if not cands:
+                pose = None
+                break
+            scores = reranker.score(np.array([x for _, _, x in cands]))
+            b = int(scores.argmax())
+            pose, total = cands[b][1], total + float(scores[b])
+            got_labels.extend(chunk_labels(cands[b][0]))
+        if pose is not None and (best is None or total > best[0]):
+            best = (total, got_labels, pose)
+    return (best[1], best[2]) if best is not None else ([], None)
+
+
 def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailItem], floor: Map,
-             front_end: Callable, start_heading: str) -> dict:
-    """Train a fresh front end on ``train`` (never the test map's) and follow every test item."""
+             front_end: Callable, start_heading: str, actions: str = "counts",
+             maps: dict[str, Map] | None = None) -> dict:
+    """Train a fresh front end on ``train`` (never the test map's) and follow every test item.
+
+    With ``actions="grounded"`` (a CRF front end and the training ``maps``) the lexicon and the re-ranker are
+    learned from ``train`` too, and the ``crf+grounded`` row is added.
+    """
     model = front_end().fit([e.sequence() for e in train], [list(e.tags) for e in train])
     is_crf = isinstance(model, CrfChunker)
     name = "crf" if is_crf else getattr(model, "name", type(model).__name__)
     arrays = crf_arrays(model) if is_crf else None
-    actions = LabelStructure.of(arrays.labels).actions if is_crf else ()
-    table = PoseTable(lambda label, pose: go(label, pose, floor), actions)
+    actions_of = LabelStructure.of(arrays.labels).actions if is_crf else ()
+    table = PoseTable(lambda label, pose: go(label, pose, floor), actions_of)
+    grounded = actions == "grounded" and is_crf and maps is not None
+    if grounded:
+        lexicon = learn_lexicon(train, maps)
+        reranker = _grounded_training(train, maps, front_end, start_heading, lexicon)
     results: dict[str, list[dict]] = {}
     for item in test:
         starts = start_poses(item.path, start_heading)
-        for row, (labels, end) in _follow(item, model, name, arrays, floor, table, starts).items():
+        rows = _follow(item, model, name, arrays, floor, table, starts)
+        if grounded:
+            feats = [model.features(list(s)) for s in item.sentences]
+            rows[f"{name}+grounded"] = _follow_grounded(item, feats, arrays, floor, table, starts, lexicon, reranker)
+        for row, (labels, end) in rows.items():
             results.setdefault(row, []).append({
                 "id": item.id, "ok": {c: succeeds(end, item.path, c) for c in CRITERIA}, "labels": labels,
                 "gold": list(item.gold), "start": list(item.path[0]),
                 "end": None if end is None else list(sail_triple(end)), "goal": list(item.path[-1]),
                 "text": item.text})
-    return {"map": test_map, "results": results}
+    out = {"map": test_map, "results": results}
+    if grounded:
+        out["grounding"] = {"lexicon_size": len(lexicon.names), "weights": dict(zip(FEATURES, reranker.coef_.round(4).tolist())),
+                            "training_sentences_with_a_choice": reranker.n_sentences_}
+    return out
 
 
 def _rows(per_map: dict, criterion: str) -> list[dict]:
@@ -267,8 +374,8 @@ def _rows(per_map: dict, criterion: str) -> list[dict]:
 
 
 def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = None, segmentation: str = "data",
-                  start_heading: str = "unknown", front_end: Callable | None = None, jobs: int = 1,
-                  progress: bool = True, **crf_params) -> dict:
+                  start_heading: str = "unknown", actions: str = "grounded", front_end: Callable | None = None,
+                  jobs: int = 1, progress: bool = True, **crf_params) -> dict:
     """Leave-one-map-out accuracy of each row; the ``routekit sail eval --json`` result.
 
     Parameters
@@ -279,6 +386,10 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     segmentation : {"data", "spacy"}
         The sentences an item is executed on (the data's own, or spaCy's split of the item's text).
     start_heading : {"unknown", "given"}
+    actions : {"grounded", "counts"}
+        ``grounded`` (default) adds the ``crf+grounded`` row (:mod:`routekit.backend.sail_grounded`: the exact
+        decoder's legal labellings re-ranked by the CRF plus grounding scores); ``counts`` runs the count labels'
+        rows only.
     front_end : callable, optional
         A factory of an unfitted estimator (``fit(X, y)`` returning itself, ``predict(X)``); default a
         :class:`~routekit.segment.crf.CrfChunker` with ``crf_params``.
@@ -296,7 +407,7 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
         raise UsageError(f"task must be 'single' or 'paragraph', got {task!r}")
     criterion = criterion or ("pose" if task == "single" else "place")
     for value, allowed, what in ((criterion, CRITERIA, "criterion"), (segmentation, SEGMENTATIONS, "segmentation"),
-                                 (start_heading, START_HEADINGS, "start heading")):
+                                 (start_heading, START_HEADINGS, "start heading"), (actions, ACTIONS, "actions")):
         if value not in allowed:
             raise UsageError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
     if front_end is not None and crf_params:
@@ -316,7 +427,7 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     factory = front_end or partial(CrfChunker, **crf_params)
     trainable = [e for e in sentences if e.tags]
     tasks = [delayed(_run_map)(m, [e for e in trainable if e.map != m], [it for it in items if it.map == m],
-                               maps[m], factory, start_heading) for m in SAIL_MAPS]
+                               maps[m], factory, start_heading, actions, maps) for m in SAIL_MAPS]
     done = run_parallel(tasks, jobs=jobs, progress=progress, name="sail: map",
                         describe=lambda r: f"tested on {r['map']}, {len(r['results']['stand-still'])} items")
     per_map = {res["map"]: res["results"] for res in done}
@@ -328,12 +439,15 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     failures = {row: [r | {"map": m} for m in SAIL_MAPS for r in per_map[m][row] if not r["ok"][criterion]]
                 for row in per_map[SAIL_MAPS[0]]}
     result = {"task": task, "protocol": "leave-one-map-out", "criterion": criterion, "segmentation": segmentation,
-              "start_heading": start_heading, "rows": by_criterion[criterion],
+              "start_heading": start_heading, "actions": actions, "rows": by_criterion[criterion],
               "examples": {m: len(per_map[m]["stand-still"]) for m in SAIL_MAPS},
               "gold_heading_unknown": sum(it.path[-1][2] == -1 for it in items),
               "start_heading_not_in_path": sum(all(h == -1 for _, _, h in it.path) for it in items)}
     if report is not None:
         result["data_segmentation"] = report
+    grounding = {res["map"]: res["grounding"] for res in done if "grounding" in res}
+    if grounding:
+        result["grounding_by_test_map"] = grounding
     result["rows_by_criterion"] = by_criterion
     result["failures"] = failures
     return result

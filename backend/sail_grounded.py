@@ -1,0 +1,372 @@
+"""SAIL actions grounded in what the follower sees: perception, grounded actions, a learned landmark lexicon, and
+the grounding score that re-ranks the map-constrained decoder's legal labellings.
+
+**Perception** at a pose (:func:`view`): the object of the place, the floor pattern and wall painting of the hall
+ahead, the objects of the places down that hall (line of sight, until the hall ends), and the floors of every
+hall meeting the place.
+
+**Grounded actions** (:func:`go_grounded`; each deterministic, None where it cannot execute):
+
+* ``FO:X`` -- forward to the first place ahead with object X (at least one step);
+* ``FU:Y`` -- forward to the first place ahead where a hall with floor Y meets (other than the one walked in);
+* ``FA:Y`` -- forward along floor Y while the hall ahead has floor Y (at least one step);
+* ``FI`` -- forward to the next intersection (the first place ahead where three or more halls meet);
+* ``TO:X`` / ``TF:Y`` -- turn (left, else right, else around: the first that works) to face a hall with object X
+  in sight / with floor Y.
+
+**Gold derivation** (:func:`derive_grounded`): the path is cut into the count labels of
+:func:`routekit.backend.sail.derive_labels` (that rule is unchanged); each count label's run is then read by
+every grounded action that makes the same move from the same pose, instantiated with the map's own objects and
+floors. A run with several readings is *ambiguous*; :func:`grounded_report` counts coverage and ambiguity
+(``routekit sail labels --json``, key ``grounded``).
+
+**Lexicon** (:func:`learn_lexicon`): a word names a landmark value (an object, a floor, a wall painting) when, on
+the *training* sentences only, the value is in the perception of the sentence's gold path (at any pose it passes)
+much more often when the word is in the sentence than otherwise: at least ``min_count`` co-occurrences, a lift
+``P(v | w) / P(v)`` of at least ``min_lift``, and the value of highest lift wins. Nothing from a test sentence or
+test path reaches it: it is learned inside each leave-one-map-out fold from the two training maps. A word the
+training maps never saw names nothing, and every grounding feature of its chunk is zero, so the decoder falls
+back to the CRF's own choice.
+
+**Model** (:class:`GroundedReranker`): for one sentence ``x`` and each start pose ``s`` the follower may have, the
+map-constrained decoder (:func:`routekit.backend.decoding.constrained_viterbi`, exact) gives the ``k`` best legal
+labellings ``y``; each is scored
+
+    score(s, y) = w_0 * crf(x, y) + sum_j w_j * g_j(x, y, s)
+
+where ``crf`` is the CRF's linear-chain score (Eq. 1 of the CRF paper, unnormalised) and ``g`` the grounding
+features (:data:`FEATURES`): for each chunk, how many landmarks its words name that a grounded action explaining
+its move uses (e.g. a forward chunk saying "to the sofa" whose move is ``FO:sofa``), and for the sentence, the
+landmarks it names that are in view at the start and at the end pose, "end" with nothing ahead, "back" with a
+wall behind the start, "intersection" at an intersection. The best-scoring ``(s, y)`` is followed; for a start
+heading the text does not fix, the four headings compete on this score, so "face the easel" picks the heading
+that faces it. The weights ``w`` are learned by an averaged perceptron (Collins 2002) inside each fold, on
+candidates of the two training maps each decoded by a CRF trained on the other one (cross-fitting, so the CRF
+scores it sees are those of unseen sentences); the test map is never seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from routekit.segment.errors import UnknownLabelError
+from routekit.segment.labels import chunks
+
+from .maps import Map, Pose
+from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
+
+__all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report", "learn_lexicon",
+           "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
+
+_TURNS = (90, -90, 180)
+FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",
+            "end_place", "end_word_at_end", "back_word_wall_behind", "intersection_word_at_intersection")
+"""The re-ranker's features, in weight order (``crf`` is the CRF's score of the labelling)."""
+
+_END_WORDS = frozenset({"end", "dead"})
+_BACK_WORDS = frozenset({"back", "behind"})
+_INTERSECTION_WORDS = frozenset({"intersection", "intersections", "corner", "crossing"})
+
+
+def _sight(floor: Map, pose: Pose) -> list[str]:
+    """Places down the hall ahead, nearest first, until it ends."""
+    out = []
+    seen = {pose.place}
+    while (nxt := forward(floor, pose)) is not None and nxt.place not in seen:
+        out.append(nxt.place)
+        seen.add(nxt.place)
+        pose = nxt
+    return out
+
+
+def _ahead_edge(floor: Map, pose: Pose) -> dict | None:
+    nxt = forward(floor, pose)
+    return None if nxt is None else floor.graph.edges[pose.place, nxt.place]
+
+
+def _objects(floor: Map, place: str) -> tuple[str, ...]:
+    return floor.graph.nodes[place].get("objects", ())
+
+
+def view(floor: Map, pose: Pose) -> frozenset[str]:
+    """Landmark values in view at ``pose``: the hall ahead's floor and wall, the objects down that hall and here.
+
+    >>> from routekit.backend.sail import sail_pose
+    >>> m = _toy()
+    >>> sorted(view(m, sail_pose(0, 0, 90)))          # facing x+ along the blue hall to the sofa
+    ['blue', 'fish', 'sofa']
+    """
+    seen = set(_objects(floor, pose.place))
+    edge = _ahead_edge(floor, pose)
+    if edge is not None:
+        seen.update(v for v in (edge.get("floor"), edge.get("wall")) if v)
+        for place in _sight(floor, pose):
+            seen.update(_objects(floor, place))
+    return frozenset(seen)
+
+
+def _floors_at(floor: Map, place: str, but: str | None = None) -> set[str]:
+    return {d.get("floor") for _, other, d in floor.graph.edges(place, data=True) if other != but and d.get("floor")}
+
+
+def go_grounded(label: str, pose: Pose, floor: Map) -> Pose | None:
+    """Execute a grounded action (see the module docstring); count labels go to :func:`routekit.backend.sail.go`.
+
+    >>> from routekit.backend.sail import sail_pose, sail_triple
+    >>> m = _toy()
+    >>> sail_triple(go_grounded("FO:sofa", sail_pose(0, 0, 90), m)), go_grounded("FO:lamp", sail_pose(0, 0, 90), m)
+    ((2, 0, 90), None)
+    """
+    kind, _, value = label.partition(":")
+    if kind in ("FO", "FU", "FA", "FI"):
+        previous = None
+        for _ in range(len(floor.graph)):
+            edge = _ahead_edge(floor, pose)
+            if kind == "FA" and (edge is None or edge.get("floor") != value):
+                return pose if previous is not None else None
+            nxt = forward(floor, pose)
+            if nxt is None:
+                return None
+            previous, pose = pose, nxt
+            if kind == "FO" and value in _objects(floor, pose.place):
+                return pose
+            if kind == "FU" and value in _floors_at(floor, pose.place, but=previous.place):
+                return pose
+            if kind == "FI" and floor.graph.degree(pose.place) >= 3:
+                return pose
+        return None
+    if kind in ("TO", "TF"):
+        for degrees in _TURNS:
+            q = turn(pose, degrees)
+            if kind == "TF":
+                edge = _ahead_edge(floor, q)
+                if edge is not None and edge.get("floor") == value:
+                    return q
+            elif any(value in _objects(floor, p) for p in _sight(floor, q)):
+                return q
+        return None
+    if ":" in label:
+        raise UnknownLabelError(f"unknown grounded SAIL action {label!r}")
+    return go(label, pose, floor)
+
+
+def grounded_actions(floor: Map) -> tuple[str, ...]:
+    """Every grounded action instantiated with the map's own objects and floors."""
+    objects = sorted({o for _, d in floor.graph.nodes(data=True) for o in d.get("objects", ())})
+    floors = sorted({d["floor"] for _, _, d in floor.graph.edges(data=True) if d.get("floor")})
+    return (tuple(f"FO:{o}" for o in objects) + tuple(f"FU:{f}" for f in floors) + tuple(f"FA:{f}" for f in floors)
+            + ("FI",) + tuple(f"TO:{o}" for o in objects) + tuple(f"TF:{f}" for f in floors))
+
+
+def derive_grounded(floor: Map, path: Sequence[tuple[int, int, int]]) -> list[tuple[str, tuple[str, ...]]]:
+    """Each gold count label of a path with the grounded actions that make the same move (the derivation rule).
+
+    >>> m = _toy()
+    >>> derive_grounded(m, [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
+    [('FE', ('FO:sofa', 'FA:blue'))]
+    """
+    labels = derive_labels(floor, path)
+    try:
+        pose = known_start(path)
+    except ValueError:
+        return []
+    out = []
+    actions = grounded_actions(floor)
+    for label in labels:
+        end = go(label, pose, floor)
+        if end is None:
+            break
+        is_turn = label.startswith("T")
+        readings = tuple(a for a in actions if a.startswith("T") == is_turn and go_grounded(a, pose, floor) == end)
+        out.append((label, readings))
+        pose = end
+    return out
+
+
+def grounded_report(floor_of: dict[str, Map], examples) -> dict:
+    """Coverage and ambiguity of the grounded readings of the gold count labels over ``examples``."""
+    runs = explained = readings = forward_runs = forward_explained = whole = 0
+    for e in examples:
+        derived = derive_grounded(floor_of[e.map], e.path)
+        runs += len(derived)
+        explained += sum(bool(r) for _, r in derived)
+        readings += sum(len(r) for _, r in derived)
+        forward_runs += sum(not lab.startswith("T") for lab, _ in derived)
+        forward_explained += sum(bool(r) and not lab.startswith("T") for lab, r in derived)
+        whole += bool(derived) and all(r for _, r in derived)
+    return {
+        "labels": runs, "with_a_grounded_reading": explained,
+        "with_a_grounded_reading_share": round(explained / max(runs, 1), 4),
+        "forward_labels": forward_runs, "forward_with_a_grounded_reading": forward_explained,
+        "ambiguity_readings_per_explained_label": round(readings / max(explained, 1), 3),
+        "examples_every_label_grounded": whole,
+    }
+
+
+def grounded_label_report(data_dir) -> dict:
+    """:func:`grounded_report` of the single sentences and the paragraphs of a SAIL data directory."""
+    from pathlib import Path
+
+    data_dir = Path(data_dir)
+    maps = load_sail_maps(data_dir)
+    return {name: grounded_report(maps, read_sail_examples(data_dir / file, maps))
+            for name, file in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml"))}
+
+
+@dataclass(frozen=True)
+class Lexicon:
+    """Word -> landmark value, learned from training sentences and their paths (:func:`learn_lexicon`)."""
+
+    names: dict
+
+    def landmarks(self, tokens: Sequence[str]) -> tuple[str, ...]:
+        """The landmark values the tokens name, in order, without repeats (unknown words name nothing)."""
+        out: list[str] = []
+        for t in tokens:
+            v = self.names.get(t.lower())
+            if v is not None and v not in out:
+                out.append(v)
+        return tuple(out)
+
+
+def _path_perception(floor: Map, path: Sequence[tuple[int, int, int]]) -> frozenset[str]:
+    """Every landmark value in view at some pose of a path (poses with unknown heading see their place only)."""
+    from .sail import sail_pose
+
+    seen: set[str] = set()
+    for x, y, h in path:
+        place = f"{x},{y}"
+        seen.update(_objects(floor, place))
+        if h != -1:
+            seen |= view(floor, sail_pose(x, y, h))
+    return frozenset(seen)
+
+
+def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0) -> Lexicon:
+    """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
+
+    >>> m = _toy()
+    >>> class E:  # a sentence about the sofa whose path sees it, and one that sees only the wood hall
+    ...     def __init__(s, tokens, path): s.tokens, s.path, s.map = tokens, path, "toy"
+    >>> ex = [E(("to", "the", "couch"), [(0, 0, 90), (1, 0, 90)])] * 3 + [E(("go", "the"), [(0, 0, 180)])] * 3
+    >>> learn_lexicon(ex, {"toy": m}).names
+    {'couch': 'sofa'}
+    """
+    n = len(examples)
+    word_count: dict[str, int] = {}
+    value_count: dict[str, int] = {}
+    joint: dict[tuple[str, str], int] = {}
+    for e in examples:
+        seen = _path_perception(floor_of[e.map], e.path)
+        words = {t.lower() for t in e.tokens}
+        for v in seen:
+            value_count[v] = value_count.get(v, 0) + 1
+        for w in words:
+            word_count[w] = word_count.get(w, 0) + 1
+            for v in seen:
+                joint[w, v] = joint.get((w, v), 0) + 1
+    best: dict[str, tuple[float, str]] = {}
+    for (w, v), c in joint.items():
+        if c < min_count:
+            continue
+        lift = (c / word_count[w]) / (value_count[v] / n)
+        if lift >= min_lift and (w not in best or lift > best[w][0]):
+            best[w] = (lift, v)
+    return Lexicon({w: v for w, (_, v) in sorted(best.items())})
+
+
+def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map,
+                       lexicon: Lexicon) -> np.ndarray | None:
+    """The feature vector :data:`FEATURES` of one candidate (None if its labels cannot execute from ``start``)."""
+    f = np.zeros(len(FEATURES))
+    f[0] = crf_score
+    pose = start
+    for c in chunks(tags):
+        end = go(c.label, pose, floor)
+        if end is None:
+            return None
+        named = lexicon.landmarks(tokens[c.start:c.end])
+        if named:
+            if c.label.startswith("T"):
+                seen = view(floor, end)
+                f[3] += sum(v in seen for v in named)
+            else:
+                f[1] += sum(any(go_grounded(f"{k}:{v}", pose, floor) == end for k in ("FO", "FU", "FA"))
+                            for v in named)
+                here = set(_objects(floor, end.place)) | _floors_at(floor, end.place)
+                f[2] += sum(v in here for v in named)
+        pose = end
+    named = lexicon.landmarks(tokens)
+    words = {t.lower() for t in tokens}
+    if named:
+        at_start, at_end = view(floor, start), view(floor, pose)
+        f[4] = sum(v in at_start for v in named)
+        f[5] = sum(v in at_end for v in named)
+        f[6] = sum(v in _objects(floor, pose.place) for v in named)
+    f[7] = bool(words & _END_WORDS) and forward(floor, pose) is None
+    f[8] = bool(words & _BACK_WORDS) and forward(floor, turn(start, 180)) is None
+    f[9] = bool(words & _INTERSECTION_WORDS) and floor.graph.degree(pose.place) >= 3
+    return f
+
+
+class GroundedReranker:
+    """Averaged-perceptron weights over :data:`FEATURES` (Collins 2002), choosing one candidate per sentence.
+
+    Parameters
+    ----------
+    epochs : int
+        Passes over the training sentences (shuffled with ``seed``).
+    seed : int
+    """
+
+    def __init__(self, *, epochs: int = 10, seed: int = 0):
+        self.epochs = epochs
+        self.seed = seed
+
+    def fit(self, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> "GroundedReranker":
+        """``groups``: per sentence, candidate features (C x F) and which candidates succeed (C booleans).
+
+        The weights start at the CRF alone (``w_0 = 1``), so with no evidence the re-ranker is the exact decoder.
+        """
+        w = np.zeros(len(FEATURES))
+        w[0] = 1.0
+        total = np.zeros_like(w)
+        steps = 0
+        useful = [(x, ok) for x, ok in groups if ok.any() and not ok.all()]
+        rng = np.random.default_rng(self.seed)
+        for _ in range(self.epochs):
+            for i in rng.permutation(len(useful)):
+                x, ok = useful[i]
+                scores = x @ w
+                guess = int(scores.argmax())
+                if not ok[guess]:
+                    good = np.flatnonzero(ok)
+                    target = int(good[scores[good].argmax()])
+                    w = w + x[target] - x[guess]
+                total += w
+                steps += 1
+        self.coef_ = total / steps if steps else w
+        self.n_sentences_ = len(useful)
+        return self
+
+    def score(self, x: np.ndarray) -> np.ndarray:
+        return x @ self.coef_
+
+
+def _toy() -> Map:
+    """A 3 x 2 SAIL-style map for the doctests: a blue hall (fish wall) along y = 0 from 0,0 to the sofa at 2,0;
+    wood halls down from each place of it."""
+    import networkx as nx
+
+    g = nx.Graph(name="toy")
+    for x in range(3):
+        for y in range(2):
+            g.add_node(f"{x},{y}", kind="place", x=float(x), y=float(-y), objects=("sofa",) if (x, y) == (2, 0) else ())
+    for x in range(2):
+        g.add_edge(f"{x},0", f"{x + 1},0", kind="hallway", length=1.0, floor="blue", wall="fish")
+    for x in range(3):
+        g.add_edge(f"{x},0", f"{x},1", kind="hallway", length=1.0, floor="wood", wall="")
+    return Map(name="toy", graph=g, source="toy")
