@@ -71,6 +71,8 @@ SEGMENTATIONS = ("data", "spacy")
 START_HEADINGS = ("unknown", "given")
 FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded")
 ACTIONS = ("counts", "grounded")
+BEAM = 8
+"""Poses the grounded row keeps between the sentences of a paragraph (:func:`_follow_grounded`)."""
 _TURN_LABELS = ("TL", "TR", "TA")
 _MOVE_LABELS = ("FE",) + tuple(f"F{k}" for k in range(1, 9))
 _SAIL_HEADINGS = (0, 90, 180, 270)
@@ -307,22 +309,31 @@ def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front
 
 def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable, starts: Sequence[Pose],
                      lexicon: Lexicon, reranker: GroundedReranker) -> tuple[list[str], Pose | None]:
-    """The grounded row: sentence by sentence, the re-ranker's best of the legal candidates; the best start."""
-    best = None
-    for start in starts:
-        pose, total, got_labels = start, 0.0, []
-        for tokens, f in zip(item.sentences, feats):
+    """The grounded row: the item's labels and end pose of highest total re-ranker score over its sentences.
+
+    A beam search over the sentences (width :data:`BEAM`, one entry per pose reached): each entry is extended
+    by every legal candidate of the next sentence from its pose; the start poses are the first beam, so a later
+    sentence's grounding can still decide an unknown start heading. Ties keep the earlier start and candidate.
+    """
+    beam = [(0.0, [], start) for start in starts]
+    for tokens, f in zip(item.sentences, feats):
+        grown = []
+        for total, labels, pose in beam:
             cands = _candidates(tokens, f, arrays, floor, table, pose, lexicon)
             if not cands:
-                pose = None
-                break
+                continue
             scores = reranker.score(np.array([x for _, _, x in cands]))
-            b = int(scores.argmax())
-            pose, total = cands[b][1], total + float(scores[b])
-            got_labels.extend(chunk_labels(cands[b][0]))
-        if pose is not None and (best is None or total > best[0]):
-            best = (total, got_labels, pose)
-    return (best[1], best[2]) if best is not None else ([], None)
+            grown.extend((total + float(sc), labels + chunk_labels(tags), end)
+                         for (tags, end, _), sc in zip(cands, scores))
+        if not grown:
+            return [], None
+        grown.sort(key=lambda entry: -entry[0])
+        beam, seen = [], set()
+        for entry in grown:
+            if entry[2] not in seen and len(beam) < BEAM:
+                seen.add(entry[2])
+                beam.append(entry)
+    return beam[0][1], beam[0][2]
 
 
 def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailItem], floor: Map,

@@ -1,0 +1,245 @@
+"""SAIL's grounded actions, their gold readings, the in-fold lexicon and the re-ranker, on hand-made maps.
+
+The map is written as SAIL XML at test time (SAIL's y grows downward; heading 90 = x+, 180 = y+, 0 = y-)::
+
+    (0,0) -blue/fish- (1,0) -blue/fish- (2,0 chair) -wood/tower- (3,0)
+                        |                                          |
+                  grass/butterfly                             brick/fish
+                        |                                          |
+                    (1,1 easel)                                (3,1 lamp)
+"""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from routekit.backend.maps import Pose
+from routekit.backend.sail import load_sail_map, load_sail_maps, read_sail_examples, sail_pose, sail_triple
+from routekit.backend import sail_eval
+from routekit.backend.sail_eval import _candidates, _follow_grounded, SailItem, evaluate_sail
+from routekit.backend.sail_grounded import (
+    FEATURES,
+    GroundedReranker,
+    Lexicon,
+    derive_grounded,
+    go_grounded,
+    grounding_features,
+    learn_lexicon,
+    view,
+)
+from routekit.segment.cli import main
+from routekit.segment.errors import UnknownLabelError
+
+NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
+EDGES = [((0, 0), (1, 0), "blue", "fish"), ((1, 0), (2, 0), "blue", "fish"), ((2, 0), (3, 0), "wood", "tower"),
+         ((1, 0), (1, 1), "grass", "butterfly"), ((3, 0), (3, 1), "brick", "fish")]
+
+
+def map_xml(name: str) -> str:
+    nodes = "".join(f'<node x="{x}" y="{y}" item="{item}"></node>' for (x, y), item in NODES.items())
+    edges = "".join(f'<edge node1="{a[0]},{a[1]}" node2="{b[0]},{b[1]}" wall="{w}" floor="{f}"></edge>'
+                    for a, b, f, w in EDGES)
+    return f'<?xml version="1.0"?>\n<map name="{name}"><nodes>{nodes}</nodes><edges>{edges}</edges></map>'
+
+
+@pytest.fixture
+def floor(tmp_path):
+    path = tmp_path / "map-grid.xml"
+    path.write_text(map_xml("Grid"))
+    return load_sail_map(path)
+
+
+def at(floor, label, x, y, h):
+    end = go_grounded(label, sail_pose(x, y, h), floor)
+    return None if end is None else sail_triple(end)
+
+
+def test_view_is_the_hall_ahead_and_what_is_down_it(floor):
+    assert view(floor, sail_pose(0, 0, 90)) == {"blue", "fish", "chair"}  # the chair is two places down the hall
+    assert view(floor, sail_pose(1, 0, 180)) == {"grass", "butterfly", "easel"}
+    assert view(floor, sail_pose(0, 0, 0)) == frozenset()  # facing a wall on an empty place
+
+
+def test_move_to_the_first_place_with_an_object(floor):
+    assert at(floor, "FO:chair", 0, 0, 90) == (2, 0, 90)
+    assert at(floor, "FO:lamp", 0, 0, 90) is None  # the lamp is round the corner, not down this hall
+    assert at(floor, "FO:easel", 1, 0, 180) == (1, 1, 180)
+
+
+def test_move_until_a_floor_meets(floor):
+    assert at(floor, "FU:grass", 0, 0, 90) == (1, 0, 90)  # the grass hall branches off at 1,0
+    assert at(floor, "FU:brick", 0, 0, 90) == (3, 0, 90)
+    assert at(floor, "FU:gravel", 0, 0, 90) is None
+
+
+def test_move_along_a_floor_while_it_lasts(floor):
+    assert at(floor, "FA:blue", 0, 0, 90) == (2, 0, 90)  # the hall after 2,0 is wood
+    assert at(floor, "FA:wood", 0, 0, 90) is None  # the hall ahead is not wood: no step
+    assert at(floor, "FA:wood", 2, 0, 90) == (3, 0, 90)
+
+
+def test_move_to_the_next_intersection(floor):
+    assert at(floor, "FI", 0, 0, 90) == (1, 0, 90)  # three halls meet at 1,0
+    assert at(floor, "FI", 2, 0, 90) is None  # nothing ahead meets three halls
+
+
+def test_turn_to_face_an_object_or_a_floor(floor):
+    assert at(floor, "TO:easel", 1, 0, 90) == (1, 0, 180)  # a right turn faces the easel's hall
+    assert at(floor, "TF:grass", 1, 0, 90) == (1, 0, 180)
+    assert at(floor, "TF:blue", 1, 0, 90) == (1, 0, 270)  # left is a wall, right is grass: around
+    assert at(floor, "TO:lamp", 1, 0, 90) is None
+    assert at(floor, "TL", 1, 0, 90) == (1, 0, 0)  # count labels still go through sail.go
+    with pytest.raises(UnknownLabelError):
+        go_grounded("FX:blue", sail_pose(1, 0, 90), floor)
+
+
+def test_gold_readings_are_every_grounded_action_making_the_same_move(floor):
+    # two steps from 0,0 east end at the chair, at the end of the blue floor, where the wood floor meets
+    assert derive_grounded(floor, [(0, 0, 90), (1, 0, 90), (2, 0, 90)]) == [("F2", ("FO:chair", "FU:wood", "FA:blue"))]
+    # a right turn at 1,0 faces the easel's grass hall
+    assert derive_grounded(floor, [(1, 0, -1), (1, 0, 90), (1, 0, 180)]) == [("TR", ("TO:easel", "TF:grass"))]
+    # a left turn at 1,0 faces a wall: no grounded reading
+    assert derive_grounded(floor, [(1, 0, 90), (1, 0, 0)]) == [("TL", ())]
+    # turn then walk: each count label is read on its own, from the pose the previous one reached
+    assert derive_grounded(floor, [(1, 1, 0), (1, 1, 90), (1, 1, 0), (1, 0, 0)]) == [("F1", ("FU:blue", "FA:grass", "FI"))]
+    assert derive_grounded(floor, [(1, 0, -1)]) == []
+
+
+def write_data(tmp_path, singles, paragraphs=()):
+    (tmp_path / "maps").mkdir()
+    for m in ("grid", "jelly", "l"):
+        (tmp_path / "maps" / f"map-{m}.xml").write_text(map_xml(m.capitalize()))
+
+    def xml(rows, paragraph):
+        out = ['<?xml version="1.0"?>\n<examples>']
+        for m, ident, text, path in rows:
+            extra = f' start="({path[0][0]}, {path[0][1]})" end="({path[-1][0]}, {path[-1][1]})"' if paragraph else ""
+            out.append(f'<example id="{ident}" map="{m}"{extra}><instruction filename="x.txt">{text}</instruction>'
+                       f'<path>{path}</path></example>')
+        return "\n".join(out + ["</examples>"])
+
+    (tmp_path / "SingleSentence.xml").write_text(xml(singles, False))
+    (tmp_path / "Paragraph.xml").write_text(xml(paragraphs, True))
+    return tmp_path
+
+
+def test_labels_json_reports_grounded_coverage_and_ambiguity(tmp_path, capsys):
+    singles = [("Grid", "1-1", "walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)]),  # F2: 3 readings
+               ("Grid", "1-2", "go one", [(2, 0, 90), (3, 0, 90)]),                        # F1: FU:brick, FA:wood
+               ("Grid", "2-1", "turn left", [(1, 0, 90), (1, 0, 0)])]                      # TL: none
+    data = write_data(tmp_path, singles, [("Grid", "1", "walk", [(0, 0, 90), (1, 0, 90)])])
+    assert main(["sail", "labels", "--data", str(data), "--json"]) == 0
+    grounded = json.loads(capsys.readouterr().out)["grounded"]["single"]
+    assert grounded["labels"] == 3 and grounded["with_a_grounded_reading"] == 2
+    assert grounded["forward_labels"] == 2 and grounded["forward_with_a_grounded_reading"] == 2
+    assert grounded["ambiguity_readings_per_explained_label"] == 2.5  # (3 + 2) / 2
+    assert grounded["examples_every_label_grounded"] == 2
+
+
+def test_lexicon_learns_words_from_sentences_and_paths(floor):
+    walks = [SimpleNamespace(map="m", tokens=("to", "the", "seat"), path=((0, 0, 90), (1, 0, 90), (2, 0, 90)))] * 3
+    others = [SimpleNamespace(map="m", tokens=("turn", "the"), path=((0, 0, 0), (0, 0, 180)))] * 3
+    lexicon = learn_lexicon(walks + others, {"m": floor})
+    assert lexicon.names["seat"] in {"chair", "blue", "fish", "wood", "tower"}  # what the walk's path sees
+    assert "the" not in lexicon.names and "turn" not in lexicon.names  # no lift
+    assert lexicon.landmarks(["SEAT", "zzz", "seat"]) == (lexicon.names["seat"],)
+
+
+class Arrays:
+    """CRF arrays stand-in: ``state_scores`` returns the scores it is given."""
+
+    labels = ("O", "B-F1", "I-F1", "B-F2", "I-F2", "B-TR", "I-TR")
+    transitions = np.zeros((7, 7))
+
+    @staticmethod
+    def state_scores(feats):
+        return np.asarray(feats, dtype=float)
+
+
+def test_unseen_word_falls_back_to_the_crfs_choice(floor):
+    # the CRF prefers F1 for "walk to the zzzz"; F2 would reach the chair
+    tokens = ("walk", "to", "the", "zzzz")
+    state = np.full((4, 7), -5.0)
+    state[0, 1], state[1:, 2] = 2.0, 1.0
+    state[0, 3], state[1:, 4] = 1.5, 1.0
+    start = sail_pose(0, 0, 90)
+    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    eager = GroundedReranker()
+    eager.coef_ = np.ones(len(FEATURES)) * 50.0  # grounding weighs far more than the CRF
+    eager.coef_[0] = 1.0
+    item = SailItem("1-1", "grid", " ".join(tokens), ((0, 0, 90), (2, 0, 90)), (tokens,))
+    # "zzzz" is not in the lexicon: every grounding feature of every candidate is zero, the CRF decides
+    labels, end = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"chair": "chair"}), eager)
+    assert labels == ["F1"] and sail_triple(end) == (1, 0, 90)
+    # the same sentence with a word the lexicon knows: the grounded reading wins
+    cands = _candidates(tokens, state, Arrays, floor, table, start, Lexicon({"zzzz": "chair"}))
+    assert {c[0][0] for c in cands} == {"B-F1", "B-F2"} and all(c[2][0] != 0 for c in cands)
+    labels, end = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"zzzz": "chair"}), eager)
+    assert labels == ["F2"] and sail_triple(end) == (2, 0, 90)
+
+
+def test_start_heading_from_the_text(floor):
+    tokens = ("face", "the", "easel")
+    lexicon = Lexicon({"easel": "easel"})
+    x = {h: grounding_features(tokens, ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon) for h in (0, 90, 180, 270)}
+    start_view = FEATURES.index("start_view")
+    assert [x[h][start_view] for h in (0, 90, 180, 270)] == [0, 0, 1, 0]
+    # "back to the wall": at 1,0 only the north side (0) is a wall, so only facing south (180) puts it behind
+    back = FEATURES.index("back_word_wall_behind")
+    b = {h: grounding_features(("back", "to", "wall"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[back]
+         for h in (0, 90, 180, 270)}
+    assert b == {0: 0, 90: 0, 180: 1, 270: 0}
+    reranker = GroundedReranker()
+    reranker.coef_ = np.eye(len(FEATURES))[start_view] + np.eye(len(FEATURES))[0]
+    item = SailItem("1-1", "grid", "face the easel", ((1, 0, -1), (1, 0, 180)), (tokens,))
+    state = np.zeros((3, 7))
+    state[:, 0] = 1.0  # the CRF says: no action
+    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
+    labels, end = _follow_grounded(item, [state], Arrays, floor, table, starts, lexicon, reranker)
+    assert labels == [] and end == sail_pose(1, 0, 180)
+
+
+def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_path, monkeypatch):
+    singles = [(m, f"{b + i}-1", f"on {m} walk to the chair {i}", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
+               for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30)) for i in range(3)]
+    singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, 90), (1, 0, 180)])
+                for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
+    data = write_data(tmp_path, singles)
+    seen_lexicon, seen_reranker, tested = [], [], []
+    real_learn, real_train, real_run = sail_eval.learn_lexicon, sail_eval._grounded_training, sail_eval._run_map
+
+    def learn(train, maps):
+        seen_lexicon.append({e.map for e in train})
+        return real_learn(train, maps)
+
+    def train_reranker(train, maps, *args):
+        seen_reranker.append({e.map for e in train})
+        return real_train(train, maps, *args)
+
+    def run(test_map, *args, **kw):
+        tested.append(test_map)
+        return real_run(test_map, *args, **kw)
+
+    monkeypatch.setattr(sail_eval, "learn_lexicon", learn)
+    monkeypatch.setattr(sail_eval, "_grounded_training", train_reranker)
+    monkeypatch.setattr(sail_eval, "_run_map", run)
+    result = evaluate_sail(data, "single", progress=False, jobs=1)
+    assert "crf+grounded" in {r["front_end"] for r in result["rows"]}
+    assert len(seen_lexicon) == len(seen_reranker) == len(tested) == 3
+    for test_map, lex_maps, rr_maps in zip(tested, seen_lexicon, seen_reranker):
+        assert test_map not in lex_maps and test_map not in rr_maps
+        assert lex_maps == rr_maps == {"grid", "jelly", "l"} - {test_map}
+
+
+def test_counts_keeps_the_count_rows_only(tmp_path):
+    singles = [(m, f"{b}-1", f"on {m} walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
+               for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
+    data = write_data(tmp_path, singles)
+    counts = evaluate_sail(data, "single", actions="counts", progress=False)
+    assert [r["front_end"] for r in counts["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained"]
+    assert "grounding_by_test_map" not in counts
