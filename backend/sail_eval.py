@@ -30,7 +30,12 @@ no heading at all (the three one-pose Grid sentences) falls back to the four hea
 
 **Rows**: ``stand-still`` (no action, the start resolved like any other row), then the front end's map-free labels
 (``crf``) and, for a CRF, its two map-constrained decoders (``crf+paper-viterbi``, ``crf+constrained``,
-:mod:`routekit.backend.decoding`). The front end is injectable (``front_end=``, a factory of an estimator with
+:mod:`routekit.backend.decoding`). With ``actions="grounded"`` (the default) a fourth CRF row, ``crf+grounded``,
+re-ranks the exact decoder's legal labellings by the CRF plus grounding scores (:mod:`routekit.backend.sail_grounded`
+documents the model): its landmark lexicon and its weights are learned inside the fold from the training maps
+only; the candidates of a sentence are the exact decoder's best legal labelling and its one-chunk neighbours (one
+chunk's action replaced by another of its kind), from every start pose; a paragraph is a beam search over its
+sentences. ``actions="counts"`` leaves that row out. The front end is injectable (``front_end=``, a factory of an estimator with
 ``fit(X, y)`` and ``predict(X)``) so that tests can pass a recording or memorising one.
 
 The rule baseline is not run on SAIL: System 2's rules look for doors, hallways and ordinals of side branches, and

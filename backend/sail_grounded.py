@@ -29,8 +29,10 @@ training maps never saw names nothing, and every grounding feature of its chunk 
 back to the CRF's own choice.
 
 **Model** (:class:`GroundedReranker`): for one sentence ``x`` and each start pose ``s`` the follower may have, the
-map-constrained decoder (:func:`routekit.backend.decoding.constrained_viterbi`, exact) gives the ``k`` best legal
-labellings ``y``; each is scored
+candidates ``y`` are the exact map-constrained decoder's best legal labelling
+(:func:`routekit.backend.decoding.constrained_viterbi`) and its one-chunk neighbours -- the same chunks with one
+chunk's action replaced by another of its kind (a turn by another turn, a move by another move, e.g. ``F2`` by
+``F5`` or ``FE``) -- kept when they execute on the map; each is scored
 
     score(s, y) = w_0 * crf(x, y) + sum_j w_j * g_j(x, y, s)
 
@@ -38,11 +40,16 @@ where ``crf`` is the CRF's linear-chain score (Eq. 1 of the CRF paper, unnormali
 features (:data:`FEATURES`): for each chunk, how many landmarks its words name that a grounded action explaining
 its move uses (e.g. a forward chunk saying "to the sofa" whose move is ``FO:sofa``), and for the sentence, the
 landmarks it names that are in view at the start and at the end pose, "end" with nothing ahead, "back" with a
-wall behind the start, "intersection" at an intersection. The best-scoring ``(s, y)`` is followed; for a start
+wall behind the start, "intersection" at an intersection, "wall" with "left" / "right" and no hall on that side
+at the end. The best-scoring ``(s, y)`` is followed; for a start
 heading the text does not fix, the four headings compete on this score, so "face the easel" picks the heading
 that faces it. The weights ``w`` are learned by an averaged perceptron (Collins 2002) inside each fold, on
 candidates of the two training maps each decoded by a CRF trained on the other one (cross-fitting, so the CRF
-scores it sees are those of unseen sentences); the test map is never seen.
+scores it sees are those of unseen sentences); the test map is never seen. The weights start at the CRF alone
+(``w_0 = 1``, the rest 0), so without evidence the choice is the exact decoder's. A paragraph sums the scores of
+its sentences, each decoded from where the previous one ended (a beam search in
+:func:`routekit.backend.sail_eval._follow_grounded`). The exact decoder itself is unchanged: its candidates are
+the legal labellings it proves best, and the re-ranker only chooses among legal labellings.
 """
 
 from __future__ import annotations
@@ -63,7 +70,8 @@ __all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "ground
 
 _TURNS = (90, -90, 180)
 FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",
-            "end_place", "end_word_at_end", "back_word_wall_behind", "intersection_word_at_intersection")
+            "end_place", "end_word_at_end", "back_word_wall_behind", "intersection_word_at_intersection",
+            "side_word_wall_on_that_side")
 """The re-ranker's features, in weight order (``crf`` is the CRF's score of the labelling)."""
 
 _END_WORDS = frozenset({"end", "dead"})
@@ -249,11 +257,11 @@ def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min
     """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
 
     >>> m = _toy()
-    >>> class E:  # a sentence about the sofa whose path sees it, and one that sees only the wood hall
+    >>> class E:  # a sentence at the sofa whose path sees only it, and one that sees only the wood hall
     ...     def __init__(s, tokens, path): s.tokens, s.path, s.map = tokens, path, "toy"
-    >>> ex = [E(("to", "the", "couch"), [(0, 0, 90), (1, 0, 90)])] * 3 + [E(("go", "the"), [(0, 0, 180)])] * 3
-    >>> learn_lexicon(ex, {"toy": m}).names
-    {'couch': 'sofa'}
+    >>> ex = [E(("to", "the", "couch"), [(2, 0, 0), (2, 0, 90)])] * 3 + [E(("go", "the"), [(0, 0, 180)])] * 3
+    >>> learn_lexicon(ex, {"toy": m}).names   # "the" is in every sentence: no lift
+    {'couch': 'sofa', 'go': 'wood', 'to': 'sofa'}
     """
     n = len(examples)
     word_count: dict[str, int] = {}
@@ -269,7 +277,7 @@ def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min
             for v in seen:
                 joint[w, v] = joint.get((w, v), 0) + 1
     best: dict[str, tuple[float, str]] = {}
-    for (w, v), c in joint.items():
+    for (w, v), c in sorted(joint.items()):  # sorted: ties go to the first value alphabetically
         if c < min_count:
             continue
         lift = (c / word_count[w]) / (value_count[v] / n)
@@ -309,6 +317,9 @@ def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: fl
     f[7] = bool(words & _END_WORDS) and forward(floor, pose) is None
     f[8] = bool(words & _BACK_WORDS) and forward(floor, turn(start, 180)) is None
     f[9] = bool(words & _INTERSECTION_WORDS) and floor.graph.degree(pose.place) >= 3
+    if "wall" in words or "walls" in words:  # "turn so the wall is on your left": no hall on that side at the end
+        f[10] = sum(side in words and forward(floor, turn(pose, degrees)) is None
+                    for side, degrees in (("left", 90), ("right", -90)))
     return f
 
 

@@ -164,10 +164,12 @@ def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
     assert result["protocol"] == "leave-one-map-out"
     assert (result["criterion"], result["segmentation"], result["start_heading"]) == \
         ("pose" if task == "single" else "place", "data", "unknown")
-    assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained"}
+    assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"}
     assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
     best = rows["crf+constrained"]
     assert set(best["per_map"]) == {"grid", "jelly", "l"}
     assert best["accuracy"] == pytest.approx(sum(best["per_map"].values()) / 3, abs=0.01)
     assert best["accuracy"] > published
     assert best["accuracy"] >= rows["crf"]["accuracy"]
+    # grounding the actions in what the follower sees beats the count labels' exact decoder
+    assert rows["crf+grounded"]["accuracy"] > best["accuracy"]

@@ -193,6 +193,11 @@ def test_start_heading_from_the_text(floor):
     b = {h: grounding_features(("back", "to", "wall"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[back]
          for h in (0, 90, 180, 270)}
     assert b == {0: 0, 90: 0, 180: 1, 270: 0}
+    # "the wall on your left": at 1,0 facing west (270) the north wall is on the right, facing east (90) on the left
+    side = FEATURES.index("side_word_wall_on_that_side")
+    left = {h: grounding_features(("wall", "on", "left"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[side]
+            for h in (0, 90, 180, 270)}
+    assert left == {0: 0, 90: 1, 180: 0, 270: 0}
     reranker = GroundedReranker()
     reranker.coef_ = np.eye(len(FEATURES))[start_view] + np.eye(len(FEATURES))[0]
     item = SailItem("1-1", "grid", "face the easel", ((1, 0, -1), (1, 0, 180)), (tokens,))
