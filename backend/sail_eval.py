@@ -35,8 +35,8 @@ re-ranks the exact decoder's legal labellings by the CRF plus grounding scores (
 documents the model): its landmark lexicon and its weights are learned inside the fold from the training maps
 only; the candidates of a sentence are the exact decoder's best legal labelling and its one-chunk neighbours (one
 chunk's action replaced by another of its kind), from every start pose; a paragraph is a beam search over its
-sentences. ``actions="counts"`` leaves that row out. The front end is injectable (``front_end=``, a factory of an estimator with
-``fit(X, y)`` and ``predict(X)``) so that tests can pass a recording or memorising one.
+sentences. ``actions="counts"`` leaves that row out. The front end is injectable (``front_end=``, a factory of an
+estimator with ``fit(X, y)`` and ``predict(X)``) so that tests can pass a recording or memorising one.
 
 The rule baseline is not run on SAIL: System 2's rules look for doors, hallways and ordinals of side branches, and
 SAIL's directions are about turns, counts of intersections, floor colours and objects; an honest adaptation would
@@ -374,7 +374,8 @@ def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailIte
                 "text": item.text})
     out = {"map": test_map, "results": results}
     if grounded:
-        out["grounding"] = {"lexicon_size": len(lexicon.names), "weights": dict(zip(FEATURES, reranker.coef_.round(4).tolist())),
+        weights = dict(zip(FEATURES, reranker.coef_.round(4).tolist()))
+        out["grounding"] = {"lexicon_size": len(lexicon.names), "weights": weights,
                             "training_sentences_with_a_choice": reranker.n_sentences_}
     return out
 

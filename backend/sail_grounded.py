@@ -65,8 +65,8 @@ from routekit.segment.labels import chunks
 from .maps import Map, Pose
 from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
 
-__all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report", "learn_lexicon",
-           "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
+__all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report",
+           "learn_lexicon", "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
 
 _TURNS = (90, -90, 180)
 FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",

@@ -17,10 +17,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from routekit.backend.maps import Pose
-from routekit.backend.sail import load_sail_map, load_sail_maps, read_sail_examples, sail_pose, sail_triple
 from routekit.backend import sail_eval
-from routekit.backend.sail_eval import _candidates, _follow_grounded, SailItem, evaluate_sail
+from routekit.backend.sail import load_sail_map, sail_pose, sail_triple
+from routekit.backend.sail_eval import SailItem, _candidates, _follow_grounded, evaluate_sail
 from routekit.backend.sail_grounded import (
     FEATURES,
     GroundedReranker,
@@ -105,7 +104,8 @@ def test_gold_readings_are_every_grounded_action_making_the_same_move(floor):
     # a left turn at 1,0 faces a wall: no grounded reading
     assert derive_grounded(floor, [(1, 0, 90), (1, 0, 0)]) == [("TL", ())]
     # turn then walk: each count label is read on its own, from the pose the previous one reached
-    assert derive_grounded(floor, [(1, 1, 0), (1, 1, 90), (1, 1, 0), (1, 0, 0)]) == [("F1", ("FU:blue", "FA:grass", "FI"))]
+    turn_back_and_walk = [(1, 1, 0), (1, 1, 90), (1, 1, 0), (1, 0, 0)]
+    assert derive_grounded(floor, turn_back_and_walk) == [("F1", ("FU:blue", "FA:grass", "FI"))]
     assert derive_grounded(floor, [(1, 0, -1)]) == []
 
 

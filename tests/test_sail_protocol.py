@@ -296,7 +296,9 @@ def test_cli_json_states_the_protocol(data, capsys):
     assert main(["sail", "eval", "--data", str(data), "--task", "paragraph", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert (out["criterion"], out["segmentation"], out["start_heading"]) == ("place", "data", "unknown")
-    assert [r["front_end"] for r in out["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained"]
+    assert out["actions"] == "grounded"
+    assert [r["front_end"] for r in out["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained",
+                                                     "crf+grounded"]
     assert all(set(r) == {"front_end", "accuracy", "per_map"} for r in out["rows"])
     assert main(["sail", "eval", "--data", str(data), "--criterion", "place", "--start-heading", "given",
                  "--json"]) == 0
