@@ -45,7 +45,8 @@ at the end. The best-scoring ``(s, y)`` is followed; for a start
 heading the text does not fix, the four headings compete on this score, so "face the easel" picks the heading
 that faces it. The weights ``w`` are learned by an averaged perceptron (Collins 2002) inside each fold, on
 candidates of the two training maps each decoded by a CRF trained on the other one (cross-fitting, so the CRF
-scores it sees are those of unseen sentences); the test map is never seen. The weights start at the CRF alone
+scores it sees are those of unseen sentences; the grounding uses the fold's lexicon, learned from both training
+maps); the test map is never seen. The weights start at the CRF alone
 (``w_0 = 1``, the rest 0), so without evidence the choice is the exact decoder's. A paragraph sums the scores of
 its sentences, each decoded from where the previous one ended (a beam search in
 :func:`routekit.backend.sail_eval._follow_grounded`). The exact decoder itself is unchanged: its candidates are
