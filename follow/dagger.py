@@ -1,0 +1,214 @@
+"""DAgger for direction following (Fig. 4) and the supervised baseline of Table I.
+
+``TRAIN_POLICY(Z_train, N)``: start from w = 0 (ties broken by the seeded generator, so round 1 explores); for
+t = 1..N roll the current policy out on every training direction with FOLLOW_DIR, label every visited state with
+the expert's action, add the labelled states to the aggregate D, and make ``epochs`` passes of subgradient steps of Eq. 11 on
+all of D, decision by decision (:func:`routekit.follow.policy.subgradient_step`). The *beta schedule* says how often the expert, not the
+policy, drives a rollout: ``"dagger"`` is beta_t = 0 (Fig. 4: the current policy drives from round 1);
+``"supervised"`` is beta_t = 1 (only expert-visited states, the "Supervised learning" row).
+
+Before round 1 the canonical paths of :mod:`routekit.follow.features` are learned from one expert-driven pass: the
+mean path features of each verb class's completed SDC paths (where the expert STOPs).
+
+Rollouts run in parallel with joblib (``jobs``) through :func:`routekit.segment.cross_validation.run_parallel`;
+each direction's tie-breaking generator is seeded from (seed, round, direction index), so the result does not
+depend on ``jobs``.
+"""
+
+from __future__ import annotations
+
+import sys
+import uuid
+from typing import Sequence
+
+import numpy as np
+from joblib import delayed
+
+from routekit.segment.cross_validation import run_parallel
+from routekit.segment.errors import UsageError
+
+from .environments import Environment, Episode
+from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, verb_class
+from .policy import Decisions, LinearPolicy, choose, subgradient_step
+from .rollout import follow_dir
+
+__all__ = ["DaggerTrainer", "beta_schedule", "rollout_many"]
+
+_WORKER_ENVS: dict = {}
+
+
+def beta_schedule(name: str):
+    """``t -> beta_t``: the probability that the expert drives round t's rollouts."""
+    if name == "dagger":
+        return lambda t: 0.0
+    if name == "supervised":
+        return lambda t: 1.0
+    raise UsageError(f"unknown schedule {name!r} (expected dagger or supervised)")
+
+
+def _env_token(env: Environment) -> str:
+    tok = getattr(env, "token", None)
+    if tok is None:
+        tok = env.token = uuid.uuid4().hex
+    return tok
+
+
+def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weights, *, seed, round_, beta, label,
+                   rollout_params):
+    out = []
+    local = {}
+    for name, env in envs.items():  # keep each worker's environment (and its caches) across rounds
+        local[name] = _WORKER_ENVS.setdefault(tokens[name], env)
+    policy = None if weights is None else LinearPolicy(features, weights[0], weights[1])
+    for i, ep in zip(indices, episodes):
+        env = local[ep.env]
+        rng = np.random.default_rng([seed, round_, i])
+        expert_drives = rng.random() < beta
+        got = []
+
+        def actor(B, active, actions, expert):
+            if expert_drives:
+                return expert
+            if policy is None:
+                return choose(np.zeros(len(actions)), rng)
+            return choose(policy.costs(B, active), rng)
+
+        record = (lambda key, B, active, e: got.append((key, B, active, e))) if label else None
+        trace = follow_dir(env, ep, features, actor, label=label, record=record, **rollout_params)
+        out.append((i, trace.end, got, [(s.sdc, s.action.is_stop, s.chosen == s.expert) for s in trace.steps]))
+    return out
+
+
+def rollout_many(envs: dict, episodes: Sequence[Episode], features: FeatureSpace, policy: LinearPolicy | None, *,
+                 jobs: int = 1, seed: int = 0, round_: int = 0, beta: float = 0.0, label: bool = False,
+                 progress: bool = False, name: str = "rollouts", **rollout_params) -> list:
+    """Roll a policy (None: w = 0) out on every episode, in parallel; ``[(index, end pose, labelled decisions,
+    steps)]`` in episode order."""
+    tokens = {n: _env_token(e) for n, e in envs.items()}
+    n_chunks = max(1, min(len(episodes), 4 * jobs))
+    parts = np.array_split(np.arange(len(episodes)), n_chunks)
+    weights = None if policy is None else (policy.w, policy.W)
+    tasks = [delayed(_rollout_chunk)(envs if jobs > 1 else envs, tokens, [episodes[i] for i in p], list(p), features,
+                                     weights, seed=seed, round_=round_, beta=beta, label=label,
+                                     rollout_params=rollout_params)
+             for p in parts if len(p)]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name=name)
+    flat = sorted((r for chunk in results for r in chunk), key=lambda r: r[0])
+    return flat
+
+
+class DaggerTrainer:
+    """Train the linear policy by DAgger (Fig. 4) or, with ``schedule="supervised"``, on expert states only.
+
+    Parameters
+    ----------
+    rounds : int, default 25
+        N of Fig. 4.
+    schedule : {"dagger", "supervised"}
+    config : str, default "complete"
+        A Table I configuration (:data:`routekit.follow.features.ABLATIONS`; ``full-map`` also removes perception).
+    epochs : int, default 1
+        Passes of stochastic subgradient steps over the aggregate per round.
+    alpha0, gamma, lam : float
+        Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8.
+    max_steps, max_sdc_steps : int
+        FOLLOW_DIR's step limits.
+    jobs : int
+        Parallel rollouts.
+    seed : int
+    progress : bool
+        One line per round on stderr.
+
+    Attributes
+    ----------
+    policy_ : LinearPolicy
+    features_ : FeatureSpace
+    data_ : Decisions
+        The aggregate D after the last round.
+    history_ : list of dict
+        Per round: decisions added, aggregate size, mean hinge loss, share of expert-agreeing decisions.
+    """
+
+    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = 1,
+                 alpha0: float = 0.1, gamma: float = 0.5, lam: float = 1e-4, max_steps: int = 40,
+                 max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False):
+        self.rounds = rounds
+        self.schedule = schedule
+        self.config = config
+        self.epochs = epochs
+        self.alpha0 = alpha0
+        self.gamma = gamma
+        self.lam = lam
+        self.max_steps = max_steps
+        self.max_sdc_steps = max_sdc_steps
+        self.jobs = jobs
+        self.seed = seed
+        self.progress = progress
+
+    def _rollout_params(self) -> dict:
+        return {"full_map": self.config == "full-map", "max_steps": self.max_steps,
+                "max_sdc_steps": self.max_sdc_steps}
+
+    def fit(self, envs: dict, episodes: Sequence[Episode]) -> "DaggerTrainer":
+        if self.rounds < 1:
+            raise UsageError(f"rounds must be at least 1, got {self.rounds}")
+        if self.config not in ABLATIONS:
+            raise UsageError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
+        episodes = [e for e in episodes if e.subgoals is not None and e.sdcs]
+        if not episodes:
+            raise UsageError("no training directions with expert sub-goals")
+        schedule = beta_schedule("supervised" if self.config == "supervised" else self.schedule)
+        spec = ABLATIONS[self.config]
+        vocab = build_vocabulary([s for e in episodes for s in e.sdcs])
+        bare = FeatureSpace(indicators=vocab)
+        canonical = self._canonical(envs, episodes, bare)
+        self.features_ = FeatureSpace(indicators=vocab, canonical=canonical, drop=tuple(spec.get("drop", ())),
+                                      use_indicators=spec.get("indicators", True))
+        self.policy_ = LinearPolicy(self.features_, params=self.get_params())
+        self.data_ = Decisions()
+        self.history_ = []
+        for t in range(1, self.rounds + 1):
+            policy = self.policy_ if t > 1 else None
+            results = rollout_many(envs, episodes, self.features_, policy, jobs=self.jobs, seed=self.seed, round_=t,
+                                   beta=schedule(t), label=True, **self._rollout_params())
+            added = 0
+            agree = total = 0
+            for _, _, decisions, steps in results:
+                for key, B, active, expert in decisions:
+                    self.data_.add(key, B, active, expert)
+                    added += 1
+                agree += sum(ok for _, _, ok in steps)
+                total += len(steps)
+            if added == 0:
+                raise RuntimeError(f"DAgger round {t} produced no decisions")
+            rng = np.random.default_rng([self.seed, t])
+            losses = [subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=self.lam,
+                                       rng=rng) for _ in range(self.epochs)]
+            self.history_.append({"round": t, "decisions": added, "aggregate": len(self.data_),
+                                  "visits": self.data_.visits(), "loss": round(losses[-1], 4),
+                                  "agreement": round(agree / max(total, 1), 4)})
+            if self.progress:
+                h = self.history_[-1]
+                print(f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "
+                      f"{h['aggregate']} states, loss {h['loss']:.3f}, agreement {100 * h['agreement']:.1f} %",
+                      file=sys.stderr, flush=True)
+        return self
+
+    def get_params(self) -> dict:
+        return {k: getattr(self, k) for k in ("rounds", "schedule", "config", "epochs", "alpha0", "gamma", "lam",
+                                              "max_steps", "max_sdc_steps", "seed")}
+
+    def _canonical(self, envs, episodes, bare: FeatureSpace) -> dict:
+        """Mean path features of the completed SDC paths of one expert-driven pass, per verb class and overall."""
+        sums: dict[str, list] = {}
+        for ep in episodes:
+            env = envs[ep.env]
+            trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
+                               **self._rollout_params())
+            for s in trace.steps:
+                if s.action.is_stop:
+                    geo = path_geometry(env, s.action.path, s.sdc_start.heading, s.action.end.heading)
+                    sums.setdefault(verb_class(ep.sdcs[s.sdc]), []).append(geo)
+        canon = {k: np.mean(v, axis=0) for k, v in sums.items()}
+        canon["*"] = np.mean([g for v in sums.values() for g in v], axis=0)
+        return canon

@@ -1,0 +1,319 @@
+"""Policy environments: a graph with metric coordinates, named landmarks with positions, perception, the expert's
+sub-goals, and the success measure. The only module of ``routekit.follow`` that reads files.
+
+Every environment is a :class:`Environment`: the policy, the rollout and DAgger see nothing else, so a new kind of
+floor (the occupancy-grid floors of the next issue) is one more subclass with its own ``perceive``. An environment
+holds one map; an :class:`Episode` is one direction on it (start pose, SDCs, the expert's sub-goal per SDC, the
+goal).
+
+**office** (``annotations/office``). Landmarks are what the floors hold: every door (named ``"office N door"``),
+every hallway intersection (``"hallway intersection"``), corner (``"hallway corner"``) and hall end (``"hall
+end"``), and ``"elevators"`` at each place an instruction of the corpus starts from (the instructions say "get
+off the elevator"; the floor format has no elevator element, so the start places stand for them -- documented in
+the README). Perception (:meth:`OfficeEnvironment.perceive`) is line of sight along the map geometry: from place
+``p`` the robot sees place ``q`` when ``|pq| <= max_range`` (default 25 m) and the shortest graph path from ``p``
+to ``q`` stays within ``sight_width`` (default 1.25 m, half a hallway plus the 1 m door offset) of the straight
+segment ``pq`` -- i.e. down the straight hallways it stands in, doors included, but not round corners. It sees the
+edges between seen places and the landmarks at seen places. Success: the final place is the door of the goal
+office. Error: the straight-line distance (metres) from the final place to the goal office's door.
+
+Expert (office): the gold labels executed with ``go`` (:func:`routekit.backend.actions.execute`); the end pose of
+each gold chunk is the sub-goal of the chunk's last SDC. A chunk that ``to_sdcs`` splits into ``m > 1`` SDCs gives
+its earlier SDCs the chunk's start place (any heading): a chunk is one action of the CRF paper, its earlier SDCs
+("walk up the hall" before "make a right") are done at once, and the last SDC, which carries the indicators of the
+whole chunk (:meth:`routekit.follow.features.FeatureSpace.active`), performs the action.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import networkx as nx
+import numpy as np
+
+from routekit.backend.maps import Map, Pose
+from routekit.segment.sdc import Sdc
+
+from .semantic_map import Observation, SemanticMap
+
+__all__ = ["Landmark", "Episode", "Environment", "OfficeEnvironment", "office_environments", "office_episodes",
+           "office_sdc_sequence"]
+
+
+@dataclass(frozen=True)
+class Landmark:
+    """A named object of the world with a position (metres, or grid steps on SAIL) and the place it is seen at."""
+
+    name: str
+    x: float
+    y: float
+    place: str | None = None
+    kind: str = "object"
+
+
+@dataclass(frozen=True, eq=False)
+class Episode:
+    """One direction to follow: ``sdcs`` in order; ``subgoals[i]`` is where the expert ends SDC ``i`` (a pose whose
+    heading is None when it does not matter); ``goal`` is what success is measured against (environment-specific)."""
+
+    id: str
+    env: str
+    start: Pose
+    sdcs: tuple[Sdc, ...]
+    subgoals: tuple | None
+    goal: object
+    text: str = ""
+    group: str = ""
+    units: tuple[int, ...] = ()
+
+    def unit_of(self, k: int) -> tuple[list, bool]:
+        """The SDCs of SDC ``k``'s unit (chunk or sentence) and whether ``k`` is the unit's last."""
+        if not self.units:
+            return [self.sdcs[k]], True
+        u = self.units[k]
+        members = [j for j, v in enumerate(self.units) if v == u]
+        return [self.sdcs[j] for j in members], k == members[-1]
+
+
+class Environment:
+    """The interface every environment implements (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+    graph : networkx.Graph
+        Full graph; node attributes ``x``, ``y``; edge attribute ``length``.
+    landmarks : tuple of Landmark
+    scale : float
+        Distance unit of the features (metres or steps per feature unit).
+    heading_step : float or None
+        None when turning in place may face any neighbour (office); 90 on a grid (SAIL: turn actions face the
+        four headings).
+    """
+
+    name: str
+    graph: nx.Graph
+    landmarks: tuple[Landmark, ...]
+    scale: float = 10.0
+    heading_step: float | None = None
+
+    def _setup(self) -> None:
+        nodes = list(self.graph.nodes)
+        self.index = {n: i for i, n in enumerate(nodes)}
+        self.nodes = nodes
+        self.xy = np.array([[self.graph.nodes[n]["x"], self.graph.nodes[n]["y"]] for n in nodes], dtype=float)
+        self.landmark_xy = np.array([[o.x, o.y] for o in self.landmarks], dtype=float).reshape(-1, 2)
+        self._dist = nx.floyd_warshall_numpy(self.graph, nodelist=nodes, weight="length")
+        self._perceived: dict = {}
+        self.cache: dict = {}
+
+    # -- geometry ---------------------------------------------------------------------------------------------
+    def position(self, place: str) -> np.ndarray:
+        return self.xy[self.index[place]]
+
+    def heading_to(self, a: str, b: str) -> float:
+        d = self.position(b) - self.position(a)
+        return math.degrees(math.atan2(d[1], d[0])) % 360.0
+
+    def distance(self, a: str, b: str) -> float:
+        """Shortest-path length between two places in the full graph (the expert's privileged knowledge)."""
+        return float(self._dist[self.index[a], self.index[b]])
+
+    # -- perception and actions ---------------------------------------------------------------------------------
+    def perceive(self, pose: Pose) -> Observation:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def is_target(self, place: str) -> bool:
+        """May a path action end at this known place (besides frontier places)?"""
+        return True
+
+    def turn_headings(self, pose: Pose) -> list[float]:
+        """Headings a turn-in-place action may face from ``pose`` (never the current one)."""
+        if self.heading_step is None:
+            hs = {round(self.heading_to(pose.place, n), 6) % 360.0 for n in self.graph.adj[pose.place]}
+        else:
+            hs = {(pose.heading + k * self.heading_step) % 360.0 for k in range(1, int(round(360 / self.heading_step)))}
+        return sorted(h for h in hs if abs((h - pose.heading + 180) % 360 - 180) > 1e-6)
+
+    def new_map(self, start: Pose, *, full_map: bool = False) -> SemanticMap:
+        m = SemanticMap(self.graph, start.place)
+        if full_map:
+            m.know_everything(range(len(self.landmarks)))
+        return m
+
+    # -- measures ---------------------------------------------------------------------------------------------
+    def success(self, episode: Episode, pose: Pose) -> bool:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def error(self, episode: Episode, pose: Pose) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def goal_places(self, episode: Episode) -> list[str]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+def _sight(graph: nx.Graph, xy: dict, p: str, max_range: float, width: float) -> set[str]:
+    """Places seen from ``p``: within range, reached by a shortest path hugging the straight segment from ``p``."""
+    lengths, paths = nx.single_source_dijkstra(graph, p, cutoff=max_range + 2 * width, weight="length")
+    a = xy[p]
+    seen = {p}
+    for q, path in paths.items():
+        b = xy[q]
+        d = b - a
+        span = float(np.hypot(*d))
+        if q == p or span > max_range:
+            continue
+        pts = np.array([xy[n] for n in path])
+        t = np.clip(((pts - a) @ d) / (span * span), 0.0, 1.0)
+        off = np.hypot(*(pts - (a + t[:, None] * d)).T)
+        if off.max() <= width and lengths[q] <= span + width:
+            seen.add(q)
+    return seen
+
+
+class OfficeEnvironment(Environment):
+    """One office floor (see the module docstring for landmarks, perception and measures).
+
+    Parameters
+    ----------
+    floor : routekit.backend.maps.Map
+    elevator_places : sequence of str
+        Places that hold the elevators (the corpus's start places on this floor).
+    max_range : float, default 25.0
+        Maximum sight distance, metres.
+    sight_width : float, default 1.25
+        How far (metres) the seen path may stray from the line of sight.
+    """
+
+    scale = 10.0
+    heading_step = None
+
+    def __init__(self, floor: Map, *, elevator_places: Sequence[str] = (), max_range: float = 25.0,
+                 sight_width: float = 1.25):
+        self.floor = floor
+        self.name = floor.name
+        self.graph = floor.graph
+        self.max_range = max_range
+        self.sight_width = sight_width
+        names = {"intersection": "hallway intersection", "corner": "hallway corner", "hall_end": "hall end"}
+        marks = []
+        for n, d in floor.graph.nodes(data=True):
+            if d.get("kind") == "door":
+                marks.append(Landmark(f"office {d['office']} door", d["x"], d["y"], n, "door"))
+            elif d.get("kind") in names:
+                marks.append(Landmark(names[d["kind"]], d["x"], d["y"], n, d["kind"]))
+        for n in sorted(set(elevator_places)):
+            d = floor.graph.nodes[n]
+            marks.append(Landmark("elevators", d["x"], d["y"], n, "elevators"))
+        self.landmarks = tuple(marks)
+        self._at_place: dict[str, list[int]] = {}
+        for i, o in enumerate(self.landmarks):
+            self._at_place.setdefault(o.place, []).append(i)
+        self._setup()
+
+    def perceive(self, pose: Pose) -> Observation:
+        obs = self._perceived.get(pose.place)
+        if obs is None:
+            xy = {n: self.xy[i] for n, i in self.index.items()}
+            seen = _sight(self.graph, xy, pose.place, self.max_range, self.sight_width)
+            edges = frozenset(frozenset((u, v)) for u in seen for v in self.graph.adj[u] if v in seen)
+            objs = frozenset(i for p in seen for i in self._at_place.get(p, ()))
+            obs = Observation(frozenset(seen), edges, objs)
+            self._perceived[pose.place] = obs
+        return obs
+
+    def is_target(self, place: str) -> bool:
+        # junctions are pass-through points where a door branches off; the door itself is the target
+        return self.graph.nodes[place].get("kind") != "junction"
+
+    def goal_places(self, episode: Episode) -> list[str]:
+        return [n for n, o in self.floor.doors().items() if o == episode.goal]
+
+    def success(self, episode: Episode, pose: Pose) -> bool:
+        return self.floor.office_of(pose.place) == episode.goal
+
+    def error(self, episode: Episode, pose: Pose) -> float:
+        goals = self.goal_places(episode)
+        here = self.position(pose.place)
+        return float(min(np.hypot(*(self.position(g) - here)) for g in goals)) if goals else float("nan")
+
+
+def office_sdc_sequence(tokens: Sequence[str], action_chunks) -> tuple[list[Sdc], list[int]]:
+    """SDCs of the chunks (``to_sdcs`` chunk by chunk) and, for each SDC, the index of the chunk it came from."""
+    from routekit.segment.sdc import to_sdcs
+
+    sdcs, owner = [], []
+    for k, c in enumerate(action_chunks):
+        part = to_sdcs(tokens, [c])
+        sdcs.extend(part)
+        owner.extend([k] * len(part))
+    return sdcs, owner
+
+
+class _AnyHeading(Pose):
+    """A sub-goal pose whose heading does not matter (``heading`` is None)."""
+
+    def __init__(self, place):
+        object.__setattr__(self, "place", place)
+        object.__setattr__(self, "heading", None)
+
+    def __post_init__(self):
+        pass
+
+
+def _gold_subgoals(inst, floor: Map, owner: Sequence[int]) -> tuple | None:
+    from routekit.backend.actions import execute_sequence
+    from routekit.backend.gold_paths import start_pose
+    from routekit.segment.labels import chunk_labels
+
+    moves, failed = execute_sequence(chunk_labels(inst.labels), start_pose(inst), floor)
+    if failed is not None:
+        return None
+    out = []
+    for i, k in enumerate(owner):
+        m = sum(1 for o in owner if o == k)
+        j = sum(1 for o in owner[:i] if o == k)
+        move = moves[k]
+        if j == m - 1:
+            out.append(move.end)
+            continue
+        out.append(_AnyHeading(move.start.place))
+    return tuple(out)
+
+
+def office_environments(corpus_dir=None, instructions=None, **params) -> dict[str, OfficeEnvironment]:
+    """One :class:`OfficeEnvironment` per floor of an office corpus (default: the embedded one)."""
+    from routekit.backend.cli import default_corpus, maps_dir_for
+    from routekit.backend.gold_paths import maps_for
+    from routekit.segment.corpus import read_corpus
+
+    corpus_dir = corpus_dir or default_corpus()
+    if instructions is None:
+        instructions = read_corpus(corpus_dir)
+    maps = maps_for(instructions, maps_dir_for(corpus_dir, None))
+    starts: dict[str, set] = {}
+    for inst in instructions:
+        starts.setdefault(inst.map, set()).add(inst.start[0])
+    return {name: OfficeEnvironment(floor, elevator_places=sorted(starts.get(name, ())), **params)
+            for name, floor in maps.items()}
+
+
+def office_episodes(instructions, envs: dict[str, OfficeEnvironment], *, tagger=None) -> list[Episode]:
+    """Episodes of office instructions. ``tagger`` (a fitted chunker with ``predict``) supplies the chunks; None
+    uses the gold chunks (training, and the oracle row). Expert sub-goals come from the gold chunks and exist only
+    when SDCs come from them (the expert labels training episodes)."""
+    from routekit.segment.labels import chunks
+
+    if tagger is not None:
+        predicted = tagger.predict([i.sequence() for i in instructions])
+    out = []
+    for n, inst in enumerate(instructions):
+        tags = inst.labels if tagger is None else predicted[n]
+        sdcs, owner = office_sdc_sequence(inst.tokens, chunks(tags))
+        env = envs[inst.map]
+        subgoals = _gold_subgoals(inst, env.floor, owner) if tagger is None else None
+        out.append(Episode(inst.id, inst.map, Pose(inst.start[0], inst.start[1]), tuple(sdcs), subgoals,
+                           inst.goal, inst.text or " ".join(inst.tokens), inst.map, tuple(owner)))
+    return out

@@ -1,0 +1,217 @@
+"""The linear policy pi(s) = argmin_a w . phi(s, a) (Eqs. 1-5) and its loss-augmented subgradient step (Eqs. 6-11).
+
+Weights come in two blocks matching :mod:`routekit.follow.features`: ``w`` over the base columns and ``W`` (one row
+per indicator) over the indicator x base products, so for a decision with base block ``B`` and active indicators
+``I`` the costs are ``B (w + sum_{i in I} W_i)``.
+
+Learning (:func:`subgradient_step`) minimises the regularised multiclass hinge loss over aggregated decisions,
+
+    l(s, a*, w) = lambda/2 ||w||^2 + w.phi(s, a*) - min_a [w.phi(s, a) - l_sa],   l_sa = 0 if a = a* else 1  (Eq. 8)
+
+with the subgradient ``lambda w + phi(s, a*) - phi(s, a')`` at the loss-augmented action
+``a' = argmin_a [w.phi(s, a) - l_sa]`` (Eqs. 9-10), taken decision by decision (stochastic subgradient; a
+decision DAgger visited ``count`` times weighs ``count``), with the update ``w <- w - alpha_t g`` and
+``alpha_t = alpha0 / t^gamma`` (Eq. 11); ``t`` counts updates over the whole training, so the step keeps decaying
+across DAgger rounds. Blocks are stored as float16 to keep the aggregate small.
+
+Policy files are JSON: ``{"format": "routekit-policy", "version": 1, "env", "feature_names", "features",
+"weights", "params", "sha256"}``, the hash over the canonical JSON of everything else; a missing, truncated,
+foreign or edited file raises :class:`routekit.segment.errors.ModelError`. Never pickle.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from routekit.segment.atomic_write import atomic_output
+from routekit.segment.errors import ModelError
+
+from .features import FeatureSpace
+
+__all__ = ["LinearPolicy", "Decisions", "hinge_subgradient", "subgradient_step", "choose", "POLICY_FORMAT",
+           "POLICY_VERSION"]
+
+POLICY_FORMAT = "routekit-policy"
+POLICY_VERSION = 1
+
+
+def choose(costs: np.ndarray, rng: np.random.Generator | None = None) -> int:
+    """argmin of the costs; ties (within 1e-12) broken by ``rng`` when given, else the first."""
+    m = costs.min()
+    ties = np.flatnonzero(costs <= m + 1e-12)
+    if len(ties) > 1 and rng is not None:
+        return int(rng.choice(ties))
+    return int(ties[0])
+
+
+@dataclass(eq=False)
+class LinearPolicy:
+    """Weights ``w`` (n_base,) and ``W`` (n_indicators, n_base) over a :class:`FeatureSpace`."""
+
+    features: FeatureSpace
+    w: np.ndarray = None
+    W: np.ndarray = None
+    t: int = 0
+    params: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        nb, ni = self.features.n_base, len(self.features.indicators)
+        self.w = np.zeros(nb) if self.w is None else np.asarray(self.w, dtype=float)
+        self.W = np.zeros((ni, nb)) if self.W is None else np.asarray(self.W, dtype=float).reshape(ni, nb)
+
+    def effective(self, active: np.ndarray) -> np.ndarray:
+        return self.w + self.W[active].sum(axis=0) if len(active) else self.w
+
+    def costs(self, B: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """w . phi(s, a) for every action (rows of ``B``)."""
+        return B @ self.effective(active)
+
+    def flat(self) -> np.ndarray:
+        return np.concatenate([self.w, self.W.ravel()])
+
+    # -- files ----------------------------------------------------------------------------------------------
+    def to_json(self, env: str) -> dict:
+        body = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "env": env,
+                "feature_names": self.features.names(), "features": self.features.to_json(),
+                "weights": [float(x) for x in self.flat()], "params": dict(self.params, t=self.t)}
+        body["sha256"] = _digest(body)
+        return body
+
+    def save(self, path, env: str) -> None:
+        with atomic_output(path) as fh:
+            json.dump(self.to_json(env), fh)
+            fh.write("\n")
+
+    @classmethod
+    def load(cls, path) -> tuple["LinearPolicy", str]:
+        """``(policy, env name)`` from a policy file; :class:`ModelError` on anything wrong with it."""
+        path = Path(path)
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ModelError("no such policy file", path=path) from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ModelError(f"not a routekit policy file (bad JSON: {exc})", path=path) from None
+        if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
+            raise ModelError(f'not a routekit policy file (no "format": "{POLICY_FORMAT}")', path=path)
+        if doc.get("version") != POLICY_VERSION:
+            raise ModelError(f"policy file version {doc.get('version')!r}; this routekit reads {POLICY_VERSION}",
+                             path=path)
+        digest = doc.pop("sha256", None)
+        if digest != _digest(doc):
+            raise ModelError("policy file checksum mismatch: the file was edited or truncated", path=path)
+        try:
+            feats = FeatureSpace.from_json(doc["features"])
+            if doc["feature_names"] != feats.names():
+                raise ModelError("feature names do not match this routekit's features", path=path)
+            flat = np.asarray(doc["weights"], dtype=float)
+            if flat.shape != (feats.n_features,):
+                raise ModelError(f"{flat.size} weights for {feats.n_features} features", path=path)
+            params = dict(doc["params"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"malformed policy file ({exc})", path=path) from None
+        nb = feats.n_base
+        t = int(params.pop("t", 0))
+        return cls(feats, flat[:nb], flat[nb:], t=t, params=params), str(doc["env"])
+
+
+def _digest(body: dict) -> str:
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+@dataclass(eq=False)
+class Decisions:
+    """Aggregated decisions (DAgger's dataset D): per decision a base block, active indicators, the expert's row,
+    and a count (how many times it was visited: aggregation keeps duplicates as counts)."""
+
+    blocks: list = field(default_factory=list)
+    actives: list = field(default_factory=list)
+    experts: list = field(default_factory=list)
+    counts: list = field(default_factory=list)
+    index: dict = field(default_factory=dict)
+
+    def add(self, key, B: np.ndarray, active: np.ndarray, expert: int) -> None:
+        k = self.index.get(key) if key is not None else None
+        if k is not None:
+            self.counts[k] += 1
+            return
+        if key is not None:
+            self.index[key] = len(self.blocks)
+        self.blocks.append(B.astype(np.float16))
+        self.actives.append(np.asarray(active, dtype=np.int64))
+        self.experts.append(int(expert))
+        self.counts.append(1)
+
+    def __len__(self) -> int:
+        return len(self.blocks)
+
+    def visits(self) -> int:
+        return int(sum(self.counts))
+
+
+def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, expert: int
+                      ) -> tuple[float, int, np.ndarray, np.ndarray]:
+    """One decision's hinge loss (Eq. 7), loss-augmented action a' (Eq. 10) and the data part of Eq. 9's
+    subgradient, ``phi(s, a*) - phi(s, a')``, as ``(loss, a', d_w, d_W)`` (``d_W`` only on active rows).
+
+    Examples
+    --------
+    Three actions, one feature each, w = 1: the expert (row 0) costs 0.5, row 1 costs 0.2, row 2 costs 3.
+    a' = argmin(0.5, 0.2 - 1, 3 - 1) = row 1; loss = 0.5 - (0.2 - 1) = 1.3; gradient = phi(a*) - phi(a') = 0.3.
+
+    >>> from routekit.follow.features import FeatureSpace
+    >>> fs = FeatureSpace()
+    >>> pol = LinearPolicy(fs)
+    >>> pol.w[:] = 0; pol.w[0] = 1.0
+    >>> B = np.zeros((3, fs.n_base)); B[:, 0] = [0.5, 0.2, 3.0]
+    >>> loss, a, dw, dW = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    >>> round(loss, 6), a, round(float(dw[0]), 6)
+    (1.3, 1, 0.3)
+    """
+    c = policy.costs(B, active)
+    aug = c - 1.0
+    aug[expert] = c[expert]
+    a = int(np.argmin(aug))
+    loss = float(c[expert] - aug[a])
+    d = B[expert] - B[a]
+    return loss, a, d, d
+
+
+def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0.1, gamma: float = 0.5,
+                     lam: float = 1e-4, rng: np.random.Generator | None = None) -> float:
+    """One pass of Eq. 11 over the aggregated decisions: for each decision (in ``rng``'s random order, or stored
+    order), ``w <- w - alpha_t (lambda w + phi(s, a*) - phi(s, a'))`` with ``alpha_t = alpha0 * count / t^gamma``
+    (a decision visited ``count`` times weighs as much as ``count`` copies); returns the pass's mean hinge loss.
+
+    Raises
+    ------
+    ValueError
+        When there is nothing to learn from.
+    """
+    if not len(data):
+        raise ValueError("no decisions to learn from")
+    order = rng.permutation(len(data)) if rng is not None else np.arange(len(data))
+    loss_sum = 0.0
+    total = 0.0
+    for k in order:
+        B = data.blocks[k].astype(np.float64)
+        active, expert, count = data.actives[k], data.experts[k], data.counts[k]
+        loss, a, d, _ = hinge_subgradient(policy, B, active, expert)
+        loss_sum += count * loss
+        total += count
+        policy.t += 1
+        alpha = alpha0 * count / policy.t ** gamma
+        shrink = 1.0 - alpha * lam
+        policy.w *= shrink
+        policy.W *= shrink
+        if a == expert:
+            continue
+        policy.w -= alpha * d
+        if len(active):
+            policy.W[active] -= alpha * d
+    return loss_sum / total

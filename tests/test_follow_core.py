@@ -1,0 +1,252 @@
+"""The DAgger policy's parts on hand-made maps: perception, frontiers, features, the expert, the hinge
+subgradient, aggregation, the policy file, STOP, and the success measure."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from routekit.backend.maps import Pose
+from routekit.follow.actions import candidate_moves, with_landmarks
+from routekit.follow.dagger import DaggerTrainer
+from routekit.follow.environments import Episode, OfficeEnvironment
+from routekit.follow.evaluation import random_destination, score_rollouts
+from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows, landmark_geometry, path_geometry
+from routekit.follow.policy import Decisions, LinearPolicy, hinge_subgradient, subgradient_step
+from routekit.follow.rollout import expert_choice, follow_dir
+from routekit.segment.errors import ModelError
+from routekit.segment.sdc import Sdc, Span
+
+NORTH = 90.0
+
+
+@pytest.fixture
+def env(corridor):
+    return OfficeEnvironment(corridor, elevator_places=["S"])
+
+
+def _sdc(verb=None, rel=None, landmark=None) -> Sdc:
+    mk = lambda t: None if t is None else Span(None, None, t)  # noqa: E731
+    return Sdc(verb=mk(verb), spatial_relation=mk(rel), landmark=mk(landmark))
+
+
+def _episode(sdcs, subgoals, goal="105", start=Pose("S", NORTH)) -> Episode:
+    return Episode("t", "corridor", start, tuple(sdcs), tuple(subgoals) if subgoals else None, goal)
+
+
+# -- perception and frontiers --------------------------------------------------------------------------------
+
+
+def test_perception_sees_down_the_hallway_not_round_corners(env):
+    obs = env.perceive(Pose("S", NORTH))
+    # straight up the spine to 25 m: the intersections, the doors off it (1 m aside), the junction at y = 25
+    assert {"S", "X1", "X2", "J.D106", "D101", "D102", "D105", "D110"} <= obs.places
+    # not round the corner at X1, not beyond 25 m (E at 30 m, door 106 at 25.02 m)
+    assert not {"L1", "R1", "R2", "E", "D106"} & obs.places
+    names = {env.landmarks[i].name for i in obs.objects}
+    assert "office 101 door" in names and "office 106 door" not in names
+
+
+def test_frontier_places_are_known_places_with_unexplored_neighbours(env):
+    m = env.new_map(Pose("S", NORTH))
+    assert m.frontier() == ["S"]  # only the start is known
+    m.observe(env.perceive(Pose("S", NORTH)))
+    assert m.frontier() == ["J.D106", "X1", "X2"]
+    m.observe(env.perceive(Pose("X1", 0.0)))  # standing at X1 the robot sees down the cross hall
+    assert "X1" not in m.frontier() and {"L1", "R1"} <= m.places
+
+
+def test_full_map_mode_knows_everything(env):
+    m = env.new_map(Pose("S", NORTH), full_map=True)
+    assert m.places == set(env.graph.nodes) and m.frontier() == []
+    assert len(m.objects) == len(env.landmarks)
+
+
+# -- features ------------------------------------------------------------------------------------------------
+
+
+def test_right_turn_has_negative_net_turn_and_left_positive(env):
+    col = BASE_NAMES.index
+    right = path_geometry(env, ["S", "J.D101", "J.D102", "J.D103", "X1", "R1"], NORTH, None)
+    left = path_geometry(env, ["S", "J.D101", "J.D102", "J.D103", "X1", "L1"], NORTH, None)
+    assert right[col("net_turn")] == pytest.approx(-1.0) and right[col("final_right")] == 1
+    assert left[col("net_turn")] == pytest.approx(1.0) and left[col("final_left")] == 1
+    # doors passed on each side: 101 and 103 on the left, 102 on the right
+    assert right[col("doors_left")] == pytest.approx(2 / 3) and right[col("doors_right")] == pytest.approx(1 / 3)
+
+
+def test_second_door_on_the_left_counts_the_first(env):
+    col = BASE_NAMES.index
+    f = path_geometry(env, ["S", "J.D101", "J.D102", "J.D103", "D103"], NORTH, None)
+    assert f[col("ends_door")] == 1 and f[col("door_left")] == 1 and f[col("door_nth_1")] == 1
+    first = path_geometry(env, ["S", "J.D101", "D101"], NORTH, None)
+    assert first[col("door_nth_0")] == 1 and first[col("door_left")] == 1
+
+
+def test_past_versus_towards_a_landmark(env):
+    names = GROUPS["landmark"][1:]
+    k = next(i for i, o in enumerate(env.landmarks) if o.name == "office 102 door")  # at (1, 5), right of the spine
+    past = landmark_geometry(env, ["S", "J.D101", "J.D102", "J.D103", "X1", "J.D104"], NORTH, NORTH, k)
+    towards = landmark_geometry(env, ["S", "J.D101"], NORTH, NORTH, k)
+    assert past[names.index("lm_past")] == 1 and towards[names.index("lm_past")] == 0
+    assert towards[names.index("lm_towards")] > 0 > past[names.index("lm_towards")]
+    assert past[names.index("lm_end_behind")] == 1 and towards[names.index("lm_end_front")] == 1
+
+
+def test_full_rows_are_the_indicator_products():
+    B = np.array([[1.0, 0.0, 2.0], [0.0, 3.0, 0.0]])
+    phi = full_rows(B, np.array([0, 2]), 3).toarray()
+    assert phi.shape == (2, 12)
+    np.testing.assert_array_equal(phi[:, 3:6], B)
+    np.testing.assert_array_equal(phi[:, 6:9], 0)
+    np.testing.assert_array_equal(phi[:, 9:12], B)
+
+
+# -- the expert ----------------------------------------------------------------------------------------------
+
+
+def test_expert_off_its_path_heads_back_towards_the_subgoal(env):
+    fs = FeatureSpace()
+    m = env.new_map(Pose("S", NORTH))
+    for where in (Pose("S", NORTH), Pose("X1", 0.0)):
+        m.observe(env.perceive(where))
+    # the robot took the wrong branch to R1; the sub-goal is door 104 up the spine
+    pose, subgoal = Pose("R1", 0.0), Pose("D104", 90.0)
+    actions = with_landmarks(env, m, candidate_moves(env, m, pose, Pose("S", NORTH)))
+    a = actions[expert_choice(env, fs, actions, pose, subgoal, ("door",))]
+    assert a.kind == "path" and a.end.place == "D104" and a.move[:2] == ("R1", "X1")
+    # at the sub-goal it stops
+    at = Pose("D104", 90.0)
+    acts = with_landmarks(env, m, candidate_moves(env, m, at, Pose("S", NORTH)))
+    assert acts[expert_choice(env, fs, acts, at, subgoal, ())].is_stop
+
+
+def test_expert_turns_in_place_when_only_the_heading_is_wrong(env):
+    fs = FeatureSpace()
+    m = env.new_map(Pose("S", NORTH))
+    m.observe(env.perceive(Pose("S", NORTH)))
+    pose = Pose("X1", NORTH)
+    acts = with_landmarks(env, m, candidate_moves(env, m, pose, Pose("S", NORTH)))
+    a = acts[expert_choice(env, fs, acts, pose, Pose("X1", 0.0), ())]
+    assert a.kind == "turn" and a.end == Pose("X1", 0.0)
+
+
+# -- learning ------------------------------------------------------------------------------------------------
+
+
+def test_hinge_subgradient_on_three_actions():
+    fs = FeatureSpace()
+    pol = LinearPolicy(fs)
+    pol.w[:3] = [1.0, -1.0, 0.5]
+    B = np.zeros((3, fs.n_base))
+    B[0, :3] = [1.0, 0.0, 0.0]  # expert: cost 1
+    B[1, :3] = [0.0, 0.0, 1.0]  # cost 0.5, augmented -0.5  <- a'
+    B[2, :3] = [0.0, 0.0, 2.0]  # cost 1.0, augmented 0
+    loss, a, d, _ = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    assert a == 1
+    assert loss == pytest.approx(1.0 - (0.5 - 1.0))  # Eq. 7
+    np.testing.assert_allclose(d[:3], [1.0, 0.0, -1.0])  # phi(a*) - phi(a')
+    # the step of Eq. 11 with lambda: w <- w - alpha (lambda w + d)
+    data = Decisions()
+    data.add(None, B, np.zeros(0, dtype=int), 0)
+    w0 = pol.w.copy()
+    subgradient_step(pol, data, alpha0=0.1, gamma=0.5, lam=0.01)
+    np.testing.assert_allclose(pol.w[:3], (1 - 0.1 * 0.01) * w0[:3] - 0.1 * np.array([1.0, 0.0, -1.0]))
+
+
+def test_no_update_when_the_expert_wins_by_the_margin():
+    fs = FeatureSpace()
+    pol = LinearPolicy(fs)
+    pol.w[0] = 1.0
+    B = np.zeros((2, fs.n_base))
+    B[1, 0] = 2.0  # other action costs 2, expert 0: margin 2 > 1
+    loss, a, _, _ = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    assert a == 0 and loss == 0.0
+
+
+def _tiny_training(env):
+    ep = Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (Pose("D103", 180.0),),
+                 "103")
+    ep2 = Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (Pose("D102", 0.0),),
+                  "102")
+    return {"corridor": env}, [ep, ep2]
+
+
+def test_dagger_aggregates_every_round(env):
+    envs, eps = _tiny_training(env)
+    one = DaggerTrainer(rounds=1, seed=3).fit(envs, eps)
+    two = DaggerTrainer(rounds=2, seed=3).fit(envs, eps)
+    h = two.history_
+    # the aggregate holds every visit of both rounds (duplicates as counts) ...
+    assert two.data_.visits() == h[0]["decisions"] + h[1]["decisions"]
+    # ... and round 1's states are still in it after round 2
+    assert set(one.data_.index) <= set(two.data_.index)
+    assert len(two.data_) >= len(one.data_)
+
+
+def test_supervised_keeps_to_expert_states_and_dagger_does_not(env):
+    envs, eps = _tiny_training(env)
+    sup = DaggerTrainer(rounds=2, config="supervised", seed=0).fit(envs, eps)
+    dag = DaggerTrainer(rounds=2, seed=0).fit(envs, eps)
+    # expert-driven rollouts revisit the same states: round 2 adds nothing new
+    assert sup.history_[1]["aggregate"] == sup.history_[0]["aggregate"]
+    assert all(h["agreement"] == 1.0 for h in sup.history_)
+    assert dag.history_[0]["agreement"] < 1.0
+
+
+def test_same_seed_same_policy(env):
+    envs, eps = _tiny_training(env)
+    a = DaggerTrainer(rounds=2, seed=5).fit(envs, eps).policy_.flat()
+    b = DaggerTrainer(rounds=2, seed=5).fit(envs, eps).policy_.flat()
+    np.testing.assert_array_equal(a, b)
+
+
+def test_weights_favouring_stop_stop_at_once(env):
+    fs = FeatureSpace(indicators=("last_sdc",))
+    pol = LinearPolicy(fs)
+    pol.w[BASE_NAMES.index("stop")] = -10.0
+    ep = _episode([_sdc("go"), _sdc("enter", "right", "door")], None)
+    trace = follow_dir(env, ep, fs, lambda B, active, actions, expert: int(np.argmin(pol.costs(B, active))))
+    assert [s.action.kind for s in trace.steps] == ["stop", "stop"]
+    assert trace.end == ep.start and trace.route == ["S"]
+
+
+def test_policy_file_round_trip_and_tampering(tmp_path, env):
+    envs, eps = _tiny_training(env)
+    pol = DaggerTrainer(rounds=1).fit(envs, eps).policy_
+    path = tmp_path / "p.json"
+    pol.save(path, "office")
+    back, name = LinearPolicy.load(path)
+    assert name == "office"
+    np.testing.assert_array_equal(back.flat(), pol.flat())
+    assert back.features.names() == pol.features.names()
+    doc = json.loads(path.read_text())
+    doc["weights"][0] += 1.0
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ModelError, match="checksum"):
+        LinearPolicy.load(path)
+    path.write_text('{"format": "something-else"}')
+    with pytest.raises(ModelError, match="not a routekit policy file"):
+        LinearPolicy.load(path)
+    path.write_text(path.read_text()[:10])
+    with pytest.raises(ModelError):
+        LinearPolicy.load(path)
+
+
+# -- measures ------------------------------------------------------------------------------------------------
+
+
+def test_success_depends_on_the_goal(env):
+    end = Pose("D105", 0.0)
+    right, wrong = _episode([], None, goal="105"), _episode([], None, goal="104")
+    ok, err = score_rollouts({"corridor": env}, [right, wrong], [end, end])
+    assert ok == [True, False]
+    assert err[0] == 0.0 and err[1] == pytest.approx(np.hypot(2.0, 1.0))  # D105 (1, 15) to D104 (-1, 14)
+
+
+def test_random_destination_is_one_place_in_all(env):
+    s, e = random_destination({"corridor": env}, [_episode([], None, goal="105")])
+    assert s == pytest.approx(1 / env.graph.number_of_nodes())
+    assert e > 0
