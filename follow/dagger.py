@@ -1,10 +1,13 @@
 """DAgger for direction following (Fig. 4) and the supervised baseline of Table I.
 
-``TRAIN_POLICY(Z_train, N)``: start from w = 0 (ties broken by the seeded generator, so round 1 explores); for
-t = 1..N roll the current policy out on every training direction with FOLLOW_DIR, label every visited state with
-the expert's action, add the labelled states to the aggregate D, and make ``epochs`` passes of subgradient steps of Eq. 11 on
+``TRAIN_POLICY(Z_train, N)``: start from w = 0 (ties broken by the seeded generator); for t = 1..N roll the
+current policy out on every training direction with FOLLOW_DIR, label every visited state with the expert's
+action, add the labelled states to the aggregate D, and make ``epochs`` passes of subgradient steps of Eq. 11 on
 all of D, decision by decision (:func:`routekit.follow.policy.subgradient_step`). The *beta schedule* says how often the expert, not the
-policy, drives a rollout: ``"dagger"`` is beta_t = 0 (Fig. 4: the current policy drives from round 1);
+policy, drives a rollout: ``"dagger"`` (default) is beta_1 = 1, beta_t = 0 after -- Fig. 4's line 2 "initialize
+pi to any policy" taken as Ross et al.'s usual pi_1 = pi*, so the first aggregate holds demonstrations instead of
+a zero policy's random walk (which, measured on the office floors, left DAgger far behind after 10 rounds); the
+current policy drives every later round. ``"dagger-cold"`` is beta_t = 0 from round 1 (w = 0 with random ties).
 ``"supervised"`` is beta_t = 1 (only expert-visited states, the "Supervised learning" row).
 
 Before round 1 the canonical paths of :mod:`routekit.follow.features` are learned from one expert-driven pass: the
@@ -40,10 +43,12 @@ _WORKER_ENVS: dict = {}
 def beta_schedule(name: str):
     """``t -> beta_t``: the probability that the expert drives round t's rollouts."""
     if name == "dagger":
+        return lambda t: 1.0 if t == 1 else 0.0
+    if name == "dagger-cold":
         return lambda t: 0.0
     if name == "supervised":
         return lambda t: 1.0
-    raise UsageError(f"unknown schedule {name!r} (expected dagger or supervised)")
+    raise UsageError(f"unknown schedule {name!r} (expected dagger, dagger-cold or supervised)")
 
 
 def _env_token(env: Environment) -> str:
@@ -54,7 +59,7 @@ def _env_token(env: Environment) -> str:
 
 
 def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weights, *, seed, round_, beta, label,
-                   rollout_params):
+                   cost, rollout_params):
     out = []
     local = {}
     for name, env in envs.items():  # keep each worker's environment (and its caches) across rounds
@@ -64,33 +69,38 @@ def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weight
         env = local[ep.env]
         rng = np.random.default_rng([seed, round_, i])
         expert_drives = rng.random() < beta
-        got = []
+        got, costs = [], []
 
         def actor(B, active, actions, expert):
             if expert_drives:
                 return expert
             if policy is None:
                 return choose(np.zeros(len(actions)), rng)
-            return choose(policy.costs(B, active), rng)
+            c = policy.costs(B, active)
+            k = choose(c, rng)
+            costs.append(float(c[k]))
+            return k
 
         record = (lambda key, B, active, e: got.append((key, B, active, e))) if label else None
         trace = follow_dir(env, ep, features, actor, label=label, record=record, **rollout_params)
-        out.append((i, trace.end, got, [(s.sdc, s.action.is_stop, s.chosen == s.expert) for s in trace.steps]))
+        mean_cost = float(np.mean(costs)) if cost and costs else 0.0
+        out.append((i, trace.end, got, [(s.sdc, s.action.is_stop, s.chosen == s.expert) for s in trace.steps],
+                    mean_cost))
     return out
 
 
 def rollout_many(envs: dict, episodes: Sequence[Episode], features: FeatureSpace, policy: LinearPolicy | None, *,
                  jobs: int = 1, seed: int = 0, round_: int = 0, beta: float = 0.0, label: bool = False,
-                 progress: bool = False, name: str = "rollouts", **rollout_params) -> list:
+                 cost: bool = False, progress: bool = False, name: str = "rollouts", **rollout_params) -> list:
     """Roll a policy (None: w = 0) out on every episode, in parallel; ``[(index, end pose, labelled decisions,
-    steps)]`` in episode order."""
+    steps, mean chosen cost)]`` in episode order."""
     tokens = {n: _env_token(e) for n, e in envs.items()}
     n_chunks = max(1, min(len(episodes), 4 * jobs))
     parts = np.array_split(np.arange(len(episodes)), n_chunks)
     weights = None if policy is None else (policy.w, policy.W)
-    tasks = [delayed(_rollout_chunk)(envs if jobs > 1 else envs, tokens, [episodes[i] for i in p], list(p), features,
+    tasks = [delayed(_rollout_chunk)(envs, tokens, [episodes[i] for i in p], list(p), features,
                                      weights, seed=seed, round_=round_, beta=beta, label=label,
-                                     rollout_params=rollout_params)
+                                     cost=cost, rollout_params=rollout_params)
              for p in parts if len(p)]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name=name)
     flat = sorted((r for chunk in results for r in chunk), key=lambda r: r[0])
@@ -104,10 +114,10 @@ class DaggerTrainer:
     ----------
     rounds : int, default 25
         N of Fig. 4.
-    schedule : {"dagger", "supervised"}
+    schedule : {"dagger", "dagger-cold", "supervised"}
     config : str, default "complete"
         A Table I configuration (:data:`routekit.follow.features.ABLATIONS`; ``full-map`` also removes perception).
-    epochs : int, default 1
+    epochs : int, default 2
         Passes of stochastic subgradient steps over the aggregate per round.
     alpha0, gamma, lam : float
         Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8.
@@ -129,8 +139,8 @@ class DaggerTrainer:
         Per round: decisions added, aggregate size, mean hinge loss, share of expert-agreeing decisions.
     """
 
-    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = 1,
-                 alpha0: float = 0.1, gamma: float = 0.5, lam: float = 1e-4, max_steps: int = 40,
+    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = 2,
+                 alpha0: float = 0.02, gamma: float = 0.5, lam: float = 1e-4, max_steps: int = 40,
                  max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False):
         self.rounds = rounds
         self.schedule = schedule
@@ -173,7 +183,7 @@ class DaggerTrainer:
                                    beta=schedule(t), label=True, **self._rollout_params())
             added = 0
             agree = total = 0
-            for _, _, decisions, steps in results:
+            for _, _, decisions, steps, _ in results:
                 for key, B, active, expert in decisions:
                     self.data_.add(key, B, active, expert)
                     added += 1

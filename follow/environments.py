@@ -39,6 +39,7 @@ from routekit.segment.sdc import Sdc
 from .semantic_map import Observation, SemanticMap
 
 __all__ = ["Landmark", "Episode", "Environment", "OfficeEnvironment", "office_environments", "office_episodes",
+           "SailEnvironment", "sail_environments", "sail_episodes",
            "office_sdc_sequence"]
 
 
@@ -316,4 +317,170 @@ def office_episodes(instructions, envs: dict[str, OfficeEnvironment], *, tagger=
         subgoals = _gold_subgoals(inst, env.floor, owner) if tagger is None else None
         out.append(Episode(inst.id, inst.map, Pose(inst.start[0], inst.start[1]), tuple(sdcs), subgoals,
                            inst.goal, inst.text or " ".join(inst.tokens), inst.map, tuple(owner)))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# SAIL
+
+
+_SAIL_NAMES = {"hatrack": "hat rack", "barstool": "bar stool"}
+_SAIL_WALLS = {"fish": "fish painting", "butterfly": "butterfly painting", "tower": "eiffel tower painting"}
+
+
+class SailEnvironment(Environment):
+    """One SAIL grid map (MacMahon et al. 2006) as a policy environment.
+
+    Landmarks: each place's object (``"sofa"``, ``"hat rack"``, ...); each edge's floor pattern (``"blue floor"``,
+    at the edge's midpoint) and wall painting (``"fish painting"``, ``"butterfly painting"``, ``"eiffel tower
+    painting"``). Perception (:meth:`perceive`) is what a follower sees down the hallway it faces: the places
+    straight ahead along consecutive edges in the facing direction, up to ``max_range`` steps (default 8, the
+    longest hallway run in the corpus), plus the places one step away in every direction (the openings where it
+    stands); the edges among those, the objects at those places and the patterns and paintings on those edges.
+    The robot has a heading: turn-in-place actions face each of the three other grid headings (see
+    :mod:`routekit.follow.actions`). Distances are grid steps (feature unit 5 steps).
+
+    Success: single sentences need the final pose (place and heading) to equal the path's last pose; paragraphs
+    the place only (the SAIL notes' protocol). Error: straight-line distance in grid steps to the goal place.
+    """
+
+    scale = 5.0
+    heading_step = 90.0
+
+    def __init__(self, floor: Map, *, max_range: int = 8):
+        self.floor = floor
+        self.name = floor.name
+        self.graph = floor.graph
+        self.max_range = max_range
+        marks, self._edge_marks = [], {}
+        for n, d in floor.graph.nodes(data=True):
+            for item in d.get("objects", ()):
+                marks.append(Landmark(_SAIL_NAMES.get(item, item), d["x"], d["y"], n, "object"))
+        for u, v, d in floor.graph.edges(data=True):
+            mx = (floor.graph.nodes[u]["x"] + floor.graph.nodes[v]["x"]) / 2
+            my = (floor.graph.nodes[u]["y"] + floor.graph.nodes[v]["y"]) / 2
+            key = frozenset((u, v))
+            if d.get("floor") and d["floor"] != "none":
+                self._edge_marks.setdefault(key, []).append(len(marks))
+                marks.append(Landmark(f"{d['floor']} floor", mx, my, None, "floor"))
+            if d.get("wall") and d["wall"] != "none":
+                self._edge_marks.setdefault(key, []).append(len(marks))
+                marks.append(Landmark(_SAIL_WALLS.get(d["wall"], f"{d['wall']} painting"), mx, my, None, "wall"))
+        self.landmarks = tuple(marks)
+        self._at_place: dict[str, list[int]] = {}
+        for i, o in enumerate(self.landmarks):
+            if o.place is not None:
+                self._at_place.setdefault(o.place, []).append(i)
+        self._setup()
+
+    def perceive(self, pose: Pose) -> Observation:
+        key = (pose.place, round(pose.heading) % 360)
+        obs = self._perceived.get(key)
+        if obs is None:
+            from routekit.backend.sail import forward
+
+            seen = {pose.place} | set(self.graph.adj[pose.place])
+            edges = {frozenset((pose.place, n)) for n in self.graph.adj[pose.place]}
+            p = Pose(pose.place, key[1])
+            for _ in range(self.max_range):
+                q = forward(self.floor, p)
+                if q is None:
+                    break
+                seen.add(q.place)
+                edges.add(frozenset((p.place, q.place)))
+                p = q
+            objs = {i for n in seen for i in self._at_place.get(n, ())}
+            objs |= {i for e in edges for i in self._edge_marks.get(e, ())}
+            obs = Observation(frozenset(seen), frozenset(edges), frozenset(objs))
+            self._perceived[key] = obs
+        return obs
+
+    def success(self, episode: Episode, pose: Pose) -> bool:
+        goal = episode.goal
+        if pose.place != goal.place:
+            return False
+        return goal.heading is None or abs((pose.heading - goal.heading + 180) % 360 - 180) < 1.0
+
+    def error(self, episode: Episode, pose: Pose) -> float:
+        return float(np.hypot(*(self.position(pose.place) - self.position(episode.goal.place))))
+
+    def goal_places(self, episode: Episode) -> list[str]:
+        return [episode.goal.place]
+
+
+def sail_environments(data_dir, **params) -> dict[str, SailEnvironment]:
+    """The three SAIL maps of a data directory as environments."""
+    from routekit.backend.sail import load_sail_maps
+
+    return {name: SailEnvironment(floor, **params) for name, floor in load_sail_maps(data_dir).items()}
+
+
+def _sail_goal(path, *, heading: bool) -> Pose:
+    from routekit.backend.sail import sail_pose
+
+    x, y, h = path[-1]
+    if heading and h != -1:
+        return sail_pose(x, y, h)
+    return _AnyHeading(f"{x},{y}")
+
+
+def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=None) -> list[Episode]:
+    """SAIL episodes with SDCs from ``tagger`` (an :class:`routekit.segment.sdc_tagger.SdcTagger`).
+
+    ``single``: one episode per sentence; its SDCs form one unit whose last SDC ends at the path's last pose (the
+    human follower's path cut at sentence boundaries; the sentence's earlier SDCs end where they start). The start
+    pose is the path's first pose with a known heading for the expert; a start heading -1 is kept as 0 in
+    ``start`` and flagged in ``group`` as ``"heading-unknown"`` (evaluation tries the four headings).
+    ``paragraph``: one episode per paragraph P of the data's own segmentation, its sentences P-1, P-2, ... in
+    order, one unit per sentence with that sentence's end as sub-goal; success on the place only.
+    """
+    from pathlib import Path
+
+    from routekit.backend.sail import known_start, read_sail_examples, sail_pose
+
+    data_dir = Path(data_dir)
+    floors = {n: e.floor for n, e in envs.items()}
+    singles = read_sail_examples(data_dir / "SingleSentence.xml", floors)
+    if maps is not None:
+        singles = [s for s in singles if s.map in maps]
+    sdcs_of = dict(zip((s.id for s in singles), tagger.predict([list(s.tokens) for s in singles])))
+
+    def start_of(path):
+        x, y, h = path[0]
+        if h != -1:
+            return sail_pose(x, y, h), ""
+        try:
+            return known_start(path), "heading-unknown"
+        except ValueError:
+            return sail_pose(x, y, 0), "heading-unknown"
+
+    out = []
+    if task == "single":
+        for s in singles:
+            sdcs = tuple(sdcs_of[s.id])
+            start, flag = start_of(s.path)
+            goal = _sail_goal(s.path, heading=True)
+            out.append(Episode(s.id, s.map, start, sdcs, tuple(goal for _ in sdcs) and
+                               tuple([_AnyHeading(start.place)] * (len(sdcs) - 1) + [goal]), goal, s.text, flag,
+                               tuple([0] * len(sdcs))))
+        return out
+    by_par: dict[str, list] = {}
+    for s in singles:
+        p, _, k = s.id.rpartition("-")
+        by_par.setdefault(p, []).append((int(k), s))
+    paragraphs = read_sail_examples(data_dir / "Paragraph.xml", floors)
+    for par in paragraphs:
+        if (maps is not None and par.map not in maps) or par.id not in by_par:
+            continue
+        sents = [s for _, s in sorted(by_par[par.id], key=lambda kv: kv[0])]
+        sdcs, subgoals, units = [], [], []
+        for u, s in enumerate(sents):
+            part = list(sdcs_of[s.id])
+            st, _ = start_of(s.path)
+            sdcs += part
+            subgoals += [_AnyHeading(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][:len(part)]
+            units += [u] * len(part)
+        start, flag = start_of(par.path)
+        out.append(Episode(par.id, par.map, start, tuple(sdcs), tuple(subgoals), _sail_goal(par.path, heading=False),
+                           par.text, flag, tuple(units)))
     return out

@@ -47,13 +47,15 @@ def score_rollouts(envs: dict, episodes: Sequence[Episode], ends) -> tuple[list[
 
 
 def random_destination(envs: dict, episodes: Sequence[Episode]) -> tuple[float, float]:
-    """Expected success (share) and error of a uniformly random place as the destination, averaged over episodes."""
+    """Expected success (share) and error of a uniformly random pose (place, and heading on a grid) as the
+    destination, averaged over episodes."""
     from routekit.backend.maps import Pose
 
     succ, errs = [], []
     for e in episodes:
         env: Environment = envs[e.env]
-        poses = [Pose(p, 0.0) for p in env.nodes]
+        headings = [0.0] if env.heading_step is None else list(np.arange(0.0, 360.0, env.heading_step))
+        poses = [Pose(p, h) for p in env.nodes for h in headings]
         succ.append(np.mean([env.success(e, p) for p in poses]))
         errs.append(np.mean([env.error(e, p) for p in poses]))
     return float(np.mean(succ)), float(np.mean(errs))
@@ -64,20 +66,84 @@ def _row(config: str, ok, err) -> dict:
             "mean_error_m": round(float(np.mean(err)), 2) if len(err) else 0.0, "n": len(ok)}
 
 
-def _fold_config(fold: str, config: str, envs, train, test_crf, test_gold, trainer_params):
+def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1,
+               **rollout_params) -> list:
+    """End poses of the policy on every episode. An episode whose start heading is unknown (``group ==
+    "heading-unknown"``) is followed from each of the four grid headings and the rollout with the lowest mean cost
+    of its chosen actions is kept (``sail eval``'s "try the four headings, keep the best-scoring" convention)."""
+    from dataclasses import replace
+
+    from routekit.backend.maps import Pose
+
+    expanded, owner = [], []
+    for k, e in enumerate(episodes):
+        if e.group == "heading-unknown":
+            for h in (0.0, 90.0, 180.0, 270.0):
+                expanded.append(replace(e, start=Pose(e.start.place, h)))
+                owner.append(k)
+        else:
+            expanded.append(e)
+            owner.append(k)
+    res = rollout_many(envs, expanded, features, policy, jobs=jobs, seed=seed, round_=10_000, cost=True,
+                       **rollout_params)
+    best: dict[int, tuple] = {}
+    for k, r in zip(owner, res):
+        score = r[4]
+        if k not in best or score < best[k][0] - 1e-12:
+            best[k] = (score, r[1])
+    return [best[k][1] for k in range(len(episodes))]
+
+
+def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
     if config == "random-destination":
-        s, e = random_destination(envs, test_gold)
-        return fold, config, [s] * 0, [], (s, e, len(test_gold))
+        return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
+                              if name == "main"}, [], True
     trainer = DaggerTrainer(config=config, **trainer_params).fit(envs, train)
     params = trainer._rollout_params()
     out = {}
-    for name, test in (("crf", test_crf), ("gold", test_gold)):
-        if name == "gold" and config != "complete":
+    for name, test in tests.items():
+        if name != "main" and config != "complete":
             continue
-        res = rollout_many(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, round_=10_000,
-                           **params)
-        out[name] = score_rollouts(envs, test, [r[1] for r in res])
-    return fold, config, out, trainer.history_, None
+        ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **params)
+        out[name] = score_rollouts(envs, test, ends)
+    return fold, config, out, trainer.history_, False
+
+
+def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str] = CONFIGS, jobs: int = 1,
+                   progress: bool = True, oracle_name: str = "complete+gold-chunks", **trainer_params) -> tuple:
+    """Table I rows pooled over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``; the
+    (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
+    tasks = [delayed(_fold_config)(name, config, envs, train, tests, trainer_params)
+             for name, train, tests in folds for config in configs]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
+                           describe=lambda r: f"{r[0]} {r[1]}")
+    pooled: dict[str, list] = {}
+    history = {}
+    for fold, config, out, hist, expected in results:
+        if expected:
+            s, e, n = out["main"]
+            acc = pooled.setdefault(config, [0.0, 0.0, 0])
+            acc[0] += s * n
+            acc[1] += e * n
+            acc[2] += n
+            continue
+        history[f"{fold}/{config}"] = hist
+        for name, (ok, err) in out.items():
+            key = config if name == "main" else oracle_name
+            pooled.setdefault(key, [[], []])
+            pooled[key][0].extend(ok)
+            pooled[key][1].extend(err)
+    rows = []
+    for config in list(configs) + [oracle_name]:
+        if config not in pooled:
+            continue
+        if config == "random-destination":
+            ss, ee, n = pooled[config]
+            rows.append({"config": config, "success": round(100 * ss / n, 2), "mean_error_m": round(ee / n, 2),
+                         "n": n})
+        else:
+            rows.append(_row(config, *pooled[config]))
+    return rows, history
 
 
 def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
@@ -91,53 +157,70 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
 
     instructions = read_corpus(default_corpus())
     envs = office_environments(instructions=instructions)
-    tasks = []
+    folds = []
     for fold in sorted(envs):
         train_inst = [i for i in instructions if i.map != fold]
         test_inst = [i for i in instructions if i.map == fold]
         if train_limit:
             train_inst = train_inst[::max(1, len(train_inst) // train_limit)][:train_limit]
         crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
-        train = office_episodes(train_inst, envs)
-        test_gold = office_episodes(test_inst, envs)
-        test_crf = office_episodes(test_inst, envs, tagger=crf)
-        for config in configs:
-            tasks.append(delayed(_fold_config)(fold, config, envs, train, test_crf, test_gold,
-                                               dict(rounds=rounds, seed=seed, **trainer_params)))
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
-                           describe=lambda r: f"{r[0]} {r[1]}")
-    pooled: dict[str, list] = {}
-    history = {}
-    for fold, config, out, hist, rnd in results:
-        if rnd is not None:
-            pooled.setdefault(config, [[], [], 0])
-            s, e, n = rnd
-            pooled[config][0].append(s * n)
-            pooled[config][1].append(e * n)
-            pooled[config][2] += n
-            continue
-        history[f"{fold}/{config}"] = hist
-        for name, (ok, err) in out.items():
-            key = config if name == "crf" else "complete+gold-chunks"
-            pooled.setdefault(key, [[], []])
-            pooled[key][0].extend(ok)
-            pooled[key][1].extend(err)
-    rows = []
-    for config in list(configs) + ["complete+gold-chunks"]:
-        if config not in pooled:
-            continue
-        if config == "random-destination":
-            ss, ee, n = pooled[config]
-            rows.append({"config": config, "success": round(100 * sum(ss) / n, 2),
-                         "mean_error_m": round(sum(ee) / n, 2), "n": n})
-        else:
-            rows.append(_row(config, *pooled[config]))
+        folds.append((fold, office_episodes(train_inst, envs),
+                      {"main": office_episodes(test_inst, envs, tagger=crf),
+                       "oracle": office_episodes(test_inst, envs)}))
+    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
+                                   seed=seed, **trainer_params)
     return {"env": "office",
-            "protocol": "leave one floor out (train on two floors' directions, test on the third; pooled); CRF "
-                        "chunks -> to_sdcs for test SDCs, gold-chunk SDCs for training; success = ends at the goal "
-                        f"office's door; error = metres to it; DAgger rounds = {rounds}, seed = {seed}",
+            "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
+                        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
+                        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
+                        f"to it; DAgger rounds = {rounds}, training directions per fold = "
+                        f"{train_limit or 'all'}, seed = {seed}",
             "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
             "history": history}
+
+
+def sail_tagger(stata_dir):
+    """The SDC tagger trained on a Stata floor directory's gold annotations (``stefie10``, else the first)."""
+    from routekit.segment.sdc_tagger import SdcTagger
+    from routekit.segment.stata import load_stata_floor
+
+    floor = load_stata_floor(stata_dir)
+    humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
+    gold = "stefie10" if "stefie10" in humans else humans[0]
+    idx = floor.annotated_by(gold)
+    return SdcTagger().fit([list(floor.directions[i].tokens) for i in idx], [floor.annotations[gold][i] for i in idx])
+
+
+def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25, configs: Sequence[str] = CONFIGS,
+                  jobs: int = 1, seed: int = 0, train_limit: int | None = None, progress: bool = True,
+                  **trainer_params) -> dict:
+    """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
+    single sentences (success = full final pose) or paragraphs (success = place), pooled over the three maps.
+    SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps."""
+    from routekit.backend.sail import SAIL_MAPS
+
+    from .environments import sail_environments, sail_episodes
+
+    tagger = sail_tagger(stata_dir)
+    envs = sail_environments(data_dir)
+    singles = sail_episodes(data_dir, envs, tagger, task="single")
+    tests_all = singles if task == "single" else sail_episodes(data_dir, envs, tagger, task="paragraph")
+    folds = []
+    for m in SAIL_MAPS:
+        train = [e for e in singles if e.env != m]
+        if train_limit:
+            train = train[::max(1, len(train) // train_limit)][:train_limit]
+        folds.append((m, train, {"main": [e for e in tests_all if e.env == m]}))
+    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
+                                   seed=seed, **trainer_params)
+    return {"env": "sail",
+            "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {task} "
+                        "examples; pooled over the three maps); SDCs from the SDC tagger trained on the Stata "
+                        "annotations; success = final pose (place and heading) for single sentences, place for "
+                        "paragraphs; unknown start heading: the four headings tried, lowest mean decision cost "
+                        f"kept; mean_error_m is in grid steps; DAgger rounds = {rounds}, training sentences per "
+                        f"fold = {train_limit or 'all'}, seed = {seed}",
+            "task": task, "rows": rows, "history": history}
 
 
 def format_table(result: dict) -> str:

@@ -307,10 +307,24 @@ def landmark_geometry(env, path: Sequence[str], h0: float, hf: float, landmark: 
     return f
 
 
-def _similarity_scorer():
-    from .lexical import LexicalSimilarity
+_SCORER = None
 
-    return LexicalSimilarity()
+
+def _similarity_scorer():
+    """One :class:`~routekit.follow.lexical.LexicalSimilarity` per process (its memo serves every policy).
+
+    NLTK's ``WordNetCorpusReader.get_version`` re-reads the adjective data file on every call, and path /
+    Wu-Palmer similarity call it for every synset pair; the version cannot change while the reader is open, so it
+    is read once here."""
+    global _SCORER
+    if _SCORER is None:
+        from .lexical import LexicalSimilarity, wordnet_reader
+
+        reader = wordnet_reader()
+        version = reader.get_version()
+        reader.get_version = lambda: version
+        _SCORER = LexicalSimilarity(reader=reader)
+    return _SCORER
 
 
 @dataclass(eq=False)

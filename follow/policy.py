@@ -11,8 +11,8 @@ Learning (:func:`subgradient_step`) minimises the regularised multiclass hinge l
 with the subgradient ``lambda w + phi(s, a*) - phi(s, a')`` at the loss-augmented action
 ``a' = argmin_a [w.phi(s, a) - l_sa]`` (Eqs. 9-10), taken decision by decision (stochastic subgradient; a
 decision DAgger visited ``count`` times weighs ``count``), with the update ``w <- w - alpha_t g`` and
-``alpha_t = alpha0 / t^gamma`` (Eq. 11); ``t`` counts updates over the whole training, so the step keeps decaying
-across DAgger rounds. Blocks are stored as float16 to keep the aggregate small.
+``alpha_t = alpha0 / t^gamma`` (Eq. 11); ``t`` counts passes over the aggregate (one per DAgger round by default:
+Fig. 4's iteration index), so the step keeps decaying across rounds. Blocks are stored as float16 to keep the aggregate small.
 
 Policy files are JSON: ``{"format": "routekit-policy", "version": 1, "env", "feature_names", "features",
 "weights", "params", "sha256"}``, the hash over the canonical JSON of everything else; a missing, truncated,
@@ -182,11 +182,12 @@ def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, e
     return loss, a, d, d
 
 
-def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0.1, gamma: float = 0.5,
+def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0.02, gamma: float = 0.5,
                      lam: float = 1e-4, rng: np.random.Generator | None = None) -> float:
-    """One pass of Eq. 11 over the aggregated decisions: for each decision (in ``rng``'s random order, or stored
-    order), ``w <- w - alpha_t (lambda w + phi(s, a*) - phi(s, a'))`` with ``alpha_t = alpha0 * count / t^gamma``
-    (a decision visited ``count`` times weighs as much as ``count`` copies); returns the pass's mean hinge loss.
+    """One pass of Eq. 11 over the aggregated decisions with ``alpha_t = alpha0 / t^gamma`` (``t``: passes so far,
+    this one included): for each decision, in ``rng``'s random order (or stored order),
+    ``w <- w - alpha_t (count / mean count) (lambda w + phi(s, a*) - phi(s, a'))`` -- a decision visited ``count``
+    times weighs as ``count`` copies; returns the pass's count-weighted mean hinge loss (before each step).
 
     Raises
     ------
@@ -196,22 +197,23 @@ def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0
     if not len(data):
         raise ValueError("no decisions to learn from")
     order = rng.permutation(len(data)) if rng is not None else np.arange(len(data))
+    counts = np.asarray(data.counts, dtype=float)
+    weights = counts / counts.mean()
+    policy.t += 1
+    alpha = alpha0 / policy.t ** gamma
     loss_sum = 0.0
-    total = 0.0
     for k in order:
         B = data.blocks[k].astype(np.float64)
-        active, expert, count = data.actives[k], data.experts[k], data.counts[k]
+        active, expert = data.actives[k], data.experts[k]
         loss, a, d, _ = hinge_subgradient(policy, B, active, expert)
-        loss_sum += count * loss
-        total += count
-        policy.t += 1
-        alpha = alpha0 * count / policy.t ** gamma
-        shrink = 1.0 - alpha * lam
+        loss_sum += counts[k] * loss
+        step = alpha * weights[k]
+        shrink = 1.0 - step * lam
         policy.w *= shrink
         policy.W *= shrink
         if a == expert:
             continue
-        policy.w -= alpha * d
+        policy.w -= step * d
         if len(active):
-            policy.W[active] -= alpha * d
-    return loss_sum / total
+            policy.W[active] -= step * d
+    return loss_sum / counts.sum()

@@ -154,6 +154,7 @@ def test_hinge_subgradient_on_three_actions():
     w0 = pol.w.copy()
     subgradient_step(pol, data, alpha0=0.1, gamma=0.5, lam=0.01)
     np.testing.assert_allclose(pol.w[:3], (1 - 0.1 * 0.01) * w0[:3] - 0.1 * np.array([1.0, 0.0, -1.0]))
+    assert pol.t == 1
 
 
 def test_no_update_when_the_expert_wins_by_the_margin():
@@ -193,7 +194,9 @@ def test_supervised_keeps_to_expert_states_and_dagger_does_not(env):
     # expert-driven rollouts revisit the same states: round 2 adds nothing new
     assert sup.history_[1]["aggregate"] == sup.history_[0]["aggregate"]
     assert all(h["agreement"] == 1.0 for h in sup.history_)
-    assert dag.history_[0]["agreement"] < 1.0
+    assert dag.history_[0]["agreement"] == 1.0  # beta_1 = 1: the expert drives round 1
+    cold = DaggerTrainer(rounds=1, schedule="dagger-cold", seed=0).fit(envs, eps)
+    assert cold.history_[0]["agreement"] < 1.0
 
 
 def test_same_seed_same_policy(env):
