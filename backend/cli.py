@@ -278,6 +278,10 @@ def _cmd_demo(args) -> int:
 
     print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
     print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2)))
+    from importlib.metadata import entry_points  # later packages' demo parts (routekit.demo), e.g. follow's policy run
+
+    for part in sorted(entry_points(group="routekit.demo"), key=lambda e: e.name):
+        part.load()(corpus=corpus, output=out)
     return 1 if failures else 0
 
 

@@ -7,7 +7,7 @@ import sys
 from routekit.segment.cli import print_json
 from routekit.segment.errors import UsageError
 
-__all__ = ["register"]
+__all__ = ["register", "demo"]
 
 
 def _training(args):
@@ -105,6 +105,73 @@ def _cmd_eval(args) -> int:
     return 0
 
 
+def _cmd_show(args) -> int:
+    from routekit.segment.errors import CorpusError
+
+    from .draw import draw_rollout
+    from .policy import LinearPolicy
+    from .rollout import follow_dir
+
+    policy, env_name = LinearPolicy.load(args.model)
+    if env_name != args.env:
+        raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
+    envs, episodes = _training(args)
+    if args.direction:
+        found = [e for e in episodes if e.id == args.direction]
+        if not found:
+            raise CorpusError(f"no direction with id {args.direction!r}")
+        ep = found[0]
+    else:
+        ep = episodes[0]
+    trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
+                       full_map=policy.params.get("config") == "full-map")
+    ok = envs[ep.env].success(ep, trace.end)
+    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id} ({'reached' if ok else 'missed'} the goal)",
+                 caption=ep.text)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def _policy_actor(policy):
+    import numpy as np
+
+    return lambda B, active, actions, expert: int(np.argmin(policy.costs(B, active)))
+
+
+def demo(*, output, **_) -> None:
+    """The policy part of ``routekit demo`` (registered in the ``routekit.demo`` entry-point group, so that
+    backend never imports follow): train a small DAgger policy on floors a and b, follow floor c's directions
+    (held-out map, gold-chunk SDCs), print the success and draw Fig. 6 for one direction."""
+    from pathlib import Path
+
+    from routekit.backend.cli import default_corpus
+    from routekit.segment.corpus import read_corpus
+
+    from .dagger import DaggerTrainer
+    from .draw import draw_rollout
+    from .environments import office_environments, office_episodes
+    from .evaluation import follow_all, score_rollouts
+    from .rollout import follow_dir
+
+    instructions = read_corpus(default_corpus())
+    envs = office_environments(instructions=instructions)
+    episodes = office_episodes(instructions, envs)
+    train = [e for e in episodes if e.env != "floor-c"][::5]
+    test = [e for e in episodes if e.env == "floor-c"]
+    print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, 5 rounds, "
+          f"{len(train)} directions of floors a and b; {len(test)} directions of floor c", flush=True)
+    trainer = DaggerTrainer(rounds=5).fit(envs, train)
+    ends = follow_all(envs, test, trainer.features_, trainer.policy_, **trainer._rollout_params())
+    ok, err = score_rollouts(envs, test, ends)
+    print(f"reached the goal office in {100 * sum(ok) / len(ok):.2f} % of floor c's directions "
+          f"(mean error {sum(err) / len(err):.2f} m)")
+    ep = next((e for e, hit in zip(test, ok) if hit and len(e.sdcs) >= 3), test[0])
+    trace = follow_dir(envs[ep.env], ep, trainer.features_, _policy_actor(trainer.policy_))
+    picture = Path(output) / f"policy-{ep.id}.png"
+    draw_rollout(envs[ep.env], trace, picture, title=f"{ep.env}: {ep.id}", caption=ep.text)
+    print(f"== picture: {picture}")
+
+
 def _common(p) -> None:
     p.add_argument("--env", choices=("office", "sail"), default="office", help="environment (default office)")
     p.add_argument("--data", help="data directory (SAIL)")
@@ -134,3 +201,9 @@ def register(sub) -> None:
     p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_eval)
+    p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
+    _common(p)
+    p.add_argument("--model", required=True, help="policy file")
+    p.add_argument("--direction", help="id of the direction (default: the first)")
+    p.add_argument("-o", "--output", required=True, help="picture to write (.png, .svg, .pdf)")
+    p.set_defaults(func=_cmd_show)
