@@ -21,6 +21,7 @@ depend on ``jobs``.
 from __future__ import annotations
 
 import sys
+import time
 import uuid
 from typing import Sequence
 
@@ -136,7 +137,8 @@ class DaggerTrainer:
     data_ : Decisions
         The aggregate D after the last round.
     history_ : list of dict
-        Per round: decisions added, aggregate size, mean hinge loss, share of expert-agreeing decisions.
+        Per round: decisions added, aggregate size, mean hinge loss, share of expert-agreeing decisions, wall time
+        (rollouts, labelling, aggregation and the subgradient passes).
     """
 
     def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = 2,
@@ -178,6 +180,7 @@ class DaggerTrainer:
         self.data_ = Decisions()
         self.history_ = []
         for t in range(1, self.rounds + 1):
+            started = time.perf_counter()
             policy = self.policy_ if t > 1 else None
             results = rollout_many(envs, episodes, self.features_, policy, jobs=self.jobs, seed=self.seed, round_=t,
                                    beta=schedule(t), label=True, **self._rollout_params())
@@ -196,7 +199,8 @@ class DaggerTrainer:
                                        rng=rng) for _ in range(self.epochs)]
             self.history_.append({"round": t, "decisions": added, "aggregate": len(self.data_),
                                   "visits": self.data_.visits(), "loss": round(losses[-1], 4),
-                                  "agreement": round(agree / max(total, 1), 4)})
+                                  "agreement": round(agree / max(total, 1), 4),
+                                  "seconds": round(time.perf_counter() - started, 2)})
             if self.progress:
                 h = self.history_[-1]
                 print(f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "

@@ -38,7 +38,7 @@ from routekit.segment.sdc import Sdc
 
 from .semantic_map import Observation, SemanticMap
 
-__all__ = ["Landmark", "Episode", "Environment", "OfficeEnvironment", "office_environments", "office_episodes",
+__all__ = ["Landmark", "SubGoal", "Episode", "Environment", "OfficeEnvironment", "office_environments", "office_episodes",
            "SailEnvironment", "sail_environments", "sail_episodes",
            "office_sdc_sequence"]
 
@@ -54,10 +54,26 @@ class Landmark:
     kind: str = "object"
 
 
+@dataclass(frozen=True)
+class SubGoal:
+    """Where an SDC (or a whole direction) should end: a place and a heading in degrees, or None when the heading
+    does not matter."""
+
+    place: str
+    heading: float | None = None
+
+    @classmethod
+    def of(cls, pose: Pose) -> "SubGoal":
+        return cls(pose.place, pose.heading)
+
+    def __str__(self) -> str:
+        return self.place if self.heading is None else f"{self.place}@{self.heading:g}"
+
+
 @dataclass(frozen=True, eq=False)
 class Episode:
-    """One direction to follow: ``sdcs`` in order; ``subgoals[i]`` is where the expert ends SDC ``i`` (a pose whose
-    heading is None when it does not matter); ``goal`` is what success is measured against (environment-specific)."""
+    """One direction to follow: ``sdcs`` in order; ``subgoals[i]`` (a :class:`SubGoal`) is where the expert ends SDC
+    ``i``; ``goal`` is what success is measured against (office: the goal office; SAIL: a :class:`SubGoal`)."""
 
     id: str
     env: str
@@ -253,17 +269,6 @@ def office_sdc_sequence(tokens: Sequence[str], action_chunks) -> tuple[list[Sdc]
     return sdcs, owner
 
 
-class _AnyHeading(Pose):
-    """A sub-goal pose whose heading does not matter (``heading`` is None)."""
-
-    def __init__(self, place):
-        object.__setattr__(self, "place", place)
-        object.__setattr__(self, "heading", None)
-
-    def __post_init__(self):
-        pass
-
-
 def _gold_subgoals(inst, floor: Map, owner: Sequence[int]) -> tuple | None:
     from routekit.backend.actions import execute_sequence
     from routekit.backend.gold_paths import start_pose
@@ -278,9 +283,9 @@ def _gold_subgoals(inst, floor: Map, owner: Sequence[int]) -> tuple | None:
         j = sum(1 for o in owner[:i] if o == k)
         move = moves[k]
         if j == m - 1:
-            out.append(move.end)
+            out.append(SubGoal.of(move.end))
             continue
-        out.append(_AnyHeading(move.start.place))
+        out.append(SubGoal(move.start.place))
     return tuple(out)
 
 
@@ -420,8 +425,8 @@ def _sail_goal(path, *, heading: bool) -> Pose:
 
     x, y, h = path[-1]
     if heading and h != -1:
-        return sail_pose(x, y, h)
-    return _AnyHeading(f"{x},{y}")
+        return SubGoal.of(sail_pose(x, y, h))
+    return SubGoal(f"{x},{y}")
 
 
 def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=None) -> list[Episode]:
@@ -461,7 +466,7 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
             start, flag = start_of(s.path)
             goal = _sail_goal(s.path, heading=True)
             out.append(Episode(s.id, s.map, start, sdcs, tuple(goal for _ in sdcs) and
-                               tuple([_AnyHeading(start.place)] * (len(sdcs) - 1) + [goal]), goal, s.text, flag,
+                               tuple([SubGoal(start.place)] * (len(sdcs) - 1) + [goal]), goal, s.text, flag,
                                tuple([0] * len(sdcs))))
         return out
     by_par: dict[str, list] = {}
@@ -478,7 +483,7 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
             part = list(sdcs_of[s.id])
             st, _ = start_of(s.path)
             sdcs += part
-            subgoals += [_AnyHeading(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][:len(part)]
+            subgoals += [SubGoal(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][:len(part)]
             units += [u] * len(part)
         start, flag = start_of(par.path)
         out.append(Episode(par.id, par.map, start, tuple(sdcs), tuple(subgoals), _sail_goal(par.path, heading=False),

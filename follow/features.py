@@ -63,6 +63,7 @@ from typing import Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from routekit.backend.actions import relative_side
 from routekit.segment.sdc import Sdc
 
 from .actions import Action
@@ -141,15 +142,7 @@ def _wrap(a: float) -> float:
     return (a + 180.0) % 360.0 - 180.0
 
 
-def _side(rel: float) -> str:
-    a = _wrap(rel)
-    if abs(a) <= 45.0:
-        return "ahead"
-    if 45.0 < a < 135.0:
-        return "left"
-    if -135.0 < a < -45.0:
-        return "right"
-    return "behind"
+_side = relative_side  # ahead / left / right / behind, the side rule of the office labels
 
 
 def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.ndarray:
@@ -164,7 +157,7 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     >>> from routekit.backend.maps import Map
     >>> from routekit.follow.environments import OfficeEnvironment
     >>> g = nx.Graph()
-    >>> for n, x, y in [("S", 0, 0, ), ("X", 0, 10), ("R", 10, 10)]:
+    >>> for n, x, y in [("S", 0, 0), ("X", 0, 10), ("R", 10, 10)]:
     ...     g.add_node(n, x=x, y=y, kind="intersection")
     >>> g.add_edge("S", "X", kind="hallway", length=10.0); g.add_edge("X", "R", kind="hallway", length=10.0)
     >>> env = OfficeEnvironment(Map("t", g))

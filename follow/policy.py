@@ -155,9 +155,10 @@ class Decisions:
 
 
 def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, expert: int
-                      ) -> tuple[float, int, np.ndarray, np.ndarray]:
+                      ) -> tuple[float, int, np.ndarray]:
     """One decision's hinge loss (Eq. 7), loss-augmented action a' (Eq. 10) and the data part of Eq. 9's
-    subgradient, ``phi(s, a*) - phi(s, a')``, as ``(loss, a', d_w, d_W)`` (``d_W`` only on active rows).
+    subgradient in base coordinates, ``d = B[a*] - B[a']``, as ``(loss, a', d)``: the full phi difference is
+    ``d`` on the base block and on the block of each active indicator.
 
     Examples
     --------
@@ -169,7 +170,7 @@ def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, e
     >>> pol = LinearPolicy(fs)
     >>> pol.w[:] = 0; pol.w[0] = 1.0
     >>> B = np.zeros((3, fs.n_base)); B[:, 0] = [0.5, 0.2, 3.0]
-    >>> loss, a, dw, dW = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    >>> loss, a, dw = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
     >>> round(loss, 6), a, round(float(dw[0]), 6)
     (1.3, 1, 0.3)
     """
@@ -178,8 +179,7 @@ def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, e
     aug[expert] = c[expert]
     a = int(np.argmin(aug))
     loss = float(c[expert] - aug[a])
-    d = B[expert] - B[a]
-    return loss, a, d, d
+    return loss, a, B[expert] - B[a]
 
 
 def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0.02, gamma: float = 0.5,
@@ -205,7 +205,7 @@ def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0
     for k in order:
         B = data.blocks[k].astype(np.float64)
         active, expert = data.actives[k], data.experts[k]
-        loss, a, d, _ = hinge_subgradient(policy, B, active, expert)
+        loss, a, d = hinge_subgradient(policy, B, active, expert)
         loss_sum += counts[k] * loss
         step = alpha * weights[k]
         shrink = 1.0 - step * lam

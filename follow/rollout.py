@@ -30,14 +30,14 @@ from .features import FeatureSpace, sdc_words
 __all__ = ["Step", "Trace", "follow_dir", "expert_choice", "reached"]
 
 
-def reached(pose: Pose, goal: Pose) -> bool:
+def reached(pose: Pose, goal) -> bool:
     """At the sub-goal: same place and (when the goal has a heading) the same heading within 1 degree."""
     if pose.place != goal.place:
         return False
     return goal.heading is None or abs((pose.heading - goal.heading + 180) % 360 - 180) < 1.0
 
 
-def expert_choice(env: Environment, features: FeatureSpace, actions: list[Action], pose: Pose, subgoal: Pose,
+def expert_choice(env: Environment, features: FeatureSpace, actions: list[Action], pose: Pose, subgoal,
                   landmark_words: tuple[str, ...]) -> int:
     """The row of A_s the expert takes (module docstring)."""
     if reached(pose, subgoal):

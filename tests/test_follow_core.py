@@ -11,7 +11,7 @@ import pytest
 from routekit.backend.maps import Pose
 from routekit.follow.actions import candidate_moves, with_landmarks
 from routekit.follow.dagger import DaggerTrainer
-from routekit.follow.environments import Episode, OfficeEnvironment
+from routekit.follow.environments import Episode, OfficeEnvironment, SubGoal
 from routekit.follow.evaluation import random_destination, score_rollouts
 from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows, landmark_geometry, path_geometry
 from routekit.follow.policy import Decisions, LinearPolicy, hinge_subgradient, subgradient_step
@@ -113,7 +113,7 @@ def test_expert_off_its_path_heads_back_towards_the_subgoal(env):
     for where in (Pose("S", NORTH), Pose("X1", 0.0)):
         m.observe(env.perceive(where))
     # the robot took the wrong branch to R1; the sub-goal is door 104 up the spine
-    pose, subgoal = Pose("R1", 0.0), Pose("D104", 90.0)
+    pose, subgoal = Pose("R1", 0.0), SubGoal("D104")
     actions = with_landmarks(env, m, candidate_moves(env, m, pose, Pose("S", NORTH)))
     a = actions[expert_choice(env, fs, actions, pose, subgoal, ("door",))]
     assert a.kind == "path" and a.end.place == "D104" and a.move[:2] == ("R1", "X1")
@@ -129,7 +129,7 @@ def test_expert_turns_in_place_when_only_the_heading_is_wrong(env):
     m.observe(env.perceive(Pose("S", NORTH)))
     pose = Pose("X1", NORTH)
     acts = with_landmarks(env, m, candidate_moves(env, m, pose, Pose("S", NORTH)))
-    a = acts[expert_choice(env, fs, acts, pose, Pose("X1", 0.0), ())]
+    a = acts[expert_choice(env, fs, acts, pose, SubGoal("X1", 0.0), ())]
     assert a.kind == "turn" and a.end == Pose("X1", 0.0)
 
 
@@ -144,7 +144,7 @@ def test_hinge_subgradient_on_three_actions():
     B[0, :3] = [1.0, 0.0, 0.0]  # expert: cost 1
     B[1, :3] = [0.0, 0.0, 1.0]  # cost 0.5, augmented -0.5  <- a'
     B[2, :3] = [0.0, 0.0, 2.0]  # cost 1.0, augmented 0
-    loss, a, d, _ = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    loss, a, d = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
     assert a == 1
     assert loss == pytest.approx(1.0 - (0.5 - 1.0))  # Eq. 7
     np.testing.assert_allclose(d[:3], [1.0, 0.0, -1.0])  # phi(a*) - phi(a')
@@ -163,14 +163,14 @@ def test_no_update_when_the_expert_wins_by_the_margin():
     pol.w[0] = 1.0
     B = np.zeros((2, fs.n_base))
     B[1, 0] = 2.0  # other action costs 2, expert 0: margin 2 > 1
-    loss, a, _, _ = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
+    loss, a, _ = hinge_subgradient(pol, B, np.zeros(0, dtype=int), 0)
     assert a == 0 and loss == 0.0
 
 
 def _tiny_training(env):
-    ep = Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (Pose("D103", 180.0),),
+    ep = Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),),
                  "103")
-    ep2 = Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (Pose("D102", 0.0),),
+    ep2 = Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),),
                   "102")
     return {"corridor": env}, [ep, ep2]
 

@@ -8,7 +8,7 @@ import pytest
 
 from routekit.backend.maps import Map, Pose
 from routekit.follow.actions import candidate_moves
-from routekit.follow.environments import Episode, SailEnvironment, _AnyHeading
+from routekit.follow.environments import Episode, SailEnvironment, SubGoal
 from routekit.follow.features import FeatureSpace
 from routekit.follow.rollout import follow_dir
 
@@ -57,10 +57,10 @@ def test_turning_in_place_is_an_action(env):
 
 
 def test_single_sentence_success_needs_the_heading(env):
-    ep = Episode("1-1", "plus", Pose("0,0", EAST), (), None, Pose("2,0", NORTH))
+    ep = Episode("1-1", "plus", Pose("0,0", EAST), (), None, SubGoal("2,0", NORTH))
     assert env.success(ep, Pose("2,0", NORTH))
     assert not env.success(ep, Pose("2,0", EAST))
-    para = Episode("1", "plus", Pose("0,0", EAST), (), None, _AnyHeading("2,0"))
+    para = Episode("1", "plus", Pose("0,0", EAST), (), None, SubGoal("2,0"))
     assert env.success(para, Pose("2,0", EAST))
 
 
@@ -68,7 +68,7 @@ def test_expert_walks_then_turns(env):
     from routekit.segment.sdc import Sdc, Span
 
     sdc = Sdc(verb=Span(None, None, "turn"), spatial_relation=Span(None, None, "left"))
-    ep = Episode("1-1", "plus", Pose("0,0", EAST), (sdc,), (Pose("2,0", NORTH),), Pose("2,0", NORTH))
+    ep = Episode("1-1", "plus", Pose("0,0", EAST), (sdc,), (SubGoal("2,0", NORTH),), SubGoal("2,0", NORTH))
     trace = follow_dir(env, ep, FeatureSpace(), lambda B, active, actions, expert: expert, label=True)
     assert [s.action.kind for s in trace.steps] == ["path", "turn", "stop"]
     assert env.success(ep, trace.end)

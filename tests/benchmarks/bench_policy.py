@@ -1,9 +1,10 @@
 """Speed of the DAgger policy on SAIL (a benchmark, not a test; targets from issue 12).
 
-Times one DAgger round (expert-driven round 1 is not timed: the timed round is round 2, the current policy driving,
-labelling every state, aggregating and one pass of subgradient steps) over the single sentences of SAIL's two
-training maps for the test map ``l`` (grid and jelly), and the median time of one policy decision (perceive,
-enumerate A_s, feature rows, costs, argmin) over that round's decisions. Targets: the round <= 30 s on 2 cores,
+Times one DAgger round (round 2 of a fresh training, the current policy driving: rollouts, the expert's labels
+for every state, aggregation and the subgradient passes; round 1 is expert-driven) over the single sentences of SAIL's two
+training maps for the test map ``l`` (grid and jelly), and the time of one policy decision (perceive, enumerate
+A_s, feature rows, costs, argmin, move): each of every tenth training sentence's rollouts is timed and divided by
+its decisions, and the median over those rollouts is reported. Targets: the round <= 30 s on 2 cores,
 the median decision <= 20 ms.
 
     python tests/benchmarks/bench_policy.py [--data ../shared/data/sail] [--stata ../shared/data/stata8] [--jobs 2] [--json]
@@ -37,11 +38,9 @@ def main() -> None:
     train = [e for e in sail_episodes(args.data, envs, tagger) if e.env != "l"]
     print(f"{len(train)} training sentences (grid, jelly)", file=sys.stderr)
     t0 = time.perf_counter()
-    warm = DaggerTrainer(rounds=1, jobs=args.jobs).fit(envs, train)
-    t1 = time.perf_counter()
     two = DaggerTrainer(rounds=2, jobs=args.jobs).fit(envs, train)
-    t2 = time.perf_counter()
-    round_2 = (t2 - t1) - (t1 - t0)
+    total = time.perf_counter() - t0
+    round_2 = two.history_[1]["seconds"]
 
     policy = two.policy_
     times = []
@@ -49,13 +48,13 @@ def main() -> None:
     def actor(B, active, actions, expert):
         return int(np.argmin(policy.costs(B, active)))
 
-    # one decision = everything follow_dir does per step; time steps by timing whole rollouts per decision count
     for ep in train[::10]:
         s = time.perf_counter()
         trace = follow_dir(envs[ep.env], ep, two.features_, actor)
         if trace.steps:
             times.append((time.perf_counter() - s) / len(trace.steps))
-    result = {"training_sentences": len(train), "round_1_s": round(t1 - t0, 2), "dagger_round_s": round(round_2, 2),
+    result = {"training_sentences": len(train), "fit_s": round(total, 2), "round_1_s": two.history_[0]["seconds"],
+              "dagger_round_s": round_2,
               "median_decision_ms": round(1000 * float(np.median(times)), 2), "jobs": args.jobs,
               "targets": {"dagger_round_s": 30, "median_decision_ms": 20}}
     print(json.dumps(result, indent=2) if args.json else
