@@ -84,6 +84,7 @@ class Episode:
     text: str = ""
     group: str = ""
     units: tuple[int, ...] = ()
+    last_per_unit: bool = False
 
     def unit_of(self, k: int) -> tuple[list, bool]:
         """The SDCs of SDC ``k``'s unit (chunk or sentence) and whether ``k`` is the unit's last."""
@@ -437,7 +438,8 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
     pose is the path's first pose with a known heading for the expert; a start heading -1 is kept as 0 in
     ``start`` and flagged in ``group`` as ``"heading-unknown"`` (evaluation tries the four headings).
     ``paragraph``: one episode per paragraph P of the data's own segmentation, its sentences P-1, P-2, ... in
-    order, one unit per sentence with that sentence's end as sub-goal; success on the place only.
+    order, one unit per sentence with that sentence's end as sub-goal; success on the place only. Each sentence's
+    last SDC is marked ``last_sdc`` as in the single sentences the policy was trained on (``last_per_unit``).
     """
     from pathlib import Path
 
@@ -487,5 +489,5 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
             units += [u] * len(part)
         start, flag = start_of(par.path)
         out.append(Episode(par.id, par.map, start, tuple(sdcs), tuple(subgoals), _sail_goal(par.path, heading=False),
-                           par.text, flag, tuple(units)))
+                           par.text, flag, tuple(units), last_per_unit=True))
     return out

@@ -112,7 +112,8 @@ def follow_dir(env: Environment, episode: Episode, features: FeatureSpace, actor
                                  object_radius=object_radius, max_objects=max_objects)
         B = features.rows(env, sdc, sdc_start.heading, actions)
         unit, unit_last = episode.unit_of(cur)
-        active = features.active(sdc, last=cur == n - 1, unit=unit if unit_last else None)
+        last = unit_last if episode.last_per_unit else cur == n - 1
+        active = features.active(sdc, last=last, unit=unit if unit_last else None)
         expert = None
         if label:
             words = tuple(w for w in sdc_words(sdc).landmark)
