@@ -1,0 +1,209 @@
+"""``routekit policy train|eval|show``: the imitation-learning paper's DAgger policy on the office floors and SAIL."""
+
+from __future__ import annotations
+
+import sys
+
+from routekit.segment.cli import print_json
+from routekit.segment.errors import UsageError
+
+__all__ = ["register", "demo"]
+
+
+def _training(args):
+    """The environments and the training episodes (with expert sub-goals) of ``--env``."""
+    if args.env == "office":
+        from routekit.backend.cli import default_corpus
+        from routekit.segment.corpus import read_corpus
+
+        from .environments import office_environments, office_episodes
+
+        instructions = read_corpus(default_corpus())
+        envs = office_environments(instructions=instructions)
+        return envs, office_episodes(instructions, envs)
+    from .environments import sail_environments, sail_episodes
+    from .evaluation import sail_tagger
+
+    envs = sail_environments(_sail_dir(args))
+    return envs, sail_episodes(_sail_dir(args), envs, sail_tagger(_stata_dir(args)), task=args.task)
+
+
+def _sail_dir(args):
+    if not args.data:
+        raise UsageError("--env sail needs --data DIR (the SAIL data directory)")
+    return args.data
+
+
+def _stata_dir(args):
+    from pathlib import Path
+
+    from routekit.segment.errors import DataDirError
+
+    if args.stata:
+        return args.stata
+    guess = Path(args.data).resolve().parent / "stata8"
+    if not guess.is_dir():
+        raise DataDirError("the SAIL SDC tagger trains on a Stata floor directory: pass --stata DIR", path=guess)
+    return guess
+
+
+def _trainer_params(args) -> dict:
+    return {"rounds": args.rounds, "epochs": args.epochs, "seed": args.seed}
+
+
+def _cmd_train(args) -> int:
+    from .dagger import DaggerTrainer
+
+    envs, episodes = _training(args)
+    if args.train_limit:
+        episodes = episodes[::max(1, len(episodes) // args.train_limit)][:args.train_limit]
+    print(f"training on {len(episodes)} {args.env} directions, {args.rounds} DAgger rounds", file=sys.stderr)
+    trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=True, **_trainer_params(args))
+    trainer.fit(envs, episodes)
+    trainer.policy_.save(args.output, args.env)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def _cmd_eval(args) -> int:
+    from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
+
+    if args.model:
+        from .policy import LinearPolicy
+
+        policy, env_name = LinearPolicy.load(args.model)
+        if env_name != args.env:
+            raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
+        envs, episodes = _training(args)
+        ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
+                          full_map=policy.params.get("config") == "full-map",
+                          max_steps=policy.params.get("max_steps", 40),
+                          max_sdc_steps=policy.params.get("max_sdc_steps", 8))
+        ok, err = score_rollouts(envs, episodes, ends)
+        sdcs = "gold-chunk SDCs" if args.env == "office" else "SDC-tagger SDCs"
+        result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; not held out)",
+                  "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
+                            "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}
+    else:
+        configs = args.configs.split(",") if args.configs else None
+        kwargs = {"configs": configs} if configs else {}
+        if args.env == "office":
+            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, **_trainer_params(args), **kwargs)
+        else:
+            result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
+                                   train_limit=args.train_limit, **_trainer_params(args), **kwargs)
+        history = result.pop("history", None)
+        if args.history:
+            from routekit.segment.atomic_write import atomic_write_text
+            import json
+
+            atomic_write_text(args.history, json.dumps(history, indent=1) + "\n")
+    if args.json:
+        print_json(result)
+    else:
+        print(format_table(result))
+    return 0
+
+
+def _cmd_show(args) -> int:
+    from routekit.segment.errors import CorpusError
+
+    from .draw import draw_rollout
+    from .policy import LinearPolicy
+    from .rollout import follow_dir
+
+    policy, env_name = LinearPolicy.load(args.model)
+    if env_name != args.env:
+        raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
+    envs, episodes = _training(args)
+    if args.direction:
+        found = [e for e in episodes if e.id == args.direction]
+        if not found:
+            raise CorpusError(f"no direction with id {args.direction!r}")
+        ep = found[0]
+    else:
+        ep = episodes[0]
+    trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
+                       full_map=policy.params.get("config") == "full-map")
+    ok = envs[ep.env].success(ep, trace.end)
+    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id} ({'reached' if ok else 'missed'} the goal)",
+                 caption=ep.text)
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+def _policy_actor(policy):
+    import numpy as np
+
+    return lambda B, active, actions, expert: int(np.argmin(policy.costs(B, active)))
+
+
+def demo(*, output, **_) -> None:
+    """The policy part of ``routekit demo`` (registered in the ``routekit.demo`` entry-point group, so that
+    backend never imports follow): train a small DAgger policy on floors a and b, follow floor c's directions
+    (held-out map, gold-chunk SDCs), print the success and draw Fig. 6 for one direction."""
+    from pathlib import Path
+
+    from routekit.backend.cli import default_corpus
+    from routekit.segment.corpus import read_corpus
+
+    from .dagger import DaggerTrainer
+    from .draw import draw_rollout
+    from .environments import office_environments, office_episodes
+    from .evaluation import follow_all, score_rollouts
+    from .rollout import follow_dir
+
+    instructions = read_corpus(default_corpus())
+    envs = office_environments(instructions=instructions)
+    episodes = office_episodes(instructions, envs)
+    train = [e for e in episodes if e.env != "floor-c"][::5]
+    test = [e for e in episodes if e.env == "floor-c"]
+    print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, 5 rounds, "
+          f"{len(train)} directions of floors a and b; {len(test)} directions of floor c", flush=True)
+    trainer = DaggerTrainer(rounds=5).fit(envs, train)
+    ends = follow_all(envs, test, trainer.features_, trainer.policy_, **trainer._rollout_params())
+    ok, err = score_rollouts(envs, test, ends)
+    print(f"reached the goal office in {100 * sum(ok) / len(ok):.2f} % of floor c's directions "
+          f"(mean error {sum(err) / len(err):.2f} m)")
+    ep = next((e for e, hit in zip(test, ok) if hit and len(e.sdcs) >= 3), test[0])
+    trace = follow_dir(envs[ep.env], ep, trainer.features_, _policy_actor(trainer.policy_))
+    picture = Path(output) / f"policy-{ep.id}.png"
+    draw_rollout(envs[ep.env], trace, picture, title=f"{ep.env}: {ep.id}", caption=ep.text)
+    print(f"== picture: {picture}")
+
+
+def _common(p) -> None:
+    p.add_argument("--env", choices=("office", "sail"), default="office", help="environment (default office)")
+    p.add_argument("--data", help="data directory (SAIL)")
+    p.add_argument("--stata", help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
+    p.add_argument("--task", choices=("single", "paragraph"), default="single", help="SAIL task (default single)")
+    p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
+    p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
+    p.add_argument("--epochs", type=int, default=2, help="passes over the aggregate per round (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+
+
+def register(sub) -> None:
+    """Add the ``policy`` command group."""
+    pp = sub.add_parser("policy", help="direction following in unknown maps (DAgger policy, imitation-learning paper)")
+    psub = pp.add_subparsers(dest="policy_command", metavar="SUBCOMMAND")
+    psub.required = True
+    p = psub.add_parser("train", help="train a policy on all directions of an environment")
+    _common(p)
+    p.add_argument("--config", default="complete", help="Table I configuration (default complete)")
+    p.add_argument("-o", "--output", required=True, help="policy file to write (JSON)")
+    p.set_defaults(func=_cmd_train)
+    p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
+    _common(p)
+    p.add_argument("--model", help="evaluate this policy file instead of training per fold")
+    p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
+    p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_eval)
+    p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
+    _common(p)
+    p.add_argument("--model", required=True, help="policy file")
+    p.add_argument("--direction", help="id of the direction (default: the first)")
+    p.add_argument("-o", "--output", required=True, help="picture to write (.png, .svg, .pdf)")
+    p.set_defaults(func=_cmd_show)

@@ -1,0 +1,232 @@
+"""Table I of the imitation-learning paper on routekit's environments: measures and the seven configurations.
+
+Measures (pure functions of finished rollouts): *success* is the environment's own test (office: the final place
+is the goal office's door) and the *error* its distance (office: metres, straight line from the final place to the
+goal office's door); both are averaged over test directions, success in percent.
+
+Office protocol: **held out by map** (leave one floor out: train on the directions of two floors, test on the
+third's, pool the three test sets), so every test direction is followed through a floor the policy never saw.
+Each fold trains the CRF front end on the training floors' instructions only; test SDCs are ``to_sdcs`` over the
+CRF's chunks. The policy is trained on the training directions' gold-chunk SDCs (their expert sub-goals need the
+gold chunks). Besides Table I's seven rows, ``complete+gold-chunks`` follows the test directions' gold-chunk SDCs
+with the complete policy (the oracle front end).
+
+``random-destination`` is the expectation for a destination drawn uniformly from the test floor's places
+(complete graph knowledge, as the paper's footnote): success = the share of places that are the goal door, error =
+the mean distance of all places to it.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+import numpy as np
+from joblib import delayed
+
+from routekit.segment.cross_validation import run_parallel
+
+from .dagger import DaggerTrainer, rollout_many
+from .environments import Environment, Episode
+
+__all__ = ["CONFIGS", "PAPER_TABLE1", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
+
+CONFIGS = ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised",
+           "random-destination")
+PAPER_TABLE1 = {"complete": (79.0, 2.39), "full-map": (85.0, 3.35), "no-similarity": (64.0, 4.44),
+                "no-stop": (50.0, 7.15), "no-verbs-relations": (36.0, 16.56), "supervised": (71.0, 7.38),
+                "random-destination": (5.0, 32.79)}
+"""The paper's Table I: (success within 5 m in %, mean error in m), Stata floor, 14 test directions."""
+
+
+def score_rollouts(envs: dict, episodes: Sequence[Episode], ends) -> tuple[list[bool], list[float]]:
+    """Per-episode success and error of the end poses."""
+    ok = [bool(envs[e.env].success(e, p)) for e, p in zip(episodes, ends)]
+    err = [float(envs[e.env].error(e, p)) for e, p in zip(episodes, ends)]
+    return ok, err
+
+
+def random_destination(envs: dict, episodes: Sequence[Episode]) -> tuple[float, float]:
+    """Expected success (share) and error of a uniformly random pose (place, and heading on a grid) as the
+    destination, averaged over episodes."""
+    from routekit.backend.maps import Pose
+
+    succ, errs = [], []
+    for e in episodes:
+        env: Environment = envs[e.env]
+        headings = [0.0] if env.heading_step is None else list(np.arange(0.0, 360.0, env.heading_step))
+        poses = [Pose(p, h) for p in env.nodes for h in headings]
+        succ.append(np.mean([env.success(e, p) for p in poses]))
+        errs.append(np.mean([env.error(e, p) for p in poses]))
+    return float(np.mean(succ)), float(np.mean(errs))
+
+
+def _row(config: str, ok, err) -> dict:
+    return {"config": config, "success": round(100.0 * float(np.mean(ok)), 2) if len(ok) else 0.0,
+            "mean_error_m": round(float(np.mean(err)), 2) if len(err) else 0.0, "n": len(ok)}
+
+
+def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1,
+               **rollout_params) -> list:
+    """End poses of the policy on every episode. An episode whose start heading is unknown (``group ==
+    "heading-unknown"``) is followed from each of the four grid headings and the rollout with the lowest mean cost
+    of its chosen actions is kept (``sail eval``'s "try the four headings, keep the best-scoring" convention)."""
+    from dataclasses import replace
+
+    from routekit.backend.maps import Pose
+
+    expanded, owner = [], []
+    for k, e in enumerate(episodes):
+        if e.group == "heading-unknown":
+            for h in (0.0, 90.0, 180.0, 270.0):
+                expanded.append(replace(e, start=Pose(e.start.place, h)))
+                owner.append(k)
+        else:
+            expanded.append(e)
+            owner.append(k)
+    res = rollout_many(envs, expanded, features, policy, jobs=jobs, seed=seed, round_=10_000, cost=True,
+                       **rollout_params)
+    best: dict[int, tuple] = {}
+    for k, r in zip(owner, res):
+        score = r[4]
+        if k not in best or score < best[k][0] - 1e-12:
+            best[k] = (score, r[1])
+    return [best[k][1] for k in range(len(episodes))]
+
+
+def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
+    if config == "random-destination":
+        return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
+                              if name == "main"}, [], True
+    trainer = DaggerTrainer(config=config, **trainer_params).fit(envs, train)
+    params = trainer._rollout_params()
+    out = {}
+    for name, test in tests.items():
+        if name != "main" and config != "complete":
+            continue
+        ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **params)
+        out[name] = score_rollouts(envs, test, ends)
+    return fold, config, out, trainer.history_, False
+
+
+def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str] = CONFIGS, jobs: int = 1,
+                   progress: bool = True, oracle_name: str = "complete+gold-chunks", **trainer_params) -> tuple:
+    """Table I rows pooled over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``; the
+    (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
+    tasks = [delayed(_fold_config)(name, config, envs, train, tests, trainer_params)
+             for name, train, tests in folds for config in configs]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
+                           describe=lambda r: f"{r[0]} {r[1]}")
+    pooled: dict[str, list] = {}
+    history = {}
+    for fold, config, out, hist, expected in results:
+        if expected:
+            s, e, n = out["main"]
+            acc = pooled.setdefault(config, [0.0, 0.0, 0])
+            acc[0] += s * n
+            acc[1] += e * n
+            acc[2] += n
+            continue
+        history[f"{fold}/{config}"] = hist
+        for name, (ok, err) in out.items():
+            key = config if name == "main" else oracle_name
+            pooled.setdefault(key, [[], []])
+            pooled[key][0].extend(ok)
+            pooled[key][1].extend(err)
+    rows = []
+    for config in list(configs) + [oracle_name]:
+        if config not in pooled:
+            continue
+        if config == "random-destination":
+            ss, ee, n = pooled[config]
+            rows.append({"config": config, "success": round(100 * ss / n, 2), "mean_error_m": round(ee / n, 2),
+                         "n": n})
+        else:
+            rows.append(_row(config, *pooled[config]))
+    return rows, history
+
+
+def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
+                    train_limit: int | None = None, progress: bool = True, **trainer_params) -> dict:
+    """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON."""
+    from routekit.backend.cli import default_corpus
+    from routekit.segment.corpus import read_corpus
+    from routekit.segment.crf import CrfChunker
+
+    from .environments import office_environments, office_episodes
+
+    instructions = read_corpus(default_corpus())
+    envs = office_environments(instructions=instructions)
+    folds = []
+    for fold in sorted(envs):
+        train_inst = [i for i in instructions if i.map != fold]
+        test_inst = [i for i in instructions if i.map == fold]
+        if train_limit:
+            train_inst = train_inst[::max(1, len(train_inst) // train_limit)][:train_limit]
+        crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
+        folds.append((fold, office_episodes(train_inst, envs),
+                      {"main": office_episodes(test_inst, envs, tagger=crf),
+                       "oracle": office_episodes(test_inst, envs)}))
+    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
+                                   seed=seed, **trainer_params)
+    return {"env": "office",
+            "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
+                        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
+                        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
+                        f"to it; DAgger rounds = {rounds}, training directions per fold = "
+                        f"{train_limit or 'all'}, seed = {seed}",
+            "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
+            "history": history}
+
+
+def sail_tagger(stata_dir):
+    """The SDC tagger trained on a Stata floor directory's gold annotations (``stefie10``, else the first)."""
+    from routekit.segment.sdc_tagger import SdcTagger
+    from routekit.segment.stata import load_stata_floor
+
+    floor = load_stata_floor(stata_dir)
+    humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
+    gold = "stefie10" if "stefie10" in humans else humans[0]
+    idx = floor.annotated_by(gold)
+    return SdcTagger().fit([list(floor.directions[i].tokens) for i in idx], [floor.annotations[gold][i] for i in idx])
+
+
+def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25, configs: Sequence[str] = CONFIGS,
+                  jobs: int = 1, seed: int = 0, train_limit: int | None = None, progress: bool = True,
+                  **trainer_params) -> dict:
+    """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
+    single sentences (success = full final pose) or paragraphs (success = place), pooled over the three maps.
+    SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps."""
+    from routekit.backend.sail import SAIL_MAPS
+
+    from .environments import sail_environments, sail_episodes
+
+    tagger = sail_tagger(stata_dir)
+    envs = sail_environments(data_dir)
+    singles = sail_episodes(data_dir, envs, tagger, task="single")
+    tests_all = singles if task == "single" else sail_episodes(data_dir, envs, tagger, task="paragraph")
+    folds = []
+    for m in SAIL_MAPS:
+        train = [e for e in singles if e.env != m]
+        if train_limit:
+            train = train[::max(1, len(train) // train_limit)][:train_limit]
+        folds.append((m, train, {"main": [e for e in tests_all if e.env == m]}))
+    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
+                                   seed=seed, **trainer_params)
+    return {"env": "sail",
+            "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {task} "
+                        "examples; pooled over the three maps); SDCs from the SDC tagger trained on the Stata "
+                        "annotations; success = final pose (place and heading) for single sentences, place for "
+                        "paragraphs; unknown start heading: the four headings tried, lowest mean decision cost "
+                        f"kept; mean_error_m is in grid steps; DAgger rounds = {rounds}, training sentences per "
+                        f"fold = {train_limit or 'all'}, seed = {seed}",
+            "task": task, "rows": rows, "history": history}
+
+
+def format_table(result: dict) -> str:
+    lines = [f"{'configuration':24} {'success %':>9} {'mean err':>9} {'n':>5}   paper: success, error (Stata)"]
+    for r in result["rows"]:
+        p = PAPER_TABLE1.get(r["config"])
+        paper = f"{p[0]:.0f} %, {p[1]:.2f} m" if p else ""
+        lines.append(f"{r['config']:24} {r['success']:9.2f} {r['mean_error_m']:9.2f} {r['n']:5d}   {paper}")
+    return "\n".join(lines)
