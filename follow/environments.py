@@ -438,7 +438,8 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
     pose is the path's first pose with a known heading for the expert; a start heading -1 is kept as 0 in
     ``start`` and flagged in ``group`` as ``"heading-unknown"`` (evaluation tries the four headings).
     ``paragraph``: one episode per paragraph P of the data's own segmentation, its sentences P-1, P-2, ... in
-    order, one unit per sentence with that sentence's end as sub-goal; success on the place only. Each sentence's
+    order, one unit per sentence with that sentence's end as sub-goal; success on the place only. A paragraph
+    with no sentences is kept with no SDCs (it scores as standing still). Each sentence's
     last SDC is marked ``last_sdc`` as in the single sentences the policy was trained on (``last_per_unit``).
     """
     from pathlib import Path
@@ -477,9 +478,11 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
         by_par.setdefault(p, []).append((int(k), s))
     paragraphs = read_sail_examples(data_dir / "Paragraph.xml", floors)
     for par in paragraphs:
-        if (maps is not None and par.map not in maps) or par.id not in by_par:
+        if maps is not None and par.map not in maps:
             continue
-        sents = [s for _, s in sorted(by_par[par.id], key=lambda kv: kv[0])]
+        # a paragraph without single sentences (4 in the corpus) stays, with no SDCs: the follower stays at its
+        # start, as `routekit sail eval` counts it (never dropped from the denominator)
+        sents = [s for _, s in sorted(by_par.get(par.id, []), key=lambda kv: kv[0])]
         sdcs, subgoals, units = [], [], []
         for u, s in enumerate(sents):
             part = list(sdcs_of[s.id])

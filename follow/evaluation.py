@@ -61,9 +61,22 @@ def random_destination(envs: dict, episodes: Sequence[Episode]) -> tuple[float, 
     return float(np.mean(succ)), float(np.mean(errs))
 
 
-def _row(config: str, ok, err) -> dict:
-    return {"config": config, "success": round(100.0 * float(np.mean(ok)), 2) if len(ok) else 0.0,
-            "mean_error_m": round(float(np.mean(err)), 2) if len(err) else 0.0, "n": len(ok)}
+def _row(config: str, per_fold: dict, *, average: bool) -> dict:
+    """One Table I row from each fold's ``(success share, mean error, n)``: pooled over the test items, or (with
+    ``average``) the mean of the folds' figures, as SAIL's published protocol averages its three maps."""
+    folds = {f: v for f, v in per_fold.items() if v[2]}
+    n = sum(v[2] for v in folds.values())
+    if not n:
+        return {"config": config, "success": 0.0, "mean_error_m": 0.0, "n": 0, "per_fold": {}}
+    if average:
+        success = float(np.mean([v[0] for v in folds.values()]))
+        error = float(np.mean([v[1] for v in folds.values()]))
+    else:
+        success = sum(v[0] * v[2] for v in folds.values()) / n
+        error = sum(v[1] * v[2] for v in folds.values()) / n
+    return {"config": config, "success": round(100.0 * success, 2), "mean_error_m": round(error, 2), "n": n,
+            "per_fold": {f: {"success": round(100.0 * v[0], 2), "mean_error_m": round(v[1], 2), "n": v[2]}
+                         for f, v in sorted(folds.items())}}
 
 
 def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1,
@@ -110,39 +123,28 @@ def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_param
 
 
 def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str] = CONFIGS, jobs: int = 1,
-                   progress: bool = True, oracle_name: str = "complete+gold-chunks", **trainer_params) -> tuple:
-    """Table I rows pooled over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``; the
+                   progress: bool = True, oracle_name: str = "complete+gold-chunks", average: bool = False,
+                   **trainer_params) -> tuple:
+    """Table I rows over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``: pooled over
+    the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``. The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
     tasks = [delayed(_fold_config)(name, config, envs, train, tests, trainer_params)
              for name, train, tests in folds for config in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
                            describe=lambda r: f"{r[0]} {r[1]}")
-    pooled: dict[str, list] = {}
+    per_fold: dict[str, dict] = {}  # config -> fold -> (success share, mean error, n)
     history = {}
     for fold, config, out, hist, expected in results:
         if expected:
-            s, e, n = out["main"]
-            acc = pooled.setdefault(config, [0.0, 0.0, 0])
-            acc[0] += s * n
-            acc[1] += e * n
-            acc[2] += n
+            per_fold.setdefault(config, {})[fold] = out["main"]
             continue
         history[f"{fold}/{config}"] = hist
         for name, (ok, err) in out.items():
             key = config if name == "main" else oracle_name
-            pooled.setdefault(key, [[], []])
-            pooled[key][0].extend(ok)
-            pooled[key][1].extend(err)
-    rows = []
-    for config in list(configs) + [oracle_name]:
-        if config not in pooled:
-            continue
-        if config == "random-destination":
-            ss, ee, n = pooled[config]
-            rows.append({"config": config, "success": round(100 * ss / n, 2), "mean_error_m": round(ee / n, 2),
-                         "n": n})
-        else:
-            rows.append(_row(config, *pooled[config]))
+            per_fold.setdefault(key, {})[fold] = (float(np.mean(ok)) if ok else 0.0,
+                                                  float(np.mean(err)) if err else 0.0, len(ok))
+    rows = [_row(config, per_fold[config], average=average) for config in list(configs) + [oracle_name]
+            if config in per_fold]
     return rows, history
 
 
@@ -195,7 +197,8 @@ def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25
                   jobs: int = 1, seed: int = 0, train_limit: int | None = None, progress: bool = True,
                   **trainer_params) -> dict:
     """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
-    single sentences (success = full final pose) or paragraphs (success = place), pooled over the three maps.
+    single sentences (success = full final pose) or paragraphs (success = place); success and error are the mean
+    of the three maps' figures, as the published protocol averages them (``per_fold`` has each map's).
     SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps."""
     from routekit.backend.sail import SAIL_MAPS
 
@@ -212,10 +215,10 @@ def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25
             train = train[::max(1, len(train) // train_limit)][:train_limit]
         folds.append((m, train, {"main": [e for e in tests_all if e.env == m]}))
     rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
-                                   seed=seed, **trainer_params)
+                                   seed=seed, average=True, **trainer_params)
     return {"env": "sail",
             "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {task} "
-                        "examples; pooled over the three maps); SDCs from the SDC tagger trained on the Stata "
+                        "examples; success and error averaged over the three maps, as published); SDCs from the SDC tagger trained on the Stata "
                         "annotations; success = final pose (place and heading) for single sentences, place for "
                         "paragraphs; unknown start heading: the four headings tried, lowest mean decision cost "
                         f"kept; mean_error_m is in grid steps; DAgger rounds = {rounds}, training sentences per "

@@ -92,3 +92,36 @@ def test_expert_follows_real_sail_sentences():
     for ep in eps:
         trace = follow_dir(envs[ep.env], ep, FeatureSpace(), lambda B, active, actions, expert: expert, label=True)
         assert envs[ep.env].success(ep, trace.end), ep.id
+
+
+def test_table_rows_average_the_maps_for_sail_and_pool_for_the_office():
+    """SAIL's published figure is the mean of the three maps' accuracies, not the pooled share; the office's is
+    pooled. One map with 1 of 1 right and one with 0 of 3: averaged 50 %, pooled 25 %."""
+    from routekit.follow.evaluation import _row
+
+    per_fold = {"a": (1.0, 0.0, 1), "b": (0.0, 2.0, 3)}
+    averaged, pooled = _row("complete", per_fold, average=True), _row("complete", per_fold, average=False)
+    assert (averaged["success"], averaged["mean_error_m"], averaged["n"]) == (50.0, 1.0, 4)
+    assert (pooled["success"], pooled["mean_error_m"], pooled["n"]) == (25.0, 1.5, 4)
+    assert averaged["per_fold"]["b"] == {"success": 0.0, "mean_error_m": 2.0, "n": 3}
+
+
+def test_paragraphs_without_sentences_stay_in_the_denominator():
+    """Every paragraph of Paragraph.xml is an episode, also the 4 with no single sentences (no SDCs: they stay
+    at their start), so the paragraph figure's denominator is the corpus's."""
+    import xml.etree.ElementTree as ET
+
+    from routekit.follow.environments import sail_environments, sail_episodes
+
+    data = shared_data("sail")
+
+    class NoSdcs:  # the SDCs do not matter for the count
+        def predict(self, token_lists):
+            return [[] for _ in token_lists]
+
+    episodes = sail_episodes(data, sail_environments(data), NoSdcs(), task="paragraph")
+    paragraphs = ET.parse(data / "Paragraph.xml").getroot().findall(".//example")
+    assert len(episodes) == len(paragraphs)
+    singles = {e.get("id").rpartition("-")[0] for e in ET.parse(data / "SingleSentence.xml").getroot().iter("example")}
+    empty = [e for e in episodes if e.id not in singles]
+    assert empty and all(not e.sdcs for e in empty)
