@@ -26,7 +26,7 @@ import struct
 import sys
 import tempfile
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 import pycrfsuite
@@ -284,6 +284,10 @@ class CrfChunker(BaseEstimator):
         tokens, extra = as_columns(sequence)
         return self.compiled_template().extract(tokens, extra)
 
+    def _encoded_features(self, X: Iterable) -> Iterator[list[tuple[bytes, ...]]]:
+        """:meth:`features` of each sequence as UTF-8 bytes, what CRFsuite's trainer and tagger take as they are."""
+        return self.compiled_template().extract_many((as_columns(x) for x in X), encoded=True)
+
     def _trainer_params(self) -> dict:
         if self.algorithm not in ALGORITHMS:
             raise UsageError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
@@ -314,11 +318,11 @@ class CrfChunker(BaseEstimator):
         trainer = _ProgressTrainer(verbose=False) if self.progress else pycrfsuite.Trainer(verbose=False)
         trainer.select(self.algorithm, "crf1d")
         trainer.set_params(self._trainer_params())
-        feats = X_features if X_features is not None else (self.features(x) for x in X)
+        feats = X_features if X_features is not None else self._encoded_features(X)
         for k, (xf, yseq) in enumerate(zip(feats, y)):
             if len(xf) != len(yseq):
                 raise ValueError(f"sequence {k}: {len(xf)} tokens but {len(yseq)} labels")
-            trainer.append(pycrfsuite.ItemSequence(xf), list(yseq))
+            trainer.append(xf, list(yseq))
         fd, tmp = tempfile.mkstemp(suffix=".crfsuite")
         os.close(fd)
         try:
@@ -346,22 +350,20 @@ class CrfChunker(BaseEstimator):
     # -- inference --------------------------------------------------------
     def predict_one(self, sequence) -> list[str]:
         """BIO tags of one sequence (Viterbi)."""
-        feats = self.features(sequence)
-        if not feats:
-            return []
-        return self.tagger_.tag(pycrfsuite.ItemSequence(feats))
+        return self.predict([sequence])[0]
 
     def predict(self, X: Sequence) -> list[list[str]]:
         """BIO tags of each sequence (Viterbi)."""
-        return [self.predict_one(x) for x in X]
+        tagger = self.tagger_
+        # lists of bytes, not ItemSequences: CRFsuite converts each once, in C++, with no UTF-8 encoding
+        return [tagger.tag(feats) if feats else [] for feats in self._encoded_features(X)]
 
     def predict_marginals(self, X: Sequence) -> list[list[dict[str, float]]]:
         """For each sequence and token, ``{label: P(label at this token | x)}``."""
         tagger = self.tagger_
         out = []
-        for x in X:
-            feats = self.features(x)
-            tagger.set(pycrfsuite.ItemSequence(feats))
+        for feats in self._encoded_features(X):
+            tagger.set(feats)
             out.append([{lab: tagger.marginal(lab, i) for lab in self.classes_} for i in range(len(feats))])
         return out
 

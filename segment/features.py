@@ -30,7 +30,11 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Sequence
+from functools import cached_property, lru_cache
+from operator import add, itemgetter
+from typing import Iterable, Iterator, Sequence
+
+import numpy as np
 
 from .errors import TemplateError
 
@@ -133,10 +137,12 @@ def word_shape(token: str) -> str:
     return "".join(out)
 
 
+_shape_of = lru_cache(maxsize=1 << 16)(word_shape)  # interned: a corpus repeats few distinct words
+
 _DERIVE = {
     "lower": lambda toks: [t.lower() for t in toks],
-    "shape": lambda toks: [word_shape(t) for t in toks],
-    "ordinal": lambda toks: [ordinal_value(t) for t in toks],
+    "shape": lambda toks: [_shape_of(t) for t in toks],
+    "ordinal": lambda toks: [_ORDINALS.get(t.lower(), "-") for t in toks],
     "suffix3": lambda toks: [t[-3:].lower() for t in toks],
 }
 
@@ -145,7 +151,9 @@ _DERIVE = {
 class Template:
     """A compiled template: for each feature, its name, the literal pieces and the ``(offset, column)`` macros.
 
-    Call :meth:`extract` to turn one sequence into CRFsuite attribute lists.
+    Call :meth:`extract` to turn one sequence into CRFsuite attribute lists
+    (:meth:`extract_many` for many sequences at once, optionally as UTF-8 bytes, which
+    CRFsuite takes without re-encoding them).
     """
 
     lines: tuple[str, ...]
@@ -163,52 +171,148 @@ class Template:
         """Attributes of each token: ``[["U05=door", "U09=the/door", ...], ...]``.
 
         ``extra_columns[k]`` is data column ``k + 1`` (e.g. POS tags), one value per token.
-        Each template is applied to the whole sequence at once (shifted column
-        lists, one comprehension per template); no per-token dictionaries.
+        Each template line is one column operation over the whole sequence (see :func:`_apply`);
+        no per-token dictionaries.
         """
+        return [list(t) for t in _apply(self, self._text_plan, [(tokens, extra_columns)])[0]]
+
+    def extract_many(self, sequences: Iterable[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
+                     encoded: bool = False, batch: int = 32) -> Iterator[list[tuple]]:
+        """The attributes of :meth:`extract` for each ``(tokens, extra_columns)``, one tuple per token.
+
+        ``encoded=True`` gives them as UTF-8 bytes, which CRFsuite's tagger and trainer take without
+        converting them again. Sequences are processed ``batch`` at a time, so the per-call work is shared.
+
+        Examples
+        --------
+        >>> t = compile_template(["U05:%x[0,0]", "U09:%x[-1,0]/%x[0,0]", "B"])
+        >>> list(t.extract_many([(["enter", "door"], ()), (["go"], ())], encoded=True))
+        [[(b'U05=enter', b'U09=_B-1/enter'), (b'U05=door', b'U09=enter/door')], [(b'U05=go', b'U09=_B-1/go')]]
+        """
+        plan = self._bytes_plan if encoded else self._text_plan
+        chunk: list = []
+        for item in sequences:
+            chunk.append(item)
+            if len(chunk) == batch:
+                yield from _apply(self, plan, chunk)
+                chunk = []
+        if chunk:
+            yield from _apply(self, plan, chunk)
+
+    @cached_property
+    def _text_plan(self):
+        return _plan(self, encoded=False)
+
+    @cached_property
+    def _bytes_plan(self):
+        return _plan(self, encoded=True)
+
+
+def _plan(template: Template, *, encoded: bool):
+    """Each feature as ``(prefix, ((offset, column, literal after the macro), ...))``, plus the padding.
+
+    ``U09:%x[-1,0]/%x[0,0]`` becomes ``("U09=", ((-1, 0, "/"), (0, 0, "")))``: the attribute of token ``j``
+    is the prefix, then for each macro the column's value at ``j + offset`` followed by its literal.
+    """
+    cast = (lambda s: s.encode("utf-8")) if encoded else (lambda s: s)
+    features = []
+    for name, literals, macros in template.features:
+        prefix = cast(name + "=" + literals[0])
+        features.append((prefix, tuple((off, col, cast(lit)) for (off, col), lit in zip(macros, literals[1:]))))
+    m = template.max_offset
+    left = [cast(f"_B{-i}") for i in range(m, 0, -1)]
+    right = [cast(f"_B+{i}") for i in range(1, m + 1)]
+    sep = cast(_SEPARATOR)
+    joinable = not any(_SEPARATOR in line for line in template.lines)
+    return tuple(features), left, right, sep, joinable
+
+
+_SEPARATOR = "\0"
+"""Ends each attribute in :func:`_apply`'s one joined string (a value containing it takes the slower path)."""
+
+
+def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]]) -> list:
+    """The template over a batch of ``(tokens, extra_columns)``: for each, a list of per-token attribute tuples.
+
+    Each data or derived column is computed (and encoded) once, over the whole batch: the sequences end to
+    end, each padded with CRF++'s ``_B-k`` / ``_B+k``, so that an offset never reads a neighbour. A column
+    followed by a literal (``x/``) is built once and shared by every feature that reads it, and so is each
+    shifted copy of it (one ``itemgetter`` gather per offset). All attributes of the batch are then one
+    ``join`` of these copies (interleaved by slice assignment, a separator and the feature's prefix before
+    each value) and one ``split``: C loops, no Python code per attribute.
+    """
+    features, left, right, sep, joinable = plan
+    m = template.max_offset
+    empty = sep[:0]
+    encode = empty == b""
+    columns: dict = {col: [] for col in template.columns}
+    starts, lengths = [], []
+    width = 0  # length of the batch's padded sequence so far
+    for tokens, extra_columns in sequences:
         n = len(tokens)
-        if n == 0:
-            return []
-        data: dict[int | str, list[str]] = {0: list(tokens)}
         for k, col in enumerate(extra_columns, start=1):
             if len(col) != n:
                 raise ValueError(f"column {k} has {len(col)} values for {n} tokens")
-            data[k] = list(col)
-        max_off = self.max_offset
-        left = [f"_B{-i}" for i in range(max_off, 0, -1)]
-        right = [f"_B+{i}" for i in range(1, max_off + 1)]
-        padded: dict[int | str, list[str]] = {}
-        for col in self.columns:
-            if col not in padded:
-                if isinstance(col, str):
-                    values = _DERIVE[col](tokens)
-                elif col in data:
-                    values = data[col]
-                else:
-                    raise ValueError(f"template reads column {col} but the data has {len(data)} column(s)")
-                padded[col] = left + values + right
-        per_feature: list[list[str]] = []
-        for name, literals, macros in self.features:
-            if not macros:
-                per_feature.append([name + "=" + literals[0]] * n)
-                continue
-            shifted = [padded[col][max_off + off : max_off + off + n] for off, col in macros]
-            if len(macros) == 1:
-                (vals,) = shifted
-                prefix, suffix = name + "=" + literals[0], literals[1]
-                per_feature.append([prefix + v + suffix for v in vals] if suffix else [prefix + v for v in vals])
+        for col, out in columns.items():
+            if isinstance(col, str):
+                values = _DERIVE[col](tokens)
+            elif col == 0 or n == 0:  # an empty sequence has no attributes, whatever columns it lacks
+                values = tokens
+            elif col <= len(extra_columns):
+                values = extra_columns[col - 1]
             else:
-                head = name + "=" + literals[0]
-                per_feature.append([head + _join(literals, combo) for combo in zip(*shifted)])
-        return [list(t) for t in zip(*per_feature)]
+                raise ValueError(f"template reads column {col} but the data has {len(extra_columns) + 1} column(s)")
+            out += left
+            out += values
+            out += right
+        starts.append(width + m)
+        lengths.append(n)
+        width += n + 2 * m
+    total = sum(lengths)
+    if total == 0:
+        return [[] for _ in lengths]
+    for col, values in columns.items():
+        if encode:
+            values = columns[col] = [v.encode("utf-8") if v.__class__ is str else v for v in values]
+        joinable = joinable and sep not in empty.join(values)
+    real = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)])
+    gathers: dict = {}
+    shifted: dict = {}
 
+    def column_at(off, col, lit):  # for each real token j, the value at j + off followed by lit
+        key = (off, col, lit)
+        if key not in shifted:
+            if off not in gathers:
+                gathers[off] = itemgetter(*(real + off).tolist()) if total > 1 else (lambda v, i=int(real[0]) + off: (v[i],))
+            values = gathers[off](columns[col])
+            shifted[key] = [v + lit for v in values] if lit else values
+        return shifted[key]
 
-def _join(literals: tuple[str, ...], values: tuple[str, ...]) -> str:
-    out = []
-    for lit, val in zip(literals[1:], values):
-        out.append(val)
-        out.append(lit)
-    return "".join(out)
+    if joinable:
+        pieces: list = [None] * (total * sum(1 + len(parts) for _, parts in features))
+        base = 0
+        for prefix, parts in features:
+            stride = 1 + len(parts)
+            end = base + total * stride
+            pieces[base:end:stride] = [sep + prefix] * total
+            for i, part in enumerate(parts, start=1):
+                pieces[base + i : end : stride] = column_at(*part)
+            base = end
+        flat = empty.join(pieces).split(sep)
+        per_feature = [flat[1 + f * total : 1 + (f + 1) * total] for f in range(len(features))]
+    else:  # a value contains the separator: concatenate feature by feature instead
+        per_feature = []
+        for prefix, parts in features:
+            acc = [prefix] * total
+            for part in parts:
+                acc = list(map(add, acc, column_at(*part)))
+            per_feature.append(acc)
+    rows = list(zip(*per_feature))
+    out, pos = [], 0
+    for n in lengths:
+        out.append(rows[pos : pos + n])
+        pos += n
+    return out
 
 
 def compile_template(lines: Sequence[str] | str) -> Template:

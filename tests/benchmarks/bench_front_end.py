@@ -3,7 +3,9 @@
 (a) routekit: feature extraction plus CRFsuite training through ``CrfChunker.fit``;
 (b) CRFsuite alone: ``pycrfsuite.Trainer`` on the same attributes, extracted beforehand.
 routekit's Python-side overhead is (a - b) / a; target at most 20 %.
-Tagging, feature extraction included, on one core; target at least 50,000 tokens/s.
+Tagging, feature extraction included, on one core; target at least 50,000 tokens/s, and at least 0.5x CRFsuite's
+own tagging speed on the same attributes (``Tagger.tag`` on ``ItemSequence``s built beforehand), timed in the same
+run, alternating the two, best of 3 each.
 
     python tests/benchmarks/bench_front_end.py --data ../shared/data/conll2000 [--json]
 """
@@ -21,7 +23,7 @@ from pathlib import Path
 import pycrfsuite
 
 from routekit.segment.corpus import read_conll
-from routekit.segment.crf import CrfChunker
+from routekit.segment.crf import CrfChunker, as_columns
 
 
 def main() -> None:
@@ -59,21 +61,35 @@ def main() -> None:
     b = time.perf_counter() - t0
     os.unlink(tmp)
 
-    print("tagging test (extraction + Viterbi) ...", file=sys.stderr)
+    print("tagging test: routekit (extraction + Viterbi) against CRFsuite on pre-built ItemSequences ...",
+          file=sys.stderr)
     Xt = [s.sequence() for s in test]
     n_tokens = sum(len(s.tokens) for s in test)
-    best = float("inf")
+    items = [pycrfsuite.ItemSequence(model.features(x)) for x in Xt]
+    tagger = model.tagger_
+    assert [tagger.tag(i) for i in items] == model.predict(Xt)  # same attributes, same tags
+    best_routekit = best_crfsuite = best_extract = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()
         model.predict(Xt)
-        best = min(best, time.perf_counter() - t0)
+        best_routekit = min(best_routekit, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for i in items:
+            tagger.tag(i)
+        best_crfsuite = min(best_crfsuite, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        list(model.compiled_template().extract_many((as_columns(x) for x in Xt), encoded=True))  # what predict runs
+        best_extract = min(best_extract, time.perf_counter() - t0)
     result = {
         "train_sentences": len(train),
         "routekit_fit_s": round(a, 2),
         "crfsuite_alone_s": round(b, 2),
         "feature_extraction_s": round(extract_s, 2),
         "python_overhead_share": round((a - b) / a, 4),
-        "tag_tokens_per_s": round(n_tokens / best, 1),
+        "tag_tokens_per_s": round(n_tokens / best_routekit, 1),
+        "crfsuite_tag_tokens_per_s": round(n_tokens / best_crfsuite, 1),
+        "tag_speed_over_crfsuite": round(best_crfsuite / best_routekit, 3),
+        "feature_extraction_tokens_per_s": round(n_tokens / best_extract, 1),
         "test_tokens": n_tokens,
     }
     if args.json:
