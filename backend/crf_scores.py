@@ -24,6 +24,7 @@ weight 1.0; a token's state score is then ``sum_a value_a * W[a, y]``.
 from __future__ import annotations
 
 import struct
+from itertools import chain, repeat
 import weakref
 from dataclasses import dataclass
 from typing import Callable
@@ -75,7 +76,7 @@ class CrfArrays:
         unknown = len(self.attribute_index)  # the zero row appended to the weights
         get = self.attribute_index.get
         counts = np.fromiter(map(len, attributes), dtype=np.int64, count=n)
-        ids = np.fromiter((get(a, unknown) for attrs in attributes for a in attrs), dtype=np.int64,
+        ids = np.fromiter(map(get, chain.from_iterable(attributes), repeat(unknown)), dtype=np.int64,
                           count=int(counts.sum()))
         return self._sum_rows(self.state_weights[ids], counts)
 

@@ -123,6 +123,9 @@ class PoseTable:
     def rows(self, indices) -> np.ndarray:
         """Successor rows of the poses ``indices`` (computed on first use): shape ``indices.shape + (A,)``."""
         indices = np.asarray(indices, dtype=np.int64)
+        rows = self._rows[indices]
+        if (rows != self._UNKNOWN).all():  # every row already computed: one gather
+            return rows
         if not self._done[indices].all():
             for p in np.unique(indices[~self._done[indices]]).tolist():
                 pose = self.poses[p]
@@ -209,26 +212,29 @@ def paper_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[s
     return DecodedPath(tuple(labels[k] for k in path), float(cost[last]), table.poses[int(end[last])])
 
 
-def _backward_bound(state: np.ndarray, transitions: np.ndarray) -> np.ndarray:
-    """``bound[t, y]``: best score of tokens t+1.. given tag y at t, ignoring the map (an upper bound)."""
+def _backward_bound(state: np.ndarray, transitions: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    """``bound[t, y]``: best score of tokens t+1.. given tag y at t, ignoring the map (an upper bound); the
+    map-free Viterbi labelling, read forward off the backward pointers (Viterbi run right to left); and the
+    pointers, ``pointer[t][y]``: the tag at t+1 of that best completion."""
     n, n_labels = state.shape
     bound = np.zeros((n, n_labels))
+    pointer = np.zeros((n, n_labels), dtype=np.int64)
     ahead = np.empty(n_labels)
     work = np.empty((n_labels, n_labels))
+    rows = np.arange(n_labels)
     for t in range(n - 2, -1, -1):
         np.add(state[t + 1], bound[t + 1], out=ahead)
         np.add(transitions, ahead, out=work)
-        work.max(axis=1, out=bound[t])
-    return bound
-
-
-def _forward_path(state: np.ndarray, transitions: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    """The map-free Viterbi labelling, read forward off the backward scores ``bound``."""
-    ahead = state + bound
-    path = [int(ahead[0].argmax())]
-    for t in range(1, state.shape[0]):
-        path.append(int((transitions[path[-1]] + ahead[t]).argmax()))
-    return np.array(path, dtype=np.int64)
+        best = work.argmax(axis=1)
+        pointer[t] = best
+        bound[t] = work[rows, best]
+    pointer = pointer[:-1].tolist()
+    y = int((state[0] + bound[0]).argmax())
+    path = [y]
+    for row in pointer:
+        y = row[y]
+        path.append(y)
+    return bound, np.array(path, dtype=np.int64), pointer
 
 
 def _path_score(state: np.ndarray, transitions: np.ndarray, path: np.ndarray) -> float:
@@ -303,7 +309,10 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     cannot execute relabelled by the best-scoring action that can, or ``O``:
     a state's score plus the best map-free completion (the backward Viterbi
     scores) bounds every legal completion from above, so the pruning never
-    loses the optimum.
+    loses the optimum. The same bound ends the search early: once the best
+    kept state's map-free completion (read off the backward pointers)
+    executes from its pose, that prefix and completion are the best legal
+    labelling, since no other state's bound exceeds it.
 
     Examples
     --------
@@ -327,8 +336,7 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
     lower = _NEG
     bound = None
     if k == 1 and prune:
-        bound = _backward_bound(state, transitions)
-        free = _forward_path(state, transitions, bound)
+        bound, free, pointer = _backward_bound(state, transitions)
         end, failed_at = _run(free, s, table, p0)
         if failed_at is None:
             # the best labelling of all is legal, so it is the best legal one
@@ -342,55 +350,87 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
             bound = None
 
     ahead = state + bound if bound is not None else state  # score plus best free completion
+    # kept scores include the best free completion of their tag; step t adds transitions[a, b] + ahead[t, b] and
+    # swaps the completion of a for that of b: step[t - 1][a, b] (all steps at once unless that is too large)
+    behind = bound[:-1, :, None] if bound is not None else np.zeros((n - 1, 1, 1))
+    steps = transitions - behind + ahead[1:, None, :] if n * n_labels * n_labels <= 1 << 22 else None
     # token 0 -- kept states as parallel arrays: pose, tag, score, predecessor row (-1 at t=0)
     pose = np.where(s.starts_first, table.rows(p0)[act0], p0)
     ok = pose >= 0
     if bound is not None:
         ok &= ahead[0] >= lower
     tag = np.flatnonzero(ok)
-    kept = [(pose[tag], tag, state[0][tag], np.full(tag.size, -1, dtype=np.int64))]
+    kept = [(pose[tag], tag, ahead[0][tag], np.full(tag.size, -1, dtype=np.int64))]
+    starts, rows_of = s.starts, table.rows
+    check_at = failed_at if bound is not None else -1  # first token at which to try the early exit
+    starts_list = starts.tolist()
     for t in range(1, n):
         ppose, ptag, pscore, _ = kept[-1]
         if ppose.size == 0:
             break
         # candidate c = (kept state c // L, tag c % L): its pose, and its score plus the best free completion
-        dst = np.where(s.starts[ptag], table.rows(ppose)[:, act0], ppose[:, None]).ravel()
-        total = (pscore[:, None] + transitions[ptag] + ahead[t]).ravel()
+        dst = np.where(starts[ptag], rows_of(ppose)[:, act0], ppose[:, None]).ravel()
+        step = steps[t - 1] if steps is not None else transitions - behind[t - 1] + ahead[t]
+        total = (pscore[:, None] + step[ptag]).ravel()
         ok = dst >= 0
         if bound is not None:
             ok &= total >= lower
-        idx = np.flatnonzero(ok)
+        idx = ok.nonzero()[0]
         src, tags = np.divmod(idx, n_labels)
         dst = dst[idx]
         total = total[idx]
-        key = dst * n_labels + tags
-        order = np.lexsort((-total, key))
-        key_sorted = key[order]
-        first = np.empty(key_sorted.size, dtype=bool)
-        first[:1] = True
-        np.not_equal(key_sorted[1:], key_sorted[:-1], out=first[1:])
-        if k == 1:
-            keep = order[first]
-        else:
-            group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
-            keep = order[(np.arange(key_sorted.size) - group_start) < k]
-        tags = tags[keep]
-        score = total[keep] - (bound[t][tags] if bound is not None else 0.0)
-        kept.append((dst[keep], tags, score, src[keep]))
+        if idx.size > 1:  # keep the k best candidates of each product state (pose, tag)
+            key = dst * n_labels + tags
+            order = np.lexsort((-total, key))
+            key_sorted = key[order]
+            first = np.empty(key_sorted.size, dtype=bool)
+            first[0] = True
+            np.not_equal(key_sorted[1:], key_sorted[:-1], out=first[1:])
+            if k == 1:
+                keep = order[first]
+            else:
+                group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
+                keep = order[(np.arange(key_sorted.size) - group_start) < k]
+            src, tags, dst, total = src[keep], tags[keep], dst[keep], total[keep]
+        kept.append((dst, tags, total, src))
+        if t == check_at and tags.size:
+            # the best kept state's score plus its free completion bounds every legal labelling: if that
+            # completion executes, the state's prefix and it are the best legal labelling (exact early exit)
+            r = int(total.argmax())
+            q, y, tail = int(dst[r]), int(tags[r]), []
+            for j in range(t + 1, n):
+                nxt = pointer[j - 1][y]
+                if starts_list[y][nxt]:
+                    q = int(rows_of(q)[act0[nxt]])
+                    if q < 0:
+                        break
+                y = nxt
+                tail.append(y)
+            else:
+                path = _backtrack(kept, r) + tail
+                return [DecodedPath(tuple(labels[y] for y in path),
+                                    _path_score(state, transitions, np.array(path, dtype=np.int64)),
+                                    table.poses[q])]
+            check_at = j
     if len(kept) < n or kept[-1][0].size == 0:
         return []
     fpose, ftag, fscore, _ = kept[-1]
     best = np.argsort(-fscore, kind="stable")[:k]
     out = []
     for row in best:
-        path = []
-        r = int(row)
-        for t in range(n - 1, -1, -1):
-            path.append(int(kept[t][1][r]))
-            r = int(kept[t][3][r])
-        path.reverse()
+        path = _backtrack(kept, int(row))
         out.append(DecodedPath(tuple(labels[y] for y in path), float(fscore[row]), table.poses[int(fpose[row])]))
     return out
+
+
+def _backtrack(kept: list, r: int) -> list[int]:
+    """Tag indices of the prefix ending in row ``r`` of the last kept step, read back through the predecessors."""
+    path = []
+    for t in range(len(kept) - 1, -1, -1):
+        path.append(int(kept[t][1][r]))
+        r = int(kept[t][3][r])
+    path.reverse()
+    return path
 
 
 def end_distribution(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
