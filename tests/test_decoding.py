@@ -160,3 +160,22 @@ def test_pose_table_reaches_everything_once(corridor, go):
         for a, q in enumerate(row):
             expected = go(ACTION_LABELS[a], table.poses[p])
             assert (q == -1 and expected is None) or table.poses[q] == expected
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_pruned_decoder_with_early_exit_equals_brute_force(corridor, go, seed):
+    """k=1 with pruning: the free-path shortcut, the repaired lower bound and the early exit once the best kept
+    state's free completion executes must still return the best legal labelling (ties aside, its score)."""
+    rng = np.random.default_rng(1000 + seed)
+    tags = TAGS[:7]
+    state, trans = random_scores(rng, int(rng.integers(2, 6)), len(tags))
+    start = [Pose("S", 90), Pose("X1", 90), Pose("L1", 0)][seed % 3]
+    truth = brute_force(state, trans, tags, start, go)
+    got = constrained_viterbi(state, trans, tags, start, go)
+    if not truth:
+        assert got == []
+        return
+    (best,) = got
+    assert best.score == pytest.approx(truth[0][0])
+    assert best.score == pytest.approx(score_of(state, trans, np.array([tags.index(t) for t in best.tags])))
+    assert best.end == execute_tags(best.tags, start, go)
