@@ -174,7 +174,7 @@ class Template:
         Each template line is one column operation over the whole sequence (see :func:`_apply`);
         no per-token dictionaries.
         """
-        return [list(t) for t in _apply(self, self._text_plan, [(tokens, extra_columns)])[0]]
+        return [list(t) for t in _apply(self, self._plan, [(tokens, extra_columns)], encoded=False)[0]]
 
     def extract_many(self, sequences: Iterable[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
                      encoded: bool = False, batch: int = 32) -> Iterator[list[tuple]]:
@@ -189,62 +189,57 @@ class Template:
         >>> list(t.extract_many([(["enter", "door"], ()), (["go"], ())], encoded=True))
         [[(b'U05=enter', b'U09=_B-1/enter'), (b'U05=door', b'U09=enter/door')], [(b'U05=go', b'U09=_B-1/go')]]
         """
-        plan = self._bytes_plan if encoded else self._text_plan
+        plan = self._plan
         chunk: list = []
         for item in sequences:
             chunk.append(item)
             if len(chunk) == batch:
-                yield from _apply(self, plan, chunk)
+                yield from _apply(self, plan, chunk, encoded=encoded)
                 chunk = []
         if chunk:
-            yield from _apply(self, plan, chunk)
+            yield from _apply(self, plan, chunk, encoded=encoded)
 
     @cached_property
-    def _text_plan(self):
-        return _plan(self, encoded=False)
-
-    @cached_property
-    def _bytes_plan(self):
-        return _plan(self, encoded=True)
+    def _plan(self):
+        return _plan(self)
 
 
-def _plan(template: Template, *, encoded: bool):
+def _plan(template: Template):
     """Each feature as ``(prefix, ((offset, column, literal after the macro), ...))``, plus the padding.
 
     ``U09:%x[-1,0]/%x[0,0]`` becomes ``("U09=", ((-1, 0, "/"), (0, 0, "")))``: the attribute of token ``j``
     is the prefix, then for each macro the column's value at ``j + offset`` followed by its literal.
     """
-    cast = (lambda s: s.encode("utf-8")) if encoded else (lambda s: s)
     features = []
     for name, literals, macros in template.features:
-        prefix = cast(name + "=" + literals[0])
-        features.append((prefix, tuple((off, col, cast(lit)) for (off, col), lit in zip(macros, literals[1:]))))
+        features.append((name + "=" + literals[0], tuple((off, col, lit) for (off, col), lit in zip(macros, literals[1:]))))
     m = template.max_offset
-    left = [cast(f"_B{-i}") for i in range(m, 0, -1)]
-    right = [cast(f"_B+{i}") for i in range(1, m + 1)]
-    sep = cast(_SEPARATOR)
+    left = [f"_B{-i}" for i in range(m, 0, -1)]
+    right = [f"_B+{i}" for i in range(1, m + 1)]
     joinable = not any(_SEPARATOR in line for line in template.lines)
-    return tuple(features), left, right, sep, joinable
+    return tuple(features), left, right, joinable
 
 
 _SEPARATOR = "\0"
 """Ends each attribute in :func:`_apply`'s one joined string (a value containing it takes the slower path)."""
 
 
-def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]]) -> list:
+def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
+           encoded: bool) -> list:
     """The template over a batch of ``(tokens, extra_columns)``: for each, a list of per-token attribute tuples.
 
-    Each data or derived column is computed (and encoded) once, over the whole batch: the sequences end to
+    Each data or derived column is computed once, over the whole batch: the sequences end to
     end, each padded with CRF++'s ``_B-k`` / ``_B+k``, so that an offset never reads a neighbour. A column
     followed by a literal (``x/``) is built once and shared by every feature that reads it, and so is each
     shifted copy of it (one ``itemgetter`` gather per offset). All attributes of the batch are then one
     ``join`` of these copies (interleaved by slice assignment, a separator and the feature's prefix before
-    each value) and one ``split``: C loops, no Python code per attribute.
+    each value), one UTF-8 ``encode`` if ``encoded`` (that of a concatenation is the concatenation of the
+    encodings, and no character but NUL encodes to a zero byte) and one ``split``: C loops, no Python code
+    per attribute.
     """
-    features, left, right, sep, joinable = plan
+    features, left, right, joinable = plan
     m = template.max_offset
-    empty = sep[:0]
-    encode = empty == b""
+    sep = _SEPARATOR
     columns: dict = {col: [] for col in template.columns}
     starts, lengths = [], []
     width = 0  # length of the batch's padded sequence so far
@@ -271,10 +266,7 @@ def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Se
     total = sum(lengths)
     if total == 0:
         return [[] for _ in lengths]
-    for col, values in columns.items():
-        if encode:
-            values = columns[col] = [v.encode("utf-8") if v.__class__ is str else v for v in values]
-        joinable = joinable and sep not in empty.join(values)
+    joinable = joinable and not any(sep in "".join(values) for values in columns.values())
     real = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)])
     gathers: dict = {}
     shifted: dict = {}
@@ -298,7 +290,8 @@ def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Se
             for i, part in enumerate(parts, start=1):
                 pieces[base + i : end : stride] = column_at(*part)
             base = end
-        flat = empty.join(pieces).split(sep)
+        text = "".join(pieces)  # str join is several times faster than bytes join; then one encode
+        flat = text.encode("utf-8").split(b"\0") if encoded else text.split(sep)
         per_feature = [flat[1 + f * total : 1 + (f + 1) * total] for f in range(len(features))]
     else:  # a value contains the separator: concatenate feature by feature instead
         per_feature = []
@@ -306,7 +299,7 @@ def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Se
             acc = [prefix] * total
             for part in parts:
                 acc = list(map(add, acc, column_at(*part)))
-            per_feature.append(acc)
+            per_feature.append([v.encode("utf-8") for v in acc] if encoded else acc)
     rows = list(zip(*per_feature))
     out, pos = [], 0
     for n in lengths:
