@@ -368,6 +368,10 @@ def read_sail_examples(path, maps: dict[str, Map]) -> list[SailExample]:
             raise DataDirError("path is not a list of (x, y, heading) integers", **where) from None
         if not poses or any(len(q) != 3 for q in poses):
             raise DataDirError("path is not a list of (x, y, heading) integers", **where)
+        bad = next((k for k, q in enumerate(poses) if q[2] not in (-1, 0, 90, 180, 270)), None)
+        if bad is not None:
+            raise DataDirError(f"pose {bad} of the path has heading {poses[bad][2]}, not one of -1, 0, 90, 180, 270",
+                               **where)
         text = " ".join((instr.text or "").split())
         tokens = tuple(tokenize(text))
         floor = maps[name]

@@ -201,3 +201,13 @@ def test_decoders_on_random_maps(seed, n, n_poses):
     assert best[0].score <= viterbi(state, trans)[1] + 1e-9
     places, mass = end_distribution(state, trans, TAGS, start, go)
     assert sum(places.values()) == pytest.approx(1.0) and 0 < mass <= 1 + 1e-9
+
+
+def test_sail_heading_outside_the_compass_is_a_data_error(tmp_path):
+    """A path pose with heading 9 (a corrupted 90, as hypothesis once produced) names the file and example."""
+    m, e = tmp_path / "map-tiny.xml", tmp_path / "ex.xml"
+    m.write_bytes(GRID)
+    e.write_bytes(EXAMPLES.replace(b"(1, 0, 90)]", b"(1, 0, 9)]"))
+    with pytest.raises(DataDirError, match="pose 1 of the path has heading 9") as info:
+        read_sail_examples(e, {"tiny": load_sail_map(m)})
+    assert info.value.path == str(e) and "1-1" in str(info.value.location_message())
