@@ -7,6 +7,7 @@ a move that returns over places already travelled (a backtrack) is dashed. Start
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +63,17 @@ def draw_rollout(env, trace, output, *, title: str | None = None, caption: str |
     end = env.position(trace.end.place)
     ax.scatter(*end, marker="X", s=90, color="black", zorder=7, label="end")
     for k, sdc in enumerate(trace.episode.sdcs):
-        ax.plot([], [], color=colours(k % 10), lw=3, label=f"SDC {k + 1}: {str(sdc)[4:-1][:60]}")
+        ax.plot([], [], color=colours(k % 10), lw=3,
+                label=textwrap.fill(f"SDC {k + 1}: {str(sdc)[4:-1]}", 60, subsequent_indent="    "))
     ax.plot([], [], color="#888888", ls="--", lw=2, label="backtrack")
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.set_aspect("equal")
     ax.set_title(title or trace.episode.id, fontsize=10)
-    if caption:
-        fig.text(0.01, 0.01, caption[:220], fontsize=7, wrap=True)
+    if caption:  # the whole direction, wrapped under the map
+        ax.set_xlabel(textwrap.fill(" ".join(caption.split()), 110), fontsize=7, loc="left", labelpad=10)
     fig.tight_layout()
     fmt = output.suffix.lstrip(".") or "png"
     with atomic_output(output, "wb", encoding=None) as fh:
-        fig.savefig(fh, format=fmt, dpi=120)
+        fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
     plt.close(fig)
     return output
