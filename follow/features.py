@@ -304,19 +304,12 @@ _SCORER = None
 
 
 def _similarity_scorer():
-    """One :class:`~routekit.follow.lexical.LexicalSimilarity` per process (its memo serves every policy).
-
-    NLTK's ``WordNetCorpusReader.get_version`` re-reads the adjective data file on every call, and path /
-    Wu-Palmer similarity call it for every synset pair; the version cannot change while the reader is open, so it
-    is read once here."""
+    """One :class:`~routekit.follow.lexical.LexicalSimilarity` per process (its memo serves every policy)."""
     global _SCORER
     if _SCORER is None:
-        from .lexical import LexicalSimilarity, wordnet_reader
+        from .lexical import LexicalSimilarity
 
-        reader = wordnet_reader()
-        version = reader.get_version()
-        reader.get_version = lambda: version
-        _SCORER = LexicalSimilarity(reader=reader)
+        _SCORER = LexicalSimilarity()
     return _SCORER
 
 

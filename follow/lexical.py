@@ -13,6 +13,7 @@ Nothing is ever downloaded.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -156,6 +157,12 @@ def _open_reader(nltk_data: Path):
 
         def map_wn(self, version="wordnet"):
             return None
+
+        @functools.cache
+        def get_version(self):
+            # NLTK re-reads the adjective data file on every call, and path / Wu-Palmer similarity call it for
+            # every synset pair; the version of an open database cannot change, so it is read once.
+            return super().get_version()
 
     if str(nltk_data) not in nltk.data.path:
         nltk.data.path.insert(0, str(nltk_data))  # NLTK reads corpora only under its search path

@@ -142,3 +142,19 @@ def test_synset_similarities_equal_nltks(wn):
             path, wup = sim._synset_similarity(s, t)
             assert path == pytest.approx(s.path_similarity(t), abs=1e-12), (s, t)
             assert wup == pytest.approx(s.wup_similarity(t), abs=1e-12), (s, t)
+
+
+def test_the_reader_reads_the_database_version_once(monkeypatch):
+    """NLTK's get_version re-reads a data file on each call and similarity calls it per synset pair: the
+    reader keeps the first answer (training was about 5x slower without)."""
+    from nltk.corpus.reader.wordnet import WordNetCorpusReader
+
+    from routekit.follow.lexical import wordnet_reader
+
+    reader = wordnet_reader()
+    calls = []
+    original = WordNetCorpusReader.get_version
+    monkeypatch.setattr(WordNetCorpusReader, "get_version", lambda self: calls.append(1) or original(self))
+    type(reader).get_version.cache_clear()
+    versions = {reader.get_version() for _ in range(5)}
+    assert versions == {"3.0"} and len(calls) == 1
