@@ -255,6 +255,13 @@ _LABEL_FIELDS = {
     "ED": ("enter", "door"),
 }
 _SIDES = {"L": "left", "R": "right", "S": "straight ahead"}
+_SIDE_WORDS = frozenset({"left", "right", "straight", "ahead"})
+_LABEL_ORDINALS = {"1": "first", "2": "second", "3": "third", "Z": "last"}
+_COUNT_WORDS = frozenset({"two", "three", "once", "twice", "end", "final", "far"})
+
+
+def _words(span: Span | None) -> set[str]:
+    return {w.lower() for w in span.text.split()} if span is not None and span.text else set()
 
 
 def _thing_span(tokens: Sequence[str], c: Chunk, words: frozenset) -> Span | None:
@@ -276,16 +283,23 @@ def to_sdcs(tokens: Sequence[str], action_chunks: Sequence[Chunk], field_tags: S
     ``field_tags`` (BIO field tags for ``tokens``, from an SDC tagger) supply the written fields; without them the
     rule extractor does. Within each chunk the fields are grouped by :func:`group_fields`; then the *last* SDC of
     the chunk -- the one that completes the action -- gets an implied verb ("enter" for ED labels, "turn" for GH
-    labels with a side) and spatial relation (the side: "left", "right", "straight ahead") wherever the words gave
-    none, and as landmark the chunk's door (hallway) words with their ordinal ("second door") when the written
-    landmark names no door (hallway), or an implied "door" ("hallway") when the words have none.
+    labels with a side) wherever the words gave none, and as landmark the chunk's door (hallway) words with their
+    ordinal ("second door") when the written landmark names no door (hallway), or an implied "door" ("hallway")
+    when the words have none. The label's side and ordinal are never lost: when neither the SDC's spatial relation
+    nor its verb has a side word, the relation becomes the implied written relation plus the side ("on right" for
+    "on the right", whose "the right" the rule extractor reads as a landmark and the door words replace); when
+    the landmark has no ordinal or count word, the label's ordinal is prefixed as implied ("third that one" for
+    EDL3's "go into that one"; Z reads "last").
 
     Examples
     --------
     >>> toks = "second door on the right".split()
     >>> (s,) = to_sdcs(toks, [Chunk(0, 5, "EDR2")])
-    >>> (s.verb.text, s.verb.start, s.landmark.text)
-    ('enter', None, 'second door')
+    >>> (s.verb.text, s.verb.start, s.spatial_relation.text, s.landmark.text)
+    ('enter', None, 'on right', 'second door')
+    >>> (s,) = to_sdcs("go into that one".split(), [Chunk(0, 4, "EDL3")])
+    >>> (s.spatial_relation.text, s.landmark.text)
+    ('into left', 'third that one')
     """
     if field_tags is None:
         field_tags = RuleSdcExtractor().predict_one(list(tokens))
@@ -302,10 +316,18 @@ def to_sdcs(tokens: Sequence[str], action_chunks: Sequence[Chunk], field_tags: S
         words = _THING_WORDS.get(c.label[:2], frozenset())
         if landmark is None or not words & {t.lower() for t in tokens[landmark.start:landmark.end]}:
             landmark = _thing_span(tokens, c, words) or landmark or Span(None, None, thing)
+        relation = last.spatial_relation
+        if side and not _words(relation) & _SIDE_WORDS and not _words(last.verb) & _SIDE_WORDS:
+            relation = Span(None, None, f"{relation.text} {side}" if relation is not None else side)
+        ordinal = _LABEL_ORDINALS.get(c.label[3:4]) if len(c.label) >= 4 else None
+        if ordinal and not _words(landmark) & (_ORDINAL_WORDS | _COUNT_WORDS):
+            head, _, rest = landmark.text.partition(" ")
+            text = f"{head} {ordinal} {rest}" if rest and head.lower() in _DETERMINERS else f"{ordinal} {landmark.text}"
+            landmark = Span(None, None, text)
         filled = Sdc(
             figure=last.figure,
             verb=last.verb or Span(None, None, verb if side or c.label.startswith("ED") else "go"),
-            spatial_relation=last.spatial_relation or (Span(None, None, side) if side else None),
+            spatial_relation=relation,
             landmark=landmark,
         )
         out.extend(sdcs[:-1] + [filled])

@@ -90,14 +90,33 @@ def test_to_sdcs_fills_fields_from_the_action_label():
     assert s.landmark.text == "second door" and (s.landmark.start, s.landmark.end) == (0, 2)
     t = "take the first right".split()
     (s,) = to_sdcs(t, [Chunk(0, 4, "GHR1")])
-    assert s.verb.text == "take" and s.landmark.text == "hallway" and s.landmark.start is None
+    assert s.verb.text == "take" and s.landmark.text == "first hallway" and s.landmark.start is None
     t = "enter it".split()
     (s,) = to_sdcs(t, [Chunk(0, 2, "EDSZ")])
-    assert s.verb.text == "enter" and s.spatial_relation.text == "straight ahead" and s.landmark.text == "door"
+    assert s.verb.text == "enter" and s.spatial_relation.text == "straight ahead" and s.landmark.text == "last door"
     # several SDCs in one chunk: only the last completes the action
     t = "walk past the kitchen and enter the second door on the left".split()
     sdcs = to_sdcs(t, [Chunk(0, len(t), "EDL2")])
     assert sdcs[0].landmark.text == "the kitchen" and sdcs[-1].landmark.text == "the second door"
+
+
+def test_to_sdcs_keeps_the_labels_side_and_ordinal():
+    # "on the right": the rule extractor reads "the right" as the landmark, which the door words replace; the side
+    # must survive in the relation, or a policy reading the SDC cannot tell EDR2 from EDL2
+    t = "second door on the right".split()
+    (s,) = to_sdcs(t, [Chunk(0, 5, "EDR2")])
+    assert s.spatial_relation.text.split() == ["on", "right"] and s.spatial_relation.start is None
+    (s,) = to_sdcs(t, [Chunk(0, 5, "EDL2")])
+    assert "left" in s.spatial_relation.text.split()
+    # a written side is not doubled; the label's ordinal fills a landmark without one, Z reads "last"
+    (s,) = to_sdcs("turn right into the hall".split(), [Chunk(0, 5, "GHR1")])
+    assert s.verb.text == "turn right" and s.spatial_relation.text == "into"
+    assert s.landmark.text == "the first hall"
+    (s,) = to_sdcs("go into that one".split(), [Chunk(0, 4, "EDL3")])
+    assert s.landmark.text == "third that one"
+    # the landmark the door words replace ("the end") does not count: the label's ordinal is added
+    (s,) = to_sdcs("the door at the end".split(), [Chunk(0, 5, "EDSZ")])
+    assert s.landmark.text == "the last door"
 
 
 def test_rule_extractor():
