@@ -47,8 +47,28 @@ def _stata_dir(args):
     return guess
 
 
-def _trainer_params(args) -> dict:
-    return {"rounds": args.rounds, "epochs": args.epochs, "seed": args.seed}
+def _trainer_params(args, *, inner: bool = False) -> dict:
+    """``--rounds``, ``--seed`` and ``--epochs`` (``inner`` only where the caller can select per fold)."""
+    from .dagger import DEFAULT_EPOCHS
+
+    epochs = args.epochs if args.epochs is not None else ("inner" if inner else DEFAULT_EPOCHS)
+    if epochs == "inner" and not inner:
+        raise UsageError("--epochs inner is for `policy eval --env office` (per-fold selection); give a number")
+    return {"rounds": args.rounds, "epochs": epochs if epochs == "inner" else int(epochs), "seed": args.seed}
+
+
+def _epochs(text: str):
+    if text == "inner":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"expected a positive number or 'inner', got {text!r}")
+    return value
 
 
 def _cmd_train(args) -> int:
@@ -88,7 +108,8 @@ def _cmd_eval(args) -> int:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}
         if args.env == "office":
-            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, **_trainer_params(args), **kwargs)
+            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit,
+                                     **_trainer_params(args, inner=True), **kwargs)
         else:
             result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
                                    train_limit=args.train_limit, **_trainer_params(args), **kwargs)
@@ -179,7 +200,9 @@ def _common(p) -> None:
     p.add_argument("--task", choices=("single", "paragraph"), default="single", help="SAIL task (default single)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
     p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
-    p.add_argument("--epochs", type=int, default=2, help="passes over the aggregate per round (default 2)")
+    p.add_argument("--epochs", type=_epochs, default=None,
+                   help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
+                        "per fold on its training floors); default 5 elsewhere")
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
 

@@ -36,9 +36,15 @@ from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, 
 from .policy import Decisions, LinearPolicy, choose, subgradient_step
 from .rollout import follow_dir
 
-__all__ = ["DaggerTrainer", "beta_schedule", "rollout_many"]
+__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many"]
 
 _WORKER_ENVS: dict = {}
+
+DEFAULT_EPOCHS = 5
+"""Passes per round by default: the best mean success over all six ordered pairs of office floors (train on
+one, follow the other's directions) in :func:`routekit.follow.evaluation.inner_epoch_selection` (5 and 10 tied
+at 57.0 %; ties take fewer passes). SAIL and the Stata floors use it unchanged, so nothing is chosen on them;
+``policy eval --env office`` chooses per fold instead (``--epochs inner``)."""
 
 
 def beta_schedule(name: str):
@@ -118,7 +124,7 @@ class DaggerTrainer:
     schedule : {"dagger", "dagger-cold", "supervised"}
     config : str, default "complete"
         A Table I configuration (:data:`routekit.follow.features.ABLATIONS`; ``full-map`` also removes perception).
-    epochs : int, default 2
+    epochs : int, default DEFAULT_EPOCHS (5)
         Passes of stochastic subgradient steps over the aggregate per round.
     alpha0, gamma, lam : float
         Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8.
@@ -141,7 +147,7 @@ class DaggerTrainer:
         (rollouts, labelling, aggregation and the subgradient passes).
     """
 
-    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = 2,
+    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = DEFAULT_EPOCHS,
                  alpha0: float = 0.02, gamma: float = 0.5, lam: float = 1e-4, max_steps: int = 40,
                  max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False):
         self.rounds = rounds

@@ -29,7 +29,7 @@ from routekit.segment.cross_validation import run_parallel
 from .dagger import DaggerTrainer, rollout_many
 from .environments import Environment, Episode
 
-__all__ = ["CONFIGS", "PAPER_TABLE1", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
+__all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
 
 CONFIGS = ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised",
            "random-destination")
@@ -107,6 +107,50 @@ def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, see
     return [best[k][1] for k in range(len(episodes))]
 
 
+EPOCH_CANDIDATES = (2, 5, 10, 20)
+"""The passes per DAgger round :func:`inner_epoch_selection` chooses among."""
+
+
+def inner_epoch_selection(envs: dict, episodes_by_map: dict, *, candidates: Sequence[int] = EPOCH_CANDIDATES,
+                          rounds: int = 3, jobs: int = 1, seed: int = 0, progress: bool = True) -> dict:
+    """Choose the learner's passes per round for each leave-one-map-out fold without reading its test map.
+
+    For every ordered pair of maps (G, H) and every candidate, a policy trained on G's directions (the supervised
+    learner, ``rounds`` rounds, to keep the selection cheap) follows H's (gold SDCs; success as the environment
+    measures it). Fold F (test map F) takes the candidate with the best mean success over the pairs that avoid
+    F (ties: fewer passes); with three maps those are its two training maps, each validated on the other.
+    Returns ``{fold: {"inner_success": {candidate: %}, "chosen": candidate}}`` and, under ``"*"``, the mean over
+    every pair (the value the other environments default to, :data:`routekit.follow.dagger.DEFAULT_EPOCHS`).
+    """
+    maps = sorted(episodes_by_map)
+    tasks = [delayed(_inner_pair)(envs, episodes_by_map[g], {h: episodes_by_map[h] for h in maps if h != g},
+                                  g, e, rounds, seed) for g in maps for e in candidates]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: epoch selection (train map x "
+                                                                      "passes)",
+                           describe=lambda r: f"train {r[0]}, {r[1]} passes")
+    success = {(g, h, e): v for g, e, out in results for h, v in out.items()}
+
+    def pick(pairs) -> dict:
+        means = {e: float(np.mean([success[(g, h, e)] for g, h in pairs])) for e in candidates}
+        best = min(candidates, key=lambda e: (-round(means[e], 6), e))
+        return {"inner_success": {str(e): round(100.0 * m, 2) for e, m in means.items()}, "chosen": best}
+
+    out = {f: pick([(g, h) for g in maps for h in maps if g != h and f not in (g, h)]) for f in maps}
+    out["*"] = pick([(g, h) for g in maps for h in maps if g != h])
+    return out
+
+
+def _inner_pair(envs, train, validate: dict, g: str, epochs: int, rounds: int, seed: int):
+    trainer = DaggerTrainer(rounds=rounds, schedule="supervised", epochs=epochs, seed=seed).fit(envs, train)
+    params = trainer._rollout_params()
+    out = {}
+    for h, eps in validate.items():
+        ok, _ = score_rollouts(envs, eps, follow_all(envs, eps, trainer.features_, trainer.policy_, seed=seed,
+                                                     **params))
+        out[h] = float(np.mean(ok)) if ok else 0.0
+    return g, epochs, out
+
+
 def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
     if config == "random-destination":
         return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
@@ -124,11 +168,13 @@ def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_param
 
 def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str] = CONFIGS, jobs: int = 1,
                    progress: bool = True, oracle_name: str = "complete+gold-chunks", average: bool = False,
-                   **trainer_params) -> tuple:
+                   fold_params: dict | None = None, **trainer_params) -> tuple:
     """Table I rows over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``: pooled over
-    the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``. The
+    the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``.
+    ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
-    tasks = [delayed(_fold_config)(name, config, envs, train, tests, trainer_params)
+    fold_params = fold_params or {}
+    tasks = [delayed(_fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
              for name, train, tests in folds for config in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
                            describe=lambda r: f"{r[0]} {r[1]}")
@@ -149,8 +195,12 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
 
 
 def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
-                    train_limit: int | None = None, progress: bool = True, **trainer_params) -> dict:
-    """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON."""
+                    train_limit: int | None = None, progress: bool = True, epochs: int | str = "inner",
+                    **trainer_params) -> dict:
+    """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON.
+
+    ``epochs="inner"`` chooses each fold's passes per round by :func:`inner_epoch_selection` on that fold's two
+    training floors (the JSON's ``epoch_selection``); an int fixes them for every fold."""
     from routekit.backend.cli import default_corpus
     from routekit.segment.corpus import read_corpus
     from routekit.segment.crf import CrfChunker
@@ -169,15 +219,25 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
         folds.append((fold, office_episodes(train_inst, envs),
                       {"main": office_episodes(test_inst, envs, tagger=crf),
                        "oracle": office_episodes(test_inst, envs)}))
+    selection, fold_params = None, {}
+    if epochs == "inner":
+        by_floor = {f: office_episodes([i for i in instructions if i.map == f], envs) for f in sorted(envs)}
+        selection = inner_epoch_selection(envs, by_floor, jobs=jobs, seed=seed, progress=progress)
+        fold_params = {f: {"epochs": selection[f]["chosen"]} for f in sorted(envs)}
+    else:
+        trainer_params["epochs"] = int(epochs)
     rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
-                                   seed=seed, **trainer_params)
+                                   seed=seed, fold_params=fold_params, **trainer_params)
+    passes = (", ".join(f"{f} {p['epochs']}" for f, p in fold_params.items()) + " (inner selection on each fold's "
+              "training floors)") if fold_params else str(trainer_params["epochs"])
     return {"env": "office",
             "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
                         "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
                         "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
                         f"to it; DAgger rounds = {rounds}, training directions per fold = "
-                        f"{train_limit or 'all'}, seed = {seed}",
+                        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}",
             "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
+            **({"epoch_selection": selection} if selection else {}),
             "history": history}
 
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from routekit.segment.cli import main
 
 
@@ -29,3 +31,12 @@ def test_train_show_and_reject_a_tampered_file(tmp_path, capsys):
 def test_sail_needs_its_data_directory(capsys):
     assert main(["policy", "train", "--env", "sail", "-o", "x.json"]) == 2
     assert "--env sail needs --data DIR" in capsys.readouterr().err
+
+
+def test_epochs_option(capsys, tmp_path):
+    # "inner" selects per fold, so it only exists where there are folds to select for: office's eval
+    assert main(["policy", "train", "--env", "office", "--epochs", "inner", "-o", str(tmp_path / "p.json")]) == 2
+    assert "--epochs inner" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["policy", "eval", "--env", "office", "--epochs", "0"])
+    assert "positive number or 'inner'" in capsys.readouterr().err
