@@ -26,7 +26,10 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`)
     by); ``ends_door`` with the side the door is entered from (``door_left`` / ``door_right`` / ``door_ahead``) and
     ``door_nth_0`` .. ``door_nth_3`` (how many doors on that side were passed first: the office's ordinals);
     ``hall_nth_0`` .. ``hall_nth_2`` (hallways passed on the side of the final turn before it); ``dead_end`` (no
-    edge ahead of the final pose); ``empty`` (the path has not moved).
+    edge ahead of the final pose); ``empty`` (the path has not moved); one-hot ``edges_1`` .. ``edges_4_or_more``
+    (edges on the path: SAIL's "two segments", "walk forward once") and ``inter_1`` .. ``inter_3_or_more``
+    (intersections passed: "the second intersection") -- the counts a linear cost cannot pick out of the
+    continuous ``length`` and ``intersections``.
 ``landmark`` -- landmark-path geometry (0 with no landmark; ``no_landmark`` is 1 then)
     ``lm_d_start``, ``lm_d_end``, ``lm_d_min`` (distance from the path's start, end and closest point);
     ``lm_towards`` (``d_start - d_end``); bearing of the landmark at the start relative to the start heading and at
@@ -74,7 +77,8 @@ __all__ = ["GROUPS", "BASE_NAMES", "ABLATIONS", "SdcWords", "sdc_words", "Featur
 _PATH = ["length", "net_turn", "total_turn", "straightness", "final_cos", "final_sin", "final_ahead", "final_left",
          "final_right", "final_behind", "intersections", "halls_left", "halls_right", "doors_left", "doors_right",
          "ends_door", "door_left", "door_right", "door_ahead", "door_nth_0", "door_nth_1", "door_nth_2",
-         "door_nth_3", "hall_nth_0", "hall_nth_1", "hall_nth_2", "dead_end", "empty"]
+         "door_nth_3", "hall_nth_0", "hall_nth_1", "hall_nth_2", "dead_end", "empty", "edges_1", "edges_2",
+         "edges_3", "edges_4_or_more", "inter_1", "inter_2", "inter_3_or_more"]
 _LANDMARK = ["no_landmark", "lm_d_start", "lm_d_end", "lm_d_min", "lm_towards", "lm_start_front", "lm_start_left",
              "lm_start_right", "lm_start_behind", "lm_end_front", "lm_end_left", "lm_end_right", "lm_end_behind",
              "lm_at_end", "lm_past", "lm_through", "lm_around"]
@@ -100,7 +104,7 @@ learner instead)."""
 
 _SIDE_WORDS = {"left", "right", "straight", "ahead", "around", "back"}
 _CUE_WORDS = {"first", "second", "third", "fourth", "1st", "2nd", "3rd", "last", "end", "next", "left", "right",
-              "straight", "ahead", "far", "final", "two", "three", "one", "once", "twice"}
+              "straight", "ahead", "far", "final", "two", "three", "one", "once", "twice", "four", "five"}
 _STOPWORDS = {"the", "a", "an", "your", "to", "of", "on", "at", "in", "you", "that", "this", "it", "its"}
 
 
@@ -229,6 +233,10 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
                 for m, d in g.adj[path[-1]].items())
     f[c["dead_end"]] = 0.0 if ahead else 1.0
     f[c["empty"]] = 1.0 if len(path) == 1 else 0.0
+    if len(path) > 1:
+        f[c[("edges_1", "edges_2", "edges_3", "edges_4_or_more")[min(len(path) - 1, 4) - 1]]] = 1.0
+    if inter:
+        f[c[("inter_1", "inter_2", "inter_3_or_more")[min(inter, 3) - 1]]] = 1.0
     env.cache[key] = f
     return f
 
