@@ -24,6 +24,8 @@ def _training(args):
     from .environments import sail_environments, sail_episodes
     from .evaluation import sail_tagger
 
+    if args.task == "both":
+        raise UsageError("--task both is for `policy eval` without --model (one training, both tasks followed)")
     envs = sail_environments(_sail_dir(args))
     return envs, sail_episodes(_sail_dir(args), envs, sail_tagger(_stata_dir(args)), task=args.task)
 
@@ -121,8 +123,10 @@ def _cmd_eval(args) -> int:
             atomic_write_text(args.history, json.dumps(history, indent=1) + "\n")
     if args.json:
         print_json(result)
-    else:
+    elif "rows" in result:
         print(format_table(result))
+    else:
+        print("\n\n".join(f"{task}:\n{format_table(r)}" for task, r in result.items()))
     return 0
 
 
@@ -197,7 +201,8 @@ def _common(p) -> None:
     p.add_argument("--env", choices=("office", "sail"), default="office", help="environment (default office)")
     p.add_argument("--data", help="data directory (SAIL)")
     p.add_argument("--stata", help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
-    p.add_argument("--task", choices=("single", "paragraph"), default="single", help="SAIL task (default single)")
+    p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
+                   help="SAIL task (default single; eval's 'both' follows both with the same trained policies)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
     p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
     p.add_argument("--epochs", type=_epochs, default=None,

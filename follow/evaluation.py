@@ -26,7 +26,7 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 
-from .dagger import DaggerTrainer, rollout_many
+from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
 from .environments import Environment, Episode
 
 __all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
@@ -151,15 +151,21 @@ def _inner_pair(envs, train, validate: dict, g: str, epochs: int, rounds: int, s
     return g, epochs, out
 
 
+def _every_config(name: str) -> bool:
+    """Test sets every configuration follows: ``"main"`` and ``"task:..."`` (another task's examples); the rest
+    (``"oracle"``) only the complete policy."""
+    return name == "main" or name.startswith("task:")
+
+
 def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
     if config == "random-destination":
         return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
-                              if name == "main"}, [], True
+                              if _every_config(name)}, [], True
     trainer = DaggerTrainer(config=config, **trainer_params).fit(envs, train)
     params = trainer._rollout_params()
     out = {}
     for name, test in tests.items():
-        if name != "main" and config != "complete":
+        if not _every_config(name) and config != "complete":
             continue
         ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **params)
         out[name] = score_rollouts(envs, test, ends)
@@ -178,19 +184,24 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
              for name, train, tests in folds for config in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
                            describe=lambda r: f"{r[0]} {r[1]}")
-    per_fold: dict[str, dict] = {}  # config -> fold -> (success share, mean error, n)
+    per_fold: dict[tuple, dict] = {}  # (test set, config) -> fold -> (success share, mean error, n)
     history = {}
     for fold, config, out, hist, expected in results:
         if expected:
-            per_fold.setdefault(config, {})[fold] = out["main"]
+            for name, v in out.items():
+                per_fold.setdefault((name, config), {})[fold] = v
             continue
         history[f"{fold}/{config}"] = hist
         for name, (ok, err) in out.items():
-            key = config if name == "main" else oracle_name
+            key = (name, config) if _every_config(name) else ("main", oracle_name)
             per_fold.setdefault(key, {})[fold] = (float(np.mean(ok)) if ok else 0.0,
                                                   float(np.mean(err)) if err else 0.0, len(ok))
-    rows = [_row(config, per_fold[config], average=average) for config in list(configs) + [oracle_name]
-            if config in per_fold]
+    names = ["main"] + sorted({n for n, _ in per_fold if n != "main"})
+    tables = {n: [_row(config, per_fold[(n, config)], average=average)
+                  for config in list(configs) + [oracle_name] if (n, config) in per_fold] for n in names}
+    rows = tables.pop("main")
+    if tables:  # other tasks' rows, from the same trainings
+        history["task_rows"] = {n.split(":", 1)[1]: r for n, r in tables.items()}
     return rows, history
 
 
@@ -259,31 +270,46 @@ def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25
     """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
     single sentences (success = full final pose) or paragraphs (success = place); success and error are the mean
     of the three maps' figures, as the published protocol averages them (``per_fold`` has each map's).
-    SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps."""
+    SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps. ``task="both"`` follows the single
+    sentences and the paragraphs with the same trained policies and returns ``{"single": ..., "paragraph": ...}``
+    (each as one task's result; the trainings do not depend on the task)."""
     from routekit.backend.sail import SAIL_MAPS
 
     from .environments import sail_environments, sail_episodes
 
+    if task not in ("single", "paragraph", "both"):
+        raise ValueError(f"unknown SAIL task {task!r}")
     tagger = sail_tagger(stata_dir)
     envs = sail_environments(data_dir)
     singles = sail_episodes(data_dir, envs, tagger, task="single")
-    tests_all = singles if task == "single" else sail_episodes(data_dir, envs, tagger, task="paragraph")
+    paragraphs = sail_episodes(data_dir, envs, tagger, task="paragraph") if task != "single" else []
     folds = []
     for m in SAIL_MAPS:
         train = [e for e in singles if e.env != m]
         if train_limit:
             train = train[::max(1, len(train) // train_limit)][:train_limit]
-        folds.append((m, train, {"main": [e for e in tests_all if e.env == m]}))
+        tests = {"main": [e for e in (paragraphs if task == "paragraph" else singles) if e.env == m]}
+        if task == "both":  # the paragraphs followed by the same trained policies
+            tests["task:paragraph"] = [e for e in paragraphs if e.env == m]
+        folds.append((m, train, tests))
     rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
                                    seed=seed, average=True, **trainer_params)
-    return {"env": "sail",
-            "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {task} "
-                        "examples; success and error averaged over the three maps, as published); SDCs from the SDC tagger trained on the Stata "
-                        "annotations; success = final pose (place and heading) for single sentences, place for "
-                        "paragraphs; unknown start heading: the four headings tried, lowest mean decision cost "
-                        f"kept; mean_error_m is in grid steps; DAgger rounds = {rounds}, training sentences per "
-                        f"fold = {train_limit or 'all'}, seed = {seed}",
-            "task": task, "rows": rows, "history": history}
+
+    def result(t: str, rows: list) -> dict:
+        return {"env": "sail",
+                "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {t} "
+                            "examples; success and error averaged over the three maps, as published); SDCs from the "
+                            "SDC tagger trained on the Stata annotations; success = final pose (place and heading) "
+                            "for single sentences, place for paragraphs; unknown start heading: the four headings "
+                            "tried, lowest mean decision cost kept; mean_error_m is in grid steps; DAgger rounds = "
+                            f"{rounds}, training sentences per fold = {train_limit or 'all'}, seed = {seed}, "
+                            f"passes per round = {trainer_params.get('epochs', DEFAULT_EPOCHS)}",
+                "task": t, "rows": rows}
+
+    if task != "both":
+        return {**result(task, rows), "history": history}
+    paragraph_rows = history.pop("task_rows")["paragraph"]
+    return {"single": result("single", rows), "paragraph": result("paragraph", paragraph_rows), "history": history}
 
 
 def format_table(result: dict) -> str:

@@ -85,6 +85,23 @@ def test_second_door_on_the_left_counts_the_first(env):
     assert first[col("door_nth_0")] == 1 and first[col("door_left")] == 1
 
 
+def test_edge_and_intersection_counts_are_one_hot(env):
+    import networkx as nx
+
+    names = [n for n in BASE_NAMES if n.startswith(("edges_", "inter_"))]
+
+    def active(path):
+        f = path_geometry(env, path, NORTH, None)
+        assert set(f[[BASE_NAMES.index(n) for n in names]]) <= {0.0, 1.0}
+        return [n for n in names if f[BASE_NAMES.index(n)] == 1.0]
+
+    assert active(["S"]) == []  # no move, no count
+    assert active(["S", "J.D101"]) == ["edges_1"]
+    spine = ["S", "J.D101", "J.D102", "J.D103", "X1"]  # the door junctions split S-X1 into 4 edges
+    assert active(spine + ["J.D104"]) == ["edges_4_or_more", "inter_1"]  # X1 passed
+    assert active(spine + nx.shortest_path(env.graph, "X1", "E")[1:]) == ["edges_4_or_more", "inter_2"]  # X1, X2
+
+
 def test_past_versus_towards_a_landmark(env):
     names = GROUPS["landmark"][1:]
     k = next(i for i, o in enumerate(env.landmarks) if o.name == "office 102 door")  # at (1, 5), right of the spine

@@ -125,3 +125,20 @@ def test_paragraphs_without_sentences_stay_in_the_denominator():
     singles = {e.get("id").rpartition("-")[0] for e in ET.parse(data / "SingleSentence.xml").getroot().iter("example")}
     empty = [e for e in episodes if e.id not in singles]
     assert empty and all(not e.sdcs for e in empty)
+
+
+def test_both_tasks_from_one_training_equal_the_separate_runs(monkeypatch):
+    """``task="both"`` trains once per fold and follows both tasks: each task's rows must equal its own run's
+    (the trainings do not depend on the task), so the shortcut cannot change a reported figure."""
+    import routekit.follow.environments as environments
+    from routekit.follow.evaluation import evaluate_sail
+
+    data, stata = shared_data("sail"), shared_data("stata8")
+    full = environments.sail_episodes
+    monkeypatch.setattr(environments, "sail_episodes", lambda *a, **k: full(*a, **k)[::25])  # keep it quick
+    kw = dict(stata_dir=stata, rounds=1, configs=("complete", "random-destination"), train_limit=40, progress=False)
+    both = evaluate_sail(data, task="both", **kw)
+    single, paragraph = evaluate_sail(data, task="single", **kw), evaluate_sail(data, task="paragraph", **kw)
+    assert both["single"]["rows"] == single["rows"] and both["paragraph"]["rows"] == paragraph["rows"]
+    assert [r["config"] for r in both["paragraph"]["rows"]] == ["complete", "random-destination"]
+    assert both["paragraph"]["task"] == "paragraph" and both["paragraph"]["rows"][0]["n"] < single["rows"][0]["n"]
