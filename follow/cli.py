@@ -207,7 +207,7 @@ def _common(p) -> None:
     p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
     p.add_argument("--epochs", type=_epochs, default=None,
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
-                        "per fold on its training floors); default 5 elsewhere")
+                        "per fold on its training floors); default 2 elsewhere")
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
 

@@ -40,11 +40,12 @@ __all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many"]
 
 _WORKER_ENVS: dict = {}
 
-DEFAULT_EPOCHS = 5
+DEFAULT_EPOCHS = 2
 """Passes per round by default: the best mean success over all six ordered pairs of office floors (train on
-one, follow the other's directions) in :func:`routekit.follow.evaluation.inner_epoch_selection` (5 and 10 tied
-at 57.0 %; ties take fewer passes). SAIL and the Stata floors use it unchanged, so nothing is chosen on them;
-``policy eval --env office`` chooses per fold instead (``--epochs inner``)."""
+one, follow the other's directions) in :func:`routekit.follow.evaluation.inner_epoch_selection` (2 passes 54.67 %,
+5 passes 54.11 %, 10 52.56 %, 20 52.22 %, ``policy eval --env office --json``'s ``epoch_selection["*"]``). SAIL and
+the Stata floors use it unchanged, so nothing is chosen on them; ``policy eval --env office`` chooses per fold
+instead (``--epochs inner``)."""
 
 
 def beta_schedule(name: str):
@@ -124,7 +125,7 @@ class DaggerTrainer:
     schedule : {"dagger", "dagger-cold", "supervised"}
     config : str, default "complete"
         A Table I configuration (:data:`routekit.follow.features.ABLATIONS`; ``full-map`` also removes perception).
-    epochs : int, default DEFAULT_EPOCHS (5)
+    epochs : int, default DEFAULT_EPOCHS (2)
         Passes of stochastic subgradient steps over the aggregate per round.
     alpha0, gamma, lam : float
         Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8.
