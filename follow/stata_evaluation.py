@@ -1,0 +1,268 @@
+"""Table I and Fig. 5 of the imitation-learning paper on a Stata-style floor directory.
+
+**SDCs.** The gold SDCs are one human annotator's (``stefie10`` when present, else the first human annotator in
+name order; ``crf_chunker`` is never gold). Each direction's *predicted* SDCs come from an
+:class:`~routekit.segment.sdc_tagger.SdcTagger` cross-validated by subject
+(:func:`routekit.segment.sdc_tagger.cross_validate_sdcs`, ``sdc_folds`` folds of whole subjects): the tagger that
+reads a direction never saw its subject's annotations. Policies train on the training directions' gold SDCs (the
+expert's cuts need them, as on the office floors); test directions are followed with the predicted SDCs (Table I's
+rows) and with the gold SDCs (``complete+gold-sdcs``, the oracle front end).
+
+**(1) The start split** (:func:`start_split`, the paper's "directions starting to the left of a particular point
+were in the training set"): directions are ordered by the x coordinate of their start region's centroid and the
+threshold is the gap between two distinct start x values whose training share is nearest 16/30 (the paper's 16
+training and 14 test directions); ties go to the smaller threshold. A start region's directions all fall on one
+side, so the split holds out whole start places; on a floor of 10 routes x 15 subjects the achievable shares are
+multiples of 15/150. Table I's seven configurations (:data:`routekit.follow.evaluation.CONFIGS`) plus
+``complete+gold-sdcs``; each row also has the fractions of test directions ending within 10 m and 15 m of the
+goal region (for Kollar et al. 2010's curve). ``followers`` is the human ceiling from ``follower_check.csv``
+(a 1 for the subject x route; 0 and -1 count as failures), over all directions and over the test split.
+
+**(2) Random splits** (:func:`random_splits`, Fig. 5): ``n`` random splits with the start split's training and test
+sizes, each training the complete policy (``rounds`` DAgger rounds, configurable separately, since 150 trainings
+must fit the machine) and following its test directions with the predicted SDCs; the splits run in parallel
+through :func:`routekit.segment.cross_validation.run_parallel`.
+
+Measures (:class:`~routekit.follow.stata_environment.StataEnvironment`): error = metres from the final node to the
+goal region (0 inside); success = error <= 5 m.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from joblib import delayed
+
+from routekit.segment.cross_validation import run_parallel
+
+from .evaluation import CONFIGS, PAPER_TABLE1, _fold_config, _row
+from .stata_environment import StataEnvironment, stata_environment, stata_episodes
+
+__all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
+           "evaluate_stata", "random_splits", "within_fractions", "ORACLE"]
+
+PAPER_SPLIT = (16, 14)
+"""The paper's training and test direction counts (Section IV)."""
+ORACLE = "complete+gold-sdcs"
+
+
+def gold_annotator(floor) -> str:
+    """The annotator whose SDCs are gold: ``stefie10`` if present, else the first human one by name."""
+    humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
+    if not humans:
+        from routekit.segment.errors import DataDirError
+
+        raise DataDirError("no human annotations (annotations/<annotator>/subject_row_KK.xml)", path=floor.path)
+    return "stefie10" if "stefie10" in humans else humans[0]
+
+
+def start_split(start_x: Sequence[float], *, ratio: tuple[int, int] = PAPER_SPLIT) -> tuple[np.ndarray, np.ndarray,
+                                                                                          float]:
+    """``(train indices, test indices, threshold)``: directions starting left of the threshold train.
+
+    The threshold is the midpoint of a gap between consecutive distinct start x values; the one whose training
+    share is nearest ``ratio[0] / sum(ratio)`` wins (the smaller threshold on ties).
+
+    Examples
+    --------
+    >>> tr, te, t = start_split([0, 0, 1, 1, 2, 2, 3, 3, 3, 3])
+    >>> len(tr), len(te), t
+    (6, 4, 2.5)
+    """
+    x = np.asarray(start_x, dtype=float)
+    values = np.unique(x)
+    if len(values) < 2:
+        from routekit.segment.errors import UsageError
+
+        raise UsageError("the start split needs directions from at least two start x positions")
+    target = ratio[0] / sum(ratio)
+    cuts = (values[:-1] + values[1:]) / 2
+    shares = np.array([(x < c).mean() for c in cuts])
+    best = int(np.argmin(np.abs(shares - target) + 1e-12 * np.arange(len(cuts))))
+    t = float(cuts[best])
+    return np.flatnonzero(x < t), np.flatnonzero(x >= t), t
+
+
+def predicted_sdcs(floor, *, gold: str | None = None, folds: int = 5, jobs: int = 1, factory=None,
+                   progress: bool = True) -> dict[int, list]:
+    """Each direction's SDCs from a tagger trained on other subjects' gold annotations (module docstring)."""
+    from routekit.segment.sdc_tagger import SdcTagger, cross_validate_sdcs
+
+    gold = gold or gold_annotator(floor)
+    idx = floor.annotated_by(gold)
+    tokens = [list(floor.directions[i].tokens) for i in idx]
+    subjects = [floor.directions[i].subject for i in idx]
+    n_subjects = len(set(subjects))
+    out = cross_validate_sdcs(tokens, [floor.annotations[gold][i] for i in idx], subjects,
+                              folds=min(folds, n_subjects), jobs=jobs, factory=factory or SdcTagger,
+                              progress=progress)
+    return dict(zip(idx, out))
+
+
+def follower_ceiling(floor) -> dict[int, bool] | None:
+    """``{direction index: reached}`` from ``follower_check.csv`` (None when the file is absent): the row whose
+    first cell names the subject (case and spacing ignored), the k-th value for the k-th route column."""
+    path = Path(floor.path) / "follower_check.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+
+    def key(s):
+        return " ".join(s.lower().split())
+
+    by_subject = {key(r[0]): r[1:] for r in rows[1:] if r}
+    out = {}
+    for d in floor.directions:
+        cells = by_subject.get(key(d.subject))
+        if cells is None or d.route >= len(cells):
+            continue
+        out[d.index] = cells[d.route].strip() == "1"
+    return out
+
+
+def within_fractions(errors: Sequence[float], radii=(10.0, 15.0)) -> dict:
+    """Shares of directions ending within each radius (metres) of the goal region."""
+    e = np.asarray(errors, dtype=float)
+    return {f"within_{r:g}m": round(100.0 * float((e <= r).mean()), 2) if len(e) else 0.0 for r in radii}
+
+
+def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=None, progress: bool = True,
+                env_params: dict | None = None) -> dict:
+    """Everything the protocols need: environment, floor, start split, and the episodes of every direction
+    (``train``: gold SDCs with expert sub-goals; ``main``: predicted SDCs; ``oracle``: gold SDCs; the test ones
+    flagged heading-unknown)."""
+    from routekit.segment.stata import load_stata_floor
+
+    env = stata_environment(data_dir, **(env_params or {}))
+    floor = load_stata_floor(data_dir)
+    gold = gold_annotator(floor)
+    gold_sdcs = floor.annotations[gold]
+    predicted = predicted_sdcs(floor, gold=gold, folds=sdc_folds, jobs=jobs, factory=tagger_factory,
+                               progress=progress)
+    idx = sorted(set(gold_sdcs) & set(predicted))
+    start_x = [env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx]
+    tr, te, threshold = start_split(start_x)
+    return {"env": env, "floor": floor, "gold": gold, "indices": idx, "start_x": start_x,
+            "split": ([idx[k] for k in tr], [idx[k] for k in te], threshold),
+            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx))),
+            "main": dict(zip(idx, stata_episodes(env, floor, predicted, indices=idx, expert=False,
+                                                 heading_unknown=True))),
+            "oracle": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, expert=False,
+                                                   heading_unknown=True)))}
+
+
+def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.0)) -> dict:
+    per = {r: [] for r in radii}
+    for e in episodes:
+        d = np.array([env.region_distance(e.goal, n) for n in env.nodes])
+        for r in radii:
+            per[r].append((d <= r).mean())
+    return {f"within_{r:g}m": round(100.0 * float(np.mean(v)), 2) for r, v in per.items()}
+
+
+def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
+                   splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
+                   **trainer_params) -> dict:
+    """The ``policy eval --env stata`` JSON: Table I on the start split, the follower ceiling, and (``splits >
+    0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``)."""
+    started = time.perf_counter()
+    data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress)
+    env = data["env"]
+    envs = {env.name: env}
+    train_idx, test_idx, threshold = data["split"]
+    train = [data["train"][i] for i in train_idx]
+    tests = {"main": [data["main"][i] for i in test_idx], "oracle": [data["oracle"][i] for i in test_idx]}
+    tasks = [delayed(_fold_config)("start-split", c, envs, train, tests,
+                                   {"rounds": rounds, "seed": seed, **trainer_params}) for c in configs]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
+                           describe=lambda r: r[1])
+    rows, history = [], {}
+    by_config = {r[1]: r for r in results}
+    for config in list(configs) + [ORACLE]:
+        source = "complete" if config == ORACLE else config
+        if source not in by_config:
+            continue
+        _, _, out, hist, expected = by_config[source]
+        if expected:
+            row = _row(config, {"start-split": out["main"]}, average=False)
+            row.update(_random_destination_within(env, tests["main"]))
+        else:
+            ok, err = out["oracle" if config == ORACLE else "main"]
+            row = _row(config, {"start-split": (float(np.mean(ok)), float(np.mean(err)), len(ok))}, average=False)
+            row.update(within_fractions(err))
+            if config != ORACLE:
+                history[config] = hist
+        row.pop("per_fold", None)
+        rows.append(row)
+    ceiling = follower_ceiling(data["floor"])
+    followers = None
+    if ceiling:
+        def share(ids):
+            ids = [i for i in ids if i in ceiling]
+            return {"success": round(100.0 * sum(ceiling[i] for i in ids) / len(ids), 2) if ids else 0.0,
+                    "reached": int(sum(ceiling[i] for i in ids)), "n": len(ids)}
+
+        followers = {"all": share(data["indices"]), "test": share(test_idx)}
+    split_rounds = split_rounds or rounds
+    result = {"env": "stata", "floor": env.name, "data": str(data_dir),
+              "protocol": f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
+                          f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
+                          f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}); test SDCs from "
+                          "an SDC tagger cross-validated by subject; test start heading unknown (four tried, lowest "
+                          "decision cost kept); success = final node within 5 m of the goal region (distance 0 "
+                          f"inside); error = metres to the region; DAgger rounds = {rounds}, seed = {seed}; random "
+                          f"splits: {splits} splits of the same sizes, complete policy, {split_rounds} DAgger rounds",
+              "split": {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
+                        "train_starts": sorted({data["floor"].directions[i].start_region for i in train_idx}),
+                        "test_starts": sorted({data["floor"].directions[i].start_region for i in test_idx})},
+              "rows": rows, "followers": followers,
+              "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
+              "history": history}
+    result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}
+    if splits:
+        t0 = time.perf_counter()
+        result["random_splits"] = random_splits(data, n=splits, rounds=split_rounds, jobs=jobs, seed=seed,
+                                                progress=progress, **trainer_params)
+        result["seconds"]["random_splits"] = round(time.perf_counter() - t0, 1)
+    return result
+
+
+def _one_split(k: int, envs, train, test, trainer_params) -> dict:
+    from .dagger import DaggerTrainer
+    from .evaluation import follow_all, score_rollouts
+
+    trainer = DaggerTrainer(config="complete", **trainer_params).fit(envs, train)
+    ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **trainer._rollout_params())
+    ok, err = score_rollouts(envs, test, ends)
+    return {"split": k, "success": round(100.0 * float(np.mean(ok)), 2), "mean_error_m": round(float(np.mean(err)), 2),
+            **within_fractions(err)}
+
+
+def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, seed: int = 0,
+                  progress: bool = True, **trainer_params) -> dict:
+    """Fig. 5: ``n`` random splits with the start split's sizes (module docstring); split ``k`` draws its
+    permutation from ``default_rng([seed, k])``."""
+    env = data["env"]
+    envs = {env.name: env}
+    idx = list(data["indices"])
+    n_train = len(data["split"][0])
+    tasks = []
+    for k in range(n):
+        order = np.random.default_rng([seed, k]).permutation(len(idx))
+        train = [data["train"][idx[j]] for j in order[:n_train]]
+        test = [data["main"][idx[j]] for j in order[n_train:]]
+        tasks.append(delayed(_one_split)(k, envs, train, test, {"rounds": rounds, "seed": seed, **trainer_params}))
+    per = sorted(run_parallel(tasks, jobs=jobs, progress=progress, name="random splits: split",
+                              describe=lambda r: f"split {r['split']}: {r['success']:.1f} %"),
+                 key=lambda r: r["split"])
+    s = np.array([r["success"] for r in per])
+    e = np.array([r["mean_error_m"] for r in per])
+    return {"n": n, "rounds": rounds, "train": n_train, "test": len(idx) - n_train,
+            "success_mean": round(float(s.mean()), 2), "success_std": round(float(s.std()), 2),
+            "mean_error_mean": round(float(e.mean()), 2), "mean_error_std": round(float(e.std()), 2),
+            "per_split": per}
