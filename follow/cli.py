@@ -1,4 +1,5 @@
-"""``routekit policy train|eval|show``: the imitation-learning paper's DAgger policy on the office floors and SAIL."""
+"""``routekit policy train|eval|show``: the imitation-learning paper's DAgger policy on the office floors, SAIL and
+Stata-style floor directories (``--env stata --data DIR``, :mod:`routekit.follow.stata_evaluation`)."""
 
 from __future__ import annotations
 
@@ -21,11 +22,40 @@ def _training(args):
         instructions = read_corpus(default_corpus())
         envs = office_environments(instructions=instructions)
         return envs, office_episodes(instructions, envs)
+    if args.env == "stata":
+        return _stata_training(args)
     from .environments import sail_environments, sail_episodes
     from .evaluation import sail_tagger
 
     envs = sail_environments(_sail_dir(args))
     return envs, sail_episodes(_sail_dir(args), envs, sail_tagger(_stata_dir(args)), task=args.task)
+
+
+def _stata_training(args):
+    """A floor's environment and all its directions with gold SDCs and expert sub-goals."""
+    from routekit.segment.stata import load_stata_floor
+
+    from .stata_environment import stata_environment, stata_episodes
+    from .stata_evaluation import gold_annotator
+
+    env = stata_environment(_floor_dir(args))
+    floor = load_stata_floor(_floor_dir(args))
+    return {env.name: env}, stata_episodes(env, floor, floor.annotations[gold_annotator(floor)])
+
+
+def _stata_model_episodes(args):
+    """A floor's environment and its directions with SDCs from a tagger cross-validated by subject, start heading
+    unknown (for ``policy eval --model``)."""
+    from .stata_evaluation import stata_folds
+
+    data = stata_folds(_floor_dir(args), jobs=args.jobs)
+    return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]]
+
+
+def _floor_dir(args):
+    if not args.data:
+        raise UsageError("--env stata needs --data DIR (a Stata-style floor directory)")
+    return args.data
 
 
 def _sail_dir(args):
@@ -48,7 +78,12 @@ def _stata_dir(args):
 
 
 def _trainer_params(args) -> dict:
-    return {"rounds": args.rounds, "epochs": args.epochs, "seed": args.seed}
+    params = {"rounds": args.rounds, "epochs": args.epochs, "seed": args.seed}
+    if args.env == "stata":
+        from .stata_evaluation import STATA_MAX_STEPS
+
+        params["max_steps"] = STATA_MAX_STEPS
+    return params
 
 
 def _cmd_train(args) -> int:
@@ -74,20 +109,32 @@ def _cmd_eval(args) -> int:
         policy, env_name = LinearPolicy.load(args.model)
         if env_name != args.env:
             raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
-        envs, episodes = _training(args)
+        envs, episodes = _stata_model_episodes(args) if args.env == "stata" else _training(args)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
                           full_map=policy.params.get("config") == "full-map",
                           max_steps=policy.params.get("max_steps", 40),
                           max_sdc_steps=policy.params.get("max_sdc_steps", 8))
         ok, err = score_rollouts(envs, episodes, ends)
-        sdcs = "gold-chunk SDCs" if args.env == "office" else "SDC-tagger SDCs"
+        sdcs = {"office": "gold-chunk SDCs", "sail": "SDC-tagger SDCs",
+                "stata": "SDCs of a tagger cross-validated by subject on this floor; start heading unknown, four "
+                         "tried"}[args.env]
         result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; not held out)",
                   "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
                             "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}
+        if args.env == "stata":
+            from .stata_evaluation import within_fractions
+
+            result["data"] = str(args.data)
+            result["rows"][0].update(within_fractions(err))
     else:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}
-        if args.env == "office":
+        if args.env == "stata":
+            from .stata_evaluation import evaluate_stata
+
+            result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits,
+                                    split_rounds=args.split_rounds, **_trainer_params(args), **kwargs)
+        elif args.env == "office":
             result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, **_trainer_params(args), **kwargs)
         else:
             result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
@@ -124,7 +171,8 @@ def _cmd_show(args) -> int:
     else:
         ep = episodes[0]
     trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
-                       full_map=policy.params.get("config") == "full-map")
+                       full_map=policy.params.get("config") == "full-map",
+                       max_steps=policy.params.get("max_steps", 40), max_sdc_steps=policy.params.get("max_sdc_steps", 8))
     ok = envs[ep.env].success(ep, trace.end)
     draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id} ({'reached' if ok else 'missed'} the goal)",
                  caption=ep.text)
@@ -173,8 +221,8 @@ def demo(*, output, **_) -> None:
 
 
 def _common(p) -> None:
-    p.add_argument("--env", choices=("office", "sail"), default="office", help="environment (default office)")
-    p.add_argument("--data", help="data directory (SAIL)")
+    p.add_argument("--env", choices=("office", "sail", "stata"), default="office", help="environment (default office)")
+    p.add_argument("--data", help="data directory (SAIL) or floor directory (stata)")
     p.add_argument("--stata", help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
     p.add_argument("--task", choices=("single", "paragraph"), default="single", help="SAIL task (default single)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
@@ -199,6 +247,10 @@ def register(sub) -> None:
     p.add_argument("--model", help="evaluate this policy file instead of training per fold")
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
     p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
+    p.add_argument("--splits", type=int, default=150,
+                   help="stata: random splits of the start split's sizes (Fig. 5; default 150, 0 for none)")
+    p.add_argument("--split-rounds", type=int,
+                   help="stata: DAgger rounds of each random split's policy (default --rounds)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_eval)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")

@@ -43,11 +43,14 @@ from .evaluation import CONFIGS, PAPER_TABLE1, _fold_config, _row
 from .stata_environment import StataEnvironment, stata_environment, stata_episodes
 
 __all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
-           "evaluate_stata", "random_splits", "within_fractions", "ORACLE"]
+           "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS"]
 
 PAPER_SPLIT = (16, 14)
 """The paper's training and test direction counts (Section IV)."""
 ORACLE = "complete+gold-sdcs"
+STATA_MAX_STEPS = 60
+"""FOLLOW_DIR's decision limit on these floors (DAgger's default is 40): directions have up to 27 SDCs and the
+expert needs a move and a STOP for most of them (with 40 it missed 4 of 150 goals, with 60 none)."""
 
 
 def gold_annotator(floor) -> str:
@@ -171,6 +174,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
     """The ``policy eval --env stata`` JSON: Table I on the start split, the follower ceiling, and (``splits >
     0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``)."""
     started = time.perf_counter()
+    trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress)
     env = data["env"]
     envs = {env.name: env}
@@ -215,7 +219,8 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
                           f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}); test SDCs from "
                           "an SDC tagger cross-validated by subject; test start heading unknown (four tried, lowest "
                           "decision cost kept); success = final node within 5 m of the goal region (distance 0 "
-                          f"inside); error = metres to the region; DAgger rounds = {rounds}, seed = {seed}; random "
+                          f"inside); error = metres to the region; DAgger rounds = {rounds}, seed = {seed}, decision limit "
+                          f"{trainer_params['max_steps']}; random "
                           f"splits: {splits} splits of the same sizes, complete policy, {split_rounds} DAgger rounds",
               "split": {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
                         "train_starts": sorted({data["floor"].directions[i].start_region for i in train_idx}),
@@ -247,6 +252,7 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
                   progress: bool = True, **trainer_params) -> dict:
     """Fig. 5: ``n`` random splits with the start split's sizes (module docstring); split ``k`` draws its
     permutation from ``default_rng([seed, k])``."""
+    trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     env = data["env"]
     envs = {env.name: env}
     idx = list(data["indices"])
