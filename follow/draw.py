@@ -1,6 +1,7 @@
 """Fig. 6 of the imitation-learning paper: one direction followed by the policy through a partially known map.
 
-The picture shows the full map faintly, the part the robot knew at the end (places and edges of M) in grey, the
+The picture shows the environment's background when it has one (a Stata floor's occupancy grid), the full map
+faintly, the part the robot knew at the end (places and edges of M) in grey, the
 landmarks it had seen (labelled), and the route: each SDC's actions in its own colour, numbered in order;
 a move that returns over places already travelled (a backtrack) is dashed. Start and goal are marked.
 """
@@ -27,6 +28,8 @@ def draw_rollout(env, trace, output, *, title: str | None = None, caption: str |
     output = Path(output)
     smap = trace.semantic_map
     fig, ax = plt.subplots(figsize=(9, 7))
+    if hasattr(env, "draw_background"):  # e.g. a Stata floor's occupancy grid
+        env.draw_background(ax)
     xy = {n: env.position(n) for n in env.graph.nodes}
     for u, v in env.graph.edges:
         ax.plot(*np.array([xy[u], xy[v]]).T, color="#dddddd", lw=1, zorder=1)

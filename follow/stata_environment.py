@@ -115,6 +115,15 @@ class StataEnvironment(Environment):
     def error(self, episode: Episode, pose: Pose) -> float:
         return self.region_distance(episode.goal, pose.place)
 
+    def draw_background(self, ax) -> None:
+        """Draw the occupancy grid under a picture (:func:`routekit.follow.draw.draw_rollout`): free space white,
+        walls dark, unknown grey."""
+        grid = self.floor.grid
+        cells = grid.cells
+        shade = np.where(cells < 0, 0.75, np.where(self.floor.free, 1.0, np.where(cells >= 0.5, 0.35, 0.85)))
+        ax.imshow(shade.T, origin="lower", cmap="gray", vmin=0, vmax=1, interpolation="nearest", zorder=0,
+                  extent=(0, grid.size_x * grid.resolution, 0, grid.size_y * grid.resolution))
+
     # -- start and goal nodes -----------------------------------------------------------------------------------
     def start_node(self, region: str) -> str:
         """The region's node nearest its centroid (the node nearest the region when none lies inside)."""

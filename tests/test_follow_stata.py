@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import csv
 import json
+import re
+import shutil
 
 import numpy as np
 import pytest
 
-from conftest import shared_data
+from conftest import ROOT, shared_data, working_tree_kernel
 from routekit.backend.maps import Pose
 from routekit.backend.occupancy import write_carmen_map
 from routekit.backend.stata_floor import parse_tags
@@ -265,3 +267,48 @@ def test_short_eval_on_stata8():
     rows = {r["config"]: r for r in result["rows"]}
     assert rows["complete"]["n"] == rows[ORACLE]["n"] == split["test"]
     assert result["random_splits"]["n"] == 2 and result["random_splits"]["train"] == split["train"]
+
+
+RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
+
+
+def _readme_stata_rows() -> dict:
+    text = (ROOT / "README.md").read_text()
+    start = text.index("**Stata 8th floor, start split**")
+    block = text[start:text.index("\n\n", text.index("|---", start))]
+    rows = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 6 and re.fullmatch(r"[\d.]+", cells[1] or "x"):
+            rows[cells[0].split(" (")[0]] = (float(cells[1]), float(cells[2]), int(cells[3]), float(cells[4]),
+                                             float(cells[5]))
+    return rows
+
+
+def test_readme_stata_table_is_the_saved_command_output():
+    saved = json.loads(RESULTS.read_text())
+    rows = {r["config"]: (r["success"], r["mean_error_m"], r["n"], r["within_10m"], r["within_15m"])
+            for r in saved["result"]["rows"]}
+    assert _readme_stata_rows() == rows
+    assert saved["command"].startswith("routekit policy eval --env stata")
+
+
+def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("ROUTEKIT_STATA_DIR", str(shared_data("stata8")))
+    work = tmp_path / "notebooks"
+    (work / "policy_results").mkdir(parents=True)
+    shutil.copy(RESULTS, work / "policy_results" / "stata.json")
+    nb = nbformat.read(ROOT / "notebooks" / "stata.ipynb", as_version=4)
+    nbclient.NotebookClient(nb, timeout=900, kernel_name=working_tree_kernel(tmp_path, monkeypatch),
+                            resources={"metadata": {"path": str(work)}}).execute()
+    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    saved = json.loads(RESULTS.read_text())
+    for r in saved["result"]["rows"]:
+        assert re.search(rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b",
+                         text, re.M), r
+    assert "reached the goal:" in text
+    assert (work / "fig6_stata.png").stat().st_size > 10_000 and (work / "stata_roadmap.png").stat().st_size > 10_000
+    images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert images >= 3  # Fig. 5's histograms, the roadmap, Fig. 6
