@@ -42,7 +42,7 @@ def _stata_training(args):
 
     env = stata_environment(_floor_dir(args))
     floor = load_stata_floor(_floor_dir(args))
-    return {env.name: env}, stata_episodes(env, floor, floor.annotations[gold_annotator(floor)])
+    return {env.name: env}, stata_episodes(env, floor, floor.annotations[gold_annotator(floor)], cuts=args.stata_expert)
 
 
 def _stata_model_episodes(args):
@@ -50,7 +50,7 @@ def _stata_model_episodes(args):
     unknown (for ``policy eval --model``)."""
     from .stata_evaluation import stata_folds
 
-    data = stata_folds(_floor_dir(args), jobs=args.jobs)
+    data = stata_folds(_floor_dir(args), jobs=args.jobs, cuts=args.stata_expert)
     return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]]
 
 
@@ -155,7 +155,8 @@ def _cmd_eval(args) -> int:
             from .stata_evaluation import evaluate_stata
 
             result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits,
-                                    split_rounds=args.split_rounds, **_trainer_params(args), **kwargs)
+                                    split_rounds=args.split_rounds, cuts=args.stata_expert, **_trainer_params(args),
+                                    **kwargs)
         elif args.env == "office":
             result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit,
                                      **_trainer_params(args, inner=True), **kwargs)
@@ -253,6 +254,9 @@ def _common(p) -> None:
                    help="SAIL task (default single; eval's 'both' follows both with the same trained policies)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
     p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
+    p.add_argument("--stata-expert", choices=("goal", "aligned"), default="goal",
+                   help="Stata floors: the expert's sub-goals -- the goal for the last SDC only (default) or the "
+                        "path cut per SDC by landmark alignment")
     p.add_argument("--epochs", type=_epochs, default=None,
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")

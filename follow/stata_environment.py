@@ -43,7 +43,7 @@ from routekit.backend.stata_floor import DEFAULT_MAX_RANGE, StataMap, load_stata
 from .environments import Environment, Episode, Landmark, SubGoal
 from .semantic_map import Observation
 
-__all__ = ["StataEnvironment", "stata_environment", "stata_episodes", "align_sdcs", "expert_path",
+__all__ = ["EXPERTS", "StataEnvironment", "stata_environment", "stata_episodes", "align_sdcs", "expert_path",
            "GROUNDED_SIMILARITY"]
 
 GROUNDED_SIMILARITY = 0.9
@@ -239,9 +239,20 @@ def align_sdcs(env: StataEnvironment, path: Sequence[str], landmark_words: Seque
     return cuts
 
 
+EXPERTS = ("goal", "aligned")
+"""How the expert's path is cut into SDC sub-goals (:func:`stata_episodes`)."""
+
+
 def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequence[int] | None = None,
-                   expert: bool = True, heading_unknown: bool = False, prefix: str = "") -> list[Episode]:
+                   expert: bool = True, heading_unknown: bool = False, prefix: str = "",
+                   cuts: str = "goal") -> list[Episode]:
     """Episodes of a floor's directions.
+
+    ``cuts="aligned"`` gives SDC k the sub-goal :func:`align_sdcs` cuts the expert path at; each SDC is its own
+    unit. ``cuts="goal"`` (the default) treats the direction as one unit, as SAIL treats a sentence: every SDC but
+    the last ends where it starts and the last, which carries the indicators of all the direction's SDCs, ends at
+    the goal -- the policy is not taught cut points that nothing in the words or the map fixes (with the aligned
+    cuts a policy fitted 15 % of its own training directions on floor 8, with the goal alone 40 %: README).
 
     Parameters
     ----------
@@ -261,6 +272,8 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
     from .features import sdc_words
     from .lexical import content_words
 
+    if cuts not in EXPERTS:
+        raise ValueError(f"unknown expert cuts {cuts!r} (expected one of {', '.join(EXPERTS)})")
     out = []
     for i in (range(len(floor.directions)) if indices is None else indices):
         d = floor.directions[i]
@@ -270,10 +283,13 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
         path = expert_path(env, start, goal)
         heading = env.heading_to(path[0], path[1]) if len(path) > 1 else 0.0
         subgoals = None
-        if expert and sdcs:
-            cuts = align_sdcs(env, path, [content_words(list(sdc_words(s).landmark)) for s in sdcs])
-            subgoals = tuple(SubGoal(path[c]) for c in cuts)
+        if expert and sdcs and cuts == "aligned":
+            ends = align_sdcs(env, path, [content_words(list(sdc_words(s).landmark)) for s in sdcs])
+            subgoals = tuple(SubGoal(path[c]) for c in ends)
+        elif expert and sdcs:
+            subgoals = tuple([SubGoal(path[0])] * (len(sdcs) - 1) + [SubGoal(path[-1])])
         eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{d.start_region}-{d.goal_region}"
         out.append(Episode(eid, env.name, Pose(start, heading), sdcs, subgoals, d.goal_region, d.text,
-                           "heading-unknown" if heading_unknown else d.subject))
+                           "heading-unknown" if heading_unknown else d.subject,
+                           tuple([0] * len(sdcs)) if cuts == "goal" else ()))
     return out

@@ -135,7 +135,7 @@ def within_fractions(errors: Sequence[float], radii=(10.0, 15.0)) -> dict:
 
 
 def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=None, progress: bool = True,
-                env_params: dict | None = None) -> dict:
+                env_params: dict | None = None, cuts: str = "goal") -> dict:
     """Everything the protocols need: environment, floor, start split, and the episodes of every direction
     (``train``: gold SDCs with expert sub-goals; ``main``: predicted SDCs; ``oracle``: gold SDCs; the test ones
     flagged heading-unknown)."""
@@ -152,11 +152,12 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
     tr, te, threshold = start_split(start_x)
     return {"env": env, "floor": floor, "gold": gold, "indices": idx, "start_x": start_x,
             "split": ([idx[k] for k in tr], [idx[k] for k in te], threshold),
-            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx))),
+            "cuts": cuts,
+            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, cuts=cuts))),
             "main": dict(zip(idx, stata_episodes(env, floor, predicted, indices=idx, expert=False,
-                                                 heading_unknown=True))),
+                                                 heading_unknown=True, cuts=cuts))),
             "oracle": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, expert=False,
-                                                   heading_unknown=True)))}
+                                                   heading_unknown=True, cuts=cuts)))}
 
 
 def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.0)) -> dict:
@@ -170,12 +171,12 @@ def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.
 
 def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
                    splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
-                   **trainer_params) -> dict:
+                   cuts: str = "goal", **trainer_params) -> dict:
     """The ``policy eval --env stata`` JSON: Table I on the start split, the follower ceiling, and (``splits >
     0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``)."""
     started = time.perf_counter()
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
-    data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress)
+    data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
     env = data["env"]
     envs = {env.name: env}
     train_idx, test_idx, threshold = data["split"]
@@ -216,7 +217,8 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
     result = {"env": "stata", "floor": env.name, "data": str(data_dir),
               "protocol": f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
                           f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
-                          f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}); test SDCs from "
+                          f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}), expert sub-goals: "
+                          f"{data.get('cuts', 'goal')}; test SDCs from "
                           "an SDC tagger cross-validated by subject; test start heading unknown (four tried, lowest "
                           "decision cost kept); success = final node within 5 m of the goal region (distance 0 "
                           f"inside); error = metres to the region; DAgger rounds = {rounds}, seed = {seed}, decision limit "
