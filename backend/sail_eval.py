@@ -34,9 +34,10 @@ no heading at all (the three one-pose Grid sentences) falls back to the four hea
 re-ranks the exact decoder's legal labellings by the CRF plus grounding scores (:mod:`routekit.backend.sail_grounded`
 documents the model): its landmark lexicon and its weights are learned inside the fold from the training maps
 only; the candidates of a sentence are the exact decoder's best legal labelling and its one-chunk neighbours (one
-chunk's action replaced by another of its kind), from every start pose; a paragraph is a beam search over its
-sentences. ``actions="counts"`` leaves that row out. The front end is injectable (``front_end=``, a factory of an
-estimator with ``fit(X, y)`` and ``predict(X)``) so that tests can pass a recording or memorising one.
+chunk's action replaced by another of its kind), from every start pose; a paragraph's path maximises the total
+score over its sentences' candidates (an exact search over poses). ``actions="counts"`` leaves that row out. The
+front end is injectable (``front_end=``, a factory of an estimator with ``fit(X, y)`` and ``predict(X)``) so that
+tests can pass a recording or memorising one.
 
 The rule baseline is not run on SAIL: System 2's rules look for doors, hallways and ordinals of side branches, and
 SAIL's directions are about turns, counts of intersections, floor colours and objects; an honest adaptation would
@@ -76,8 +77,9 @@ SEGMENTATIONS = ("data", "spacy")
 START_HEADINGS = ("unknown", "given")
 FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded")
 ACTIONS = ("counts", "grounded")
-BEAM = 8
-"""Poses the grounded row keeps between the sentences of a paragraph (:func:`_follow_grounded`)."""
+BEAM = None
+"""Poses the grounded row keeps between the sentences of a paragraph (:func:`_follow_grounded`); None keeps every
+pose reached, which makes the search exact (see there). Was 8 before issue 14's paragraph work."""
 _TURN_LABELS = ("TL", "TR", "TA")
 _MOVE_LABELS = ("FE",) + tuple(f"F{k}" for k in range(1, 9))
 _SAIL_HEADINGS = (0, 90, 180, 270)
@@ -316,9 +318,13 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
                      lexicon: Lexicon, reranker: GroundedReranker) -> tuple[list[str], Pose | None]:
     """The grounded row: the item's labels and end pose of highest total re-ranker score over its sentences.
 
-    A beam search over the sentences (width :data:`BEAM`, one entry per pose reached): each entry is extended
-    by every legal candidate of the next sentence from its pose; the start poses are the first beam, so a later
-    sentence's grounding can still decide an unknown start heading. Ties keep the earlier start and candidate.
+    A search over the sentences keeping one entry per pose reached (at most :data:`BEAM` of them; ``None``, the
+    default, keeps them all): each entry is extended by every legal candidate of the next sentence from its pose;
+    the start poses are the first entries, so a later sentence's grounding can still decide an unknown start
+    heading. A sentence's candidates and their scores depend only on the pose it starts from, so keeping the best
+    entry per pose loses nothing: with every pose kept this is Viterbi over poses, and the result is the exact
+    maximiser of the paragraph's total score over the candidates of its sentences. Ties keep the earlier start
+    and candidate.
     """
     beam = [(0.0, [], start) for start in starts]
     for tokens, f in zip(item.sentences, feats):
@@ -335,7 +341,7 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
         grown.sort(key=lambda entry: -entry[0])
         beam, seen = [], set()
         for entry in grown:
-            if entry[2] not in seen and len(beam) < BEAM:
+            if entry[2] not in seen and (BEAM is None or len(beam) < BEAM):
                 seen.add(entry[2])
                 beam.append(entry)
     return beam[0][1], beam[0][2]

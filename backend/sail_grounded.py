@@ -48,8 +48,8 @@ candidates of the two training maps each decoded by a CRF trained on the other o
 scores it sees are those of unseen sentences; the grounding uses the fold's lexicon, learned from both training
 maps); the test map is never seen. The weights start at the CRF alone
 (``w_0 = 1``, the rest 0), so without evidence the choice is the exact decoder's. A paragraph sums the scores of
-its sentences, each decoded from where the previous one ended (a beam search in
-:func:`routekit.backend.sail_eval._follow_grounded`). The exact decoder itself is unchanged: its candidates are
+its sentences, each decoded from where the previous one ended, and follows the path of highest total (an exact
+search over poses in :func:`routekit.backend.sail_eval._follow_grounded`). The exact decoder itself is unchanged: its candidates are
 the legal labellings it proves best, and the re-ranker only chooses among legal labellings.
 """
 

@@ -248,3 +248,63 @@ def test_counts_keeps_the_count_rows_only(tmp_path):
     counts = evaluate_sail(data, "single", actions="counts", progress=False)
     assert [r["front_end"] for r in counts["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained"]
     assert "grounding_by_test_map" not in counts
+
+
+def crf_only():
+    reranker = GroundedReranker()
+    reranker.coef_ = np.eye(len(FEATURES))[0]
+    return reranker
+
+
+def forced(n, begin, inside):
+    """CRF state scores that make one chunk ``begin`` + ``inside`` over ``n`` tokens far better than anything else."""
+    state = np.full((n, 7), -5.0)
+    state[0, begin], state[1:, inside] = 3.0, 3.0
+    return state
+
+
+def test_beam_recovers_a_start_heading_that_only_a_later_sentence_decides(floor):
+    # "look around" (no action) scores the same from every heading at 1,0: alone, the first start (0) wins it;
+    # "go forward two" is legal only facing 90 there (2,0 then 3,0), so only the paragraph's total decides
+    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
+    first, second = ("look", "around"), ("go", "forward", "two")
+    s1, s2 = forced(2, 0, 0), forced(3, 3, 4)
+    alone = SailItem("1", "grid", "look around", ((1, 0, -1),), (first,))
+    _, end = _follow_grounded(alone, [s1], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    assert sail_triple(end) == (1, 0, 0)  # greedy on the first sentence: start 0, the wrong heading
+    both = SailItem("1", "grid", "look around. go forward two", ((1, 0, -1),), (first, second))
+    labels, end = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    assert labels == ["F2"] and sail_triple(end) == (3, 0, 90)
+    # a beam of one pose (greedy) makes the first sentence's heading final: the second needs an invented turn
+    monkey_beam = sail_eval.BEAM
+    try:
+        sail_eval.BEAM = 1
+        labels, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    finally:
+        sail_eval.BEAM = monkey_beam
+    assert labels != ["F2"]
+
+
+def test_the_paragraph_search_is_exact_over_the_candidates(floor):
+    # brute force on random CRF scores and weights: every start, every candidate of sentence 1 from it, every
+    # candidate of sentence 2 from its end; the search must find the best total (a narrow beam does not)
+    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
+    first, second = ("go", "forward", "one"), ("turn", "right", "then", "go")
+    lexicon = Lexicon({"one": "chair", "right": "lamp", "go": "blue"})
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        s1, s2 = rng.normal(size=(3, 7)), rng.normal(size=(4, 7))
+        reranker = crf_only()
+        reranker.coef_ = rng.normal(size=len(FEATURES))
+        best = None
+        for start in starts:
+            for tags1, end1, x1 in _candidates(first, s1, Arrays, floor, table, start, lexicon):
+                for tags2, end2, x2 in _candidates(second, s2, Arrays, floor, table, end1, lexicon):
+                    total = float(reranker.score(x1[None])[0] + reranker.score(x2[None])[0])
+                    if best is None or total > best[0] + 1e-9:
+                        best = (total, sail_eval.chunk_labels(tags1) + sail_eval.chunk_labels(tags2), end2)
+        item = SailItem("1", "grid", "go forward one. turn right then go", ((1, 0, -1),), (first, second))
+        labels, end = _follow_grounded(item, [s1, s2], Arrays, floor, table, starts, lexicon, reranker)
+        assert (labels, end) == (best[1], best[2])
