@@ -80,7 +80,7 @@ def run(m, sentences, paragraphs, maps):
         elif not rec["entry_heading_right"]:
             rec["cat"] = "compounding: previous sentence left the wrong heading"
         else:
-            rec["cat"] = "right alone from the same pose, beam's total score chose another"
+            rec["cat"] = "right alone from the same pose, the paragraph's total score chose another"
         out.append(rec)
     return out
 
