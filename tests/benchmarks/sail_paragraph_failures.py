@@ -26,7 +26,8 @@ def traced(item, feats, arrays, floor, table, starts, lexicon, reranker):
             cands = se._candidates(tokens, f, arrays, floor, table, pose, lexicon)
             if not cands: continue
             scores = reranker.score(np.array([x for _, _, x in cands]))
-            grown.extend((total + float(sc), labels + [chunk_labels(tags)], end, ends + [end]) for (tags, end, _), sc in zip(cands, scores))
+            grown.extend((total + float(sc), labels + [chunk_labels(tags)], end, ends + [end])
+                         for (tags, end, _), sc in zip(cands, scores))
         if not grown: return beam[0][0], None, []
         grown.sort(key=lambda e: -e[0])
         beam, seen = [], set()
@@ -74,7 +75,8 @@ def run(m, sentences, paragraphs, maps):
         rec["gold_moves"] = moves
         rec["entry_heading_right"] = None if k == 0 else ends[k - 1].heading == true_start[0].heading
         if not rec["alone_from_true_pose_ok_place"]:
-            rec["cat"] = ("descriptive: gold stays, decoder moves" if not moves else "sentence fails alone from the true pose")
+            rec["cat"] = ("descriptive: gold stays, decoder moves" if not moves
+                          else "sentence fails alone from the true pose")
         elif k == 0:
             rec["cat"] = "first sentence: right alone from the true heading, wrong start heading chosen"
         elif not rec["entry_heading_right"]:
@@ -95,4 +97,5 @@ if __name__ == "__main__":
     random.seed(7); sample = random.sample(fails, 30)
     print(Counter(r["cat"] for r in sample).most_common())
     for r in sample:
-        print(r["id"], r.get("sid"), r["cat"], "|", r.get("text", "")[:110], "| gold", r.get("gold"), "got", r.get("got"), "alone", r.get("alone_labels"))
+        print(r["id"], r.get("sid"), r["cat"], "|", r.get("text", "")[:110], "| gold", r.get("gold"),
+              "got", r.get("got"), "alone", r.get("alone_labels"))
