@@ -36,7 +36,7 @@ from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, 
 from .policy import Decisions, LinearPolicy, choose, subgradient_step
 from .rollout import follow_dir
 
-__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "share_worker_caches", "beta_schedule", "rollout_many"]
+__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many"]
 
 _WORKER_ENVS: dict = {}
 
@@ -64,15 +64,6 @@ def _env_token(env: Environment) -> str:
     if tok is None:
         tok = env.token = uuid.uuid4().hex
     return tok
-
-
-def share_worker_caches(envs: dict) -> dict:
-    """Give every environment its token *before* it is shipped to parallel tasks, so that each worker process
-    keeps one copy per environment (with its perception, feature-path and WordNet caches) across all the tasks
-    it runs; a copy tokenised inside a task would start cold in every task. Returns ``envs``."""
-    for env in envs.values():
-        _env_token(env)
-    return envs
 
 
 def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weights, *, seed, round_, beta, label,

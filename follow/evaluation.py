@@ -26,7 +26,7 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 
-from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many, share_worker_caches
+from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
 from .environments import Environment, Episode
 
 __all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
@@ -123,7 +123,6 @@ def inner_epoch_selection(envs: dict, episodes_by_map: dict, *, candidates: Sequ
     every pair (the value the other environments default to, :data:`routekit.follow.dagger.DEFAULT_EPOCHS`).
     """
     maps = sorted(episodes_by_map)
-    share_worker_caches(envs)
     tasks = [delayed(_inner_pair)(envs, episodes_by_map[g], {h: episodes_by_map[h] for h in maps if h != g},
                                   g, e, rounds, seed) for g in maps for e in candidates]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: epoch selection (train map x "
@@ -181,7 +180,6 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
     fold_params = fold_params or {}
-    share_worker_caches(envs)
     tasks = [delayed(_fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
              for name, train, tests in folds for config in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",

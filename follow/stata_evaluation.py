@@ -39,7 +39,6 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 
-from .dagger import share_worker_caches
 from .evaluation import CONFIGS, PAPER_TABLE1, _fold_config, _row
 from .stata_environment import StataEnvironment, stata_environment, stata_episodes
 
@@ -179,7 +178,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
     env = data["env"]
-    envs = share_worker_caches({env.name: env})
+    envs = {env.name: env}
     train_idx, test_idx, threshold = data["split"]
     train = [data["train"][i] for i in train_idx]
     tests = {"main": [data["main"][i] for i in test_idx], "oracle": [data["oracle"][i] for i in test_idx]}
@@ -257,7 +256,7 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
     permutation from ``default_rng([seed, k])``."""
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     env = data["env"]
-    envs = share_worker_caches({env.name: env})
+    envs = {env.name: env}
     idx = list(data["indices"])
     n_train = len(data["split"][0])
     tasks = []

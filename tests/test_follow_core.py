@@ -270,15 +270,3 @@ def test_random_destination_is_one_place_in_all(env):
     s, e = random_destination({"corridor": env}, [_episode([], None, goal="105")])
     assert s == pytest.approx(1 / env.graph.number_of_nodes())
     assert e > 0
-
-
-def test_environments_are_tokenised_before_they_are_shipped(env):
-    """Parallel tasks receive pickled copies: tokenised first, every copy maps to one cached environment per
-    worker (its perception and feature caches warm across tasks); tokenised inside a task, each copy is new."""
-    import pickle
-
-    from routekit.follow.dagger import share_worker_caches
-
-    envs = share_worker_caches({"corridor": env})
-    copies = [pickle.loads(pickle.dumps(envs["corridor"])) for _ in range(2)]
-    assert copies[0].token == copies[1].token == env.token
