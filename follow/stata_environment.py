@@ -252,7 +252,8 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
     unit. ``cuts="goal"`` (the default) treats the direction as one unit, as SAIL treats a sentence: every SDC but
     the last ends where it starts and the last, which carries the indicators of all the direction's SDCs, ends at
     the goal -- the policy is not taught cut points that nothing in the words or the map fixes (with the aligned
-    cuts a policy fitted 15 % of its own training directions on floor 8, with the goal alone 40 %: README).
+    cuts a policy fitted 22.5 % of its own training directions on floor 8, with the goal alone 40 %:
+    ``tests/benchmarks/stata_expert_fit.py``).
 
     Parameters
     ----------
