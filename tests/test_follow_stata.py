@@ -312,3 +312,28 @@ def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
     assert (work / "fig6_stata.png").stat().st_size > 10_000 and (work / "stata_roadmap.png").stat().st_size > 10_000
     images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
     assert images >= 3  # Fig. 5's histograms, the roadmap, Fig. 6
+
+
+def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch):
+    """Every configuration of the start split trains on the training directions only and is followed on the
+    others (a recording stand-in replaces the training): a fold that saw its test items fails here."""
+    import routekit.follow.stata_evaluation as stata_evaluation
+
+    seen = []
+
+    def recording(fold, config, envs, train, tests, params):
+        seen.append((config, [e.id for e in train], {k: [e.id for e in v] for k, v in tests.items()}))
+        n = len(tests["main"])
+        if config == "random-destination":
+            return fold, config, {"main": (0.0, 0.0, n)}, [], True
+        return fold, config, {k: ([False] * len(v), [1.0] * len(v)) for k, v in tests.items()}, [], False
+
+    monkeypatch.setattr(stata_evaluation, "_fold_config", recording)
+    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False)
+    direction = lambda eid: eid.split("/")[1]  # noqa: E731  (ids: floor/direction index/subject/route)
+    assert {c for c, _, _ in seen} == set(stata_evaluation.CONFIGS)
+    for _, train, tests in seen:
+        trained = {direction(i) for i in train}
+        for ids in tests.values():
+            assert ids and not trained & {direction(i) for i in ids}
+        assert len(trained) == result["split"]["train"] and len(tests["main"]) == result["split"]["test"]
