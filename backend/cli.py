@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_crf_options, add_quiet_option, crf_params_from_args, print_json
+from routekit.segment.cli import (add_crf_options, add_jobs_options, add_quiet_option, crf_params_from_args,
+                                  print_json)
 from routekit.segment.corpus import (
     PAPER_CORPUS,
     PAPER_TABLE3,
@@ -348,7 +349,7 @@ def register(sub) -> None:
     p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
-    p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
+    add_jobs_options(p, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     add_crf_options(p)
     add_quiet_option(p)
@@ -377,7 +378,7 @@ def register(sub) -> None:
     p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
                    help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
                         "by grounding scores; counts: the count labels' rows only")
-    p.add_argument("--jobs", type=int, default=1, help="test maps run in parallel (default 1)")
+    add_jobs_options(p, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
                         "crf+constrained) as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from routekit.segment.cli import print_json
+from routekit.segment.cli import add_jobs_options, print_json
 from routekit.segment.errors import UsageError
 
 __all__ = ["register", "demo"]
@@ -261,7 +261,7 @@ def _common(p) -> None:
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    add_jobs_options(p)
 
 
 def register(sub) -> None:

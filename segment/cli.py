@@ -17,9 +17,11 @@ import json
 import sys
 from importlib.metadata import entry_points
 
+from .cluster import SCHEDULER_ENV, scheduler_from_env, use_scheduler
 from .errors import RoutekitError, UsageError
 
-__all__ = ["main", "register", "print_json", "add_crf_options", "add_quiet_option", "crf_params_from_args"]
+__all__ = ["main", "register", "print_json", "add_crf_options", "add_quiet_option", "add_jobs_options",
+           "crf_params_from_args"]
 
 
 def print_json(obj) -> None:
@@ -58,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        status = args.func(args)
+        with use_scheduler(_scheduler_of(args)):
+            status = args.func(args)
     except RoutekitError as exc:
         if args.debug:
             raise
@@ -75,6 +78,22 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     return int(status or 0)
+
+
+def _scheduler_of(args) -> str | None:
+    """The Dask scheduler of a command with ``--jobs``: ``--scheduler``, else ``$ROUTEKIT_SCHEDULER``, else None."""
+    if not hasattr(args, "scheduler"):
+        return None
+    return args.scheduler or scheduler_from_env()
+
+
+def add_jobs_options(p, *, help: str = "parallel processes (default 1)") -> None:
+    """Add --jobs and --scheduler: the parallel jobs run on local processes or on a Dask cluster."""
+    p.add_argument("--jobs", type=int, default=1, help=help)
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the parallel jobs on a Dask cluster: a scheduler's address (tcp://HOST:PORT) or local:N "
+                        f"for N local worker processes (default ${SCHEDULER_ENV}; needs pip install "
+                        "'routekit[cluster]'); results are the same as a local run's")
 
 
 def _template_arg(value: str):
@@ -378,7 +397,7 @@ def register(sub) -> None:
     p.add_argument("--annotator", help="gold annotator (default stefie10)")
     p.add_argument("--folds", type=int, default=5, help="folds over subjects (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed that deals subjects to folds (default 0)")
-    p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
+    add_jobs_options(p, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_sdc_eval)
@@ -412,7 +431,7 @@ def register(sub) -> None:
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     p.add_argument("--group-by", choices=("map", "subject"), help="keep each map's (or writer's) instructions in one fold")
-    p.add_argument("--jobs", type=int, default=1, help="folds run in parallel (default 1)")
+    add_jobs_options(p, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores as JSON")
     add_crf_options(p)
     add_quiet_option(p)
@@ -428,7 +447,7 @@ def register(sub) -> None:
     p.add_argument("--select-by", choices=("exact", "overlap"), default="exact",
                    help="inner F1 that chooses the setting (default exact)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed of outer and inner folds (default 0)")
-    p.add_argument("--jobs", type=int, default=1, help="fits run in parallel (default 1)")
+    add_jobs_options(p, help="fits run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the scores and choices as JSON")
     add_crf_options(p)
     p.set_defaults(func=_cmd_tune)

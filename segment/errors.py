@@ -16,6 +16,7 @@ __all__ = [
     "UnknownLabelError",
     "UsageError",
     "TemplateError",
+    "TaskError",
 ]
 
 
@@ -76,3 +77,7 @@ class UsageError(RoutekitError, ValueError):
 
 class TemplateError(RoutekitError, ValueError):
     """A feature template line that does not parse; names the template file (if any) and line."""
+
+
+class TaskError(RoutekitError):
+    """A parallel task (a fold, a map, a split...) failed; ``element`` names the unit, e.g. ``cv: fold 3/6``."""

@@ -1,0 +1,197 @@
+"""Where :func:`routekit.segment.cross_validation.run_parallel` runs its tasks: local joblib processes or a Dask cluster.
+
+Without a scheduler, ``run_parallel`` runs on joblib's local processes (``jobs`` of them). Inside
+``with use_scheduler(ADDRESS):`` (what ``--scheduler ADDRESS`` and ``ROUTEKIT_SCHEDULER`` do on the command line) it
+runs the same tasks on joblib's Dask backend instead: ``ADDRESS`` is a running scheduler's address
+(``tcp://host:8786``), given to ``dask.distributed.Client``, or ``local:N``, which starts a ``LocalCluster`` of ``N``
+single-threaded worker processes on this machine. The client is made once, at the first parallel job inside the
+block, and closed (with its local cluster) when the block ends. Dask is the optional ``cluster`` extra
+(``pip install 'routekit[cluster]'``).
+
+The scheduler is set in a context variable, so it reaches every ``run_parallel`` call of the command without a
+parameter in every function between the command line and the runner, and nested calls in worker processes (where
+the variable is unset) stay local.
+"""
+
+from __future__ import annotations
+
+import contextvars
+import logging
+import os
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+from .errors import UsageError
+
+__all__ = ["SCHEDULER_ENV", "EXTRA", "Scheduler", "parse_scheduler", "use_scheduler", "current_scheduler",
+           "scheduler_from_env", "shared_inputs", "joblib_backend"]
+
+SCHEDULER_ENV = "ROUTEKIT_SCHEDULER"
+"""Environment variable read as ``--scheduler``'s default."""
+
+EXTRA = "cluster"
+"""The optional dependency group that installs Dask: ``pip install 'routekit[cluster]'``."""
+
+
+@dataclass
+class Scheduler:
+    """A Dask scheduler to run parallel jobs on: an address, or ``local:N`` (a local cluster of N workers).
+
+    The ``client`` (a ``dask.distributed.Client``) is connected lazily by :meth:`connect`, once.
+    """
+
+    address: str | None = None
+    local_workers: int | None = None
+    client: object = field(default=None, repr=False, compare=False)
+    _cluster: object = field(default=None, repr=False, compare=False)
+
+    def connect(self):
+        """The ``dask.distributed.Client`` of this scheduler (made on the first call)."""
+        if self.client is None:
+            from dask.distributed import Client, LocalCluster
+
+            if self.local_workers is not None:
+                self._cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=":0", silence_logs=logging.ERROR)
+                self.client = Client(self._cluster, set_as_default=False)
+            else:
+                try:
+                    self.client = Client(self.address, set_as_default=False)
+                except (OSError, TimeoutError, ValueError) as exc:
+                    raise UsageError(f"--scheduler {self.address}: cannot connect to the Dask scheduler "
+                                     f"({type(exc).__name__}: {exc})") from None
+        return self.client
+
+    def close(self) -> None:
+        """Close the client and the local cluster, if any were made."""
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def __str__(self) -> str:
+        return f"local:{self.local_workers}" if self.local_workers is not None else str(self.address)
+
+
+def _require_dask() -> None:
+    try:
+        import dask  # noqa: F401
+        import distributed  # noqa: F401
+    except ImportError as exc:
+        raise UsageError(f"--scheduler needs Dask, which is not installed ({exc.name} is missing): "
+                         f"pip install 'routekit[{EXTRA}]' (dask and distributed)") from None
+
+
+def parse_scheduler(value: str) -> Scheduler:
+    """A :class:`Scheduler` from ``--scheduler``'s value; a :class:`UsageError` if Dask is missing or it is malformed.
+
+    Examples
+    --------
+    >>> parse_scheduler("local:2").local_workers
+    2
+    >>> parse_scheduler("tcp://10.0.0.5:8786").address
+    'tcp://10.0.0.5:8786'
+    """
+    value = value.strip()
+    if not value:
+        raise UsageError("--scheduler: empty address (expected HOST:PORT, tcp://HOST:PORT or local:N)")
+    if value.startswith("local:"):
+        n = value[len("local:"):]
+        if not n.isdigit() or int(n) < 1:
+            raise UsageError(f"--scheduler {value}: expected local:N with N >= 1 workers")
+        _require_dask()
+        return Scheduler(local_workers=int(n))
+    _require_dask()
+    return Scheduler(address=value)
+
+
+_CURRENT: contextvars.ContextVar[Scheduler | None] = contextvars.ContextVar("routekit_scheduler", default=None)
+
+
+def current_scheduler() -> Scheduler | None:
+    """The scheduler parallel jobs run on now (None: joblib's local processes)."""
+    return _CURRENT.get()
+
+
+def scheduler_from_env() -> str | None:
+    """``$ROUTEKIT_SCHEDULER`` when set and not empty, else None."""
+    return os.environ.get(SCHEDULER_ENV) or None
+
+
+@contextmanager
+def use_scheduler(address: str | Scheduler | None):
+    """Run every :func:`~routekit.segment.cross_validation.run_parallel` call inside the block on ``address``.
+
+    ``address`` is a scheduler address, ``local:N``, a :class:`Scheduler`, or None (local processes, a no-op). A
+    scheduler made here from a string is closed when the block ends. Yields the :class:`Scheduler` (or None).
+    """
+    if address is None:
+        yield None
+        return
+    own = not isinstance(address, Scheduler)
+    scheduler = parse_scheduler(address) if own else address
+    token = _CURRENT.set(scheduler)
+    try:
+        yield scheduler
+    finally:
+        _CURRENT.reset(token)
+        if own:
+            scheduler.close()
+
+
+_ATOMS = (type(None), bool, int, float, complex, str, bytes)
+
+
+def shared_inputs(tasks) -> list:
+    """The arguments that more than one of joblib's ``(func, args, kwargs)`` tasks receive as the same object
+    (a corpus, the maps, an environment): what the Dask backend scatters to every worker once. Numbers, strings
+    and None are left out.
+
+    Examples
+    --------
+    >>> corpus, maps = ["i1", "i2"], {"m": 1}
+    >>> tasks = [(len, (corpus, k, maps), {}) for k in range(3)]
+    >>> [type(x).__name__ for x in shared_inputs(tasks)]
+    ['list', 'dict']
+    """
+    first: dict[int, object] = {}
+    tasks_using: dict[int, int] = {}
+    for _, args, kwargs in tasks:
+        for obj in {id(a): a for a in (*args, *kwargs.values()) if not isinstance(a, _ATOMS)}.values():
+            first.setdefault(id(obj), obj)
+            tasks_using[id(obj)] = tasks_using.get(id(obj), 0) + 1
+    return [first[i] for i, n in tasks_using.items() if n > 1]
+
+
+@contextmanager
+def joblib_backend(tasks: list, *, jobs: int):
+    """Configure joblib for the current scheduler around one ``Parallel`` call; yields ``(n_jobs, tasks)``.
+
+    No scheduler: joblib's default backend with ``jobs`` processes (sequential for 1, also inside a Dask worker,
+    so nested calls stay local) and ``tasks`` unchanged. A scheduler: the Dask backend on its client with all its
+    workers' threads, and the :func:`shared_inputs` of ``tasks`` scattered to every worker once, the tasks
+    receiving their futures instead. (joblib's own ``scatter=`` hashes the data into its key, so a second job
+    scattering equal data can find it released by the first: "lost dependencies"; ``hash=False`` keys are unique.)
+    """
+    from joblib import parallel_config
+
+    scheduler = current_scheduler()
+    if scheduler is None:
+        if jobs == 1:
+            with parallel_config(backend="sequential"):
+                yield 1, tasks
+        else:
+            yield jobs, tasks
+        return
+    client = scheduler.connect()
+    shared = shared_inputs(tasks)
+    futures = dict(zip(map(id, shared), client.scatter(shared, broadcast=True, hash=False))) if shared else {}
+
+    def sent(a):
+        return futures.get(id(a), a)
+
+    tasks = [(func, [sent(a) for a in args], {k: sent(a) for k, a in kwargs.items()}) for func, args, kwargs in tasks]
+    with parallel_config(backend="dask", client=client, wait_for_workers_timeout=60):
+        yield -1, tasks
