@@ -91,7 +91,7 @@ def forward_walk(floor: Map, pose: Pose) -> list[tuple[str, float]]:
     Follows the hallway edge most nearly ahead from each place until none is
     within 45 degrees; stops early rather than circle a loop of gentle bends.
     """
-    key = ("walk", pose.place, round(pose.heading, 6))
+    key = ("walk", pose.place, pose.heading)  # exact: the walk starts with this very heading
     cached = floor._cache.get(key)
     if cached is not None:
         return cached
@@ -126,7 +126,7 @@ def execute(label: str, pose: Pose, floor: Map) -> Move | None:
     check_action_label(label, ACTION_LABELS)
     if pose.place not in floor.graph:
         raise UnknownLabelError(f"pose {pose} is not on map {floor.name!r}")
-    key = ("move", label, pose.place, round(pose.heading, 6))
+    key = ("move", label, pose.place, pose.heading)  # exact: a hit is what _execute would return
     if key in floor._cache:
         return floor._cache[key]
     move = _execute(label, pose, floor)

@@ -101,6 +101,7 @@ def _distance_to_path(env, path) -> np.ndarray:
     hit = env.cache.get(key)
     if hit is None:
         hit = env.cache[key] = _polyline_distance(env.xy[[env.index[p] for p in path]], env.landmark_xy)
+        hit.flags.writeable = False  # shared by every later hit
     return hit
 
 

@@ -169,7 +169,7 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     >>> float(f[BASE_NAMES.index("net_turn")]), int(f[BASE_NAMES.index("final_right")])
     (-1.0, 1)
     """
-    key = ("geo", tuple(path), round(h0, 3), None if hf is None else round(hf, 3))
+    key = ("geo", tuple(path), h0, hf)  # exact: a hit returns what recomputing would (whatever ran before)
     hit = env.cache.get(key)
     if hit is not None:
         return hit
@@ -237,6 +237,7 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
         f[c[("edges_1", "edges_2", "edges_3", "edges_4_or_more")[min(len(path) - 1, 4) - 1]]] = 1.0
     if inter:
         f[c[("inter_1", "inter_2", "inter_3_or_more")[min(inter, 3) - 1]]] = 1.0
+    f.flags.writeable = False  # shared by every later hit
     env.cache[key] = f
     return f
 
@@ -261,7 +262,7 @@ def landmark_geometry(env, path: Sequence[str], h0: float, hf: float, landmark: 
     >>> int(past[names.index("lm_past")]), int(towards[names.index("lm_past")])
     (1, 0)
     """
-    key = ("lm", tuple(path), round(h0, 3), round(hf, 3), landmark)
+    key = ("lm", tuple(path), h0, hf, landmark)  # exact, as path_geometry's
     hit = env.cache.get(key)
     if hit is not None:
         return hit
@@ -304,6 +305,7 @@ def landmark_geometry(env, path: Sequence[str], h0: float, hf: float, landmark: 
         and f[c["lm_end_front"]] == 0 else 0.0
     f[c["lm_through"]] = 1.0 if d_min <= near and d_end > near else 0.0
     f[c["lm_around"]] = 1.0 if sweep > 135.0 else 0.0
+    f.flags.writeable = False  # shared by every later hit
     env.cache[key] = f
     return f
 
