@@ -95,9 +95,11 @@ class SemanticMap:
     def known_graph(self) -> nx.Graph:
         """The known places and edges (with the full graph's attributes), as a graph of its own."""
         if self._known is None:
+            # in sorted order, not the sets' (which follows the process's string hashing): shortest paths of equal
+            # length are then broken the same way in every process, so results do not depend on which worker ran
             g = nx.Graph()
-            g.add_nodes_from((n, self.graph.nodes[n]) for n in self.places)
-            g.add_edges_from((u, v, self.graph.edges[u, v]) for u, v in (tuple(e) for e in self.edges))
+            g.add_nodes_from((n, self.graph.nodes[n]) for n in sorted(self.places))
+            g.add_edges_from((u, v, self.graph.edges[u, v]) for u, v in sorted(tuple(sorted(e)) for e in self.edges))
             self._known = g
         return self._known
 

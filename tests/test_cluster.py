@@ -56,6 +56,13 @@ def _fails_at(k: int, bad: int, error: str = "value"):
     return k
 
 
+def _dies_at(k: int, bad: int):
+    if k == bad:
+        os._exit(3)  # the worker process dies
+    time.sleep(0.5)
+    return k
+
+
 def _where(k: int, shared):
     return os.getpid(), id(shared), len(shared)
 
@@ -83,6 +90,14 @@ def test_a_failing_task_is_one_error_naming_its_unit(backend, jobs, request):
         run_parallel([delayed(_fails_at)(k, 1, "corpus") for k in range(3)], jobs=jobs, progress=False,
                      name="t: unit")
     assert str(info.value) == "c.jsonl:1: bad label 'X' (t: unit 2/3)"
+
+
+def test_a_dead_worker_is_one_error_naming_the_units_it_may_have_run():
+    with pytest.raises(TaskError) as info:
+        run_parallel([delayed(_dies_at)(k, 0) for k in range(3)], jobs=2, progress=False, name="t: unit")
+    message = str(info.value)
+    assert message.startswith("t: unit 1") and "of 3 (a worker failed): TerminatedWorkerError" in message
+    assert "\n" not in message
 
 
 def test_cli_prints_a_task_failure_as_one_line(small_corpus, monkeypatch, capsys):
@@ -118,10 +133,10 @@ def test_without_dask_the_option_is_a_usage_error_naming_the_extra(small_corpus,
     args = ["segment", "cv", str(small_corpus), "--folds", "3"]
     assert main(args + ["--scheduler", "local:2"]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and "pip install 'routekit[cluster]'" in err[0] and "distributed" in err[0]
+    assert len(err) == 1 and "pip install '.[cluster]'" in err[0] and "distributed" in err[0]
     monkeypatch.setenv("ROUTEKIT_SCHEDULER", "tcp://127.0.0.1:8786")
     assert main(args) == 2
-    assert "routekit[cluster]" in capsys.readouterr().err
+    assert ".[cluster]" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("value", ["local:0", "local:two", " "])
@@ -210,3 +225,31 @@ def test_a_rollout_on_a_warm_environment_is_the_cold_one(corridor):
     assert len(a) == len(b) > 0
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
+
+
+_TIED_PATHS = """
+import json, networkx as nx
+from routekit.follow.semantic_map import SemanticMap
+g = nx.Graph()
+for i in range(4):
+    for j in range(4):
+        g.add_node(f"n{i}{j}", x=10 * i, y=10 * j)
+for i in range(4):
+    for j in range(4):
+        for a, b in ((i + 1, j), (i, j + 1)):
+            if a < 4 and b < 4:
+                g.add_edge(f"n{i}{j}", f"n{a}{b}", length=10.0)  # a grid: many shortest paths of equal length
+m = SemanticMap(g, "n00")
+m.know_everything(())
+print(json.dumps({s: m.shortest_paths(s) for s in sorted(g)}, sort_keys=True))
+"""
+
+
+def test_shortest_known_paths_do_not_depend_on_the_process_string_hashing():
+    """Worker processes hash strings with their own seeds; the known graph must not inherit the sets' order, or
+    ties between equally short paths (and so the features and the rollouts) change from one worker to another."""
+    import subprocess
+
+    outs = {subprocess.run([sys.executable, "-c", _TIED_PATHS], capture_output=True, text=True, check=True,
+                           env={**os.environ, "PYTHONHASHSEED": str(seed)}).stdout for seed in range(4)}
+    assert len(outs) == 1
