@@ -92,8 +92,8 @@ def add_jobs_options(p, *, help: str = "parallel processes (default 1)") -> None
     p.add_argument("--jobs", type=int, default=1, help=help)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the parallel jobs on a Dask cluster: a scheduler's address (tcp://HOST:PORT) or local:N "
-                        f"for N local worker processes (default ${SCHEDULER_ENV}; needs pip install "
-                        "'routekit[cluster]'); results are the same as a local run's")
+                        f"for N local worker processes (default ${SCHEDULER_ENV}; needs the cluster extra, "
+                        "pip install '.[cluster]'); results are the same as a local run's")
 
 
 def _template_arg(value: str):

@@ -6,7 +6,7 @@ runs the same tasks on joblib's Dask backend instead: ``ADDRESS`` is a running s
 (``tcp://host:8786``), given to ``dask.distributed.Client``, or ``local:N``, which starts a ``LocalCluster`` of ``N``
 single-threaded worker processes on this machine. The client is made once, at the first parallel job inside the
 block, and closed (with its local cluster) when the block ends. Dask is the optional ``cluster`` extra
-(``pip install 'routekit[cluster]'``).
+(``pip install '.[cluster]'`` in the checkout).
 
 The scheduler is set in a context variable, so it reaches every ``run_parallel`` call of the command without a
 parameter in every function between the command line and the runner, and nested calls in worker processes (where
@@ -30,7 +30,7 @@ SCHEDULER_ENV = "ROUTEKIT_SCHEDULER"
 """Environment variable read as ``--scheduler``'s default."""
 
 EXTRA = "cluster"
-"""The optional dependency group that installs Dask: ``pip install 'routekit[cluster]'``."""
+"""The optional dependency group that installs Dask: ``pip install '.[cluster]'`` in the checkout."""
 
 
 @dataclass
@@ -80,8 +80,8 @@ def _require_dask() -> None:
         import dask  # noqa: F401
         import distributed  # noqa: F401
     except ImportError as exc:
-        raise UsageError(f"--scheduler needs Dask, which is not installed ({exc.name} is missing): "
-                         f"pip install 'routekit[{EXTRA}]' (dask and distributed)") from None
+        raise UsageError(f"--scheduler needs Dask, which is not installed ({exc.name} is missing): in routekit's "
+                         f"checkout, pip install '.[{EXTRA}]' (dask and distributed)") from None
 
 
 def parse_scheduler(value: str) -> Scheduler:

@@ -98,6 +98,7 @@ class _Unit:
 
     def __init__(self, func, index: int):
         self.func, self.index = func, index
+        self.__name__ = getattr(func, "__name__", "task")  # names the Dask task: batch_of__run_fold_1_calls
 
     def __call__(self, *args, **kwargs):
         try:
