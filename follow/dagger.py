@@ -23,6 +23,7 @@ from __future__ import annotations
 import sys
 import time
 import uuid
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -36,7 +37,8 @@ from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, 
 from .policy import Decisions, LinearPolicy, choose, subgradient_step
 from .rollout import follow_dir
 
-__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many"]
+__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many", "ExpertDemonstrations",
+           "expert_demonstrations", "canonical_paths"]
 
 _WORKER_ENVS: dict = {}
 
@@ -168,7 +170,13 @@ class DaggerTrainer:
         return {"full_map": self.config == "full-map", "max_steps": self.max_steps,
                 "max_sdc_steps": self.max_sdc_steps}
 
-    def fit(self, envs: dict, episodes: Sequence[Episode]) -> "DaggerTrainer":
+    def fit(self, envs: dict, episodes: Sequence[Episode], *,
+            demonstrations: "ExpertDemonstrations | None" = None) -> "DaggerTrainer":
+        """Train on ``episodes`` (those with expert sub-goals). ``demonstrations`` (:func:`expert_demonstrations`)
+        supplies the expert passes the canonical paths are read from, so trainings over subsets of one corpus (the
+        Stata random splits, Table I's configurations) roll the expert out once per direction instead of once per
+        training; passes made under other step limits or map mode are not used. The canonical paths are the same
+        either way (tested)."""
         if self.rounds < 1:
             raise UsageError(f"rounds must be at least 1, got {self.rounds}")
         if self.config not in ABLATIONS:
@@ -179,8 +187,9 @@ class DaggerTrainer:
         schedule = beta_schedule("supervised" if self.config == "supervised" else self.schedule)
         spec = ABLATIONS[self.config]
         vocab = build_vocabulary([s for e in episodes for s in e.sdcs])
-        bare = FeatureSpace(indicators=vocab)
-        canonical = self._canonical(envs, episodes, bare)
+        if demonstrations is None or demonstrations.rollout_params != self._rollout_params():
+            demonstrations = expert_demonstrations(envs, episodes, **self._rollout_params())
+        canonical = canonical_paths([demonstrations.of(ep) for ep in episodes])
         self.features_ = FeatureSpace(indicators=vocab, canonical=canonical, drop=tuple(spec.get("drop", ())),
                                       use_indicators=spec.get("indicators", True))
         self.policy_ = LinearPolicy(self.features_, params=self.get_params())
@@ -219,17 +228,50 @@ class DaggerTrainer:
         return {k: getattr(self, k) for k in ("rounds", "schedule", "config", "epochs", "alpha0", "gamma", "lam",
                                               "max_steps", "max_sdc_steps", "seed")}
 
-    def _canonical(self, envs, episodes, bare: FeatureSpace) -> dict:
-        """Mean path features of the completed SDC paths of one expert-driven pass, per verb class and overall."""
-        sums: dict[str, list] = {}
-        for ep in episodes:
-            env = envs[ep.env]
-            trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
-                               **self._rollout_params())
-            for s in trace.steps:
-                if s.action.is_stop:
-                    geo = path_geometry(env, s.action.path, s.sdc_start.heading, s.action.end.heading)
-                    sums.setdefault(verb_class(ep.sdcs[s.sdc]), []).append(geo)
-        canon = {k: np.mean(v, axis=0) for k, v in sums.items()}
-        canon["*"] = np.mean([g for v in sums.values() for g in v], axis=0)
-        return canon
+
+@dataclass(frozen=True)
+class ExpertDemonstrations:
+    """One expert-driven FOLLOW_DIR pass per direction (:func:`expert_demonstrations`): ``passes[(env, id)]`` lists
+    ``(episode, [(verb class, path features of a completed SDC path), ...])`` in the order the expert STOPs, under
+    the step limits and map mode ``rollout_params``."""
+
+    rollout_params: dict
+    passes: dict
+
+    def of(self, ep: Episode) -> list:
+        """The pass of ``ep`` (by id, checked against its SDCs, sub-goals and start); an episode the passes do not
+        hold is an error."""
+        for other, demo in self.passes.get((ep.env, ep.id), ()):
+            if other is ep or (other.sdcs, other.subgoals, other.start) == (ep.sdcs, ep.subgoals, ep.start):
+                return demo
+        raise ValueError(f"no expert demonstration of direction {ep.id!r} on {ep.env!r}")
+
+
+def expert_demonstrations(envs: dict, episodes: Sequence[Episode], **rollout_params) -> ExpertDemonstrations:
+    """The expert's pass over every episode with sub-goals, from which the canonical paths of
+    :mod:`routekit.follow.features` are the means (:func:`canonical_paths`). The expert ignores the policy's
+    features, so a pass depends on the episode, the map mode and the step limits only: trainings on subsets of one
+    corpus can share them."""
+    bare = FeatureSpace()
+    passes = {}
+    for ep in episodes:
+        if ep.subgoals is None or not ep.sdcs:
+            continue
+        env = envs[ep.env]
+        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True, **rollout_params)
+        passes.setdefault((ep.env, ep.id), []).append(
+            (ep, [(verb_class(ep.sdcs[s.sdc]), path_geometry(env, s.action.path, s.sdc_start.heading,
+                                                             s.action.end.heading))
+                  for s in trace.steps if s.action.is_stop]))
+    return ExpertDemonstrations(dict(rollout_params), passes)
+
+
+def canonical_paths(demonstrations: Sequence[list]) -> dict:
+    """Mean path features of the completed SDC paths per verb class, and overall under ``"*"``."""
+    sums: dict[str, list] = {}
+    for demo in demonstrations:
+        for cls, geo in demo:
+            sums.setdefault(cls, []).append(geo)
+    canon = {k: np.mean(v, axis=0) for k, v in sums.items()}
+    canon["*"] = np.mean([g for v in sums.values() for g in v], axis=0)
+    return canon

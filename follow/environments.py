@@ -127,6 +127,13 @@ class Environment:
         self._perceived: dict = {}
         self.cache: dict = {}
 
+    def __getstate__(self) -> dict:
+        # an environment travels to parallel tasks without its feature caches: they hold what recomputation gives,
+        # so a task rebuilds them where it runs instead of receiving every cached path of the sender
+        state = self.__dict__.copy()
+        state["cache"] = {}
+        return state
+
     # -- geometry ---------------------------------------------------------------------------------------------
     def position(self, place: str) -> np.ndarray:
         return self.xy[self.index[place]]

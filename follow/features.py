@@ -381,36 +381,44 @@ class FeatureSpace:
         return self._sim.score(list(words), name)
 
     def rows(self, env, sdc: Sdc, sdc_start_heading: float, actions: Sequence[Action]) -> np.ndarray:
-        """The base block B (len(actions) x n_base), float64, masked by the ablation."""
+        """The base block B (len(actions) x n_base), float64, masked by the ablation.
+
+        Built block by block: the path rows of every action, the landmark rows of the actions with a landmark,
+        one similarity per distinct landmark, their products, then the STOP columns."""
         words = sdc_words(sdc)
         lm_words = tuple(w for w in words.landmark if w not in _STOPWORDS)
         canon = self.canonical.get(words.verb_class, self.canonical.get("*"))
-        B = np.zeros((len(actions), self.n_base))
+        n = len(actions)
+        B = np.zeros((n, self.n_base))
+        if not n:
+            return B
         h0 = sdc_start_heading
-        for r, a in enumerate(actions):
-            geo = path_geometry(env, a.path, h0, a.end.heading)
-            B[r, :_NPATH] = geo
-            o = _NPATH
-            if a.landmark < 0:
-                B[r, o] = 1.0
-            else:
-                lm = landmark_geometry(env, a.path, h0, a.end.heading, a.landmark)
-                B[r, o + 1:o + len(_LANDMARK)] = lm
-                if lm_words:
-                    sim = self.similarity(lm_words, env.landmarks[a.landmark].name)
-                    so = o + len(_LANDMARK)
-                    B[r, so:so + 4] = sim
-                    B[r, so + 4:so + 14] = np.outer(sim[[0, 3]], lm[_SIM_X_COLS]).ravel()
-            if a.is_stop:
-                so = _COL["stop"]
-                B[r, so] = 1.0
-                if canon is not None:
-                    diff = geo - canon
-                    B[r, so + 1] = float(np.sqrt(np.mean(diff ** 2)))
-                    B[r, so + 2] = abs(diff[_PATH.index("length")])
-                    B[r, so + 3] = abs(diff[_PATH.index("net_turn")])
-                    B[r, so + 4] = abs(diff[_PATH.index("doors_left")]) + abs(diff[_PATH.index("doors_right")])
-                B[r, so + 5] = geo[_PATH.index("empty")]
+        B[:, :_NPATH] = [path_geometry(env, a.path, h0, a.end.heading) for a in actions]
+        o = _NPATH
+        marks = np.array([a.landmark for a in actions])
+        with_mark = np.flatnonzero(marks >= 0)
+        B[marks < 0, o] = 1.0
+        if len(with_mark):
+            lm = np.array([landmark_geometry(env, actions[r].path, h0, actions[r].end.heading, actions[r].landmark)
+                           for r in with_mark])
+            B[with_mark, o + 1:o + len(_LANDMARK)] = lm
+            if lm_words:
+                ids, inverse = np.unique(marks[with_mark], return_inverse=True)
+                sim = np.array([self.similarity(lm_words, env.landmarks[i].name) for i in ids])[inverse]
+                so = o + len(_LANDMARK)
+                B[with_mark, so:so + 4] = sim
+                B[with_mark, so + 4:so + 14] = (sim[:, [0, 3], None] * lm[:, None, _SIM_X_COLS]).reshape(-1, 10)
+        so = _COL["stop"]
+        for r in (r for r, a in enumerate(actions) if a.is_stop):
+            geo = B[r, :_NPATH]
+            B[r, so] = 1.0
+            if canon is not None:
+                diff = geo - canon
+                B[r, so + 1] = float(np.sqrt(np.mean(diff ** 2)))
+                B[r, so + 2] = abs(diff[_PATH.index("length")])
+                B[r, so + 3] = abs(diff[_PATH.index("net_turn")])
+                B[r, so + 4] = abs(diff[_PATH.index("doors_left")]) + abs(diff[_PATH.index("doors_right")])
+            B[r, so + 5] = geo[_PATH.index("empty")]
         return B * self.mask
 
     def to_json(self) -> dict:

@@ -239,11 +239,11 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
     return result
 
 
-def _one_split(k: int, envs, train, test, trainer_params) -> dict:
+def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None) -> dict:
     from .dagger import DaggerTrainer
     from .evaluation import follow_all, score_rollouts
 
-    trainer = DaggerTrainer(config="complete", **trainer_params).fit(envs, train)
+    trainer = DaggerTrainer(config="complete", **trainer_params).fit(envs, train, demonstrations=demonstrations)
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
     return {"split": k, "success": round(100.0 * float(np.mean(ok)), 2), "mean_error_m": round(float(np.mean(err)), 2),
@@ -254,17 +254,23 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
                   progress: bool = True, **trainer_params) -> dict:
     """Fig. 5: ``n`` random splits with the start split's sizes (module docstring); split ``k`` draws its
     permutation from ``default_rng([seed, k])``."""
+    from .dagger import DaggerTrainer, expert_demonstrations
+
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     env = data["env"]
     envs = {env.name: env}
     idx = list(data["indices"])
     n_train = len(data["split"][0])
+    params = {"rounds": rounds, "seed": seed, **trainer_params}
+    # the expert's passes (canonical paths) once per direction, not once per split's training
+    demonstrations = expert_demonstrations(envs, [data["train"][i] for i in idx],
+                                           **DaggerTrainer(config="complete", **params)._rollout_params())
     tasks = []
     for k in range(n):
         order = np.random.default_rng([seed, k]).permutation(len(idx))
         train = [data["train"][idx[j]] for j in order[:n_train]]
         test = [data["main"][idx[j]] for j in order[n_train:]]
-        tasks.append(delayed(_one_split)(k, envs, train, test, {"rounds": rounds, "seed": seed, **trainer_params}))
+        tasks.append(delayed(_one_split)(k, envs, train, test, params, demonstrations))
     per = sorted(run_parallel(tasks, jobs=jobs, progress=progress, name="random splits: split",
                               describe=lambda r: f"split {r['split']}: {r['success']:.1f} %"),
                  key=lambda r: r["split"])

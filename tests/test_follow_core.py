@@ -10,7 +10,7 @@ import pytest
 
 from routekit.backend.maps import Pose
 from routekit.follow.actions import candidate_moves, with_landmarks
-from routekit.follow.dagger import DaggerTrainer
+from routekit.follow.dagger import DaggerTrainer, canonical_paths, expert_demonstrations
 from routekit.follow.environments import Episode, OfficeEnvironment, SubGoal
 from routekit.follow.evaluation import random_destination, score_rollouts
 from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows, landmark_geometry, path_geometry
@@ -221,6 +221,54 @@ def test_same_seed_same_policy(env):
     a = DaggerTrainer(rounds=2, seed=5).fit(envs, eps).policy_.flat()
     b = DaggerTrainer(rounds=2, seed=5).fit(envs, eps).policy_.flat()
     np.testing.assert_array_equal(a, b)
+
+
+def test_shared_expert_demonstrations_train_the_same_policy(env):
+    envs, eps = _tiny_training(env)
+    own = DaggerTrainer(rounds=2, seed=1).fit(envs, eps)
+    # the canonical path of "enter|left" is the expert's completed path to D103: S up past the first door
+    demos = expert_demonstrations(envs, eps, **own._rollout_params())
+    (cls, geo), = demos.of(eps[0])
+    assert cls == "enter|left"
+    np.testing.assert_array_equal(own.features_.canonical["enter|left"], geo)
+    np.testing.assert_array_equal(canonical_paths([demos.of(e) for e in eps])["*"], own.features_.canonical["*"])
+    # passes made once for a larger set (and an environment with warm caches) give the same training
+    extra = Episode("c", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "first door"),), (SubGoal("D101"),),
+                    "101")
+    shared = expert_demonstrations(envs, [extra] + eps, **own._rollout_params())
+    again = DaggerTrainer(rounds=2, seed=1).fit(envs, eps, demonstrations=shared)
+    np.testing.assert_array_equal(again.policy_.flat(), own.policy_.flat())
+    # an episode the passes do not hold, or passes under other step limits, are not used silently
+    with pytest.raises(ValueError, match="no expert demonstration"):
+        demos.of(extra)
+    other = expert_demonstrations(envs, eps, **{**own._rollout_params(), "max_sdc_steps": 1})
+    cut = DaggerTrainer(rounds=2, seed=1).fit(envs, eps, demonstrations=other)
+    np.testing.assert_array_equal(cut.policy_.flat(), own.policy_.flat())
+
+
+def test_a_feature_row_does_not_depend_on_the_other_actions(env):
+    # rows() builds the block column group by column group; each row must be what that action alone gives
+    fs = FeatureSpace(indicators=("last_sdc",), canonical={"*": np.full(len(GROUPS["path"]), 0.5)})
+    smap = env.new_map(Pose("S", NORTH), full_map=True)
+    moves = candidate_moves(env, smap, Pose("X1", NORTH), Pose("S", NORTH))
+    actions = with_landmarks(env, smap, moves, object_radius=50.0)
+    assert any(a.landmark >= 0 for a in actions) and any(a.landmark < 0 for a in actions)
+    sdc = _sdc("enter", "left", "door 103")
+    B = fs.rows(env, sdc, NORTH, actions)
+    for r, a in enumerate(actions):
+        np.testing.assert_array_equal(B[r], fs.rows(env, sdc, NORTH, [a])[0])
+    assert B[:, BASE_NAMES.index("sim_exact")].max() == 1.0  # some landmark is door 103
+
+
+def test_environments_pickle_without_their_caches(env):
+    import pickle
+
+    path_geometry(env, ["S", "J.D101", "D101"], NORTH, None)
+    assert env.cache
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.cache == {} and env.cache
+    np.testing.assert_array_equal(path_geometry(copy, ["S", "J.D101", "D101"], NORTH, None),
+                                  path_geometry(env, ["S", "J.D101", "D101"], NORTH, None))
 
 
 def test_weights_favouring_stop_stop_at_once(env):
