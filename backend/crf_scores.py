@@ -6,11 +6,10 @@ first-order model that is ``sum_j S[j, y_j] + sum_j A[y_j, y_j+1]`` with
 ``S[j, y]`` the summed weights of token j's attributes for label y and ``A``
 the transition weights; there are no start or end weights.
 
-The weights come straight from the model: the ``FEAT`` chunk of CRFsuite's
-binary model file holds every feature as (type, source id, destination id,
-float64 weight), exactly as the tagger uses them (the text dump rounds to six
-decimals, which can flip near-ties). Attribute and label ids are mapped to
-strings through the dump.
+The weights come straight from the model's binary file
+(:func:`routekit.segment.crfsuite_model.read_crfsuite_model`: the ``FEAT``
+chunk's float64 weights, exactly as the tagger uses them, and the label and
+attribute strings from the file's own string tables).
 
 Any CRFsuite model will do: routekit's :class:`~routekit.segment.crf.CrfChunker`,
 a fitted ``sklearn_crfsuite.CRF`` (read from the model file it keeps), or a
@@ -23,7 +22,6 @@ weight 1.0; a token's state score is then ``sum_a value_a * W[a, y]``.
 
 from __future__ import annotations
 
-import struct
 from itertools import chain, repeat
 import weakref
 from dataclasses import dataclass
@@ -32,12 +30,12 @@ from typing import Callable
 import numpy as np
 import pycrfsuite
 
+from routekit.segment.crfsuite_model import read_crfsuite_model
 from routekit.segment.errors import ModelError
 
 __all__ = ["CrfArrays", "crf_arrays", "sequence_scores", "viterbi"]
 
 _CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_FEATURE = np.dtype([("type", "<u4"), ("src", "<u4"), ("dst", "<u4"), ("weight", "<f8")])
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,28 +147,13 @@ def crf_arrays(model) -> CrfArrays:
     cached = _CACHE.get(model)
     if cached is not None and cached[0] is token:
         return cached[1]
+    model_weights = read_crfsuite_model(raw)  # checks every offset it follows first
     try:
-        magic, _size, kind, _version, _nf, n_labels, n_attrs, off_features = struct.unpack_from("<4sI4sIIIII", raw, 0)
-        chunk, _chunk_size, n_features = struct.unpack_from("<4sII", raw, off_features)
-    except struct.error:
-        raise ModelError("CRFsuite model too short to hold a header") from None
-    if magic != b"lCRF" or kind != b"FOMC" or chunk != b"FEAT":
-        raise ModelError("not a CRFsuite first-order CRF model")
-    feats = np.frombuffer(raw, dtype=_FEATURE, count=n_features, offset=off_features + 12)
-    try:
-        info = tagger().info()
-    except ValueError as exc:  # CRFsuite cannot open the bytes
+        tagger()  # CRFsuite itself must open the bytes too
+    except ValueError as exc:
         raise ModelError(f"CRFsuite cannot read the model: {exc}") from None
-    label_of = {int(i): lab for lab, i in info.labels.items()}
-    labels = tuple(label_of[i] for i in range(n_labels))
-    attr_of = {int(i): a for a, i in info.attributes.items()}
-    state = feats[feats["type"] == 0]
-    trans = feats[feats["type"] == 1]
-    weights = np.zeros((n_attrs + 1, n_labels))  # the last row weighs attributes the model has never seen
-    weights[state["src"], state["dst"]] = state["weight"]
-    transitions = np.zeros((n_labels, n_labels))
-    transitions[trans["src"], trans["dst"]] = trans["weight"]
-    arrays = CrfArrays(labels, transitions, weights, {attr_of[i]: i for i in range(n_attrs)})
+    arrays = CrfArrays(model_weights.labels, model_weights.transitions, model_weights.dense_state_weights(),
+                       {a: i for i, a in enumerate(model_weights.attributes)})
     _CACHE[model] = (token, arrays)
     return arrays
 

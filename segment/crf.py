@@ -34,9 +34,11 @@ from sklearn.base import BaseEstimator, clone
 
 from .atomic_write import atomic_output
 from .errors import ModelError, UsageError
+from .crfsuite_model import read_crfsuite_model
 from .features import PRESETS, Template, compile_template
+from .tagging import TemplateTagger
 
-__all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_model", "MODEL_MAGIC",
+__all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_model", "model_size", "MODEL_MAGIC",
            "MODEL_FORMAT_VERSION"]
 
 MODEL_MAGIC = b"ROUTEKIT-CRF-MODEL\n"
@@ -185,6 +187,17 @@ def check_crfsuite_model(data: bytes) -> None:
     _check_cqdb(raw, off_attrs, n_attrs, "attribute")
 
 
+def model_size(data: bytes) -> dict[str, int]:
+    """``{"features", "labels", "attributes"}``: how many of each a CRFsuite model holds (its header and FEAT chunk).
+
+    ``features`` counts the (attribute, label) state features and the transition features that training kept.
+    """
+    check_crfsuite_model(data)
+    fields = _CRF_HEADER.unpack_from(data, 0)
+    n_features = struct.unpack_from("<I", data, fields[7] + 8)[0]
+    return {"features": int(n_features), "labels": int(fields[5]), "attributes": int(fields[6])}
+
+
 class _ProgressTrainer(pycrfsuite.Trainer):
     """A CRFsuite trainer that reports every tenth iteration's loss on stderr (never stdout)."""
 
@@ -239,6 +252,9 @@ class CrfChunker(BaseEstimator):
     >>> crf.predict([["take", "the", "first", "right"]])
     [['B-GHR1', 'I-GHR1', 'I-GHR1', 'I-GHR1']]
     """
+
+    COMPILE_AFTER_TOKENS = 2000
+    """A :meth:`predict` call of at least this many tokens builds :attr:`tagging_` (see there)."""
 
     def __init__(
         self,
@@ -330,7 +346,7 @@ class CrfChunker(BaseEstimator):
             self.model_bytes_ = Path(tmp).read_bytes()
         finally:
             os.unlink(tmp)
-        self._tagger = None
+        self._tagger = self._tagging = None
         self.classes_ = list(self.tagger_.labels())
         return self
 
@@ -347,16 +363,40 @@ class CrfChunker(BaseEstimator):
             self._tagger = tagger
         return tagger
 
+    @property
+    def tagging_(self) -> TemplateTagger:
+        """The model's weights, compiled against its template: CRFsuite's labels without attribute strings.
+
+        Built at the first use after :meth:`fit` or :meth:`load` (parsing every model attribute once), not pickled.
+        """
+        tagging = getattr(self, "_tagging", None)
+        if tagging is None:
+            if not hasattr(self, "model_bytes_"):
+                raise AttributeError("CrfChunker is not fitted yet: call fit() or load()")
+            tagging = TemplateTagger(self.compiled_template(), read_crfsuite_model(self.model_bytes_))
+            self._tagging = tagging
+        return tagging
+
     # -- inference --------------------------------------------------------
     def predict_one(self, sequence) -> list[str]:
         """BIO tags of one sequence (Viterbi)."""
         return self.predict([sequence])[0]
 
     def predict(self, X: Sequence) -> list[list[str]]:
-        """BIO tags of each sequence (Viterbi)."""
-        tagger = self.tagger_
-        # lists of bytes, not ItemSequences: CRFsuite converts each once, in C++, with no UTF-8 encoding
-        return [tagger.tag(feats) if feats else [] for feats in self._encoded_features(X)]
+        """BIO tags of each sequence: CRFsuite's Viterbi labels.
+
+        :attr:`tagging_` computes them from the column values (the same floats in the same order, so the same
+        labels) once it is built; it is built for the first call of at least ``COMPILE_AFTER_TOKENS`` tokens, and
+        smaller calls before that go to CRFsuite's own tagger, so that tagging a few sentences never waits for
+        every model attribute to be parsed.
+        """
+        sequences = [as_columns(x) for x in X]
+        if getattr(self, "_tagging", None) is None and sum(len(t) for t, _ in sequences) < self.COMPILE_AFTER_TOKENS:
+            tagger = self.tagger_
+            # lists of bytes, not ItemSequences: CRFsuite converts each once, in C++, with no UTF-8 encoding
+            return [tagger.tag(feats) if feats else []
+                    for feats in self.compiled_template().extract_many(sequences, encoded=True)]
+        return self.tagging_.tag(sequences)
 
     def predict_marginals(self, X: Sequence) -> list[list[dict[str, float]]]:
         """For each sequence and token, ``{label: P(label at this token | x)}``."""
@@ -370,6 +410,7 @@ class CrfChunker(BaseEstimator):
     def __getstate__(self):
         state = self.__dict__.copy()
         state.pop("_tagger", None)
+        state.pop("_tagging", None)
         state.pop("_compiled", None)
         return state
 
@@ -439,7 +480,7 @@ class CrfChunker(BaseEstimator):
         except (KeyError, TypeError) as exc:
             raise ModelError(f"corrupt model file: bad parameters ({exc})", path=path) from None
         model.model_bytes_ = body
-        model._tagger = None
+        model._tagger = model._tagging = None
         try:
             model.compiled_template()
             model.classes_ = list(model.tagger_.labels())

@@ -13,8 +13,9 @@ index or name. Column 0 (``word``) is the token; columns 1, 2, ... are any
 further columns the data carries (CoNLL-2000's POS is column 1, also called
 ``pos``). Derived columns, by name: ``lower``, ``shape`` (``Xx``, ``d``,
 ``x.``...), ``ordinal`` (``1``, ``2``, ``3``, ``LAST``, ``END`` for "first",
-"2nd", "last", "end", ... else ``-``), ``suffix3`` (last three characters,
-lower-cased). Offsets past either end read as ``_B-1``, ``_B+1``, ... as in
+"2nd", "last", "end", ... else ``-``), ``prefix1`` ... ``prefix4`` and
+``suffix1`` ... ``suffix4`` (the first or last one to four characters,
+lower-cased; a shorter word is its whole lower case). Offsets past either end read as ``_B-1``, ``_B+1``, ... as in
 CRF++.
 
 CRFsuite always scores first-order transitions, so ``B`` only documents them;
@@ -118,7 +119,8 @@ _ORDINALS = {
 }
 """Words of the ``ordinal`` column: English only, no corpus's misspellings (``tests/test_lexicons.py``)."""
 _MACRO = re.compile(r"%x\[\s*(-?\d+)\s*,\s*([A-Za-z_][A-Za-z0-9_]*|\d+)\s*\]")
-DERIVED_COLUMNS = ("lower", "shape", "ordinal", "suffix3")
+_AFFIX_LENGTHS = (1, 2, 3, 4)
+DERIVED_COLUMNS = ("lower", "shape", "ordinal") + tuple(f"{end}{n}" for end in ("prefix", "suffix") for n in _AFFIX_LENGTHS)
 COLUMN_ALIASES = {"word": 0, "pos": 1}
 
 
@@ -143,7 +145,8 @@ _DERIVE = {
     "lower": lambda toks: [t.lower() for t in toks],
     "shape": lambda toks: [_shape_of(t) for t in toks],
     "ordinal": lambda toks: [_ORDINALS.get(t.lower(), "-") for t in toks],
-    "suffix3": lambda toks: [t[-3:].lower() for t in toks],
+    **{f"prefix{n}": (lambda toks, n=n: [t[:n].lower() for t in toks]) for n in _AFFIX_LENGTHS},
+    **{f"suffix{n}": (lambda toks, n=n: [t[-n:].lower() for t in toks]) for n in _AFFIX_LENGTHS},
 }
 
 
@@ -224,22 +227,15 @@ _SEPARATOR = "\0"
 """Ends each attribute in :func:`_apply`'s one joined string (a value containing it takes the slower path)."""
 
 
-def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
-           encoded: bool) -> list:
-    """The template over a batch of ``(tokens, extra_columns)``: for each, a list of per-token attribute tuples.
+def _padded_columns(template: Template, sequences) -> tuple[dict, np.ndarray, list[int]]:
+    """Each column the template reads over a batch of ``(tokens, extra_columns)``: ``(columns, real, lengths)``.
 
-    Each data or derived column is computed once, over the whole batch: the sequences end to
-    end, each padded with CRF++'s ``_B-k`` / ``_B+k``, so that an offset never reads a neighbour. A column
-    followed by a literal (``x/``) is built once and shared by every feature that reads it, and so is each
-    shifted copy of it (one ``itemgetter`` gather per offset). All attributes of the batch are then one
-    ``join`` of these copies (interleaved by slice assignment, a separator and the feature's prefix before
-    each value), one UTF-8 ``encode`` if ``encoded`` (that of a concatenation is the concatenation of the
-    encodings, and no character but NUL encodes to a zero byte) and one ``split``: C loops, no Python code
-    per attribute.
+    ``columns[col]`` holds the sequences end to end, each padded with CRF++'s ``_B-k`` / ``_B+k`` so that an
+    offset never reads a neighbour; ``real`` is the position of each real token in it; ``lengths`` the
+    sequences' lengths.
     """
-    features, left, right, joinable = plan
+    _, left, right, _ = template._plan
     m = template.max_offset
-    sep = _SEPARATOR
     columns: dict = {col: [] for col in template.columns}
     starts, lengths = [], []
     width = 0  # length of the batch's padded sequence so far
@@ -263,11 +259,30 @@ def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Se
         starts.append(width + m)
         lengths.append(n)
         width += n + 2 * m
-    total = sum(lengths)
+    real = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)] + [np.zeros(0, np.int64)])
+    return columns, real.astype(np.int64), lengths
+
+
+def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
+           encoded: bool) -> list:
+    """The template over a batch of ``(tokens, extra_columns)``: for each, a list of per-token attribute tuples.
+
+    Each data or derived column is computed once, over the whole batch: the sequences end to
+    end, each padded with CRF++'s ``_B-k`` / ``_B+k``, so that an offset never reads a neighbour. A column
+    followed by a literal (``x/``) is built once and shared by every feature that reads it, and so is each
+    shifted copy of it (one ``itemgetter`` gather per offset). All attributes of the batch are then one
+    ``join`` of these copies (interleaved by slice assignment, a separator and the feature's prefix before
+    each value), one UTF-8 ``encode`` if ``encoded`` (that of a concatenation is the concatenation of the
+    encodings, and no character but NUL encodes to a zero byte) and one ``split``: C loops, no Python code
+    per attribute.
+    """
+    features, left, right, joinable = plan
+    sep = _SEPARATOR
+    columns, real, lengths = _padded_columns(template, sequences)
+    total = real.size
     if total == 0:
         return [[] for _ in lengths]
     joinable = joinable and not any(sep in "".join(values) for values in columns.values())
-    real = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)])
     gathers: dict = {}
     shifted: dict = {}
 
