@@ -116,7 +116,7 @@ def add_quiet_option(p) -> None:
 def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
     """Add the CRF's --template, --algorithm, --c1, --c2 and --max-iterations flags to a sub-command."""
     p.add_argument("--template", type=_template_arg, default="paper",
-                   help="feature template: a preset (paper = the CRF paper's Table 2, default; rich; conll) or a file")
+                   help="feature template: a preset (paper = the CRF paper's Table 2, default; rich; conll; conll-rich) or a file")
     p.add_argument("--algorithm", default="lbfgs", choices=("lbfgs", "l2sgd", "ap", "pa", "arow"),
                    help="CRFsuite training algorithm (default lbfgs)")
     p.add_argument("--c1", type=float, default=c1, help=f"L1 regularisation (lbfgs; default {c1:g})")
@@ -243,13 +243,14 @@ def _cmd_tune(args) -> int:
 def _cmd_conll(args) -> int:
     from .conll2000 import run_conll2000
 
-    result = run_conll2000(args.train, args.test, predictions=args.predictions, template=args.template,
+    result = run_conll2000(args.train, args.test, holdout=args.holdout, predictions=args.predictions,
+                           template=args.template,
                            c1=args.c1, c2=args.c2, algorithm=args.algorithm, max_iterations=args.max_iterations or None,
                            limit=args.limit)
     if args.json:
         print_json(result)
     else:
-        print(f"CoNLL-2000 test: precision {result['precision']:.2f}  recall {result['recall']:.2f}  "
+        print(f"CoNLL-2000 {result['scored_on']}: precision {result['precision']:.2f}  recall {result['recall']:.2f}  "
               f"F1 {result['f1']:.2f}   (train {result['train_s']:.1f} s, tagging {result['tag_tokens_per_s']:,.0f} tokens/s)")
     return 0
 
@@ -435,7 +436,10 @@ def register(sub) -> None:
 
     p = ssub.add_parser("conll", help="train on CoNLL-2000 train, score test (chunk F1)")
     p.add_argument("train", help="CoNLL-2000 train.txt (word POS chunk)")
-    p.add_argument("test", help="CoNLL-2000 test.txt")
+    p.add_argument("test", nargs="?", help="CoNLL-2000 test.txt (leave out with --holdout)")
+    p.add_argument("--holdout", type=float, metavar="SHARE",
+                   help="score on the last SHARE (e.g. 0.1) of TRAIN's sentences, training on the rest; the test "
+                        "file is not read (for choosing a template or setting)")
     p.add_argument("--predictions", help="write 'word POS gold predicted' lines for conlleval")
     p.add_argument("--limit", type=int, help="use only the first N training sentences (for quick runs)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -220,7 +220,7 @@ class CrfChunker(BaseEstimator):
     ----------
     template : str or sequence of str, default "paper"
         A preset name (``"paper"``: the CRF paper's Table 2; ``"rich"``;
-        ``"conll"``) or template lines (see :mod:`routekit.segment.features`).
+        ``"conll"``; ``"conll-rich"``) or template lines (see :mod:`routekit.segment.features`).
     algorithm : {"lbfgs", "l2sgd", "ap", "pa", "arow"}, default "lbfgs"
         CRFsuite's training algorithm.
     c1, c2 : float, default 0.1 and 0.1

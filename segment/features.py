@@ -23,8 +23,10 @@ a template without ``B`` is rejected so that the choice stays explicit.
 
 Presets: :data:`PAPER_TEMPLATE` (the CRF paper's Table 2, the default),
 :data:`RICH_TEMPLATE` (Table 2 plus lower-case, shape, ordinal and suffix
-features) and :data:`CONLL_CHUNKING_TEMPLATE` (the usual CRF++ chunking
-template: word and POS unigrams in a +-2 window and bigrams).
+features), :data:`CONLL_CHUNKING_TEMPLATE` (the usual CRF++ chunking
+template: word and POS unigrams in a +-2 window and bigrams) and
+:data:`CONLL_RICH_TEMPLATE` (``conll-rich``: that plus word forms, affixes, word x
+POS pairs and a wider window).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ __all__ = [
     "PAPER_TEMPLATE",
     "RICH_TEMPLATE",
     "CONLL_CHUNKING_TEMPLATE",
+    "CONLL_RICH_TEMPLATE",
     "PRESETS",
     "ordinal_value",
     "word_shape",
@@ -108,7 +111,45 @@ CONLL_CHUNKING_TEMPLATE = (
 )
 """CRF++'s chunking example template (CoNLL-2000): words and POS in a +-2 window, word bigrams, POS bi- and trigrams."""
 
-PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKING_TEMPLATE}
+CONLL_WORD_FORM_LINES = (
+    "U30:%x[0,lower]",
+    "U32:%x[0,shape]",
+    "U40:%x[0,prefix1]",
+    "U41:%x[0,prefix2]",
+    "U42:%x[0,prefix3]",
+    "U43:%x[0,prefix4]",
+    "U44:%x[0,suffix1]",
+    "U45:%x[0,suffix2]",
+    "U46:%x[0,suffix3]",
+    "U47:%x[0,suffix4]",
+    "U50:%x[0,0]/%x[0,1]",
+    "U51:%x[-1,1]/%x[0,0]",
+    "U52:%x[0,0]/%x[1,1]",
+    "U53:%x[-1,0]/%x[0,1]",
+    "U54:%x[0,1]/%x[1,0]",
+)
+"""The current word's lower case, shape, prefixes and suffixes of one to four characters, and word x POS pairs."""
+
+CONLL_WIDE_LINES = (
+    "U60:%x[-3,1]",
+    "U61:%x[3,1]",
+    "U62:%x[-2,0]/%x[-1,0]",
+    "U63:%x[1,0]/%x[2,0]",
+    "U64:%x[-1,lower]",
+    "U65:%x[1,lower]",
+    "U66:%x[-1,shape]",
+    "U67:%x[1,shape]",
+    "U68:%x[-1,suffix3]",
+    "U69:%x[1,suffix3]",
+)
+"""POS at +-3, the outer word bigrams, and the neighbours' lower case, shape and suffix."""
+
+CONLL_RICH_TEMPLATE = CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + CONLL_WIDE_LINES + ("B",)
+"""CoNLL-2000 chunking, chosen on the last 10 % of train.txt's sentences (README): :data:`CONLL_CHUNKING_TEMPLATE`
+plus :data:`CONLL_WORD_FORM_LINES` and :data:`CONLL_WIDE_LINES`."""
+
+PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKING_TEMPLATE,
+           "conll-rich": CONLL_RICH_TEMPLATE}
 
 _ORDINALS = {
     "first": "1", "1st": "1", "one": "1",

@@ -15,11 +15,13 @@ import pytest
 
 from routekit.segment.corpus import read_conll, read_corpus
 from routekit.segment.crf import CrfChunker, as_columns
-from routekit.segment.features import PRESETS, compile_template, ordinal_value, word_shape
+from routekit.segment.features import DERIVED_COLUMNS, PRESETS, compile_template, ordinal_value, word_shape
 from conftest import OFFICE, shared_data
 
 MACRO = re.compile(r"%x\[(-?\d+),(\w+)\]")
-DERIVED = {"lower": str.lower, "shape": word_shape, "ordinal": ordinal_value, "suffix3": lambda w: w[-3:].lower()}
+DERIVED = {"lower": str.lower, "shape": word_shape, "ordinal": ordinal_value,
+           **{f"prefix{n}": (lambda w, n=n: w[:n].lower()) for n in (1, 2, 3, 4)},  # "the first n characters,
+           **{f"suffix{n}": (lambda w, n=n: w[-n:].lower()) for n in (1, 2, 3, 4)}}  # lower-cased": features.py
 NAMED = {"word": 0, "pos": 1}
 
 
@@ -52,9 +54,19 @@ def rows_of(sequence):
     return [(t,) if isinstance(t, str) else tuple(t) for t in sequence]
 
 
+EVERY_DERIVED = tuple(f"U{k}:%x[{off},{col}]" for k, (off, col) in
+                      enumerate(itertools.product((-1, 0, 2), DERIVED_COLUMNS))) + ("U99:%x[0,shape]/%x[1,suffix2]", "B")
+"""Every derived column at three offsets, and one pair."""
+
+
+def test_reference_defines_every_derived_column():
+    assert set(DERIVED) == set(DERIVED_COLUMNS)
+
+
 def check(preset, sequences):
-    template = compile_template(PRESETS[preset])
-    expected = [reference(PRESETS[preset], rows_of(s)) for s in sequences]
+    lines = EVERY_DERIVED if preset == "every-derived" else PRESETS[preset]
+    template = compile_template(lines)
+    expected = [reference(lines, rows_of(s)) for s in sequences]
     assert [template.extract(*as_columns(s)) for s in sequences] == expected
     for batch in (1, 7, 32):  # batches must never let one sequence's offsets read its neighbour
         got = list(template.extract_many((as_columns(s) for s in sequences), encoded=True, batch=batch))
@@ -63,7 +75,7 @@ def check(preset, sequences):
     assert texts == [[tuple(attrs) for attrs in seq] for seq in expected]
 
 
-@pytest.mark.parametrize("preset", ["paper", "rich"])
+@pytest.mark.parametrize("preset", ["paper", "rich", "every-derived"])
 def test_office_corpus_matches_reference(preset):
     check(preset, [inst.sequence() for inst in read_corpus(OFFICE)])
 
@@ -74,7 +86,7 @@ def test_conll_slice_matches_reference(preset):
     check(preset, [s.sequence() for s in itertools.islice(sentences, 300)])
 
 
-@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("preset", sorted(PRESETS) + ["every-derived"])
 def test_edge_cases_match_reference(preset):
     """Empty and one-token sequences between others, non-ASCII, and values with the join's separator (NUL)."""
     sequences = [[("Café", "NN")], [], [("a\0b", "DT"), ("2nd", "J\0J"), ("Door", "NN")], [("x", "NN")] * 6, []]

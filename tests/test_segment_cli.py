@@ -67,3 +67,45 @@ def test_conll2000_slice(tmp_path, capsys):
     assert res["f1"] > 85  # a sixth of the training data still chunks well
     first = pred.read_text().splitlines()[0].split(" ")
     assert len(first) == 4 and first[0] == "Rockwell" and first[1] == "NNP"  # word POS gold predicted
+
+
+def _tiny_conll(path, n):
+    """``n`` made-up ``word POS chunk`` sentences, each word naming its sentence so that leaks show."""
+    path.write_text("".join(f"s{k} DT B-NP\nran{k} VBD B-VP\n.\t.\tO\n\n" for k in range(n)))
+    return path
+
+
+def test_conll_holdout_never_reads_the_test_set_and_trains_without_its_held_out_part(tmp_path, monkeypatch, capsys):
+    """A recording stand-in for the chunker and the reader: --holdout 0.1 reads TRAIN only, trains on its first
+    90 % of sentences and scores exactly the last 10 %, none of which it trained on."""
+    from routekit.segment import conll2000
+
+    train = _tiny_conll(tmp_path / "train.txt", 40)
+    read, seen = [], {}
+    real_read = conll2000.read_conll
+    monkeypatch.setattr(conll2000, "read_conll", lambda path, **kw: read.append(path) or real_read(path, **kw))
+
+    class Recording(conll2000.CrfChunker):
+        def fit(self, X, y, **kw):
+            seen["fit"] = [x[0][0] for x in X]
+            return super().fit(X, y, **kw)
+
+        def predict(self, X):
+            seen["predict"] = [x[0][0] for x in X]
+            return super().predict(X)
+
+    monkeypatch.setattr(conll2000, "CrfChunker", Recording)
+    assert main(["segment", "conll", str(train), "--holdout", "0.1", "--max-iterations", "5", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert read == [train]
+    assert seen["fit"] == [f"s{k}" for k in range(36)] and seen["predict"] == [f"s{k}" for k in range(36, 40)]
+    assert (res["scored_on"], res["train_sentences"], res["scored_sentences"]) == ("holdout", 36, 4)
+    assert res["n_features"] > 0
+
+
+def test_conll_needs_exactly_one_of_test_file_and_holdout(tmp_path, capsys):
+    train = _tiny_conll(tmp_path / "train.txt", 5)
+    assert main(["segment", "conll", str(train), str(train), "--holdout", "0.1"]) == 2
+    assert main(["segment", "conll", str(train)]) == 2
+    assert main(["segment", "conll", str(train), "--holdout", "1.5"]) == 2
+    assert "--holdout" in capsys.readouterr().err
