@@ -257,20 +257,28 @@ def _run(path: np.ndarray, s: "LabelStructure", table: "PoseTable", p0: int) -> 
     return pose, None
 
 
+@lru_cache(maxsize=64)
+def _tag_of(s: "LabelStructure") -> dict:
+    """``(action index, "B" or "I") -> tag index`` of a label structure."""
+    return {(s.action[y], s.tags[y][0]): y for y in range(len(s.tags)) if s.action[y] >= 0}
+
+
 def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "LabelStructure", table, p0: int):
     """Score of a legal labelling close to ``path``: each chunk that cannot execute is relabelled with the
     best-scoring action that can (keeping its B/I shape), or with O; None if the labels have neither."""
     path = path.copy()
-    tag_of = {(s.action[y], s.tags[y][0]): y for y in range(len(s.tags)) if s.action[y] >= 0}
+    tag_of = _tag_of(s)
+    positions = np.arange(len(path))
     while failed_at is not None:
         pose, t = _run(path[:failed_at], s, table, p0)[0], failed_at
         end = t + 1
         while end < len(path) and not s.starts[path[end - 1], path[end]] and s.action[path[end]] >= 0:
             end += 1
-        best, best_score = None, _NEG
         row = table.rows(pose)
-        options = [a for a in range(len(s.actions)) if row[a] >= 0]
-        for a in options:
+        trials = []
+        for a in range(len(s.actions)):
+            if row[a] < 0:
+                continue
             trial = path.copy()
             for j in range(t, end):
                 y = tag_of.get((a, "B" if j == t else "I"), tag_of.get((a, "I")))
@@ -278,10 +286,12 @@ def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "La
                     break
                 trial[j] = y
             else:
-                score = _path_score(state, transitions, trial)
-                if score > best_score:
-                    best, best_score = trial, score
-        if best is None:
+                trials.append(trial)
+        if trials:  # all relabellings scored at once; the first best, as a strict > over them would keep
+            trials = np.array(trials)
+            scores = state[positions, trials].sum(axis=1) + transitions[trials[:, :-1], trials[:, 1:]].sum(axis=1)
+            best = trials[int(scores.argmax())]
+        else:
             if s.o_index < 0:
                 return None
             best = path.copy()
@@ -379,7 +389,8 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
         src, tags = np.divmod(idx, n_labels)
         dst = dst[idx]
         total = total[idx]
-        if idx.size > 1:  # keep the k best candidates of each product state (pose, tag)
+        if idx.size > 1 and ptag.size > 1:  # keep the k best candidates of each product state (pose, tag);
+            # from a single kept state every candidate has its own tag, so each product state has one
             key = dst * n_labels + tags
             order = np.lexsort((-total, key))
             key_sorted = key[order]
