@@ -25,8 +25,8 @@ Presets: :data:`PAPER_TEMPLATE` (the CRF paper's Table 2, the default),
 :data:`RICH_TEMPLATE` (Table 2 plus lower-case, shape, ordinal and suffix
 features), :data:`CONLL_CHUNKING_TEMPLATE` (the usual CRF++ chunking
 template: word and POS unigrams in a +-2 window and bigrams) and
-:data:`CONLL_RICH_TEMPLATE` (``conll-rich``: that plus word forms, affixes, word x
-POS pairs and a wider window).
+:data:`CONLL_RICH_TEMPLATE` (``conll-rich``: that plus the word's lower case, shape,
+prefixes and suffixes, and word x POS pairs).
 """
 
 from __future__ import annotations
@@ -142,11 +142,11 @@ CONLL_WIDE_LINES = (
     "U68:%x[-1,suffix3]",
     "U69:%x[1,suffix3]",
 )
-"""POS at +-3, the outer word bigrams, and the neighbours' lower case, shape and suffix."""
+"""POS at +-3, the outer word bigrams, and the neighbours' lower case, shape and suffix (a candidate not chosen)."""
 
-CONLL_RICH_TEMPLATE = CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + CONLL_WIDE_LINES + ("B",)
-"""CoNLL-2000 chunking, chosen on the last 10 % of train.txt's sentences (README): :data:`CONLL_CHUNKING_TEMPLATE`
-plus :data:`CONLL_WORD_FORM_LINES` and :data:`CONLL_WIDE_LINES`."""
+CONLL_RICH_TEMPLATE = CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + ("B",)
+"""CoNLL-2000 chunking, chosen on the last 10 % of train.txt's sentences (README; adding :data:`CONLL_WIDE_LINES`
+did not help there): :data:`CONLL_CHUNKING_TEMPLATE` plus :data:`CONLL_WORD_FORM_LINES`."""
 
 PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKING_TEMPLATE,
            "conll-rich": CONLL_RICH_TEMPLATE}

@@ -4,10 +4,12 @@ the last 10 % (a selection script, not a test; test.txt is never read).
 Each candidate is what ``routekit segment conll TRAIN --holdout 0.1 --template T --c2 C --json`` runs:
 
 * ``conll``: CRF++'s chunking template (the default of ``segment conll``);
-* ``conll+word-form``: that plus the current word's lower case, shape, prefixes and suffixes of 1-4 characters
-  and word x POS pairs (:data:`routekit.segment.features.CONLL_WORD_FORM_LINES`);
-* ``conll-rich``: that plus POS at +-3, the outer word bigrams and the neighbours' lower case, shape and suffix
-  (:data:`routekit.segment.features.CONLL_WIDE_LINES`), the ``conll-rich`` preset.
+* ``conll-rich``: that plus the current word's lower case, shape, prefixes and suffixes of 1-4 characters and
+  word x POS pairs (:data:`routekit.segment.features.CONLL_WORD_FORM_LINES`), the ``conll-rich`` preset;
+* ``conll-rich+wide``: that plus POS at +-3, the outer word bigrams and the neighbours' lower case, shape and
+  suffix (:data:`routekit.segment.features.CONLL_WIDE_LINES`).
+
+each with c2 = 1 (``segment conll``'s default) and 0.3; c1 = 0, run to convergence.
 
 Every CoNLL model takes minutes to train on one core, so ``--only`` runs some of them.
 
@@ -21,12 +23,12 @@ import json
 import sys
 
 from routekit.segment.conll2000 import run_conll2000
-from routekit.segment.features import CONLL_CHUNKING_TEMPLATE, CONLL_RICH_TEMPLATE, CONLL_WORD_FORM_LINES
+from routekit.segment.features import CONLL_CHUNKING_TEMPLATE, CONLL_RICH_TEMPLATE, CONLL_WIDE_LINES
 
 CANDIDATES = {
     "conll": CONLL_CHUNKING_TEMPLATE,
-    "conll+word-form": CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + ("B",),
     "conll-rich": CONLL_RICH_TEMPLATE,
+    "conll-rich+wide": CONLL_RICH_TEMPLATE[:-1] + CONLL_WIDE_LINES + ("B",),
 }
 
 
@@ -34,7 +36,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--train", default="../shared/data/conll2000/train.txt")
     ap.add_argument("--holdout", type=float, default=0.1, help="share of train.txt's last sentences to score on")
-    ap.add_argument("--c2", type=float, nargs="+", default=[1.0], help="L2 settings to try (default 1)")
+    ap.add_argument("--c2", type=float, nargs="+", default=[1.0, 0.3], help="L2 settings to try (default 1 0.3)")
     ap.add_argument("--only", nargs="+", choices=sorted(CANDIDATES), help="run only these candidates")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
