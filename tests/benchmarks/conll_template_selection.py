@@ -9,7 +9,8 @@ Each candidate is what ``routekit segment conll TRAIN --holdout 0.1 --template T
 * ``conll-rich+wide``: that plus POS at +-3, the outer word bigrams and the neighbours' lower case, shape and
   suffix (:data:`routekit.segment.features.CONLL_WIDE_LINES`).
 
-each with c2 = 1 (``segment conll``'s default) and 0.3; c1 = 0, run to convergence.
+each with c2 = 1 (``segment conll``'s default) and 0.3 (``--c2 1 0.3 0.1`` adds the README's 0.1); c1 = 0, run to
+convergence. The best held-out F1 chooses.
 
 Every CoNLL model takes minutes to train on one core, so ``--only`` runs some of them.
 
