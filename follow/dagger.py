@@ -174,8 +174,8 @@ class DaggerTrainer:
             demonstrations: "ExpertDemonstrations | None" = None) -> "DaggerTrainer":
         """Train on ``episodes`` (those with expert sub-goals). ``demonstrations`` (:func:`expert_demonstrations`)
         supplies the expert passes the canonical paths are read from, so trainings over subsets of one corpus (the
-        Stata random splits, Table I's configurations) roll the expert out once per direction instead of once per
-        training; passes made under other step limits or map mode are not used. The canonical paths are the same
+        Stata random splits) roll the expert out once per direction instead of once per training; only the passes
+        of ``episodes`` are read, and passes made under other step limits or map mode are not used. The canonical paths are the same
         either way (tested)."""
         if self.rounds < 1:
             raise UsageError(f"rounds must be at least 1, got {self.rounds}")
