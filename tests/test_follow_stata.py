@@ -337,3 +337,35 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
         for ids in tests.values():
             assert ids and not trained & {direction(i) for i in ids}
         assert len(trained) == result["split"]["train"] and len(tests["main"]) == result["split"]["test"]
+
+
+def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monkeypatch):
+    """Fig. 5's splits: each training sees its split's training directions only (a recording stand-in replaces
+    the training), the test set is the rest, and the shared expert passes hold training episodes only."""
+    import routekit.follow.dagger as dagger
+    import routekit.follow.stata_evaluation as stata_evaluation
+    from routekit.follow.stata_evaluation import random_splits, stata_folds
+
+    seen, demonstrated = [], []
+
+    def recording(k, envs, train, test, params, demonstrations=None):
+        seen.append(({e.id for e in train}, {e.id for e in test}, train, test))
+        return {"split": k, "success": 0.0, "mean_error_m": 1.0, "within_10m": 0.0, "within_15m": 0.0}
+
+    def passes(envs, episodes, **params):
+        demonstrated.extend(episodes)
+        return None
+
+    monkeypatch.setattr(stata_evaluation, "_one_split", recording)
+    monkeypatch.setattr(dagger, "expert_demonstrations", passes)
+    data = stata_folds(floor_dir, progress=False)
+    result = random_splits(data, n=4, rounds=1, progress=False)
+    everything = {data["train"][i].id for i in data["indices"]}
+    n_train = len(data["split"][0])
+    assert result["n"] == 4 and len(seen) == 4
+    for train_ids, test_ids, train, test in seen:
+        assert not train_ids & test_ids and train_ids | test_ids == everything and len(train_ids) == n_train
+        assert all(e.subgoals is not None for e in train)  # gold SDCs with the expert's sub-goals ...
+        assert all(any(e is data["main"][i] for i in data["indices"]) for e in test)  # ... tested on predicted ones
+    assert len({frozenset(s[0]) for s in seen}) > 1  # the splits differ
+    assert all(any(e is data["train"][i] for i in data["indices"]) for e in demonstrated)
