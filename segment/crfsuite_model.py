@@ -21,7 +21,6 @@ import numpy as np
 __all__ = ["CrfsuiteModel", "read_crfsuite_model"]
 
 _FEATURE = np.dtype([("type", "<u4"), ("src", "<u4"), ("dst", "<u4"), ("weight", "<f8")])
-_HEADER = struct.Struct("<4sI4sIIIIIIIII")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,10 +82,10 @@ def read_crfsuite_model(data: bytes) -> CrfsuiteModel:
     ModelError
         If the bytes are not a well-formed CRFsuite first-order model.
     """
-    from .crf import check_crfsuite_model  # crf imports this module's reader for its tagger
+    from .crf import _CRF_HEADER, check_crfsuite_model  # crf imports this module's reader for its tagger
 
     check_crfsuite_model(data)
-    fields = _HEADER.unpack_from(data, 0)
+    fields = _CRF_HEADER.unpack_from(data, 0)
     n_labels, n_attrs, off_features, off_labels, off_attrs = fields[5], fields[6], fields[7], fields[8], fields[9]
     n_features = struct.unpack_from("<I", data, off_features + 8)[0]
     feats = np.frombuffer(data, dtype=_FEATURE, count=n_features, offset=off_features + 12)
