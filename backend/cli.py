@@ -351,7 +351,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     add_jobs_options(p, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
-    add_crf_options(p)
+    add_crf_options(p, tag_scheme=False)
     add_quiet_option(p)
     p.set_defaults(func=_cmd_compare)
 
@@ -384,7 +384,7 @@ def register(sub) -> None:
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")
-    add_crf_options(p)
+    add_crf_options(p, tag_scheme=False)
     add_quiet_option(p)
     p.set_defaults(func=_cmd_sail_eval)
 

@@ -139,10 +139,14 @@ def crf_arrays(model) -> CrfArrays:
     Raises
     ------
     ModelError
-        If the model is not fitted, or its bytes are not a first-order CRF model routekit can read.
+        If the model is not fitted, was trained on BIOES tags, or its bytes are not a first-order CRF model
+        routekit can read.
     TypeError
         If ``model`` is not a CRFsuite model at all.
     """
+    if getattr(model, "tag_scheme", "bio") != "bio":
+        raise ModelError(f"the map-constrained decoders read BIO models; this one was trained on "
+                         f"{model.tag_scheme.upper()} tags")
     token, raw, tagger = _crfsuite_model(model)
     cached = _CACHE.get(model)
     if cached is not None and cached[0] is token:

@@ -123,7 +123,7 @@ def _template_arg(value: str):
 def crf_params_from_args(args) -> dict:
     """The :class:`routekit.segment.crf.CrfChunker` parameters given by :func:`add_crf_options`'s flags."""
     return {"template": args.template, "algorithm": args.algorithm, "c1": args.c1, "c2": args.c2,
-            "max_iterations": args.max_iterations or None}
+            "max_iterations": args.max_iterations or None, "tag_scheme": getattr(args, "tag_scheme", "bio")}
 
 
 def add_quiet_option(p) -> None:
@@ -132,8 +132,10 @@ def add_quiet_option(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200) -> None:
-    """Add the CRF's --template, --algorithm, --c1, --c2 and --max-iterations flags to a sub-command."""
+def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int | None = 200,
+                    tag_scheme: bool = True) -> None:
+    """Add the CRF's --template, --algorithm, --c1, --c2, --max-iterations and (unless ``tag_scheme`` is false:
+    commands whose decoders read BIO models) --tag-scheme flags to a sub-command."""
     p.add_argument("--template", type=_template_arg, default="paper",
                    help="feature template: a preset (paper = the CRF paper's Table 2, default; rich; conll; conll-rich) or a file")
     p.add_argument("--algorithm", default="lbfgs", choices=("lbfgs", "l2sgd", "ap", "pa", "arow"),
@@ -143,6 +145,11 @@ def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int 
     p.add_argument("--max-iterations", type=int, default=max_iterations,
                    help=f"stop training after this many iterations (default {max_iterations or 'until convergence'};"
                         " 0 = until convergence)")
+    if not tag_scheme:
+        return
+    p.add_argument("--tag-scheme", choices=("bio", "bioes"), default="bio",
+                   help="tags the CRF trains on (default bio; bioes marks one-token chunks and chunk ends, and "
+                        "predictions are read back as BIO; the map-constrained decoders need bio)")
 
 
 def _cmd_train(args) -> int:
@@ -263,7 +270,7 @@ def _cmd_conll(args) -> int:
     from .conll2000 import run_conll2000
 
     result = run_conll2000(args.train, args.test, holdout=args.holdout, predictions=args.predictions,
-                           template=args.template,
+                           template=args.template, tag_scheme=args.tag_scheme,
                            c1=args.c1, c2=args.c2, algorithm=args.algorithm, max_iterations=args.max_iterations or None,
                            limit=args.limit)
     if args.json:

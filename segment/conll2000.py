@@ -51,7 +51,7 @@ def holdout_split(sentences: Sequence, share: float) -> tuple[list, list]:
 
 
 def run_conll2000(train, test=None, *, holdout: float | None = None, predictions=None, template="conll",
-                  c1: float = 0.0, c2: float = 1.0, algorithm: str = "lbfgs", max_iterations: int | None = None,
+                  tag_scheme: str = "bio", c1: float = 0.0, c2: float = 1.0, algorithm: str = "lbfgs", max_iterations: int | None = None,
                   limit: int | None = None) -> dict:
     """Train on ``train``, tag ``test``; ``{"precision", "recall", "f1", "train_s", "tag_tokens_per_s", ...}``.
 
@@ -74,8 +74,8 @@ def run_conll2000(train, test=None, *, holdout: float | None = None, predictions
         test_sents = read_conll(Path(test), inventory=None)
         scored = f"{len(test_sents)} test sentences"
     print(f"CoNLL-2000: {len(train_sents)} training sentences, scored on {scored}", file=sys.stderr)
-    model = CrfChunker(template=template, c1=c1, c2=c2, algorithm=algorithm, max_iterations=max_iterations,
-                       progress=True)
+    model = CrfChunker(template=template, tag_scheme=tag_scheme, c1=c1, c2=c2, algorithm=algorithm,
+                       max_iterations=max_iterations, progress=True)
     t0 = time.perf_counter()
     model.fit([s.sequence() for s in train_sents], [list(s.labels) for s in train_sents])
     train_s = time.perf_counter() - t0
@@ -100,4 +100,5 @@ def run_conll2000(train, test=None, *, holdout: float | None = None, predictions
         "test_tokens": n_tokens,
         "n_features": model_size(model.model_bytes_)["features"],
         "template": list(model.compiled_template().lines),
+        "tag_scheme": tag_scheme,
     }

@@ -36,6 +36,7 @@ from .atomic_write import atomic_output
 from .errors import ModelError, UsageError
 from .crfsuite_model import read_crfsuite_model
 from .features import PRESETS, Template, compile_template
+from .labels import from_bioes, to_bioes
 from .tagging import TemplateTagger
 
 __all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_model", "model_size", "MODEL_MAGIC",
@@ -44,6 +45,7 @@ __all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_mod
 MODEL_MAGIC = b"ROUTEKIT-CRF-MODEL\n"
 MODEL_FORMAT_VERSION = 1
 ALGORITHMS = ("lbfgs", "l2sgd", "ap", "pa", "arow")
+TAG_SCHEMES = ("bio", "bioes")
 
 
 def as_columns(sequence) -> tuple[list[str], list[list[str]]]:
@@ -234,13 +236,18 @@ class CrfChunker(BaseEstimator):
         Drop features seen fewer times than this.
     all_possible_transitions, all_possible_states : bool, default False
         CRFsuite's ``feature.possible_*`` switches.
+    tag_scheme : {"bio", "bioes"}, default "bio"
+        The tags CRFsuite is trained on. ``"bioes"`` trains on :func:`~routekit.segment.labels.to_bioes` of the
+        BIO tags, so that a transition sees a chunk's last token; :meth:`predict` and :meth:`predict_marginals`
+        still speak BIO (marginals of ``S-X`` and ``B-X`` add up to ``B-X``'s). The map-constrained decoders read
+        BIO models only.
     progress : bool, default False
         Report training iterations on stderr.
 
     Attributes
     ----------
     classes_ : list of str
-        The labels the model knows.
+        The BIO labels the model can output.
     model_bytes_ : bytes
         The trained CRFsuite model.
 
@@ -267,6 +274,7 @@ class CrfChunker(BaseEstimator):
         min_freq: float = 0,
         all_possible_transitions: bool = False,
         all_possible_states: bool = False,
+        tag_scheme: str = "bio",
         progress: bool = False,
     ):
         self.template = template
@@ -277,6 +285,7 @@ class CrfChunker(BaseEstimator):
         self.min_freq = min_freq
         self.all_possible_transitions = all_possible_transitions
         self.all_possible_states = all_possible_states
+        self.tag_scheme = tag_scheme
         self.progress = progress
 
     # -- features ---------------------------------------------------------
@@ -331,6 +340,10 @@ class CrfChunker(BaseEstimator):
             raise ValueError(f"{len(X)} sequences but {len(y)} label sequences")
         if not any(len(labels) for labels in y):
             raise ValueError("nothing to train on: no labelled tokens")
+        if self.tag_scheme not in TAG_SCHEMES:
+            raise UsageError(f"tag_scheme must be one of {', '.join(TAG_SCHEMES)}, got {self.tag_scheme!r}")
+        if self.tag_scheme == "bioes":
+            y = [to_bioes(labels) for labels in y]
         trainer = _ProgressTrainer(verbose=False) if self.progress else pycrfsuite.Trainer(verbose=False)
         trainer.select(self.algorithm, "crf1d")
         trainer.set_params(self._trainer_params())
@@ -347,8 +360,19 @@ class CrfChunker(BaseEstimator):
         finally:
             os.unlink(tmp)
         self._tagger = self._tagging = None
-        self.classes_ = list(self.tagger_.labels())
+        self.classes_ = self._bio_classes()
         return self
+
+    def _bio_classes(self) -> list[str]:
+        """The BIO labels of the model's tags, in the model's order (BIOES ``S-X`` and ``E-X`` fold into ``B-X``
+        and ``I-X``)."""
+        labels = list(self.tagger_.labels())
+        if getattr(self, "tag_scheme", "bio") != "bioes":
+            return labels
+        return list(dict.fromkeys(from_bioes(labels)))
+
+    def _to_bio(self, tagged: list[list[str]]) -> list[list[str]]:
+        return [from_bioes(t) for t in tagged] if getattr(self, "tag_scheme", "bio") == "bioes" else tagged
 
     @property
     def tagger_(self) -> pycrfsuite.Tagger:
@@ -394,17 +418,25 @@ class CrfChunker(BaseEstimator):
         if getattr(self, "_tagging", None) is None and sum(len(t) for t, _ in sequences) < self.COMPILE_AFTER_TOKENS:
             tagger = self.tagger_
             # lists of bytes, not ItemSequences: CRFsuite converts each once, in C++, with no UTF-8 encoding
-            return [tagger.tag(feats) if feats else []
-                    for feats in self.compiled_template().extract_many(sequences, encoded=True)]
-        return self.tagging_.tag(sequences)
+            return self._to_bio([tagger.tag(feats) if feats else []
+                                 for feats in self.compiled_template().extract_many(sequences, encoded=True)])
+        return self._to_bio(self.tagging_.tag(sequences))
 
     def predict_marginals(self, X: Sequence) -> list[list[dict[str, float]]]:
         """For each sequence and token, ``{label: P(label at this token | x)}``."""
         tagger = self.tagger_
+        labels = list(tagger.labels())
+        bio = self._to_bio([labels])[0]
         out = []
         for feats in self._encoded_features(X):
             tagger.set(feats)
-            out.append([{lab: tagger.marginal(lab, i) for lab in self.classes_} for i in range(len(feats))])
+            rows = []
+            for i in range(len(feats)):
+                row = dict.fromkeys(self.classes_, 0.0)
+                for lab, b in zip(labels, bio):
+                    row[b] += tagger.marginal(lab, i)
+                rows.append(row)
+            out.append(rows)
         return out
 
     def __getstate__(self):
@@ -483,9 +515,11 @@ class CrfChunker(BaseEstimator):
         model._tagger = model._tagging = None
         try:
             model.compiled_template()
-            model.classes_ = list(model.tagger_.labels())
+            if model.tag_scheme not in TAG_SCHEMES:
+                raise ModelError(f"unknown tag scheme {model.tag_scheme!r}")
+            model.classes_ = model._bio_classes()
             model.tagger_.set(pycrfsuite.ItemSequence([[]]))
-            for label in model.classes_:  # every label's string must look up its own id (marginals need it)
+            for label in model.tagger_.labels():  # every label's string must look up its own id (marginals need it)
                 model.tagger_.marginal(label, 0)
         except ModelError as exc:
             raise ModelError(f"corrupt model file: {exc.problem}", path=path) from None

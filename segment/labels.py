@@ -26,6 +26,8 @@ __all__ = [
     "Chunk",
     "chunks",
     "chunk_labels",
+    "to_bioes",
+    "from_bioes",
     "split_tag",
     "bio_problem",
     "check_action_label",
@@ -129,6 +131,52 @@ def chunks(tags: Sequence[str]) -> list[Chunk]:
 def chunk_labels(tags: Sequence[str]) -> list[str]:
     """The action of each chunk, in order: the label sequence the back end executes."""
     return [c.label for c in chunks(tags)]
+
+
+def to_bioes(tags: Sequence[str]) -> list[str]:
+    """The same chunks in BIOES tags: ``S-X`` for a one-token chunk, ``B-X I-X ... E-X`` for a longer one.
+
+    Chunks are read as :func:`chunks` reads them, so ``from_bioes(to_bioes(t))`` has the chunks of ``t``. Training a
+    CRF on these tags (IOBES; Ratinov and Roth 2009) lets its first-order transitions see where a chunk ends, which
+    BIO tags leave to the next token.
+
+    Examples
+    --------
+    >>> to_bioes(["B-NP", "I-NP", "I-NP", "B-VP", "O", "B-NP"])
+    ['B-NP', 'I-NP', 'E-NP', 'S-VP', 'O', 'S-NP']
+    """
+    out = ["O"] * len(tags)
+    for c in chunks(tags):
+        if c.end - c.start == 1:
+            out[c.start] = f"S-{c.label}"
+            continue
+        out[c.start] = f"B-{c.label}"
+        out[c.start + 1:c.end - 1] = [f"I-{c.label}"] * (c.end - c.start - 2)
+        out[c.end - 1] = f"E-{c.label}"
+    return out
+
+
+_FROM_BIOES = {"B": "B", "I": "I", "S": "B", "E": "I"}
+
+
+def from_bioes(tags: Sequence[str]) -> list[str]:
+    """BIO tags of a BIOES sequence (``S-`` becomes ``B-``, ``E-`` becomes ``I-``); any sequence maps.
+
+    Examples
+    --------
+    >>> from_bioes(["B-NP", "E-NP", "S-VP", "O", "E-NP"])
+    ['B-NP', 'I-NP', 'B-VP', 'O', 'I-NP']
+    """
+    out = []
+    for t in tags:
+        if t == "O":
+            out.append(t)
+            continue
+        prefix, sep, label = t.partition("-")
+        if not sep or prefix not in _FROM_BIOES:
+            raise UnknownLabelError(f"not a BIOES tag: {t!r}")
+        out.append(f"{_FROM_BIOES[prefix]}-{label}")
+    return out
 
 
 def bio_problem(tags: Sequence[str], inventory: Sequence[str] | None = ACTION_LABELS) -> tuple[int, str] | None:
