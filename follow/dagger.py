@@ -23,6 +23,7 @@ from __future__ import annotations
 import sys
 import time
 import uuid
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -40,7 +41,11 @@ from .rollout import follow_dir
 __all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many", "ExpertDemonstrations",
            "expert_demonstrations", "canonical_paths"]
 
-_WORKER_ENVS: dict = {}
+_WORKER_ENVS: OrderedDict = OrderedDict()
+_WORKER_ENVS_KEPT = 16
+"""How many environments a worker process keeps warm (their caches) across rollout tasks, most recently used
+first; older ones are dropped so that a long-lived worker (loky's, a Dask cluster's) does not hold every
+environment it was ever sent."""
 
 DEFAULT_EPOCHS = 2
 """Passes per round by default: the best mean success over all six ordered pairs of office floors (train on
@@ -74,6 +79,9 @@ def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weight
     local = {}
     for name, env in envs.items():  # keep each worker's environment (and its caches) across rounds
         local[name] = _WORKER_ENVS.setdefault(tokens[name], env)
+        _WORKER_ENVS.move_to_end(tokens[name])
+    while len(_WORKER_ENVS) > _WORKER_ENVS_KEPT:
+        _WORKER_ENVS.popitem(last=False)
     policy = None if weights is None else LinearPolicy(features, weights[0], weights[1])
     for i, ep in zip(indices, episodes):
         env = local[ep.env]

@@ -216,6 +216,22 @@ def test_supervised_keeps_to_expert_states_and_dagger_does_not(env):
     assert cold.history_[0]["agreement"] < 1.0
 
 
+def test_a_worker_keeps_a_bounded_number_of_environments_warm(env, corridor, monkeypatch):
+    from routekit.follow import dagger
+
+    envs, eps = _tiny_training(env)
+    features = DaggerTrainer(rounds=1, seed=0).fit(envs, eps).features_
+    monkeypatch.setattr(dagger, "_WORKER_ENVS", dagger.OrderedDict())
+    monkeypatch.setattr(dagger, "_WORKER_ENVS_KEPT", 2)
+    fresh = [OfficeEnvironment(corridor, elevator_places=["S"]) for _ in range(3)]
+    for e in fresh:  # three trainings, each with its own environment, in one process
+        ends = dagger.rollout_many({"corridor": e}, eps, features, None, seed=0)
+    assert list(dagger._WORKER_ENVS.values()) == fresh[1:]  # the two most recent; the first was dropped
+    again = dagger.rollout_many({"corridor": fresh[0]}, eps, features, None, seed=0)
+    assert [r[1] for r in again] == [r[1] for r in ends]  # a dropped environment is simply taken afresh
+    assert list(dagger._WORKER_ENVS.values()) == [fresh[2], fresh[0]]
+
+
 def test_same_seed_same_policy(env):
     envs, eps = _tiny_training(env)
     a = DaggerTrainer(rounds=2, seed=5).fit(envs, eps).policy_.flat()
