@@ -51,8 +51,8 @@ def holdout_split(sentences: Sequence, share: float) -> tuple[list, list]:
 
 
 def run_conll2000(train, test=None, *, holdout: float | None = None, predictions=None, template="conll",
-                  tag_scheme: str = "bio", c1: float = 0.0, c2: float = 1.0, algorithm: str = "lbfgs", max_iterations: int | None = None,
-                  limit: int | None = None) -> dict:
+                  tag_scheme: str = "bio", c1: float = 0.0, c2: float = 1.0, algorithm: str = "lbfgs",
+                  max_iterations: int | None = None, limit: int | None = None) -> dict:
     """Train on ``train``, tag ``test``; ``{"precision", "recall", "f1", "train_s", "tag_tokens_per_s", ...}``.
 
     With ``holdout`` (a share such as 0.1) the test file is never read: the model trains on the first
@@ -61,6 +61,8 @@ def run_conll2000(train, test=None, *, holdout: float | None = None, predictions
     CRFsuite training; ``tag_tokens_per_s`` is scored tokens over wall time for feature extraction plus
     Viterbi tagging, on one core, after ``tagging_compile_s``, the one-time compilation of the model against its
     template (:attr:`CrfChunker.tagging_`); ``n_features`` is the trained model's number of features.
+    ``tag_scheme`` is :class:`CrfChunker`'s: with ``"bioes"`` the CRF trains on BIOES tags, and its BIO output is
+    scored as always.
     """
     if (test is None) == (holdout is None):
         raise UsageError("give either a test file or --holdout (a share of the training file), not both")
