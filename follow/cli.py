@@ -138,8 +138,8 @@ def _cmd_eval(args) -> int:
                           max_sdc_steps=policy.params.get("max_sdc_steps", 8))
         ok, err = score_rollouts(envs, episodes, ends)
         sdcs = {"office": "gold-chunk SDCs", "sail": "SDC-tagger SDCs",
-                "stata": "SDCs of a tagger cross-validated by subject on this floor; start heading unknown, four "
-                         "tried"}[args.env]
+                "stata": "SDCs of a tagger cross-validated by subject on this floor; start heading unknown: each "
+                         "heading towards a neighbour of the start tried"}[args.env]
         result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; not held out)",
                   "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
                             "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}

@@ -162,6 +162,15 @@ class Environment:
             hs = {(pose.heading + k * self.heading_step) % 360.0 for k in range(1, int(round(360 / self.heading_step)))}
         return sorted(h for h in hs if abs((h - pose.heading + 180) % 360 - 180) > 1e-6)
 
+    def start_headings(self, place: str) -> list[float]:
+        """Headings to try at ``place`` when a direction does not give the start heading: on a grid every grid
+        heading (0, 90, 180, 270 on SAIL), else the headings towards the place's neighbours -- the headings a
+        training start faces (along the expert's first edge) and a turn in place can reach, never an angle that no
+        edge has."""
+        if self.heading_step is not None:
+            return [k * self.heading_step for k in range(int(round(360 / self.heading_step)))]
+        return sorted({round(self.heading_to(place, n), 6) % 360.0 for n in self.graph.adj[place]}) or [0.0]
+
     def new_map(self, start: Pose, *, full_map: bool = False) -> SemanticMap:
         m = SemanticMap(self.graph, start.place)
         if full_map:

@@ -82,8 +82,10 @@ def _row(config: str, per_fold: dict, *, average: bool) -> dict:
 def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1,
                **rollout_params) -> list:
     """End poses of the policy on every episode. An episode whose start heading is unknown (``group ==
-    "heading-unknown"``) is followed from each of the four grid headings and the rollout with the lowest mean cost
-    of its chosen actions is kept (``sail eval``'s "try the four headings, keep the best-scoring" convention)."""
+    "heading-unknown"``) is followed from each of its environment's :meth:`~Environment.start_headings` (SAIL's
+    four grid headings; on a roadmap, the headings towards the start's neighbours) and the rollout with the lowest
+    mean cost of its chosen actions is kept (``sail eval``'s "try the four headings, keep the best-scoring"
+    convention)."""
     from dataclasses import replace
 
     from routekit.backend.maps import Pose
@@ -91,7 +93,7 @@ def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, see
     expanded, owner = [], []
     for k, e in enumerate(episodes):
         if e.group == "heading-unknown":
-            for h in (0.0, 90.0, 180.0, 270.0):
+            for h in envs[e.env].start_headings(e.start.place):
                 expanded.append(replace(e, start=Pose(e.start.place, h)))
                 owner.append(k)
         else:

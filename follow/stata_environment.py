@@ -23,7 +23,8 @@ SDC's landmark words to the objects seen along the path (WordNet similarity of
 :class:`routekit.follow.lexical.LexicalSimilarity`), proportional cuts (by path length) where nothing grounds.
 Training episodes start facing along the expert path's first edge; held-out episodes are flagged
 ``"heading-unknown"`` (the floors record no start heading), so :func:`routekit.follow.evaluation.follow_all` tries
-four headings and keeps the lowest-cost rollout.
+every heading towards a neighbour of the start node (:meth:`Environment.start_headings`: a training start's kind of
+heading) and keeps the lowest-cost rollout.
 
 Nothing here is specific to one floor: regions, objects and routes all come from the directory.
 """
@@ -266,7 +267,7 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
     expert : bool
         Give the episodes expert sub-goals (:func:`align_sdcs` on :func:`expert_path`).
     heading_unknown : bool
-        Flag the episodes ``"heading-unknown"`` (evaluation tries four start headings).
+        Flag the episodes ``"heading-unknown"`` (evaluation tries the headings towards the start's neighbours).
     prefix : str
         Prepended to the episode ids (ids are ``<floor>/<direction index>/<subject>/R<a>-R<b>``).
     """

@@ -4,6 +4,7 @@ subgradient, aggregation, the policy file, STOP, and the success measure."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -230,6 +231,30 @@ def test_a_worker_keeps_a_bounded_number_of_environments_warm(env, corridor, mon
     again = dagger.rollout_many({"corridor": fresh[0]}, eps, features, None, seed=0)
     assert [r[1] for r in again] == [r[1] for r in ends]  # a dropped environment is simply taken afresh
     assert list(dagger._WORKER_ENVS.values()) == [fresh[2], fresh[0]]
+
+
+def test_unknown_start_headings_face_along_the_starts_edges(env, monkeypatch):
+    from routekit.follow import evaluation
+
+    # S is a hall end whose one hallway runs north; X1 has hallways to all four sides
+    assert env.start_headings("S") == [90.0]
+    assert env.start_headings("X1") == [0.0, 90.0, 180.0, 270.0]
+    tried = []
+
+    def recording(envs, episodes, *a, **kw):
+        tried.extend((e.start.place, e.start.heading) for e in episodes)
+        return [(k, e.start, [], [], float(e.start.heading)) for k, e in enumerate(episodes)]
+
+    monkeypatch.setattr(evaluation, "rollout_many", recording)
+    at_s, at_x1 = (replace(_episode([_sdc("go")], None, start=Pose(p, 45.0)), group="heading-unknown")
+                   for p in ("S", "X1"))
+    known = _episode([_sdc("go")], None, start=Pose("S", 45.0))
+    ends = evaluation.follow_all({"corridor": env}, [at_s, at_x1, known], None, None)
+    # each edge heading once (never the recorded 45 degrees, nor a grid heading no edge has); a known heading as given
+    assert tried == [("S", 90.0), ("X1", 0.0), ("X1", 90.0), ("X1", 180.0), ("X1", 270.0), ("S", 45.0)]
+    assert ends == [Pose("S", 90.0), Pose("X1", 0.0), Pose("S", 45.0)]  # the lowest mean cost wins
+    env.heading_step = 90.0  # a grid: the four grid headings wherever the follower stands
+    assert env.start_headings("S") == [0.0, 90.0, 180.0, 270.0]
 
 
 def test_same_seed_same_policy(env):
