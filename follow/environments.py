@@ -157,7 +157,7 @@ class Environment:
     def turn_headings(self, pose: Pose) -> list[float]:
         """Headings a turn-in-place action may face from ``pose`` (never the current one)."""
         if self.heading_step is None:
-            hs = {round(self.heading_to(pose.place, n), 6) % 360.0 for n in self.graph.adj[pose.place]}
+            hs = self._edge_headings(pose.place)
         else:
             hs = {(pose.heading + k * self.heading_step) % 360.0 for k in range(1, int(round(360 / self.heading_step)))}
         return sorted(h for h in hs if abs((h - pose.heading + 180) % 360 - 180) > 1e-6)
@@ -169,7 +169,11 @@ class Environment:
         edge has."""
         if self.heading_step is not None:
             return [k * self.heading_step for k in range(int(round(360 / self.heading_step)))]
-        return sorted({round(self.heading_to(place, n), 6) % 360.0 for n in self.graph.adj[place]}) or [0.0]
+        return sorted(self._edge_headings(place)) or [0.0]
+
+    def _edge_headings(self, place: str) -> set[float]:
+        """Headings (degrees) from ``place`` towards each of its neighbours."""
+        return {round(self.heading_to(place, n), 6) % 360.0 for n in self.graph.adj[place]}
 
     def new_map(self, start: Pose, *, full_map: bool = False) -> SemanticMap:
         m = SemanticMap(self.graph, start.place)
