@@ -29,7 +29,8 @@ from routekit.segment.cross_validation import run_parallel
 from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
 from .environments import Environment, Episode
 
-__all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts", "random_destination", "evaluate_office", "format_table"]
+__all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts",
+           "random_destination", "table_row", "fold_config", "evaluate_office", "format_table"]
 
 CONFIGS = ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised",
            "random-destination")
@@ -61,7 +62,7 @@ def random_destination(envs: dict, episodes: Sequence[Episode]) -> tuple[float, 
     return float(np.mean(succ)), float(np.mean(errs))
 
 
-def _row(config: str, per_fold: dict, *, average: bool) -> dict:
+def table_row(config: str, per_fold: dict, *, average: bool) -> dict:
     """One Table I row from each fold's ``(success share, mean error, n)``: pooled over the test items, or (with
     ``average``) the mean of the folds' figures, as SAIL's published protocol averages its three maps."""
     folds = {f: v for f, v in per_fold.items() if v[2]}
@@ -159,7 +160,11 @@ def _every_config(name: str) -> bool:
     return name == "main" or name.startswith("task:")
 
 
-def _fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
+def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
+    """One (fold, Table I configuration) task: train on ``train`` and follow every test set of ``tests`` (only
+    ``"main"`` and ``"task:..."`` sets for the ablations); ``random-destination`` trains nothing and gives the
+    expected figures. Returns ``(fold, config, {test set: (successes, errors) or expected figures}, DAgger
+    history, expected?)``."""
     if config == "random-destination":
         return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
                               if _every_config(name)}, [], True
@@ -182,7 +187,7 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
     fold_params = fold_params or {}
-    tasks = [delayed(_fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
+    tasks = [delayed(fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
              for name, train, tests in folds for config in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
                            describe=lambda r: f"{r[0]} {r[1]}")
@@ -199,7 +204,7 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
             per_fold.setdefault(key, {})[fold] = (float(np.mean(ok)) if ok else 0.0,
                                                   float(np.mean(err)) if err else 0.0, len(ok))
     names = ["main"] + sorted({n for n, _ in per_fold if n != "main"})
-    tables = {n: [_row(config, per_fold[(n, config)], average=average)
+    tables = {n: [table_row(config, per_fold[(n, config)], average=average)
                   for config in list(configs) + [oracle_name] if (n, config) in per_fold] for n in names}
     rows = tables.pop("main")
     if tables:  # other tasks' rows, from the same trainings

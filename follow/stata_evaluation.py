@@ -39,7 +39,7 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 
-from .evaluation import CONFIGS, PAPER_TABLE1, _fold_config, _row
+from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
 from .stata_environment import StataEnvironment, stata_environment, stata_episodes
 
 __all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
@@ -182,7 +182,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
     train_idx, test_idx, threshold = data["split"]
     train = [data["train"][i] for i in train_idx]
     tests = {"main": [data["main"][i] for i in test_idx], "oracle": [data["oracle"][i] for i in test_idx]}
-    tasks = [delayed(_fold_config)("start-split", c, envs, train, tests,
+    tasks = [delayed(fold_config)("start-split", c, envs, train, tests,
                                    {"rounds": rounds, "seed": seed, **trainer_params}) for c in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
                            describe=lambda r: r[1])
@@ -194,11 +194,11 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
             continue
         _, _, out, hist, expected = by_config[source]
         if expected:
-            row = _row(config, {"start-split": out["main"]}, average=False)
+            row = table_row(config, {"start-split": out["main"]}, average=False)
             row.update(_random_destination_within(env, tests["main"]))
         else:
             ok, err = out["oracle" if config == ORACLE else "main"]
-            row = _row(config, {"start-split": (float(np.mean(ok)), float(np.mean(err)), len(ok))}, average=False)
+            row = table_row(config, {"start-split": (float(np.mean(ok)), float(np.mean(err)), len(ok))}, average=False)
             row.update(within_fractions(err))
             if config != ORACLE:
                 history[config] = hist
@@ -219,11 +219,10 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
                           f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
                           f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}), expert sub-goals: "
                           f"{data.get('cuts', 'goal')}; test SDCs from "
-                          "an SDC tagger cross-validated by subject; test start heading unknown (each heading towards a "
-                          "neighbour of the start node tried, lowest "
-                          "decision cost kept); success = final node within 5 m of the goal region (distance 0 "
-                          f"inside); error = metres to the region; DAgger rounds = {rounds}, seed = {seed}, decision limit "
-                          f"{trainer_params['max_steps']}; random "
+                          "an SDC tagger cross-validated by subject; test start heading unknown (each heading "
+                          "towards a neighbour of the start node tried, lowest decision cost kept); success = final "
+                          "node within 5 m of the goal region (distance 0 inside); error = metres to the region; "
+                          f"DAgger rounds = {rounds}, seed = {seed}, decision limit {trainer_params['max_steps']}; random "
                           f"splits: {splits} splits of the same sizes, complete policy, {split_rounds} DAgger rounds",
               "split": {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
                         "train_starts": sorted({data["floor"].directions[i].start_region for i in train_idx}),

@@ -97,10 +97,10 @@ def test_expert_follows_real_sail_sentences():
 def test_table_rows_average_the_maps_for_sail_and_pool_for_the_office():
     """SAIL's published figure is the mean of the three maps' accuracies, not the pooled share; the office's is
     pooled. One map with 1 of 1 right and one with 0 of 3: averaged 50 %, pooled 25 %."""
-    from routekit.follow.evaluation import _row
+    from routekit.follow.evaluation import table_row
 
     per_fold = {"a": (1.0, 0.0, 1), "b": (0.0, 2.0, 3)}
-    averaged, pooled = _row("complete", per_fold, average=True), _row("complete", per_fold, average=False)
+    averaged, pooled = table_row("complete", per_fold, average=True), table_row("complete", per_fold, average=False)
     assert (averaged["success"], averaged["mean_error_m"], averaged["n"]) == (50.0, 1.0, 4)
     assert (pooled["success"], pooled["mean_error_m"], pooled["n"]) == (25.0, 1.5, 4)
     assert averaged["per_fold"]["b"] == {"success": 0.0, "mean_error_m": 2.0, "n": 3}

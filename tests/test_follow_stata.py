@@ -328,7 +328,7 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
             return fold, config, {"main": (0.0, 0.0, n)}, [], True
         return fold, config, {k: ([False] * len(v), [1.0] * len(v)) for k, v in tests.items()}, [], False
 
-    monkeypatch.setattr(stata_evaluation, "_fold_config", recording)
+    monkeypatch.setattr(stata_evaluation, "fold_config", recording)
     result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False)
     direction = lambda eid: eid.split("/")[1]  # noqa: E731  (ids: floor/direction index/subject/route)
     assert {c for c, _, _ in seen} == set(stata_evaluation.CONFIGS)
