@@ -19,6 +19,7 @@ from routekit.segment.errors import CorpusError, MapError, UsageError
 from routekit.segment.labels import ACTION_LABELS
 
 from .actions import execute
+from .sail_grounded import LEXICON_RULES
 from .gold_paths import check_instructions, follow_gold, maps_for, start_pose
 from .maps import Pose, load_floor
 
@@ -249,8 +250,8 @@ def _cmd_sail_eval(args) -> int:
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
-                           start_heading=args.start_heading, actions=args.actions, jobs=args.jobs,
-                           progress=not args.quiet,
+                           start_heading=args.start_heading, actions=args.actions, lexicon=args.lexicon,
+                           jobs=args.jobs, progress=not args.quiet,
                            **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
@@ -378,6 +379,10 @@ def register(sub) -> None:
     p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
                    help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
                         "by grounding scores; counts: the count labels' rows only")
+    p.add_argument("--lexicon", choices=LEXICON_RULES, default=LEXICON_RULES[0],
+                   help="the grounded row's landmark lexicon, learned from the training maps: names+content "
+                        "(default: landmark names and their forms, plus content words by lift), content or names "
+                        "alone, or learned (the earlier rule: every word by lift)")
     add_jobs_options(p, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
                         "crf+constrained) as JSON lines (for error analysis)")

@@ -66,7 +66,7 @@ from .crf_scores import crf_arrays
 from .decoding import LabelStructure, PoseTable, constrained_viterbi, paper_viterbi
 from .maps import Map, Pose
 from .sail import SAIL_MAPS, SailExample, execute_labels, go, load_sail_maps, read_sail_examples, sail_pose, sail_triple
-from .sail_grounded import FEATURES, GroundedReranker, Lexicon, grounding_features, learn_lexicon
+from .sail_grounded import FEATURES, LEXICON_RULES, GroundedReranker, Lexicon, grounding_features, learn_lexicon
 
 __all__ = ["CRITERIA", "SEGMENTATIONS", "START_HEADINGS", "FRONT_ENDS", "ACTIONS", "PUBLISHED", "PUBLISHED_START_HEADING",
            "SailItem", "succeeds", "start_poses", "single_items", "data_segmentation", "spacy_segmentation",
@@ -349,7 +349,7 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
 
 def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailItem], floor: Map,
              front_end: Callable, start_heading: str, actions: str = "counts",
-             maps: dict[str, Map] | None = None) -> dict:
+             maps: dict[str, Map] | None = None, lexicon_rule: str = LEXICON_RULES[0]) -> dict:
     """Train a fresh front end on ``train`` (never the test map's) and follow every test item.
 
     With ``actions="grounded"`` (a CRF front end and the training ``maps``) the lexicon and the re-ranker are
@@ -363,7 +363,7 @@ def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailIte
     table = PoseTable(lambda label, pose: go(label, pose, floor), actions_of)
     grounded = actions == "grounded" and is_crf and maps is not None
     if grounded:
-        lexicon = learn_lexicon(train, maps)
+        lexicon = learn_lexicon(train, maps, rule=lexicon_rule)
         reranker = _grounded_training(train, maps, front_end, start_heading, lexicon)
     results: dict[str, list[dict]] = {}
     for item in test:
@@ -397,8 +397,8 @@ def _rows(per_map: dict, criterion: str) -> list[dict]:
 
 
 def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = None, segmentation: str = "data",
-                  start_heading: str = "unknown", actions: str = "grounded", front_end: Callable | None = None,
-                  jobs: int = 1, progress: bool = True, **crf_params) -> dict:
+                  start_heading: str = "unknown", actions: str = "grounded", lexicon: str = LEXICON_RULES[0],
+                  front_end: Callable | None = None, jobs: int = 1, progress: bool = True, **crf_params) -> dict:
     """Leave-one-map-out accuracy of each row; the ``routekit sail eval --json`` result.
 
     Parameters
@@ -430,7 +430,8 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
         raise UsageError(f"task must be 'single' or 'paragraph', got {task!r}")
     criterion = criterion or ("pose" if task == "single" else "place")
     for value, allowed, what in ((criterion, CRITERIA, "criterion"), (segmentation, SEGMENTATIONS, "segmentation"),
-                                 (start_heading, START_HEADINGS, "start heading"), (actions, ACTIONS, "actions")):
+                                 (start_heading, START_HEADINGS, "start heading"), (actions, ACTIONS, "actions"),
+                                 (lexicon, LEXICON_RULES, "lexicon")):
         if value not in allowed:
             raise UsageError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
     if front_end is not None and crf_params:
@@ -450,7 +451,7 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     factory = front_end or partial(CrfChunker, **crf_params)
     trainable = [e for e in sentences if e.tags]
     tasks = [delayed(_run_map)(m, [e for e in trainable if e.map != m], [it for it in items if it.map == m],
-                               maps[m], factory, start_heading, actions, maps) for m in SAIL_MAPS]
+                               maps[m], factory, start_heading, actions, maps, lexicon) for m in SAIL_MAPS]
     done = run_parallel(tasks, jobs=jobs, progress=progress, name="sail: map",
                         describe=lambda r: f"tested on {r['map']}, {len(r['results']['stand-still'])} items")
     per_map = {res["map"]: res["results"] for res in done}
@@ -462,7 +463,8 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     failures = {row: [r | {"map": m} for m in SAIL_MAPS for r in per_map[m][row] if not r["ok"][criterion]]
                 for row in per_map[SAIL_MAPS[0]]}
     result = {"task": task, "protocol": "leave-one-map-out", "criterion": criterion, "segmentation": segmentation,
-              "start_heading": start_heading, "actions": actions, "rows": by_criterion[criterion],
+              "start_heading": start_heading, "actions": actions,
+              **({"lexicon": lexicon} if actions == "grounded" else {}), "rows": by_criterion[criterion],
               "examples": {m: len(per_map[m]["stand-still"]) for m in SAIL_MAPS},
               "gold_heading_unknown": sum(it.path[-1][2] == -1 for it in items),
               "start_heading_not_in_path": sum(all(h == -1 for _, _, h in it.path) for it in items)}

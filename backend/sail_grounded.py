@@ -20,13 +20,23 @@ every grounded action that makes the same move from the same pose, instantiated 
 floors. A run with several readings is *ambiguous*; :func:`grounded_report` counts coverage and ambiguity
 (``routekit sail labels --json``, key ``grounded``).
 
-**Lexicon** (:func:`learn_lexicon`): a word names a landmark value (an object, a floor, a wall painting) when, on
-the *training* sentences only, the value is in the perception of the sentence's gold path (at any pose it passes)
-much more often when the word is in the sentence than otherwise: at least ``min_count`` co-occurrences, a lift
-``P(v | w) / P(v)`` of at least ``min_lift``, and the value of highest lift wins. Nothing from a test sentence or
-test path reaches it: it is learned inside each leave-one-map-out fold from the two training maps. A word the
-training maps never saw names nothing, and every grounding feature of its chunk is zero, so the decoder falls
-back to the CRF's own choice.
+**Lexicon** (:func:`learn_lexicon`), learned inside each leave-one-map-out fold from the two training maps only;
+nothing from a test sentence or test path reaches it. Two layers (``rule="names+content"``, the default):
+
+* *names*: a word of the training sentences whose form -- the word itself, or the word without a suffix ``s``,
+  ``es``, ``ed``, ``en``, ``y`` or ``ing`` that leaves at least three letters -- is the name of a landmark value of
+  the training maps (an object, a floor, a wall painting) names that value ("chairs" the chair, "wooden" the wood
+  floor, "fishy" the fish painting). It is the exact and lemma match the direction-following policy uses.
+* *content*: any other word names a landmark value when, on the training sentences, the value is in the
+  perception of the sentence's gold path (at any pose it passes) much more often when the word is in the sentence
+  than otherwise: at least ``min_count`` co-occurrences, a lift ``P(v | w) / P(v)`` of at least ``min_lift``, and
+  the value of highest lift wins ("pink" the flower floor, "bench" the sofa). Only content words are learned:
+  spaCy's English stop words and tokens with a character other than a letter name nothing, since in two maps a
+  word like "three", "in" or "then" co-occurs with whatever those maps' long paths happen to pass.
+
+``rule="learned"`` is the earlier lexicon (the lift rule over every word, no name layer; kept to reproduce its
+figures), ``"content"`` and ``"names"`` the two layers alone. A word the training maps never saw names nothing,
+and every grounding feature of its chunk is zero, so the decoder falls back to the CRF's own choice.
 
 **Model** (:class:`GroundedReranker`): for one sentence ``x`` and each start pose ``s`` the follower may have, the
 candidates ``y`` are the exact map-constrained decoder's best legal labelling
@@ -67,7 +77,7 @@ from .maps import Map, Pose
 from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
 
 __all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report",
-           "learn_lexicon", "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
+           "learn_lexicon", "LEXICON_RULES", "name_match", "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
 
 _TURNS = (90, -90, 180)
 FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",
@@ -254,23 +264,46 @@ def _path_perception(floor: Map, path: Sequence[tuple[int, int, int]]) -> frozen
     return frozenset(seen)
 
 
-def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0) -> Lexicon:
-    """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
+LEXICON_RULES = ("names+content", "content", "names", "learned")
+"""The lexicon rules of :func:`learn_lexicon`: the default first."""
 
-    >>> m = _toy()
-    >>> class E:  # a sentence at the sofa whose path sees only it, and one that sees only the wood hall
-    ...     def __init__(s, tokens, path): s.tokens, s.path, s.map = tokens, path, "toy"
-    >>> ex = [E(("to", "the", "couch"), [(2, 0, 0), (2, 0, 90)])] * 3 + [E(("go", "the"), [(0, 0, 180)])] * 3
-    >>> learn_lexicon(ex, {"toy": m}).names   # "the" is in every sentence: no lift
-    {'couch': 'sofa', 'go': 'wood', 'to': 'sofa'}
+_SUFFIXES = ("s", "es", "ed", "en", "y", "ing")
+
+
+def _landmark_values(floors) -> frozenset[str]:
+    """Every object, floor and wall painting of the maps."""
+    values: set[str] = set()
+    for floor in floors:
+        for _, d in floor.graph.nodes(data=True):
+            values.update(d.get("objects", ()))
+        for _, _, d in floor.graph.edges(data=True):
+            values.update(v for v in (d.get("floor"), d.get("wall")) if v)
+    return frozenset(values)
+
+
+def name_match(word: str, values) -> str | None:
+    """The landmark value a word's form names: itself or itself without one suffix, at least 3 letters left.
+
+    >>> name_match("wooden", {"wood", "wall"}), name_match("chairs", {"chair"}), name_match("go", {"go"})
+    ('wood', 'chair', 'go')
+    >>> name_match("is", {"i"}) is None     # "is" minus "s" leaves one letter: not a form of "i"
+    True
     """
+    word = word.lower()
+    forms = [word] + [word[:-len(x)] for x in _SUFFIXES if word.endswith(x) and len(word) - len(x) >= 3]
+    hits = sorted(set(forms) & set(values))
+    return hits[0] if hits else None
+
+
+def _lift_names(examples, floor_of: dict[str, Map], min_count: int, min_lift: float, keep) -> dict[str, str]:
+    """The content layer: word -> the landmark value of highest lift, over the words ``keep`` accepts."""
     n = len(examples)
     word_count: dict[str, int] = {}
     value_count: dict[str, int] = {}
     joint: dict[tuple[str, str], int] = {}
     for e in examples:
         seen = _path_perception(floor_of[e.map], e.path)
-        words = {t.lower() for t in e.tokens}
+        words = {w for w in (t.lower() for t in e.tokens) if keep(w)}
         for v in seen:
             value_count[v] = value_count.get(v, 0) + 1
         for w in words:
@@ -284,7 +317,52 @@ def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min
         lift = (c / word_count[w]) / (value_count[v] / n)
         if lift >= min_lift and (w not in best or lift > best[w][0]):
             best[w] = (lift, v)
-    return Lexicon({w: v for w, (_, v) in sorted(best.items())})
+    return {w: v for w, (_, v) in best.items()}
+
+
+def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0,
+                  rule: str = "names+content") -> Lexicon:
+    """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
+
+    Parameters
+    ----------
+    examples : sequence
+        Training sentences with ``tokens``, ``path`` and ``map``.
+    floor_of : dict
+        Map name -> :class:`~routekit.backend.maps.Map` of the examples' maps.
+    min_count, min_lift
+        The content layer's thresholds.
+    rule : {"names+content", "content", "names", "learned"}
+        Which layers (:data:`LEXICON_RULES`); ``learned`` is the lift rule over every word.
+
+    Examples
+    --------
+    >>> m = _toy()
+    >>> class E:  # a sentence at the sofa whose path sees only it, and one that sees only the wood hall
+    ...     def __init__(s, tokens, path): s.tokens, s.path, s.map = tokens, path, "toy"
+    >>> ex = [E(("to", "the", "couch"), [(2, 0, 0), (2, 0, 90)])] * 3 + [E(("go", "the", "sofas"), [(0, 0, 180)])] * 3
+    >>> learn_lexicon(ex, {"toy": m}).names   # "to" and "go" are stop words; "sofas" is a form of "sofa"
+    {'couch': 'sofa', 'sofas': 'sofa'}
+    >>> learn_lexicon(ex, {"toy": m}, rule="learned").names   # every word by lift ("the" is everywhere: no lift)
+    {'couch': 'sofa', 'go': 'wood', 'sofas': 'wood', 'to': 'sofa'}
+    """
+    if rule not in LEXICON_RULES:
+        raise ValueError(f"lexicon rule must be one of {', '.join(LEXICON_RULES)}, got {rule!r}")
+    if rule == "learned":
+        return Lexicon(dict(sorted(_lift_names(examples, floor_of, min_count, min_lift, lambda w: True).items())))
+    from spacy.lang.en.stop_words import STOP_WORDS
+
+    names: dict[str, str] = {}
+    if "content" in rule:
+        names.update(_lift_names(examples, floor_of, min_count, min_lift,
+                                 lambda w: w.isalpha() and w not in STOP_WORDS))
+    if "names" in rule:
+        values = _landmark_values(floor_of[m] for m in sorted({e.map for e in examples}))
+        for w in sorted({t.lower() for e in examples for t in e.tokens}):
+            v = name_match(w, values)
+            if v is not None:
+                names[w] = v
+    return Lexicon(dict(sorted(names.items())))
 
 
 def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map,

@@ -28,6 +28,7 @@ from routekit.backend.sail_grounded import (
     go_grounded,
     grounding_features,
     learn_lexicon,
+    name_match,
     view,
 )
 from routekit.segment.cli import main
@@ -149,6 +150,31 @@ def test_lexicon_learns_words_from_sentences_and_paths(floor):
     assert lexicon.landmarks(["SEAT", "zzz", "seat"]) == (lexicon.names["seat"],)
 
 
+def test_lexicon_names_landmarks_by_their_forms_and_learns_content_words_only(floor):
+    # "three" (a stop word), "7" and "chairs" come with walks down the brick hall to the lamp, never near the chair
+    down_brick = ((3, 0, 180), (3, 1, 180))  # sees brick, fish and the lamp: equal lift, so the first, brick
+    walks = [SimpleNamespace(map="m", tokens=("three", "7", "chairs", "pink"), path=down_brick)] * 3
+    others = [SimpleNamespace(map="m", tokens=("turn",), path=((0, 0, 0), (0, 0, 180)))] * 3
+    old = learn_lexicon(walks + others, {"m": floor}, rule="learned").names
+    assert old["three"] == old["7"] == old["chairs"] == "brick"  # the lift rule takes whatever the paths pass
+    new = learn_lexicon(walks + others, {"m": floor}).names
+    assert "three" not in new and "7" not in new  # a stop word and a numeral name nothing
+    assert new["chairs"] == "chair"  # the name layer: "chairs" is a form of the map's "chair", over the lift
+    assert new["pink"] == "brick"  # a content word is still learned by lift
+    assert learn_lexicon(walks + others, {"m": floor}, rule="names").names == {"chairs": "chair"}
+    assert learn_lexicon(walks + others, {"m": floor}, rule="content").names == {"chairs": "brick", "pink": "brick"}
+    with pytest.raises(ValueError, match="lexicon rule"):
+        learn_lexicon(walks, {"m": floor}, rule="wordnet")
+
+
+def test_name_forms_need_three_letters_left():
+    values = {"wood", "fish", "chair", "brick"}
+    assert [name_match(w, values) for w in ("Wooden", "fishy", "chairs", "bricked", "woods")] == \
+        ["wood", "fish", "chair", "brick", "wood"]
+    assert name_match("ish", {"i"}) is None and name_match("woody", {"w"}) is None
+    assert name_match("zzzz", values) is None
+
+
 class Arrays:
     """CRF arrays stand-in: ``state_scores`` returns the scores it is given."""
 
@@ -215,12 +241,13 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, 90), (1, 0, 180)])
                 for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
     data = write_data(tmp_path, singles)
-    seen_lexicon, seen_reranker, tested = [], [], []
+    seen_lexicon, seen_reranker, tested, rules = [], [], [], []
     real_learn, real_train, real_run = sail_eval.learn_lexicon, sail_eval._grounded_training, sail_eval._run_map
 
-    def learn(train, maps):
+    def learn(train, maps, **kw):
         seen_lexicon.append({e.map for e in train})
-        return real_learn(train, maps)
+        rules.append(kw.get("rule"))
+        return real_learn(train, maps, **kw)
 
     def train_reranker(train, maps, *args):
         seen_reranker.append({e.map for e in train})
@@ -239,6 +266,10 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     for test_map, lex_maps, rr_maps in zip(tested, seen_lexicon, seen_reranker):
         assert test_map not in lex_maps and test_map not in rr_maps
         assert lex_maps == rr_maps == {"grid", "jelly", "l"} - {test_map}
+    assert rules == ["names+content"] * 3 and result["lexicon"] == "names+content"
+    rules.clear()
+    assert evaluate_sail(data, "single", lexicon="learned", progress=False, jobs=1)["lexicon"] == "learned"
+    assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
 
 
 def test_counts_keeps_the_count_rows_only(tmp_path):
