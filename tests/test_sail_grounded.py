@@ -32,7 +32,7 @@ from routekit.backend.sail_grounded import (
     view,
 )
 from routekit.segment.cli import main
-from routekit.segment.errors import UnknownLabelError
+from routekit.segment.errors import UnknownLabelError, UsageError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
 EDGES = [((0, 0), (1, 0), "blue", "fish"), ((1, 0), (2, 0), "blue", "fish"), ((2, 0), (3, 0), "wood", "tower"),
@@ -270,6 +270,8 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     rules.clear()
     assert evaluate_sail(data, "single", lexicon="learned", progress=False, jobs=1)["lexicon"] == "learned"
     assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
+    with pytest.raises(UsageError, match="lexicon must be one of"):
+        evaluate_sail(data, "single", lexicon="wordnet", progress=False)
 
 
 def test_counts_keeps_the_count_rows_only(tmp_path):
