@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from routekit.segment.cli import add_jobs_options, print_json
+from routekit.segment.cli import add_jobs_options, add_quiet_option, print_json
 from routekit.segment.errors import UsageError
 
 __all__ = ["register", "demo"]
@@ -115,7 +115,7 @@ def _cmd_train(args) -> int:
     if args.train_limit:
         episodes = episodes[::max(1, len(episodes) // args.train_limit)][:args.train_limit]
     print(f"training on {len(episodes)} {args.env} directions, {args.rounds} DAgger rounds", file=sys.stderr)
-    trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=True, **_trainer_params(args))
+    trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=not args.quiet, **_trainer_params(args))
     trainer.fit(envs, episodes)
     trainer.policy_.save(args.output, args.env)
     print(f"wrote {args.output}", file=sys.stderr)
@@ -154,15 +154,16 @@ def _cmd_eval(args) -> int:
         if args.env == "stata":
             from .stata_evaluation import evaluate_stata
 
-            result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits,
+            result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits, progress=not args.quiet,
                                     split_rounds=args.split_rounds, cuts=args.stata_expert, **_trainer_params(args),
                                     **kwargs)
         elif args.env == "office":
-            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit,
+            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, progress=not args.quiet,
                                      **_trainer_params(args, inner=True), **kwargs)
         else:
             result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
-                                   train_limit=args.train_limit, **_trainer_params(args), **kwargs)
+                                   train_limit=args.train_limit, progress=not args.quiet, **_trainer_params(args),
+                                   **kwargs)
         history = result.pop("history", None)
         if args.history:
             from routekit.segment.atomic_write import atomic_write_text
@@ -273,6 +274,7 @@ def register(sub) -> None:
     _common(p)
     p.add_argument("--config", default="complete", help="Table I configuration (default complete)")
     p.add_argument("-o", "--output", required=True, help="policy file to write (JSON)")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
     _common(p)
@@ -284,6 +286,7 @@ def register(sub) -> None:
     p.add_argument("--split-rounds", type=int,
                    help="stata: DAgger rounds of each random split's policy (default --rounds)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_quiet_option(p)
     p.set_defaults(func=_cmd_eval)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
     _common(p)

@@ -50,7 +50,7 @@ def test_no_progress_is_silent(monkeypatch, stream):
 
 
 @pytest.mark.parametrize("command", [["segment", "cv"], ["segment", "train"], ["compare"], ["sail", "eval"],
-                                     ["sdc", "eval"], ["demo"]])
+                                     ["sdc", "eval"], ["demo"], ["policy", "train"], ["policy", "eval"]])
 def test_long_commands_take_quiet(command):
     parser = build_parser()
     for word in command:
