@@ -179,18 +179,12 @@ def sequence_scores(model, sequence, *, features=None) -> tuple[np.ndarray, np.n
 
 
 def viterbi(state: np.ndarray, transitions: np.ndarray) -> tuple[np.ndarray, float]:
-    """Plain first-order Viterbi: the best label indices and their score (ties go to the lower index)."""
-    n, n_labels = state.shape
+    """Plain first-order Viterbi: the best label indices and their score (ties go to the lower index, as in
+    CRFsuite): :func:`routekit.segment.tagging.batch_viterbi` on one sequence, and the path's score."""
+    from routekit.segment.tagging import batch_viterbi
+
+    n = state.shape[0]
     if n == 0:
         return np.zeros(0, dtype=np.int64), 0.0
-    delta = state[0].copy()
-    back = np.zeros((n, n_labels), dtype=np.int64)
-    for t in range(1, n):
-        cand = delta[:, None] + transitions
-        back[t] = cand.argmax(axis=0)
-        delta = cand[back[t], np.arange(n_labels)] + state[t]
-    path = np.zeros(n, dtype=np.int64)
-    path[-1] = int(delta.argmax())
-    for t in range(n - 1, 0, -1):
-        path[t - 1] = back[t, path[t]]
-    return path, float(delta.max())
+    path = batch_viterbi(state, transitions, [n])
+    return path, float(state[np.arange(n), path].sum() + transitions[path[:-1], path[1:]].sum())
