@@ -251,7 +251,7 @@ def _cmd_sail_eval(args) -> int:
 
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
                            start_heading=args.start_heading, actions=args.actions, lexicon=args.lexicon,
-                           jobs=args.jobs, progress=not args.quiet,
+                           seed=args.seed, jobs=args.jobs, progress=not args.quiet,
                            **crf_params_from_args(args))
     failures = result.pop("failures")
     if args.failures:
@@ -383,6 +383,9 @@ def register(sub) -> None:
                    help="the grounded row's landmark lexicon, learned from the training maps: names+content "
                         "(default: landmark names and their forms, plus content words by lift), content or names "
                         "alone, or learned (the earlier rule: every word by lift)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="the order in which the grounded row's averaged perceptron visits its training sentences "
+                        "(default 0)")
     add_jobs_options(p, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
                         "crf+constrained) as JSON lines (for error analysis)")

@@ -288,7 +288,7 @@ def _candidates(tokens: Sequence[str], feats, arrays, floor: Map, table: PoseTab
 
 
 def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front_end: Callable, start_heading: str,
-                       lexicon: Lexicon) -> GroundedReranker:
+                       lexicon: Lexicon, seed: int = 0) -> GroundedReranker:
     """Re-ranker weights from the training maps only: each training map's sentences are decoded by a CRF trained
     on the other training map(s) (cross-fitting), and the perceptron learns which candidate succeeds."""
     groups = []
@@ -311,7 +311,7 @@ def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front
                     ok.append(succeeds(end, e.path, "pose"))
             if xs:
                 groups.append((np.array(xs), np.array(ok)))
-    return GroundedReranker().fit(groups)
+    return GroundedReranker(seed=seed).fit(groups)
 
 
 def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable, starts: Sequence[Pose],
@@ -349,7 +349,7 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
 
 def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailItem], floor: Map,
              front_end: Callable, start_heading: str, actions: str = "counts",
-             maps: dict[str, Map] | None = None, lexicon_rule: str = LEXICON_RULES[0]) -> dict:
+             maps: dict[str, Map] | None = None, lexicon_rule: str = LEXICON_RULES[0], seed: int = 0) -> dict:
     """Train a fresh front end on ``train`` (never the test map's) and follow every test item.
 
     With ``actions="grounded"`` (a CRF front end and the training ``maps``) the lexicon and the re-ranker are
@@ -364,7 +364,7 @@ def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailIte
     grounded = actions == "grounded" and is_crf and maps is not None
     if grounded:
         lexicon = learn_lexicon(train, maps, rule=lexicon_rule)
-        reranker = _grounded_training(train, maps, front_end, start_heading, lexicon)
+        reranker = _grounded_training(train, maps, front_end, start_heading, lexicon, seed)
     results: dict[str, list[dict]] = {}
     for item in test:
         starts = start_poses(item.path, start_heading)
@@ -398,7 +398,8 @@ def _rows(per_map: dict, criterion: str) -> list[dict]:
 
 def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = None, segmentation: str = "data",
                   start_heading: str = "unknown", actions: str = "grounded", lexicon: str = LEXICON_RULES[0],
-                  front_end: Callable | None = None, jobs: int = 1, progress: bool = True, **crf_params) -> dict:
+                  front_end: Callable | None = None, seed: int = 0, jobs: int = 1, progress: bool = True,
+                  **crf_params) -> dict:
     """Leave-one-map-out accuracy of each row; the ``routekit sail eval --json`` result.
 
     Parameters
@@ -413,9 +414,13 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
         ``grounded`` (default) adds the ``crf+grounded`` row (:mod:`routekit.backend.sail_grounded`: the exact
         decoder's legal labellings re-ranked by the CRF plus grounding scores); ``counts`` runs the count labels'
         rows only.
+    lexicon : {"names+content", "content", "names", "learned"}
+        The grounded row's lexicon rule (:func:`~routekit.backend.sail_grounded.learn_lexicon`).
     front_end : callable, optional
         A factory of an unfitted estimator (``fit(X, y)`` returning itself, ``predict(X)``); default a
         :class:`~routekit.segment.crf.CrfChunker` with ``crf_params``.
+    seed : int
+        The order in which the grounded row's averaged perceptron visits its training sentences.
 
     Returns
     -------
@@ -451,7 +456,7 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     factory = front_end or partial(CrfChunker, **crf_params)
     trainable = [e for e in sentences if e.tags]
     tasks = [delayed(_run_map)(m, [e for e in trainable if e.map != m], [it for it in items if it.map == m],
-                               maps[m], factory, start_heading, actions, maps, lexicon) for m in SAIL_MAPS]
+                               maps[m], factory, start_heading, actions, maps, lexicon, seed) for m in SAIL_MAPS]
     done = run_parallel(tasks, jobs=jobs, progress=progress, name="sail: map",
                         describe=lambda r: f"tested on {r['map']}, {len(r['results']['stand-still'])} items")
     per_map = {res["map"]: res["results"] for res in done}
@@ -464,7 +469,7 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
                 for row in per_map[SAIL_MAPS[0]]}
     result = {"task": task, "protocol": "leave-one-map-out", "criterion": criterion, "segmentation": segmentation,
               "start_heading": start_heading, "actions": actions,
-              **({"lexicon": lexicon} if actions == "grounded" else {}), "rows": by_criterion[criterion],
+              **({"lexicon": lexicon, "seed": seed} if actions == "grounded" else {}), "rows": by_criterion[criterion],
               "examples": {m: len(per_map[m]["stand-still"]) for m in SAIL_MAPS},
               "gold_heading_unknown": sum(it.path[-1][2] == -1 for it in items),
               "start_heading_not_in_path": sum(all(h == -1 for _, _, h in it.path) for it in items)}

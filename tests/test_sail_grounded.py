@@ -241,7 +241,7 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, 90), (1, 0, 180)])
                 for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
     data = write_data(tmp_path, singles)
-    seen_lexicon, seen_reranker, tested, rules = [], [], [], []
+    seen_lexicon, seen_reranker, tested, rules, seeds = [], [], [], [], []
     real_learn, real_train, real_run = sail_eval.learn_lexicon, sail_eval._grounded_training, sail_eval._run_map
 
     def learn(train, maps, **kw):
@@ -251,6 +251,7 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
 
     def train_reranker(train, maps, *args):
         seen_reranker.append({e.map for e in train})
+        seeds.append(args[-1])
         return real_train(train, maps, *args)
 
     def run(test_map, *args, **kw):
@@ -267,9 +268,12 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
         assert test_map not in lex_maps and test_map not in rr_maps
         assert lex_maps == rr_maps == {"grid", "jelly", "l"} - {test_map}
     assert rules == ["names+content"] * 3 and result["lexicon"] == "names+content"
+    assert seeds == [0] * 3 and result["seed"] == 0
     rules.clear()
-    assert evaluate_sail(data, "single", lexicon="learned", progress=False, jobs=1)["lexicon"] == "learned"
+    seeds.clear()
+    assert evaluate_sail(data, "single", lexicon="learned", seed=3, progress=False, jobs=1)["lexicon"] == "learned"
     assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
+    assert seeds == [3] * 3  # and the re-ranker's seed
     with pytest.raises(UsageError, match="lexicon must be one of"):
         evaluate_sail(data, "single", lexicon="wordnet", progress=False)
 
