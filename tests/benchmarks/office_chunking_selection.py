@@ -34,13 +34,12 @@ import numpy as np
 PASSES = {"floor-a": 2, "floor-b": 2, "floor-c": 5}  # `policy eval --env office`'s inner selection (README)
 
 
-def kbest_chunkings(crf, tokens, k: int) -> list[tuple[tuple[str, ...], float]]:
-    """The CRF's k best labellings of ``tokens`` with their scores (map-free: every move is legal)."""
-    from routekit.backend.crf_scores import crf_arrays
+def kbest_chunkings(crf, arrays, tokens, k: int) -> list[tuple[tuple[str, ...], float]]:
+    """The CRF's k best labellings of ``tokens`` with their scores (map-free: every move is legal); ``arrays`` is
+    :func:`routekit.backend.crf_scores.crf_arrays` of ``crf``."""
     from routekit.backend.decoding import constrained_viterbi
     from routekit.backend.maps import Pose
 
-    arrays = crf_arrays(crf)
     state = arrays.state_scores(crf.features(list(tokens)))
     got = constrained_viterbi(state, arrays.transitions, arrays.labels, Pose("anywhere", 0.0),
                               lambda label, pose: pose, k=k, prune=False)
@@ -49,6 +48,7 @@ def kbest_chunkings(crf, tokens, k: int) -> list[tuple[tuple[str, ...], float]]:
 
 def candidates(envs, crf, trainer, instructions, k: int) -> list[np.ndarray]:
     """Per direction: the (k x 12) selector features of its candidates and which reach the goal office."""
+    from routekit.backend.crf_scores import crf_arrays
     from routekit.backend.maps import Pose
     from routekit.follow.environments import Episode, office_sdc_sequence
     from routekit.follow.policy import choose
@@ -56,10 +56,11 @@ def candidates(envs, crf, trainer, instructions, k: int) -> list[np.ndarray]:
     from routekit.segment.labels import chunks
 
     params = trainer._rollout_params()
+    arrays = crf_arrays(crf)  # once per CRF, not once per direction
     out = []
     for inst in instructions:
         rows, ok = [], []
-        for rank, (tags, score) in enumerate(kbest_chunkings(crf, inst.tokens, k)):
+        for rank, (tags, score) in enumerate(kbest_chunkings(crf, arrays, inst.tokens, k)):
             cs = chunks(tags)
             sdcs, owner = office_sdc_sequence(inst.tokens, cs)
             ep = Episode(inst.id, inst.map, Pose(inst.start[0], inst.start[1]), tuple(sdcs), None, inst.goal,
