@@ -125,6 +125,9 @@ def _cmd_train(args) -> int:
 def _cmd_eval(args) -> int:
     from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
 
+    if args.kbest is not None and (args.env != "office" or args.model or args.kbest < 0):
+        raise UsageError("--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
+                         "chunking-selection row)")
     if args.model:
         from .policy import LinearPolicy
 
@@ -159,6 +162,7 @@ def _cmd_eval(args) -> int:
                                     **kwargs)
         elif args.env == "office":
             result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, progress=not args.quiet,
+                                     kbest=5 if args.kbest is None else args.kbest,
                                      **_trainer_params(args, inner=True), **kwargs)
         else:
             result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
@@ -283,6 +287,10 @@ def register(sub) -> None:
     p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
     p.add_argument("--splits", type=int, default=150,
                    help="stata: random splits of the start split's sizes (Fig. 5; default 150, 0 for none)")
+    p.add_argument("--kbest", type=int, default=None,
+                   help="office: follow the CRF's K best chunkings of each test direction and report the one a "
+                        "selector trained on the training floors picks (row complete+chunking-selection; default 5, "
+                        "0 for none)")
     p.add_argument("--split-rounds", type=int,
                    help="stata: DAgger rounds of each random split's policy (default --rounds)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

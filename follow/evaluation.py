@@ -9,7 +9,9 @@ third's, pool the three test sets), so every test direction is followed through 
 Each fold trains the CRF front end on the training floors' instructions only; test SDCs are ``to_sdcs`` over the
 CRF's chunks. The policy is trained on the training directions' gold-chunk SDCs (their expert sub-goals need the
 gold chunks). Besides Table I's seven rows, ``complete+gold-chunks`` follows the test directions' gold-chunk SDCs
-with the complete policy (the oracle front end).
+with the complete policy (the oracle front end), and ``complete+chunking-selection`` follows the CRF's k best
+chunkings of each test direction with the complete policy and reports the one a selector trained on the training
+floors chooses (:mod:`routekit.follow.chunking_selection`).
 
 ``random-destination`` is the expectation for a destination drawn uniformly from the test floor's places
 (complete graph knowledge, as the paper's footnote): success = the share of places that are the goal door, error =
@@ -156,15 +158,25 @@ def _inner_pair(envs, train, validate: dict, g: str, epochs: int, rounds: int, s
 
 def _every_config(name: str) -> bool:
     """Test sets every configuration follows: ``"main"`` and ``"task:..."`` (another task's examples); the rest
-    (``"oracle"``) only the complete policy."""
+    (``"oracle"``, and ``"row:NAME"``, a row of its own) only the complete policy."""
     return name == "main" or name.startswith("task:")
+
+
+def _row_of(name: str, config: str, oracle_name: str) -> tuple[str, str]:
+    """The (table, row) a test set's figures go to."""
+    if _every_config(name):
+        return name, config
+    return "main", name[len("row:"):] if name.startswith("row:") else oracle_name
 
 
 def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
     """One (fold, Table I configuration) task: train on ``train`` and follow every test set of ``tests`` (only
     ``"main"`` and ``"task:..."`` sets for the ablations); ``random-destination`` trains nothing and gives the
-    expected figures. Returns ``(fold, config, {test set: (successes, errors) or expected figures}, DAgger
-    history, expected?)``."""
+    expected figures. A test set may be a :class:`~routekit.follow.chunking_selection.ChunkingSelectionTest`
+    (followed by its own method, which adds diagnostics). Returns ``(fold, config, {test set: (successes, errors[,
+    diagnostics]) or expected figures}, DAgger history, expected?)``."""
+    from .chunking_selection import ChunkingSelectionTest
+
     if config == "random-destination":
         return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
                               if _every_config(name)}, [], True
@@ -173,6 +185,9 @@ def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params
     out = {}
     for name, test in tests.items():
         if not _every_config(name) and config != "complete":
+            continue
+        if isinstance(test, ChunkingSelectionTest):
+            out[name] = test.follow(envs, trainer)
             continue
         ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **params)
         out[name] = score_rollouts(envs, test, ends)
@@ -183,7 +198,9 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
                    progress: bool = True, oracle_name: str = "complete+gold-chunks", average: bool = False,
                    fold_params: dict | None = None, **trainer_params) -> tuple:
     """Table I rows over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``: pooled over
-    the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``.
+    the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``. A test set
+    ``"row:NAME"`` gives the row NAME after the configurations and the oracle; its diagnostics, if any, go to the
+    history under ``NAME`` by fold.
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
     fold_params = fold_params or {}
@@ -199,13 +216,17 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
                 per_fold.setdefault((name, config), {})[fold] = v
             continue
         history[f"{fold}/{config}"] = hist
-        for name, (ok, err) in out.items():
-            key = (name, config) if _every_config(name) else ("main", oracle_name)
+        for name, (ok, err, *details) in out.items():
+            key = _row_of(name, config, oracle_name)
             per_fold.setdefault(key, {})[fold] = (float(np.mean(ok)) if ok else 0.0,
                                                   float(np.mean(err)) if err else 0.0, len(ok))
+            if details:
+                history.setdefault(key[1], {})[fold] = details[0]
     names = ["main"] + sorted({n for n, _ in per_fold if n != "main"})
+    order = list(configs) + [oracle_name]
+    order += sorted({c for _, c in per_fold if c not in order})
     tables = {n: [table_row(config, per_fold[(n, config)], average=average)
-                  for config in list(configs) + [oracle_name] if (n, config) in per_fold] for n in names}
+                  for config in order if (n, config) in per_fold] for n in names}
     rows = tables.pop("main")
     if tables:  # other tasks' rows, from the same trainings
         history["task_rows"] = {n.split(":", 1)[1]: r for n, r in tables.items()}
@@ -214,11 +235,14 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
 
 def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
                     train_limit: int | None = None, progress: bool = True, epochs: int | str = "inner",
-                    **trainer_params) -> dict:
+                    kbest: int = 5, **trainer_params) -> dict:
     """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON.
 
     ``epochs="inner"`` chooses each fold's passes per round by :func:`inner_epoch_selection` on that fold's two
-    training floors (the JSON's ``epoch_selection``); an int fixes them for every fold."""
+    training floors (the JSON's ``epoch_selection``); an int fixes them for every fold. ``kbest`` > 0 adds the
+    ``complete+chunking-selection`` row over the CRF's ``kbest`` best chunkings (with ``complete`` among the
+    configurations; the JSON's ``chunking_selection`` has each fold's diagnostics); 0 leaves it out."""
+    from .chunking_selection import SELECTION_ROW, ChunkingSelectionTest
     from routekit.backend.cli import default_corpus
     from routekit.segment.corpus import read_corpus
     from routekit.segment.crf import CrfChunker
@@ -234,9 +258,11 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
         if train_limit:
             train_inst = train_inst[::max(1, len(train_inst) // train_limit)][:train_limit]
         crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
-        folds.append((fold, office_episodes(train_inst, envs),
-                      {"main": office_episodes(test_inst, envs, tagger=crf),
-                       "oracle": office_episodes(test_inst, envs)}))
+        tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
+        if kbest > 0 and "complete" in configs:
+            by_floor = tuple((f, tuple(i for i in train_inst if i.map == f)) for f in sorted(envs) if f != fold)
+            tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, k=kbest)
+        folds.append((fold, office_episodes(train_inst, envs), tests))
     selection, fold_params = None, {}
     if epochs == "inner":
         by_floor = {f: office_episodes([i for i in instructions if i.map == f], envs) for f in sorted(envs)}
@@ -253,9 +279,13 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
                         "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
                         "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
                         f"to it; DAgger rounds = {rounds}, training directions per fold = "
-                        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}",
+                        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
+                        + (f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
+                           "selector trained on the fold's policy following each training floor chunked by a CRF "
+                           "trained on the other training floor" if kbest > 0 and "complete" in configs else ""),
             "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
             **({"epoch_selection": selection} if selection else {}),
+            **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
             "history": history}
 
 

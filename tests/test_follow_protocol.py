@@ -9,6 +9,7 @@ import pytest
 
 import routekit.follow.evaluation as evaluation
 import routekit.segment.crf as crf_module
+from routekit.follow.chunking_selection import SELECTION_ROW
 
 from conftest import shared_data
 
@@ -106,9 +107,14 @@ def test_office_folds_hold_out_whole_floors(monkeypatch):
     assert [name for name, _, _ in folds] == ["floor-a", "floor-b", "floor-c"]
     for (name, train, tests), fitted in zip(folds, RecordingChunker.fitted):
         assert train and all(e.env != name for e in train)  # the policy trains on the other floors only
+        selection = tests.pop(f"row:{SELECTION_ROW}")
         for test in tests.values():
             assert test and all(e.env == name for e in test)
             assert not {e.id for e in test} & {e.id for e in train}
+        # the chunking-selection row follows the test floor and trains its selector on the training floors
+        assert {i.map for i in selection.test} == {name}
+        assert sorted(f for f, _ in selection.training) == sorted({e.env for e in train})
+        assert {i.id for _, insts in selection.training for i in insts} == {e.id for e in train}
         # the front end that chunks the test directions is fitted on exactly the other floors' instructions
         assert sorted(fitted) == sorted(" ".join(i.tokens) for i in instructions if i.map != name)
 
