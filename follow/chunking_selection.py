@@ -176,9 +176,10 @@ def _success(groups: Sequence[CandidateRollouts], pick) -> float:
 
 @dataclass(frozen=True)
 class ChunkingSelectionTest:
-    """A test set of ``routekit policy eval``: follow ``test``'s instructions by the k best chunkings of a CRF
-    trained on every training floor, the candidate chosen by a :class:`ChunkingSelector` fitted on the training
-    floors (each chunked by a CRF trained on the other training floors alone, followed by the same policy).
+    """A test set of ``routekit policy eval``: follow ``test``'s instructions by the k best chunkings of ``crf``
+    (the fold's front end, trained on every training floor), the candidate chosen by a :class:`ChunkingSelector`
+    fitted on the training floors (each chunked by a CRF trained on the other training floors alone, followed by
+    the same policy).
 
     ``training`` maps each training floor to its instructions; the test floor's are read only by :meth:`follow`'s
     final rollouts, after the selector is fitted. Where the selector's rows all reach the goal or all miss it (a
@@ -186,6 +187,7 @@ class ChunkingSelectionTest:
 
     test: tuple
     training: tuple  # ((floor, instructions), ...)
+    crf: object
     k: int = 5
     C: float = 1.0
 
@@ -211,7 +213,7 @@ class ChunkingSelectionTest:
         own = {f: follow_candidates(envs, insts, crf_of([i for g, v in floors.items() if g != f for i in v]),
                                     **run) for f, insts in floors.items()}
         choose = self._chooser([g for groups in own.values() for g in groups])
-        test = follow_candidates(envs, self.test, crf_of([i for v in floors.values() for i in v]), **run)
+        test = follow_candidates(envs, self.test, self.crf, **run)
         picks = [choose(g) for g in test]
         cross = {f: _success(own[f], self._chooser([g for h, groups in own.items() if h != f for g in groups]))
                  for f in own}

@@ -261,7 +261,7 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
         tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
         if kbest > 0 and "complete" in configs:
             by_floor = tuple((f, tuple(i for i in train_inst if i.map == f)) for f in sorted(envs) if f != fold)
-            tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, k=kbest)
+            tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, crf, k=kbest)
         folds.append((fold, office_episodes(train_inst, envs), tests))
     selection, fold_params = None, {}
     if epochs == "inner":

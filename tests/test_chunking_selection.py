@@ -115,11 +115,12 @@ def test_selection_never_reads_the_test_floor_and_reports_the_chosen_candidate(o
         def _rollout_params(self):
             return {}
 
+    front_end = _RecordingChunker().fit([i.tokens for f in ("floor-a", "floor-b") for i in floors[f]], None)
     spec = selection.ChunkingSelectionTest(floors["floor-c"], (("floor-a", floors["floor-a"]),
-                                                               ("floor-b", floors["floor-b"])), k=4)
+                                                               ("floor-b", floors["floor-b"])), front_end, k=4)
     ok, err, details = spec.follow(envs, Trainer())
     # selector rows: each training floor chunked by a CRF fitted on the other training floor only; test
-    # directions chunked by a CRF fitted on both training floors; no CRF ever sees the test floor
+    # directions chunked by the fold's front end; no CRF ever sees the test floor
     assert calls == [({"floor-a"}, {"floor-b"}), ({"floor-b"}, {"floor-a"}), ({"floor-c"}, {"floor-a", "floor-b"})]
     test_ids = {i.id for i in floors["floor-c"]}
     assert fitted and all(not (ids & test_ids) for ids in fitted)
@@ -160,7 +161,7 @@ def test_kbest_option_is_for_office_eval_only(capsys):
 
 
 def test_one_outcome_rows_fall_back_to_the_first_chunking():
-    spec = selection.ChunkingSelectionTest((), ())
+    spec = selection.ChunkingSelectionTest((), (), None)
     misses = [selection.CandidateRollouts("d", np.eye(3), np.zeros(3, dtype=bool), np.ones(3))]
     assert spec._chooser(misses)(misses[0]) == 0
     mixed = [selection.CandidateRollouts("d", np.eye(3), np.array([False, False, True]), np.ones(3))] * 4

@@ -23,7 +23,8 @@ class RecordingChunker:
         pass
 
     def fit(self, X, y):
-        RecordingChunker.fitted.append([" ".join(x) for x in X])
+        self.seen = [" ".join(x) for x in X]
+        RecordingChunker.fitted.append(self.seen)
         return self
 
     def predict(self, X):
@@ -115,6 +116,7 @@ def test_office_folds_hold_out_whole_floors(monkeypatch):
         assert {i.map for i in selection.test} == {name}
         assert sorted(f for f, _ in selection.training) == sorted({e.env for e in train})
         assert {i.id for _, insts in selection.training for i in insts} == {e.id for e in train}
+        assert selection.crf.seen is fitted  # the fold's front end, the one that chunks "main"
         # the front end that chunks the test directions is fitted on exactly the other floors' instructions
         assert sorted(fitted) == sorted(" ".join(i.tokens) for i in instructions if i.map != name)
 
