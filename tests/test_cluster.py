@@ -178,13 +178,13 @@ def test_compare_on_a_cluster_matches_the_local_run(small_corpus, cluster, capsy
 
 def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, capsys):
     args = ["policy", "eval", "--env", "office", "--rounds", "1", "--train-limit", "5", "--epochs", "2",
-            "--configs", "complete", "--json"]
+            "--configs", "complete", "--kbest", "2", "--json"]  # 2 chunkings: the selection row, kept small
     local = _json(args + ["--jobs", "2"], capsys)
     with use_scheduler(cluster):
         first = _json(args, capsys)
         again = _json(args, capsys)  # the same workers, warm from the first run
     assert first == local and again == local
-    assert "complete" in {r["config"] for r in json.loads(local)["rows"]}
+    assert {"complete", "complete+chunking-selection"} <= {r["config"] for r in json.loads(local)["rows"]}
 
 
 # -- caches: a hit returns what recomputation would ------------------------------------------------------
