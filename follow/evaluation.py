@@ -251,6 +251,7 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
 
     instructions = read_corpus(default_corpus())
     envs = office_environments(instructions=instructions)
+    selecting = kbest > 0 and "complete" in configs
     folds = []
     for fold in sorted(envs):
         train_inst = [i for i in instructions if i.map != fold]
@@ -259,7 +260,7 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
             train_inst = train_inst[::max(1, len(train_inst) // train_limit)][:train_limit]
         crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
         tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
-        if kbest > 0 and "complete" in configs:
+        if selecting:
             by_floor = tuple((f, tuple(i for i in train_inst if i.map == f)) for f in sorted(envs) if f != fold)
             tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, crf, k=kbest)
         folds.append((fold, office_episodes(train_inst, envs), tests))
@@ -282,7 +283,7 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
                         f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
                         + (f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
                            "selector trained on the fold's policy following each training floor chunked by a CRF "
-                           "trained on the other training floor" if kbest > 0 and "complete" in configs else ""),
+                           "trained on the other training floor" if selecting else ""),
             "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
             **({"epoch_selection": selection} if selection else {}),
             **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
