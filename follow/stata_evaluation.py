@@ -25,6 +25,11 @@ through :func:`routekit.segment.cross_validation.run_parallel`.
 
 Measures (:class:`~routekit.follow.stata_environment.StataEnvironment`): error = metres from the final node to the
 goal region (0 inside); success = error <= 5 m.
+
+**Beside the paper's corpus.** ``corpus`` profiles the floor's directions (:func:`corpus_profile`: gold SDCs per
+direction, metres of the shortest roadmap route) next to :data:`PAPER_CORPUS`, and ``per_route`` breaks each
+trained row of the start split down by route (:func:`route_breakdown`), since a floor's 150 directions are 10
+routes written by 15 subjects and its test split holds only a few of those routes.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+import networkx as nx
 import numpy as np
 from joblib import delayed
 
@@ -43,11 +49,14 @@ from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
 from .stata_environment import StataEnvironment, stata_environment, stata_episodes
 
 __all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
-           "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS"]
+           "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
+           "corpus_profile", "route_breakdown"]
 
 PAPER_SPLIT = (16, 14)
 """The paper's training and test direction counts (Section IV)."""
 ORACLE = "complete+gold-sdcs"
+PAPER_CORPUS = {"directions": 30, "sdcs_per_direction_mean": 2.5, "route_m_mean": 28.8}
+"""The paper's corpus (Section V): 30 directions, 2.5 SDCs each and 28.8 m travelled on average."""
 STATA_MAX_STEPS = 60
 """FOLLOW_DIR's decision limit on these floors (DAgger's default is 40): directions have up to 27 SDCs and the
 expert needs a move and a STOP for most of them (with 40 it missed 4 of 150 goals, with 60 none)."""
@@ -160,6 +169,61 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
                                                    heading_unknown=True, cuts=cuts)))}
 
 
+def corpus_profile(env: StataEnvironment, episodes, *, routes: Sequence[str] | None = None) -> dict:
+    """How long a floor's directions are, to set beside :data:`PAPER_CORPUS`: SDCs per direction (of the given
+    episodes, e.g. the gold ones) and metres of the shortest roadmap route from the start node to the expert's
+    goal node (episodes without sub-goals are left out of the route figures). With ``routes`` (each episode's
+    route name) the profile also has ``route_m_by_route``, each route's length (its directions share their start
+    and goal nodes, so the first one's is taken).
+
+    The paper gives the distance its directions travel; no path is recorded here, so the shortest route is the
+    nearest comparable figure (a lower bound on what a follower travels)."""
+    def stats(x):
+        x = np.asarray(x, dtype=float)
+        if not len(x):
+            return {"mean": 0.0, "median": 0.0, "min": 0.0, "max": 0.0}
+        return {"mean": round(float(x.mean()), 2), "median": round(float(np.median(x)), 2),
+                "min": round(float(x.min()), 2), "max": round(float(x.max()), 2)}
+
+    episodes = list(episodes)
+    metres = [nx.shortest_path_length(env.graph, e.start.place, e.subgoals[-1].place, weight="length")
+              if e.subgoals else None for e in episodes]
+    out = {"directions": len(episodes), "sdcs_per_direction": stats([len(e.sdcs) for e in episodes]),
+           "route_m": stats([m for m in metres if m is not None])}
+    if routes is not None:
+        if len(routes) != len(episodes):
+            raise ValueError(f"{len(episodes)} episodes but {len(routes)} route names")
+        by: dict[str, float] = {}
+        for r, m in zip(routes, metres):
+            if m is not None:
+                by.setdefault(r, round(float(m), 2))
+        out["route_m_by_route"] = dict(sorted(by.items()))
+    return out
+
+
+def _route(direction) -> str:
+    """A direction's route name, ``"<start region>-<goal region>"``."""
+    return f"{direction.start_region}-{direction.goal_region}"
+
+
+def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool], errors: Sequence[float]) -> dict:
+    """Success (%) and mean error (m) per route ``"<start region>-<goal region>"`` of the directions ``indices``
+    (whose outcomes are ``successes`` and ``errors``, in the same order), routes in name order.
+
+    >>> from types import SimpleNamespace as NS
+    >>> f = NS(directions=[NS(start_region="R1", goal_region="R2"), NS(start_region="R3", goal_region="R2")])
+    >>> route_breakdown(f, [0, 1, 0], [True, False, False], [1.0, 9.0, 7.0])["R1-R2"]
+    {'n': 2, 'success': 50.0, 'mean_error_m': 4.0}
+    """
+    if not len(indices) == len(successes) == len(errors):
+        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and {len(errors)} errors")
+    by: dict[str, list] = {}
+    for i, ok, err in zip(indices, successes, errors):
+        by.setdefault(_route(floor.directions[i]), []).append((bool(ok), float(err)))
+    return {r: {"n": len(v), "success": round(100.0 * float(np.mean([o for o, _ in v])), 2),
+                "mean_error_m": round(float(np.mean([e for _, e in v])), 2)} for r, v in sorted(by.items())}
+
+
 def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.0)) -> dict:
     per = {r: [] for r in radii}
     for e in episodes:
@@ -186,7 +250,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
                                    {"rounds": rounds, "seed": seed, **trainer_params}) for c in configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
                            describe=lambda r: r[1])
-    rows, history = [], {}
+    rows, history, per_route = [], {}, {}
     by_config = {r[1]: r for r in results}
     for config in list(configs) + [ORACLE]:
         source = "complete" if config == ORACLE else config
@@ -200,6 +264,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
             ok, err = out["oracle" if config == ORACLE else "main"]
             row = table_row(config, {"start-split": (float(np.mean(ok)), float(np.mean(err)), len(ok))}, average=False)
             row.update(within_fractions(err))
+            per_route[config] = route_breakdown(data["floor"], test_idx, ok, err)
             if config != ORACLE:
                 history[config] = hist
         row.pop("per_fold", None)
@@ -213,6 +278,9 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
                     "reached": int(sum(ceiling[i] for i in ids)), "n": len(ids)}
 
         followers = {"all": share(data["indices"]), "test": share(test_idx)}
+        judged = [i for i in test_idx if i in ceiling]
+        followers["test_per_route"] = {r: {"n": v["n"], "success": v["success"]} for r, v in route_breakdown(
+            data["floor"], judged, [ceiling[i] for i in judged], [0.0] * len(judged)).items()}
     split_rounds = split_rounds or rounds
     result = {"env": "stata", "floor": env.name, "data": str(data_dir),
               "protocol": f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
@@ -227,7 +295,10 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
               "split": {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
                         "train_starts": sorted({data["floor"].directions[i].start_region for i in train_idx}),
                         "test_starts": sorted({data["floor"].directions[i].start_region for i in test_idx})},
-              "rows": rows, "followers": followers,
+              "rows": rows, "followers": followers, "per_route": per_route,
+              "corpus": corpus_profile(env, [data["train"][i] for i in data["indices"]],
+                                       routes=[_route(data["floor"].directions[i]) for i in data["indices"]]),
+              "paper_corpus": dict(PAPER_CORPUS),
               "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
               "history": history}
     result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}

@@ -18,8 +18,8 @@ from routekit.backend.stata_floor import parse_tags
 from routekit.follow.environments import Episode
 from routekit.follow.rollout import follow_dir
 from routekit.follow.stata_environment import align_sdcs, expert_path, stata_environment, stata_episodes
-from routekit.follow.stata_evaluation import (ORACLE, evaluate_stata, follower_ceiling, predicted_sdcs,
-                                              start_split)
+from routekit.follow.stata_evaluation import (ORACLE, corpus_profile, evaluate_stata, follower_ceiling,
+                                              predicted_sdcs, route_breakdown, start_split)
 from routekit.segment.cli import main
 from routekit.segment.stata import load_stata_floor
 
@@ -267,6 +267,17 @@ def test_short_eval_on_stata8():
     rows = {r["config"]: r for r in result["rows"]}
     assert rows["complete"]["n"] == rows[ORACLE]["n"] == split["test"]
     assert result["random_splits"]["n"] == 2 and result["random_splits"]["train"] == split["train"]
+    floor = load_stata_floor(data_dir)
+    by_route = result["per_route"]["complete"]
+    assert set(by_route) == {f"{d.start_region}-{d.goal_region}" for d in floor.directions
+                             if d.start_region in split["test_starts"]}
+    assert sum(r["n"] for r in by_route.values()) == split["test"]
+    pooled = sum(r["n"] * r["success"] for r in by_route.values()) / split["test"]
+    assert pooled == pytest.approx(rows["complete"]["success"], abs=0.01)
+    gold = floor.annotations["stefie10"]
+    assert result["corpus"]["directions"] == 150
+    assert result["corpus"]["sdcs_per_direction"]["mean"] == pytest.approx(
+        float(np.mean([len(gold[i]) for i in range(150)])), abs=0.01)
 
 
 RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
@@ -291,6 +302,23 @@ def test_readme_stata_table_is_the_saved_command_output():
             for r in saved["result"]["rows"]}
     assert _readme_stata_rows() == rows
     assert saved["command"].startswith("routekit policy eval --env stata")
+
+
+def test_readme_per_route_table_is_the_saved_command_output():
+    saved = json.loads(RESULTS.read_text())["result"]
+    text = (ROOT / "README.md").read_text()
+    start = text.index("**Per route**")
+    block = text[start:text.index("\n\n", text.index("|---", start))]
+    readme = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 7 and re.fullmatch(r"\d+", cells[1]):
+            readme[cells[0]] = (int(cells[1]), float(cells[2]), float(cells[3]), float(cells[4]), float(cells[5]),
+                                float(cells[6]))
+    per = saved["per_route"]
+    assert readme == {r: (v["n"], round(saved["corpus"]["route_m_by_route"][r], 1), v["success"], v["mean_error_m"],
+                          per[ORACLE][r]["success"], saved["followers"]["test_per_route"][r]["success"])
+                      for r, v in per["complete"].items()}
 
 
 def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
@@ -337,6 +365,57 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
         for ids in tests.values():
             assert ids and not trained & {direction(i) for i in ids}
         assert len(trained) == result["split"]["train"] and len(tests["main"]) == result["split"]["test"]
+
+
+def test_per_route_breakdown_is_the_test_directions_outcomes(floor_dir, monkeypatch):
+    """``per_route`` groups each row's test outcomes by the direction's own route: a stand-in that succeeds only
+    for the first subject's directions (and everywhere with gold SDCs) must show 1 of 3 on the one test route,
+    3 of 3 for the oracle row, and no training route."""
+    import routekit.follow.stata_evaluation as stata_evaluation
+
+    floor = load_stata_floor(floor_dir)
+    first = lambda e: floor.directions[int(e.id.split("/")[1])].subject == "Subject 01"  # noqa: E731
+
+    def stand_in(fold, config, envs, train, tests, params):
+        if config == "random-destination":
+            return fold, config, {"main": (0.0, 0.0, len(tests["main"]))}, [], True
+        out = {"main": ([first(e) for e in tests["main"]], [1.0 if first(e) else 9.0 for e in tests["main"]]),
+               "oracle": ([True] * len(tests["oracle"]), [0.0] * len(tests["oracle"]))}
+        return fold, config, out, [], False
+
+    monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
+    result = evaluate_stata(floor_dir, rounds=1, configs=("complete", "random-destination"), splits=0,
+                            progress=False)
+    assert result["split"]["test_starts"] == ["R3"]
+    assert result["per_route"]["complete"] == {"R3-R2": {"n": 3, "success": 33.33, "mean_error_m": 6.33}}
+    assert result["per_route"][ORACLE] == {"R3-R2": {"n": 3, "success": 100.0, "mean_error_m": 0.0}}
+    # follower_check.csv of the hand floor: route 2 (R3 to R2) is 1, 0, 1 for the three subjects
+    assert result["followers"]["test_per_route"] == {"R3-R2": {"n": 3, "success": 66.67}}
+    assert "random-destination" not in result["per_route"]
+    with pytest.raises(ValueError, match="3 directions, 2 successes"):
+        route_breakdown(floor, [0, 1, 2], [True, False], [0.0, 1.0, 2.0])
+
+
+def test_corpus_profile_counts_sdcs_and_measures_the_shortest_route(floor_dir):
+    """The floor's profile beside the paper's corpus: SDCs per direction as annotated (4 and 3 on the two hand
+    routes) and the route length, recomputed here from node positions along the shortest path."""
+    env = stata_environment(floor_dir)
+    floor = load_stata_floor(floor_dir)
+    episodes = stata_episodes(env, floor, floor.annotations["gold"])
+    profile = corpus_profile(env, episodes)
+    assert profile["directions"] == 6
+    assert profile["sdcs_per_direction"] == {"mean": 3.5, "median": 3.5, "min": 3.0, "max": 4.0}
+    metres = []
+    for e in episodes:
+        path = expert_path(env, e.start.place, e.subgoals[-1].place)
+        metres.append(sum(float(np.hypot(*(env.position(a) - env.position(b)))) for a, b in zip(path, path[1:])))
+    assert profile["route_m"]["min"] == pytest.approx(min(metres), abs=0.01)
+    assert profile["route_m"]["max"] == pytest.approx(max(metres), abs=0.01)
+    assert profile["route_m"]["mean"] == pytest.approx(float(np.mean(metres)), abs=0.01)
+    by_route = corpus_profile(env, episodes, routes=[e.id.split("/")[-1] for e in episodes])["route_m_by_route"]
+    assert sorted(by_route.values()) == pytest.approx(sorted(set(round(m, 2) for m in metres)), abs=0.01)
+    with pytest.raises(ValueError, match="6 episodes but 1 route names"):
+        corpus_profile(env, episodes, routes=["R1-R2"])
 
 
 def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monkeypatch):
