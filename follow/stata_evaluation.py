@@ -206,22 +206,31 @@ def _route(direction) -> str:
     return f"{direction.start_region}-{direction.goal_region}"
 
 
-def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool], errors: Sequence[float]) -> dict:
-    """Success (%) and mean error (m) per route ``"<start region>-<goal region>"`` of the directions ``indices``
-    (whose outcomes are ``successes`` and ``errors``, in the same order), routes in name order.
+def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
+                    errors: Sequence[float] | None = None) -> dict:
+    """Success (%) and, given ``errors``, mean error (m) per route ``"<start region>-<goal region>"`` of the
+    directions ``indices`` (whose outcomes ``successes`` and ``errors`` are in the same order), routes in name
+    order.
 
     >>> from types import SimpleNamespace as NS
     >>> f = NS(directions=[NS(start_region="R1", goal_region="R2"), NS(start_region="R3", goal_region="R2")])
     >>> route_breakdown(f, [0, 1, 0], [True, False, False], [1.0, 9.0, 7.0])["R1-R2"]
     {'n': 2, 'success': 50.0, 'mean_error_m': 4.0}
+    >>> route_breakdown(f, [1], [True])
+    {'R3-R2': {'n': 1, 'success': 100.0}}
     """
-    if not len(indices) == len(successes) == len(errors):
-        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and {len(errors)} errors")
+    if len(indices) != len(successes) or (errors is not None and len(errors) != len(indices)):
+        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and "
+                         f"{'no' if errors is None else len(errors)} errors")
     by: dict[str, list] = {}
-    for i, ok, err in zip(indices, successes, errors):
-        by.setdefault(_route(floor.directions[i]), []).append((bool(ok), float(err)))
-    return {r: {"n": len(v), "success": round(100.0 * float(np.mean([o for o, _ in v])), 2),
-                "mean_error_m": round(float(np.mean([e for _, e in v])), 2)} for r, v in sorted(by.items())}
+    for k, i in enumerate(indices):
+        by.setdefault(_route(floor.directions[i]), []).append(k)
+    out = {}
+    for r, ks in sorted(by.items()):
+        out[r] = {"n": len(ks), "success": round(100.0 * float(np.mean([bool(successes[k]) for k in ks])), 2)}
+        if errors is not None:
+            out[r]["mean_error_m"] = round(float(np.mean([errors[k] for k in ks])), 2)
+    return out
 
 
 def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.0)) -> dict:
@@ -279,8 +288,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
 
         followers = {"all": share(data["indices"]), "test": share(test_idx)}
         judged = [i for i in test_idx if i in ceiling]
-        followers["test_per_route"] = {r: {"n": v["n"], "success": v["success"]} for r, v in route_breakdown(
-            data["floor"], judged, [ceiling[i] for i in judged], [0.0] * len(judged)).items()}
+        followers["test_per_route"] = route_breakdown(data["floor"], judged, [ceiling[i] for i in judged])
     split_rounds = split_rounds or rounds
     result = {"env": "stata", "floor": env.name, "data": str(data_dir),
               "protocol": f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
