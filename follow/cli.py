@@ -51,7 +51,7 @@ def _stata_model_episodes(args):
     from .stata_evaluation import stata_folds
 
     data = stata_folds(_floor_dir(args), jobs=args.jobs, cuts=args.stata_expert)
-    return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]]
+    return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]], data
 
 
 def _floor_dir(args):
@@ -134,7 +134,7 @@ def _cmd_eval(args) -> int:
         policy, env_name = LinearPolicy.load(args.model)
         if env_name != args.env:
             raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
-        envs, episodes = _stata_model_episodes(args) if args.env == "stata" else _training(args)
+        envs, episodes, stata = _stata_model_episodes(args) if args.env == "stata" else (*_training(args), None)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
                           full_map=policy.params.get("config") == "full-map",
                           max_steps=policy.params.get("max_steps", 40),
@@ -146,11 +146,18 @@ def _cmd_eval(args) -> int:
         result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; not held out)",
                   "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
                             "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}
-        if args.env == "stata":
-            from .stata_evaluation import within_fractions
+        if stata is not None:
+            from .stata_evaluation import corpus_profile, follower_ceiling, route_breakdown, within_fractions
 
+            floor, indices = stata["floor"], stata["indices"]
             result["data"] = str(args.data)
             result["rows"][0].update(within_fractions(err))
+            result["per_route"] = {"model": route_breakdown(floor, indices, ok, err)}
+            ceiling = follower_ceiling(floor)
+            if ceiling:
+                judged = [i for i in indices if i in ceiling]
+                result["followers_per_route"] = route_breakdown(floor, judged, [ceiling[i] for i in judged])
+            result["corpus"] = corpus_profile(stata["env"], [stata["train"][i] for i in indices])
     else:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}

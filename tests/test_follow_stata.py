@@ -250,6 +250,14 @@ def test_cli_eval_train_and_a_model_on_another_floor(floor_dir, tmp_path, capsys
     assert main(["policy", "eval", "--env", "stata", "--data", str(other), "--model", str(model), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["rows"][0]["n"] == 6 and doc["data"] == str(other)
+    by_route = doc["per_route"]["model"]
+    assert {r: v["n"] for r, v in by_route.items()} == {"R1-R2": 3, "R3-R2": 3}
+    assert sum(v["success"] for v in by_route.values()) / 2 == pytest.approx(doc["rows"][0]["success"], abs=0.01)
+    assert "followers_per_route" not in doc and doc["corpus"]["directions"] == 6
+    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "--json"]) == 0
+    # follower_check.csv of the hand floor: 1, 1, -1 on route 1 and 1, 0, 1 on route 2
+    assert json.loads(capsys.readouterr().out)["followers_per_route"] == {"R1-R2": {"n": 3, "success": 66.67},
+                                                                           "R3-R2": {"n": 3, "success": 66.67}}
     picture = tmp_path / "fig6.png"
     assert main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model),
                  "-o", str(picture)]) == 0
