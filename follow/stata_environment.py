@@ -45,7 +45,7 @@ from .environments import Environment, Episode, Landmark, SubGoal
 from .semantic_map import Observation
 
 __all__ = ["EXPERTS", "StataEnvironment", "stata_environment", "stata_episodes", "align_sdcs", "expert_path",
-           "GROUNDED_SIMILARITY"]
+           "GROUNDED_SIMILARITY", "route_name"]
 
 GROUNDED_SIMILARITY = 0.9
 """An SDC's landmark grounds on a seen object when the same lemma occurs in both or their Wu-Palmer similarity
@@ -240,6 +240,11 @@ def align_sdcs(env: StataEnvironment, path: Sequence[str], landmark_words: Seque
     return cuts
 
 
+def route_name(direction) -> str:
+    """A direction's route name, ``"<start region>-<goal region>"`` (the last part of its episode id)."""
+    return f"{direction.start_region}-{direction.goal_region}"
+
+
 EXPERTS = ("goal", "aligned")
 """How the expert's path is cut into SDC sub-goals (:func:`stata_episodes`)."""
 
@@ -290,7 +295,7 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
             subgoals = tuple(SubGoal(path[c]) for c in ends)
         elif expert and sdcs:
             subgoals = tuple([SubGoal(path[0])] * (len(sdcs) - 1) + [SubGoal(path[-1])])
-        eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{d.start_region}-{d.goal_region}"
+        eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{route_name(d)}"
         out.append(Episode(eid, env.name, Pose(start, heading), sdcs, subgoals, d.goal_region, d.text,
                            "heading-unknown" if heading_unknown else d.subject,
                            tuple([0] * len(sdcs)) if cuts == "goal" else ()))

@@ -46,7 +46,7 @@ from joblib import delayed
 from routekit.segment.cross_validation import run_parallel
 
 from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
-from .stata_environment import StataEnvironment, stata_environment, stata_episodes
+from .stata_environment import StataEnvironment, route_name, stata_environment, stata_episodes
 
 __all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
            "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
@@ -201,11 +201,6 @@ def corpus_profile(env: StataEnvironment, episodes, *, routes: Sequence[str] | N
     return out
 
 
-def _route(direction) -> str:
-    """A direction's route name, ``"<start region>-<goal region>"``."""
-    return f"{direction.start_region}-{direction.goal_region}"
-
-
 def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
                     errors: Sequence[float] | None = None) -> dict:
     """Success (%) and, given ``errors``, mean error (m) per route ``"<start region>-<goal region>"`` of the
@@ -224,7 +219,7 @@ def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
                          f"{'no' if errors is None else len(errors)} errors")
     by: dict[str, list] = {}
     for k, i in enumerate(indices):
-        by.setdefault(_route(floor.directions[i]), []).append(k)
+        by.setdefault(route_name(floor.directions[i]), []).append(k)
     out = {}
     for r, ks in sorted(by.items()):
         out[r] = {"n": len(ks), "success": round(100.0 * float(np.mean([bool(successes[k]) for k in ks])), 2)}
@@ -305,7 +300,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
                         "test_starts": sorted({data["floor"].directions[i].start_region for i in test_idx})},
               "rows": rows, "followers": followers, "per_route": per_route,
               "corpus": corpus_profile(env, [data["train"][i] for i in data["indices"]],
-                                       routes=[_route(data["floor"].directions[i]) for i in data["indices"]]),
+                                       routes=[route_name(data["floor"].directions[i]) for i in data["indices"]]),
               "paper_corpus": dict(PAPER_CORPUS),
               "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
               "history": history}

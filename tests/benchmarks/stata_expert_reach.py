@@ -28,7 +28,7 @@ def main() -> None:
 
     from routekit.follow.features import FeatureSpace
     from routekit.follow.rollout import follow_dir
-    from routekit.follow.stata_environment import stata_environment, stata_episodes
+    from routekit.follow.stata_environment import route_name, stata_environment, stata_episodes
     from routekit.follow.stata_evaluation import STATA_MAX_STEPS, gold_annotator
     from routekit.segment.stata import load_stata_floor
 
@@ -44,7 +44,7 @@ def main() -> None:
                 continue
             trace = follow_dir(env, ep, FeatureSpace(), lambda B, active, actions, expert: expert, label=True,
                                max_steps=STATA_MAX_STEPS, max_sdc_steps=args.max_sdc_steps)
-            reached.setdefault(f"{d.start_region}-{d.goal_region}", []).append(bool(env.success(ep, trace.end)))
+            reached.setdefault(route_name(d), []).append(bool(env.success(ep, trace.end)))
             advance += [sum(env.graph.edges[u, v]["length"] for u, v in zip(s.action.move, s.action.move[1:]))
                         for s in trace.steps if len(s.action.move) > 1]
         runs.append({"node_range_m": node_range, "max_sdc_steps": args.max_sdc_steps,

@@ -51,13 +51,13 @@ def main() -> None:
     from routekit.follow.dagger import DaggerTrainer
     from routekit.follow.policy import choose
     from routekit.follow.rollout import follow_dir
-    from routekit.follow.stata_environment import expert_path
+    from routekit.follow.stata_environment import expert_path, route_name
     from routekit.follow.stata_evaluation import STATA_MAX_STEPS, stata_folds
 
     data = stata_folds(args.data, jobs=args.jobs, progress=False)
     env, floor = data["env"], data["floor"]
     train_idx, test_idx, _ = data["split"]
-    route_of = {i: f"{floor.directions[i].start_region}-{floor.directions[i].goal_region}" for i in test_idx}
+    route_of = {i: route_name(floor.directions[i]) for i in test_idx}
     wanted = args.route or sorted(set(route_of.values()))
     unknown = set(wanted) - set(route_of.values())
     if unknown:
@@ -84,7 +84,8 @@ def main() -> None:
             leave = next((k for k, o in enumerate(off) if o), None)
             if leave is None:
                 stats["never_left_the_path"] += 1
-                done = bool(trace.steps) and trace.steps[-1].action.is_stop and trace.steps[-1].sdc == len(ep.sdcs) - 1
+                last = trace.steps[-1] if trace.steps else None
+                done = last is not None and last.action.is_stop and last.sdc == len(ep.sdcs) - 1
                 stats["never_left_declared_goal" if done else "never_left_out_of_decisions"] += 1
                 end = int(np.argmin(np.hypot(*(along - env.position(trace.end.place)).T)))
                 covered.append(_along(env, path, end))
