@@ -118,11 +118,13 @@ def _cmd_show_stata(args) -> int:
     import numpy as np
 
     from .stata_floor import draw_stata_map, load_stata_map
+    from .stata_places import place_graph
 
     if args.map or args.instruction or args.corpus:
         raise UsageError("--stata draws a floor directory: give no map file, --corpus or --instruction with it")
     floor = load_stata_map(args.stata, use_cache=not args.no_cache)
-    draw_stata_map(floor, args.output)
+    places = place_graph(floor)
+    draw_stata_map(floor, args.output, places=places)
     g = floor.roadmap.graph
     xy = [(d["x"], d["y"]) for _, d in g.nodes(data=True)]
     off = {name: round(min(floor.distance_to_region(name, x, y) for x, y in xy), 2)
@@ -137,7 +139,7 @@ def _cmd_show_stata(args) -> int:
                "objects": len(floor.objects), "regions": len(floor.regions),
                "objects_visible_per_node": {"mean": round(float(np.mean(seen)), 2) if seen else 0.0,
                                             "max": max(seen, default=0)},
-               "regions_off_roadmap_m": off,
+               "regions_off_roadmap_m": off, "places": places.counts(),
                "routes": len(floor.routes), "build_seconds": round(floor.info["build_seconds"], 3),
                "cached": floor.info["cached"], "output": str(args.output)}
     if args.json:
@@ -145,7 +147,7 @@ def _cmd_show_stata(args) -> int:
     else:
         print(f"{summary['floor']}: roadmap of {summary['nodes']} nodes and {summary['edges']} edges "
               f"({summary['components']} component(s)), {summary['objects']} objects, {summary['regions']} regions, "
-              f"{summary['routes']} routes; built in {summary['build_seconds']} s"
+              f"{summary['places']['places']} places, {summary['routes']} routes; built in {summary['build_seconds']} s"
               f"{' (read from the cache)' if summary['cached'] else ''}")
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
@@ -331,9 +333,10 @@ def register(sub) -> None:
     p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path, or a Stata floor")
     p.add_argument("map", nargs="?", help="map .json file")
     p.add_argument("--stata", metavar="DIR", help="draw a Stata-style floor directory instead: occupancy grid, "
-                   "roadmap, objects, regions (the roadmap is built once and cached)")
+                   "roadmap, place graph, objects, regions (the roadmap is built once and cached)")
     p.add_argument("--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache")
-    p.add_argument("--json", action="store_true", help="with --stata: print the roadmap's figures as JSON")
+    p.add_argument("--json", action="store_true",
+                   help="with --stata: print the roadmap's and the place graph's figures as JSON")
     p.add_argument("--corpus", help="corpus holding --instruction")
     p.add_argument("--instruction", help="id of the instruction whose gold path to draw")
     p.add_argument("--ids", action="store_true", help="label hallway places with their ids")

@@ -4,7 +4,9 @@ The floor's CARMEN occupancy grid (``map/occupancy.cmf.gz``) becomes a roadmap o
 (:func:`routekit.backend.roadmap.skeleton_roadmap`) loaded into a :class:`~routekit.backend.maps.Map` (node ids
 ``n0, n1, ...``, metres); ``map/objects.tag`` gives the named objects and ``map/regions.tag`` the regions that the
 route columns of ``directions.csv`` (``R<start> to R<goal>``, read by :mod:`routekit.segment.stata`) name as start
-and goal. Tag lines are ``tag:NAME polygon:x,y:x,y:...:`` or ``tag:NAME point:x,y:``, in grid cells.
+and goal. Tag lines are ``tag:NAME polygon:x,y:x,y:...:`` or ``tag:NAME point:x,y:``, in grid cells; an object's
+polygon of fewer than 3 distinct vertices or of zero area is read as a point object, with a :class:`TagWarning`
+(a region's is an error: a region must have an area).
 
 An object is *visible* from a point when the point lies inside it, or a ray on the grid to one of its vertices
 crosses no blocking cell (unknown, or occupancy >= :data:`~routekit.backend.roadmap.FREE_BELOW`; the vertex's own
@@ -22,6 +24,7 @@ import json
 import re
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,15 +34,15 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from routekit.segment.atomic_write import atomic_write_text
-from routekit.segment.errors import DataDirError, MapError
+from routekit.segment.errors import DataDirError, MapError, RoutekitWarning
 
 from .disk_cache import cache_root
 from .maps import Map, MapObject
 from .occupancy import OccupancyGrid, read_carmen_map
 from .roadmap import FREE_BELOW, free_space, skeleton_roadmap, visible_points
 
-__all__ = ["Tag", "StataMap", "read_tags", "parse_tags", "load_stata_map", "cached_roadmap", "draw_stata_map",
-           "ROADMAP_SCHEMA", "DEFAULT_MAX_RANGE"]
+__all__ = ["Tag", "TagWarning", "StataMap", "read_tags", "parse_tags", "load_stata_map", "cached_roadmap",
+           "draw_stata_map", "ROADMAP_SCHEMA", "DEFAULT_MAX_RANGE"]
 
 ROADMAP_SCHEMA = "routekit-roadmap/1"
 DEFAULT_MAX_RANGE = 5.0
@@ -63,21 +66,94 @@ class Tag:
         return float(c.x), float(c.y)
 
 
-def parse_tags(text: str, *, resolution: float, path=None) -> list[Tag]:
+class TagWarning(RoutekitWarning):
+    """A tag line read in a way its file does not say: a polygon of fewer than 3 distinct vertices or of zero area,
+    read as a point object. The message names the file and line."""
+
+
+def _coordinates(text: str, *, path, line: int) -> np.ndarray:
+    """A tag line's ``x,y:x,y:...`` as an ``(n, 2)`` array of grid cells."""
+    points = []
+    for item in (p for p in text.split(":") if p.strip()):
+        xy = item.split(",")
+        try:
+            if len(xy) != 2:
+                raise ValueError
+            x, y = float(xy[0]), float(xy[1])
+            if not (np.isfinite(x) and np.isfinite(y)):
+                raise ValueError
+        except ValueError:
+            raise MapError(f"bad coordinate {item!r}: expected x,y (grid cells)", path=path, line=line) from None
+        points.append((x, y))
+    return np.asarray(points, dtype=float).reshape(-1, 2)
+
+
+def _polygon(cells: np.ndarray, *, resolution: float, degenerate: str, path,
+             line: int) -> tuple[str, np.ndarray, Polygon | Point]:
+    """``(kind, cells, shape)`` of a ``polygon:`` line; a degenerate one as a point (see :func:`parse_tags`)."""
+    distinct = np.unique(cells, axis=0)
+    if not len(distinct):
+        raise MapError("a polygon with no vertices", path=path, line=line)
+    shape = shapely.make_valid(Polygon(cells * resolution)) if len(distinct) >= 3 else None
+    if shape is not None and shape.area > 0:
+        return "polygon", cells, shape
+    if degenerate == "error":
+        problem = (f"a polygon needs at least 3 distinct vertices, got {len(distinct)}" if shape is None
+                   else "polygon of zero area")
+        raise MapError(problem, path=path, line=line)
+    why = "" if shape is None else " (zero area)"
+    warnings.warn(f"{'<string>' if path is None else path}:{line}: polygon of {len(distinct)} distinct vertices "
+                  f"read as a point object{why}", TagWarning, stacklevel=3)
+    centre = distinct.mean(axis=0).reshape(1, 2)
+    return "point", centre, Point(centre[0] * resolution)
+
+
+def parse_tags(text: str, *, resolution: float, path=None, degenerate: str = "point") -> list[Tag]:
     """Parse a tag file's text (blank lines and ``#`` comments skipped).
+
+    A ``polygon`` line of fewer than 3 distinct vertices, or whose polygon has zero area, is read as a point object
+    (kind ``"point"``, at the mean of its distinct vertices; ``cells`` is that mean as a ``(1, 2)`` array), with one
+    :class:`TagWarning` naming the file and line.
+
+    Parameters
+    ----------
+    text : str
+        The tag file's text.
+    resolution : float
+        Metres per grid cell.
+    path : str or Path, optional
+        The file the text is from, for messages (``<string>`` when not given).
+    degenerate : {"point", "error"}
+        What a degenerate polygon line becomes: a point object with a warning, or a :class:`MapError` (regions).
 
     Raises
     ------
     MapError
-        Naming the file and line: a line that is not ``tag:NAME polygon:...`` / ``point:...``, a coordinate that
-        is not ``x,y`` numbers, a polygon of fewer than 3 vertices or of zero area, a point with other than one.
+        Naming the file and line: a line that is not ``tag:NAME polygon:...`` / ``point:...`` (an unknown kind), a
+        coordinate that is not ``x,y`` numbers, a polygon of no vertices (with ``degenerate="error"``: of fewer than
+        3 distinct vertices or of zero area), a point with other than one.
+
+    Warns
+    -----
+    TagWarning
+        Once per degenerate polygon line read as a point object.
 
     Examples
     --------
     >>> tags = parse_tags("tag:sofa polygon:10,10:20,10:20,15:\\ntag:door point:3,4:", resolution=0.1)
     >>> [(t.name, t.kind, round(t.shape.area, 2)) for t in tags]
     [('sofa', 'polygon', 0.25), ('door', 'point', 0.0)]
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     (lamp,) = parse_tags("tag:lamp polygon:4,6:4,6:4,6:4,6:", resolution=0.5)
+    >>> lamp.kind, lamp.centroid, lamp.cells.tolist()
+    ('point', (2.0, 3.0), [[4.0, 6.0]])
+    >>> [(w.category.__name__, str(w.message)) for w in caught]
+    [('TagWarning', '<string>:1: polygon of 1 distinct vertices read as a point object')]
     """
+    if degenerate not in ("point", "error"):
+        raise ValueError(f"degenerate must be 'point' or 'error', not {degenerate!r}")
     tags = []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -87,36 +163,19 @@ def parse_tags(text: str, *, resolution: float, path=None) -> list[Tag]:
         if m is None:
             raise MapError("expected 'tag:NAME polygon:x,y:x,y:...:' or 'tag:NAME point:x,y:'", path=path,
                            line=number)
-        points = []
-        for item in (p for p in m["coords"].split(":") if p.strip()):
-            xy = item.split(",")
-            try:
-                if len(xy) != 2:
-                    raise ValueError
-                x, y = float(xy[0]), float(xy[1])
-                if not (np.isfinite(x) and np.isfinite(y)):
-                    raise ValueError
-            except ValueError:
-                raise MapError(f"bad coordinate {item!r}: expected x,y (grid cells)", path=path,
-                               line=number) from None
-            points.append((x, y))
-        cells = np.asarray(points, dtype=float).reshape(-1, 2)
+        cells = _coordinates(m["coords"], path=path, line=number)
         if m["kind"] == "point":
             if len(cells) != 1:
                 raise MapError(f"a point needs one x,y, got {len(cells)}", path=path, line=number)
-            shape = Point(cells[0] * resolution)
+            kind, shape = "point", Point(cells[0] * resolution)
         else:
-            if len(np.unique(cells, axis=0)) < 3:
-                raise MapError(f"a polygon needs at least 3 distinct vertices, got {len(np.unique(cells, axis=0))}",
-                               path=path, line=number)
-            shape = shapely.make_valid(Polygon(cells * resolution))
-            if shape.area <= 0:
-                raise MapError("polygon of zero area", path=path, line=number)
-        tags.append(Tag(m["name"].strip(), m["kind"], cells, shape, number))
+            kind, cells, shape = _polygon(cells, resolution=resolution, degenerate=degenerate, path=path,
+                                          line=number)
+        tags.append(Tag(m["name"].strip(), kind, cells, shape, number))
     return tags
 
 
-def read_tags(path, *, resolution: float) -> list[Tag]:
+def read_tags(path, *, resolution: float, degenerate: str = "point") -> list[Tag]:
     """Read a tag file (``objects.tag``, ``regions.tag``); see :func:`parse_tags`."""
     path = Path(path)
     try:
@@ -125,10 +184,11 @@ def read_tags(path, *, resolution: float) -> list[Tag]:
         raise MapError("no such tag file", path=path) from None
     except UnicodeDecodeError as exc:
         raise MapError(f"not UTF-8 text (byte {exc.start})", path=path) from None
-    return parse_tags(text, resolution=resolution, path=path)
+    return parse_tags(text, resolution=resolution, path=path, degenerate=degenerate)
 
 
 def _regions(tags: list[Tag], path) -> dict[str, Tag]:
+    """Region name to tag; every region a polygon with an area (read with ``degenerate="error"``), named once."""
     regions: dict[str, Tag] = {}
     for t in tags:
         if t.kind != "polygon":
@@ -302,7 +362,12 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     DataDirError
         When the directory or a required file is missing, or a route names a region the regions file lacks.
     MapError
-        For a bad line of a tag file (file and line).
+        For a bad line of a tag file (file and line), a region that is a point or a degenerate polygon.
+
+    Warns
+    -----
+    TagWarning
+        For each degenerate polygon line of ``objects.tag``, read as a point object (:func:`parse_tags`).
     """
     from routekit.segment.stata import load_stata_floor
 
@@ -311,7 +376,7 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     map_file = path / "map" / "occupancy.cmf.gz"
     grid = read_carmen_map(map_file)
     regions_file = path / "map" / "regions.tag"
-    regions = _regions(read_tags(regions_file, resolution=grid.resolution), regions_file)
+    regions = _regions(read_tags(regions_file, resolution=grid.resolution, degenerate="error"), regions_file)
     objects = tuple(read_tags(path / "map" / "objects.tag", resolution=grid.resolution))
     routes = tuple(dict.fromkeys((d.start_region, d.goal_region) for d in floor.directions))
     for start, goal in routes:
@@ -338,21 +403,160 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
 # drawing
 
 
+_PLACE_STYLE = {  # place kind: marker, colour, marker size (points); drawn in this order, the last on top
+    "region": ("*", "#ffd21f", 12.0),
+    "open": ("o", "#17becf", 7.0),
+    "intersection": ("^", "#e6007e", 7.5),
+    "end": ("X", "#6a3d9a", 6.5),
+    "door": ("s", "#a6611a", 4.5),
+}
+_PLACE_LEGEND = {"region": "region anchor", "open": "open area"}
+_SEGMENT_COLOUR = "#ff9f1c"
+_LABEL_SIZE = 5.5
+_LABEL_GAP = 1.2  # metres: an object's label this close to a drawn label of the same name is left out
+
+
 def _outline(shape) -> tuple:
     """x and y of a polygon's exterior (the convex hull's for what make_valid split into several parts)."""
     ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
     return ring.xy
 
 
-def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True) -> None:
-    """Draw a floor: occupancy grid, roadmap, objects (with names) and regions; save as PNG (or by suffix)."""
+def _place_kinds(place) -> list[str]:
+    """Every kind a place has (an intersection may also anchor a region), not only the one :attr:`Place.kind` shows."""
+    flags = {"intersection": place.intersection, "door": bool(place.doors), "end": place.end,
+             "region": bool(place.regions), "open": place.open_area}
+    return [k for k, on in flags.items() if on]
+
+
+def _halo(width: float = 1.6) -> list:
+    """A white outline that keeps a label legible over lines and markers."""
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=width, foreground="white")]
+
+
+def _draw_regions(ax, floor: StataMap) -> list:
+    """Region outlines and names; the names' text artists."""
+    names = []
+    for name, region in floor.regions.items():
+        xs, ys = _outline(region.shape)
+        ax.fill(xs, ys, color="#2ca02c", alpha=0.18, zorder=1)
+        ax.plot(xs, ys, color="#2ca02c", lw=0.8, zorder=1)
+        cx, cy = region.centroid
+        names.append(ax.annotate(name, (cx, cy), fontsize=6.5, color="#145a14", ha="center", va="bottom",
+                                 xytext=(0, 4), textcoords="offset points", fontweight="bold", zorder=9,
+                                 path_effects=_halo(2.0)))  # above the region's anchor, near its centroid
+    return names
+
+
+def _draw_roadmap(ax, g: nx.Graph) -> None:
+    from matplotlib.collections import LineCollection
+
+    ax.add_collection(LineCollection([[(g.nodes[u]["x"], g.nodes[u]["y"]), (g.nodes[v]["x"], g.nodes[v]["y"])]
+                                      for u, v in g.edges], colors="#1f4fbf", linewidths=0.6, zorder=3))
+    xy = np.array([[d["x"], d["y"]] for _, d in g.nodes(data=True)]).reshape(-1, 2)
+    ax.plot(xy[:, 0], xy[:, 1], ".", color="#1f4fbf", ms=2, zorder=3)
+
+
+_LABEL_OFFSETS = (((2, 2), "left", "bottom"), ((2, -2), "left", "top"), ((-2, 2), "right", "bottom"),
+                  ((-2, -2), "right", "top"))
+
+
+def _label_objects(ax, floor: StataMap, skip, taken: list) -> None:
+    """Name the objects but those ``skip`` holds (doors, drawn as places): at most one label per name within
+    :data:`_LABEL_GAP` metres, each beside its object where it overlaps no label drawn before (``taken``: the
+    window extents of those, extended here), else left out. Call once the figure's layout is final."""
+    renderer = ax.figure.canvas.get_renderer()
+    drawn: dict[str, list[tuple[float, float]]] = {}
+    for t in floor.objects:
+        if skip(t.name):
+            continue
+        cx, cy = t.centroid
+        near = drawn.setdefault(t.name, [])
+        if any(np.hypot(cx - x, cy - y) < _LABEL_GAP for x, y in near):
+            continue
+        for offset, ha, va in _LABEL_OFFSETS:
+            text = ax.annotate(t.name, (cx, cy), fontsize=_LABEL_SIZE, color="#8b1a1a", ha=ha, va=va, zorder=8.5,
+                               xytext=offset, textcoords="offset points", path_effects=_halo())
+            box = text.get_window_extent(renderer)
+            if not any(box.overlaps(other) for other in taken):
+                taken.append(box)
+                near.append((cx, cy))
+                break
+            text.remove()
+
+
+def _draw_objects(ax, floor: StataMap) -> None:
+    from matplotlib.collections import LineCollection
+
+    points = np.array([[t.shape.x, t.shape.y] for t in floor.objects if t.kind == "point"]).reshape(-1, 2)
+    ax.plot(points[:, 0], points[:, 1], "o", color="#d62728", ms=2.5, zorder=4)
+    outlines = [np.column_stack(_outline(t.shape)) for t in floor.objects if t.kind == "polygon"]
+    ax.add_collection(LineCollection(outlines, colors="#d62728", linewidths=0.6, zorder=4))
+
+
+def _draw_places(ax, floor: StataMap, places) -> list:
+    """Corridor segments under the roadmap and a marker per place kind over it; the legend's handles."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    g = floor.roadmap.graph
+    runs = [[(g.nodes[n]["x"], g.nodes[n]["y"]) for n in d["nodes"]] for *_, d in places.segments.edges(data=True)]
+    ax.add_collection(LineCollection(runs, colors=_SEGMENT_COLOUR, linewidths=2.8, alpha=0.65, zorder=2,
+                                     capstyle="round"))
+    handles = [Line2D([], [], color=_SEGMENT_COLOUR, lw=2.8, alpha=0.65,
+                      label=f"corridor segments ({places.segments.number_of_edges()})")]
+    kinds = {n: _place_kinds(p) for n, p in places.places.items()}
+    for z, (kind, (marker, colour, size)) in enumerate(_PLACE_STYLE.items()):
+        xy = np.array([[places.places[n].x, places.places[n].y] for n, ks in kinds.items() if kind in ks])
+        style = {"marker": marker, "color": colour, "ms": size, "mec": "black", "mew": 0.4, "ls": "none"}
+        if len(xy):
+            ax.plot(xy[:, 0], xy[:, 1], zorder=7 + 0.1 * z, **style)
+        handles.append(Line2D([], [], label=f"{_PLACE_LEGEND.get(kind, kind)} ({len(xy)})", **style))
+    return handles
+
+
+def _legend(ax, floor: StataMap, extra: list) -> None:
+    """Roadmap, places (``extra``), objects and regions, outside the axes on the right."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    g = floor.roadmap.graph
+    handles = [Line2D([], [], color="#1f4fbf", lw=0.8, marker=".", ms=4,
+                      label=f"roadmap ({g.number_of_nodes()} nodes)"), *extra,
+               Line2D([], [], color="#d62728", lw=0.8, marker="o", ms=3, label=f"objects ({len(floor.objects)})"),
+               Patch(facecolor="#2ca02c", alpha=0.35, edgecolor="#2ca02c", label=f"regions ({len(floor.regions)})")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7,
+              frameon=True)
+
+
+def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True,
+                   places=None) -> None:
+    """Draw a floor: occupancy grid, roadmap, objects (with names) and regions; save as PNG (or by suffix).
+
+    Parameters
+    ----------
+    floor : StataMap
+    output : str or Path
+        The picture; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format.
+    title : str, optional
+        Default: the floor's name and figures.
+    labels : bool, default True
+        Name the objects (not doors when ``places`` is given: they are drawn as places), one label per name
+        within 1.2 m.
+    places : PlaceGraph, optional
+        :func:`routekit.backend.stata_places.place_graph` of the floor, drawn over the roadmap: its corridor
+        segments as thick lines and each place kind with its own marker, counted in the legend.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
 
     from routekit.segment.atomic_write import atomic_output
+
+    from .stata_places import is_door_name
 
     grid = floor.grid
     res = grid.resolution
@@ -360,35 +564,27 @@ def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels:
     shade = np.where(cells < 0, 0.55, np.where(floor.free, 1.0, np.where(floor.blocked & (cells >= 0.5), 0.0, 0.8)))
     width, height = grid.size_x * res, grid.size_y * res
     scale = 14 / max(width, height)
-    fig, ax = plt.subplots(figsize=(max(5, width * scale + 1), max(5, height * scale + 0.5)))
+    fig, ax = plt.subplots(figsize=(max(5, width * scale + 1) + 2.2, max(5, height * scale + 0.5)))
     ax.imshow(shade.T, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(0, width, 0, height),
               interpolation="nearest", zorder=0)
-    for name, region in floor.regions.items():
-        xs, ys = _outline(region.shape)
-        ax.fill(xs, ys, color="#2ca02c", alpha=0.18, zorder=1)
-        ax.plot(xs, ys, color="#2ca02c", lw=0.8, zorder=1)
-        cx, cy = region.centroid
-        ax.annotate(name, (cx, cy), fontsize=6, color="#145a14", ha="center", va="center", fontweight="bold", zorder=6)
+    region_names = _draw_regions(ax, floor)
     g = floor.roadmap.graph
-    ax.add_collection(LineCollection([[(g.nodes[u]["x"], g.nodes[u]["y"]), (g.nodes[v]["x"], g.nodes[v]["y"])]
-                                      for u, v in g.edges], colors="#1f4fbf", linewidths=0.6, zorder=2))
-    xy = np.array([[d["x"], d["y"]] for _, d in g.nodes(data=True)]).reshape(-1, 2)
-    ax.plot(xy[:, 0], xy[:, 1], ".", color="#1f4fbf", ms=2, zorder=3)
-    points = np.array([[t.shape.x, t.shape.y] for t in floor.objects if t.kind == "point"]).reshape(-1, 2)
-    ax.plot(points[:, 0], points[:, 1], "o", color="#d62728", ms=2.5, zorder=4)
-    outlines = [np.column_stack(_outline(t.shape)) for t in floor.objects if t.kind == "polygon"]
-    ax.add_collection(LineCollection(outlines, colors="#d62728", linewidths=0.6, zorder=4))
-    for t in floor.objects:
-        if labels:
-            cx, cy = t.centroid
-            ax.annotate(t.name, (cx, cy), fontsize=3.5, color="#8b1a1a", ha="left", va="bottom", zorder=5,
-                        xytext=(1, 1), textcoords="offset points")
+    _draw_roadmap(ax, g)
+    _draw_objects(ax, floor)
+    handles = [] if places is None else _draw_places(ax, floor, places)
+    _legend(ax, floor, handles)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"{floor.roadmap.name}: roadmap of {g.number_of_nodes()} nodes, {g.number_of_edges()} "
-                 f"edges; {len(floor.objects)} objects, {len(floor.regions)} regions", fontsize=9)
+                 f"edges; {len(floor.objects)} objects, {len(floor.regions)} regions"
+                 + ("" if places is None else f"; {len(places.places)} places"), fontsize=9)
     fig.tight_layout()
+    if labels:
+        ax.apply_aspect()
+        renderer = fig.canvas.get_renderer()
+        _label_objects(ax, floor, is_door_name if places is not None else lambda name: False,
+                       [t.get_window_extent(renderer) for t in region_names])
     suffix = str(output).rsplit(".", 1)[-1].lower() if "." in str(output) else "png"
     with atomic_output(output, "wb", encoding=None) as fh:
         fig.savefig(fh, format=suffix, dpi=200)

@@ -7,7 +7,8 @@ never imports ``backend`` or ``follow``.
 
 Errors in the user's input (:class:`routekit.segment.errors.RoutekitError`) print one
 line, ``routekit: error: FILE:LINE: problem``, and exit with status 1; usage
-errors exit with 2; ``--debug`` shows the traceback instead.
+errors exit with 2; ``--debug`` shows the traceback instead. Warnings about odd but readable input
+(:class:`routekit.segment.errors.RoutekitWarning`) print one line each, ``routekit: warning: MESSAGE``.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from importlib.metadata import entry_points
 
 from .cluster import SCHEDULER_ENV, scheduler_from_env, use_scheduler
-from .errors import RoutekitError, UsageError
+from .errors import RoutekitError, RoutekitWarning, UsageError
 
 __all__ = ["main", "register", "print_json", "add_crf_options", "add_quiet_option", "add_jobs_options",
            "crf_params_from_args"]
@@ -56,11 +58,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(show):
+    """A :func:`warnings.showwarning` that prints a :class:`RoutekitWarning` as one line on stderr and hands every
+    other warning to ``show``."""
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RoutekitWarning):
+            print(f"routekit: warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with use_scheduler(_scheduler_of(args)):
+        with warnings.catch_warnings(), use_scheduler(_scheduler_of(args)):
+            if not args.debug:
+                warnings.showwarning = _show_warning(warnings.showwarning)
             status = args.func(args)
     except RoutekitError as exc:
         if args.debug:

@@ -17,6 +17,7 @@ __all__ = [
     "UsageError",
     "TemplateError",
     "TaskError",
+    "RoutekitWarning",
 ]
 
 
@@ -81,3 +82,10 @@ class TemplateError(RoutekitError, ValueError):
 
 class TaskError(RoutekitError):
     """A parallel task (a fold, a map, a split...) failed; ``element`` names the unit, e.g. ``cv: fold 3/6``."""
+
+
+class RoutekitWarning(UserWarning):
+    """Base class of the warnings routekit emits on odd but readable input; the message names the file and line.
+
+    The command line prints each as one line, ``routekit: warning: MESSAGE``.
+    """

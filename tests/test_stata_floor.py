@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import warnings
 
 import networkx as nx
 import numpy as np
@@ -15,7 +16,8 @@ from conftest import shared_data
 from routekit.backend import stata_floor
 from routekit.backend.occupancy import read_carmen_map, write_carmen_map
 from routekit.backend.roadmap import free_space, skeleton_roadmap, visible_points
-from routekit.backend.stata_floor import load_stata_map, parse_tags, read_tags
+from routekit.backend.stata_floor import TagWarning, load_stata_map, parse_tags, read_tags
+from routekit.backend.stata_places import place_graph
 from routekit.segment.cli import main
 from routekit.segment.errors import DataDirError, MapError
 
@@ -164,19 +166,72 @@ def test_floor_directory_objects_regions_and_perception(tmp_path, cache):
     ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\nR2 polygon:1,1:2,2:3,1:\n", 2, "expected 'tag:NAME"),
     ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\n\ntag:R1 polygon:1,1:2,2:3,1:\n", 3, "duplicate region 'R1'"),
     ("regions.tag", "tag:R1 polygon:5,10:20,10:\n", 1, "at least 3 distinct vertices"),
+    ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\ntag:R2 polygon:42,40:42,40:42,40:42,40:\n", 2,
+     "at least 3 distinct vertices, got 1"),
+    ("regions.tag", "tag:R1 polygon:1,1:2,2:3,3:\n", 1, "zero area"),
     ("regions.tag", "tag:R1 point:5,10:\n", 1, "must be a polygon"),
     ("objects.tag", "tag:sofa point:1,1:\n# comment\ntag:door point:50,x25:\n", 3, "bad coordinate '50,x25'"),
     ("objects.tag", "tag:door point:1,1:2,2:\n", 1, "a point needs one x,y"),
-    ("objects.tag", "tag:wall polygon:1,1:2,2:3,3:\n", 1, "zero area"),
+    ("objects.tag", "tag:wall polygon:\n", 1, "a polygon with no vertices"),
+    ("objects.tag", "tag:sofa point:1,1:\ntag:lamp circle:1,1:\n", 2, "expected 'tag:NAME"),
 ])
 def test_tag_errors_name_file_and_line(tmp_path, cache, capsys, file, text, line, problem):
     root = make_floor_dir(tmp_path / "f")
     (root / "map" / file).write_text(text)
-    with pytest.raises(MapError, match=problem) as info:
-        load_stata_map(root)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TagWarning)  # a degenerate region is an error, not a warning then an error
+        with pytest.raises(MapError, match=problem) as info:
+            load_stata_map(root)
     assert (info.value.path, info.value.line) == (str(root / "map" / file), line)
     assert main(["map", "show", "--stata", str(root), "-o", str(tmp_path / "x.png")]) == 1
     assert f"routekit: error: {root / 'map' / file}:{line}: " in capsys.readouterr().err
+
+
+def tag_warnings(caught) -> list[str]:
+    return [str(w.message) for w in caught if issubclass(w.category, TagWarning)]
+
+
+def test_degenerate_polygon_read_as_a_point_object(tmp_path):
+    path = tmp_path / "objects.tag"
+    path.write_text("# objects\ntag:sofa polygon:10,10:30,10:30,20:\n\ntag:lamp polygon:40,20:40,20:40,20:40,20:\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sofa, lamp = read_tags(path, resolution=0.05)
+    assert tag_warnings(caught) == [f"{path}:4: polygon of 1 distinct vertices read as a point object"]
+    assert "objects.tag:4" in tag_warnings(caught)[0]
+    assert sofa.kind == "polygon"
+    assert (lamp.name, lamp.kind, lamp.line) == ("lamp", "point", 4)
+    assert lamp.shape.geom_type == "Point" and lamp.centroid == pytest.approx((2.0, 1.0))
+    assert lamp.cells.shape == (1, 2) and lamp.cells.tolist() == [[40.0, 20.0]]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        pillar, rail = parse_tags("tag:pillar polygon:1,1:3,3:1,1:\ntag:rail polygon:0,0:10,0:20,0:",
+                                  resolution=0.1)  # no file: the message says so
+    assert tag_warnings(caught) == ["<string>:1: polygon of 2 distinct vertices read as a point object",
+                                    "<string>:2: polygon of 3 distinct vertices read as a point object (zero area)"]
+    assert pillar.cells.tolist() == [[2.0, 2.0]]
+    assert rail.kind == "point" and rail.centroid == pytest.approx((1.0, 0.0))  # the mean of the distinct vertices
+    with pytest.raises(MapError, match="at least 3 distinct vertices") as info:
+        parse_tags("tag:a point:1,1:\ntag:b polygon:1,1:2,2:", resolution=0.1, path=path, degenerate="error")
+    assert (info.value.path, info.value.line) == (str(path), 2)
+
+
+def test_floor_with_a_degenerate_object_polygon_loads_with_one_warning(tmp_path, cache, capsys):
+    root = make_floor_dir(tmp_path / "f", objects=OBJECTS + "tag:lamp polygon:70,15:70,15:70,15:70,15:\n")
+    objects_tag = root / "map" / "objects.tag"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        floor = load_stata_map(root, use_cache=False)
+    assert tag_warnings(caught) == [f"{objects_tag}:4: polygon of 1 distinct vertices read as a point object"]
+    lamp = floor.objects[3]
+    assert (lamp.name, lamp.kind) == ("lamp", "point") and lamp.centroid == pytest.approx((7.0, 1.5))
+    assert floor.roadmap.objects[3].label == "lamp"
+    assert "lamp" in {floor.objects[k].name for k in floor.visible_objects(5.0, 1.5)}  # 2 m along the corridor
+    capsys.readouterr()
+    assert main(["map", "show", "--stata", str(root), "--no-cache", "-o", str(tmp_path / "x.png")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert [e for e in err if "warning" in e.lower()] == [
+        f"routekit: warning: {objects_tag}:4: polygon of 1 distinct vertices read as a point object"]
 
 
 def test_route_naming_a_missing_region(tmp_path, cache):
@@ -230,7 +285,15 @@ def test_map_show_draws_a_stata_floor(tmp_path, cache, capsys):
     g = load_stata_map(root).roadmap.graph
     assert (summary["nodes"], summary["edges"], summary["components"]) == (len(g), g.number_of_edges(), 1)
     assert (summary["objects"], summary["regions"], summary["routes"]) == (3, 2, 1)
+    places = summary["places"]
+    assert places == place_graph(load_stata_map(root)).counts()
+    assert set(places) == {"places", "intersection", "door", "end", "region", "open", "doors_snapped", "segments"}
+    assert places["region"] == 2 and places["door"] == places["doors_snapped"] == 1  # the one door object
+    assert places["segments"] >= 1
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    plain = tmp_path / "plain.svg"  # without a place graph, in another format
+    stata_floor.draw_stata_map(load_stata_map(root), plain)
+    assert plain.read_text().lstrip().startswith("<?xml")
     assert main(["map", "show", "somefloor.json", "--stata", str(root), "-o", str(out)]) == 2
     assert main(["map", "show", "-o", str(out)]) == 2
 
