@@ -4,6 +4,7 @@ Stata-style floor directories (``--env stata --data DIR``, :mod:`routekit.follow
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from routekit.segment.cli import add_jobs_options, add_quiet_option, print_json
 from routekit.segment.errors import UsageError
@@ -164,9 +165,13 @@ def _cmd_eval(args) -> int:
         if args.env == "stata":
             from .stata_evaluation import evaluate_stata
 
+            if args.predictions:
+                check_output_path(args.predictions)
             result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits, progress=not args.quiet,
-                                    split_rounds=args.split_rounds, cuts=args.stata_expert, **_trainer_params(args),
-                                    **kwargs)
+                                    split_rounds=args.split_rounds, cuts=args.stata_expert, protocol=args.protocol,
+                                    predictions=bool(args.predictions), **_trainer_params(args), **kwargs)
+            if args.predictions:
+                _write_predictions(args.predictions, result.get("global_decoder", {}).pop("predictions", []))
         elif args.env == "office":
             result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, progress=not args.quiet,
                                      kbest=5 if args.kbest is None else args.kbest,
@@ -187,6 +192,68 @@ def _cmd_eval(args) -> int:
         print(format_table(result))
     else:
         print("\n\n".join(f"{task}:\n{format_table(r)}" for task, r in result.items()))
+    return 0
+
+
+def check_output_path(path) -> None:
+    """Refuse, before any work, an output path that is a directory or whose folder does not exist."""
+    from routekit.segment.errors import RoutekitError
+
+    p = Path(path)
+    if p.is_dir():
+        raise RoutekitError("is a directory, not a file to write", path=p)
+    if not p.parent.is_dir():
+        raise RoutekitError("no such folder to write into", path=p.parent)
+
+
+def _write_predictions(path, predictions) -> None:
+    """One JSON line per test direction: its id, route, subject, each decoder row's end node, the swapped-words
+    end, the decoded start heading and segments."""
+    import json
+
+    from routekit.segment.atomic_write import atomic_write_text
+
+    atomic_write_text(path, "".join(json.dumps(p, sort_keys=True) + "\n" for p in predictions))
+    print(f"wrote {path} ({len(predictions)} directions)", file=sys.stderr)
+
+
+def _cmd_decode(args) -> int:
+    """``policy decode``: train the global decoder on every route but the direction's own and draw its decode."""
+    from routekit.segment.errors import CorpusError
+    from routekit.segment.stata import load_stata_floor
+
+    from .draw import draw_decoded
+    from .stata_environment import route_name, stata_environment
+    from .stata_evaluation import gold_annotator
+    from .stata_global import _space, fold_tagger, train_decoder
+
+    if args.env != "stata":
+        raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
+    check_output_path(args.output)
+    floor = load_stata_floor(_floor_dir(args))
+    env = stata_environment(_floor_dir(args))
+    gold = floor.annotations[gold_annotator(floor)]
+    idx = sorted(gold)
+    if not 0 <= args.direction < len(floor.directions) or args.direction not in gold:
+        raise CorpusError(f"no annotated direction {args.direction} (0-{len(floor.directions) - 1})",
+                          path=Path(_floor_dir(args)) / "directions.csv")
+    d = floor.directions[args.direction]
+    train = [i for i in idx if route_name(floor.directions[i]) != route_name(d)]
+    space = _space(env)
+    decoder, chosen, _ = train_decoder(space, floor, gold, train)
+    sdcs = gold[args.direction] if args.sdcs == "gold" else fold_tagger(floor, gold, train).predict([list(d.tokens)])[0]
+    decoded = decoder.decode(space, sdcs, d.start_region)
+    draw_decoded(env, decoded, sdcs, d.goal_region, args.output,
+                 title=f"{env.name}: direction {d.index} ({d.subject}, {route_name(d)}), {args.sdcs} SDCs, "
+                       f"decoder trained on the other routes",
+                 caption=d.text)
+    err = env.region_distance(d.goal_region, decoded.end)
+    if args.json:
+        print_json({"direction": d.index, "route": route_name(d), "sdcs": args.sdcs, "end": decoded.end,
+                    "error_m": round(err, 2), "success": err <= env.success_radius,
+                    "start_heading": round(decoded.start_heading, 1), "epochs": chosen,
+                    "segments": [list(seg) for seg in decoded.segments], "output": str(args.output)})
+    print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
 
@@ -300,9 +367,23 @@ def register(sub) -> None:
                         "0 for none)")
     p.add_argument("--split-rounds", type=int,
                    help="stata: DAgger rounds of each random split's policy (default --rounds)")
+    p.add_argument("--protocol", choices=("start-split", "leave-one-route-out"), default="start-split",
+                   help="stata: the paper's start split (default) or each route held out in turn")
+    p.add_argument("--predictions", metavar="FILE",
+                   help="stata: write every test direction's decoded end, start heading and segments (JSON lines)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_eval)
+    p = psub.add_parser("decode", help="stata: decode one direction over the known map with the global decoder "
+                                       "(trained on the other routes) and draw it")
+    _common(p)
+    p.add_argument("--direction", type=int, default=0, help="index of the direction in directions.csv order "
+                                                            "(default 0)")
+    p.add_argument("--sdcs", choices=("gold", "tagger"), default="gold",
+                   help="decode the gold SDCs (default) or a tagger's trained on the other routes")
+    p.add_argument("-o", "--output", required=True, help="picture to write (.png, .svg, .pdf)")
+    p.add_argument("--json", action="store_true", help="print the decoded path as JSON")
+    p.set_defaults(func=_cmd_decode)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
     _common(p)
     p.add_argument("--model", required=True, help="policy file")

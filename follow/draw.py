@@ -15,7 +15,7 @@ import numpy as np
 
 from routekit.segment.atomic_write import atomic_output
 
-__all__ = ["draw_rollout"]
+__all__ = ["draw_rollout", "draw_decoded"]
 
 
 def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None) -> Path:
@@ -75,6 +75,78 @@ def draw_rollout(env, trace, output, *, title: str | None = None, caption: str |
     if caption:  # the whole direction, wrapped under the map
         ax.set_xlabel(textwrap.fill(" ".join(caption.split()), 110), fontsize=7, loc="left", labelpad=10)
     fig.tight_layout()
+    fmt = output.suffix.lstrip(".") or "png"
+    with atomic_output(output, "wb", encoding=None) as fh:
+        fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
+    plt.close(fig)
+    return output
+
+
+def _sdc_text(sdc) -> str:
+    """An SDC as words: ``turn left at the doors`` (its fields in reading order)."""
+    parts = [s.text for s in (sdc.verb, sdc.spatial_relation, sdc.landmark) if s is not None and s.text]
+    return " ".join(" ".join(parts).split()) or "(empty)"
+
+
+def draw_decoded(env, decoded, sdcs, goal: str, output, *, title: str | None = None,
+                 caption: str | None = None) -> Path:
+    """Draw a direction decoded over the known map (:class:`routekit.follow.stata_decoder.Decoded`) on a Stata
+    floor: the occupancy grid in metres, the goal region as its polygon, each SDC's segment in its own colour and
+    numbered (SDCs that stay are listed with "(stays)"), start and end marked; the title says whether the end is
+    within the success radius of the goal region, and how far it is."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    output = Path(output)
+    fig, ax = plt.subplots(figsize=(10, 8))
+    env.draw_background(ax)
+    xy = {n: env.position(n) for n in env.graph.nodes}
+    for u, v in env.graph.edges:
+        ax.plot(*np.array([xy[u], xy[v]]).T, color="#c8c8ff", lw=0.8, zorder=1)
+    shape = env.floor.regions[goal].shape
+    ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
+    ax.add_patch(PolygonPatch(np.column_stack(ring.xy), closed=True, facecolor="#ff4d4d", alpha=0.35,
+                              edgecolor="#b00000", lw=1.5, zorder=2, label=f"goal region {goal}"))
+    colours = plt.get_cmap("tab10")
+    pts_all = [xy[decoded.start]]
+    for k, (seg, sdc) in enumerate(zip(decoded.segments, sdcs)):
+        c = colours(k % 10)
+        text = textwrap.shorten(_sdc_text(sdc), 70, placeholder=" ...")
+        if len(seg) < 2:
+            ax.plot([], [], color=c, lw=0, marker="o", label=f"SDC {k + 1}: {text} (stays)")
+            continue
+        pts = np.array([xy[p] for p in seg])
+        pts_all += list(pts)
+        ax.plot(*pts.T, color=c, lw=3.2, zorder=4, alpha=0.95, solid_capstyle="round",
+                label=f"SDC {k + 1}: {text}")
+        ax.annotate(str(k + 1), pts[-1], color=c, fontsize=10, fontweight="bold", zorder=6,
+                    xytext=(5, 5), textcoords="offset points")
+    s = xy[decoded.start]
+    ax.scatter(*s, marker="o", s=110, color="#1a9641", edgecolor="black", zorder=7, label="start")
+    h = np.radians(decoded.start_heading)
+    ax.annotate("", xy=(s[0] + 2.5 * np.cos(h), s[1] + 2.5 * np.sin(h)), xytext=tuple(s),
+                arrowprops={"arrowstyle": "->", "color": "#1a9641", "lw": 2}, zorder=7)
+    e = xy[decoded.end]
+    ax.scatter(*e, marker="X", s=120, color="black", zorder=8, label="end")
+    err = env.region_distance(goal, decoded.end)
+    reached = err <= env.success_radius
+    pts_all = np.array(pts_all + [np.array(shape.centroid.coords[0])])
+    lo, hi = pts_all.min(0) - 8, pts_all.max(0) + 8
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    verdict = (f"reached: end {err:.1f} m from the goal region" if reached
+               else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)")
+    ax.set_title((title + "\n" if title else "") + verdict, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if caption:
+        fig.text(0.01, 0.01, textwrap.fill(" ".join(caption.split()), 150), fontsize=7, va="bottom")
+    fig.tight_layout(rect=(0, 0.08 if caption else 0, 1, 1))
     fmt = output.suffix.lstrip(".") or "png"
     with atomic_output(output, "wb", encoding=None) as fh:
         fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)

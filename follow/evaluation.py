@@ -169,12 +169,13 @@ def _row_of(name: str, config: str, oracle_name: str) -> tuple[str, str]:
     return "main", name[len("row:"):] if name.startswith("row:") else oracle_name
 
 
-def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params):
+def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params, keep_ends: bool = False):
     """One (fold, Table I configuration) task: train on ``train`` and follow every test set of ``tests`` (only
     ``"main"`` and ``"task:..."`` sets for the ablations); ``random-destination`` trains nothing and gives the
     expected figures. A test set may be a :class:`~routekit.follow.chunking_selection.ChunkingSelectionTest`
     (followed by its own method, which adds diagnostics). Returns ``(fold, config, {test set: (successes, errors[,
-    diagnostics]) or expected figures}, DAgger history, expected?)``."""
+    diagnostics]) or expected figures}, DAgger history, expected?)``; with ``keep_ends`` each test set's entry is
+    ``(successes, errors, end poses)``."""
     from .chunking_selection import ChunkingSelectionTest
 
     if config == "random-destination":
@@ -190,7 +191,7 @@ def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params
             out[name] = test.follow(envs, trainer)
             continue
         ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **params)
-        out[name] = score_rollouts(envs, test, ends)
+        out[name] = score_rollouts(envs, test, ends) + ((ends,) if keep_ends else ())
     return fold, config, out, trainer.history_, False
 
 

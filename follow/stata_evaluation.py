@@ -237,43 +237,100 @@ def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.
     return {f"within_{r:g}m": round(100.0 * float(np.mean(v)), 2) for r, v in per.items()}
 
 
-def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
+def _swapped_episodes(episodes: dict, partner: dict, sdcs_of) -> list:
+    """Each test episode with its partner direction's SDCs (start and goal kept): the swapped-words control."""
+    from dataclasses import replace
+
+    return [replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])), units=tuple([0] * len(sdcs_of(partner[i]))))
+            for i in partner]
+
+
+def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None = None, jobs: int = 1, seed: int = 0,
                    splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
-                   cuts: str = "goal", **trainer_params) -> dict:
-    """The ``policy eval --env stata`` JSON: Table I on the start split, the follower ceiling, and (``splits >
-    0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``)."""
+                   cuts: str = "goal", protocol: str = "start-split", decoder_params: dict | None = None,
+                   predictions: bool = False, **trainer_params) -> dict:
+    """The ``policy eval --env stata`` JSON: Table I's rows and the global decoder's
+    (:mod:`routekit.follow.stata_global`) under one protocol (``start-split`` or ``leave-one-route-out``), every
+    criterion side by side with the swapped-words control, the follower ceiling, and (start split, ``splits >
+    0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``).
+
+    ``configs`` defaults to Table I's seven and ``global-decoder`` on the start split, and to ``global-decoder``
+    and ``random-destination`` on leave-one-route-out (any Table I row may be asked for there too: each trains
+    once per route)."""
+    from dataclasses import replace
+
+    from .stata_global import (DECODER_ROWS, PROTOCOLS, evaluate_global, fold_predictions, protocol_folds,
+                               random_destination_criteria, score_ends, swapped_pairs)
+
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})")
+    if configs is None:
+        configs = (tuple(CONFIGS) + ("global-decoder",) if protocol == "start-split"
+                   else ("global-decoder", "random-destination"))
     started = time.perf_counter()
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
-    env = data["env"]
+    env, floor = data["env"], data["floor"]
     envs = {env.name: env}
-    train_idx, test_idx, threshold = data["split"]
-    train = [data["train"][i] for i in train_idx]
-    tests = {"main": [data["main"][i] for i in test_idx], "oracle": [data["oracle"][i] for i in test_idx]}
-    tasks = [delayed(fold_config)("start-split", c, envs, train, tests,
-                                   {"rounds": rounds, "seed": seed, **trainer_params}) for c in configs]
+    gold = floor.annotations[data["gold"]]
+    folds = protocol_folds(data, protocol)
+    partner = swapped_pairs(floor, [i for _, _, te in folds for i in te], env)
+    if protocol == "start-split":
+        fold_sdcs = {folds[0][0]: {i: list(e.sdcs) for i, e in data["main"].items()}}
+    else:
+        fold_sdcs = fold_predictions(floor, gold, folds, partner, jobs=jobs, progress=progress)
+    policy_configs = [c for c in configs if c not in DECODER_ROWS]
+    tasks = []
+    for name, tr, te in folds:
+        sdcs = fold_sdcs[name]
+        main = {i: replace(data["main"][i], sdcs=tuple(sdcs[i]), units=tuple([0] * len(sdcs[i]))) for i in te}
+        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te],
+                 "task:swapped": _swapped_episodes(main, {i: partner[i] for i in te if i in partner},
+                                                   lambda j: sdcs[j])}
+        train = [data["train"][i] for i in tr]
+        tasks += [delayed(fold_config)(name, c, envs, train, tests, {"rounds": rounds, "seed": seed, **trainer_params},
+                                       True) for c in policy_configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
-                           describe=lambda r: r[1])
+                           describe=lambda r: f"{r[0]}: {r[1]}")
+    test_all = [i for _, _, te in folds for i in te]
+    goals = [floor.directions[i].goal_region for i in test_all]
     rows, history, per_route = [], {}, {}
-    by_config = {r[1]: r for r in results}
-    for config in list(configs) + [ORACLE]:
+    by_config: dict[str, list] = {}
+    for r in results:
+        by_config.setdefault(r[1], []).append(r)
+    for config in list(policy_configs) + ([ORACLE] if "complete" in policy_configs else []):
         source = "complete" if config == ORACLE else config
         if source not in by_config:
             continue
-        _, _, out, hist, expected = by_config[source]
-        if expected:
-            row = table_row(config, {"start-split": out["main"]}, average=False)
-            row.update(_random_destination_within(env, tests["main"]))
-        else:
-            ok, err = out["oracle" if config == ORACLE else "main"]
-            row = table_row(config, {"start-split": (float(np.mean(ok)), float(np.mean(err)), len(ok))}, average=False)
-            row.update(within_fractions(err))
-            per_route[config] = route_breakdown(data["floor"], test_idx, ok, err)
-            if config != ORACLE:
-                history[config] = hist
-        row.pop("per_fold", None)
+        fold_results = sorted(by_config[source], key=lambda r: [f[0] for f in folds].index(r[0]))
+        if fold_results[0][4]:   # learns nothing: expected figures of a random node
+            row = {"config": config, **random_destination_criteria(env, goals), "swapped_words_success": None}
+            rows.append(row)
+            continue
+        test_set = "oracle" if config == ORACLE else "main"
+        ends = [p for r in fold_results for p in r[2][test_set][2]]
+        row = {"config": config, **score_ends(env, goals, [p.place for p in ends])}
+        sw_ok = [ok for r in fold_results for ok in r[2]["task:swapped"][0]]
+        row["swapped_words_success"] = (round(100.0 * float(np.mean(sw_ok)), 2)
+                                        if config != ORACLE and sw_ok else None)
+        ok = [o for r in fold_results for o in r[2][test_set][0]]
+        err = [e for r in fold_results for e in r[2][test_set][1]]
+        per_route[config] = route_breakdown(floor, test_all, ok, err)
+        if config != ORACLE:
+            history[config] = {r[0]: r[3] for r in fold_results} if len(folds) > 1 else fold_results[0][3]
         rows.append(row)
-    ceiling = follower_ceiling(data["floor"])
+    global_result = None
+    if "global-decoder" in configs:
+        global_result = evaluate_global(data, protocol=protocol, jobs=jobs, progress=progress,
+                                        decoder_params=decoder_params, predictions=predictions,
+                                        fold_sdcs=fold_sdcs, partner=partner)
+        for row in global_result.pop("rows"):
+            if row["config"] in DECODER_ROWS:
+                per_route[row["config"]] = row.pop("per_route")
+                rows.append(row)
+            elif not any(r["config"] == row["config"] for r in rows) and row["config"] in configs:
+                rows.append(row)
+    ceiling = follower_ceiling(floor)
     followers = None
     if ceiling:
         def share(ids):
@@ -281,31 +338,45 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] = CONFI
             return {"success": round(100.0 * sum(ceiling[i] for i in ids) / len(ids), 2) if ids else 0.0,
                     "reached": int(sum(ceiling[i] for i in ids)), "n": len(ids)}
 
-        followers = {"all": share(data["indices"]), "test": share(test_idx)}
-        judged = [i for i in test_idx if i in ceiling]
-        followers["test_per_route"] = route_breakdown(data["floor"], judged, [ceiling[i] for i in judged])
+        followers = {"all": share(data["indices"]), "test": share(test_all)}
+        judged = [i for i in test_all if i in ceiling]
+        followers["test_per_route"] = route_breakdown(floor, judged, [ceiling[i] for i in judged])
     split_rounds = split_rounds or rounds
-    result = {"env": "stata", "floor": env.name, "data": str(data_dir),
-              "protocol": f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
-                          f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
-                          f"nearest the paper's 16:14; policies train on gold SDCs ({data['gold']}), expert sub-goals: "
-                          f"{data.get('cuts', 'goal')}; test SDCs from "
-                          "an SDC tagger cross-validated by subject; test start heading unknown (each heading "
-                          "towards a neighbour of the start node tried, lowest decision cost kept); success = final "
-                          "node within 5 m of the goal region (distance 0 inside); error = metres to the region; "
-                          f"DAgger rounds = {rounds}, seed = {seed}, decision limit {trainer_params['max_steps']}; random "
-                          f"splits: {splits} splits of the same sizes, complete policy, {split_rounds} DAgger rounds",
-              "split": {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
-                        "train_starts": sorted({data["floor"].directions[i].start_region for i in train_idx}),
-                        "test_starts": sorted({data["floor"].directions[i].start_region for i in test_idx})},
-              "rows": rows, "followers": followers, "per_route": per_route,
+    if protocol == "start-split":
+        train_idx, test_idx, threshold = data["split"]
+        split = {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
+                 "train_starts": sorted({floor.directions[i].start_region for i in train_idx}),
+                 "test_starts": sorted({floor.directions[i].start_region for i in test_idx})}
+        described = (f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
+                     f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
+                     "nearest the paper's 16:14; test SDCs from an SDC tagger cross-validated by subject")
+    else:
+        split = {"folds": [{"route": name, "train": len(tr), "test": len(te)} for name, tr, te in folds]}
+        described = (f"leave-one-route-out: each of the {len(folds)} routes in turn tests and the other routes' "
+                     "directions train; test SDCs from an SDC tagger trained per fold on the training directions; "
+                     "figures pooled over the folds")
+    result = {"env": "stata", "floor": env.name, "data": str(data_dir), "protocol_name": protocol,
+              "protocol": f"{described}; policies and the global decoder train on gold SDCs ({data['gold']}), "
+                          f"expert sub-goals: {data.get('cuts', 'goal')}; test start heading unknown (policies: "
+                          "each heading towards a neighbour of the start node tried, lowest decision cost kept; "
+                          "the global decoder decodes it); success = final node within 5 m of the goal region "
+                          "(distance 0 inside); success_centroid = within 5 m of its centroid; inside_region = "
+                          "inside its polygon; error = metres to the region; swapped_words_success = success "
+                          "against the original goal when decoded with another direction's words from the same "
+                          f"start; DAgger rounds = {rounds}, seed = {seed}, decision limit "
+                          f"{trainer_params['max_steps']}"
+                          + (f"; random splits: {splits} splits of the same sizes, complete policy, {split_rounds} "
+                             "DAgger rounds" if protocol == "start-split" else ""),
+              "split": split, "rows": rows, "followers": followers, "per_route": per_route,
               "corpus": corpus_profile(env, [data["train"][i] for i in data["indices"]],
-                                       routes=[route_name(data["floor"].directions[i]) for i in data["indices"]]),
+                                       routes=[route_name(floor.directions[i]) for i in data["indices"]]),
               "paper_corpus": dict(PAPER_CORPUS),
               "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
               "history": history}
+    if global_result is not None:
+        result["global_decoder"] = global_result
     result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}
-    if splits:
+    if splits and protocol == "start-split":
         t0 = time.perf_counter()
         result["random_splits"] = random_splits(data, n=splits, rounds=split_rounds, jobs=jobs, seed=seed,
                                                 progress=progress, **trainer_params)

@@ -358,21 +358,23 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
 
     seen = []
 
-    def recording(fold, config, envs, train, tests, params):
+    def recording(fold, config, envs, train, tests, params, keep_ends=False):
         seen.append((config, [e.id for e in train], {k: [e.id for e in v] for k, v in tests.items()}))
         n = len(tests["main"])
         if config == "random-destination":
             return fold, config, {"main": (0.0, 0.0, n)}, [], True
-        return fold, config, {k: ([False] * len(v), [1.0] * len(v)) for k, v in tests.items()}, [], False
+        return fold, config, {k: ([False] * len(v), [1.0] * len(v), [e.start for e in v]) for k, v in tests.items()}, \
+            [], False
 
     monkeypatch.setattr(stata_evaluation, "fold_config", recording)
-    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False)
+    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False, configs=stata_evaluation.CONFIGS)
     direction = lambda eid: eid.split("/")[1]  # noqa: E731  (ids: floor/direction index/subject/route)
     assert {c for c, _, _ in seen} == set(stata_evaluation.CONFIGS)
     for _, train, tests in seen:
         trained = {direction(i) for i in train}
-        for ids in tests.values():
-            assert ids and not trained & {direction(i) for i in ids}
+        assert tests["main"] and tests["oracle"]
+        for ids in tests.values():  # the swapped-words set too (empty here: both routes end in R2)
+            assert not trained & {direction(i) for i in ids}
         assert len(trained) == result["split"]["train"] and len(tests["main"]) == result["split"]["test"]
 
 
@@ -385,11 +387,13 @@ def test_per_route_breakdown_is_the_test_directions_outcomes(floor_dir, monkeypa
     floor = load_stata_floor(floor_dir)
     first = lambda e: floor.directions[int(e.id.split("/")[1])].subject == "Subject 01"  # noqa: E731
 
-    def stand_in(fold, config, envs, train, tests, params):
+    def stand_in(fold, config, envs, train, tests, params, keep_ends=False):
         if config == "random-destination":
             return fold, config, {"main": (0.0, 0.0, len(tests["main"]))}, [], True
-        out = {"main": ([first(e) for e in tests["main"]], [1.0 if first(e) else 9.0 for e in tests["main"]]),
-               "oracle": ([True] * len(tests["oracle"]), [0.0] * len(tests["oracle"]))}
+        out = {"main": ([first(e) for e in tests["main"]], [1.0 if first(e) else 9.0 for e in tests["main"]],
+                        [e.start for e in tests["main"]]),
+               "oracle": ([True] * len(tests["oracle"]), [0.0] * len(tests["oracle"]), [e.start for e in tests["oracle"]]),
+               "task:swapped": ([], [], [])}
         return fold, config, out, [], False
 
     monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)

@@ -1,0 +1,326 @@
+"""The global decoder's rows on a Stata-style floor: the start split and leave-one-route-out, every criterion side by
+side, and the swapped-words control.
+
+**Rows.** ``global-decoder`` decodes each test direction's tagger SDCs over the full, known map
+(:class:`routekit.follow.stata_decoder.GlobalDecoder`); ``global-decoder+gold-sdcs`` decodes its gold SDCs with the
+same weights. Both learn from the training directions' gold SDCs only.
+
+**Protocols** (:func:`protocol_folds`):
+
+- ``start-split``: the imitation-learning paper's split (:func:`routekit.follow.stata_evaluation.start_split`); test
+  SDCs come from the tagger cross-validated by subject that Table I's rows read;
+- ``leave-one-route-out``: each of the floor's routes (start region -> goal region) in turn is the test set and the
+  directions of every other route train; the SDC tagger is trained per fold on the training directions alone, so
+  nothing fitted -- tagger, lexicon, weights -- sees a held-out route's words. Figures pool the test directions of
+  all folds.
+
+**Criteria** (:func:`criteria`), all from the final place's position: ``success`` within 5 m of the goal region's
+polygon (distance 0 inside; the imitation-learning paper's radius, the project's Table I criterion),
+``success_centroid`` within 5 m of the polygon's centroid, ``inside_region`` the final place inside the polygon
+(the original code's criterion), ``within_10m`` and ``within_15m`` of the polygon (Kollar et al. 2010's curve),
+and ``mean_error_m``.
+
+**Swapped-words control** (:func:`swapped_pairs`): each test direction is decoded from its own start with the words
+of another direction that leaves from the same start region for a different goal (the same subject's where there
+is one; for a start region with a single route, the same subject's direction from the nearest other start region,
+by centroid, whose goal differs), and scored against the *original* goal. A follower that grounds the words falls
+to the random-destination level on it (``random-destination``: the expectation over a uniformly random roadmap node,
+under each criterion).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import numpy as np
+from joblib import delayed
+from shapely.geometry import Point
+
+from routekit.segment.cross_validation import run_parallel
+
+from .stata_environment import route_name
+
+__all__ = ["DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
+           "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
+           "select_epochs", "train_decoder", "EPOCH_CANDIDATES", "MAX_MOVE"]
+
+DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs")
+PROTOCOLS = ("start-split", "leave-one-route-out")
+CRITERIA = ("success", "success_centroid", "inside_region", "within_10m", "within_15m")
+
+
+def criteria(env, goal: str, node: str) -> dict:
+    """Every criterion for a final node (module docstring): booleans, and ``error`` in metres to the polygon."""
+    x, y = (float(v) for v in env.position(node))
+    shape = env.floor.regions[goal].shape
+    err = float(shape.distance(Point(x, y)))
+    c = shape.centroid
+    radius = env.success_radius
+    return {"success": err <= radius, "success_centroid": float(np.hypot(x - c.x, y - c.y)) <= radius,
+            "inside_region": bool(shape.covers(Point(x, y))), "within_10m": err <= 10.0, "within_15m": err <= 15.0,
+            "error": err}
+
+
+def score_ends(env, goals: Sequence[str], nodes: Sequence[str]) -> dict:
+    """Shares (%) of the criteria and the mean error over directions with goal regions ``goals`` ending at
+    ``nodes``."""
+    per = [criteria(env, g, n) for g, n in zip(goals, nodes)]
+    out = {k: round(100.0 * float(np.mean([p[k] for p in per])), 2) if per else 0.0 for k in CRITERIA}
+    out["mean_error_m"] = round(float(np.mean([p["error"] for p in per])), 2) if per else 0.0
+    out["n"] = len(per)
+    return out
+
+
+def random_destination_criteria(env, goals: Sequence[str]) -> dict:
+    """The expected :func:`score_ends` of a uniformly random roadmap node as the end of every direction."""
+    cache: dict[str, dict] = {}
+    acc = {k: [] for k in CRITERIA + ("error",)}
+    for g in goals:
+        if g not in cache:
+            per = [criteria(env, g, n) for n in env.nodes]
+            cache[g] = {k: float(np.mean([p[k] for p in per])) for k in CRITERIA + ("error",)}
+        for k in acc:
+            acc[k].append(cache[g][k])
+    out = {k: round(100.0 * float(np.mean(acc[k])), 2) if goals else 0.0 for k in CRITERIA}
+    out["mean_error_m"] = round(float(np.mean(acc["error"])), 2) if goals else 0.0
+    out["n"] = len(goals)
+    return out
+
+
+def swapped_pairs(floor, indices: Sequence[int], env=None) -> dict[int, int]:
+    """``{test direction: the direction whose words it is decoded with}`` (module docstring); every pair's goals
+    differ. ``env`` (for region centroids) is needed only when a start region has a single route."""
+    dirs = floor.directions
+    out = {}
+    for i in indices:
+        d = dirs[i]
+        same_start = [j for j, e in enumerate(dirs) if e.start_region == d.start_region and e.goal_region != d.goal_region]
+        if not same_start and env is not None:
+            c = np.array(env.floor.regions[d.start_region].centroid)
+            others = sorted({e.start_region for e in dirs if e.start_region != d.start_region},
+                            key=lambda r: (float(np.hypot(*(np.array(env.floor.regions[r].centroid) - c))), r))
+            for r in others:
+                same_start = [j for j, e in enumerate(dirs) if e.start_region == r and e.goal_region != d.goal_region]
+                if same_start:
+                    break
+        if not same_start:
+            continue
+        mine = [j for j in same_start if dirs[j].subject == d.subject]
+        out[i] = (mine or same_start)[0]
+    return out
+
+
+def protocol_folds(data: dict, protocol: str) -> list[tuple[str, list[int], list[int]]]:
+    """``(fold name, training directions, test directions)`` of a protocol over the prepared floor ``data``
+    (:func:`routekit.follow.stata_evaluation.stata_folds`)."""
+    floor = data["floor"]
+    idx = list(data["indices"])
+    if protocol == "start-split":
+        tr, te, _ = data["split"]
+        return [("start-split", list(tr), list(te))]
+    if protocol == "leave-one-route-out":
+        routes = sorted({route_name(floor.directions[i]) for i in idx}, key=lambda r: (len(r), r))
+        return [(r, [i for i in idx if route_name(floor.directions[i]) != r],
+                 [i for i in idx if route_name(floor.directions[i]) == r]) for r in routes]
+    raise ValueError(f"unknown protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})")
+
+
+def fold_tagger(floor, gold: dict, train: Sequence[int], factory=None):
+    """An SDC tagger trained on the gold SDCs of the training directions only."""
+    from routekit.segment.sdc_tagger import SdcTagger
+
+    factory = factory or SdcTagger
+    return factory().fit([list(floor.directions[i].tokens) for i in train], [gold[i] for i in train])
+
+
+_SPACES: dict = {}
+
+
+MAX_MOVE = 30.0
+"""Longest move of one SDC, metres (chosen on the start split's training routes: as accurate as unlimited moves
+there, in half the time)."""
+
+
+def _space(env):
+    """The decoder space of an environment, built once per process (a worker builds it on its first task)."""
+    from .stata_decoder import decoder_space
+
+    key = (str(env.floor.path), env.name, env.graph.number_of_nodes(), env.success_radius)
+    if key not in _SPACES:
+        _SPACES.clear()
+        _SPACES[key] = decoder_space(env, max_move=MAX_MOVE)
+    return _SPACES[key]
+
+
+EPOCH_CANDIDATES = (0, 1, 2, 3)
+"""Perceptron passes :func:`select_epochs` chooses among (0: the prior weights, with the lexicon learned)."""
+
+
+def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=EPOCH_CANDIDATES,
+                  params: dict | None = None, groups: int = 2) -> tuple[int, dict]:
+    """Choose the number of passes on the training directions alone: their routes are dealt into ``groups``
+    groups (in name order); a decoder trained on the other groups decodes each group's directions (gold SDCs)
+    after every candidate number of passes, and the candidate with the most successes wins (ties: fewer passes).
+    Returns ``(chosen, {candidate: inner success %})``; with fewer than two training routes, the largest."""
+    from .stata_decoder import GlobalDecoder
+
+    dirs = floor.directions
+    routes = sorted({route_name(dirs[i]) for i in train})
+    if len(routes) < 2:
+        return max(candidates), {}
+    group_of = {r: k % groups for k, r in enumerate(routes)}
+    hits = {c: 0 for c in candidates}
+    n = 0
+    env = space.env
+    for g in range(min(groups, len(routes))):
+        fit_on = [i for i in train if group_of[route_name(dirs[i])] != g]
+        held = [i for i in train if group_of[route_name(dirs[i])] == g]
+        dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates)}).fit(
+            space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
+        for c in candidates:
+            d = dec.at_epoch(c)
+            hits[c] += sum(env.region_distance(dirs[i].goal_region, d.decode(space, gold[i], dirs[i].start_region).end)
+                           <= env.success_radius for i in held)
+        n += len(held)
+    chosen = max(candidates, key=lambda c: (hits[c], -c))
+    return chosen, {str(c): round(100.0 * hits[c] / max(n, 1), 2) for c in candidates}
+
+
+def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None):
+    """``(decoder, chosen passes, inner figures)``: the passes chosen by :func:`select_epochs` on ``train``, then
+    the decoder trained on all of ``train`` and taken at that many passes."""
+    from .stata_decoder import GlobalDecoder
+
+    dirs = floor.directions
+    params = dict(decoder_params or {})
+    candidates = tuple(params.pop("epoch_candidates", EPOCH_CANDIDATES))
+    params["epochs"] = max(candidates)
+    chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params)
+    decoder = GlobalDecoder(**params).fit(
+        space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in train]).at_epoch(chosen)
+    return decoder, chosen, inner
+
+
+def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: Sequence[int], *,
+                 predicted: dict | None = None, swapped: dict | None = None, tagger_factory=None,
+                 decoder_params: dict | None = None) -> dict:
+    """Train the decoder on ``train`` (gold SDCs) and decode every test direction: with predicted SDCs (from
+    ``predicted``, or a tagger trained here on ``train``), with gold SDCs, and with the swapped-words partner's
+    predicted SDCs. Returns the end nodes, start headings, segments and seconds per decode."""
+    space = _space(env)
+    dirs = floor.directions
+    decoder, chosen, inner = train_decoder(space, floor, gold, train, decoder_params)
+    tagger = None
+    if predicted is None:
+        tagger = fold_tagger(floor, gold, train, tagger_factory)
+
+    def sdcs_of(i):
+        if predicted is not None and i in predicted:
+            return predicted[i]
+        nonlocal tagger
+        if tagger is None:
+            tagger = fold_tagger(floor, gold, train, tagger_factory)
+        return tagger.predict([list(dirs[i].tokens)])[0]
+
+    out = {"fold": name, "train": list(train), "test": list(test), "ends": {}, "seconds": [],
+           "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),
+           "inner_selection": {"epochs": chosen, "inner_success": inner}}
+    for row in DECODER_ROWS:
+        out["ends"][row] = {}
+    out["ends"]["swapped"] = {}
+    out["detail"] = {}
+    for i in test:
+        d = dirs[i]
+        t0 = time.perf_counter()
+        main = decoder.decode(space, sdcs_of(i), d.start_region)
+        out["seconds"].append(time.perf_counter() - t0)
+        oracle = decoder.decode(space, gold[i], d.start_region)
+        out["ends"]["global-decoder"][i] = main.end
+        out["ends"]["global-decoder+gold-sdcs"][i] = oracle.end
+        out["detail"][i] = {"start_heading": round(main.start_heading, 1),
+                            "segments": [list(s) for s in main.segments]}
+        if swapped and i in swapped:
+            out["ends"]["swapped"][i] = decoder.decode(space, sdcs_of(swapped[i]), d.start_region).end
+    return out
+
+
+def fold_predictions(floor, gold: dict, folds, partner: dict, *, jobs: int = 1, progress: bool = True,
+                     tagger_factory=None) -> dict:
+    """``{fold name: {direction: SDCs}}`` for every fold's test directions and their swapped-words partners, each
+    from an SDC tagger trained on that fold's training directions alone."""
+    tasks = [delayed(_tag_fold)(name, floor, gold, tr, sorted(set(te) | {partner[i] for i in te if i in partner}),
+                                tagger_factory) for name, tr, te in folds]
+    return dict(run_parallel(tasks, jobs=jobs, progress=progress, name="sdc tagger per fold: fold",
+                             describe=lambda r: r[0]))
+
+
+def _tag_fold(name, floor, gold, train, targets, factory):
+    tagger = fold_tagger(floor, gold, train, factory)
+    return name, dict(zip(targets, tagger.predict([list(floor.directions[i].tokens) for i in targets])))
+
+
+def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1, progress: bool = True,
+                    tagger_factory=None, decoder_params: dict | None = None, predictions: bool = False,
+                    fold_sdcs: dict | None = None, partner: dict | None = None) -> dict:
+    """The decoder rows (and random-destination under every criterion) of a protocol over prepared floor
+    ``data`` (:func:`routekit.follow.stata_evaluation.stata_folds`). ``predictions`` keeps every test
+    direction's end, start heading and segments."""
+    from .stata_evaluation import follower_ceiling, route_breakdown
+
+    started = time.perf_counter()
+    env, floor = data["env"], data["floor"]
+    gold = floor.annotations[data["gold"]]
+    folds = protocol_folds(data, protocol)
+    swapped = partner if partner is not None else swapped_pairs(floor, [i for _, _, te in folds for i in te], env)
+    # start split: the subject-cross-validated tagger SDCs that Table I's rows read; leave-one-route-out: a tagger
+    # per fold, trained on the fold's training directions
+    if fold_sdcs is None:
+        if protocol == "start-split":
+            fold_sdcs = {folds[0][0]: {i: list(e.sdcs) for i, e in data["main"].items()}}
+        else:
+            fold_sdcs = fold_predictions(floor, gold, folds, swapped, jobs=jobs, progress=progress,
+                                         tagger_factory=tagger_factory)
+    tasks = [delayed(decoder_fold)(name, env, floor, gold, tr, te, predicted=fold_sdcs[name], swapped=swapped,
+                                   tagger_factory=tagger_factory, decoder_params=decoder_params)
+             for name, tr, te in folds]
+    results = run_parallel(tasks, jobs=jobs, progress=progress, name=f"global decoder ({protocol}): fold",
+                           describe=lambda r: r["fold"])
+    test = [i for r in results for i in r["test"]]
+    goals = [floor.directions[i].goal_region for i in test]
+    rows = []
+    for row in DECODER_ROWS:
+        ends = {i: e for r in results for i, e in r["ends"][row].items()}
+        rec = {"config": row, **score_ends(env, goals, [ends[i] for i in test])}
+        sw = {i: e for r in results for i, e in r["ends"]["swapped"].items()}
+        sw_test = [i for i in test if i in sw]
+        rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],
+                                                   [sw[i] for i in sw_test])["success"]
+                                        if row == "global-decoder" and sw_test else None)
+        per = [criteria(env, floor.directions[i].goal_region, ends[i]) for i in test]
+        rec["per_route"] = route_breakdown(floor, test, [p["success"] for p in per], [p["error"] for p in per])
+        rows.append(rec)
+    rnd = {"config": "random-destination", **random_destination_criteria(env, goals), "swapped_words_success": None}
+    rows.append(rnd)
+    seconds = [s for r in results for s in r["seconds"]]
+    out = {"protocol": protocol, "folds": [{"fold": r["fold"], "train": len(r["train"]), "test": len(r["test"]),
+                                            "lexicon_size": r["lexicon_size"],
+                                            "inner_selection": r["inner_selection"],
+                                            "reached_in_training": r["history"][-1]["reached"] if r["history"] else None}
+                                           for r in results],
+           "rows": rows, "swapped_pairs": len(swapped),
+           "decode_seconds": {"median": round(float(np.median(seconds)), 4) if seconds else 0.0,
+                              "max": round(float(np.max(seconds)), 4) if seconds else 0.0},
+           "seconds": round(time.perf_counter() - started, 1)}
+    ceiling = follower_ceiling(floor)
+    if ceiling:
+        judged = [i for i in test if i in ceiling]
+        out["followers"] = {"success": round(100.0 * float(np.mean([ceiling[i] for i in judged])), 2) if judged else 0.0,
+                            "n": len(judged),
+                            "per_route": route_breakdown(floor, judged, [ceiling[i] for i in judged])}
+    if predictions:
+        out["predictions"] = [
+            {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject,
+             **{row: r["ends"][row][i] for row in DECODER_ROWS}, "swapped": r["ends"]["swapped"].get(i),
+             **r["detail"][i]} for r in results for i in r["test"]]
+    return out
