@@ -228,15 +228,6 @@ def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
     return out
 
 
-def _random_destination_within(env: StataEnvironment, episodes, radii=(10.0, 15.0)) -> dict:
-    per = {r: [] for r in radii}
-    for e in episodes:
-        d = np.array([env.region_distance(e.goal, n) for n in env.nodes])
-        for r in radii:
-            per[r].append((d <= r).mean())
-    return {f"within_{r:g}m": round(100.0 * float(np.mean(v)), 2) for r, v in per.items()}
-
-
 def _swapped_episodes(episodes: dict, partner: dict, sdcs_of) -> list:
     """Each test episode with its partner direction's SDCs (start and goal kept): the swapped-words control."""
     from dataclasses import replace
@@ -284,9 +275,10 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     for name, tr, te in folds:
         sdcs = fold_sdcs[name]
         main = {i: replace(data["main"][i], sdcs=tuple(sdcs[i]), units=tuple([0] * len(sdcs[i]))) for i in te}
-        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te],
-                 "task:swapped": _swapped_episodes(main, {i: partner[i] for i in te if i in partner},
-                                                   lambda j: sdcs[j])}
+        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te]}
+        swapped = _swapped_episodes(main, {i: partner[i] for i in te if i in partner}, lambda j: sdcs[j])
+        if swapped:
+            tests["task:swapped"] = swapped
         train = [data["train"][i] for i in tr]
         tasks += [delayed(fold_config)(name, c, envs, train, tests, {"rounds": rounds, "seed": seed, **trainer_params},
                                        True) for c in policy_configs]
@@ -310,7 +302,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         test_set = "oracle" if config == ORACLE else "main"
         ends = [p for r in fold_results for p in r[2][test_set][2]]
         row = {"config": config, **score_ends(env, goals, [p.place for p in ends])}
-        sw_ok = [ok for r in fold_results for ok in r[2]["task:swapped"][0]]
+        sw_ok = [ok for r in fold_results if "task:swapped" in r[2] for ok in r[2]["task:swapped"][0]]
         row["swapped_words_success"] = (round(100.0 * float(np.mean(sw_ok)), 2)
                                         if config != ORACLE and sw_ok else None)
         ok = [o for r in fold_results for o in r[2][test_set][0]]

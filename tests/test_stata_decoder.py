@@ -4,8 +4,8 @@ the swapped-words pairs, and the protocol end to end on a hand-made floor."""
 
 from __future__ import annotations
 
-import itertools
 import json
+import re
 
 import numpy as np
 import pytest
@@ -250,3 +250,42 @@ def test_policy_eval_leave_one_route_out_and_decode_cli(floor_dir, tmp_path, cap
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert png.stat().st_size > 10_000 and out["route"] == "R1-R2" and len(out["segments"]) == 4
+
+
+DOCS = hand.ROOT / "docs" / "stata-decoder.md"
+LORO = hand.ROOT / "notebooks" / "policy_results" / "stata_loro.json"
+START = hand.ROOT / "notebooks" / "policy_results" / "stata.json"
+_KEYS = ("success", "within_10m", "within_15m", "success_centroid", "inside_region", "mean_error_m", "n",
+         "swapped_words_success")
+
+
+def _table(path, marker: str) -> dict:
+    """Rows of the first markdown table after ``marker``: first cell (up to " (") -> the other cells."""
+    text = path.read_text()
+    start = text.index(marker)
+    block = text[start:text.index("\n\n", text.index("|---", start))]
+    rows = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and len(cells) > 1 and re.fullmatch(r"[\d.]+", cells[1]):
+            rows[cells[0].split(" (")[0]] = cells[1:]
+    return rows
+
+
+def _saved_rows(path) -> dict:
+    saved = json.loads(path.read_text())
+    assert saved["command"].startswith("routekit policy eval --env stata")
+    return {r["config"]: r for r in saved["result"]["rows"]}
+
+
+def _cells(row) -> list[str]:
+    return ["-" if row.get(k) is None else f"{row[k]:.2f}" if k != "n" else str(row[k]) for k in _KEYS]
+
+
+@pytest.mark.parametrize("marker,path", [("**Leave-one-route-out**", LORO), ("**Start split**", START)])
+def test_docs_decoder_tables_are_the_saved_command_output(marker, path):
+    docs = _table(DOCS, marker)
+    saved = _saved_rows(path)
+    assert docs and set(docs) <= set(saved)
+    for config, cells in docs.items():
+        assert cells[:len(_KEYS)] == _cells(saved[config]), config
