@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 import numpy as np
-from shapely.geometry import Point
 
 __all__ = ["Place", "PlaceGraph", "place_graph", "region_anchor", "side_of", "is_door_name", "PLACE_KINDS"]
 
@@ -269,9 +268,3 @@ def _segments(g: nx.Graph, places: dict) -> nx.Graph:
             if cur in places and cur != p and (not seg.has_edge(p, cur) or seg.edges[p, cur]["length"] > length):
                 seg.add_edge(p, cur, length=float(length), nodes=tuple(run))
     return seg
-
-
-def places_in_region(floor, pg: PlaceGraph, name: str) -> list[str]:
-    """Places inside a region's polygon (its anchor at least)."""
-    shape = floor.regions[name].shape
-    return [n for n, p in pg.places.items() if shape.covers(Point(p.x, p.y)) or name in p.regions]

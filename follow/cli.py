@@ -225,7 +225,7 @@ def _cmd_decode(args) -> int:
     from .draw import draw_decoded
     from .stata_environment import route_name, stata_environment
     from .stata_evaluation import gold_annotator
-    from .stata_global import _space, fold_tagger, train_decoder
+    from .stata_global import fold_tagger, space_of, train_decoder
 
     if args.env != "stata":
         raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
@@ -239,7 +239,7 @@ def _cmd_decode(args) -> int:
                           path=Path(_floor_dir(args)) / "directions.csv")
     d = floor.directions[args.direction]
     train = [i for i in idx if route_name(floor.directions[i]) != route_name(d)]
-    space = _space(env)
+    space = space_of(env)
     decoder, chosen, _ = train_decoder(space, floor, gold, train)
     sdcs = gold[args.direction] if args.sdcs == "gold" else fold_tagger(floor, gold, train).predict([list(d.tokens)])[0]
     decoded = decoder.decode(space, sdcs, d.start_region)

@@ -783,10 +783,11 @@ class GlobalDecoder:
             out.append(memo[x.landmark])
         return out
 
-    def scores(self, space: DecoderSpace, inputs: Sequence[SdcInput]) -> list:
-        """Each SDC's transition scores under the fitted weights."""
-        grs = self._groundings(space, inputs, self.lexicon_, {})
-        return [transition_scores(space, gr, self.weights_[self._rows(x)].sum(axis=0)) for x, gr in zip(inputs, grs)]
+    def scores(self, space: DecoderSpace, inputs: Sequence[SdcInput], *, weights=None, groundings=None) -> list:
+        """Each SDC's transition scores under the fitted (or the given) weights."""
+        W = self.weights_ if weights is None else weights
+        grs = groundings if groundings is not None else self._groundings(space, inputs, self.lexicon_, {})
+        return [transition_scores(space, gr, W[self._rows(x)].sum(axis=0)) for x, gr in zip(inputs, grs)]
 
     def _phi_sum(self, space, grs, rows, transitions) -> np.ndarray:
         D = np.zeros_like(self._W)
@@ -871,6 +872,18 @@ class GlobalDecoder:
         out.weights_ = self.snapshots_[min(epochs, len(self.snapshots_) - 1)]
         out.epochs = min(epochs, len(self.snapshots_) - 1)
         return out
+
+    def decode_at_epochs(self, space: DecoderSpace, sdcs: Sequence, start_region: str,
+                         epochs: Sequence[int]) -> list[str]:
+        """The end place of the best path after each number of passes in ``epochs`` (as :meth:`at_epoch` then
+        :meth:`decode`, grounding the landmarks once)."""
+        inputs = sdc_inputs(sdcs)
+        starts = self.start_states(space, start_region)
+        if not inputs:
+            return [space.place_of_state(int(starts[0]))] * len(epochs)
+        grs = self._groundings(space, inputs, self.lexicon_, {})
+        return [viterbi(space, self.scores(space, inputs, weights=self.at_epoch(e).weights_, groundings=grs),
+                        starts).end for e in epochs]
 
     # -- decoding --------------------------------------------------------------------------------------------
     def decode(self, space: DecoderSpace, sdcs: Sequence, start_region: str, *, k: int = 1):

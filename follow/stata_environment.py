@@ -127,12 +127,11 @@ class StataEnvironment(Environment):
 
     # -- start and goal nodes -----------------------------------------------------------------------------------
     def start_node(self, region: str) -> str:
-        """The region's node nearest its centroid (the node nearest the region when none lies inside)."""
-        inside = self.floor.region_nodes(region)
-        if inside:
-            c = np.array(self.floor.regions[region].centroid)
-            return min(inside, key=lambda n: (float(np.hypot(*(self.position(n) - c))), self.index[n]))
-        return min(self.nodes, key=lambda n: (self.region_distance(region, n), self.index[n]))
+        """The region's node nearest its centroid (the node nearest the region when none lies inside): its anchor,
+        :func:`routekit.backend.stata_places.region_anchor`."""
+        from routekit.backend.stata_places import region_anchor
+
+        return region_anchor(self.floor, region)
 
     def goal_node(self, region: str, start: str) -> str:
         """The target node (:meth:`is_target`) of least distance to the region, nearest to ``start`` along the

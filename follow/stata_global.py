@@ -43,7 +43,7 @@ from .stata_environment import route_name
 
 __all__ = ["DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
            "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
-           "select_epochs", "train_decoder", "EPOCH_CANDIDATES", "MAX_MOVE"]
+           "select_epochs", "train_decoder", "space_of", "EPOCH_CANDIDATES", "MAX_MOVE"]
 
 DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs")
 PROTOCOLS = ("start-split", "leave-one-route-out")
@@ -142,7 +142,7 @@ MAX_MOVE = 30.0
 there, in half the time)."""
 
 
-def _space(env):
+def space_of(env):
     """The decoder space of an environment, built once per process (a worker builds it on its first task)."""
     from .stata_decoder import decoder_space
 
@@ -178,10 +178,10 @@ def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=
         held = [i for i in train if group_of[route_name(dirs[i])] == g]
         dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates)}).fit(
             space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
-        for c in candidates:
-            d = dec.at_epoch(c)
-            hits[c] += sum(env.region_distance(dirs[i].goal_region, d.decode(space, gold[i], dirs[i].start_region).end)
-                           <= env.success_radius for i in held)
+        for i in held:  # the groundings once per direction, the scores once per candidate
+            ends = dec.decode_at_epochs(space, gold[i], dirs[i].start_region, candidates)
+            for c, end in zip(candidates, ends):
+                hits[c] += env.region_distance(dirs[i].goal_region, end) <= env.success_radius
         n += len(held)
     chosen = max(candidates, key=lambda c: (hits[c], -c))
     return chosen, {str(c): round(100.0 * hits[c] / max(n, 1), 2) for c in candidates}
@@ -208,20 +208,19 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
     """Train the decoder on ``train`` (gold SDCs) and decode every test direction: with predicted SDCs (from
     ``predicted``, or a tagger trained here on ``train``), with gold SDCs, and with the swapped-words partner's
     predicted SDCs. Returns the end nodes, start headings, segments and seconds per decode."""
-    space = _space(env)
+    space = space_of(env)
     dirs = floor.directions
     decoder, chosen, inner = train_decoder(space, floor, gold, train, decoder_params)
+    predicted = dict(predicted or {})
     tagger = None
-    if predicted is None:
-        tagger = fold_tagger(floor, gold, train, tagger_factory)
 
     def sdcs_of(i):
-        if predicted is not None and i in predicted:
-            return predicted[i]
+        """The direction's predicted SDCs: given, or from a tagger trained here on ``train`` alone."""
         nonlocal tagger
-        if tagger is None:
-            tagger = fold_tagger(floor, gold, train, tagger_factory)
-        return tagger.predict([list(dirs[i].tokens)])[0]
+        if i not in predicted:
+            tagger = tagger or fold_tagger(floor, gold, train, tagger_factory)
+            predicted[i] = tagger.predict([list(dirs[i].tokens)])[0]
+        return predicted[i]
 
     out = {"fold": name, "train": list(train), "test": list(test), "ends": {}, "seconds": [],
            "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),

@@ -289,3 +289,19 @@ def test_docs_decoder_tables_are_the_saved_command_output(marker, path):
     assert docs and set(docs) <= set(saved)
     for config, cells in docs.items():
         assert cells[:len(_KEYS)] == _cells(saved[config]), config
+
+
+def test_docs_blind_and_design_route_figures_are_the_saved_per_route_output():
+    """The docs' split of leave-one-route-out into the five design routes (the start split's training routes) and
+    the other five is pooled from the saved per-route figures."""
+    saved = json.loads(LORO.read_text())["result"]
+    design = set(json.loads(START.read_text())["result"]["split"]["train_starts"])
+    text = DOCS.read_text()
+    for row, blind_text, design_text in (("global-decoder", "**21.33 %**", "28.00 %"),
+                                         ("global-decoder+gold-sdcs", "16.00 %", "25.34 %")):
+        per = saved["per_route"][row]
+        def pooled(keep):
+            rs = [r for r in per if keep(r.split("-")[0] in design)]
+            return round(sum(per[r]["success"] * per[r]["n"] for r in rs) / sum(per[r]["n"] for r in rs), 2)
+        assert f"{pooled(lambda d: not d):.2f}" in blind_text and f"{pooled(lambda d: d):.2f}" in design_text
+        assert blind_text in text and design_text in text
