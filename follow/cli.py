@@ -43,7 +43,43 @@ def _stata_training(args):
 
     env = stata_environment(_floor_dir(args))
     floor = load_stata_floor(_floor_dir(args))
-    return {env.name: env}, stata_episodes(env, floor, floor.annotations[gold_annotator(floor)], cuts=args.stata_expert)
+    gold = floor.annotations[gold_annotator(floor)]
+    if args.stata_expert == "decoder":
+        from .stata_global import decoder_episodes, space_of, train_decoder
+
+        from .stata_receding import DecoderPlanner, with_planner
+
+        space = space_of(env)
+        decoder, _, inner = train_decoder(space, floor, gold, sorted(gold), receding=True)
+        planned = with_planner(env, DecoderPlanner(space, decoder, inner["unknown_cost"]["cost"]))
+        return {env.name: planned}, decoder_episodes(planned, floor, gold, sorted(gold), decoder, space)
+    return {env.name: env}, stata_episodes(env, floor, gold, cuts=args.stata_expert)
+
+
+def _planned_envs(envs: dict, policy) -> dict:
+    """Stata environments with the planner a saved policy's ``decoder`` features read (from its file)."""
+    if not policy.planner:
+        return envs
+    from routekit.segment.errors import ModelError
+
+    from .stata_decoder import GlobalDecoder
+    from .stata_global import space_of
+    from .stata_receding import DecoderPlanner, with_planner
+
+    try:
+        decoder = GlobalDecoder.from_json(policy.planner["decoder"])
+        cost = float(policy.planner["unknown_cost"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelError(f"malformed policy file (planner: {exc})") from None
+    return {name: with_planner(env, DecoderPlanner(space_of(env), decoder, cost)) for name, env in envs.items()}
+
+
+def _planner_doc(envs: dict):
+    """The planner of the training environments, as a policy file stores it (None without one)."""
+    planner = next((getattr(e, "planner", None) for e in envs.values()), None)
+    if planner is None:
+        return None
+    return {"decoder": planner.decoder.to_json(), "unknown_cost": planner.unknown_cost}
 
 
 def _stata_model_episodes(args):
@@ -87,12 +123,18 @@ def _trainer_params(args, *, inner: bool = False) -> dict:
     epochs = args.epochs if args.epochs is not None else ("inner" if inner else DEFAULT_EPOCHS)
     if epochs == "inner" and not inner:
         raise UsageError("--epochs inner is for `policy eval --env office` (per-fold selection); give a number")
+    if args.rounds is None:
+        args.rounds = STATA_ROUNDS if args.env == "stata" else 25
     params = {"rounds": args.rounds, "epochs": epochs if epochs == "inner" else int(epochs), "seed": args.seed}
     if args.env == "stata":
         from .stata_evaluation import STATA_MAX_STEPS
 
         params["max_steps"] = STATA_MAX_STEPS
     return params
+
+
+STATA_ROUNDS = 5
+"""DAgger rounds on Stata floors when ``--rounds`` is not given (docs/stata-policy.md)."""
 
 
 def _epochs(text: str):
@@ -115,9 +157,11 @@ def _cmd_train(args) -> int:
     envs, episodes = _training(args)
     if args.train_limit:
         episodes = episodes[::max(1, len(episodes) // args.train_limit)][:args.train_limit]
+    params = _trainer_params(args)
     print(f"training on {len(episodes)} {args.env} directions, {args.rounds} DAgger rounds", file=sys.stderr)
-    trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=not args.quiet, **_trainer_params(args))
+    trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=not args.quiet, **params)
     trainer.fit(envs, episodes)
+    trainer.policy_.planner = _planner_doc(envs)
     trainer.policy_.save(args.output, args.env)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
@@ -136,6 +180,7 @@ def _cmd_eval(args) -> int:
         if env_name != args.env:
             raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
         envs, episodes, stata = _stata_model_episodes(args) if args.env == "stata" else (*_training(args), None)
+        envs = _planned_envs(envs, policy)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
                           full_map=policy.params.get("config") == "full-map",
                           max_steps=policy.params.get("max_steps", 40),
@@ -171,7 +216,7 @@ def _cmd_eval(args) -> int:
                                     split_rounds=args.split_rounds, cuts=args.stata_expert, protocol=args.protocol,
                                     predictions=bool(args.predictions), **_trainer_params(args), **kwargs)
             if args.predictions:
-                _write_predictions(args.predictions, result.get("global_decoder", {}).pop("predictions", []))
+                _write_predictions(args.predictions, result.pop("predictions", []))
         elif args.env == "office":
             result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, progress=not args.quiet,
                                      kbest=5 if args.kbest is None else args.kbest,
@@ -267,7 +312,19 @@ def _cmd_show(args) -> int:
     policy, env_name = LinearPolicy.load(args.model)
     if env_name != args.env:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
-    envs, episodes = _training(args)
+    if args.env == "stata" and policy.planner:   # no training: the saved planner, the directions' gold SDCs
+        from routekit.segment.stata import load_stata_floor
+
+        from .stata_environment import stata_environment, stata_episodes
+        from .stata_evaluation import gold_annotator
+
+        env = stata_environment(_floor_dir(args))
+        floor = load_stata_floor(_floor_dir(args))
+        envs = _planned_envs({env.name: env}, policy)
+        episodes = stata_episodes(envs[env.name], floor, floor.annotations[gold_annotator(floor)], expert=False,
+                                  cuts="decoder")
+    else:
+        envs, episodes = _training(args)
     if args.direction:
         found = [e for e in episodes if e.id == args.direction]
         if not found:
@@ -332,10 +389,13 @@ def _common(p) -> None:
     p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
                    help="SAIL task (default single; eval's 'both' follows both with the same trained policies)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
-    p.add_argument("--rounds", type=int, default=25, help="DAgger rounds N (default 25, as the paper)")
-    p.add_argument("--stata-expert", choices=("goal", "aligned"), default="goal",
-                   help="Stata floors: the expert's sub-goals -- the goal for the last SDC only (default) or the "
-                        "path cut per SDC by landmark alignment")
+    p.add_argument("--rounds", type=int, default=None,
+                   help="DAgger rounds N (default 25, as the paper; 5 on Stata floors, where more rounds did not "
+                        "help and 25 do not fit the defaults' 15 minutes)")
+    p.add_argument("--stata-expert", choices=("decoder", "goal", "aligned"), default="decoder",
+                   help="Stata floors: the expert's sub-goals -- each SDC's end on the global decoder's alignment "
+                        "that reaches the goal (default; the decoder trained on the training directions), the goal "
+                        "for the last SDC only, or the path cut per SDC by landmark alignment")
     p.add_argument("--epochs", type=_epochs, default=None,
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")
@@ -359,8 +419,9 @@ def register(sub) -> None:
     p.add_argument("--model", help="evaluate this policy file instead of training per fold")
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
     p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
-    p.add_argument("--splits", type=int, default=150,
-                   help="stata: random splits of the start split's sizes (Fig. 5; default 150, 0 for none)")
+    p.add_argument("--splits", type=int, default=0,
+                   help="stata: random splits of the start split's sizes, each trained as Table I's rows (Fig. 5; "
+                        "default 0; the paper's 150 take about an hour on 2 cores, see docs/stata-policy.md)")
     p.add_argument("--kbest", type=int, default=None,
                    help="office: follow the CRF's K best chunkings of each test direction and report the one a "
                         "selector trained on the training floors picks (row complete+chunking-selection; default 5, "

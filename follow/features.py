@@ -43,6 +43,11 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`)
     landmark or no landmark words.
 ``similarity_x_landmark`` -- exact and Wu-Palmer similarity times ``lm_at_end``, ``lm_past``, ``lm_through``,
     ``lm_towards`` and ``lm_d_end``: "turning right *and* seeing the elevator".
+``decoder`` -- a known-map planner's advice, where the environment has one (``env.planner``, a Stata floor's
+    :class:`routekit.follow.stata_receding.DecoderPlanner`; 0 elsewhere): ``dec_end`` (the action ends -- STOP
+    and turns: stays -- at the place where the receding-horizon decode of the remaining SDCs over the perceived
+    map ends the current SDC) and ``dec_toward`` (metres along the known graph the action gains towards that
+    place, / unit, clipped at 3). Filled by :func:`routekit.follow.rollout.follow_dir`.
 ``stop`` -- only on STOP: ``stop`` (1; the bare STOP indicator, kept in every ablation), and ``stop_canon`` (RMS
     distance between the completed path's ``path`` features and the *canonical path* of the SDC's verb class, the
     mean of the training demonstrations' completed SDC paths of that class), ``stop_d_length``,
@@ -87,7 +92,9 @@ _SIM_X = [f"{s}*{g}" for s in ("sim_exact", "sim_wup") for g in ("lm_at_end", "l
                                                                    "lm_towards", "lm_d_end")]
 _STOP = ["stop", "stop_canon", "stop_d_length", "stop_d_turn", "stop_d_doors", "stop_empty"]
 _SIM_X_COLS = [_LANDMARK[1:].index(g) for g in ("lm_at_end", "lm_past", "lm_through", "lm_towards", "lm_d_end")]
-GROUPS = {"path": _PATH, "landmark": _LANDMARK, "similarity": _SIM, "similarity_x_landmark": _SIM_X, "stop": _STOP}
+_DECODER = ["dec_end", "dec_toward"]
+GROUPS = {"path": _PATH, "landmark": _LANDMARK, "similarity": _SIM, "similarity_x_landmark": _SIM_X, "stop": _STOP,
+          "decoder": _DECODER}
 BASE_NAMES = tuple(n for g in GROUPS.values() for n in g)
 _COL = {n: i for i, n in enumerate(BASE_NAMES)}
 _NPATH = len(_PATH)
@@ -98,9 +105,10 @@ ABLATIONS = {
     "no-stop": {"drop": ("stop",)},
     "no-verbs-relations": {"indicators": False},
     "supervised": {},
+    "no-decoder": {"drop": ("decoder",)},
 }
 """What each Table I configuration removes from phi (``full-map`` and ``supervised`` change the map and the
-learner instead)."""
+learner instead); ``no-decoder`` (not a Table I row) drops the Stata planner's advice."""
 
 _SIDE_WORDS = {"left", "right", "straight", "ahead", "around", "back"}
 _CUE_WORDS = {"first", "second", "third", "fourth", "1st", "2nd", "3rd", "last", "end", "next", "left", "right",
@@ -147,6 +155,15 @@ def _wrap(a: float) -> float:
 
 
 _side = relative_side  # ahead / left / right / behind, the side rule of the office labels
+
+
+def _door_sides(env, node: str, heading: float, door_xy: dict) -> list[str]:
+    """Side (``left`` / ``right`` / ``ahead``) of each door object at a door place for a walker facing
+    ``heading`` there (:func:`routekit.backend.stata_places.side_of`); empty when the place has no door."""
+    from routekit.backend.stata_places import side_of
+
+    x, y = env.position(node)
+    return [side_of(heading, dx - x, dy - y) for dx, dy in door_xy.get(node, ())]
 
 
 def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.ndarray:
@@ -196,18 +213,26 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     counts = {"halls_left": 0, "halls_right": 0, "doors_left": 0, "doors_right": 0}
     per_node = []
     inter = 0
+    # a floor whose doors are objects, not door edges (a Stata place graph): ``door_xy`` holds the door objects
+    # at each door place and ``intersection_nodes`` the places where corridors meet -- only their branches count
+    door_xy = getattr(env, "door_xy", None)
+    crossings = getattr(env, "intersection_nodes", None)
     for i in range(1, len(path) - 1):
         here, prev, nxt = path[i], path[i - 1], path[i + 1]
         h_in = heads[i - 1]
         got = {"halls_left": 0, "halls_right": 0, "doors_left": 0, "doors_right": 0}
         for m, data in g.adj[here].items():
-            if m in (prev, nxt):
+            if m in (prev, nxt) or (crossings is not None and here not in crossings):
                 continue
             side = _side(env.heading_to(here, m) - h_in)
             if side not in ("left", "right"):
                 continue
             kind = "doors" if data.get("kind") == "door" else "halls"
             got[f"{kind}_{side}"] += 1
+        if door_xy:
+            for side in _door_sides(env, here, h_in, door_xy):
+                if side in ("left", "right"):
+                    got[f"doors_{side}"] += 1
         if got["halls_left"] or got["halls_right"]:
             inter += 1
         per_node.append(got)
@@ -217,9 +242,13 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     for k, v in counts.items():
         f[c[k]] = v / 3.0
     last_kind = g.edges[path[-2], path[-1]].get("kind") if len(path) > 1 else None
-    if last_kind == "door":
+    door_end = bool(door_xy) and len(path) > 1 and path[-1] in door_xy
+    if last_kind == "door" or door_end:
         f[c["ends_door"]] = 1.0
-        side = _side(heads[-1] - (heads[-2] if len(heads) > 1 else h0))
+        if door_end:   # the side the door object lies on, for a walker arriving along the last edge
+            side = _door_sides(env, path[-1], heads[-1], door_xy)[0]
+        else:
+            side = _side(heads[-1] - (heads[-2] if len(heads) > 1 else h0))
         side = "ahead" if side == "behind" else side
         f[c[f"door_{side}"]] = 1.0
         if side in ("left", "right"):

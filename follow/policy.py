@@ -15,7 +15,8 @@ decision DAgger visited ``count`` times weighs ``count``), with the update ``w <
 Fig. 4's iteration index), so the step keeps decaying across rounds. Blocks are stored as float16 to keep the aggregate small.
 
 Policy files are JSON: ``{"format": "routekit-policy", "version": 1, "env", "feature_names", "features",
-"weights", "params", "sha256"}``, the hash over the canonical JSON of everything else; a missing, truncated,
+"weights", "params", "sha256"}`` (Stata policies also ``"planner"``: the global decoder their ``decoder`` features
+read, :meth:`routekit.follow.stata_decoder.GlobalDecoder.to_json`, and its unknown-SDC cost), the hash over the canonical JSON of everything else; a missing, truncated,
 foreign or edited file raises :class:`routekit.segment.errors.ModelError`. Never pickle.
 """
 
@@ -58,6 +59,7 @@ class LinearPolicy:
     W: np.ndarray = None
     t: int = 0
     params: dict = field(default_factory=dict)
+    planner: dict | None = None
 
     def __post_init__(self):
         nb, ni = self.features.n_base, len(self.features.indicators)
@@ -79,6 +81,8 @@ class LinearPolicy:
         body = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "env": env,
                 "feature_names": self.features.names(), "features": self.features.to_json(),
                 "weights": [float(x) for x in self.flat()], "params": dict(self.params, t=self.t)}
+        if self.planner is not None:
+            body["planner"] = self.planner
         body["sha256"] = _digest(body)
         return body
 
@@ -117,7 +121,10 @@ class LinearPolicy:
             raise ModelError(f"malformed policy file ({exc})", path=path) from None
         nb = feats.n_base
         t = int(params.pop("t", 0))
-        return cls(feats, flat[:nb], flat[nb:], t=t, params=params), str(doc["env"])
+        planner = doc.get("planner")
+        if planner is not None and not isinstance(planner, dict):
+            raise ModelError("malformed policy file (planner is not an object)", path=path)
+        return cls(feats, flat[:nb], flat[nb:], t=t, params=params, planner=planner), str(doc["env"])
 
 
 def _digest(body: dict) -> str:

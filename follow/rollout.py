@@ -111,6 +111,9 @@ def follow_dir(env: Environment, episode: Episode, features: FeatureSpace, actor
         actions = with_landmarks(env, smap, candidate_moves(env, smap, pose, sdc_start),
                                  object_radius=object_radius, max_objects=max_objects)
         B = features.rows(env, sdc, sdc_start.heading, actions)
+        planner = getattr(env, "planner", None)
+        if planner is not None:   # the decoder group (a Stata floor's receding-horizon plan over M)
+            planner.fill(B, env, episode, cur, sdc_start, pose, smap, actions, features.mask)
         unit, unit_last = episode.unit_of(cur)
         last = unit_last if episode.last_per_unit else cur == n - 1
         active = features.active(sdc, last=last, unit=unit if unit_last else None)

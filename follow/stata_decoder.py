@@ -52,7 +52,7 @@ import numpy as np
 
 from routekit.backend.stata_places import PlaceGraph, place_graph, region_anchor, side_of
 
-__all__ = ["GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space",
+__all__ = ["GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
            "sdc_inputs", "grounding", "landmark_columns", "transition_features", "transition_scores", "viterbi",
            "kbest", "GlobalDecoder", "learn_lexicon"]
 
@@ -402,12 +402,17 @@ class Grounding:
     along_lex: np.ndarray
 
 
-def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict | None = None) -> Grounding | None:
-    """The :class:`Grounding` of one SDC's landmark words (None without landmark words)."""
+def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict | None = None,
+              objects: np.ndarray | None = None) -> Grounding | None:
+    """The :class:`Grounding` of one SDC's landmark words (None without landmark words); with ``objects`` (a
+    boolean mask over the floor's objects) only those objects ground -- the ones perceived so far, in an unknown
+    map."""
     if not inp.landmark:
         return None
     ground = _object_grounding(space, inp.landmark, similarity)
     lex = _lexicon_grounding(space, inp.landmark, lexicon)
+    if objects is not None:
+        ground, lex = ground * objects, lex * objects
     N = space.vis.shape[0]
     if not ground.size:
         z = np.zeros(N)
@@ -499,24 +504,30 @@ def _decoded(space: DecoderSpace, score: float, transitions: Sequence[int]) -> D
 def _forward(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Sequence[int]):
     """Viterbi's forward pass: the best score into every state after the last SDC and each step's back-pointers
     (the transition that reached each state; ties to the lower transition index)."""
-    S = space.n_states
-    V = np.full(S, -np.inf)
+    V = np.full(space.n_states, -np.inf)
     V[np.asarray(start_states, dtype=np.int64)] = 0.0
-    order, starts = space.order, space.group_start
-    counts = space.dst_counts
-    nonempty = counts > 0
     backs = []
     for sc in scores:
-        cand = (V[space.src] + sc)[order]
-        best = np.full(S, -np.inf)
-        best[nonempty] = np.maximum.reduceat(cand, starts[nonempty])
-        arg = np.full(S, -1, dtype=np.int64)
-        hit = np.flatnonzero(np.isfinite(cand) & (cand == np.repeat(best, counts)))
-        grp, first = np.unique(space.dst[order[hit]], return_index=True)
-        arg[grp] = order[hit[first]]
+        V, arg = viterbi_step(space, V, sc)
         backs.append(arg)
-        V = best
     return V, backs
+
+
+def viterbi_step(space: DecoderSpace, V: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One SDC of Viterbi's forward pass: from the best score ``V`` into every state, the best score into every
+    state after a transition scored ``sc`` and the transition that reached it (-1 for none; ties to the lower
+    transition index)."""
+    S = space.n_states
+    order, starts, counts = space.order, space.group_start, space.dst_counts
+    nonempty = counts > 0
+    cand = (V[space.src] + sc)[order]
+    best = np.full(S, -np.inf)
+    best[nonempty] = np.maximum.reduceat(cand, starts[nonempty])
+    arg = np.full(S, -1, dtype=np.int64)
+    hit = np.flatnonzero(np.isfinite(cand) & (cand == np.repeat(best, counts)))
+    grp, first = np.unique(space.dst[order[hit]], return_index=True)
+    arg[grp] = order[hit[first]]
+    return best, arg
 
 
 def _backtrack(space: DecoderSpace, V, backs, s: int) -> Decoded:
@@ -736,6 +747,9 @@ class GlobalDecoder:
         goal region.
     snapshots_ : list of ndarray
         The last stage's averaged weights after 0, 1, ... passes (:meth:`at_epoch`; 0 is the starting point).
+    fitted_on_ : tuple of (str, str)
+        The (start region, goal region) of every training direction, in order -- what a caller can check a
+        fold's decoder against.
     """
 
     def __init__(self, *, epochs: int = 3, lexicon: bool = True, margin: float = 1.0, min_count: int = 2,
@@ -801,6 +815,7 @@ class GlobalDecoder:
         from collections import Counter
 
         inputs = [sdc_inputs(s) for s, _, _ in directions]
+        self.fitted_on_ = tuple((a, b) for _, a, b in directions)
         counts = Counter(i for inp in inputs for x in inp for i in x.indicators)
         vocab = sorted(i for i, c in counts.items() if c >= self.min_count)
         self.vocabulary_ = {k: r + 1 for r, k in enumerate(vocab)}
@@ -863,6 +878,24 @@ class GlobalDecoder:
                     node = int(space.state_node[s])
                     pairs.append((x.landmark, [space.object_names[o] for o in np.flatnonzero(space.vis[node] > 0)]))
         return pairs
+
+    def to_json(self) -> dict:
+        """The fitted decoder as plain JSON (parameters, vocabulary, weights, lexicon); :meth:`from_json` reads it."""
+        return {"params": self.get_params(), "vocabulary": dict(self.vocabulary_),
+                "weights": [[float(x) for x in row] for row in self.weights_],
+                "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],
+                "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())]}
+
+    @classmethod
+    def from_json(cls, doc: dict) -> "GlobalDecoder":
+        """A fitted decoder from :meth:`to_json`'s output (``KeyError`` / ``ValueError`` on a malformed one)."""
+        out = cls(**doc["params"])
+        out.vocabulary_ = {str(k): int(v) for k, v in doc["vocabulary"].items()}
+        out.weights_ = np.asarray(doc["weights"], dtype=float).reshape(1 + len(out.vocabulary_), len(FEATURES))
+        out.lexicon_ = {(str(w), str(t)): float(v) for w, t, v in doc["lexicon"]}
+        out.fitted_on_ = tuple(tuple(p) for p in doc.get("fitted_on", ()))
+        out.history_, out.snapshots_ = [], [out.weights_]
+        return out
 
     def at_epoch(self, epochs: int) -> "GlobalDecoder":
         """A copy whose weights are the last stage's averaged weights after ``epochs`` passes (0: the prior)."""

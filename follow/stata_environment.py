@@ -9,8 +9,10 @@ the roadmap edges at those nodes, and the objects :meth:`~routekit.backend.stata
 returns within ``max_range`` metres (default 5 m, the original system's object range). The semantic map keeps
 an edge once both its ends are known (even from different views). The frontier is the
 semantic map's (known nodes with an unknown neighbour). Path actions may end at frontier nodes and at the
-roadmap's junctions and ends (not at the plain waypoints every 1.5 m along a corridor, which would multiply A_s
-without adding a decision; the expert's sub-goals are chosen among the same targets). The robot has a heading; a turn in place faces any neighbour.
+*places* of the floor's place graph (:func:`routekit.backend.stata_places.place_graph`: intersections, doors, dead
+ends, region anchors, open areas -- what the language names), not at the plain waypoints every 1.5 m along a
+corridor; the expert's sub-goals are chosen among the same targets. The path features count the place graph's
+intersections passed and its doors on each side (``door_xy``: the door objects at each door place). The robot has a heading; a turn in place faces any neighbour.
 
 **Measures**: ``error`` is the distance in metres from the final node to the goal region's polygon, 0 inside it;
 ``success`` is ``error <= success_radius`` (default 5 m, the imitation-learning paper's criterion).
@@ -79,7 +81,15 @@ class StataEnvironment(Environment):
         self.success_radius = success_radius
         self.landmarks = tuple(Landmark(t.name, *t.centroid, o.place, "object")
                                for t, o in zip(floor.objects, floor.roadmap.objects))
-        self._targets = {n for n, d in self.graph.nodes(data=True) if d.get("kind") != "waypoint"}
+        from routekit.backend.stata_places import place_graph
+
+        # the places the language names (intersections, doors, ends, region anchors, open areas) are the targets
+        # a path action may end at besides the frontier, and what the path features count
+        self.places = place_graph(floor)
+        self._targets = set(self.places.places)
+        self.intersection_nodes = frozenset(n for n, p in self.places.places.items() if p.intersection)
+        self.door_xy = {n: tuple(tuple(floor.objects[k].centroid) for k in p.doors)
+                        for n, p in self.places.places.items() if p.doors}
         self._setup()
         self._cells = np.array([self.graph.nodes[n]["cell"] for n in self.nodes], dtype=np.int64).reshape(-1, 2)
 
@@ -244,8 +254,10 @@ def route_name(direction) -> str:
     return f"{direction.start_region}-{direction.goal_region}"
 
 
-EXPERTS = ("goal", "aligned")
-"""How the expert's path is cut into SDC sub-goals (:func:`stata_episodes`)."""
+EXPERTS = ("decoder", "goal", "aligned")
+"""How the expert's path is cut into SDC sub-goals: ``decoder`` (the default of ``policy eval --env stata``) by the
+global decoder's goal alignment (:func:`routekit.follow.stata_global.decoder_episodes`, per fold), ``goal`` and
+``aligned`` by :func:`stata_episodes`."""
 
 
 def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequence[int] | None = None,
@@ -280,6 +292,9 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
 
     if cuts not in EXPERTS:
         raise ValueError(f"unknown expert cuts {cuts!r} (expected one of {', '.join(EXPERTS)})")
+    if cuts == "decoder" and expert:
+        raise ValueError("the decoder's sub-goals come from a fitted decoder: "
+                         "routekit.follow.stata_global.decoder_episodes")
     out = []
     for i in (range(len(floor.directions)) if indices is None else indices):
         d = floor.directions[i]

@@ -57,9 +57,11 @@ PAPER_SPLIT = (16, 14)
 ORACLE = "complete+gold-sdcs"
 PAPER_CORPUS = {"directions": 30, "sdcs_per_direction_mean": 2.5, "route_m_mean": 28.8}
 """The paper's corpus (Section V): 30 directions, 2.5 SDCs each and 28.8 m travelled on average."""
-STATA_MAX_STEPS = 60
-"""FOLLOW_DIR's decision limit on these floors (DAgger's default is 40): directions have up to 27 SDCs and the
-expert needs a move and a STOP for most of them (with 40 it missed 4 of 150 goals, with 60 none)."""
+STATA_MAX_STEPS = 250
+"""FOLLOW_DIR's decision limit on these floors (DAgger's default is 40), sized so that the expert finishes: with the
+decoder's sub-goals (``cuts="decoder"``) an SDC takes the expert at most 7 decisions on floor 8 (STOP included;
+median 5 for the SDC that needs most), directions have up to 27 SDCs, and the per-SDC limit of 8 stays
+(:func:`expert_reach` reports how often the expert reaches every sub-goal under these limits)."""
 
 
 def gold_annotator(floor) -> str:
@@ -162,7 +164,10 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
     return {"env": env, "floor": floor, "gold": gold, "indices": idx, "start_x": start_x,
             "split": ([idx[k] for k in tr], [idx[k] for k in te], threshold),
             "cuts": cuts,
-            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, cuts=cuts))),
+            # with the decoder's cuts the training episodes are built per fold (decoder_episodes); these, with
+            # the goal as the only sub-goal, give the corpus profile's route lengths
+            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx,
+                                                  cuts="goal" if cuts == "decoder" else cuts))),
             "main": dict(zip(idx, stata_episodes(env, floor, predicted, indices=idx, expert=False,
                                                  heading_unknown=True, cuts=cuts))),
             "oracle": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, expert=False,
@@ -228,17 +233,63 @@ def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
     return out
 
 
-def _swapped_episodes(episodes: dict, partner: dict, sdcs_of) -> list:
+def _swapped_episodes(episodes: dict, partner: dict, sdcs_of, units=lambda n: tuple([0] * n)) -> list:
     """Each test episode with its partner direction's SDCs (start and goal kept): the swapped-words control."""
     from dataclasses import replace
 
-    return [replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])), units=tuple([0] * len(sdcs_of(partner[i]))))
+    return [replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])), units=units(len(sdcs_of(partner[i]))))
             for i in partner]
+
+
+def expert_reach(env, episodes, *, name: str = "", max_steps: int = STATA_MAX_STEPS, max_sdc_steps: int = 8) -> dict:
+    """How often the expert, rolled out alone under the policy's decision limits, reaches every sub-goal of a
+    direction (STOPs at each SDC's sub-goal place, one STOP per SDC) and the goal (within the success radius).
+    ``episodes`` need sub-goals; the percentages are over them."""
+    from .features import FeatureSpace
+    from .rollout import follow_dir
+
+    bare = FeatureSpace()
+    every = goal = 0
+    decisions = []
+    for ep in episodes:
+        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
+                           max_steps=max_steps, max_sdc_steps=max_sdc_steps)
+        stops = [s for s in trace.steps if s.action.is_stop]
+        every += len(stops) == len(ep.sdcs) and all(s.action.end.place == ep.subgoals[s.sdc].place for s in stops)
+        goal += env.success(ep, trace.end)
+        decisions.append(len(trace.steps))
+    n = max(len(episodes), 1)
+    return {"fold": name, "n": len(episodes), "subgoals": round(100.0 * every / n, 2),
+            "goal": round(100.0 * goal / n, 2), "decisions_max": int(max(decisions, default=0))}
+
+
+def _pooled_reach(per_fold: list) -> dict:
+    n = sum(r["n"] for r in per_fold)
+    return {"n": n, "subgoals": round(sum(r["subgoals"] * r["n"] for r in per_fold) / max(n, 1), 2),
+            "goal": round(sum(r["goal"] * r["n"] for r in per_fold) / max(n, 1), 2),
+            "decisions_max": max((r["decisions_max"] for r in per_fold), default=0)}
+
+
+def fold_decoders(data: dict, folds, *, jobs: int = 1, progress: bool = True,
+                  decoder_params: dict | None = None, receding: bool = False) -> dict:
+    """``{fold: (decoder, chosen passes, inner figures)}``: each fold's global decoder trained on its training
+    directions alone (:func:`routekit.follow.stata_global.train_decoder`), in parallel."""
+    gold = data["floor"].annotations[data["gold"]]
+    tasks = [delayed(_fold_decoder)(name, data["env"], data["floor"], gold, tr, decoder_params, receding)
+             for name, tr, _ in folds]
+    return dict(run_parallel(tasks, jobs=jobs, progress=progress, name="global decoder training: fold",
+                             describe=lambda r: r[0]))
+
+
+def _fold_decoder(name, env, floor, gold, train, decoder_params, receding=False):
+    from .stata_global import space_of, train_decoder
+
+    return name, train_decoder(space_of(env), floor, gold, train, decoder_params, receding=receding)
 
 
 def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None = None, jobs: int = 1, seed: int = 0,
                    splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
-                   cuts: str = "goal", protocol: str = "start-split", decoder_params: dict | None = None,
+                   cuts: str = "decoder", protocol: str = "start-split", decoder_params: dict | None = None,
                    predictions: bool = False, **trainer_params) -> dict:
     """The ``policy eval --env stata`` JSON: Table I's rows and the global decoder's
     (:mod:`routekit.follow.stata_global`) under one protocol (``start-split`` or ``leave-one-route-out``), every
@@ -256,8 +307,8 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     if protocol not in PROTOCOLS:
         raise ValueError(f"unknown protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})")
     if configs is None:
-        configs = (tuple(CONFIGS) + ("global-decoder",) if protocol == "start-split"
-                   else ("global-decoder", "random-destination"))
+        configs = (tuple(CONFIGS) + ("global-decoder", "receding-horizon") if protocol == "start-split"
+                   else ("complete", "supervised", "global-decoder", "receding-horizon", "random-destination"))
     started = time.perf_counter()
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
@@ -271,22 +322,54 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     else:
         fold_sdcs = fold_predictions(floor, gold, folds, partner, jobs=jobs, progress=progress)
     policy_configs = [c for c in configs if c not in DECODER_ROWS]
+    units = (lambda n: ()) if cuts == "decoder" else (lambda n: tuple([0] * n))
+    trained, expert = {}, {}
+    if cuts == "decoder" or any(c in DECODER_ROWS for c in configs):
+        trained = fold_decoders(data, folds, jobs=jobs, progress=progress, decoder_params=decoder_params,
+                                receding=any(c.startswith("receding-horizon") for c in configs))
+    fold_train = {}
+    for name, tr, te in folds:
+        if cuts == "decoder":
+            from .stata_global import decoder_episodes, space_of
+
+            fold_train[name] = decoder_episodes(env, floor, gold, tr, trained[name][0], space_of(env))
+        else:
+            fold_train[name] = [data["train"][i] for i in tr]
+    if cuts == "decoder" and policy_configs:
+        rollout = {"max_steps": trainer_params["max_steps"],
+                   "max_sdc_steps": trainer_params.get("max_sdc_steps", 8)}
+        reach = run_parallel([delayed(expert_reach)(env, fold_train[name], name=name, **rollout)
+                              for name, _, _ in folds], jobs=jobs, progress=progress, name="expert alone: fold",
+                             describe=lambda r: f"{r['fold']}: {r['subgoals']:.1f} % of sub-goals")
+        expert = {"per_fold": reach, **_pooled_reach(reach)}
+    fold_envs = {name: envs for name, _, _ in folds}
+    if cuts == "decoder":   # the policy's decoder features: the fold's decoder planning over what it perceived
+        from .stata_global import space_of
+        from .stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
+
+        space = space_of(env)
+        for name, tr, _ in folds:
+            decoder, _, inner = trained[name]
+            cost = (inner["unknown_cost"]["cost"] if "unknown_cost" in inner
+                    else learned_unknown_cost(decoder, space, floor, gold, tr))
+            fold_envs[name] = {env.name: with_planner(env, DecoderPlanner(space, decoder, cost))}
     tasks = []
     for name, tr, te in folds:
         sdcs = fold_sdcs[name]
-        main = {i: replace(data["main"][i], sdcs=tuple(sdcs[i]), units=tuple([0] * len(sdcs[i]))) for i in te}
-        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te]}
-        swapped = _swapped_episodes(main, {i: partner[i] for i in te if i in partner}, lambda j: sdcs[j])
+        main = {i: replace(data["main"][i], sdcs=tuple(sdcs[i]), units=units(len(sdcs[i]))) for i in te}
+        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te],
+                 "self": fold_train[name]}
+        swapped = _swapped_episodes(main, {i: partner[i] for i in te if i in partner}, lambda j: sdcs[j], units)
         if swapped:
             tests["task:swapped"] = swapped
-        train = [data["train"][i] for i in tr]
-        tasks += [delayed(fold_config)(name, c, envs, train, tests, {"rounds": rounds, "seed": seed, **trainer_params},
-                                       True) for c in policy_configs]
+        tasks += [delayed(fold_config)(name, c, fold_envs[name], fold_train[name], tests,
+                                       {"rounds": rounds, "seed": seed, **trainer_params}, True)
+                  for c in policy_configs]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
                            describe=lambda r: f"{r[0]}: {r[1]}")
     test_all = [i for _, _, te in folds for i in te]
     goals = [floor.directions[i].goal_region for i in test_all]
-    rows, history, per_route = [], {}, {}
+    rows, history, per_route, policy_ends = [], {}, {}, {}
     by_config: dict[str, list] = {}
     for r in results:
         by_config.setdefault(r[1], []).append(r)
@@ -302,20 +385,25 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         test_set = "oracle" if config == ORACLE else "main"
         ends = [p for r in fold_results for p in r[2][test_set][2]]
         row = {"config": config, **score_ends(env, goals, [p.place for p in ends])}
+        policy_ends[config] = dict(zip(test_all, [p.place for p in ends]))
         sw_ok = [ok for r in fold_results if "task:swapped" in r[2] for ok in r[2]["task:swapped"][0]]
         row["swapped_words_success"] = (round(100.0 * float(np.mean(sw_ok)), 2)
                                         if config != ORACLE and sw_ok else None)
         ok = [o for r in fold_results for o in r[2][test_set][0]]
         err = [e for r in fold_results for e in r[2][test_set][1]]
         per_route[config] = route_breakdown(floor, test_all, ok, err)
+        own = [o for r in fold_results if "self" in r[2] for o in r[2]["self"][0]]
+        if own and config != ORACLE:
+            row["own_training_success"] = round(100.0 * float(np.mean(own)), 2)
         if config != ORACLE:
             history[config] = {r[0]: r[3] for r in fold_results} if len(folds) > 1 else fold_results[0][3]
         rows.append(row)
     global_result = None
-    if "global-decoder" in configs:
+    if any(c in DECODER_ROWS for c in configs):
         global_result = evaluate_global(data, protocol=protocol, jobs=jobs, progress=progress,
                                         decoder_params=decoder_params, predictions=predictions,
-                                        fold_sdcs=fold_sdcs, partner=partner)
+                                        fold_sdcs=fold_sdcs, partner=partner, trained=trained,
+                                        receding=any(c.startswith("receding-horizon") for c in configs))
         for row in global_result.pop("rows"):
             if row["config"] in DECODER_ROWS:
                 per_route[row["config"]] = row.pop("per_route")
@@ -367,19 +455,41 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
               "history": history}
     if global_result is not None:
         result["global_decoder"] = global_result
+    if predictions:   # one line per test direction: every row's end node, and the decoders' segments
+        lines = {p["id"]: p for p in (global_result or {}).pop("predictions", [])}
+        for i in test_all:
+            line = lines.setdefault(i, {"id": i, "route": route_name(floor.directions[i]),
+                                        "subject": floor.directions[i].subject})
+            line["goal"] = floor.directions[i].goal_region
+            for config, by in policy_ends.items():
+                line[config] = by.get(i)
+        result["predictions"] = [lines[i] for i in test_all]
+    if expert:
+        result["expert_alone"] = expert
     result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}
     if splits and protocol == "start-split":
         t0 = time.perf_counter()
         result["random_splits"] = random_splits(data, n=splits, rounds=split_rounds, jobs=jobs, seed=seed,
-                                                progress=progress, **trainer_params)
+                                                progress=progress, decoder_params=decoder_params, **trainer_params)
         result["seconds"]["random_splits"] = round(time.perf_counter() - t0, 1)
     return result
 
 
-def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None) -> dict:
+def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None, decoder=None) -> dict:
+    """One random split: train the complete policy (with the decoder's sub-goals when ``decoder`` is
+    ``(floor, gold, training indices, decoder params)``: a decoder trained on the split's training directions, as
+    Table I's rows train) and follow the split's test directions."""
     from .dagger import DaggerTrainer
     from .evaluation import follow_all, score_rollouts
 
+    if decoder is not None:
+        from .stata_global import decoder_episodes, space_of, train_decoder
+
+        env = next(iter(envs.values()))
+        floor, gold, tr, params = decoder
+        space = space_of(env)
+        fitted = train_decoder(space, floor, gold, tr, params)[0]
+        train = decoder_episodes(env, floor, gold, tr, fitted, space)
     trainer = DaggerTrainer(config="complete", **trainer_params).fit(envs, train, demonstrations=demonstrations)
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
@@ -388,9 +498,13 @@ def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None) -
 
 
 def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, seed: int = 0,
-                  progress: bool = True, **trainer_params) -> dict:
+                  progress: bool = True, decoder_params: dict | None = None, **trainer_params) -> dict:
     """Fig. 5: ``n`` random splits with the start split's sizes (module docstring); split ``k`` draws its
-    permutation from ``default_rng([seed, k])``."""
+    permutation from ``default_rng([seed, k])``. Each split trains as Table I's rows do: with the decoder's
+    sub-goals (``data["cuts"] == "decoder"``) a decoder is trained on the split's training directions first, its
+    passes chosen inside the split."""
+    from dataclasses import replace
+
     from .dagger import DaggerTrainer, expert_demonstrations
 
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
@@ -399,21 +513,30 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
     idx = list(data["indices"])
     n_train = len(data["split"][0])
     params = {"rounds": rounds, "seed": seed, **trainer_params}
-    # the expert's passes (canonical paths) once per direction, not once per split's training
-    demonstrations = expert_demonstrations(envs, [data["train"][i] for i in idx],
-                                           **DaggerTrainer(config="complete", **params)._rollout_params())
+    by_decoder = data.get("cuts") == "decoder"
+    demonstrations = None
+    if not by_decoder:
+        # the expert's passes (canonical paths) once per direction, not once per split's training
+        demonstrations = expert_demonstrations(envs, [data["train"][i] for i in idx],
+                                               **DaggerTrainer(config="complete", **params)._rollout_params())
+    gold = data["floor"].annotations[data["gold"]]
     tasks = []
     for k in range(n):
         order = np.random.default_rng([seed, k]).permutation(len(idx))
-        train = [data["train"][idx[j]] for j in order[:n_train]]
+        tr = [idx[j] for j in order[:n_train]]
+        train = [data["train"][i] for i in tr]
         test = [data["main"][idx[j]] for j in order[n_train:]]
-        tasks.append(delayed(_one_split)(k, envs, train, test, params, demonstrations))
+        if by_decoder:
+            test = [replace(e, units=()) for e in test]
+        tasks.append(delayed(_one_split)(k, envs, train, test, params, demonstrations,
+                                         (data["floor"], gold, tr, decoder_params) if by_decoder else None))
     per = sorted(run_parallel(tasks, jobs=jobs, progress=progress, name="random splits: split",
                               describe=lambda r: f"split {r['split']}: {r['success']:.1f} %"),
                  key=lambda r: r["split"])
     s = np.array([r["success"] for r in per])
     e = np.array([r["mean_error_m"] for r in per])
     return {"n": n, "rounds": rounds, "train": n_train, "test": len(idx) - n_train,
+            "expert": "decoder" if by_decoder else data.get("cuts", "goal"),
             "success_mean": round(float(s.mean()), 2), "success_std": round(float(s.std()), 2),
             "mean_error_mean": round(float(e.mean()), 2), "mean_error_std": round(float(e.std()), 2),
             "per_split": per}

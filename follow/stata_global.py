@@ -41,11 +41,15 @@ from routekit.segment.cross_validation import run_parallel
 
 from .stata_environment import route_name
 
-__all__ = ["DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
+__all__ = ["goal_alignment", "decoder_episodes", "DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
            "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
            "select_epochs", "train_decoder", "space_of", "EPOCH_CANDIDATES", "MAX_MOVE"]
 
-DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs")
+DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "receding-horizon", "receding-horizon+gold-sdcs")
+"""The decoder's rows: over the known map, and receding-horizon in the unknown map
+(:mod:`routekit.follow.stata_receding`), each with tagger and gold SDCs."""
+SWAPPED_ROWS = ("global-decoder", "receding-horizon")
+"""The decoder rows that also follow the swapped-words control."""
 PROTOCOLS = ("start-split", "leave-one-route-out")
 CRITERIA = ("success", "success_centroid", "inside_region", "within_10m", "within_15m")
 
@@ -158,11 +162,12 @@ EPOCH_CANDIDATES = (0, 1, 2, 3)
 
 
 def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=EPOCH_CANDIDATES,
-                  params: dict | None = None, groups: int = 2) -> tuple[int, dict]:
+                  params: dict | None = None, groups: int = 2, inner_decoders: list | None = None) -> tuple[int, dict]:
     """Choose the number of passes on the training directions alone: their routes are dealt into ``groups``
     groups (in name order); a decoder trained on the other groups decodes each group's directions (gold SDCs)
     after every candidate number of passes, and the candidate with the most successes wins (ties: fewer passes).
-    Returns ``(chosen, {candidate: inner success %})``; with fewer than two training routes, the largest."""
+    Returns ``(chosen, {candidate: inner success %})``; with fewer than two training routes, the largest.
+    ``inner_decoders``, a list, receives each group's ``(decoder, fitted-on directions, held directions)``."""
     from .stata_decoder import GlobalDecoder
 
     dirs = floor.directions
@@ -178,6 +183,8 @@ def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=
         held = [i for i in train if group_of[route_name(dirs[i])] == g]
         dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates)}).fit(
             space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
+        if inner_decoders is not None:
+            inner_decoders.append((dec, fit_on, held))
         for i in held:  # the groundings once per direction, the scores once per candidate
             ends = dec.decode_at_epochs(space, gold[i], dirs[i].start_region, candidates)
             for c, end in zip(candidates, ends):
@@ -187,30 +194,46 @@ def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=
     return chosen, {str(c): round(100.0 * hits[c] / max(n, 1), 2) for c in candidates}
 
 
-def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None):
+def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None, *,
+                  receding: bool = False):
     """``(decoder, chosen passes, inner figures)``: the passes chosen by :func:`select_epochs` on ``train``, then
-    the decoder trained on all of ``train`` and taken at that many passes."""
+    the decoder trained on all of ``train`` and taken at that many passes. With ``receding`` the inner figures
+    also hold the receding-horizon follower's unknown-SDC price chosen on the same inner split
+    (:func:`routekit.follow.stata_receding.select_unknown_cost`) under ``"unknown_cost"``."""
     from .stata_decoder import GlobalDecoder
 
     dirs = floor.directions
     params = dict(decoder_params or {})
     candidates = tuple(params.pop("epoch_candidates", EPOCH_CANDIDATES))
     params["epochs"] = max(candidates)
-    chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params)
+    inner_decoders: list = []
+    chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params,
+                                  inner_decoders=inner_decoders)
     decoder = GlobalDecoder(**params).fit(
         space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in train]).at_epoch(chosen)
+    if receding:
+        from .stata_receding import select_unknown_cost
+
+        inner = dict(inner)
+        inner["unknown_cost"] = select_unknown_cost(space, floor, gold, train, decoder,
+                                                    [(d.at_epoch(chosen), f, h) for d, f, h in inner_decoders])
     return decoder, chosen, inner
 
 
 def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: Sequence[int], *,
                  predicted: dict | None = None, swapped: dict | None = None, tagger_factory=None,
-                 decoder_params: dict | None = None) -> dict:
-    """Train the decoder on ``train`` (gold SDCs) and decode every test direction: with predicted SDCs (from
-    ``predicted``, or a tagger trained here on ``train``), with gold SDCs, and with the swapped-words partner's
-    predicted SDCs. Returns the end nodes, start headings, segments and seconds per decode."""
+                 decoder_params: dict | None = None, trained=None, receding: bool = True) -> dict:
+    """Train the decoder on ``train`` (gold SDCs; or take ``trained``, :func:`train_decoder`'s output on the
+    same ``train``) and decode every test direction: with predicted SDCs (from ``predicted``, or a tagger trained
+    here on ``train``), with gold SDCs, and with the swapped-words partner's predicted SDCs -- over the known map
+    and, with ``receding``, receding-horizon in the unknown map. Returns the end nodes, start headings, segments
+    and seconds per decode."""
+    from .stata_receding import follow_receding
+
     space = space_of(env)
     dirs = floor.directions
-    decoder, chosen, inner = train_decoder(space, floor, gold, train, decoder_params)
+    decoder, chosen, inner = trained if trained is not None else train_decoder(space, floor, gold, train,
+                                                                                decoder_params)
     predicted = dict(predicted or {})
     tagger = None
 
@@ -222,12 +245,23 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
             predicted[i] = tagger.predict([list(dirs[i].tokens)])[0]
         return predicted[i]
 
+    unknown_cost = None
+    if receding:
+        if "unknown_cost" not in inner:    # a decoder trained without the receding-horizon selection
+            from .stata_receding import select_unknown_cost
+
+            inner = {**inner, "unknown_cost": select_unknown_cost(space, floor, gold, train, decoder, [])}
+        unknown_cost = inner["unknown_cost"]["cost"]
     out = {"fold": name, "train": list(train), "test": list(test), "ends": {}, "seconds": [],
-           "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),
-           "inner_selection": {"epochs": chosen, "inner_success": inner}}
+           "receding_seconds": [], "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),
+           "inner_selection": {"epochs": chosen,
+                               "inner_success": {k: v for k, v in inner.items() if k != "unknown_cost"},
+                               **({"unknown_cost": inner["unknown_cost"]} if receding else {})},
+           "unknown_cost": None if unknown_cost is None else round(unknown_cost, 4)}
     for row in DECODER_ROWS:
         out["ends"][row] = {}
-    out["ends"]["swapped"] = {}
+    for row in SWAPPED_ROWS:
+        out["ends"]["swapped:" + row] = {}
     out["detail"] = {}
     for i in test:
         d = dirs[i]
@@ -240,7 +274,20 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
         out["detail"][i] = {"start_heading": round(main.start_heading, 1),
                             "segments": [list(s) for s in main.segments]}
         if swapped and i in swapped:
-            out["ends"]["swapped"][i] = decoder.decode(space, sdcs_of(swapped[i]), d.start_region).end
+            out["ends"]["swapped:global-decoder"][i] = decoder.decode(space, sdcs_of(swapped[i]), d.start_region).end
+        if not receding:
+            continue
+        t0 = time.perf_counter()
+        rh = follow_receding(env, space, decoder, sdcs_of(i), d.start_region, unknown_cost=unknown_cost)
+        out["receding_seconds"].append((time.perf_counter() - t0) / max(rh.decodes, 1))
+        out["ends"]["receding-horizon"][i] = rh.end
+        out["ends"]["receding-horizon+gold-sdcs"][i] = follow_receding(
+            env, space, decoder, gold[i], d.start_region, unknown_cost=unknown_cost).end
+        out["detail"][i]["receding_horizon"] = {"start_heading": round(rh.start_heading, 1), "decodes": rh.decodes,
+                                                "segments": [list(s) for s in rh.segments]}
+        if swapped and i in swapped:
+            out["ends"]["swapped:receding-horizon"][i] = follow_receding(
+                env, space, decoder, sdcs_of(swapped[i]), d.start_region, unknown_cost=unknown_cost).end
     return out
 
 
@@ -261,7 +308,8 @@ def _tag_fold(name, floor, gold, train, targets, factory):
 
 def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1, progress: bool = True,
                     tagger_factory=None, decoder_params: dict | None = None, predictions: bool = False,
-                    fold_sdcs: dict | None = None, partner: dict | None = None) -> dict:
+                    fold_sdcs: dict | None = None, partner: dict | None = None, trained: dict | None = None,
+                    receding: bool = True) -> dict:
     """The decoder rows (and random-destination under every criterion) of a protocol over prepared floor
     ``data`` (:func:`routekit.follow.stata_evaluation.stata_folds`). ``predictions`` keeps every test
     direction's end, start heading and segments."""
@@ -280,8 +328,10 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
         else:
             fold_sdcs = fold_predictions(floor, gold, folds, swapped, jobs=jobs, progress=progress,
                                          tagger_factory=tagger_factory)
+    trained = trained or {}
     tasks = [delayed(decoder_fold)(name, env, floor, gold, tr, te, predicted=fold_sdcs[name], swapped=swapped,
-                                   tagger_factory=tagger_factory, decoder_params=decoder_params)
+                                   tagger_factory=tagger_factory, decoder_params=decoder_params,
+                                   trained=trained.get(name), receding=receding)
              for name, tr, te in folds]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name=f"global decoder ({protocol}): fold",
                            describe=lambda r: r["fold"])
@@ -290,26 +340,31 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
     rows = []
     for row in DECODER_ROWS:
         ends = {i: e for r in results for i, e in r["ends"][row].items()}
+        if not ends:
+            continue
         rec = {"config": row, **score_ends(env, goals, [ends[i] for i in test])}
-        sw = {i: e for r in results for i, e in r["ends"]["swapped"].items()}
+        sw = {i: e for r in results for i, e in r["ends"].get("swapped:" + row, {}).items()}
         sw_test = [i for i in test if i in sw]
         rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],
                                                    [sw[i] for i in sw_test])["success"]
-                                        if row == "global-decoder" and sw_test else None)
+                                        if row in SWAPPED_ROWS and sw_test else None)
         per = [criteria(env, floor.directions[i].goal_region, ends[i]) for i in test]
         rec["per_route"] = route_breakdown(floor, test, [p["success"] for p in per], [p["error"] for p in per])
         rows.append(rec)
     rnd = {"config": "random-destination", **random_destination_criteria(env, goals), "swapped_words_success": None}
     rows.append(rnd)
     seconds = [s for r in results for s in r["seconds"]]
+    rh_seconds = [s for r in results for s in r["receding_seconds"]]
     out = {"protocol": protocol, "folds": [{"fold": r["fold"], "train": len(r["train"]), "test": len(r["test"]),
                                             "lexicon_size": r["lexicon_size"],
                                             "inner_selection": r["inner_selection"],
+                                            "unknown_cost": r["unknown_cost"],
                                             "reached_in_training": r["history"][-1]["reached"] if r["history"] else None}
                                            for r in results],
            "rows": rows, "swapped_pairs": len(swapped),
            "decode_seconds": {"median": round(float(np.median(seconds)), 4) if seconds else 0.0,
                               "max": round(float(np.max(seconds)), 4) if seconds else 0.0},
+           "receding_decode_seconds": {"median": round(float(np.median(rh_seconds)), 4) if rh_seconds else None},
            "seconds": round(time.perf_counter() - started, 1)}
     ceiling = follower_ceiling(floor)
     if ceiling:
@@ -320,6 +375,41 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
     if predictions:
         out["predictions"] = [
             {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject,
-             **{row: r["ends"][row][i] for row in DECODER_ROWS}, "swapped": r["ends"]["swapped"].get(i),
+             **{row: r["ends"][row].get(i) for row in DECODER_ROWS},
+             **{"swapped:" + row: r["ends"]["swapped:" + row].get(i) for row in SWAPPED_ROWS},
              **r["detail"][i]} for r in results for i in r["test"]]
+    return out
+
+
+def goal_alignment(decoder, space, sdcs: Sequence, start_region: str, goal_region: str):
+    """The decoder's best-scoring alignment of a direction that ends in the goal region
+    (:meth:`~routekit.follow.stata_decoder.GlobalDecoder.goal_states`): a
+    :class:`~routekit.follow.stata_decoder.Decoded` whose ``states`` give each SDC's end place and facing."""
+    from .stata_decoder import sdc_inputs, viterbi
+
+    inputs = sdc_inputs(sdcs)
+    return viterbi(space, decoder.scores(space, inputs), decoder.start_states(space, start_region),
+                   final=decoder.goal_states(space, goal_region))
+
+
+def decoder_episodes(env, floor, gold: dict, indices: Sequence[int], decoder, space, *, prefix: str = "") -> list:
+    """Training episodes whose expert follows the decoder's goal alignment (:func:`goal_alignment`) SDC by SDC:
+    SDC ``k``'s sub-goal is the place its aligned segment ends at, the start faces the aligned start heading, and
+    every SDC is its own unit. ``decoder`` must have been trained on training directions only (the caller's
+    fold); nothing of a test direction is read."""
+    from routekit.backend.maps import Pose
+
+    from .environments import Episode, SubGoal
+
+    out = []
+    for i in indices:
+        d = floor.directions[i]
+        sdcs = tuple(gold.get(i, ()))
+        if not sdcs:
+            continue
+        al = goal_alignment(decoder, space, sdcs, d.start_region, d.goal_region)
+        subgoals = tuple(SubGoal(space.place_of_state(s)) for s in al.states)
+        eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{route_name(d)}"
+        out.append(Episode(eid, env.name, Pose(al.start, al.start_heading), sdcs, subgoals, d.goal_region, d.text,
+                           d.subject, ()))
     return out

@@ -373,8 +373,10 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
     for _, train, tests in seen:
         trained = {direction(i) for i in train}
         assert tests["main"] and tests["oracle"]
-        for ids in tests.values():  # the swapped-words set too (empty here: both routes end in R2)
-            assert not trained & {direction(i) for i in ids}
+        assert {direction(i) for i in tests.get("self", train)} == trained  # the policy's reach of its own training
+        for name, ids in tests.items():  # the swapped-words set too (empty here: both routes end in R2)
+            if name != "self":
+                assert not trained & {direction(i) for i in ids}
         assert len(trained) == result["split"]["train"] and len(tests["main"]) == result["split"]["test"]
 
 
@@ -440,8 +442,12 @@ def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monk
 
     seen, demonstrated = [], []
 
-    def recording(k, envs, train, test, params, demonstrations=None):
+    decoded = []
+
+    def recording(k, envs, train, test, params, demonstrations=None, decoder=None):
         seen.append(({e.id for e in train}, {e.id for e in test}, train, test))
+        if decoder is not None:   # (floor, gold, training indices, params): the split's decoder trains on those
+            decoded.append((set(decoder[2]), {int(e.id.split("/")[1]) for e in test}))
         return {"split": k, "success": 0.0, "mean_error_m": 1.0, "within_10m": 0.0, "within_15m": 0.0}
 
     def passes(envs, episodes, **params):
@@ -461,3 +467,11 @@ def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monk
         assert all(any(e is data["main"][i] for i in data["indices"]) for e in test)  # ... tested on predicted ones
     assert len({frozenset(s[0]) for s in seen}) > 1  # the splits differ
     assert all(any(e is data["train"][i] for i in data["indices"]) for e in demonstrated)
+    assert not decoded
+    # with the decoder's sub-goals each split trains its own decoder on its training directions alone
+    seen.clear()
+    data = stata_folds(floor_dir, progress=False, cuts="decoder")
+    random_splits(data, n=3, rounds=1, progress=False)
+    assert len(decoded) == 3
+    for tr, te in decoded:
+        assert tr and te and not tr & te and len(tr) == n_train
