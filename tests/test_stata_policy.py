@@ -231,3 +231,19 @@ def test_policy_file_keeps_its_planner(floor_dir, tmp_path, capsys):
     assert main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model),
                  "-o", str(png)]) == 0
     assert png.stat().st_size > 10_000
+
+
+def test_goal_alignment_ends_in_the_goal_whatever_the_weights(floor_dir):
+    """The expert's sub-goals come from the best alignment that *ends in the goal region*: with random weights the
+    unconstrained decode misses some goals, the goal alignment none."""
+    env, floor, gold, space, dec = _fitted(floor_dir)
+    rng = np.random.default_rng(0)
+    missed = 0
+    for trial in range(5):
+        dec.weights_ = rng.normal(size=dec.weights_.shape)
+        for i in sorted(gold):
+            d = floor.directions[i]
+            al = goal_alignment(dec, space, gold[i], d.start_region, d.goal_region)
+            assert env.region_distance(d.goal_region, al.end) <= env.success_radius
+            missed += env.region_distance(d.goal_region, dec.decode(space, gold[i], d.start_region).end) > 5.0
+    assert missed > 0
