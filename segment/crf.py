@@ -37,13 +37,12 @@ from .errors import ModelError, UsageError
 from .crfsuite_model import _CRF_HEADER, check_crfsuite_model, read_crfsuite_model
 from .features import PRESETS, Template, compile_template
 from .labels import from_bioes, to_bioes
+from .model_file import MODEL_FORMAT_VERSION, MODEL_MAGIC, read_model_file
 from .tagging import TemplateTagger
 
 __all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_model", "model_size", "MODEL_MAGIC",
            "MODEL_FORMAT_VERSION"]
 
-MODEL_MAGIC = b"ROUTEKIT-CRF-MODEL\n"
-MODEL_FORMAT_VERSION = 1
 ALGORITHMS = ("lbfgs", "l2sgd", "ap", "pa", "arow")
 TAG_SCHEMES = ("bio", "bioes")
 
@@ -354,33 +353,7 @@ class CrfChunker(BaseEstimator):
             Naming the file and what is wrong with it.
         """
         path = Path(path)
-        try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise ModelError("no such model file", path=path) from None
-        except IsADirectoryError:
-            raise ModelError("is a directory, not a model file", path=path) from None
-        if not raw:
-            raise ModelError("empty file (0 bytes), not a routekit model", path=path)
-        if not raw.startswith(MODEL_MAGIC):
-            raise ModelError("not a routekit CRF model file (wrong header; made by another tool?)", path=path)
-        rest = raw[len(MODEL_MAGIC):]
-        head, sep, body = rest.partition(b"\n")
-        try:
-            meta = json.loads(head.decode("utf-8")) if sep else None
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            meta = None
-        if not isinstance(meta, dict) or meta.get("format") != "routekit-crf":
-            raise ModelError("corrupt model file: unreadable metadata", path=path, line=2)
-        if meta.get("format_version") != MODEL_FORMAT_VERSION:
-            raise ModelError(
-                f"model format version {meta.get('format_version')!r}; this routekit reads {MODEL_FORMAT_VERSION}",
-                path=path,
-            )
-        if len(body) != meta.get("crfsuite_bytes"):
-            raise ModelError(f"truncated model file: {len(body)} of {meta.get('crfsuite_bytes')} model bytes", path=path)
-        if hashlib.sha256(body).hexdigest() != meta.get("crfsuite_sha256"):
-            raise ModelError("model file checksum mismatch (modified or damaged)", path=path)
+        meta, body = read_model_file(path)
         try:
             params = dict(meta["params"])
             model = cls(**params)
