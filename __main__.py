@@ -2,7 +2,7 @@
 
 import sys
 
-from routekit.segment.cli import main
+from routekit.segment.cli import run
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import (add_crf_options, add_jobs_options, add_quiet_option, crf_params_from_args,
-                                  print_json)
-from routekit.segment.corpus import (
-    PAPER_CORPUS,
-    PAPER_TABLE3,
-    corpus_stats,
-    read_corpus,
-    write_conll,
-    write_jsonl,
-)
+from routekit.segment.cli import (add_crf_options, add_jobs_options, add_path_argument, add_quiet_option,
+                                  crf_params_from_args, print_json)
 from routekit.segment.errors import CorpusError, MapError, UsageError
-from routekit.segment.labels import ACTION_LABELS
 
-from .actions import execute
-from .sail_grounded import LEXICON_RULES
-from .gold_paths import check_instructions, follow_gold, maps_for, start_pose
-from .maps import Pose, load_floor
+# Every command imports the modules it needs when it runs (numpy, networkx, scikit-learn, matplotlib): building
+# the parser for ``routekit --help`` or for a path check must not.
 
 __all__ = ["register", "default_corpus", "maps_dir_for"]
 
@@ -50,6 +40,10 @@ def maps_dir_for(corpus, maps: str | None) -> Path:
 
 
 def _cmd_check(args) -> int:
+    from routekit.segment.corpus import read_corpus
+
+    from .gold_paths import check_instructions, maps_for
+
     corpus = args.corpus or default_corpus()
     instructions = read_corpus(corpus)
     maps = maps_for(instructions, maps_dir_for(corpus, args.maps))
@@ -66,6 +60,9 @@ def _cmd_check(args) -> int:
 
 
 def _stats_table(stats: dict) -> str:
+    from routekit.segment.corpus import PAPER_CORPUS, PAPER_TABLE3
+    from routekit.segment.labels import ACTION_LABELS
+
     rows = [f"{'label':6} {'steps':>6} {'mean len':>9}   {'paper steps':>11} {'paper len':>9}"]
     for lab in ACTION_LABELS:
         n = stats["label_counts"].get(lab, 0)
@@ -83,6 +80,8 @@ def _stats_table(stats: dict) -> str:
 
 
 def _cmd_stats(args) -> int:
+    from routekit.segment.corpus import corpus_stats, read_corpus
+
     stats = corpus_stats(read_corpus(args.corpus or default_corpus()))
     if args.json:
         keys = ("instructions", "maps", "steps", "steps_per_instruction", "label_counts",
@@ -94,6 +93,8 @@ def _cmd_stats(args) -> int:
 
 
 def _cmd_convert(args) -> int:
+    from routekit.segment.corpus import read_corpus, write_conll, write_jsonl
+
     instructions = read_corpus(args.input)
     out = Path(args.output)
     if out.suffix.lower() == ".jsonl":
@@ -155,18 +156,25 @@ def _cmd_show_stata(args) -> int:
 
 def _picture_of(inst, floor, moves) -> dict:
     """:func:`draw_map` arguments for one instruction's gold path: its start, steps, goal, and its text as caption."""
+    from .gold_paths import start_pose
+
     return {"moves": moves, "start": start_pose(inst), "goal": inst.goal,
             "title": f"{floor.name}: instruction {inst.id}", "caption": inst.text}
 
 
 def _cmd_show(args) -> int:
-    from .draw import draw_map
-
     if args.stata:
         return _cmd_show_stata(args)
     if not args.map:
         raise UsageError("map show needs a map .json file or --stata DIR")
-    floor = load_floor(args.map)
+    from routekit.segment.corpus import read_corpus
+
+    from .gold_paths import follow_gold
+    from .maps import load_floor
+
+    floor = load_floor(args.map)  # a bad map is reported before matplotlib is imported
+    from .draw import draw_map
+
     kwargs = {"place_ids": args.ids}
     if args.instruction:
         if not args.corpus:
@@ -184,6 +192,11 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_moves(args) -> int:
+    from routekit.segment.labels import ACTION_LABELS
+
+    from .actions import execute
+    from .maps import Pose, load_floor
+
     floor = load_floor(args.map)
     try:
         pose = Pose.parse(args.pose)
@@ -191,6 +204,7 @@ def _cmd_moves(args) -> int:
         raise MapError(str(exc)) from None
     if pose.place not in floor.graph:
         raise MapError(f"no place {pose.place!r}", path=args.map)
+    floor.check_heading(pose)
     rows = []
     for label in ACTION_LABELS:
         move = execute(label, pose, floor)
@@ -200,17 +214,27 @@ def _cmd_moves(args) -> int:
     if args.json:
         print_json({"pose": str(pose), "moves": rows})
     else:
-        for r in rows:
-            where = "-" if r["end"] is None else r["end"] + (f"  office {r['office']}" if r["office"] else "")
-            print(f"{r['label']}  {where}")
+        print(_moves_table(pose, rows))
     return 0
 
 
+def _moves_table(pose, rows) -> str:
+    """``map moves`` as a table: a title line, a header, one row per label (``-``: the label cannot be done)."""
+    table = [("label", "ends at", "office")] + [(r["label"], r["end"] or "-", r["office"] or "-") for r in rows]
+    w = [max(len(r[c]) for r in table) for c in range(3)]
+    lines = [f"moves from {pose}"] + ["  ".join(v.ljust(x) for v, x in zip(r, w)).rstrip() for r in table]
+    return "\n".join(lines)
+
+
 def _cmd_compare(args) -> int:
-    from .comparison import compare_front_ends, format_table4
+    from routekit.segment.corpus import read_corpus
+
+    from .gold_paths import maps_for
 
     instructions = read_corpus(args.corpus)
-    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))
+    maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))  # bad inputs: reported before sklearn
+    from .comparison import compare_front_ends, format_table4
+
     print(f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
           file=sys.stderr)
     result = compare_front_ends(instructions, maps, folds=args.folds, seed=args.seed, jobs=args.jobs,
@@ -249,10 +273,17 @@ def _cmd_sail_labels(args) -> int:
 def _cmd_sail_eval(args) -> int:
     from routekit.segment.atomic_write import atomic_output
 
-    from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
+    from .sail import load_sail_maps
 
+    load_sail_maps(args.data)  # a bad data directory is reported before scikit-learn and spaCy are imported
+    from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
+    from .sail_grounded import LEXICON_RULES
+
+    if args.lexicon is not None and args.lexicon not in LEXICON_RULES:
+        raise UsageError(f"--lexicon {args.lexicon!r}: expected one of {', '.join(LEXICON_RULES)}")
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
-                           start_heading=args.start_heading, actions=args.actions, lexicon=args.lexicon,
+                           start_heading=args.start_heading, actions=args.actions,
+                           lexicon=args.lexicon or LEXICON_RULES[0],
                            seed=args.seed, jobs=args.jobs, progress=not args.quiet,
                            **crf_params_from_args(args))
     failures = result.pop("failures")
@@ -273,8 +304,52 @@ def _cmd_sail_eval(args) -> int:
     return 0
 
 
+DEMO_STAGES = (
+    "corpus check: every instruction's gold labels executed on its floor",
+    "corpus statistics next to the CRF paper's Table 3",
+    "picture of one instruction's gold path",
+    "front ends compared by 6-fold cross-validation, 2 jobs (the CRF paper's Table 4)",
+)
+"""backend's stages of ``routekit demo``; the parts in the ``routekit.demo`` entry-point group add theirs (each
+part's ``stages`` attribute)."""
+
+
+def _demo_parts() -> list:
+    """The later packages' demo parts (``routekit.demo`` entry points, e.g. follow's policy run), in name order."""
+    from importlib.metadata import entry_points
+
+    return [ep.load() for ep in sorted(entry_points(group="routekit.demo"), key=lambda e: e.name)]
+
+
+class _DemoProgress:
+    """One line on stderr as each stage of the demo starts: ``[k/N] stage (t s)``, t the seconds since the start."""
+
+    def __init__(self, stages, *, quiet: bool):
+        import time
+
+        self.stages, self.quiet, self.k = list(stages), quiet, 0
+        self._clock = time.perf_counter
+        self.started = self._clock()
+
+    def __call__(self, stage: str) -> None:
+        self.k += 1
+        if not self.quiet:
+            print(f"routekit demo [{self.k}/{len(self.stages)}] {stage} ({self._clock() - self.started:.1f} s)",
+                  file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if not self.quiet:
+            print(f"routekit demo: done in {self._clock() - self.started:.1f} s", file=sys.stderr, flush=True)
+
+
 def _cmd_demo(args) -> int:
-    from .draw import draw_map
+    parts = _demo_parts()
+    stage = _DemoProgress([*DEMO_STAGES, *(s for part in parts for s in getattr(part, "stages", ()))],
+                          quiet=args.quiet)
+    stage(DEMO_STAGES[0])
+    from routekit.segment.corpus import corpus_stats, read_corpus
+
+    from .gold_paths import check_instructions, follow_gold, maps_for
 
     corpus = Path(args.corpus) if args.corpus else default_corpus()
     out = Path(args.output)
@@ -285,23 +360,40 @@ def _cmd_demo(args) -> int:
     print(f"{len(instructions) - len(failures)} of {len(instructions)} instructions reach their goal")
     for f in failures:
         print(f"  {f}")
+    stage(DEMO_STAGES[1])
     print("\n== corpus statistics (next to the CRF paper's Table 3)")
-    print(_stats_table(corpus_stats(instructions)))
+    print(_stats_table(corpus_stats(instructions)), flush=True)
+    stage(DEMO_STAGES[2])
+    from .draw import draw_map
+
     inst = next((i for i in instructions if len(set(i.labels)) > 4), instructions[0])
     floor = maps[inst.map]
     moves, _ = follow_gold(inst, floor)
     picture = out / f"{floor.name}-{inst.id}.png"
     draw_map(floor, picture, **_picture_of(inst, floor, moves))
     print(f"\n== picture: {picture}  ({inst.id}: {inst.text})")
+    stage(DEMO_STAGES[3])
     from .comparison import compare_front_ends, format_table4
 
     print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
-    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)))
-    from importlib.metadata import entry_points  # later packages' demo parts (routekit.demo), e.g. follow's policy run
-
-    for part in sorted(entry_points(group="routekit.demo"), key=lambda e: e.name):
-        part.load()(corpus=corpus, output=out)
+    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)),
+          flush=True)
+    for part in parts:
+        part(corpus=corpus, output=out, stage=stage, quiet=args.quiet)
+    stage.done()
     return 1 if failures else 0
+
+
+def _demo_description() -> str:
+    import textwrap
+
+    stages = [*DEMO_STAGES, *(s for part in _demo_parts() for s in getattr(part, "stages", ()))]
+    lines = ["The main job on the embedded office corpus (or --corpus), stage by stage; each stage announces itself "
+             "with one line on stderr, tables go to stdout and pictures to --output. About a minute on 2 cores.", "",
+             "stages:"]
+    for k, text in enumerate(stages, start=1):
+        lines += textwrap.wrap(text, width=76, initial_indent=f"  {k}. ", subsequent_indent="     ")
+    return "\n".join(textwrap.wrap(lines[0], width=79) + lines[1:])
 
 
 def register(sub) -> None:
@@ -311,46 +403,47 @@ def register(sub) -> None:
     csub.required = True
 
     p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
-    p.add_argument("corpus", nargs="?", help="corpus directory or .jsonl file (default: the embedded office corpus)")
-    p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(p, "corpus", kind="file-or-dir", nargs="?",
+                      help="corpus directory or .jsonl file (default: the embedded office corpus)")
+    add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_check)
 
     p = csub.add_parser("stats", help="corpus statistics (the CRF paper's Section 5 and Table 3)")
-    p.add_argument("corpus", nargs="?",
-                   help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)")
+    add_path_argument(p, "corpus", kind="file-or-dir", nargs="?",
+                      help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_cmd_stats)
 
     p = csub.add_parser("convert", help="convert between JSONL (also bracketed markup) and CoNLL")
-    p.add_argument("input", help="corpus directory, .jsonl or CoNLL file")
-    p.add_argument("-o", "--output", required=True, help="output .jsonl or .conll")
+    add_path_argument(p, "input", kind="file-or-dir", help="corpus directory, .jsonl or CoNLL file")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="output .jsonl or .conll")
     p.set_defaults(func=_cmd_convert)
 
     mp = sub.add_parser("map", help="draw maps and inspect actions on them")
     msub = mp.add_subparsers(dest="map_command", metavar="SUBCOMMAND")
     msub.required = True
     p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path, or a Stata floor")
-    p.add_argument("map", nargs="?", help="map .json file")
-    p.add_argument("--stata", metavar="DIR", help="draw a Stata-style floor directory instead: occupancy grid, "
+    add_path_argument(p, "map", kind="file", what="map file", nargs="?", help="map .json file")
+    add_path_argument(p, "--stata", kind="dir", what="floor directory", metavar="DIR", help="draw a Stata-style floor directory instead: occupancy grid, "
                    "roadmap, place graph, objects, regions (the roadmap is built once and cached)")
     p.add_argument("--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache")
     p.add_argument("--json", action="store_true",
                    help="with --stata: print the roadmap's and the place graph's figures as JSON")
-    p.add_argument("--corpus", help="corpus holding --instruction")
+    add_path_argument(p, "--corpus", kind="file-or-dir", help="corpus holding --instruction")
     p.add_argument("--instruction", help="id of the instruction whose gold path to draw")
     p.add_argument("--ids", action="store_true", help="label hallway places with their ids")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png, .svg, .pdf)")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="output picture (.png, .svg, .pdf)")
     p.set_defaults(func=_cmd_show)
     p = msub.add_parser("moves", help="what each of the 15 labels does from a pose")
-    p.add_argument("map", help="map .json file")
+    add_path_argument(p, "map", kind="file", what="map file", help="map .json file")
     p.add_argument("--pose", required=True, help="PLACE@HEADING, heading in degrees counter-clockwise from +x")
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_moves)
 
     p = sub.add_parser("compare", help="cross-validate every front end on the same folds: exact, overlap, follow-through")
-    p.add_argument("corpus", help="corpus directory or .jsonl file (with maps)")
-    p.add_argument("--maps", help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory or .jsonl file (with maps)")
+    add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     add_jobs_options(p, help="folds run in parallel (default 1)")
@@ -363,11 +456,12 @@ def register(sub) -> None:
     ssub = sp.add_subparsers(dest="sail_command", metavar="SUBCOMMAND")
     ssub.required = True
     p = ssub.add_parser("labels", help="the action-label inventory derived from SAIL's paths")
-    p.add_argument("--data", required=True, help="SAIL data directory (maps/, SingleSentence.xml, Paragraph.xml)")
+    add_path_argument(p, "--data", kind="dir", what="SAIL data directory", required=True,
+                      help="SAIL data directory (maps/, SingleSentence.xml, Paragraph.xml)")
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_sail_labels)
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
-    p.add_argument("--data", required=True, help="SAIL data directory")
+    add_path_argument(p, "--data", kind="dir", what="SAIL data directory", required=True, help="SAIL data directory")
     p.add_argument("--task", choices=("single", "paragraph"), default="single",
                    help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by sentence")
     p.add_argument("--criterion", choices=("pose", "place"),
@@ -382,7 +476,7 @@ def register(sub) -> None:
     p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
                    help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
                         "by grounding scores; counts: the count labels' rows only")
-    p.add_argument("--lexicon", choices=LEXICON_RULES, default=LEXICON_RULES[0],
+    p.add_argument("--lexicon", metavar="{names+content,content,names,learned}",
                    help="the grounded row's landmark lexicon, learned from the training maps: names+content "
                         "(default: landmark names and their forms, plus content words by lift), content or names "
                         "alone, or learned (the earlier rule: every word by lift)")
@@ -390,7 +484,7 @@ def register(sub) -> None:
                    help="the order in which the grounded row's averaged perceptron visits its training sentences "
                         "(default 0)")
     add_jobs_options(p, help="test maps run in parallel (default 1)")
-    p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
+    add_path_argument(p, "--failures", kind="out-file", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
                         "crf+constrained) as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -399,10 +493,14 @@ def register(sub) -> None:
     add_quiet_option(p)
     p.set_defaults(func=_cmd_sail_eval)
 
-    p = sub.add_parser("demo", help="check the office corpus, print its statistics, draw one path, compare front ends")
-    p.add_argument("--corpus", help="corpus directory (default: the embedded office corpus, annotations/office)")
-    p.add_argument("--maps", help="maps folder (default: maps/ in the corpus)")
-    p.add_argument("-o", "--output", default="routekit-demo", help="folder for the picture (default: routekit-demo)")
+    p = sub.add_parser("demo", help="start here: the office corpus checked and described, one path drawn, the front "
+                                    "ends compared, a DAgger policy trained and followed (about a minute)",
+                       description=_demo_description(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_path_argument(p, "--corpus", kind="dir", what="corpus directory",
+                      help="corpus directory (default: the embedded office corpus, annotations/office)")
+    add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in the corpus)")
+    add_path_argument(p, "-o", "--output", kind="out-dir", default="routekit-demo",
+                      help="folder for the pictures (default: routekit-demo)")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_demo)
 

@@ -30,7 +30,7 @@ from typing import Any, Iterable
 import networkx as nx
 import numpy as np
 
-from routekit.segment.errors import MapError
+from routekit.segment.errors import MapError, UsageError
 
 __all__ = [
     "Pose",
@@ -116,6 +116,47 @@ class Map:
         """Heading (degrees) of the straight line from place ``a`` to place ``b``."""
         d = self.position(b) - self.position(a)
         return math.degrees(math.atan2(d[1], d[0])) % 360.0
+
+    def headings_at(self, place: str) -> list[float]:
+        """The headings (degrees, sorted) of the hallway and door edges leaving ``place``: the ways one can face
+        along the map there."""
+        return sorted({round(self.heading_to(place, nb), 6) % 360.0 for nb in self.graph[place]})
+
+    def is_grid(self) -> bool:
+        """Every edge runs along x or y, so every heading along the map is a multiple of 90 degrees (the office
+        floors, SAIL's maps)."""
+        return all(round(self.heading_to(u, v), 6) % 90.0 == 0.0 for u, v in self.graph.edges())
+
+    def check_heading(self, pose: "Pose") -> None:
+        """Refuse a pose whose heading the map cannot have: on a grid floor a heading that is not a multiple of 90,
+        elsewhere one that is not along an edge leaving the pose's place.
+
+        Raises
+        ------
+        UsageError
+            Naming the heading and the headings allowed.
+
+        Examples
+        --------
+        >>> import networkx as nx
+        >>> g = nx.Graph()
+        >>> g.add_node("A", x=0.0, y=0.0); g.add_node("B", x=5.0, y=0.0)
+        >>> g.add_edge("A", "B", kind="hallway", length=5.0)
+        >>> Map("tiny", g).check_heading(Pose("A", 45))
+        Traceback (most recent call last):
+        ...
+        routekit.segment.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 (0, 90, 180 or 270)
+        """
+        h = round(pose.heading, 6) % 360.0
+        if self.is_grid():
+            if h % 90.0:
+                raise UsageError(f"heading {pose.heading:g} at {pose.place}: {self.name} is a grid floor, so a heading "
+                                 "is a multiple of 90 (0, 90, 180 or 270)")
+            return
+        allowed = self.headings_at(pose.place)
+        if not any(math.isclose(h, a, abs_tol=1e-6) for a in allowed):
+            shown = ", ".join(f"{a:g}" for a in allowed) or "none (no edge leaves it)"
+            raise UsageError(f"heading {pose.heading:g} at {pose.place}: the map's headings there are {shown}")
 
     def places_of_kind(self, *kinds: str) -> list[str]:
         """Ids of the places whose ``kind`` is one of ``kinds``, in insertion order."""

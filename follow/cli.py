@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_jobs_options, add_quiet_option, print_json
+from routekit.segment.cli import add_jobs_options, add_path_argument, add_quiet_option, print_json
 from routekit.segment.errors import UsageError
 
 __all__ = ["register", "demo"]
@@ -53,6 +53,19 @@ def _stata_model_episodes(args):
 
     data = stata_folds(_floor_dir(args), jobs=args.jobs, cuts=args.stata_expert)
     return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]], data
+
+
+def _check_inputs(args) -> None:
+    """Read what the command will read first, with light modules only, so that a bad floor or SAIL directory or
+    policy file is reported in a fraction of a second, before the policy, scikit-learn and spaCy are imported."""
+    if args.env == "stata":
+        from routekit.segment.stata import load_stata_floor
+
+        load_stata_floor(_floor_dir(args))
+    elif args.env == "sail":
+        from routekit.backend.sail import load_sail_maps
+
+        load_sail_maps(_sail_dir(args))
 
 
 def _floor_dir(args):
@@ -110,6 +123,7 @@ def _epochs(text: str):
 
 
 def _cmd_train(args) -> int:
+    _check_inputs(args)
     from .dagger import DaggerTrainer
 
     envs, episodes = _training(args)
@@ -124,6 +138,8 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_eval(args) -> int:
+    if not args.model:
+        _check_inputs(args)  # (with --model the policy file is read first)
     from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
 
     if args.kbest is not None and (args.env != "office" or args.model or args.kbest < 0):
@@ -165,8 +181,6 @@ def _cmd_eval(args) -> int:
         if args.env == "stata":
             from .stata_evaluation import evaluate_stata
 
-            if args.predictions:
-                check_output_path(args.predictions)
             result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits, progress=not args.quiet,
                                     split_rounds=args.split_rounds, cuts=args.stata_expert, protocol=args.protocol,
                                     predictions=bool(args.predictions), **_trainer_params(args), **kwargs)
@@ -195,17 +209,6 @@ def _cmd_eval(args) -> int:
     return 0
 
 
-def check_output_path(path) -> None:
-    """Refuse, before any work, an output path that is a directory or whose folder does not exist."""
-    from routekit.segment.errors import RoutekitError
-
-    p = Path(path)
-    if p.is_dir():
-        raise RoutekitError("is a directory, not a file to write", path=p)
-    if not p.parent.is_dir():
-        raise RoutekitError("no such folder to write into", path=p.parent)
-
-
 def _write_predictions(path, predictions) -> None:
     """One JSON line per test direction: its id, route, subject, each decoder row's end node, the swapped-words
     end, the decoded start heading and segments."""
@@ -222,15 +225,14 @@ def _cmd_decode(args) -> int:
     from routekit.segment.errors import CorpusError
     from routekit.segment.stata import load_stata_floor
 
+    if args.env != "stata":
+        raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
+    floor = load_stata_floor(_floor_dir(args))  # a bad floor directory is reported before the decoder is imported
     from .draw import draw_decoded
     from .stata_environment import route_name, stata_environment
     from .stata_evaluation import gold_annotator
     from .stata_global import fold_tagger, space_of, train_decoder
 
-    if args.env != "stata":
-        raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
-    check_output_path(args.output)
-    floor = load_stata_floor(_floor_dir(args))
     env = stata_environment(_floor_dir(args))
     gold = floor.annotations[gold_annotator(floor)]
     idx = sorted(gold)
@@ -258,15 +260,17 @@ def _cmd_decode(args) -> int:
 
 
 def _cmd_show(args) -> int:
+    _check_inputs(args)
     from routekit.segment.errors import CorpusError
 
-    from .draw import draw_rollout
     from .policy import LinearPolicy
-    from .rollout import follow_dir
 
-    policy, env_name = LinearPolicy.load(args.model)
+    policy, env_name = LinearPolicy.load(args.model)  # a bad policy file is reported before matplotlib is imported
     if env_name != args.env:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
+    from .draw import draw_rollout
+    from .rollout import follow_dir
+
     envs, episodes = _training(args)
     if args.direction:
         found = [e for e in episodes if e.id == args.direction]
@@ -291,10 +295,14 @@ def _policy_actor(policy):
     return lambda B, active, actions, expert: int(np.argmin(policy.costs(B, active)))
 
 
-def demo(*, output, **_) -> None:
+def demo(*, output, stage=lambda name: None, quiet: bool = False, **_) -> None:
     """The policy part of ``routekit demo`` (registered in the ``routekit.demo`` entry-point group, so that
     backend never imports follow): train a small DAgger policy on floors a and b, follow floor c's directions
-    (held-out map, gold-chunk SDCs), print the success and draw Fig. 6 for one direction."""
+    (held-out map, gold-chunk SDCs), print the success and draw Fig. 6 for one direction. ``stage(name)`` announces
+    each of :attr:`demo.stages <demo>` as it starts.
+
+    The rollouts run on 2 processes (the workers the front-end comparison started); the figures do not depend on
+    the number of processes."""
     from pathlib import Path
 
     from routekit.backend.cli import default_corpus
@@ -306,6 +314,7 @@ def demo(*, output, **_) -> None:
     from .evaluation import follow_all, score_rollouts
     from .rollout import follow_dir
 
+    stage(demo.stages[0])
     instructions = read_corpus(default_corpus())
     envs = office_environments(instructions=instructions)
     episodes = office_episodes(instructions, envs)
@@ -313,7 +322,8 @@ def demo(*, output, **_) -> None:
     test = [e for e in episodes if e.env == "floor-c"]
     print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, 5 rounds, "
           f"{len(train)} directions of floors a and b; {len(test)} directions of floor c", flush=True)
-    trainer = DaggerTrainer(rounds=5).fit(envs, train)
+    trainer = DaggerTrainer(rounds=5, jobs=2, progress=not quiet).fit(envs, train)
+    stage(demo.stages[1])
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
     print(f"reached the goal office in {100 * sum(ok) / len(ok):.2f} % of floor c's directions "
@@ -325,10 +335,15 @@ def demo(*, output, **_) -> None:
     print(f"== picture: {picture}")
 
 
+demo.stages = ("DAgger policy (imitation-learning paper): 5 rounds on 60 directions of floors a and b, 2 jobs",
+               "the policy follows floor c's 150 directions through a map it discovers; Fig. 6 of one of them")
+
+
 def _common(p) -> None:
     p.add_argument("--env", choices=("office", "sail", "stata"), default="office", help="environment (default office)")
-    p.add_argument("--data", help="data directory (SAIL) or floor directory (stata)")
-    p.add_argument("--stata", help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
+    add_path_argument(p, "--data", kind="dir", help="data directory (SAIL) or floor directory (stata)")
+    add_path_argument(p, "--stata", kind="dir", what="floor directory",
+                      help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
     p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
                    help="SAIL task (default single; eval's 'both' follows both with the same trained policies)")
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
@@ -351,14 +366,15 @@ def register(sub) -> None:
     p = psub.add_parser("train", help="train a policy on all directions of an environment")
     _common(p)
     p.add_argument("--config", default="complete", help="Table I configuration (default complete)")
-    p.add_argument("-o", "--output", required=True, help="policy file to write (JSON)")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="policy file to write (JSON)")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
     _common(p)
-    p.add_argument("--model", help="evaluate this policy file instead of training per fold")
+    add_path_argument(p, "--model", kind="file", what="policy file",
+                      help="evaluate this policy file instead of training per fold")
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
-    p.add_argument("--history", help="write each fold's per-round DAgger history here (JSON)")
+    add_path_argument(p, "--history", kind="out-file", help="write each fold's per-round DAgger history here (JSON)")
     p.add_argument("--splits", type=int, default=150,
                    help="stata: random splits of the start split's sizes (Fig. 5; default 150, 0 for none)")
     p.add_argument("--kbest", type=int, default=None,
@@ -369,7 +385,7 @@ def register(sub) -> None:
                    help="stata: DAgger rounds of each random split's policy (default --rounds)")
     p.add_argument("--protocol", choices=("start-split", "leave-one-route-out"), default="start-split",
                    help="stata: the paper's start split (default) or each route held out in turn")
-    p.add_argument("--predictions", metavar="FILE",
+    add_path_argument(p, "--predictions", kind="out-file", metavar="FILE",
                    help="stata: write every test direction's decoded end, start heading and segments (JSON lines)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_quiet_option(p)
@@ -381,12 +397,12 @@ def register(sub) -> None:
                                                             "(default 0)")
     p.add_argument("--sdcs", choices=("gold", "tagger"), default="gold",
                    help="decode the gold SDCs (default) or a tagger's trained on the other routes")
-    p.add_argument("-o", "--output", required=True, help="picture to write (.png, .svg, .pdf)")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="picture to write (.png, .svg, .pdf)")
     p.add_argument("--json", action="store_true", help="print the decoded path as JSON")
     p.set_defaults(func=_cmd_decode)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
     _common(p)
-    p.add_argument("--model", required=True, help="policy file")
+    add_path_argument(p, "--model", kind="file", what="policy file", required=True, help="policy file")
     p.add_argument("--direction", help="id of the direction (default: the first)")
-    p.add_argument("-o", "--output", required=True, help="picture to write (.png, .svg, .pdf)")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="picture to write (.png, .svg, .pdf)")
     p.set_defaults(func=_cmd_show)

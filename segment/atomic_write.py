@@ -15,7 +15,18 @@ import stat
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes"]
+__all__ = ["atomic_output", "atomic_write_text", "atomic_write_bytes", "remove_pending"]
+
+_PENDING: set[str] = set()
+"""Temporary files of the atomic writes in progress (a hard stop on a second Ctrl-C removes them)."""
+
+
+def remove_pending() -> None:
+    """Remove the temporary files of every atomic write still in progress (the command is being stopped)."""
+    for tmp in list(_PENDING):
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        _PENDING.discard(tmp)
 
 
 def _mode_like_open(path: Path) -> int:
@@ -44,6 +55,7 @@ def atomic_output(path, mode: str = "w", encoding: str | None = "utf-8"):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _PENDING.add(tmp)
     binary = "b" in mode
     try:
         with os.fdopen(fd, mode, encoding=None if binary else encoding) as fh:
@@ -56,6 +68,8 @@ def atomic_output(path, mode: str = "w", encoding: str | None = "utf-8"):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+    finally:
+        _PENDING.discard(tmp)
 
 
 def atomic_write_text(path, text: str) -> None:

@@ -9,21 +9,44 @@ Errors in the user's input (:class:`routekit.segment.errors.RoutekitError`) prin
 line, ``routekit: error: FILE:LINE: problem``, and exit with status 1; usage
 errors exit with 2; ``--debug`` shows the traceback instead. Warnings about odd but readable input
 (:class:`routekit.segment.errors.RoutekitWarning`) print one line each, ``routekit: warning: MESSAGE``.
+
+Every path argument is declared with :func:`add_path_argument` and checked by :func:`check_paths` before the
+command imports anything heavy or starts any work: a missing input, a directory where a file is expected (or the
+reverse), an output folder that cannot be written each end the command at once with one line naming the path.
+
+Ctrl-C ends any command with ``routekit: interrupted`` and exit status 130: the first stops the parallel workers
+and removes half-written files as the exception unwinds; a second one, or clean-up that takes longer than
+:data:`INTERRUPT_GRACE_S`, kills the remaining worker processes, removes half-written files and exits at once.
+
+This module imports only the standard library at start-up (and each command imports what it needs), so that
+``routekit --help`` and the path checks take a fraction of a second.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
+import threading
 import warnings
-from importlib.metadata import entry_points
+from pathlib import Path
 
-from .cluster import SCHEDULER_ENV, scheduler_from_env, use_scheduler
+from .cluster import SCHEDULER_ENV
 from .errors import RoutekitError, RoutekitWarning, UsageError
 
-__all__ = ["main", "register", "print_json", "add_crf_options", "add_quiet_option", "add_jobs_options",
-           "crf_params_from_args"]
+__all__ = ["main", "run", "register", "print_json", "add_crf_options", "add_quiet_option", "add_jobs_options",
+           "add_path_argument", "check_path", "check_paths", "sdcs_table", "crf_params_from_args", "COMMAND_ORDER", "INTERRUPT_GRACE_S"]
+
+
+COMMAND_ORDER = ("demo", "corpus", "map", "segment", "compare", "sail", "sdc", "policy")
+"""Order of ``routekit --help``'s sub-commands: the demo first, then the front end's data and models, the
+end-to-end comparison, SAIL, and the imitation-learning paper's SDCs and policy (later packages' commands that
+are not listed follow in name order)."""
+
+INTERRUPT_GRACE_S = 1.0
+"""Seconds the first Ctrl-C's orderly clean-up may take before routekit kills the workers and exits anyway."""
 
 
 def print_json(obj) -> None:
@@ -46,16 +69,94 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from importlib.metadata import entry_points
+
     parser = _Parser(
         prog="routekit",
-        description="Natural-language route directions to motion through a building.",
+        description="Natural-language route directions to motion through a building. "
+                    "New here? Run `routekit demo`; `routekit COMMAND --help` describes each command.",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for ep in sorted(entry_points(group="routekit.commands"), key=lambda e: e.name):
         ep.load()(sub)
+    rank = {name: k for k, name in enumerate(COMMAND_ORDER)}
+    sub._choices_actions.sort(key=lambda a: (rank.get(a.dest, len(rank)), a.dest))  # the order --help lists
     return parser
+
+
+# -- paths --------------------------------------------------------------------------------------------------------
+PATH_KINDS = ("file", "dir", "file-or-dir", "out-file", "out-dir")
+
+
+def add_path_argument(p, *flags, kind: str, what: str | None = None, **kwargs):
+    """``p.add_argument(*flags, **kwargs)`` for a path that :func:`check_paths` checks before the command runs.
+
+    ``kind`` is what the path must be: ``file``, ``dir`` or ``file-or-dir`` (an input that exists and can be read),
+    ``out-file`` (a file to write: not a directory, in a folder that exists or can be made, and can be written) or
+    ``out-dir`` (a folder to write into). ``what`` names it in the messages ("model file", "floor directory").
+    """
+    if kind not in PATH_KINDS:
+        raise ValueError(f"unknown path kind {kind!r}")
+    action = p.add_argument(*flags, **kwargs)
+    p.set_defaults(_paths=tuple(p.get_default("_paths") or ()) + ((action.dest, kind, what),))
+    return action
+
+
+def _writable_folder(folder: Path) -> None:
+    """``folder`` (which may not exist yet) can be made and written into: its nearest existing ancestor is a
+    writable directory."""
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise RoutekitError("is a file, not a folder to write into", path=probe)
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise RoutekitError("folder is not writable (permission denied)", path=probe)
+
+
+def check_path(path, kind: str, what: str | None = None) -> None:
+    """Raise :class:`~routekit.segment.errors.RoutekitError` naming ``path`` if it cannot be what ``kind`` says.
+
+    Examples
+    --------
+    >>> check_path(".", "file", "model file")
+    Traceback (most recent call last):
+    ...
+    routekit.segment.errors.RoutekitError: .: is a directory, not a model file
+    """
+    path = Path(path)
+    if kind == "out-file":
+        if path.is_dir():
+            raise RoutekitError(f"is a directory, not {what or 'a file'} to write", path=path)
+        _writable_folder(path.parent)
+        return
+    if kind == "out-dir":
+        if path.exists() and not path.is_dir():
+            raise RoutekitError("is a file, not a folder to write into", path=path)
+        _writable_folder(path)
+        return
+    noun = what or {"file": "file", "dir": "directory", "file-or-dir": "file or directory"}[kind]
+    if not path.exists():
+        raise RoutekitError(f"no such {noun}", path=path)
+    if kind == "file" and path.is_dir():
+        raise RoutekitError(f"is a directory, not a {noun}", path=path)
+    if kind == "dir" and not path.is_dir():
+        raise RoutekitError(f"is a file, not a {noun}", path=path)
+    if not os.access(path, os.R_OK | (os.X_OK if path.is_dir() else 0)):
+        raise RoutekitError("cannot be read (permission denied)", path=path)
+
+
+def check_paths(args) -> None:
+    """Check every path argument the command declared with :func:`add_path_argument` (skipping those not given)."""
+    for dest, kind, what in getattr(args, "_paths", ()):
+        value = getattr(args, dest, None)
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            if v is not None:
+                check_path(v, kind, what)
 
 
 def _show_warning(show):
@@ -71,37 +172,155 @@ def _show_warning(show):
     return showwarning
 
 
-def main(argv: list[str] | None = None) -> int:
+def _kill_workers() -> None:
+    """Kill the worker processes this one started (joblib's, and anything they started), at once.
+
+    The resource trackers of loky and multiprocessing are left alone: they clean up shared memory and semaphores
+    and end by themselves when this process does (killed, loky would start a new one and it would complain).
+    """
+    try:
+        import psutil
+    except ImportError:  # pragma: no cover - psutil is a dependency
+        return
+    workers = []
+    for child in psutil.Process().children(recursive=True):
+        try:
+            if not any("resource_tracker" in part for part in child.cmdline()):
+                workers.append(child)
+        except psutil.Error:
+            pass
+    for worker in workers:
+        try:
+            worker.kill()
+        except psutil.Error:
+            pass
+    psutil.wait_procs(workers, timeout=1.0)
+
+
+_announced = threading.Event()  # "routekit: interrupted" has been printed
+
+
+def _say_interrupted() -> None:
+    if not _announced.is_set():
+        _announced.set()
+        sys.stderr.write("routekit: interrupted\n")
+        sys.stderr.flush()
+
+
+def _hard_stop(*_) -> None:
+    """End the process now: kill the workers, remove half-written files, say so (once), exit 130."""
+    from .atomic_write import remove_pending
+
+    try:
+        _kill_workers()
+        remove_pending()
+        _say_interrupted()
+    finally:
+        os._exit(130)
+
+
+class _Interrupts:
+    """SIGINT handling of one command (main thread only).
+
+    The first Ctrl-C raises KeyboardInterrupt, so the command unwinds: joblib cancels its tasks, atomic writes
+    remove their temporary files, :meth:`finish` kills any worker still running. A watchdog ends the process if
+    that takes longer than :data:`INTERRUPT_GRACE_S`, and a second Ctrl-C ends it at once (:func:`_hard_stop`), so
+    neither a busy worker nor a pool waiting for one keeps the command alive.
+
+    With ``process`` (the ``routekit`` script, :func:`run`) the command owns the process: after an interrupt,
+    further Ctrl-Cs are ignored while the interpreter exits, and the watchdog is armed again. Otherwise (:func:`main` called from Python) the previous
+    SIGINT handler comes back when the command returns.
+    """
+
+    def __init__(self, *, process: bool = False):
+        self.process = process
+        self.interrupted = False
+        self._timer = None
+        self._old = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._on_sigint)
+        return self
+
+    def _on_sigint(self, signum, frame):
+        if self.interrupted:
+            _hard_stop()
+        self.interrupted = True
+        self._watch()
+        raise KeyboardInterrupt
+
+    def _watch(self) -> None:
+        self._timer = threading.Timer(INTERRUPT_GRACE_S, _hard_stop)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def finish(self) -> None:
+        """After an interrupt: no worker may outlive the command; say so."""
+        _kill_workers()
+        _say_interrupted()
+
+    def __exit__(self, *exc):
+        if self._timer is not None:
+            self._timer.cancel()
+        if self._old is None:
+            return False
+        if self.interrupted and self.process:
+            # The interpreter is about to exit. A Python handler would be reset to the default during finalisation
+            # (a Ctrl-C then kills the process with SIGINT instead of exit 130); ignoring SIGINT is kept. The
+            # watchdog sees that exiting takes no longer than the grace period.
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            self._watch()
+        else:
+            signal.signal(signal.SIGINT, self._old)
+        return False
+
+
+def main(argv: list[str] | None = None, *, process: bool = False) -> int:
+    """Run one ``routekit`` command line; its exit status (0, 1 bad input, 2 usage, 130 interrupted).
+
+    ``process`` is for :func:`run`, the script: the command owns the process (see :class:`_Interrupts`).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        with warnings.catch_warnings(), use_scheduler(_scheduler_of(args)):
-            if not args.debug:
-                warnings.showwarning = _show_warning(warnings.showwarning)
-            status = args.func(args)
-    except RoutekitError as exc:
-        if args.debug:
-            raise
-        print(f"routekit: error: {exc.location_message()}", file=sys.stderr)
-        return 2 if isinstance(exc, UsageError) else 1
-    except KeyboardInterrupt:
-        print("routekit: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # The reader of stdout went away (``routekit ... --json | head``): stop quietly, as Python's documentation
-        # advises, pointing stdout at devnull so the interpreter's final flush does not raise again.
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 1
+    with _Interrupts(process=process) as interrupts:
+        try:
+            check_paths(args)
+            with warnings.catch_warnings(), _scheduler_context(args):
+                if not args.debug:
+                    warnings.showwarning = _show_warning(warnings.showwarning)
+                status = args.func(args)
+        except RoutekitError as exc:
+            if args.debug:
+                raise
+            print(f"routekit: error: {exc.location_message()}", file=sys.stderr)
+            return 2 if isinstance(exc, UsageError) else 1
+        except KeyboardInterrupt:
+            interrupts.finish()
+            return 130
+        except BrokenPipeError:
+            # The reader of stdout went away (``routekit ... --json | head``): stop quietly, as Python's documentation
+            # advises, pointing stdout at devnull so the interpreter's final flush does not raise again.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 1
     return int(status or 0)
 
 
-def _scheduler_of(args) -> str | None:
-    """The Dask scheduler of a command with ``--jobs``: ``--scheduler``, else ``$ROUTEKIT_SCHEDULER``, else None."""
+def run() -> None:
+    """The ``routekit`` script and ``python -m routekit``: :func:`main` on ``sys.argv``, then exit with its status."""
+    sys.exit(main(process=True))
+
+
+def _scheduler_context(args):
+    """:func:`routekit.segment.cluster.use_scheduler` for a command with ``--jobs`` (``--scheduler``, else
+    ``$ROUTEKIT_SCHEDULER``); nothing for the others, which then never import the cluster module."""
+    import contextlib
+
     if not hasattr(args, "scheduler"):
-        return None
-    return args.scheduler or scheduler_from_env()
+        return contextlib.nullcontext()
+    from .cluster import scheduler_from_env, use_scheduler
+
+    return use_scheduler(args.scheduler or scheduler_from_env())
 
 
 def add_jobs_options(p, *, help: str = "parallel processes (default 1)") -> None:
@@ -171,9 +390,10 @@ def add_crf_options(p, *, c1: float = 0.1, c2: float = 0.1, max_iterations: int 
 
 def _cmd_train(args) -> int:
     from .corpus import read_corpus
+
+    instructions = read_corpus(args.corpus)  # a bad corpus is reported before scikit-learn is imported
     from .crf import CrfChunker
 
-    instructions = read_corpus(args.corpus)
     print(f"training on {len(instructions)} instructions from {args.corpus}", file=sys.stderr)
     model = CrfChunker(**crf_params_from_args(args), progress=not args.quiet)
     model.fit([i.sequence() for i in instructions], [list(i.labels) for i in instructions])
@@ -183,9 +403,12 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_tag(args) -> int:
-    from .crf import CrfChunker
     from .errors import CorpusError
     from .labels import chunks
+    from .model_file import read_model_file
+
+    read_model_file(args.model)  # a bad model file is reported before scikit-learn and spaCy are imported
+    from .crf import CrfChunker
     from .tokenize import tokenize
 
     text = " ".join(args.text)
@@ -210,9 +433,10 @@ def _cmd_tag(args) -> int:
 
 def _cmd_cv(args) -> int:
     from .corpus import read_corpus
+
+    instructions = read_corpus(args.corpus)  # a bad corpus is reported before joblib and scikit-learn are imported
     from .cross_validation import cross_validate, fold_groups, fold_indices
 
-    instructions = read_corpus(args.corpus)
     groups = fold_groups(instructions, args.group_by)
     runs = len(fold_indices(len(instructions), args.folds, seed=args.seed, groups=groups))
     grouped = "" if groups is None else f", grouped by {args.group_by}"
@@ -257,10 +481,11 @@ def _grid_point(value: str) -> dict:
 
 def _cmd_tune(args) -> int:
     from .corpus import read_corpus
+
+    instructions = read_corpus(args.corpus)  # a bad corpus is reported before joblib and scikit-learn are imported
     from .crf import CrfChunker
     from .model_selection import CRF_SWEEP, nested_cross_validate
 
-    instructions = read_corpus(args.corpus)
     grid = args.grid or [dict(p) for p in CRF_SWEEP]
     print(f"nested cross-validation of crf on {len(instructions)} instructions: {args.folds} outer folds, "
           f"{args.inner_folds} inner folds, {len(grid)} settings", file=sys.stderr)
@@ -311,10 +536,11 @@ def _gold_annotator(floor, name: str | None) -> str:
 
 
 def _cmd_sdc_train(args) -> int:
-    from .sdc_tagger import SdcTagger
     from .stata import load_stata_floor
 
-    floor = load_stata_floor(args.data)
+    floor = load_stata_floor(args.data)  # a bad floor directory is reported before scikit-learn is imported
+    from .sdc_tagger import SdcTagger
+
     gold = _gold_annotator(floor, args.annotator)
     idx = floor.annotated_by(gold)
     print(f"training the SDC tagger on {len(idx)} directions annotated by {gold}", file=sys.stderr)
@@ -325,11 +551,16 @@ def _cmd_sdc_train(args) -> int:
 
 
 def _cmd_sdc_eval(args) -> int:
-    from .sdc import RuleSdcExtractor, group_fields, score_sdcs, spans_from_tags
-    from .sdc_tagger import SdcTagger, cross_validate_sdcs
     from .stata import load_stata_floor
 
-    floor = load_stata_floor(args.data)
+    floor = load_stata_floor(args.data)  # a bad floor directory is reported before scikit-learn is imported
+    if args.model:
+        from .model_file import read_model_file
+
+        read_model_file(args.model)
+    from .sdc import RuleSdcExtractor, group_fields, score_sdcs, spans_from_tags
+    from .sdc_tagger import SdcTagger, cross_validate_sdcs
+
     gold_name = _gold_annotator(floor, args.annotator)
     gold = floor.annotations[gold_name]
     idx = floor.annotated_by(gold_name)
@@ -387,6 +618,10 @@ def _sdc_table(result: dict) -> str:
 def _cmd_sdc_extract(args) -> int:
     from .errors import CorpusError
     from .sdc import RuleSdcExtractor, group_fields, spans_from_tags
+    if args.model:
+        from .model_file import read_model_file
+
+        read_model_file(args.model)  # a bad model file is reported before scikit-learn and spaCy are imported
     from .sdc_tagger import SdcTagger
     from .tokenize import tokenize
 
@@ -401,9 +636,35 @@ def _cmd_sdc_extract(args) -> int:
                                                                           "text": s.text}
                                                 for f, s in sdc.fields().items()} for sdc in sdcs]})
     else:
-        for sdc in sdcs:
-            print(sdc)
+        print(sdcs_table(sdcs))
     return 0
+
+
+def sdcs_table(sdcs) -> str:
+    """SDCs as a table a reader can scan: one row per SDC, one column per field (``-``: not in the direction,
+    brackets: implied, not written).
+
+    Examples
+    --------
+    >>> from routekit.segment.sdc import Sdc, Span
+    >>> print(sdcs_table([Sdc(verb=Span(0, 1, "go"), spatial_relation=Span(1, 2, "down"),
+    ...                       landmark=Span(2, 4, "the hall")), Sdc(verb=Span(None, None, "enter"))]))
+    SDC  figure  verb     spatial relation  landmark
+    1    -       go       down              the hall
+    2    -       [enter]  -                 -
+    """
+    from .sdc import FIELDS
+
+    if not sdcs:
+        return "no SDCs found"
+    head = ["SDC"] + [f.replace("_", " ") for f in FIELDS]
+
+    def cell(span):
+        return "-" if span is None else (f"[{span.text}]" if span.start is None else span.text)
+
+    rows = [[str(k)] + [cell(getattr(sdc, f)) for f in FIELDS] for k, sdc in enumerate(sdcs, start=1)]
+    widths = [max(len(r[c]) for r in [head, *rows]) for c in range(len(head))]
+    return "\n".join("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in [head, *rows])
 
 
 def register(sub) -> None:
@@ -412,13 +673,15 @@ def register(sub) -> None:
     dsub = sd.add_subparsers(dest="sdc_command", metavar="SUBCOMMAND")
     dsub.required = True
     p = dsub.add_parser("train", help="train the SDC tagger on a Stata-style floor directory")
-    p.add_argument("--data", required=True, help="floor directory (directions.csv, annotations/, map/)")
+    add_path_argument(p, "--data", kind="dir", what="floor directory", required=True,
+                      help="floor directory (directions.csv, annotations/, map/)")
     p.add_argument("--annotator", help="whose SDCs are gold (default stefie10, else the first human annotator)")
-    p.add_argument("-o", "--output", required=True, help="model file to write")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="model file to write")
     p.set_defaults(func=_cmd_sdc_train)
     p = dsub.add_parser("eval", help="SDC precision/recall/F1 with the peer and the inter-annotator ceiling")
-    p.add_argument("--data", required=True, help="floor directory")
-    p.add_argument("--model", help="score this saved model (default: cross-validate by subject on this floor)")
+    add_path_argument(p, "--data", kind="dir", what="floor directory", required=True, help="floor directory")
+    add_path_argument(p, "--model", kind="file", what="model file",
+                      help="score this saved model (default: cross-validate by subject on this floor)")
     p.add_argument("--annotator", help="gold annotator (default stefie10)")
     p.add_argument("--folds", type=int, default=5, help="folds over subjects (default 5)")
     p.add_argument("--seed", type=int, default=0, help="seed that deals subjects to folds (default 0)")
@@ -427,7 +690,8 @@ def register(sub) -> None:
     add_quiet_option(p)
     p.set_defaults(func=_cmd_sdc_eval)
     p = dsub.add_parser("extract", help="the SDCs of a direction (rule extractor without --model)")
-    p.add_argument("--model", help="model file from 'sdc train' (default: the rule-only extractor)")
+    add_path_argument(p, "--model", kind="file", what="model file",
+                      help="model file from 'sdc train' (default: the rule-only extractor)")
     p.add_argument("--json", action="store_true", help="print tokens and SDC fields as JSON")
     p.add_argument("text", nargs="+", help="the direction")
     p.set_defaults(func=_cmd_sdc_extract)
@@ -437,20 +701,21 @@ def register(sub) -> None:
     ssub.required = True
 
     p = ssub.add_parser("train", help="train a CRF chunker on a corpus and save it")
-    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
-    p.add_argument("-o", "--output", required=True, help="model file to write")
+    add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory, .jsonl or CoNLL file")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="model file to write")
     add_crf_options(p)
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
 
     p = ssub.add_parser("tag", help="tag an instruction with a saved model: tokens with labels, then the chunks")
-    p.add_argument("--model", required=True, help="model file from 'segment train'")
+    add_path_argument(p, "--model", kind="file", what="model file", required=True,
+                      help="model file from 'segment train'")
     p.add_argument("--json", action="store_true", help="print tokens, labels and chunks as JSON")
     p.add_argument("text", nargs="+", help="the instruction")
     p.set_defaults(func=_cmd_tag)
 
     p = ssub.add_parser("cv", help="k-fold cross-validation: exact and overlap match")
-    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory, .jsonl or CoNLL file")
     p.add_argument("--front-end", choices=("crf", "baseline"), default="crf",
                    help="crf: the CRF chunker (default); baseline: the paper's rule baseline (System 2)")
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
@@ -463,7 +728,7 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_cv)
 
     p = ssub.add_parser("tune", help="choose the CRF's settings by nested cross-validation and score the choice")
-    p.add_argument("corpus", help="corpus directory, .jsonl or CoNLL file")
+    add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory, .jsonl or CoNLL file")
     p.add_argument("--grid", type=_grid_point, action="append", metavar="NAME=VALUE,...",
                    help="one setting to choose from, e.g. c1=0.1,c2=0.1,max_iterations=200 (repeat the option; "
                         "default: the README's three-point sweep)")
@@ -478,12 +743,12 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_tune)
 
     p = ssub.add_parser("conll", help="train on CoNLL-2000 train, score test (chunk F1)")
-    p.add_argument("train", help="CoNLL-2000 train.txt (word POS chunk)")
-    p.add_argument("test", nargs="?", help="CoNLL-2000 test.txt (leave out with --holdout)")
+    add_path_argument(p, "train", kind="file", help="CoNLL-2000 train.txt (word POS chunk)")
+    add_path_argument(p, "test", kind="file", nargs="?", help="CoNLL-2000 test.txt (leave out with --holdout)")
     p.add_argument("--holdout", type=float, metavar="SHARE",
                    help="score on the last SHARE (e.g. 0.1) of TRAIN's sentences, training on the rest; the test "
                         "file is not read (for choosing a template or setting)")
-    p.add_argument("--predictions", help="write 'word POS gold predicted' lines for conlleval")
+    add_path_argument(p, "--predictions", kind="out-file", help="write 'word POS gold predicted' lines for conlleval")
     p.add_argument("--limit", type=int, help="use only the first N training sentences (for quick runs)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     add_crf_options(p, c1=0.0, c2=1.0, max_iterations=None)
@@ -491,4 +756,4 @@ def register(sub) -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from .errors import UsageError
 
 __all__ = ["SCHEDULER_ENV", "EXTRA", "Scheduler", "parse_scheduler", "use_scheduler", "current_scheduler",
-           "scheduler_from_env", "shared_inputs", "joblib_backend"]
+           "scheduler_from_env", "shared_inputs", "joblib_backend", "workers_ignore_ctrl_c"]
 
 SCHEDULER_ENV = "ROUTEKIT_SCHEDULER"
 """Environment variable read as ``--scheduler``'s default."""
@@ -165,6 +165,37 @@ def shared_inputs(tasks) -> list:
     return [first[i] for i, n in tasks_using.items() if n > 1]
 
 
+
+def workers_ignore_ctrl_c() -> None:
+    """Start joblib's local worker processes with SIGINT blocked, so that Ctrl-C, which a terminal sends to the
+    whole process group, reaches only routekit (its command line then stops the workers: see
+    :mod:`routekit.segment.cli`) and no worker prints a KeyboardInterrupt traceback, not even one still importing.
+
+    The standard library spawns its resource tracker the same way (bpo-33613): the mask is blocked in the spawning
+    thread around the spawn and inherited by the child. loky starts its workers through
+    ``loky.backend.fork_exec.fork_exec``; this wraps that function once. If a later joblib moves it, the wrapper is
+    not installed and only the tracebacks come back.
+    """
+    import signal
+
+    try:
+        from joblib.externals.loky.backend import fork_exec as module
+    except ImportError:  # pragma: no cover - another joblib layout
+        return
+    spawn = getattr(module, "fork_exec", None)
+    if spawn is None or getattr(spawn, "_routekit_blocks_sigint", False) or not hasattr(signal, "pthread_sigmask"):
+        return
+
+    def fork_exec(*args, **kwargs):
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return spawn(*args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    fork_exec._routekit_blocks_sigint = True
+    module.fork_exec = fork_exec
+
 @contextmanager
 def joblib_backend(tasks: list, *, jobs: int):
     """Configure joblib for the current scheduler around one ``Parallel`` call; yields ``(n_jobs, tasks)``.
@@ -183,6 +214,7 @@ def joblib_backend(tasks: list, *, jobs: int):
             with parallel_config(backend="sequential"):
                 yield 1, tasks
         else:
+            workers_ignore_ctrl_c()
             yield jobs, tasks
         return
     client = scheduler.connect()

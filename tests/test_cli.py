@@ -96,8 +96,46 @@ def test_map_moves(corpus, capsys):
     moves = {m["label"]: m for m in json.loads(capsys.readouterr().out)["moves"]}
     assert moves["EDSZ"]["office"] == "109" and moves["GHR2"]["end"] == "X2@0"
     assert main(["map", "moves", str(corpus / "maps" / "corridor.json"), "--pose", "S@270"]) == 0
-    assert all(line.endswith("-") for line in capsys.readouterr().out.splitlines())
+    title, header, *rows = capsys.readouterr().out.splitlines()
+    assert title == "moves from S@270" and header.split() == ["label", "ends", "at", "office"]
+    assert len(rows) == 15 and all(row.split()[1:] == ["-", "-"] for row in rows)  # facing the wall: nothing moves
     assert main(["map", "moves", str(corpus / "maps" / "corridor.json"), "--pose", "Q@0"]) == 1
+
+
+def test_map_moves_table_lines_up(corpus, capsys):
+    assert main(["map", "moves", str(corpus / "maps" / "corridor.json"), "--pose", "S@90"]) == 0
+    _, header, *rows = capsys.readouterr().out.splitlines()
+    at, office = header.index("ends at"), header.index("office")
+    edsz = next(r for r in rows if r.startswith("EDSZ"))
+    assert edsz[office:].strip() == "109" and edsz[at:office].strip() != "-"
+
+
+@pytest.mark.parametrize("pose", ["S@45", "S@90.5", "S@-45"])
+def test_a_heading_off_the_grid_is_a_usage_error(corpus, capsys, pose):
+    """``--pose A14@45`` used to be read as @90 without a word; on a grid floor it is a usage error."""
+    assert main(["map", "moves", str(corpus / "maps" / "corridor.json"), "--pose", pose]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("routekit: error: heading ") and "multiple of 90" in err and len(err.splitlines()) == 1
+
+
+def test_a_heading_the_map_does_not_have_is_a_usage_error():
+    """Off a grid, a heading must run along an edge leaving the place."""
+    import networkx as nx
+
+    from routekit.backend.maps import Map, Pose
+    from routekit.segment.errors import UsageError
+
+    g = nx.Graph()
+    for name, x, y in (("A", 0, 0), ("B", 3, 4), ("C", -5, 0)):
+        g.add_node(name, x=float(x), y=float(y), kind="intersection")
+    g.add_edge("A", "B", kind="hallway", length=5.0)
+    g.add_edge("A", "C", kind="hallway", length=5.0)
+    floor = Map("slanted", g)
+    assert not floor.is_grid()
+    floor.check_heading(Pose("A", 180))
+    floor.check_heading(Pose("A", floor.heading_to("A", "B")))
+    with pytest.raises(UsageError, match=r"heading 90 at A: the map's headings there are 53.1301, 180"):
+        floor.check_heading(Pose("A", 90))
 
 
 def test_usage_errors_exit_2(capsys):
