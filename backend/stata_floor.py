@@ -12,9 +12,12 @@ An object is *visible* from a point when the point lies inside it, or a ray on t
 crosses no blocking cell (unknown, or occupancy >= :data:`~routekit.backend.roadmap.FREE_BELOW`; the vertex's own
 cell may be occupied, since objects sit on walls), within ``max_range`` metres (default 5 m, the original's range).
 
-The roadmap is built once per map file and parameters and cached on disk (``<cache>/stata-roadmaps/``, see
-:func:`routekit.backend.disk_cache.cache_root`), keyed by the map file's path and invalidated when its content
-(SHA-256) changes.
+The roadmap is built once per map and parameters and cached on disk (``<cache>/stata-roadmaps/``, see
+:func:`routekit.backend.disk_cache.cache_root`), keyed by content only: the occupancy map's bytes (SHA-256), the
+roadmap parameters and the source of the code that builds it (:mod:`routekit.backend.roadmap`). Where the floor
+directory lies does not enter the key, so two copies of a floor share one entry, and a checkout whose roadmap code
+differs never reads another's roadmap. ``info["cached"]`` is true only when this call read the roadmap from the
+cache, false when it built it.
 """
 
 from __future__ import annotations
@@ -210,6 +213,13 @@ def _roadmap_params(spacing: float, min_spur: float, min_edge: float, free_below
             "min_area": min_area}
 
 
+def _builder_digest() -> str:
+    """SHA-256 of the source that turns an occupancy grid into a roadmap (:mod:`routekit.backend.roadmap`)."""
+    from . import roadmap
+
+    return hashlib.sha256(Path(roadmap.__file__).read_bytes()).hexdigest()
+
+
 def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_spur: float = 1.0,
                    min_edge: float = 0.5, free_below: float = FREE_BELOW, min_area: float = 1.0,
                    use_cache: bool = True) -> tuple[nx.Graph, np.ndarray, dict]:
@@ -224,12 +234,14 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
     t0 = time.perf_counter()
     free = free_space(grid.cells, free_below=free_below,
                       min_area_cells=max(1, int(round(min_area / grid.resolution ** 2))))
-    key = hashlib.sha1(json.dumps([str(map_file), params], sort_keys=True).encode()).hexdigest()[:16]
-    cache_file = cache_root() / "stata-roadmaps" / f"{map_file.parent.parent.name or 'floor'}-{key}.json"
+    code = _builder_digest()
+    key = hashlib.sha256(json.dumps([ROADMAP_SCHEMA, digest, params, code], sort_keys=True).encode()).hexdigest()[:20]
+    cache_file = cache_root() / "stata-roadmaps" / f"{key}.json"
     if use_cache:
         try:
             doc = json.loads(cache_file.read_text())
-            if doc.get("schema") == ROADMAP_SCHEMA and doc.get("map_sha256") == digest and doc.get("params") == params:
+            if (doc.get("schema") == ROADMAP_SCHEMA and doc.get("map_sha256") == digest
+                    and doc.get("params") == params and doc.get("code_sha256") == code):
                 return _graph_from_doc(doc, grid.resolution), free, {
                     "cache_file": str(cache_file), "cached": True, "build_seconds": doc["build_seconds"]}
         except (OSError, ValueError, KeyError, TypeError):
@@ -238,7 +250,7 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
     graph = skeleton_roadmap(free, grid.resolution, spacing=spacing, min_spur=min_spur, min_edge=min_edge)
     seconds = time.perf_counter() - t0
     doc = {"schema": ROADMAP_SCHEMA, "map_file": str(map_file), "map_sha256": digest, "params": params,
-           "build_seconds": seconds,
+           "code_sha256": code, "build_seconds": seconds,
            "nodes": [[int(n), list(d["cell"])] for n, d in sorted(graph.nodes(data=True))],
            "edges": [[int(u), int(v)] for u, v in sorted(graph.edges)]}
     if use_cache:

@@ -274,7 +274,27 @@ def test_roadmap_cached_once_and_rebuilt_when_the_map_changes(tmp_path, cache, m
     assert len(builds) == 3 and not changed.info["cached"]
     assert nx.number_connected_components(changed.roadmap.graph) == 2
     assert load_stata_map(root).info["cached"] and len(builds) == 3
-    assert len(list((cache / "stata-roadmaps").glob("*.json"))) == 2  # one file per map and parameters
+    assert len(list((cache / "stata-roadmaps").glob("*.json"))) == 3  # one file per map content and parameters
+
+
+def test_roadmap_cache_is_keyed_by_content_not_by_where_the_floor_lies(tmp_path, cache, monkeypatch):
+    """Issue 28: the cache used to be keyed by the map's path, so every checkout reading the same data folder
+    shared entries, and "cached" was true for a roadmap another checkout's code had built. Now: a copy of the floor
+    elsewhere reads the same entry; roadmap code that differs builds its own; "cached" is false exactly when this
+    call built the roadmap."""
+    import shutil
+
+    builds = []
+    real = stata_floor.skeleton_roadmap
+    monkeypatch.setattr(stata_floor, "skeleton_roadmap", lambda *a, **k: builds.append(1) or real(*a, **k))
+    root = make_floor_dir(tmp_path / "f")
+    assert not load_stata_map(root).info["cached"] and len(builds) == 1
+    copy = shutil.copytree(root, tmp_path / "elsewhere" / "f")
+    assert load_stata_map(copy).info["cached"] and len(builds) == 1  # same content, another path: one entry
+    monkeypatch.setattr(stata_floor, "_builder_digest", lambda: "0" * 64)  # another checkout's roadmap code
+    other = load_stata_map(copy)
+    assert not other.info["cached"] and len(builds) == 2
+    assert load_stata_map(root).info["cached"] and len(builds) == 2
 
 
 def test_map_show_draws_a_stata_floor(tmp_path, cache, capsys):
@@ -294,7 +314,8 @@ def test_map_show_draws_a_stata_floor(tmp_path, cache, capsys):
     plain = tmp_path / "plain.svg"  # without a place graph, in another format
     stata_floor.draw_stata_map(load_stata_map(root), plain)
     assert plain.read_text().lstrip().startswith("<?xml")
-    assert main(["map", "show", "somefloor.json", "--stata", str(root), "-o", str(out)]) == 2
+    assert main(["map", "show", str(plain), "--stata", str(root), "-o", str(out)]) == 2  # a map file and --stata
+    assert main(["map", "show", "somefloor.json", "--stata", str(root), "-o", str(out)]) == 1  # no such map file
     assert main(["map", "show", "-o", str(out)]) == 2
 
 
