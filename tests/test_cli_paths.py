@@ -182,3 +182,31 @@ def test_sdc_extract_prints_a_table_and_json(capsys):
     assert main(["sdc", "extract", "--json", "go", "down", "the", "hall"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["sdcs"][0]["landmark"]["text"] == "the hall"
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_demo_announces_every_stage_in_order(tmp_path, capsys, monkeypatch, quiet):
+    """One line per stage on stderr, numbered over backend's stages and the later parts' (the front-end comparison
+    and the policy part are replaced by stand-ins: this is about the announcements, not the figures)."""
+    import re
+
+    from routekit.backend import cli as backend_cli
+    from routekit.backend import comparison
+
+    def part(*, corpus, output, stage, quiet):
+        for name in part.stages:
+            stage(name)
+
+    part.stages = ("first later stage", "second later stage")
+    monkeypatch.setattr(backend_cli, "_demo_parts", lambda: [part])
+    monkeypatch.setattr(comparison, "compare_front_ends", lambda *a, **k: {})
+    monkeypatch.setattr(comparison, "format_table4", lambda result: "(table)")
+    assert main(["demo", "-o", str(tmp_path)] + (["--quiet"] if quiet else [])) == 0
+    err = capsys.readouterr().err.splitlines()
+    announced = [m.groups() for m in (re.match(r"routekit demo \[(\d)/(\d)\] (.*) \(\d+\.\d s\)$", x) for x in err) if m]
+    if quiet:
+        assert announced == [] and not any("routekit demo" in x for x in err)
+        return
+    stages = [*backend_cli.DEMO_STAGES, *part.stages]
+    assert announced == [(str(k), str(len(stages)), s) for k, s in enumerate(stages, start=1)]
+    assert re.match(r"routekit demo: done in \d+\.\d s$", err[-1])
