@@ -422,10 +422,12 @@ def _cmd_tag(args) -> int:
     if args.json:
         print_json({"tokens": tokens, "labels": tags, "chunks": found})
     else:
-        width = max(len(t) for t in tokens)
+        width = max(len(t) for t in [*tokens, "token"])
+        print(f"{'token':<{width}}  tag")
         for tok, tag in zip(tokens, tags):
             print(f"{tok:<{width}}  {tag}")
         print()
+        print("chunks:")
         for c in found:
             print(f"{c['label']}: {c['text']}")
     return 0

@@ -31,8 +31,10 @@ def test_tag_prints_tokens_labels_and_chunks(model, capsys):
     assert main(["segment", "tag", "--model", str(model), "Take the first right, then enter the second door",
                  "on the left."]) == 0
     rows, chunk_lines = capsys.readouterr().out.rstrip().split("\n\n")
-    assert [r.split() for r in rows.splitlines()] == [[t, l] for t, l in zip(out["tokens"], out["labels"])]
-    assert chunk_lines.splitlines() == [f"{c['label']}: {c['text']}" for c in out["chunks"]]
+    header, *rows = rows.splitlines()
+    assert header.split() == ["token", "tag"]
+    assert [r.split() for r in rows] == [[t, l] for t, l in zip(out["tokens"], out["labels"])]
+    assert chunk_lines.splitlines() == ["chunks:"] + [f"{c['label']}: {c['text']}" for c in out["chunks"]]
 
 
 def test_tag_errors(model, tmp_path, capsys):
