@@ -3,7 +3,10 @@
 Each command starts in its own session; once its worker processes are busy (or after a few seconds of work), one
 or two SIGINTs (0.3 s apart) go to its whole process group, as a terminal's Ctrl-C does. Reported: the seconds to
 the end, the exit status (target 130), whether stderr's last line is ``routekit: interrupted`` with no traceback,
-and how many of its processes were still alive 0.5 s later (target 0). Target: <= 2 s.
+how many lines it had printed on stdout (0, except for the demo, which prints each stage's table as the stage
+ends), how many of its processes were still alive 0.5 s later (target 0), and the files left behind (no
+temporary ``.NAME.*.tmp`` file of a half-done write; the demo's pictures of stages already finished stay).
+Target: <= 2 s.
 
     python tests/benchmarks/interrupts.py [--json]
 """
@@ -77,9 +80,9 @@ def measure(argv: list[str], need: int, signals: int, cwd: Path) -> dict:
     took = time.monotonic() - sent
     time.sleep(0.5)
     lines = err.strip().splitlines()
-    return {"command": " ".join(argv[:2]), "signals": signals, "seconds": round(took, 2), "exit": proc.returncode,
-            "clean": bool(lines) and lines[-1] == "routekit: interrupted" and "Traceback" not in err and out == "",
-            "left": session_left(proc.pid)}
+    return {"command": argv[0] if argv[0] in ("compare", "demo") else " ".join(argv[:2]), "signals": signals, "seconds": round(took, 2), "exit": proc.returncode,
+            "clean": bool(lines) and lines[-1] == "routekit: interrupted" and "Traceback" not in err,
+            "stdout_lines": len(out.splitlines()), "left": session_left(proc.pid)}
 
 
 def main() -> int:
@@ -95,14 +98,18 @@ def main() -> int:
                 if not args.json:
                     r = rows[-1]
                     print(f"{r['seconds']:5.2f} s  exit {r['exit']}  {'clean' if r['clean'] else 'NOT CLEAN'}  "
-                          f"{r['left']} left  {r['signals']} x Ctrl-C  {r['command']}", flush=True)
+                          f"{r['stdout_lines']:3d} stdout lines  {r['left']} left  {r['signals']} x Ctrl-C  {r['command']}",
+                          flush=True)
         written = sorted(p.name for p in tmp.rglob("*") if p.is_file())
+    half = [n for n in written if n.endswith(".tmp")]
     summary = {"rows": rows, "max_seconds": max(r["seconds"] for r in rows), "target_s": 2.0, "written": written,
+               "half_written": half,
                "load_average": [round(x, 2) for x in os.getloadavg()]}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"slowest {summary['max_seconds']:.2f} s (target <= 2 s); files written: {written or 'none'}; "
+        print(f"slowest {summary['max_seconds']:.2f} s (target <= 2 s); files written: {written or 'none'} "
+              f"(half-written: {half or 'none'}); "
               f"load average {summary['load_average']}")
     return 0
 
