@@ -405,7 +405,8 @@ def register(sub) -> None:
     p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
     add_path_argument(p, "corpus", kind="file-or-dir", nargs="?",
                       help="corpus directory or .jsonl file (default: the embedded office corpus)")
-    add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(p, "--maps", kind="dir", what="maps folder",
+                      help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_check)
 
@@ -425,8 +426,9 @@ def register(sub) -> None:
     msub.required = True
     p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path, or a Stata floor")
     add_path_argument(p, "map", kind="file", what="map file", nargs="?", help="map .json file")
-    add_path_argument(p, "--stata", kind="dir", what="floor directory", metavar="DIR", help="draw a Stata-style floor directory instead: occupancy grid, "
-                   "roadmap, place graph, objects, regions (the roadmap is built once and cached)")
+    add_path_argument(p, "--stata", kind="dir", what="floor directory", metavar="DIR",
+                      help="draw a Stata-style floor directory instead: occupancy grid, roadmap, place graph, objects, "
+                           "regions (the roadmap is built once and cached)")
     p.add_argument("--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache")
     p.add_argument("--json", action="store_true",
                    help="with --stata: print the roadmap's and the place graph's figures as JSON")
@@ -443,7 +445,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("compare", help="cross-validate every front end on the same folds: exact, overlap, follow-through")
     add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory or .jsonl file (with maps)")
-    add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(p, "--maps", kind="dir", what="maps folder",
+                      help="maps folder (default: maps/ in or beside the corpus)")
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     add_jobs_options(p, help="folds run in parallel (default 1)")
@@ -484,8 +487,9 @@ def register(sub) -> None:
                    help="the order in which the grounded row's averaged perceptron visits its training sentences "
                         "(default 0)")
     add_jobs_options(p, help="test maps run in parallel (default 1)")
-    add_path_argument(p, "--failures", kind="out-file", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
-                        "crf+constrained) as JSON lines (for error analysis)")
+    add_path_argument(p, "--failures", kind="out-file",
+                      help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
+                           "crf+constrained) as JSON lines (for error analysis)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")

@@ -142,10 +142,10 @@ class Map:
         >>> g = nx.Graph()
         >>> g.add_node("A", x=0.0, y=0.0); g.add_node("B", x=5.0, y=0.0)
         >>> g.add_edge("A", "B", kind="hallway", length=5.0)
-        >>> Map("tiny", g).check_heading(Pose("A", 45))
+        >>> Map("tiny", g).check_heading(Pose("A", 45))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        routekit.segment.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 (0, 90, 180 or 270)
+        routekit.segment.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 ...
         """
         h = round(pose.heading, 6) % 360.0
         if self.is_grid():

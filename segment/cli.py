@@ -37,7 +37,8 @@ from .cluster import SCHEDULER_ENV
 from .errors import RoutekitError, RoutekitWarning, UsageError
 
 __all__ = ["main", "run", "register", "print_json", "add_crf_options", "add_quiet_option", "add_jobs_options",
-           "add_path_argument", "check_path", "check_paths", "sdcs_table", "crf_params_from_args", "COMMAND_ORDER", "INTERRUPT_GRACE_S"]
+           "add_path_argument", "check_path", "check_paths", "sdcs_table", "crf_params_from_args", "COMMAND_ORDER",
+           "INTERRUPT_GRACE_S"]
 
 
 COMMAND_ORDER = ("demo", "corpus", "map", "segment", "compare", "sail", "sdc", "policy")
@@ -131,7 +132,7 @@ def check_path(path, kind: str, what: str | None = None) -> None:
     path = Path(path)
     if kind == "out-file":
         if path.is_dir():
-            raise RoutekitError(f"is a directory, not {what or 'a file'} to write", path=path)
+            raise RoutekitError(f"is a directory, not a {what or 'file'} to write", path=path)
         _writable_folder(path.parent)
         return
     if kind == "out-dir":
@@ -228,8 +229,8 @@ class _Interrupts:
     neither a busy worker nor a pool waiting for one keeps the command alive.
 
     With ``process`` (the ``routekit`` script, :func:`run`) the command owns the process: after an interrupt,
-    further Ctrl-Cs are ignored while the interpreter exits, and the watchdog is armed again. Otherwise (:func:`main` called from Python) the previous
-    SIGINT handler comes back when the command returns.
+    further Ctrl-Cs are ignored while the interpreter exits, and the watchdog is armed again. Otherwise
+    (:func:`main` called from Python) the previous SIGINT handler comes back when the command returns.
     """
 
     def __init__(self, *, process: bool = False):
