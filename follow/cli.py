@@ -138,19 +138,19 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_eval(args) -> int:
-    if not args.model:
-        _check_inputs(args)  # (with --model the policy file is read first)
-    from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
-
     if args.kbest is not None and (args.env != "office" or args.model or args.kbest < 0):
         raise UsageError("--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
                          "chunking-selection row)")
     if args.model:
         from .policy import LinearPolicy
 
-        policy, env_name = LinearPolicy.load(args.model)
+        policy, env_name = LinearPolicy.load(args.model)  # a bad policy file is reported before the heavy imports
         if env_name != args.env:
             raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
+    _check_inputs(args)
+    from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
+
+    if args.model:
         envs, episodes, stata = _stata_model_episodes(args) if args.env == "stata" else (*_training(args), None)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
                           full_map=policy.params.get("config") == "full-map",

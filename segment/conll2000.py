@@ -18,11 +18,20 @@ from typing import Sequence
 
 from .atomic_write import atomic_output
 from .corpus import read_conll
-from .crf import CrfChunker, model_size
 from .errors import UsageError
 from .metrics import exact_match
 
 __all__ = ["holdout_split", "run_conll2000", "write_conlleval_predictions"]
+
+
+def __getattr__(name: str):
+    """``CrfChunker`` and ``model_size`` on first use (PEP 562): importing them loads scikit-learn, which
+    :func:`run_conll2000` needs only after the data files have been read, so a bad file is reported at once."""
+    if name in ("CrfChunker", "model_size"):
+        from . import crf
+
+        return getattr(crf, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def write_conlleval_predictions(path, sentences, predicted) -> None:
@@ -76,6 +85,9 @@ def run_conll2000(train, test=None, *, holdout: float | None = None, predictions
         test_sents = read_conll(Path(test), inventory=None)
         scored = f"{len(test_sents)} test sentences"
     print(f"CoNLL-2000: {len(train_sents)} training sentences, scored on {scored}", file=sys.stderr)
+    this = sys.modules[__name__]  # CrfChunker through the module attribute (below), so tests can replace it
+    CrfChunker, model_size = this.CrfChunker, this.model_size
+
     model = CrfChunker(template=template, tag_scheme=tag_scheme, c1=c1, c2=c2, algorithm=algorithm,
                        max_iterations=max_iterations, progress=True)
     t0 = time.perf_counter()

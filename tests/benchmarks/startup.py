@@ -34,6 +34,8 @@ def cases(tmp: Path) -> list[tuple[str, list[str]]]:
     empty.mkdir(exist_ok=True)
     junk = tmp / "policy.json"
     junk.write_text("{not json")
+    conll = tmp / "bad.conll"
+    conll.write_text("He PRP B-NP\nran VBD X-VP\n")
     missing = str(tmp / "missing")
     out = str(tmp / "out")
     return [
@@ -45,6 +47,7 @@ def cases(tmp: Path) -> list[tuple[str, list[str]]]:
         ("bad JSON corpus", ["segment", "cv", str(BAD / "bad_json.jsonl")]),
         ("bad JSON corpus", ["segment", "tune", str(BAD / "bad_json.jsonl")]),
         ("missing CoNLL file", ["segment", "conll", missing]),
+        ("malformed CoNLL file", ["segment", "conll", str(conll), str(conll)]),
         ("truncated model", ["sdc", "extract", "--model", str(BAD / "truncated.crf"), "go", "left"]),
         ("missing floor dir", ["sdc", "train", "--data", missing, "-o", out + ".crf"]),
         ("empty floor dir", ["sdc", "eval", "--data", str(empty)]),
@@ -63,6 +66,7 @@ def cases(tmp: Path) -> list[tuple[str, list[str]]]:
         ("empty floor dir", ["policy", "decode", "--env", "stata", "--data", str(empty), "-o", out + ".png"]),
         ("missing policy", ["policy", "show", "--model", missing, "-o", out + ".png"]),
         ("broken policy", ["policy", "show", "--model", str(junk), "-o", out + ".png"]),
+        ("broken policy", ["policy", "eval", "--model", str(junk)]),
         ("corpus dir without maps", ["demo", "--corpus", str(empty), "-o", out]),
     ]
 
@@ -118,7 +122,7 @@ def main() -> int:
         left = sorted(p.name for p in tmp.iterdir())
     result = {"help_s": round(help_s, 3), "help_target_s": 0.5, "importtime": import_profile(),
               "bad_input_target_s": 1.5, "bad_input_max_s": max(r["seconds"] for r in rows), "bad_inputs": rows,
-              "written": [n for n in left if n not in ("empty-dir", "policy.json")],
+              "written": [n for n in left if n not in ("empty-dir", "policy.json", "bad.conll")],
               "load_average": [round(x, 2) for x in os.getloadavg()]}
     if args.json:
         print(json.dumps(result, indent=2))
