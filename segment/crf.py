@@ -28,7 +28,6 @@ import tempfile
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
-import numpy as np
 import pycrfsuite
 from sklearn.base import BaseEstimator, clone
 
