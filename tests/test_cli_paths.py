@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
 
 import pytest
 
@@ -210,3 +211,31 @@ def test_demo_announces_every_stage_in_order(tmp_path, capsys, monkeypatch, quie
     stages = [*backend_cli.DEMO_STAGES, *part.stages]
     assert announced == [(str(k), str(len(stages)), s) for k, s in enumerate(stages, start=1)]
     assert re.match(r"routekit demo: done in \d+\.\d s$", err[-1])
+
+
+HEAVY = ("numpy", "networkx", "sklearn", "spacy", "matplotlib", "joblib", "scipy", "shapely")
+
+
+@pytest.mark.parametrize("argv, heavy_allowed", [
+    (["--help"], ()),
+    (["segment", "tag", "--model", "{missing}", "go"], ()),
+    (["segment", "train", "{missing}", "-o", "{tmp}/m.crf"], ("numpy",)),  # --template's default is parsed
+    (["policy", "show", "--model", "{missing}", "-o", "{tmp}/x.png"], ()),
+    (["segment", "tag", "--model", str(Path(__file__).parent / "bad_inputs" / "truncated.crf"), "go"], ("numpy",)),
+    (["segment", "cv", str(Path(__file__).parent / "bad_inputs" / "bad_json.jsonl")], ("numpy",)),
+])
+def test_help_and_bad_inputs_do_not_import_the_heavy_libraries(tmp_path, argv, heavy_allowed):
+    """What makes start-up fast (issue 28, item 4; timed by tests/benchmarks/startup.py): building the parser and
+    checking paths import none of the heavy libraries, and a bad input is read before scikit-learn or spaCy."""
+    import json
+    import subprocess
+    import sys
+
+    fill = {"missing": str(tmp_path / "missing"), "tmp": str(tmp_path)}
+    script = ("import json, sys\nfrom routekit.segment.cli import main\ntry:\n    main(json.loads(sys.argv[1]))\n"
+              "except SystemExit:\n    pass\n"
+              f"print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))")
+    run = subprocess.run([sys.executable, "-c", script, json.dumps([a.format(**fill) for a in argv])],
+                         capture_output=True, text=True, timeout=120)
+    loaded = json.loads(run.stdout.strip().splitlines()[-1])
+    assert [m for m in loaded if m not in heavy_allowed] == [], run.stderr
