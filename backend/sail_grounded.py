@@ -65,6 +65,7 @@ its candidates are the legal labellings it proves best, and the re-ranker only c
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -77,28 +78,55 @@ from .maps import Map, Pose
 from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
 
 __all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report",
-           "learn_lexicon", "LEXICON_RULES", "name_match", "Lexicon", "FEATURES", "grounding_features", "GroundedReranker"]
+           "learn_lexicon", "LEXICON_RULES", "name_match", "Lexicon", "FEATURES", "FEATURE_GROUPS", "grounding_features",
+           "candidate_steps", "static_features", "lexicon_features", "feature_mask", "perceptron_snapshots",
+           "GroundedReranker"]
 
 _TURNS = (90, -90, 180)
 FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",
             "end_place", "end_word_at_end", "back_word_wall_behind", "intersection_word_at_intersection",
-            "side_word_wall_on_that_side")
+            "side_word_wall_on_that_side", "start_hall_ahead", "start_sight")
 """The re-ranker's features, in weight order (``crf`` is the CRF's score of the labelling)."""
 
+FEATURE_GROUPS = {
+    "chunk landmarks": (1, 2, 3), "view landmarks": (4, 5, 6), "end words": (7,), "back words": (8,),
+    "intersection words": (9,), "wall words": (10,), "start pose": (11, 12),
+}
+"""The groups of :data:`FEATURES` the inner selection may leave out (``crf`` is always in): the lexicon's landmark
+features per chunk and per sentence, each hand word-list feature on its own, and the start pose's own features
+(a hall ahead, how many places are in sight down it), which are the same for every candidate from one start and so
+score only the start heading."""
+
+# Hand word lists, written from the count rows' error analysis on the test maps (README, "CRF settings"); whether
+# each feature is used is chosen inside every fold on its training maps (FEATURE_GROUPS).
 _END_WORDS = frozenset({"end", "dead"})
 _BACK_WORDS = frozenset({"back", "behind"})
 _INTERSECTION_WORDS = frozenset({"intersection", "intersections", "corner", "crossing"})
+_MEMO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def _sight(floor: Map, pose: Pose) -> list[str]:
+def _memo(floor: Map) -> dict:
+    """A per-map cache of pure perception results (keyed weakly on the map's graph)."""
+    got = _MEMO.get(floor.graph)
+    if got is None:
+        got = _MEMO[floor.graph] = {}
+    return got
+
+
+def _sight(floor: Map, pose: Pose) -> tuple[str, ...]:
     """Places down the hall ahead, nearest first, until it ends."""
+    memo = _memo(floor)
+    key = ("sight", pose)
+    if key in memo:
+        return memo[key]
     out = []
     seen = {pose.place}
     while (nxt := forward(floor, pose)) is not None and nxt.place not in seen:
         out.append(nxt.place)
         seen.add(nxt.place)
         pose = nxt
-    return out
+    memo[key] = tuple(out)
+    return memo[key]
 
 
 def _ahead_edge(floor: Map, pose: Pose) -> dict | None:
@@ -118,13 +146,18 @@ def view(floor: Map, pose: Pose) -> frozenset[str]:
     >>> sorted(view(m, sail_pose(0, 0, 90)))          # facing x+ along the blue hall to the sofa
     ['blue', 'fish', 'sofa']
     """
+    memo = _memo(floor)
+    key = ("view", pose)
+    if key in memo:
+        return memo[key]
     seen = set(_objects(floor, pose.place))
     edge = _ahead_edge(floor, pose)
     if edge is not None:
         seen.update(v for v in (edge.get("floor"), edge.get("wall")) if v)
         for place in _sight(floor, pose):
             seen.update(_objects(floor, place))
-    return frozenset(seen)
+    memo[key] = frozenset(seen)
+    return memo[key]
 
 
 def _floors_at(floor: Map, place: str, but: str | None = None) -> set[str]:
@@ -139,6 +172,14 @@ def go_grounded(label: str, pose: Pose, floor: Map) -> Pose | None:
     >>> sail_triple(go_grounded("FO:sofa", sail_pose(0, 0, 90), m)), go_grounded("FO:lamp", sail_pose(0, 0, 90), m)
     ((2, 0, 90), None)
     """
+    memo = _memo(floor)
+    key = ("go", label, pose)
+    if key not in memo:
+        memo[key] = _go_grounded(label, pose, floor)
+    return memo[key]
+
+
+def _go_grounded(label: str, pose: Pose, floor: Map) -> Pose | None:
     kind, _, value = label.partition(":")
     if kind in ("FO", "FU", "FA", "FI"):
         previous = None
@@ -365,41 +406,111 @@ def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min
     return Lexicon(dict(sorted(names.items())))
 
 
-def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map,
-                       lexicon: Lexicon) -> np.ndarray | None:
-    """The feature vector :data:`FEATURES` of one candidate (None if its labels cannot execute from ``start``)."""
-    f = np.zeros(len(FEATURES))
-    f[0] = crf_score
-    pose = start
+def candidate_steps(tags: Sequence[str], start: Pose, floor: Map) -> tuple | None:
+    """Each chunk of a labelling with the poses it starts and ends in: ``(first, last, label, pose, end)``
+    (None if the labels cannot execute from ``start``)."""
+    out, pose = [], start
     for c in chunks(tags):
         end = go(c.label, pose, floor)
         if end is None:
             return None
-        named = lexicon.landmarks(tokens[c.start:c.end])
-        if named:
-            if c.label.startswith("T"):
-                seen = view(floor, end)
-                f[3] += sum(v in seen for v in named)
-            else:
-                f[1] += sum(any(go_grounded(f"{k}:{v}", pose, floor) == end for k in ("FO", "FU", "FA"))
-                            for v in named)
-                here = set(_objects(floor, end.place)) | _floors_at(floor, end.place)
-                f[2] += sum(v in here for v in named)
+        out.append((c.start, c.end, c.label, pose, end))
         pose = end
-    named = lexicon.landmarks(tokens)
+    return tuple(out)
+
+
+def static_features(tokens: Sequence[str], steps: tuple, crf_score: float, start: Pose, floor: Map) -> np.ndarray:
+    """The features of :data:`FEATURES` that do not depend on the lexicon (the rest are zero)."""
+    f = np.zeros(len(FEATURES))
+    f[0] = crf_score
+    pose = steps[-1][4] if steps else start
     words = {t.lower() for t in tokens}
-    if named:
-        at_start, at_end = view(floor, start), view(floor, pose)
-        f[4] = sum(v in at_start for v in named)
-        f[5] = sum(v in at_end for v in named)
-        f[6] = sum(v in _objects(floor, pose.place) for v in named)
     f[7] = bool(words & _END_WORDS) and forward(floor, pose) is None
     f[8] = bool(words & _BACK_WORDS) and forward(floor, turn(start, 180)) is None
     f[9] = bool(words & _INTERSECTION_WORDS) and floor.graph.degree(pose.place) >= 3
     if "wall" in words or "walls" in words:  # "turn so the wall is on your left": no hall on that side at the end
         f[10] = sum(side in words and forward(floor, turn(pose, degrees)) is None
                     for side, degrees in (("left", 90), ("right", -90)))
+    f[11] = forward(floor, start) is not None
+    f[12] = len(_sight(floor, start))
     return f
+
+
+def lexicon_features(tokens: Sequence[str], steps: tuple, start: Pose, floor: Map, lexicon: Lexicon,
+                     f: np.ndarray) -> np.ndarray:
+    """Add the lexicon's features (chunk and view landmarks) of one candidate to a copy of ``f``."""
+    f = f.copy()
+    pose = steps[-1][4] if steps else start
+    for first, last, label, before, end in steps:
+        named = lexicon.landmarks(tokens[first:last])
+        if not named:
+            continue
+        if label.startswith("T"):
+            seen = view(floor, end)
+            f[3] += sum(v in seen for v in named)
+        else:
+            f[1] += sum(any(go_grounded(f"{k}:{v}", before, floor) == end for k in ("FO", "FU", "FA"))
+                        for v in named)
+            here = set(_objects(floor, end.place)) | _floors_at(floor, end.place)
+            f[2] += sum(v in here for v in named)
+    named = lexicon.landmarks(tokens)
+    if named:
+        at_start, at_end = view(floor, start), view(floor, pose)
+        f[4] = sum(v in at_start for v in named)
+        f[5] = sum(v in at_end for v in named)
+        f[6] = sum(v in _objects(floor, pose.place) for v in named)
+    return f
+
+
+def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map,
+                       lexicon: Lexicon) -> np.ndarray | None:
+    """The feature vector :data:`FEATURES` of one candidate (None if its labels cannot execute from ``start``)."""
+    steps = candidate_steps(tags, start, floor)
+    if steps is None:
+        return None
+    return lexicon_features(tokens, steps, start, floor, lexicon,
+                            static_features(tokens, steps, crf_score, start, floor))
+
+
+def feature_mask(dropped: Sequence[str] = ()) -> np.ndarray:
+    """1 for every feature in use, 0 for those of the :data:`FEATURE_GROUPS` named in ``dropped``."""
+    mask = np.ones(len(FEATURES))
+    for g in dropped:
+        mask[list(FEATURE_GROUPS[g])] = 0.0
+    return mask
+
+
+def perceptron_snapshots(groups: Sequence[tuple[np.ndarray, np.ndarray]], epochs: Sequence[int], *, seed: int = 0,
+                         mask: np.ndarray | None = None) -> tuple[dict[int, np.ndarray], int]:
+    """The averaged perceptron's weights after each number of passes in ``epochs`` (one run of ``max(epochs)``
+    passes: the average after ``e`` passes is what a run of ``e`` passes returns), and the sentences it learned from.
+
+    ``groups``: per sentence, candidate features (C x F) and which candidates succeed (C booleans). Features the
+    ``mask`` zeroes stay at weight 0. The weights start at the CRF alone (``w_0 = 1``).
+    """
+    mask = np.ones(len(FEATURES)) if mask is None else np.asarray(mask, dtype=float)
+    w = np.zeros(len(FEATURES))
+    w[0] = 1.0
+    total = np.zeros_like(w)
+    steps = 0
+    useful = [(x * mask, ok) for x, ok in groups if ok.any() and not ok.all()]
+    good = [np.flatnonzero(ok) for _, ok in useful]
+    rng = np.random.default_rng(seed)
+    out = {}
+    for epoch in range(1, max(epochs) + 1):
+        for i in rng.permutation(len(useful)):
+            x, ok = useful[i]
+            scores = x @ w
+            guess = int(scores.argmax())
+            if not ok[guess]:
+                g = good[i]
+                target = int(g[scores[g].argmax()])
+                w = w + x[target] - x[guess]
+            total += w
+            steps += 1
+        if epoch in epochs:
+            out[epoch] = total / steps if steps else w.copy()
+    return out, len(useful)
 
 
 class GroundedReranker:
@@ -410,36 +521,23 @@ class GroundedReranker:
     epochs : int
         Passes over the training sentences (shuffled with ``seed``).
     seed : int
+    dropped : tuple of str
+        Groups of :data:`FEATURE_GROUPS` left out (their weights stay 0).
     """
 
-    def __init__(self, *, epochs: int = 10, seed: int = 0):
+    def __init__(self, *, epochs: int = 10, seed: int = 0, dropped: tuple[str, ...] = ()):
         self.epochs = epochs
         self.seed = seed
+        self.dropped = dropped
 
     def fit(self, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> "GroundedReranker":
         """``groups``: per sentence, candidate features (C x F) and which candidates succeed (C booleans).
 
         The weights start at the CRF alone (``w_0 = 1``), so with no evidence the re-ranker is the exact decoder.
         """
-        w = np.zeros(len(FEATURES))
-        w[0] = 1.0
-        total = np.zeros_like(w)
-        steps = 0
-        useful = [(x, ok) for x, ok in groups if ok.any() and not ok.all()]
-        rng = np.random.default_rng(self.seed)
-        for _ in range(self.epochs):
-            for i in rng.permutation(len(useful)):
-                x, ok = useful[i]
-                scores = x @ w
-                guess = int(scores.argmax())
-                if not ok[guess]:
-                    good = np.flatnonzero(ok)
-                    target = int(good[scores[good].argmax()])
-                    w = w + x[target] - x[guess]
-                total += w
-                steps += 1
-        self.coef_ = total / steps if steps else w
-        self.n_sentences_ = len(useful)
+        coefs, self.n_sentences_ = perceptron_snapshots(groups, (self.epochs,), seed=self.seed,
+                                                        mask=feature_mask(self.dropped))
+        self.coef_ = coefs[self.epochs]
         return self
 
     def score(self, x: np.ndarray) -> np.ndarray:
