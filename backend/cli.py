@@ -247,29 +247,38 @@ def _cmd_sail_labels(args) -> int:
 
 
 def _cmd_sail_eval(args) -> int:
+    import json
+
     from routekit.segment.atomic_write import atomic_output
 
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
 
     result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
                            start_heading=args.start_heading, actions=args.actions, lexicon=args.lexicon,
-                           seed=args.seed, jobs=args.jobs, progress=not args.quiet,
+                           design=args.design, seed=args.seed, jobs=args.jobs, progress=not args.quiet,
                            **crf_params_from_args(args))
-    failures = result.pop("failures")
+    parts = [result["single"], result["paragraph"]] if result["task"] == "both" else [result]
+    failures = [part.pop("failures") for part in parts]
+    predictions = [part.pop("predictions") for part in parts]
     if args.failures:
-        import json
-
         with atomic_output(args.failures) as fh:
-            for row in failures.get("crf+grounded", failures["crf+constrained"]):
-                fh.write(json.dumps(row, ensure_ascii=False) + "\n")
+            for part, fails in zip(parts, failures):
+                for row in fails.get("crf+grounded", fails["crf+constrained"]):
+                    fh.write(json.dumps(row | {"task": part["task"]}, ensure_ascii=False) + "\n")
+    if args.predictions:
+        with atomic_output(args.predictions) as fh:
+            for records in predictions:
+                for r in records:
+                    fh.write(json.dumps(r, ensure_ascii=False) + "\n")
     if args.markdown:
-        print(sail_markdown(result))
+        print("\n\n".join(sail_markdown(part) for part in parts))
         return 0
-    result.pop("rows_by_criterion")
+    for part in parts:
+        part.pop("rows_by_criterion")
     if args.json:
         print_json(result)
     else:
-        print(format_sail_table(result))
+        print("\n\n".join(format_sail_table(part) for part in parts))
     return 0
 
 
@@ -368,8 +377,9 @@ def register(sub) -> None:
     p.set_defaults(func=_cmd_sail_labels)
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
     p.add_argument("--data", required=True, help="SAIL data directory")
-    p.add_argument("--task", choices=("single", "paragraph"), default="single",
-                   help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by sentence")
+    p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
+                   help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by "
+                        "sentence; both: each fold trained once and tested on both")
     p.add_argument("--criterion", choices=("pose", "place"),
                    help="success: final place and heading (pose; default for --task single) or final place only "
                         "(place; default for --task paragraph), as the published systems score them")
@@ -382,16 +392,23 @@ def register(sub) -> None:
     p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
                    help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
                         "by grounding scores; counts: the count labels' rows only")
-    p.add_argument("--lexicon", choices=LEXICON_RULES, default=LEXICON_RULES[0],
-                   help="the grounded row's landmark lexicon, learned from the training maps: names+content "
-                        "(default: landmark names and their forms, plus content words by lift), content or names "
-                        "alone, or learned (the earlier rule: every word by lift)")
+    p.add_argument("--design", choices=("inner", "fixed"), default="inner",
+                   help="the grounded row's lexicon rule and thresholds, feature groups and perceptron passes: chosen "
+                        "inside each fold on its training maps, leaving one training map out (inner, default; the "
+                        "JSON's inner_selection), or the first candidate of each (fixed)")
+    p.add_argument("--lexicon", choices=LEXICON_RULES,
+                   help="with --design fixed: the grounded row's landmark lexicon, learned from the training maps: "
+                        "names+content (default: landmark names and their forms, plus content words by lift), "
+                        "content or names alone, or learned (the earlier rule: every word by lift)")
     p.add_argument("--seed", type=int, default=0,
-                   help="the order in which the grounded row's averaged perceptron visits its training sentences "
-                        "(default 0)")
+                   help="the order in which the grounded row's averaged perceptron visits its training sentences, "
+                        "and in which each item's unknown start headings are tried (default 0)")
     add_jobs_options(p, help="test maps run in parallel (default 1)")
     p.add_argument("--failures", help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
                         "crf+constrained) as JSON lines (for error analysis)")
+    p.add_argument("--predictions", help="write every row's prediction for every item as JSON lines (front_end, task, "
+                        "map, id, start_heading chosen, end, labels, goal, ok under each criterion); written "
+                        "atomically")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")

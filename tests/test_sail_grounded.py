@@ -32,6 +32,7 @@ from routekit.backend.sail_grounded import (
     view,
 )
 from routekit.segment.cli import main
+from routekit.segment.crf import CrfChunker
 from routekit.segment.errors import UnknownLabelError, UsageError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
@@ -199,12 +200,12 @@ def test_unseen_word_falls_back_to_the_crfs_choice(floor):
     eager.coef_[0] = 1.0
     item = SailItem("1-1", "grid", " ".join(tokens), ((0, 0, 90), (2, 0, 90)), (tokens,))
     # "zzzz" is not in the lexicon: every grounding feature of every candidate is zero, the CRF decides
-    labels, end = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"chair": "chair"}), eager)
+    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"chair": "chair"}), eager)
     assert labels == ["F1"] and sail_triple(end) == (1, 0, 90)
     # the same sentence with a word the lexicon knows: the grounded reading wins
     cands = _candidates(tokens, state, Arrays, floor, table, start, Lexicon({"zzzz": "chair"}))
     assert {c[0][0] for c in cands} == {"B-F1", "B-F2"} and all(c[2][0] != 0 for c in cands)
-    labels, end = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"zzzz": "chair"}), eager)
+    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"zzzz": "chair"}), eager)
     assert labels == ["F2"] and sail_triple(end) == (2, 0, 90)
 
 
@@ -231,51 +232,150 @@ def test_start_heading_from_the_text(floor):
     state[:, 0] = 1.0  # the CRF says: no action
     table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
     starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
-    labels, end = _follow_grounded(item, [state], Arrays, floor, table, starts, lexicon, reranker)
+    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, starts, lexicon, reranker)
     assert labels == [] and end == sail_pose(1, 0, 180)
 
 
-def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_path, monkeypatch):
+def leak_data(tmp_path):
+    """Three maps, four sentences each, every text naming its map (so a front end can tell what it was fit on);
+    two paragraphs per map that run those sentences."""
     singles = [(m, f"{b + i}-1", f"on {m} walk to the chair {i}", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
                for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30)) for i in range(3)]
-    singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, 90), (1, 0, 180)])
+    singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, -1), (1, 0, 90), (1, 0, 180)])
                 for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
-    data = write_data(tmp_path, singles)
-    seen_lexicon, seen_reranker, tested, rules, seeds = [], [], [], [], []
-    real_learn, real_train, real_run = sail_eval.learn_lexicon, sail_eval._grounded_training, sail_eval._run_map
+    paragraphs = [(m, f"{b + i}", f"on {m} walk to the chair {i}", [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90)])
+                  for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30)) for i in range(2)]
+    return write_data(tmp_path, singles, paragraphs)
+
+
+class RecordingCrf(CrfChunker):
+    """The real CRF, logging the maps named by every text it is fit on."""
+
+    log: list = []
+
+    def fit(self, X, y, **kw):
+        RecordingCrf.log.append({w.lower() for x in X for w in x} & {"grid", "jelly", "l"})
+        return super().fit(X, y, **kw)
+
+
+def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_path, monkeypatch):
+    data = leak_data(tmp_path)
+    fold_of_call, lexicon_maps, rules, seeds = [], [], [], []
+    real_learn, real_train = sail_eval.learn_lexicon, sail_eval._grounded_training
 
     def learn(train, maps, **kw):
-        seen_lexicon.append({e.map for e in train})
+        lexicon_maps.append({e.map for e in train})
         rules.append(kw.get("rule"))
         return real_learn(train, maps, **kw)
 
-    def train_reranker(train, maps, *args):
-        seen_reranker.append({e.map for e in train})
-        seeds.append(args[-1])
-        return real_train(train, maps, *args)
-
-    def run(test_map, *args, **kw):
-        tested.append(test_map)
-        return real_run(test_map, *args, **kw)
+    def train_reranker(train, maps, front_end, start_heading, lexicon_rule, seed, design, cross=None, halves=None):
+        fold = ({"grid", "jelly", "l"} - {e.map for e in train}).pop()
+        fold_of_call.append(fold)
+        seeds.append(seed)
+        for v, decoded in (cross or {}).items():  # what the outer re-ranker trains on
+            assert {e.map for e in decoded.sentences} == {v} and fold not in {m for m, _ in decoded.fit_ids}
+        return real_train(train, maps, front_end, start_heading, lexicon_rule, seed, design, cross, halves)
 
     monkeypatch.setattr(sail_eval, "learn_lexicon", learn)
     monkeypatch.setattr(sail_eval, "_grounded_training", train_reranker)
-    monkeypatch.setattr(sail_eval, "_run_map", run)
-    result = evaluate_sail(data, "single", progress=False, jobs=1)
-    assert "crf+grounded" in {r["front_end"] for r in result["rows"]}
-    assert len(seen_lexicon) == len(seen_reranker) == len(tested) == 3
-    for test_map, lex_maps, rr_maps in zip(tested, seen_lexicon, seen_reranker):
-        assert test_map not in lex_maps and test_map not in rr_maps
-        assert lex_maps == rr_maps == {"grid", "jelly", "l"} - {test_map}
-    assert rules == ["names+content"] * 3 and result["lexicon"] == "names+content"
-    assert seeds == [0] * 3 and result["seed"] == 0
+    RecordingCrf.log = []
+    result = evaluate_sail(data, "both", design="fixed", front_end=RecordingCrf, progress=False, jobs=1)
+    assert "crf+grounded" in {r["front_end"] for r in result["single"]["rows"]}
+    assert fold_of_call == ["grid", "jelly", "l"] and lexicon_maps == [{"jelly", "l"}, {"grid", "l"}, {"grid", "jelly"}]
+    # every CRF: the three folds' (two maps each) and the three cross-fitting ones (one map each), no other
+    assert sorted(map(sorted, RecordingCrf.log)) == sorted([["jelly", "l"], ["grid", "l"], ["grid", "jelly"],
+                                                            ["grid"], ["jelly"], ["l"]])
+    assert rules == ["names+content"] * 3 and result["single"]["lexicon"] == "names+content"
+    assert seeds == [0] * 3 and result["single"]["seed"] == 0
     rules.clear()
     seeds.clear()
-    assert evaluate_sail(data, "single", lexicon="learned", seed=3, progress=False, jobs=1)["lexicon"] == "learned"
+    assert evaluate_sail(data, "single", design="fixed", lexicon="learned", seed=3, progress=False,
+                         jobs=1)["lexicon"] == "learned"
     assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
     assert seeds == [3] * 3  # and the re-ranker's seed
     with pytest.raises(UsageError, match="lexicon must be one of"):
-        evaluate_sail(data, "single", lexicon="wordnet", progress=False)
+        evaluate_sail(data, "single", design="fixed", lexicon="wordnet", progress=False)
+    with pytest.raises(UsageError, match="chosen inside each fold"):
+        evaluate_sail(data, "single", lexicon="names", progress=False)
+
+
+def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
+    """A recording stand-in around every piece of the inner selection: the fold's test map reaches none of it, and
+    inside the fold each inner validation map reaches neither its lexicon nor its re-ranker's training."""
+    data = leak_data(tmp_path)
+    state = {"fold": None}
+    lexicon_of, groups_log, inner_lexicons = {}, [], []
+    real = {name: getattr(sail_eval, name) for name in ("_inner_selection", "learn_lexicon", "_groups")}
+
+    def inner(train, floor_of, front_end, start_heading, cross, seed, halves=None):
+        fold = ({"grid", "jelly", "l"} - {e.map for e in train}).pop()
+        state["fold"] = fold
+        decodings = list(cross.values()) + [d for ds in (halves or {}).values() for d in ds]
+        assert decodings and set(halves) == {"grid", "jelly", "l"} - {fold}
+        for d in decodings:  # neither the sentences decoded nor those the decoding CRF learned from
+            assert fold not in {e.map for e in d.sentences} | {m for m, _ in d.fit_ids}
+            assert not {(e.map, e.id) for e in d.sentences} & d.fit_ids
+        try:
+            return real["_inner_selection"](train, floor_of, front_end, start_heading, cross, seed, halves)
+        finally:
+            state["fold"] = None
+
+    def learn(train, maps, **kw):
+        lexicon = real["learn_lexicon"](train, maps, **kw)
+        if state["fold"] is not None:
+            maps_seen = {e.map for e in train}
+            assert state["fold"] not in maps_seen
+            lexicon_of[id(lexicon)] = maps_seen
+            inner_lexicons.append(maps_seen)
+        return lexicon
+
+    def groups(decoded, floor_of, lexicon):
+        if state["fold"] is not None:
+            groups_log.append(({e.map for e in decoded.sentences}, lexicon_of[id(lexicon)], decoded.fit_ids))
+        return real["_groups"](decoded, floor_of, lexicon)
+
+    monkeypatch.setattr(sail_eval, "_inner_selection", inner)
+    monkeypatch.setattr(sail_eval, "learn_lexicon", learn)
+    monkeypatch.setattr(sail_eval, "_groups", groups)
+    RecordingCrf.log = []
+    result = evaluate_sail(data, "single", front_end=RecordingCrf, progress=False, jobs=1)
+    n = len(sail_eval.INNER_LEXICONS)
+    assert len(inner_lexicons) == 3 * 2 * n and all(len(m) == 1 for m in inner_lexicons)  # one training map each
+    validations = [(maps, lex) for maps, lex, _ in groups_log if not maps <= lex]
+    trainings = [(maps, lex, fit) for maps, lex, fit in groups_log if maps <= lex]
+    assert len(validations) == 3 * 2 * n
+    assert all(not maps & lex for maps, lex in validations)  # validated on a map its lexicon never saw
+    assert all({m for m, _ in fit} == maps for maps, _, fit in trainings)  # cross-fitted within that one map
+    # the CRFs: three folds, three maps, and each map's two halves
+    assert sorted(map(sorted, RecordingCrf.log)) == sorted([["jelly", "l"], ["grid", "l"], ["grid", "jelly"]]
+                                                           + [[m] for m in ("grid", "jelly", "l")] * 3)
+    record = result["inner_selection"]
+    assert set(record) == {"grid", "jelly", "l"}
+    for fold, r in record.items():
+        assert [f["validate"] for f in r["inner_folds"]] == sorted({"grid", "jelly", "l"} - {fold})
+        assert r["candidates"] == len(r["inner_accuracy"]) == n * len(sail_eval.INNER_DROPPED) * len(
+            sail_eval.INNER_EPOCHS)
+        assert r["chosen_inner_accuracy"] == max(r["inner_accuracy"].values())
+
+
+def test_staged_folds_equal_each_fold_run_on_its_own(tmp_path):
+    """The shared stages (each map's CRF and halves trained once for the folds that use them) change nothing."""
+    data = leak_data(tmp_path)
+    staged = evaluate_sail(data, "both", progress=False, jobs=1)
+    maps = sail_eval.load_sail_maps(data)
+    sentences = sail_eval.read_sail_examples(data / "SingleSentence.xml", maps)
+    paragraphs, _ = sail_eval.data_segmentation(sail_eval.read_sail_examples(data / "Paragraph.xml", maps),
+                                                sentences)
+    items = {"single": sail_eval.single_items(sentences), "paragraph": paragraphs}
+    for fold in ("grid", "jelly", "l"):
+        own = sail_eval._run_fold(fold, [e for e in sentences if e.map != fold and e.tags],
+                                  {t: [i for i in its if i.map == fold] for t, its in items.items()}, maps[fold],
+                                  CrfChunker, "unknown", "grounded", maps)
+        assert own["inner_selection"] == staged["single"]["inner_selection"][fold]
+        for task in ("single", "paragraph"):
+            mine = [r for r in staged[task]["predictions"] if r["map"] == fold]
+            theirs = [r for rows in own["results"][task].values() for r in rows]
+            assert [dict(r, task=task) for r in theirs] == mine
 
 
 def test_counts_keeps_the_count_rows_only(tmp_path):
@@ -308,16 +408,16 @@ def test_beam_recovers_a_start_heading_that_only_a_later_sentence_decides(floor)
     first, second = ("look", "around"), ("go", "forward", "two")
     s1, s2 = forced(2, 0, 0), forced(3, 3, 4)
     alone = SailItem("1", "grid", "look around", ((1, 0, -1),), (first,))
-    _, end = _follow_grounded(alone, [s1], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    _, end, _ = _follow_grounded(alone, [s1], Arrays, floor, table, starts, Lexicon({}), crf_only())
     assert sail_triple(end) == (1, 0, 0)  # greedy on the first sentence: start 0, the wrong heading
     both = SailItem("1", "grid", "look around. go forward two", ((1, 0, -1),), (first, second))
-    labels, end = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    labels, end, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
     assert labels == ["F2"] and sail_triple(end) == (3, 0, 90)
     # a beam of one pose (greedy) makes the first sentence's heading final: the second needs an invented turn
     monkey_beam = sail_eval.BEAM
     try:
         sail_eval.BEAM = 1
-        labels, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+        labels, _, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
     finally:
         sail_eval.BEAM = monkey_beam
     assert labels != ["F2"]
@@ -343,5 +443,5 @@ def test_the_paragraph_search_is_exact_over_the_candidates(floor):
                     if best is None or total > best[0] + 1e-9:
                         best = (total, sail_eval.chunk_labels(tags1) + sail_eval.chunk_labels(tags2), end2)
         item = SailItem("1", "grid", "go forward one. turn right then go", ((1, 0, -1),), (first, second))
-        labels, end = _follow_grounded(item, [s1, s2], Arrays, floor, table, starts, lexicon, reranker)
+        labels, end, _ = _follow_grounded(item, [s1, s2], Arrays, floor, table, starts, lexicon, reranker)
         assert (labels, end) == (best[1], best[2])

@@ -13,12 +13,13 @@ from collections import Counter
 
 import pytest
 
-from routekit.backend.sail import load_sail_maps, read_sail_examples, sail_pose
+from routekit.backend.sail import execute_labels, load_sail_maps, read_sail_examples, sail_pose, sail_triple
 from routekit.backend.sail_eval import (
     _run_map,
     data_segmentation,
     evaluate_sail,
     single_items,
+    start_order,
     start_poses,
     succeeds,
 )
@@ -186,15 +187,38 @@ def scripted(**kw):
     return lambda: Scripted(script)
 
 
+def assert_first_working_start(data, result, row):
+    """Each item of ``row`` started from the first heading of :func:`start_order` from which its labels execute
+    (standing still: the first), and its success is its end against the path's last pose."""
+    maps = load_sail_maps(data)
+    paths = {e.id: e for f in ("SingleSentence.xml", "Paragraph.xml") for e in read_sail_examples(data / f, maps)}
+    records = [r for r in result["predictions"] if r["front_end"] == row]
+    assert len(records) == sum(result["examples"].values())
+    unknown_starts = set()
+    for r in records:
+        e = paths[r["id"]]
+        order = start_order(start_poses(e.path), e.id)
+        works = [s for s in order if execute_labels(r["labels"], s, maps[r["map"]]) is not None]
+        assert r["start_heading"] == sail_triple((works or order)[0])[2]
+        end = None if r["end"] is None else sail_pose(*r["end"])
+        assert r["ok"] == {"pose": succeeds(end, e.path), "place": succeeds(end, e.path, "place")}
+        if len(order) > 1:
+            unknown_starts.add(sail_triple(order[0])[2])
+    assert len(unknown_starts) > 1  # the drawn order does not always start at SAIL 0
+
+
 def test_gold_script_scores_everything_it_can(data):
     given = evaluate_sail(data, "single", start_heading="given", front_end=scripted(), progress=False)
     assert rows_of(given)["scripted"]["per_map"] == {m: 100.0 for m in MAPS}
-    # unknown start heading: "face the sofa" has no action, so the follower keeps the first of the four headings
+    # unknown start heading: the follower starts from the first heading of the item's drawn order that works
     unknown = evaluate_sail(data, "single", front_end=scripted(), progress=False)
-    assert rows_of(unknown)["scripted"]["accuracy"] == round(100 * 5 / 6, 2)
-    assert {r["id"] for r in unknown["failures"]["scripted"]} == {"11-1", "21-1", "31-1"}
+    assert_first_working_start(data, unknown, "scripted")
+    assert {r["id"] for r in unknown["failures"]["scripted"]} <= {"10-1", "11-1", "20-1", "21-1", "30-1", "31-1"}
     place = evaluate_sail(data, "single", criterion="place", front_end=scripted(), progress=False)
-    assert rows_of(place)["scripted"]["per_map"] == {m: 100.0 for m in MAPS}
+    assert_first_working_start(data, place, "scripted")
+    # "face the sofa" (no action) is at the right place from every heading: only a wrong heading could fail it
+    assert not {"11-1", "21-1", "31-1"} & {r["id"] for r in place["failures"]["scripted"]}
+    assert {r["id"] for r in place["failures"]["scripted"]} <= {r["id"] for r in unknown["failures"]["scripted"]}
 
 
 def test_a_legal_end_elsewhere_fails_and_a_wrong_heading_fails_under_pose(data):
@@ -258,9 +282,9 @@ def test_paragraphs_with_gaps_or_no_sentences_stay_in_the_denominator(data):
                               progress=False)
     assert rows_of(elsewhere)["scripted"]["accuracy"] == 75.0
     assert {r["id"] for r in elsewhere["failures"]["scripted"]} == {"10", "20", "30"}
-    # unknown start heading: 12 is tried facing SAIL 0 first, where "move forward one" is legal too (up the grid)
+    # unknown start heading: the first heading of the drawn order from which every sentence executes
     unknown = evaluate_sail(data, "paragraph", front_end=scripted(), progress=False)
-    assert {r["id"] for r in unknown["failures"]["scripted"]} == {"12", "22", "32"}
+    assert_first_working_start(data, unknown, "scripted")
 
 
 def test_no_test_map_sentence_reaches_its_folds_training_data(data):
@@ -352,7 +376,8 @@ def test_corpus_folds_train_on_exactly_the_other_maps():
 
 
 def test_corpus_stand_still_matches_a_direct_count():
-    """Stand-still under the full pose, counted here from the paths: -1 start headings face SAIL 0."""
+    """Stand-still under the full pose, counted here from the paths: -1 start headings face the first heading of
+    the item's drawn order, and those draws spread over the four headings."""
     folder = shared_data("sail")
     maps = load_sail_maps(folder)
     sentences = read_sail_examples(folder / "SingleSentence.xml", maps)
@@ -363,11 +388,15 @@ def test_corpus_stand_still_matches_a_direct_count():
         ok = 0
         for e in mine:
             (x, y, h), (gx, gy, gh) = e.path[0], e.path[-1]
-            ok += (x, y) == (gx, gy) and gh in (-1, h if h != -1 else 0)
+            first = sail_triple(start_order(start_poses(e.path), e.id)[0])[2]
+            ok += (x, y) == (gx, gy) and gh in (-1, h if h != -1 else first)
         assert rows["stand-still"]["per_map"][m] == round(100 * ok / len(mine), 2)
         assert rows["all-o"]["per_map"][m] == rows["stand-still"]["per_map"][m]
     assert result["gold_heading_unknown"] == 3
-    assert 12 < rows["stand-still"]["accuracy"] < 13
+    assert 12 < rows["stand-still"]["accuracy"] < 14
+    draws = Counter(r["start_heading"] for r in result["predictions"]
+                    if r["front_end"] == "stand-still" and not r["start_heading_known"])
+    assert sum(draws.values()) == 701 and set(draws) == {0, 90, 180, 270} and max(draws.values()) < 701 / 4 + 40
 
 
 def test_corpus_paragraph_segmentation_report():
@@ -377,3 +406,67 @@ def test_corpus_paragraph_segmentation_report():
     assert (report["paragraphs"], report["with_gaps"], report["without_sentences"]) == (706, 15, 4)
     assert sum(result["examples"].values()) == 706
 
+
+
+def rescore(data, lines: list[dict]) -> dict:
+    """An independent scorer: the raw XML's paths (ElementTree, ast) against each line's end pose. Single
+    sentences on the full pose (the place alone where the last heading is -1), paragraphs on the place; the
+    per-map accuracies (%) averaged over the three maps, per task and front end."""
+    import ast
+    import xml.etree.ElementTree as ET
+
+    paths = {}
+    for task, name in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml")):
+        for ex in ET.parse(data / name).getroot().iter("example"):
+            paths[task, ex.get("map").lower(), ex.get("id")] = ast.literal_eval(ex.find("path").text.strip())
+    hits: dict = {}
+    for line in lines:
+        last = paths[line["task"], line["map"], line["id"]][-1]
+        end = line["end"]
+        place = end is not None and (end[0], end[1]) == (last[0], last[1])
+        ok = place if line["task"] == "paragraph" else place and (last[2] == -1 or end[2] == last[2])
+        hits.setdefault((line["task"], line["front_end"]), {}).setdefault(line["map"], []).append(ok)
+    return {key: round(sum(round(100 * sum(v) / len(v), 2) for v in per_map.values()) / len(per_map), 2)
+            for key, per_map in hits.items()}
+
+
+@pytest.mark.parametrize("heading", ["unknown", "given"])
+def test_predictions_file_rescored_independently_gives_the_json_figures(data, tmp_path, capsys, heading):
+    import ast
+    import json
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "predictions.jsonl"
+    assert main(["sail", "eval", "--data", str(data), "--task", "both", "--start-heading", heading,
+                 "--predictions", str(out), "--json", "--quiet"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    fields = {"front_end", "task", "map", "id", "start_heading", "start_heading_known", "end", "labels", "goal", "ok"}
+    assert all(fields <= set(line) for line in lines)
+    rows = {(t, r["front_end"]): r["accuracy"] for t in ("single", "paragraph") for r in result[t]["rows"]}
+    assert "crf+grounded" in {f for _, f in rows}
+    # one line per task, front end and item
+    assert len(lines) == sum(len(result[t]["rows"]) * sum(result[t]["examples"].values())
+                             for t in ("single", "paragraph"))
+    assert len({(x["task"], x["front_end"], x["map"], x["id"]) for x in lines}) == len(lines)
+    assert rescore(data, lines) == rows
+    starts = {ex.get("id"): ast.literal_eval(ex.find("path").text.strip())
+              for name in ("SingleSentence.xml", "Paragraph.xml") for ex in ET.parse(data / name).getroot().iter("example")}
+    for line in lines:
+        path = starts[line["id"]]
+        assert line["start_heading_known"] == (path[0][2] != -1)
+        if path[0][2] != -1:  # a known start heading is the one used
+            assert line["start_heading"] == path[0][2]
+        elif heading == "given":  # told: the first heading the path records
+            assert line["start_heading"] == next(h for _, _, h in path if h != -1)
+    split = result["single"]["start_heading_split"]["crf+grounded"]
+    assert split["known"]["items"] + split["unknown"]["items"] == sum(result["single"]["examples"].values())
+
+
+def test_a_failed_run_leaves_the_predictions_file_alone(data, tmp_path):
+    out = tmp_path / "predictions.jsonl"
+    out.write_text("earlier\n")
+    (data / "SingleSentence.xml").write_text("<examples><example")  # broken XML
+    assert main(["sail", "eval", "--data", str(data), "--predictions", str(out), "--quiet"]) != 0
+    assert out.read_text() == "earlier\n"  # one-line error, and the earlier file is untouched
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".predictions.jsonl.")]  # no temporary left
