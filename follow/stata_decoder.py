@@ -52,7 +52,7 @@ import numpy as np
 
 from routekit.backend.stata_places import PlaceGraph, place_graph, region_anchor, side_of
 
-__all__ = ["GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
+__all__ = ["goal_alignment", "object_scores", "GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
            "sdc_inputs", "grounding", "landmark_columns", "transition_features", "transition_scores", "viterbi",
            "kbest", "GlobalDecoder", "learn_lexicon"]
 
@@ -402,15 +402,20 @@ class Grounding:
     along_lex: np.ndarray
 
 
+def object_scores(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict | None = None):
+    """Per object of the floor, how well the SDC's landmark words name it: ``(WordNet grounding, lexicon
+    association)``, each in [0, 1] (:func:`grounding` spreads them over the floor)."""
+    return _object_grounding(space, inp.landmark, similarity), _lexicon_grounding(space, inp.landmark, lexicon)
+
+
 def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict | None = None,
-              objects: np.ndarray | None = None) -> Grounding | None:
+              objects: np.ndarray | None = None, scores: tuple | None = None) -> Grounding | None:
     """The :class:`Grounding` of one SDC's landmark words (None without landmark words); with ``objects`` (a
     boolean mask over the floor's objects) only those objects ground -- the ones perceived so far, in an unknown
-    map."""
+    map. ``scores`` passes :func:`object_scores`' result when the caller has it."""
     if not inp.landmark:
         return None
-    ground = _object_grounding(space, inp.landmark, similarity)
-    lex = _lexicon_grounding(space, inp.landmark, lexicon)
+    ground, lex = scores if scores is not None else object_scores(space, inp, similarity=similarity, lexicon=lexicon)
     if objects is not None:
         ground, lex = ground * objects, lex * objects
     N = space.vis.shape[0]
@@ -930,3 +935,12 @@ class GlobalDecoder:
             return empty if k == 1 else [empty]
         sc = self.scores(space, inputs)
         return viterbi(space, sc, starts) if k == 1 else kbest(space, sc, starts, k)
+
+
+def goal_alignment(decoder, space, sdcs: Sequence, start_region: str, goal_region: str):
+    """The decoder's best-scoring alignment of a direction that ends in the goal region
+    (:meth:`~routekit.follow.stata_decoder.GlobalDecoder.goal_states`): a
+    :class:`~routekit.follow.stata_decoder.Decoded` whose ``states`` give each SDC's end place and facing."""
+    inputs = sdc_inputs(sdcs)
+    return viterbi(space, decoder.scores(space, inputs), decoder.start_states(space, start_region),
+                   final=decoder.goal_states(space, goal_region))

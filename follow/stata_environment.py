@@ -33,6 +33,7 @@ Nothing here is specific to one floor: regions, objects and routes all come from
 
 from __future__ import annotations
 
+import csv
 from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
@@ -47,7 +48,7 @@ from .environments import Environment, Episode, Landmark, SubGoal
 from .semantic_map import Observation
 
 __all__ = ["EXPERTS", "StataEnvironment", "stata_environment", "stata_episodes", "align_sdcs", "expert_path",
-           "GROUNDED_SIMILARITY", "route_name"]
+           "GROUNDED_SIMILARITY", "route_name", "follower_ceiling", "route_breakdown"]
 
 GROUNDED_SIMILARITY = 0.9
 """An SDC's landmark grounds on a seen object when the same lemma occurs in both or their Wu-Palmer similarity
@@ -313,4 +314,53 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
         out.append(Episode(eid, env.name, Pose(start, heading), sdcs, subgoals, d.goal_region, d.text,
                            "heading-unknown" if heading_unknown else d.subject,
                            tuple([0] * len(sdcs)) if cuts == "goal" else ()))
+    return out
+
+
+def follower_ceiling(floor) -> dict[int, bool] | None:
+    """``{direction index: reached}`` from ``follower_check.csv`` (None when the file is absent): the row whose
+    first cell names the subject (case and spacing ignored), the k-th value for the k-th route column."""
+    path = Path(floor.path) / "follower_check.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+
+    def key(s):
+        return " ".join(s.lower().split())
+
+    by_subject = {key(r[0]): r[1:] for r in rows[1:] if r}
+    out = {}
+    for d in floor.directions:
+        cells = by_subject.get(key(d.subject))
+        if cells is None or d.route >= len(cells):
+            continue
+        out[d.index] = cells[d.route].strip() == "1"
+    return out
+
+
+def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
+                    errors: Sequence[float] | None = None) -> dict:
+    """Success (%) and, given ``errors``, mean error (m) per route ``"<start region>-<goal region>"`` of the
+    directions ``indices`` (whose outcomes ``successes`` and ``errors`` are in the same order), routes in name
+    order.
+
+    >>> from types import SimpleNamespace as NS
+    >>> f = NS(directions=[NS(start_region="R1", goal_region="R2"), NS(start_region="R3", goal_region="R2")])
+    >>> route_breakdown(f, [0, 1, 0], [True, False, False], [1.0, 9.0, 7.0])["R1-R2"]
+    {'n': 2, 'success': 50.0, 'mean_error_m': 4.0}
+    >>> route_breakdown(f, [1], [True])
+    {'R3-R2': {'n': 1, 'success': 100.0}}
+    """
+    if len(indices) != len(successes) or (errors is not None and len(errors) != len(indices)):
+        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and "
+                         f"{'no' if errors is None else len(errors)} errors")
+    by: dict[str, list] = {}
+    for k, i in enumerate(indices):
+        by.setdefault(route_name(floor.directions[i]), []).append(k)
+    out = {}
+    for r, ks in sorted(by.items()):
+        out[r] = {"n": len(ks), "success": round(100.0 * float(np.mean([bool(successes[k]) for k in ks])), 2)}
+        if errors is not None:
+            out[r]["mean_error_m"] = round(float(np.mean([errors[k] for k in ks])), 2)
     return out

@@ -34,7 +34,6 @@ routes written by 15 subjects and its test split holds only a few of those route
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 from typing import Sequence
@@ -46,7 +45,8 @@ from joblib import delayed
 from routekit.segment.cross_validation import run_parallel
 
 from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
-from .stata_environment import StataEnvironment, route_name, stata_environment, stata_episodes
+from .stata_environment import (StataEnvironment, follower_ceiling, route_breakdown, route_name,  # noqa: F401
+                                stata_environment, stata_episodes)
 
 __all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
            "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
@@ -117,28 +117,6 @@ def predicted_sdcs(floor, *, gold: str | None = None, folds: int = 5, jobs: int 
     return dict(zip(idx, out))
 
 
-def follower_ceiling(floor) -> dict[int, bool] | None:
-    """``{direction index: reached}`` from ``follower_check.csv`` (None when the file is absent): the row whose
-    first cell names the subject (case and spacing ignored), the k-th value for the k-th route column."""
-    path = Path(floor.path) / "follower_check.csv"
-    if not path.is_file():
-        return None
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
-
-    def key(s):
-        return " ".join(s.lower().split())
-
-    by_subject = {key(r[0]): r[1:] for r in rows[1:] if r}
-    out = {}
-    for d in floor.directions:
-        cells = by_subject.get(key(d.subject))
-        if cells is None or d.route >= len(cells):
-            continue
-        out[d.index] = cells[d.route].strip() == "1"
-    return out
-
-
 def within_fractions(errors: Sequence[float], radii=(10.0, 15.0)) -> dict:
     """Shares of directions ending within each radius (metres) of the goal region."""
     e = np.asarray(errors, dtype=float)
@@ -203,33 +181,6 @@ def corpus_profile(env: StataEnvironment, episodes, *, routes: Sequence[str] | N
             if m is not None:
                 by.setdefault(r, round(float(m), 2))
         out["route_m_by_route"] = dict(sorted(by.items()))
-    return out
-
-
-def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
-                    errors: Sequence[float] | None = None) -> dict:
-    """Success (%) and, given ``errors``, mean error (m) per route ``"<start region>-<goal region>"`` of the
-    directions ``indices`` (whose outcomes ``successes`` and ``errors`` are in the same order), routes in name
-    order.
-
-    >>> from types import SimpleNamespace as NS
-    >>> f = NS(directions=[NS(start_region="R1", goal_region="R2"), NS(start_region="R3", goal_region="R2")])
-    >>> route_breakdown(f, [0, 1, 0], [True, False, False], [1.0, 9.0, 7.0])["R1-R2"]
-    {'n': 2, 'success': 50.0, 'mean_error_m': 4.0}
-    >>> route_breakdown(f, [1], [True])
-    {'R3-R2': {'n': 1, 'success': 100.0}}
-    """
-    if len(indices) != len(successes) or (errors is not None and len(errors) != len(indices)):
-        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and "
-                         f"{'no' if errors is None else len(errors)} errors")
-    by: dict[str, list] = {}
-    for k, i in enumerate(indices):
-        by.setdefault(route_name(floor.directions[i]), []).append(k)
-    out = {}
-    for r, ks in sorted(by.items()):
-        out[r] = {"n": len(ks), "success": round(100.0 * float(np.mean([bool(successes[k]) for k in ks])), 2)}
-        if errors is not None:
-            out[r]["mean_error_m"] = round(float(np.mean([errors[k] for k in ks])), 2)
     return out
 
 

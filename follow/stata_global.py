@@ -39,6 +39,7 @@ from shapely.geometry import Point
 
 from routekit.segment.cross_validation import run_parallel
 
+from .stata_decoder import goal_alignment  # noqa: F401  (re-exported: the expert's alignment)
 from .stata_environment import route_name
 
 __all__ = ["goal_alignment", "decoder_episodes", "DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
@@ -313,7 +314,7 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
     """The decoder rows (and random-destination under every criterion) of a protocol over prepared floor
     ``data`` (:func:`routekit.follow.stata_evaluation.stata_folds`). ``predictions`` keeps every test
     direction's end, start heading and segments."""
-    from .stata_evaluation import follower_ceiling, route_breakdown
+    from .stata_environment import follower_ceiling, route_breakdown
 
     started = time.perf_counter()
     env, floor = data["env"], data["floor"]
@@ -381,17 +382,6 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
     return out
 
 
-def goal_alignment(decoder, space, sdcs: Sequence, start_region: str, goal_region: str):
-    """The decoder's best-scoring alignment of a direction that ends in the goal region
-    (:meth:`~routekit.follow.stata_decoder.GlobalDecoder.goal_states`): a
-    :class:`~routekit.follow.stata_decoder.Decoded` whose ``states`` give each SDC's end place and facing."""
-    from .stata_decoder import sdc_inputs, viterbi
-
-    inputs = sdc_inputs(sdcs)
-    return viterbi(space, decoder.scores(space, inputs), decoder.start_states(space, start_region),
-                   final=decoder.goal_states(space, goal_region))
-
-
 def decoder_episodes(env, floor, gold: dict, indices: Sequence[int], decoder, space, *, prefix: str = "") -> list:
     """Training episodes whose expert follows the decoder's goal alignment (:func:`goal_alignment`) SDC by SDC:
     SDC ``k``'s sub-goal is the place its aligned segment ends at, the start faces the aligned start heading, and
@@ -399,6 +389,7 @@ def decoder_episodes(env, floor, gold: dict, indices: Sequence[int], decoder, sp
     fold); nothing of a test direction is read."""
     from routekit.backend.maps import Pose
 
+    from . import stata_decoder
     from .environments import Episode, SubGoal
 
     out = []
@@ -407,7 +398,7 @@ def decoder_episodes(env, floor, gold: dict, indices: Sequence[int], decoder, sp
         sdcs = tuple(gold.get(i, ()))
         if not sdcs:
             continue
-        al = goal_alignment(decoder, space, sdcs, d.start_region, d.goal_region)
+        al = stata_decoder.goal_alignment(decoder, space, sdcs, d.start_region, d.goal_region)
         subgoals = tuple(SubGoal(space.place_of_state(s)) for s in al.states)
         eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{route_name(d)}"
         out.append(Episode(eid, env.name, Pose(al.start, al.start_heading), sdcs, subgoals, d.goal_region, d.text,

@@ -33,7 +33,8 @@ import numpy as np
 
 from routekit.backend.maps import Pose
 
-from .stata_decoder import DecoderSpace, grounding, sdc_inputs, transition_scores, viterbi, viterbi_step
+from .stata_decoder import (DecoderSpace, grounding, object_scores, sdc_inputs, transition_scores,
+                            viterbi_step)
 
 __all__ = ["DecoderPlanner", "with_planner", "RecedingTrace", "perceived_transitions", "exit_states", "alignment_scores", "learned_unknown_cost",
            "select_unknown_cost", "follow_receding", "MAX_CONTINUE", "COST_QUANTILES"]
@@ -99,14 +100,14 @@ def exit_states(space: DecoderSpace, smap) -> np.ndarray:
 def alignment_scores(decoder, space: DecoderSpace, floor, gold: dict, directions: Sequence[int]) -> np.ndarray:
     """Per SDC of the given (training) directions, the score its transition has on the decoder's goal alignment
     (:func:`routekit.follow.stata_global.goal_alignment`) -- what an SDC that the map will explain is worth."""
-    from . import stata_global
+    from . import stata_decoder
 
     per = []
     for i in directions:
         d = floor.directions[i]
         if not gold.get(i):
             continue
-        al = stata_global.goal_alignment(decoder, space, gold[i], d.start_region, d.goal_region)
+        al = stata_decoder.goal_alignment(decoder, space, gold[i], d.start_region, d.goal_region)
         sc = decoder.scores(space, sdc_inputs(gold[i]))
         per += [float(s[t]) for s, t in zip(sc, al.transitions)]
     return np.array(per)
@@ -218,6 +219,8 @@ def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_reg
     route, sdc_ends, segments = [start], [], []
     decodes = 0
     sim = decoder._similarity()
+    memo = [object_scores(space, x, similarity=sim, lexicon=decoder.lexicon_) if x.landmark else None
+            for x in inputs]
 
     def look(node):
         obs = env.perceive(Pose(node, 0.0))
@@ -244,8 +247,8 @@ def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_reg
         last_end = None
         for attempt in range(max_continue + 1):
             mask = perceived_transitions(space, known)
-            grs = [grounding(space, x, similarity=sim, lexicon=decoder.lexicon_, objects=objects)
-                   for x in inputs[k:]]
+            grs = [grounding(space, x, similarity=sim, lexicon=decoder.lexicon_, objects=objects,
+                             scores=memo[j]) for j, x in enumerate(inputs[k:], start=k)]
             W = decoder.weights_
             scores = [transition_scores(space, gr, W[decoder._rows(x)].sum(axis=0)) for x, gr in zip(inputs[k:], grs)]
             exits = exit_states(space, smap)
@@ -302,13 +305,22 @@ class DecoderPlanner:
         self._index = {n: i for i, n in enumerate(space.env.graph)}
         self._pidx = {p: k for k, p in enumerate(space.place_nodes)}
         self._inputs: dict = {}
+        self._objects: dict = {}
         self._plans: dict = {}
         self._sim = None
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        state["_plans"], state["_inputs"], state["_sim"] = {}, {}, None
+        state["_plans"], state["_inputs"], state["_objects"], state["_sim"] = {}, {}, {}, None
         return state
+
+    def _scores(self, x):
+        """:func:`~routekit.follow.stata_decoder.object_scores` of one SDC input, once per landmark."""
+        hit = self._objects.get(x.landmark)
+        if hit is None:
+            hit = self._objects[x.landmark] = object_scores(self.space, x, similarity=self._sim,
+                                                            lexicon=self.decoder.lexicon_)
+        return hit
 
     def _start_states(self, smap, place: str, heading: float) -> np.ndarray:
         space = self.space
@@ -327,19 +339,21 @@ class DecoderPlanner:
         return states[[int(np.argmin(off))]]
 
     def plan_end(self, episode, k: int, sdc_start: Pose, smap) -> str | None:
-        """Where the plan over M ends SDC ``k`` of ``episode`` (None when nothing perceived can be planned)."""
-        key = (episode.sdcs, k, sdc_start.place, round(float(sdc_start.heading), 3), len(smap.places),
-               len(smap.edges), len(smap.objects))
-        if key in self._plans:
-            return self._plans[key]
-        if len(self._plans) > 20000:
-            self._plans.clear()
+        """Where the plan over M ends SDC ``k`` of ``episode`` (None when nothing perceived can be planned).
+
+        The plan is made at the SDC's first decision, over what is perceived then, and kept for the SDC's
+        later decisions (one decode per SDC, as :func:`follow_receding` decodes once per executed SDC)."""
+        key = (id(episode), episode.sdcs, k, sdc_start.place, round(float(sdc_start.heading), 3))
+        if self._plans.get("key") == key:
+            return self._plans["end"]
         space, dec = self.space, self.decoder
         inputs = self._inputs.get(episode.sdcs)
         if inputs is None:
             inputs = self._inputs[episode.sdcs] = sdc_inputs(episode.sdcs)
         if self._sim is None:
             self._sim = dec._similarity()
+        if len(self._inputs) > 5000:
+            self._inputs.clear()
         known = np.zeros(len(self._index), dtype=bool)
         known[[self._index[n] for n in smap.places]] = True
         objects = np.zeros(len(space.object_names), dtype=bool)
@@ -350,14 +364,15 @@ class DecoderPlanner:
         if len(starts) and ahead:
             W = dec.weights_
             scores = [transition_scores(space, grounding(space, x, similarity=self._sim, lexicon=dec.lexicon_,
-                                                         objects=objects), W[dec._rows(x)].sum(axis=0))
+                                                         objects=objects, scores=self._scores(x)),
+                                        W[dec._rows(x)].sum(axis=0))
                       for x in ahead]
             plan, _ = _decode_remaining(space, scores, perceived_transitions(space, known), starts,
                                         exit_states(space, smap), self.unknown_cost,
                                         tail=len(inputs) - k - len(ahead))
             if plan is not None:
                 end = space.place_of_state(int(space.dst[plan[0]]))
-        self._plans[key] = end
+        self._plans = {"key": key, "end": end}
         return end
 
     def fill(self, B: np.ndarray, env, episode, k: int, sdc_start: Pose, pose: Pose, smap, actions,

@@ -82,25 +82,14 @@ def test_the_walk_sees_the_package():
     assert graph.has_edge("routekit.backend.cli", "routekit.segment.cli")  # absolute ones too
 
 
-# Known and left for the session that owns follow/stata_*.py (issue 28 kept those files out of this change):
-# stata_evaluation imports stata_global inside evaluate_stata, stata_global imports stata_evaluation's
-# follower_ceiling and route_breakdown inside a function. Remove the entry when that loop is broken.
-KNOWN_CYCLES = {frozenset({"routekit.follow.stata_evaluation", "routekit.follow.stata_global"})}
-
-
 def cycles(graph: nx.DiGraph) -> set[frozenset[str]]:
     found = {frozenset(c) for c in nx.strongly_connected_components(graph) if len(c) > 1}
     return found | {frozenset([n]) for n in graph if graph.has_edge(n, n)}
 
 
 def test_no_import_cycle():
-    new = cycles(import_graph()) - KNOWN_CYCLES
+    new = cycles(import_graph())
     assert not new, "import cycles: " + "; ".join(" <-> ".join(sorted(c)) for c in new)
-
-
-def test_the_known_cycles_are_still_there():
-    """An entry of KNOWN_CYCLES that no longer exists must go, so the exemption cannot hide a new loop later."""
-    assert KNOWN_CYCLES <= cycles(import_graph())
 
 
 def test_the_segment_crf_loop_is_broken():

@@ -13,7 +13,7 @@ import pytest
 import test_follow_stata as hand
 from conftest import shared_data
 from routekit.backend.maps import Pose
-from routekit.follow import stata_global, stata_receding
+from routekit.follow import stata_decoder, stata_global, stata_receding
 from routekit.follow.features import FeatureSpace
 from routekit.follow.rollout import follow_dir
 from routekit.follow.stata_decoder import GlobalDecoder, decoder_space
@@ -167,13 +167,13 @@ def test_learned_unknown_cost_reads_training_directions_only(floor_dir, monkeypa
     env, floor, gold, space, dec = _fitted(floor_dir)
     train = [i for i in sorted(gold) if floor.directions[i].goal_region != "R3"]
     seen = []
-    original = stata_global.goal_alignment
+    original = stata_decoder.goal_alignment
 
     def recording(decoder, space_, sdcs, a, b):
         seen.append((a, b))
         return original(decoder, space_, sdcs, a, b)
 
-    monkeypatch.setattr(stata_global, "goal_alignment", recording)
+    monkeypatch.setattr(stata_decoder, "goal_alignment", recording)
     learned_unknown_cost(dec, space, floor, gold, train)
     assert len(seen) == len(train) and all(b != "R3" for _, b in seen)
 
