@@ -154,8 +154,9 @@ def test_a_row_test_set_becomes_its_own_row_after_the_oracle(monkeypatch):
     assert history["complete+x"] == {"f1": {"note": "f1"}, "f2": {"note": "f2"}}
 
 
-def test_kbest_option_is_for_office_eval_only(capsys):
-    assert main(["policy", "eval", "--env", "sail", "--data", "x", "--kbest", "3"]) == 2
+def test_kbest_option_is_for_office_eval_only(capsys, tmp_path):
+    # an existing --data directory: paths are checked before the options' combination
+    assert main(["policy", "eval", "--env", "sail", "--data", str(tmp_path), "--kbest", "3"]) == 2
     assert "--kbest is for `policy eval --env office`" in capsys.readouterr().err
     assert main(["policy", "eval", "--env", "office", "--kbest", "-1"]) == 2
 

@@ -291,45 +291,6 @@ def test_short_eval_on_stata8():
 RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
 
 
-def _readme_table(marker: str) -> list[list[str]]:
-    """The cells of each row of the first README table after ``marker`` (header and rule lines included)."""
-    text = (ROOT / "README.md").read_text()
-    start = text.index(marker)
-    block = text[start:text.index("\n\n", text.index("|---", start))]
-    return [[c.strip() for c in line.strip().strip("|").split("|")] for line in block.splitlines()
-            if line.startswith("|")]
-
-
-def _readme_stata_rows() -> dict:
-    rows = {}
-    for cells in _readme_table("**Stata 8th floor, start split**"):
-        if len(cells) >= 6 and re.fullmatch(r"[\d.]+", cells[1] or "x"):
-            rows[cells[0].split(" (")[0]] = (float(cells[1]), float(cells[2]), int(cells[3]), float(cells[4]),
-                                             float(cells[5]))
-    return rows
-
-
-def test_readme_stata_table_is_the_saved_command_output():
-    saved = json.loads(RESULTS.read_text())
-    rows = {r["config"]: (r["success"], r["mean_error_m"], r["n"], r["within_10m"], r["within_15m"])
-            for r in saved["result"]["rows"]}
-    assert _readme_stata_rows() == rows
-    assert saved["command"].startswith("routekit policy eval --env stata")
-
-
-def test_readme_per_route_table_is_the_saved_command_output():
-    saved = json.loads(RESULTS.read_text())["result"]
-    readme = {}
-    for cells in _readme_table("**Per route**"):
-        if len(cells) == 7 and re.fullmatch(r"\d+", cells[1]):
-            readme[cells[0]] = (int(cells[1]), float(cells[2]), float(cells[3]), float(cells[4]), float(cells[5]),
-                                float(cells[6]))
-    per = saved["per_route"]
-    assert readme == {r: (v["n"], round(saved["corpus"]["route_m_by_route"][r], 1), v["success"], v["mean_error_m"],
-                          per[ORACLE][r]["success"], saved["followers"]["test_per_route"][r]["success"])
-                      for r, v in per["complete"].items()}
-
-
 def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")

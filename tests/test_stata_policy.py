@@ -247,3 +247,32 @@ def test_goal_alignment_ends_in_the_goal_whatever_the_weights(floor_dir):
             assert env.region_distance(d.goal_region, al.end) <= env.success_radius
             missed += env.region_distance(d.goal_region, dec.decode(space, gold[i], d.start_region).end) > 5.0
     assert missed > 0
+
+
+def _tables():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("stata_policy_tables",
+                                                  hand.ROOT / "tests" / "benchmarks" / "stata_policy_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_docs_and_readme_stata_tables_are_the_saved_command_output():
+    """docs/stata-policy.md's tables and the README's headline are what the saved JSON gives, cell for cell."""
+    mod = _tables()
+    start = json.loads((mod.RESULTS / "stata.json").read_text())
+    loro = json.loads((mod.RESULTS / "stata_loro.json").read_text())
+    assert start["command"].startswith("routekit policy eval --env stata")
+    assert "leave-one-route-out" in loro["command"]
+    docs = (hand.ROOT / "docs" / "stata-policy.md").read_text()
+    for marker, doc in (("**Start split**", start), ("**Leave-one-route-out**", loro)):
+        at = docs.index(marker)
+        assert docs.index(mod.table(doc["result"]["rows"]), at) > at
+    assert mod.per_route(start["result"]) in docs
+    readme = (hand.ROOT / "README.md").read_text()
+    assert mod.headline(start["result"], loro["result"]) in readme
+    # the rows are the command's own: every test direction of each protocol, pooled
+    rows = {r["config"]: r for r in loro["result"]["rows"]}
+    assert rows["global-decoder"]["n"] == rows["receding-horizon"]["n"] == 150
