@@ -266,8 +266,11 @@ def test_cli_eval_train_and_a_model_on_another_floor(floor_dir, tmp_path, capsys
 
 def test_short_eval_on_stata8():
     data_dir = shared_data("stata8")
+    # the shortest-path expert: this test is about the protocol's bookkeeping on the real floor, and the decoder's
+    # sub-goals (a decoder per split) would take minutes; they are tested on the hand-made floor and in
+    # test_stata_policy.py
     result = evaluate_stata(data_dir, rounds=1, configs=("complete", "random-destination"), splits=2,
-                            split_rounds=1, progress=False)
+                            split_rounds=1, progress=False, cuts="goal")
     split = result["split"]
     assert split["train"] + split["test"] == 150
     assert not set(split["train_starts"]) & set(split["test_starts"])
