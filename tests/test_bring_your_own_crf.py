@@ -160,11 +160,12 @@ def test_unfitted_and_foreign_models():
         sequence_scores(crf, ["go", "left"])
 
 
-def test_readme_example_runs():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_docs_example_runs():
+    """The example of docs/decoding.md's "Bring your own CRF" (it was the README's)."""
+    text = (ROOT / "docs" / "decoding.md").read_text(encoding="utf-8")
     section = text[text.index("**Bring your own CRF.**"):]
     block = section[section.index("```python\n") + len("```python\n"):section.index("\n```\n")]
-    test = doctest.DocTestParser().get_doctest(block, {}, "README: bring your own CRF", "README.md", 0)
+    test = doctest.DocTestParser().get_doctest(block, {}, "docs: bring your own CRF", "docs/decoding.md", 0)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     runner.run(test)
     assert runner.failures == 0 and runner.tries > 10

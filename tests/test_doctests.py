@@ -1,4 +1,5 @@
-"""Every docstring example of the installed ``routekit`` modules, and the README's Python section, run as doctests.
+"""Every docstring example of the installed ``routekit`` modules, the README's Python section and the docs pages'
+examples, run as doctests.
 
 The modules are imported by their installed names (``routekit.segment.crf``, ...), so the examples run the same
 code a user imports.
@@ -38,3 +39,19 @@ def test_readme_python_section():
                               optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 25, "the README lost its Python examples"
     assert result.failed == 0, f"{result.failed} of {result.attempted} README examples failed"
+
+
+DOCS_WITH_EXAMPLES = sorted(p for p in (ROOT / "docs").glob("*.md") if ">>> " in p.read_text(encoding="utf-8"))
+
+
+def test_docs_pages_with_examples_are_found():
+    """The examples moved out of the README (bring your own CRF, docs/decoding.md) are still run."""
+    assert ROOT / "docs" / "decoding.md" in DOCS_WITH_EXAMPLES
+
+
+@pytest.mark.parametrize("page", DOCS_WITH_EXAMPLES, ids=lambda p: p.name)
+def test_docs_examples(page):
+    result = doctest.testfile(str(page), module_relative=False,
+                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 10, f"{page.name} lost its Python examples"
+    assert result.failed == 0, f"{result.failed} of {result.attempted} examples of {page.name} failed"

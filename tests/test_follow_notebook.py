@@ -1,6 +1,7 @@
 """notebooks/policy.ipynb runs from scratch on the working tree's code: Table I printed from the saved output of
-`routekit policy eval --json` beside the paper's, and a freshly trained policy drawing Fig. 6. The README's
-follow tables carry the same figures as those saved outputs (checked here, not typed into the test)."""
+`routekit policy eval --json` beside the paper's, and a freshly trained policy drawing Fig. 6. The follow tables
+of docs/following.md (the README's until issue 28) carry the same figures as those saved outputs (checked here,
+not typed into the test)."""
 
 import json
 import re
@@ -39,9 +40,9 @@ def test_policy_notebook_prints_the_saved_commands_rows(tmp_path, monkeypatch):
     assert any("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
 
 
-def _readme_table(title_start: str) -> dict:
-    """Rows ``| config | success | error | n | ...`` of the README table whose lead-in paragraph starts so."""
-    text = (ROOT / "README.md").read_text()
+def _docs_table(title_start: str) -> dict:
+    """Rows ``| config | success | error | n | ...`` of the docs/following.md table whose lead-in starts so."""
+    text = (ROOT / "docs" / "following.md").read_text()
     start = text.index(title_start)
     block = text[start:text.index("\n\n", text.index("|---", start))]
     rows = {}
@@ -55,8 +56,8 @@ def _readme_table(title_start: str) -> dict:
 @pytest.mark.parametrize("name, lead", [("office", "**Office floors, held out by map**"),
                                         ("sail_single", "**SAIL, leave one map out, single sentences"),
                                         ("sail_paragraph", "**SAIL paragraphs")])
-def test_readme_follow_tables_are_the_saved_command_output(name, lead):
-    rows = _readme_table(lead)
+def test_docs_follow_tables_are_the_saved_command_output(name, lead):
+    rows = _docs_table(lead)
     saved = {r["config"]: (r["success"], r["mean_error_m"], r["n"]) for r in _saved(name)["result"]["rows"]}
     readme = {k.split(" (")[0]: v for k, v in rows.items()}
     assert readme and readme == {k: v for k, v in saved.items()}

@@ -1,4 +1,5 @@
-"""docs/sail.md's tables and the README's SAIL headline figures are the saved `routekit sail eval` output.
+"""docs/sail.md's tables and its headline figures are the saved `routekit sail eval` output (the README's headline
+table is checked by test_readme.py).
 
 The saved files (notebooks/policy_results/sail_eval_unknown.json, sail_eval_given.json: seed 0 of each start-heading
 convention, both tasks; sail_eval_seeds.json: every seed's rows) are the commands' ``--json`` output. Each table
@@ -112,9 +113,9 @@ def test_docs_inner_selection_table_is_what_each_fold_chose():
     assert rows == expected
 
 
-def test_readme_sail_headline_figures_are_the_saved_output():
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## SAIL"):readme.index("## Spatial Description Clauses")]
+def test_docs_sail_headline_figures_are_the_saved_output():
+    text = DOCS.read_text()
+    section = text[text.index("## Headline"):text.index("\n## ", text.index("## Headline") + 1)]
     unknown, given = saved("sail_eval_unknown.json")["result"], saved("sail_eval_given.json")["result"]
     seeds = saved("sail_eval_seeds.json")["seeds"]
 
@@ -126,4 +127,4 @@ def test_readme_sail_headline_figures_are_the_saved_output():
         assert f"**{figure:.2f} %**" in section
     spread = [grounded(seeds["unknown"][s], "single") for s in seeds["unknown"]]
     assert f"{min(spread):.2f} to {max(spread):.2f}" in section
-    assert "docs/sail.md" in section
+    assert '"Results"' in section

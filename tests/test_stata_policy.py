@@ -259,8 +259,8 @@ def _tables():
     return mod
 
 
-def test_docs_and_readme_stata_tables_are_the_saved_command_output():
-    """docs/stata-policy.md's tables and the README's headline are what the saved JSON gives, cell for cell."""
+def test_docs_stata_tables_are_the_saved_command_output():
+    """docs/stata-policy.md's tables and docs/following.md's Stata headline are the saved JSON, cell for cell."""
     mod = _tables()
     start = json.loads((mod.RESULTS / "stata.json").read_text())
     loro = json.loads((mod.RESULTS / "stata_loro.json").read_text())
@@ -271,8 +271,8 @@ def test_docs_and_readme_stata_tables_are_the_saved_command_output():
         at = docs.index(marker)
         assert docs.index(mod.table(doc["result"]["rows"]), at) > at
     assert mod.per_route(start["result"]) in docs
-    readme = (hand.ROOT / "README.md").read_text()
-    assert mod.headline(start["result"], loro["result"]) in readme
+    following = (hand.ROOT / "docs" / "following.md").read_text()
+    assert mod.headline(start["result"], loro["result"]) in following
     # the rows are the command's own: every test direction of each protocol, pooled
     rows = {r["config"]: r for r in loro["result"]["rows"]}
     assert rows["global-decoder"]["n"] == rows["receding-horizon"]["n"] == 150

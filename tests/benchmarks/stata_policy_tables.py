@@ -1,4 +1,5 @@
-"""Print the markdown tables of docs/stata-policy.md from the saved JSON (notebooks/policy_results/).
+"""Print the markdown tables of docs/stata-policy.md, and docs/following.md's Stata headline, from the saved JSON
+(notebooks/policy_results/).
 
     python tests/benchmarks/stata_policy_tables.py
 
@@ -48,7 +49,8 @@ HEADLINE = ("complete", "supervised", "receding-horizon", "global-decoder", "ran
 
 
 def headline(start: dict, loro: dict) -> str:
-    """The README's table: within 5 m / 10 m and the swapped-words control, both protocols, beside the paper."""
+    """docs/following.md's Stata headline: within 5 m / 10 m and the swapped-words control, both protocols, beside
+    the paper."""
     from routekit.follow.evaluation import PAPER_TABLE1
 
     s = {r["config"]: r for r in start["rows"]}
