@@ -834,7 +834,7 @@ def format_sail_table(result: dict) -> str:
 
 
 def sail_markdown(result: dict) -> str:
-    """A markdown table of one task next to the published numbers (for the README).
+    """A markdown table of one task next to the published numbers (for docs/sail.md).
 
     For single sentences scored on the pose, the place-only figure of each row is in its own last column.
     """

@@ -97,7 +97,7 @@ features per chunk and per sentence, each hand word-list feature on its own, and
 (a hall ahead, how many places are in sight down it), which are the same for every candidate from one start and so
 score only the start heading."""
 
-# Hand word lists, written from the count rows' error analysis on the test maps (README, "CRF settings"); whether
+# Hand word lists, written from the count rows' error analysis on the test maps (docs/sail.md, History); whether
 # each feature is used is chosen inside every fold on its training maps (FEATURE_GROUPS).
 _END_WORDS = frozenset({"end", "dead"})
 _BACK_WORDS = frozenset({"back", "behind"})

@@ -10,7 +10,7 @@ goal).
 every hallway intersection (``"hallway intersection"``), corner (``"hallway corner"``) and hall end (``"hall
 end"``), and ``"elevators"`` at each place an instruction of the corpus starts from (the instructions say "get
 off the elevator"; the floor format has no elevator element, so the start places stand for them -- documented in
-the README). Perception (:meth:`OfficeEnvironment.perceive`) is line of sight along the map geometry: from place
+docs/following.md). Perception (:meth:`OfficeEnvironment.perceive`) is line of sight along the map geometry: from place
 ``p`` the robot sees place ``q`` when ``|pq| <= max_range`` (default 25 m) and the shortest graph path from ``p``
 to ``q`` stays within ``sight_width`` (default 1.25 m, half a hallway plus the 1 m door offset) of the straight
 segment ``pq`` -- i.e. down the straight hallways it stands in, doors included, but not round corners. It sees the

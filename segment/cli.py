@@ -734,7 +734,7 @@ def register(sub) -> None:
     add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory, .jsonl or CoNLL file")
     p.add_argument("--grid", type=_grid_point, action="append", metavar="NAME=VALUE,...",
                    help="one setting to choose from, e.g. c1=0.1,c2=0.1,max_iterations=200 (repeat the option; "
-                        "default: the README's three-point sweep)")
+                        "default: the three-point sweep of docs/front-end.md)")
     p.add_argument("--folds", type=int, default=6, help="outer folds, the reported ones (default 6)")
     p.add_argument("--inner-folds", type=int, default=3, help="folds inside each outer training part (default 3)")
     p.add_argument("--select-by", choices=("exact", "overlap"), default="exact",

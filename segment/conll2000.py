@@ -5,7 +5,7 @@ A first-order CRF with CRF++'s chunking template (word and POS unigrams in a
 reaches about 93.5-94 chunk F1 on the test set; conlleval is the scorer,
 which :func:`routekit.segment.metrics.exact_match` reproduces. ``holdout`` scores
 on the last part of the training file instead, never reading the test file, to
-choose a template or setting (``conll-rich`` was chosen so; README).
+choose a template or setting (``conll-rich`` was chosen so; docs/front-end.md).
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ class CrfChunker(BaseEstimator):
         CRFsuite's training algorithm.
     c1, c2 : float, default 0.1 and 0.1
         L1 and L2 regularisation (``lbfgs``; ``l2sgd`` uses ``c2``). The
-        defaults won a small 6-fold sweep on the office corpus (README); for
+        defaults won a small 6-fold sweep on the office corpus (docs/front-end.md); for
         CoNLL-2000 ``routekit segment conll`` uses c1=0, c2=1.
     max_iterations : int or None, default 200
         Stop after this many iterations; None runs to CRFsuite's convergence

@@ -145,8 +145,9 @@ CONLL_WIDE_LINES = (
 """POS at +-3, the outer word bigrams, and the neighbours' lower case, shape and suffix (a candidate not chosen)."""
 
 CONLL_RICH_TEMPLATE = CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + ("B",)
-"""CoNLL-2000 chunking, chosen on the last 10 % of train.txt's sentences (README; with :data:`CONLL_WIDE_LINES`
-added it scored higher at c2 = 1 but lower at 0.3): :data:`CONLL_CHUNKING_TEMPLATE` plus :data:`CONLL_WORD_FORM_LINES`."""
+"""CoNLL-2000 chunking, chosen on the last 10 % of train.txt's sentences (docs/front-end.md; with
+:data:`CONLL_WIDE_LINES` added it scored higher at c2 = 1 but lower at 0.3): :data:`CONLL_CHUNKING_TEMPLATE` plus
+:data:`CONLL_WORD_FORM_LINES`."""
 
 PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKING_TEMPLATE,
            "conll-rich": CONLL_RICH_TEMPLATE}

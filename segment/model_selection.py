@@ -35,8 +35,8 @@ CRF_SWEEP = (
     {"c1": 0.1, "c2": 0.1, "max_iterations": 100},
     {"c1": 0.1, "c2": 0.1, "max_iterations": 200},
 )
-"""The three CRF settings of the sweep that chose :class:`routekit.segment.crf.CrfChunker`'s defaults (README):
-``routekit segment tune``'s default grid."""
+"""The three CRF settings of the sweep that chose :class:`routekit.segment.crf.CrfChunker`'s defaults
+(docs/front-end.md): ``routekit segment tune``'s default grid."""
 
 
 def _fit_predict(estimator, params: Mapping, instructions: Sequence[Instruction], train: np.ndarray,

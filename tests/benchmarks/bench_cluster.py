@@ -5,7 +5,7 @@ Dask backend on a ``LocalCluster`` of 2 single-threaded workers (``--scheduler l
 results are identical:
 
 - the Stata random splits (Fig. 5; ``routekit policy eval --env stata --splits N --split-rounds 1``): ``N`` splits
-  of 1 DAgger round each (the README's figure is N = 150; ``--splits`` runs fewer), the floor's episodes prepared
+  of 1 DAgger round each (docs/cluster.md's figure is N = 150; ``--splits`` runs fewer), the floor's episodes prepared
   once beforehand and not timed;
 - one DAgger round (round 2 of a fresh training, as ``bench_policy.py``) over SAIL's grid and jelly sentences,
   the rollouts split into ``4 x jobs`` chunks.
@@ -37,7 +37,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--stata", default="../shared/data/stata8")
     ap.add_argument("--sail", default="../shared/data/sail")
-    ap.add_argument("--splits", type=int, default=150, help="random splits to time (default 150, the README's)")
+    ap.add_argument("--splits", type=int, default=150, help="random splits to time (default 150, docs/cluster.md's)")
     ap.add_argument("--skip-dagger", action="store_true", help="time the Stata splits only")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()

@@ -9,7 +9,7 @@ Each candidate is what ``routekit segment conll TRAIN --holdout 0.1 --template T
 * ``conll-rich+wide``: that plus POS at +-3, the outer word bigrams and the neighbours' lower case, shape and
   suffix (:data:`routekit.segment.features.CONLL_WIDE_LINES`).
 
-each with c2 = 1 (``segment conll``'s default) and 0.3 (``--c2 1 0.3 0.1`` adds the README's 0.1); c1 = 0, run to
+each with c2 = 1 (``segment conll``'s default) and 0.3 (``--c2 1 0.3 0.1`` adds docs/front-end.md's 0.1); c1 = 0, run to
 convergence; trained on BIO tags, or with ``--tag-scheme bio bioes`` also on BIOES tags (``segment conll
 --tag-scheme bioes``: the CRF learns on :func:`routekit.segment.labels.to_bioes` of the tags and its output is read
 back as BIO). The best held-out F1 chooses.

@@ -1,6 +1,6 @@
-"""Error analysis of ``crf+grounded`` paragraph failures (README, SAIL section): for each failing paragraph, the first
-sentence whose end place differs from the human path's sentence end, put in one category; 30 drawn with
-``random.seed(7)``. Same folds, training and search as ``routekit sail eval --task paragraph`` (start heading
+"""Error analysis of ``crf+grounded`` paragraph failures (docs/sail.md, "Error analysis"): for each failing
+paragraph, the first sentence whose end place differs from the human path's sentence end, put in one category; 30
+drawn with ``random.seed(7)``. Same folds, training and search as ``routekit sail eval --task paragraph`` (start heading
 unknown). Usage: ``python tests/benchmarks/sail_paragraph_failures.py OUT.json`` (needs ../shared/data/sail).
 """
 import json, random, sys
