@@ -147,6 +147,12 @@ def test_readme_headline_is_the_saved_output():
     assert line.split()[-6] == tagger[0] and peer.split()[-6] == tagger[1]
     checked |= {k for k in rows if k.startswith(("CoNLL-2000", "Stata floor 8, SDC tagger"))}
     assert checked == set(rows), "a headline row that no test checks"
+    # the sentence under the table: the Stata floor's random destination and known-map decoder
+    stata = {r["config"]: r["success"] for r in saved("stata.json")["result"]["rows"]}
+    text = README.read_text(encoding="utf-8")
+    note = text[text.index("On the Stata floor the policy"):]
+    assert f"reaches {stata['random-destination']:.2f} % within 5 m" in note
+    assert f"decoder reaches {stata['global-decoder']:.2f} %" in note
 
 
 # -- the command-line example ------------------------------------------------------------------------------------
