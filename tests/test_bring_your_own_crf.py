@@ -163,7 +163,7 @@ def test_unfitted_and_foreign_models():
 def test_docs_example_runs():
     """The example of docs/decoding.md's "Bring your own CRF" (it was the README's)."""
     text = (ROOT / "docs" / "decoding.md").read_text(encoding="utf-8")
-    section = text[text.index("**Bring your own CRF.**"):]
+    section = text[text.index("## Bring your own CRF"):]
     block = section[section.index("```python\n") + len("```python\n"):section.index("\n```\n")]
     test = doctest.DocTestParser().get_doctest(block, {}, "docs: bring your own CRF", "docs/decoding.md", 0)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
