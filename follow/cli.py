@@ -6,7 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_jobs_options, add_path_argument, add_quiet_option, print_json
+from routekit.segment.cli import (add_jobs_options, add_path_argument, add_quiet_option, available_cores,
+                                  print_json)
 from routekit.segment.errors import UsageError
 
 __all__ = ["register", "demo"]
@@ -415,7 +416,9 @@ def _common(p) -> None:
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
-    add_jobs_options(p)
+    cores = available_cores()
+    add_jobs_options(p, default=cores, help=f"parallel processes (default: the cores available, at most 8; here "
+                                            f"{cores}); results do not depend on it")
 
 
 def register(sub) -> None:

@@ -324,9 +324,19 @@ def _scheduler_context(args):
     return use_scheduler(args.scheduler or scheduler_from_env())
 
 
-def add_jobs_options(p, *, help: str = "parallel processes (default 1)") -> None:
+def available_cores(*, at_most: int = 8) -> int:
+    """The CPU cores this process may run on (its affinity where the system reports one), at most ``at_most``:
+    the default ``--jobs`` of the commands whose defaults are sized for a whole machine (``policy``)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(n, at_most))
+
+
+def add_jobs_options(p, *, help: str = "parallel processes (default 1)", default: int = 1) -> None:
     """Add --jobs and --scheduler: the parallel jobs run on local processes or on a Dask cluster."""
-    p.add_argument("--jobs", type=int, default=1, help=help)
+    p.add_argument("--jobs", type=int, default=default, help=help)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the parallel jobs on a Dask cluster: a scheduler's address (tcp://HOST:PORT) or local:N "
                         f"for N local worker processes (default ${SCHEDULER_ENV}; needs the cluster extra, "

@@ -184,6 +184,7 @@ def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, capsys):
         first = _json(args, capsys)
         again = _json(args, capsys)  # the same workers, warm from the first run
     assert first == local and again == local
+    assert _json(args + ["--jobs", "1"], capsys) == local  # policy's default --jobs is the machine's cores
     assert {"complete", "complete+chunking-selection"} <= {r["config"] for r in json.loads(local)["rows"]}
 
 
