@@ -119,24 +119,64 @@ def _unknown_map_checks(watch: _Watch, env) -> None:
     assert len(watch.decisions[0][2]) < env.graph.number_of_nodes()
 
 
-@pytest.mark.parametrize("world", ["office", "sail"])
+@pytest.fixture
+def stata_world(tmp_path, monkeypatch):
+    """The hand-made Stata floor of test_follow_stata.py: its directions with the goal as sub-goal for training,
+    and as Table I's test directions (start heading unknown)."""
+    from routekit.follow.stata_environment import stata_environment, stata_episodes
+    from routekit.segment.stata import load_stata_floor
+
+    monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
+    root = hand.make_floor(tmp_path / "floor")
+    env, floor = stata_environment(root), load_stata_floor(root)
+    gold = floor.annotations["gold"]
+    train = stata_episodes(env, floor, gold, indices=[0, 1])
+    tests = stata_episodes(env, floor, gold, indices=[2, 3], expert=False, heading_unknown=True)
+    return env, train, tests
+
+
+def _world(name, request):
+    if name == "stata":
+        return request.getfixturevalue("stata_world") + ({"max_steps": 60},)
+    env = request.getfixturevalue(name)
+    train = _office_training() if name == "office" else _sail_training()
+    return env, train, _tests(train), {}
+
+
+@pytest.mark.parametrize("world", ["office", "sail", "stata"])
 def test_unknown_map_rows_read_only_what_they_perceived(world, request):
     """Every Table I row but ``full-map`` follows (and trains) with M = what perception reported: every action's
     move and feature path run over perceived places, every landmark paired with an action was perceived.
     ``full-map`` knows the whole floor from the first decision -- the distinction the rows are about."""
-    env = request.getfixturevalue(world)
-    train = _office_training() if world == "office" else _sail_training()
+    env, train, tests, params = _world(world, request)
     envs = {env.name: env}
     watch = _Watch(env)
-    for config in ("complete", "no-similarity", "no-stop", "no-verbs-relations", "supervised"):
+    configs = ("complete", "no-similarity", "no-stop", "no-verbs-relations", "supervised")
+    for config in configs if world != "stata" else ("complete", "supervised"):
         watch.decisions = []
-        fold_config("f", config, envs, train, {"main": _tests(train)}, {"rounds": 2, "seed": 0})
+        fold_config("f", config, envs, train, {"main": tests}, {"rounds": 2, "seed": 0, **params})
         _unknown_map_checks(watch, env)
     watch.decisions = []
-    fold_config("f", "full-map", envs, train, {"main": _tests(train)}, {"rounds": 1, "seed": 0})
+    fold_config("f", "full-map", envs, train, {"main": tests}, {"rounds": 1, "seed": 0, **params})
     assert watch.decisions
     assert all(places == set(env.graph.nodes) for _, _, places, _, _ in watch.decisions)
     assert all(known == set(range(len(env.landmarks))) for _, _, _, known, _ in watch.decisions)
+
+
+@pytest.mark.parametrize("world", ["office", "sail"])
+def test_actions_pair_only_perceived_landmarks(world, request):
+    """However wide the landmark search (radius and count), A_s pairs movements only with landmarks in M."""
+    from routekit.follow.actions import candidate_moves, with_landmarks
+
+    env = request.getfixturevalue(world)
+    start = Pose("S", NORTH) if world == "office" else Pose("0,0", EAST)
+    smap = env.new_map(start)
+    smap.observe(env.perceive(start))
+    assert 0 < len(smap.objects) < len(env.landmarks)
+    actions = with_landmarks(env, smap, candidate_moves(env, smap, start, start), object_radius=1e6,
+                             max_objects=len(env.landmarks))
+    paired = {a.landmark for a in actions if a.landmark >= 0}
+    assert paired == smap.objects
 
 
 def test_only_full_map_rolls_out_on_the_full_map():
@@ -369,11 +409,16 @@ def test_beta_schedules_in_closed_form():
     assert [beta_schedule("supervised")(t) for t in rounds] == [1.0] * 7
 
 
-@pytest.mark.parametrize("schedule, betas", [("dagger", [1.0, 0.0, 0.0]), ("supervised", [1.0, 1.0, 1.0]),
-                                             ("dagger-cold", [0.0, 0.0, 0.0])])
-def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office, monkeypatch, schedule, betas):
+@pytest.mark.parametrize("config, schedule, betas", [("complete", "dagger", [1.0, 0.0, 0.0]),
+                                                     ("complete", "supervised", [1.0, 1.0, 1.0]),
+                                                     ("complete", "dagger-cold", [0.0, 0.0, 0.0]),
+                                                     ("supervised", "dagger", [1.0, 1.0, 1.0]),
+                                                     ("full-map", "dagger", [1.0, 0.0, 0.0])])
+def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office, monkeypatch, config, schedule,
+                                                                          betas):
     """Round t's rollouts get beta_t and, from round 2 on, the policy being trained (round 1: w = 0); every pass of
-    subgradient steps runs over the whole aggregate so far (all rounds' decisions, duplicates as counts)."""
+    subgradient steps runs over the whole aggregate so far (all rounds' decisions, duplicates as counts). The
+    ``supervised`` row is the expert-driven schedule whatever ``schedule`` says; the other rows are DAgger."""
     rollouts, passes = [], []
     original_rollouts, original_step = dagger.rollout_many, dagger.subgradient_step
 
@@ -387,7 +432,7 @@ def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office
 
     monkeypatch.setattr(dagger, "rollout_many", recording_rollouts)
     monkeypatch.setattr(dagger, "subgradient_step", recording_step)
-    trainer = DaggerTrainer(rounds=3, epochs=2, schedule=schedule, seed=0).fit({"corridor": office},
+    trainer = DaggerTrainer(rounds=3, epochs=2, config=config, schedule=schedule, seed=0).fit({"corridor": office},
                                                                                _office_training())
     assert [b for _, b, _ in rollouts] == betas and [t for _, _, t in rollouts] == [1, 2, 3]
     assert rollouts[0][0] is None and all(p is trainer.policy_ for p, _, _ in rollouts[1:])
@@ -475,12 +520,15 @@ def test_predicted_sdcs_come_from_taggers_that_never_saw_the_subject(tmp_path):
         def predict(self, token_lists):
             return [[(self, " ".join(t))] for t in token_lists]
 
-    out = predicted_sdcs(floor, folds=3, factory=Recording, progress=False)
-    assert sorted(out) == list(range(len(floor.directions)))
+    # two folds of three subjects: folds of whole subjects differ from any split of the six directions in halves
+    out = predicted_sdcs(floor, folds=2, factory=Recording, progress=False)
+    assert sorted(out) == list(range(len(floor.directions))) and len(fitted) == 2
+    everything = {" ".join(d.tokens) for d in floor.directions}
+    tested: dict = {}
     for i, ((model, text),) in out.items():
         d = floor.directions[i]
         assert text == " ".join(d.tokens)
-        same_subject = {" ".join(e.tokens) for e in floor.directions if e.subject == d.subject}
-        others = {" ".join(e.tokens) for e in floor.directions if e.subject != d.subject}
-        assert not model.seen & same_subject and model.seen == others
-    assert len(fitted) == 3
+        tested.setdefault(model, set()).add(text)
+        assert not model.seen & {" ".join(e.tokens) for e in floor.directions if e.subject == d.subject}
+    for model, texts in tested.items():
+        assert not texts & model.seen and texts | model.seen == everything
