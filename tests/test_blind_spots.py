@@ -4,9 +4,9 @@ code is changed in a way that changes a published figure.
 (a) an unknown-map row reading places it has not perceived; (b) an ablation row still computing what it drops;
 (c) a changed success radius or goal distance; (d) a baseline seeing the true goal; (e) DAgger rounds driven by the
 expert throughout or forgetting earlier rounds; (f) the choice among tried start headings; (g) overlapping
-training and test sets (the folds are checked in test_follow_protocol.py, test_follow_stata.py,
-test_stata_decoder.py and test_evaluation_protocols.py; here the SDC tagger's subject folds on a hand-made
-floor). Expected values are derived by hand on small fixture maps, never read from what the code prints.
+training and test sets (the office, SAIL, start-split, leave-one-route-out and random-split folds are checked in
+test_follow_protocol.py, test_follow_stata.py and test_stata_decoder.py; here the Stata SDC tagger's folds by
+subject). Expected values are derived by hand on small fixture maps, never read from what the code prints.
 Everything here runs on fixtures in seconds."""
 
 from __future__ import annotations
@@ -115,7 +115,7 @@ def _unknown_map_checks(watch: _Watch, env) -> None:
         for a in actions:
             assert set(a.move) <= places and set(a.path) <= places and a.end.place in places, a
             assert a.landmark < 0 or a.landmark in objects, (a, env.landmarks[a.landmark])
-    # the fixture is not trivial: at the first decision most of the floor is still unknown
+    # the fixture is not trivial: at the first decision part of the floor is still unknown
     assert len(watch.decisions[0][2]) < env.graph.number_of_nodes()
 
 
