@@ -140,7 +140,6 @@ def test_receding_horizon_reads_only_what_it_has_perceived(floor_dir, monkeypatc
     assert masks and grounded
 
 
-@pytest.mark.skipif(not shared_data("stata8"), reason="../shared/data/stata8 not present")
 def test_receding_horizon_ignores_renamed_unseen_objects():
     """Rename every object the rollout never perceived to the direction's own landmark words: a follower that
     reads only what it perceived decodes the same route."""
