@@ -399,6 +399,21 @@ def test_stata_random_destination_is_uniform_over_nodes(tmp_path, monkeypatch):
     assert set(scored) == {"R1", "R2", "R3"} and all(sorted(v) == sorted(env.nodes) for v in scored.values())
 
 
+@pytest.mark.parametrize("world", ["office", "sail", "stata"])
+def test_policy_rows_end_where_they_end_whatever_the_goal(world, request):
+    """The trained rows follow the words and what they perceive, never the goal: with the test directions' goals
+    rotated among themselves (and one not on the floor's doors) every end pose is the same."""
+    env, train, tests, params = _world(world, request)
+    envs = {env.name: env}
+    trainer = DaggerTrainer(rounds=2, seed=0, **params).fit(envs, train)
+    goals = [e.goal for e in tests]
+    other = {"office": "999", "sail": SubGoal("2,1", SOUTH), "stata": "R1"}[world]
+    moved = [replace(e, goal=g) for e, g in zip(tests, goals[1:] + [other])]
+    assert [e.goal for e in moved] != goals
+    ends = follow_all(envs, tests, trainer.features_, trainer.policy_, seed=0, **trainer._rollout_params())
+    assert follow_all(envs, moved, trainer.features_, trainer.policy_, seed=0, **trainer._rollout_params()) == ends
+
+
 # -- (e) DAgger: the learner drives after round 1, and D aggregates every round ---------------------------------
 
 
