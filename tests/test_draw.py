@@ -29,8 +29,52 @@ def picture(corridor):
 
 def test_legend_names_start_each_step_with_its_meaning_and_goal(picture):
     legend = [t.get_text() for t in picture.axes[0].get_legend().get_texts()]
-    assert legend == ["start: L1, facing east", "step 1: GHL1, first hallway on the left",
-                      "step 2: EDR2, second door on the right", "goal: office 110"]
+    assert legend == ["hallway", "door, with its office number", "start: L1, facing east",
+                      "step 1: GHL1, first hallway on the left", "step 2: EDR2, second door on the right",
+                      "goal: office 110"]
+
+
+def test_map_axes_in_metres_and_the_goal_office_as_a_box_behind_its_door(picture, corridor):
+    from matplotlib.patches import Polygon
+
+    ax = picture.axes[0]
+    assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
+    (box,) = [p for p in ax.patches if isinstance(p, Polygon)]
+    assert box.get_label() == "goal: office 110"
+    corners = box.get_xy()[:4]
+    assert np.ptp(corners[:, 0]) * np.ptp(corners[:, 1]) == pytest.approx(9.0)  # 3 m x 3 m
+    (door,) = [n for n, o in corridor.doors().items() if o == "110"]
+    (junction,) = corridor.graph.adj[door]
+    p, j = corridor.position(door), corridor.position(junction)
+    assert (corners[0] + corners[3]) / 2 == pytest.approx(p)  # the door is in the box's wall
+    assert np.hypot(*(corners.mean(0) - j)) > np.hypot(*(p - j)) + 1  # and the box lies away from the hallway
+    assert any(t.get_text() == "110" for t in ax.texts)  # the goal's number, in its box
+
+
+def _text_boxes(fig):
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts if t.get_text().strip()
+            and "Walk up" not in t.get_text()]
+
+
+def test_office_labels_do_not_overlap_on_a_real_floor():
+    from routekit.backend.maps import load_floor
+
+    floor = load_floor(OFFICE / "maps" / "floor-a.json")
+    fig = map_figure(floor, goal="219")
+    try:
+        boxes = _text_boxes(fig)
+        names = [t for t, _ in boxes]
+        assert "219" in names and len(names) >= 0.9 * len(floor.doors())  # nearly every door keeps its number
+        for i, (a, box_a) in enumerate(boxes):
+            for b, box_b in boxes[i + 1:]:
+                assert not box_a.overlaps(box_b), (a, b)
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
 
 
 def test_caption_is_the_plain_text(picture):
