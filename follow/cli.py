@@ -339,9 +339,7 @@ def _cmd_show(args) -> int:
     trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
                        full_map=policy.params.get("config") == "full-map",
                        max_steps=policy.params.get("max_steps", 40), max_sdc_steps=policy.params.get("max_sdc_steps", 8))
-    ok = envs[ep.env].success(ep, trace.end)
-    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id} ({'reached' if ok else 'missed'} the goal)",
-                 caption=ep.text)
+    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id}", caption=ep.text)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 

@@ -1,9 +1,13 @@
 """Fig. 6 of the imitation-learning paper: one direction followed by the policy through a partially known map.
 
-The picture shows the environment's background when it has one (a Stata floor's occupancy grid), the full map
-faintly, the part the robot knew at the end (places and edges of M) in grey, the
-landmarks it had seen (labelled), and the route: each SDC's actions in its own colour, numbered in order;
-a move that returns over places already travelled (a backtrack) is dashed. Start and goal are marked.
+The picture shows the environment's background when it has one (a Stata floor's occupancy grid), the rest of the
+floor faintly, the part the robot knew at the end (places and edges of M) as a pale blue band, the landmarks it had
+seen, and the route: each SDC's moves in its own colour, numbered in order; a move that returns over places
+already travelled (a backtrack) is dashed and drawn a little aside, so that it does not hide the way out. The
+landmarks an action of the rollout was about are drawn in that SDC's colour and named (labels placed so that they
+do not overlap, :func:`routekit.backend.draw.place_labels`). The goal is drawn as its region: a Stata floor's
+region polygon, the goal office's box behind its door (:func:`routekit.backend.draw.office_outline`; office maps
+have no room outlines), the goal cell of a SAIL grid. The legend lists only what is drawn, in words.
 """
 
 from __future__ import annotations
@@ -13,119 +17,276 @@ from pathlib import Path
 
 import numpy as np
 
+from routekit.backend.draw import compass, office_outline, place_labels, point_boxes
 from routekit.segment.atomic_write import atomic_output
 
-__all__ = ["draw_rollout", "draw_decoded"]
+__all__ = ["draw_rollout", "rollout_figure", "draw_decoded", "goal_region", "sdc_text"]
+
+KNOWN = "#aac8e4"      # the known map M: a pale blue band under the route
+UNSEEN = "#d4d4d4"     # the rest of the floor
+LANDMARK = "#b5651d"   # landmarks seen but not used
+
+
+def _unit(env) -> str:
+    return "steps" if type(env).__name__ == "SailEnvironment" else "m"
+
+
+def goal_region(env, episode):
+    """``(polygon, label)`` the goal is drawn as, or None: a Stata floor's goal region polygon, an office floor's
+    goal office as the box behind its door (one per door), a SAIL goal place as its grid cell. ``polygon`` is a
+    list of closed ``k x 2`` arrays in the environment's unit."""
+    goal = episode.goal
+    floor = getattr(env, "floor", None)
+    regions = getattr(floor, "regions", None)
+    if regions is not None and isinstance(goal, str) and goal in regions:
+        shape = regions[goal].shape
+        ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
+        return [np.column_stack(ring.xy)], f"goal region {goal}"
+    if floor is not None and hasattr(floor, "doors") and isinstance(goal, str):
+        doors = [n for n, office in floor.doors().items() if office == goal]
+        if doors:
+            return [office_outline(floor, n) for n in doors], f"goal: office {goal}"
+    if type(env).__name__ == "SailEnvironment":
+        x, y = env.position(goal.place)
+        h = 0.45
+        cell = np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h], [x - h, y - h]])
+        facing = "" if goal.heading is None else f", facing {compass(goal.heading)}"
+        return [cell], f"goal: place {goal.place}{facing}"
+    return None
+
+
+def _verdict(env, episode, end) -> str:
+    """``reached ...`` / ``missed ...`` with the end's distance from the goal, as the title's second line."""
+    err = env.error(episode, end)
+    word = "reached" if env.success(episode, end) else "missed"
+    unit = _unit(env)
+    if getattr(getattr(env, "floor", None), "regions", None) is not None and hasattr(env, "success_radius"):
+        return (f"{word} goal region {episode.goal}: end {err:.1f} {unit} from it "
+                f"(success within {env.success_radius:g} {unit})")
+    if type(env).__name__ == "OfficeEnvironment":
+        return f"{word} goal office {episode.goal}: end {err:.1f} {unit} from its door"
+    return f"{word} the goal: end {err:.1f} {unit} from it"
 
 
 def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None) -> Path:
-    """Draw a :class:`routekit.follow.rollout.Trace` on its environment; returns the output path.
+    """Draw a :class:`routekit.follow.rollout.Trace` on its environment (:func:`rollout_figure`) and save the
+    picture (format by suffix); returns the output path."""
+    import matplotlib.pyplot as plt
 
-    Axes in the environment's unit (metres; grid steps on SAIL); the known map M in blue-grey; each SDC's moves in
-    the SDC's colour and numbered (dashed where they return over travelled places), with a legend entry, as
-    words, for each SDC that moved; seen landmarks as squares, labelled only when an action of the rollout was
-    about them; the goal as its region's polygon on a Stata floor (the goal places as stars elsewhere), drawn
-    above the end marker; the title says whether the goal was reached and how far the end is from it."""
+    output = Path(output)
+    fig = rollout_figure(env, trace, title=title, caption=caption)
+    try:
+        fmt = output.suffix.lstrip(".") or "png"
+        with atomic_output(output, "wb", encoding=None) as fh:
+            fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
+    finally:
+        plt.close(fig)
+    return output
+
+
+def rollout_figure(env, trace, *, title: str | None = None, caption: str | None = None):
+    """The matplotlib figure of a :class:`routekit.follow.rollout.Trace` on its environment (the caller closes it).
+
+    Axes in the environment's unit (metres; grid steps on SAIL); the known map M as a pale blue band; each SDC's
+    moves in the SDC's colour and numbered (dashed and set aside where they return over travelled places), with a
+    legend entry, as words ("SDC 3: take the first hallway on the left"), for each SDC that moved; seen landmarks
+    as squares, in an SDC's colour and named when an action of that SDC was about them; the goal as its region
+    (:func:`goal_region`), under the end marker but larger than it; labels that do not overlap; the title says
+    whether the goal was reached and how far the end is from it. See the module docstring."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Polygon as PolygonPatch
+    from matplotlib.transforms import offset_copy
 
-    output = Path(output)
     smap = trace.semantic_map
-    fig, ax = plt.subplots(figsize=(10, 8))
-    if hasattr(env, "draw_background"):  # e.g. a Stata floor's occupancy grid
-        env.draw_background(ax)
+    unit = _unit(env)
     xy = {n: env.position(n) for n in env.graph.nodes}
+    start = env.position(trace.episode.start.place)
+    end = env.position(trace.end.place)
+    region = goal_region(env, trace.episode)
+
+    # what the picture is about, and a figure shaped to it
+    travelled: set = {trace.episode.start.place}
+    moves, moved, used = [], set(), {}
+    for s in trace.steps:
+        if s.action.landmark >= 0:
+            used.setdefault(s.action.landmark, s.sdc)
+        if len(s.action.move) < 2:
+            continue
+        back = all(p in travelled for p in s.action.move[1:])
+        moves.append((s.sdc, np.array([xy[p] for p in s.action.move]), back))
+        travelled.update(s.action.move)
+        moved.add(s.sdc)
+    colours = _colours(sorted(moved | set(used.values())))
+    background = hasattr(env, "draw_background")
+    pts = [start, end] + [p for _, m, _ in moves for p in m]
+    pts += [np.array([env.landmarks[i].x, env.landmarks[i].y]) for i in used]
+    if region is not None:
+        pts += [p for ring in region[0] for p in ring]
+    if not background:
+        pts += [xy[n] for n in smap.places]
+    P = np.array(pts)
+    span = P.max(0) - P.min(0)
+    pad = 8.0 if background else max(1.5, 0.06 * float(span.max()))
+    lo, hi = P.min(0) - pad, P.max(0) + pad
+    w, h = hi - lo
+    ax_w = 7.5
+    ax_h = float(np.clip(ax_w * h / max(w, 1e-9), 3.0, 8.0))
+    fig, ax = plt.subplots(figsize=(ax_w + 4.2, ax_h + (1.4 if caption else 0.8)))
+    handles = []
+
+    if background:  # e.g. a Stata floor's occupancy grid
+        env.draw_background(ax)
     for u, v in env.graph.edges:
-        ax.plot(*np.array([xy[u], xy[v]]).T, color="#dddddd", lw=1, zorder=1)
+        ax.plot(*np.array([xy[u], xy[v]]).T, color=UNSEEN, lw=1, zorder=1)
+    if env.graph.number_of_edges():
+        handles.append(Line2D([], [], color=UNSEEN, lw=1, label="rest of the floor (not perceived)"))
     for e in smap.edges:
         u, v = tuple(e)
-        ax.plot(*np.array([xy[u], xy[v]]).T, color="#7b93b0", lw=2.5, zorder=2)
-    ax.plot([], [], color="#7b93b0", lw=2.5, label="known map M")
-    known = np.array([xy[n] for n in smap.places])
-    ax.scatter(*known.T, s=8, color="#56708f", zorder=3)
-    colours = plt.get_cmap("tab10")
-    travelled: set = {trace.episode.start.place}
-    step_no = 0
-    moved: set = set()
-    used = {s.action.landmark for s in trace.steps if s.action.landmark >= 0}
-    pts_all = [env.position(trace.episode.start.place)]
-    for s in trace.steps:
-        move = s.action.move
-        if len(move) < 2:
-            continue
-        step_no += 1
-        back = all(p in travelled for p in move[1:])
-        pts = np.array([xy[p] for p in move])
-        pts_all += list(pts)
-        c = colours(s.sdc % 10)
-        ax.plot(*pts.T, color=c, lw=3, ls="--" if back else "-", zorder=4, alpha=0.9)
-        ax.annotate(str(step_no), pts[-1], color=c, fontsize=9, fontweight="bold", zorder=6,
-                    xytext=(4, 4), textcoords="offset points")
-        travelled.update(move)
-        moved.add(s.sdc)
-    for i in sorted(smap.objects):
+        ax.plot(*np.array([xy[u], xy[v]]).T, color=KNOWN, lw=7, solid_capstyle="round", zorder=2)
+    known = np.array([xy[n] for n in smap.places]).reshape(-1, 2)
+    if len(known):
+        ax.scatter(*known.T, s=6, color="#4f6f94", zorder=3)
+        handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#4f6f94", mec="#4f6f94",
+                              label="known map M at the end (places, edges)"))
+    if region is not None:
+        for ring in region[0]:
+            ax.add_patch(PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000",
+                                      lw=1.6, zorder=4))
+        handles.append(Patch(facecolor="#e8474b", alpha=0.55, edgecolor="#8b0000", lw=1.6, label=region[1]))
+    aside = offset_copy(ax.transData, fig=fig, x=2.5, y=-2.5, units="points")
+    for sdc, m, back in moves:
+        ax.plot(*m.T, color=colours[sdc], lw=2.6, ls=(0, (3, 2)) if back else "-", zorder=5, alpha=0.95,
+                solid_capstyle="round", transform=aside if back else ax.transData)
+    seen = sorted(i for i in smap.objects if i not in used)
+    if seen:
+        L = np.array([[env.landmarks[i].x, env.landmarks[i].y] for i in seen])
+        ax.scatter(*L.T, marker="s", s=16, color=LANDMARK, zorder=6)
+        handles.append(Line2D([], [], marker="s", ms=4, color=LANDMARK, ls="none",
+                              label="landmark seen, not used"))
+    for i, sdc in used.items():
         o = env.landmarks[i]
-        ax.scatter([o.x], [o.y], marker="s", s=18, color="#cc7700", zorder=5)
-        if i in used:
-            ax.annotate(o.name, (o.x, o.y), fontsize=7, color="#aa5500", xytext=(3, -9), textcoords="offset points")
-    ax.scatter([], [], marker="s", s=18, color="#cc7700", label="landmark seen (named if used)")
-    start = env.position(trace.episode.start.place)
-    ax.scatter(*start, marker="o", s=90, color="#1a9641", edgecolor="black", zorder=7, label="start")
-    end = env.position(trace.end.place)
-    ax.scatter(*end, marker="X", s=90, color="black", zorder=7, label="end")
-    regions = getattr(getattr(env, "floor", None), "regions", None)
-    goal = trace.episode.goal
-    if regions is not None and isinstance(goal, str) and goal in regions:
-        from matplotlib.patches import Polygon as PolygonPatch
-
-        shape = regions[goal].shape
-        ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
-        ax.add_patch(PolygonPatch(np.column_stack(ring.xy), closed=True, facecolor="#ff4d4d", alpha=0.4,
-                                  edgecolor="#b00000", lw=1.5, zorder=8, label=f"goal region {goal}"))
-        pts_all.append(np.array(shape.centroid.coords[0]))
-    else:
+        ax.scatter([o.x], [o.y], marker="s", s=42, color=colours[sdc], edgecolor="black", lw=0.6, zorder=6)
+    if used:
+        handles.append(Line2D([], [], marker="s", ms=6, color="#888888", mec="black", ls="none",
+                              label="landmark an action was about (named, in its SDC's colour)"))
+    arrow = 0.45 if unit == "steps" else 2.5   # heading arrows, in the environment's unit
+    tips = []
+    for (x, y), heading, colour in ((start, trace.episode.start.heading, "#1a9641"),
+                                    (end, trace.end.heading, "black")):
+        if heading is not None:
+            h = np.radians(heading)
+            tips += [(x + f * arrow * np.cos(h), y + f * arrow * np.sin(h)) for f in (0.5, 1.0)]
+            ax.annotate("", xy=(x + arrow * np.cos(h), y + arrow * np.sin(h)), xytext=(x, y), zorder=10,
+                        arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.8, "shrinkA": 0, "shrinkB": 0})
+    ax.scatter(*start, marker="o", s=150, color="#1a9641", edgecolor="black", zorder=10)
+    start_word = compass(trace.episode.start.heading)
+    handles.append(Line2D([], [], marker="o", ms=9, color="#1a9641", mec="black", ls="none",
+                          label=f"start, facing {start_word} (arrow)"))
+    ax.scatter(*end, marker="X", s=70, color="black", edgecolor="white", lw=0.8, zorder=10.5)
+    handles.append(Line2D([], [], marker="X", ms=8, color="black", mec="white", ls="none",
+                          label=f"end, facing {compass(trace.end.heading)} (arrow)"))
+    if region is None:  # no region known: the goal places, above the end marker
         goals = env.goal_places(trace.episode)
         if goals:
             g = np.array([env.position(p) for p in goals])
-            ax.scatter(*g.T, marker="*", s=160, color="red", edgecolor="black", zorder=8, label="goal")
-            pts_all += list(g)
+            ax.scatter(*g.T, marker="*", s=160, facecolor="none", edgecolor="red", lw=1.5, zorder=11)
+            handles.append(Line2D([], [], marker="*", ms=10, mfc="none", mec="red", ls="none", label="goal"))
+    coloured = set(used.values())
     for k, sdc in enumerate(trace.episode.sdcs):
-        if k in moved:
-            ax.plot([], [], color=colours(k % 10), lw=3,
-                    label=f"SDC {k + 1}: " + textwrap.shorten(_sdc_text(sdc), 60, placeholder=" ..."))
-    if step_no:
-        ax.plot([], [], color="#555555", ls="--", lw=2, label="dashed: a move back over travelled places")
-    if getattr(env, "floor", None) is not None:   # a big floor: show the part the rollout is about
-        P = np.array(pts_all)
-        lo, hi = P.min(0) - 8, P.max(0) + 8
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        if k in moved or k in coloured:  # every SDC whose colour is drawn, no other
+            text = textwrap.shorten(sdc_text(sdc), 80, placeholder=" ...") + ("" if k in moved else " (no move)")
+            text = textwrap.fill(text, 46, subsequent_indent="    ")
+            handles.append(Line2D([], [], color=colours[k], lw=2.6, label=f"SDC {k + 1}: {text}"))
+    if any(back for *_, back in moves):
+        handles.append(Line2D([], [], color="black", lw=2, ls=(0, (3, 2)),
+                              label="dashed, set aside: a move back over travelled places"))
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
-    unit = "steps" if type(env).__name__ == "SailEnvironment" else "m"
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
-    err = env.error(trace.episode, trace.end)
-    verdict = (f"reached: end {err:.1f} {unit} from the goal" if env.success(trace.episode, trace.end)
-               else f"missed: end {err:.1f} {unit} from the goal")
     moved_n = f"{len(moved)} of {len(trace.episode.sdcs)} SDCs move"
-    ax.set_title((title or trace.episode.id) + f"\n{verdict}; {moved_n}", fontsize=10)
+    ax.set_title((title or trace.episode.id) + f"\n{_verdict(env, trace.episode, trace.end)}; {moved_n}", fontsize=10)
+    ax.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
+              borderaxespad=0)
     if caption:  # the whole direction, wrapped under the map
-        fig.text(0.01, 0.01, textwrap.fill(" ".join(caption.split()), 150), fontsize=7, va="bottom")
-    fig.tight_layout(rect=(0, 0.08 if caption else 0, 1, 1))
-    fmt = output.suffix.lstrip(".") or "png"
-    with atomic_output(output, "wb", encoding=None) as fh:
-        fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
-    plt.close(fig)
-    return output
+        ax.annotate(textwrap.fill(" ".join(caption.split()), 140), (0, 0), xycoords="axes fraction",
+                    xytext=(0, -36), textcoords="offset points", fontsize=8, va="top", ha="left")
+    ax.apply_aspect()
+    # labels last, where they overlap nothing drawn before: step numbers first, then the used landmarks' names
+    taken = point_boxes(ax, [start, end], 10) + point_boxes(ax, tips, 7)
+    if region is not None and not background:  # a small region (an office, a cell): keep labels off it
+        from matplotlib.transforms import Bbox
+
+        taken += [Bbox(ax.transData.transform(np.array([r.min(0), r.max(0)]))) for r in region[0]]
+    for i in used:
+        taken += point_boxes(ax, [(env.landmarks[i].x, env.landmarks[i].y)], 7)
+    for no, (sdc, m, back) in enumerate(moves, start=1):
+        place_labels(ax, [(*m[-1], str(no))], taken=taken, fontsize=9, fontweight="bold", color=colours[sdc],
+                     keep_all=True)
+    for i, sdc in used.items():
+        o = env.landmarks[i]
+        place_labels(ax, [(o.x, o.y, o.name)], taken=taken, fontsize=8, color=colours[sdc])
+    return fig
 
 
-def _sdc_text(sdc) -> str:
-    """An SDC as words: ``turn left at the doors`` (its fields in reading order)."""
-    parts = [s.text for s in (sdc.verb, sdc.spatial_relation, sdc.landmark) if s is not None and s.text]
-    return " ".join(" ".join(parts).split()) or "(empty)"
+def _colours(sdcs) -> dict:
+    """A colour for each SDC drawn, distinct for up to 17 of them: tab10 without its grey (grey is the floor's),
+    then Dark2."""
+    import matplotlib.pyplot as plt
+
+    tab, dark = plt.get_cmap("tab10"), plt.get_cmap("Dark2")
+    palette = [tab(i) for i in (0, 1, 2, 3, 4, 5, 6, 8, 9)] + [dark(i) for i in range(8)]
+    return {k: palette[r % len(palette)] for r, k in enumerate(sdcs)}
+
+
+_SIDE = ("left", "right", "straight ahead")
+
+
+def sdc_text(sdc) -> str:
+    """An SDC as words, in reading order: ``take the first hallway on the left``.
+
+    The verb first, then the spatial relation and the landmark (in the direction's order when both are written);
+    a side the action label implied (``on left``, ``into right``) is said after the landmark ("on the left").
+
+    Examples
+    --------
+    >>> from routekit.segment.sdc import Sdc, Span
+    >>> sdc_text(Sdc(verb=Span(0, 1, "take"), spatial_relation=Span(None, None, "on left"),
+    ...              landmark=Span(1, 4, "first hallway")))
+    'take first hallway on the left'
+    >>> sdc_text(Sdc(verb=Span(5, 6, "go"), spatial_relation=Span(None, None, "in left"),
+    ...              landmark=Span(0, 3, "the first door")))
+    'go in the first door on the left'
+    >>> sdc_text(Sdc(verb=Span(0, 1, "turn"), spatial_relation=Span(1, 3, "right to"),
+    ...              landmark=Span(3, 5, "the whiteboard")))
+    'turn right to the whiteboard'
+    """
+    verb, rel, mark = sdc.verb, sdc.spatial_relation, sdc.landmark
+    side = ""
+    rel_text = rel.text if rel is not None else ""
+    if rel is not None and rel.start is None:  # implied: split the label's side off
+        for word in _SIDE:
+            if rel_text == word or rel_text.endswith(" " + word):
+                side, rel_text = word, rel_text[: -len(word)].strip()
+                break
+        if rel_text == "on":
+            rel_text = ""
+    mark_text = mark.text if mark is not None else ""
+    parts = [verb.text if verb is not None else "", rel_text, mark_text]
+    if rel is not None and mark is not None and rel.start is not None and mark.start is not None \
+            and mark.start < rel.start:  # written landmark first ("the door you pass through")
+        parts = [parts[0], mark_text, rel_text]
+    if side:
+        parts.append("straight ahead" if side == "straight ahead" else f"on the {side}")
+    return " ".join(" ".join(p for p in parts if p).split()) or "(empty)"
+
+
+_sdc_text = sdc_text  # the name draw_decoded and older callers use
 
 
 def draw_decoded(env, decoded, sdcs, goal: str, output, *, title: str | None = None,
@@ -150,10 +311,10 @@ def draw_decoded(env, decoded, sdcs, goal: str, output, *, title: str | None = N
     ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
     ax.add_patch(PolygonPatch(np.column_stack(ring.xy), closed=True, facecolor="#ff4d4d", alpha=0.35,
                               edgecolor="#b00000", lw=1.5, zorder=2, label=f"goal region {goal}"))
-    colours = plt.get_cmap("tab10")
+    colours = _colours(range(len(sdcs)))
     pts_all = [xy[decoded.start]]
     for k, (seg, sdc) in enumerate(zip(decoded.segments, sdcs)):
-        c = colours(k % 10)
+        c = colours[k]
         text = textwrap.shorten(_sdc_text(sdc), 70, placeholder=" ...")
         if len(seg) < 2:
             ax.plot([], [], color=c, lw=0, marker="o", label=f"SDC {k + 1}: {text} (stays)")
