@@ -204,3 +204,31 @@ def test_draw_rollout_writes_the_picture_and_closes_it(floor_c, tmp_path):
     out = draw_rollout(env, trace, tmp_path / "fig6.png", caption=ep.text)
     assert out.stat().st_size > 10_000 and len(plt.get_fignums()) == before
     assert goal_region(env, ep)[1] == "goal: office 170"
+
+
+def test_stata_rollout_with_the_goal_region_polygon(tmp_path, monkeypatch):
+    from test_follow_stata import _bare_features, make_floor
+
+    from routekit.follow.stata_environment import stata_environment, stata_episodes
+    from routekit.segment.stata import load_stata_floor
+
+    monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
+    floor_dir = make_floor(tmp_path / "floor")
+    env = stata_environment(floor_dir)
+    floor = load_stata_floor(floor_dir)
+    ep = stata_episodes(env, floor, floor.annotations["gold"])[0]
+    trace = follow_dir(env, ep, _bare_features(), _expert, label=True, max_steps=60)
+    fig = rollout_figure(env, trace)
+    try:
+        ax = fig.axes[0]
+        assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
+        err = env.error(ep, trace.end)
+        word = "reached" if env.success(ep, trace.end) else "missed"
+        assert f"\n{word} goal region {ep.goal}: end {err:.1f} m from it (success within 5 m)" in ax.get_title()
+        (poly,) = _region_patches(fig)
+        np.testing.assert_allclose(poly.get_xy()[:-1], np.column_stack(env.floor.regions[ep.goal].shape.exterior.xy)[:-1])
+        legend = _legend(fig)
+        assert f"goal region {ep.goal}" in legend and all(_plain(t) for t in legend)
+        _no_overlap(_label_boxes(fig))
+    finally:
+        plt.close(fig)
