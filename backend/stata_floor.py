@@ -45,7 +45,7 @@ from .occupancy import OccupancyGrid, read_carmen_map
 from .roadmap import FREE_BELOW, free_space, skeleton_roadmap, visible_points
 
 __all__ = ["Tag", "TagWarning", "StataMap", "read_tags", "parse_tags", "load_stata_map", "cached_roadmap",
-           "draw_stata_map", "ROADMAP_SCHEMA", "DEFAULT_MAX_RANGE"]
+           "draw_stata_map", "stata_map_figure", "ROADMAP_SCHEMA", "DEFAULT_MAX_RANGE"]
 
 ROADMAP_SCHEMA = "routekit-roadmap/1"
 DEFAULT_MAX_RANGE = 5.0
@@ -424,7 +424,7 @@ _PLACE_STYLE = {  # place kind: marker, colour, marker size (points); drawn in t
 }
 _PLACE_LEGEND = {"region": "region anchor", "open": "open area"}
 _SEGMENT_COLOUR = "#ff9f1c"
-_LABEL_SIZE = 5.5
+_LABEL_SIZE = 6.0
 _LABEL_GAP = 1.2  # metres: an object's label this close to a drawn label of the same name is left out
 
 
@@ -537,26 +537,47 @@ def _legend(ax, floor: StataMap, extra: list) -> None:
     g = floor.roadmap.graph
     handles = [Line2D([], [], color="#1f4fbf", lw=0.8, marker=".", ms=4,
                       label=f"roadmap ({g.number_of_nodes()} nodes)"), *extra,
-               Line2D([], [], color="#d62728", lw=0.8, marker="o", ms=3, label=f"objects ({len(floor.objects)})"),
-               Patch(facecolor="#2ca02c", alpha=0.35, edgecolor="#2ca02c", label=f"regions ({len(floor.regions)})")]
+               Line2D([], [], color="#d62728", lw=0.8, marker="o", ms=3,
+                      label=f"objects ({len(floor.objects)}), names in red"),
+               Patch(facecolor="#2ca02c", alpha=0.35, edgecolor="#2ca02c",
+                     label=f"regions ({len(floor.regions)}), names in green")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7,
               frameon=True)
 
 
 def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True,
                    places=None) -> None:
-    """Draw a floor: occupancy grid, roadmap, objects (with names) and regions; save as PNG (or by suffix).
+    """Draw a floor (:func:`stata_map_figure`: occupancy grid, roadmap, objects with names, regions, a legend) and
+    save it at 200 dpi, as PNG or by the suffix of ``output`` (``.png``, ``.svg``, ``.pdf``)."""
+    import matplotlib.pyplot as plt
+
+    from routekit.segment.atomic_write import atomic_output
+
+    fig = stata_map_figure(floor, title=title, labels=labels, places=places)
+    try:
+        suffix = str(output).rsplit(".", 1)[-1].lower() if "." in str(output) else "png"
+        with atomic_output(output, "wb", encoding=None) as fh:
+            fig.savefig(fh, format=suffix, dpi=SAVE_DPI, bbox_inches="tight", pad_inches=0.1)
+    finally:
+        plt.close(fig)
+
+
+SAVE_DPI = 200
+"""Resolution :func:`draw_stata_map` saves at: an object's 6-point label is about 17 pixels tall."""
+
+
+def stata_map_figure(floor: StataMap, *, title: str | None = None, labels: bool = True, places=None):
+    """The figure :func:`draw_stata_map` saves (the caller closes it): axes in metres, a legend of every kind of
+    thing drawn with its count.
 
     Parameters
     ----------
     floor : StataMap
-    output : str or Path
-        The picture; its suffix (``.png``, ``.svg``, ``.pdf``) picks the format.
     title : str, optional
         Default: the floor's name and figures.
     labels : bool, default True
         Name the objects (not doors when ``places`` is given: they are drawn as places), one label per name
-        within 1.2 m.
+        within 1.2 m, each beside its object where it overlaps no other label and no place marker (else left out).
     places : PlaceGraph, optional
         :func:`routekit.backend.stata_places.place_graph` of the floor, drawn over the roadmap: its corridor
         segments as thick lines and each place kind with its own marker, counted in the legend.
@@ -566,8 +587,7 @@ def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from routekit.segment.atomic_write import atomic_output
-
+    from .draw import point_boxes
     from .stata_places import is_door_name
 
     grid = floor.grid
@@ -595,9 +615,8 @@ def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels:
     if labels:
         ax.apply_aspect()
         renderer = fig.canvas.get_renderer()
-        _label_objects(ax, floor, is_door_name if places is not None else lambda name: False,
-                       [t.get_window_extent(renderer) for t in region_names])
-    suffix = str(output).rsplit(".", 1)[-1].lower() if "." in str(output) else "png"
-    with atomic_output(output, "wb", encoding=None) as fh:
-        fig.savefig(fh, format=suffix, dpi=200)
-    plt.close(fig)
+        taken = [t.get_window_extent(renderer) for t in region_names]
+        if places is not None:  # keep the names off the place markers
+            taken += point_boxes(ax, [(p.x, p.y) for p in places.places.values()], 6)
+        _label_objects(ax, floor, is_door_name if places is not None else lambda name: False, taken)
+    return fig

@@ -350,3 +350,58 @@ def test_real_floor_roadmap(tmp_path, cache):
         assert inside or gap < 1.0, name
     for start, goal in floor.routes:
         assert floor.region_nodes(start), start  # every route starts on the roadmap
+
+
+def _stata_labels(fig):
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    return [(t.get_text(), t.get_fontsize(), t.get_window_extent(renderer)) for t in fig.axes[0].texts]
+
+
+def test_stata_map_picture_has_a_legend_and_legible_labels_that_do_not_overlap(tmp_path, cache):
+    """map show --stata: axes in metres, a legend naming each kind of thing drawn, object labels at least 15
+    pixels tall at the saved resolution, none over another or over a place marker (issue 28, item 7)."""
+    import matplotlib.pyplot as plt
+
+    from routekit.backend.draw import point_boxes
+    from routekit.backend.stata_places import is_door_name
+
+    floor = load_stata_map(make_floor_dir(tmp_path / "f"))
+    places = place_graph(floor)
+    fig = stata_floor.stata_map_figure(floor, places=places)
+    try:
+        ax = fig.axes[0]
+        assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert legend[0].startswith("roadmap (") and any(t.startswith("objects (3), names") for t in legend)
+        assert any(t.startswith("regions (2)") for t in legend) and any(t.startswith("door (1)") for t in legend)
+        labels = _stata_labels(fig)
+        names = [t for t, *_ in labels]
+        assert set(floor.regions) <= set(names)
+        assert any(t == o.name for o in floor.objects if not is_door_name(o.name) for t in names)
+        for text, size, _ in labels:
+            assert size * stata_floor.SAVE_DPI / 72 >= 15, text
+        for i, (a, _, box_a) in enumerate(labels):
+            for b, _, box_b in labels[i + 1:]:
+                assert not box_a.overlaps(box_b), (a, b)
+        markers = point_boxes(ax, [(p.x, p.y) for p in places.places.values()], 6)
+        for text, _, box in labels:
+            if text not in floor.regions:
+                assert not any(box.overlaps(m) for m in markers), text
+    finally:
+        plt.close(fig)
+
+
+def test_real_floor_picture_labels_do_not_overlap(tmp_path, cache):
+    import matplotlib.pyplot as plt
+
+    floor = load_stata_map(shared_data("stata8"))
+    fig = stata_floor.stata_map_figure(floor, places=place_graph(floor))
+    try:
+        labels = _stata_labels(fig)
+        assert len(labels) >= 100  # most objects keep a name
+        for i, (a, _, box_a) in enumerate(labels):
+            for b, _, box_b in labels[i + 1:]:
+                assert not box_a.overlaps(box_b), (a, b)
+    finally:
+        plt.close(fig)
