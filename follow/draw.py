@@ -1,7 +1,7 @@
 """Fig. 6 of the imitation-learning paper: one direction followed by the policy through a partially known map.
 
 The picture shows the environment's background when it has one (a Stata floor's occupancy grid), the rest of the
-floor faintly, the part the robot knew at the end (places and edges of M) as a pale blue band, the landmarks it had
+floor faintly, the part the robot knew at the end (places and edges of M) as a pale sand-coloured band, the landmarks it had
 seen, and the route: each SDC's moves in its own colour, numbered in order; a move that returns over places
 already travelled (a backtrack) is dashed and drawn a little aside, so that it does not hide the way out. The
 landmarks an action of the rollout was about are drawn in that SDC's colour and named (labels placed so that they
@@ -22,7 +22,7 @@ from routekit.segment.atomic_write import atomic_output
 
 __all__ = ["draw_rollout", "rollout_figure", "draw_decoded", "goal_region", "sdc_text"]
 
-KNOWN = "#aac8e4"      # the known map M: a pale blue band under the route
+KNOWN = "#e3d49c"      # the known map M: a pale sand band under the route
 UNSEEN = "#d4d4d4"     # the rest of the floor
 LANDMARK = "#b5651d"   # landmarks seen but not used
 
@@ -87,7 +87,7 @@ def draw_rollout(env, trace, output, *, title: str | None = None, caption: str |
 def rollout_figure(env, trace, *, title: str | None = None, caption: str | None = None):
     """The matplotlib figure of a :class:`routekit.follow.rollout.Trace` on its environment (the caller closes it).
 
-    Axes in the environment's unit (metres; grid steps on SAIL); the known map M as a pale blue band; each SDC's
+    Axes in the environment's unit (metres; grid steps on SAIL); the known map M as a pale sand-coloured band; each SDC's
     moves in the SDC's colour and numbered (dashed and set aside where they return over travelled places), with a
     legend entry, as words ("SDC 3: take the first hallway on the left"), for each SDC that moved; seen landmarks
     as squares, in an SDC's colour and named when an action of that SDC was about them; the goal as its region
@@ -149,8 +149,8 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
         ax.plot(*np.array([xy[u], xy[v]]).T, color=KNOWN, lw=7, solid_capstyle="round", zorder=2)
     known = np.array([xy[n] for n in smap.places]).reshape(-1, 2)
     if len(known):
-        ax.scatter(*known.T, s=6, color="#4f6f94", zorder=3)
-        handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#4f6f94", mec="#4f6f94",
+        ax.scatter(*known.T, s=6, color="#8c7a3c", zorder=3)
+        handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#8c7a3c", mec="#8c7a3c",
                               label="known map M at the end (places, edges)"))
     if region is not None:
         for ring in region[0]:
@@ -175,16 +175,16 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
                               label="landmark an action was about (named, in its SDC's colour)"))
     arrow = 0.45 if unit == "steps" else 2.5   # heading arrows, in the environment's unit
     tips = []
-    for (x, y), heading, colour in ((start, trace.episode.start.heading, "#1a9641"),
+    for (x, y), heading, colour in ((start, trace.episode.start.heading, "#444444"),
                                     (end, trace.end.heading, "black")):
         if heading is not None:
             h = np.radians(heading)
             tips += [(x + f * arrow * np.cos(h), y + f * arrow * np.sin(h)) for f in (0.5, 1.0)]
             ax.annotate("", xy=(x + arrow * np.cos(h), y + arrow * np.sin(h)), xytext=(x, y), zorder=10,
                         arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.8, "shrinkA": 0, "shrinkB": 0})
-    ax.scatter(*start, marker="o", s=150, color="#1a9641", edgecolor="black", zorder=10)
+    ax.scatter(*start, marker="o", s=150, color="white", edgecolor="black", lw=2, zorder=10)
     start_word = compass(trace.episode.start.heading)
-    handles.append(Line2D([], [], marker="o", ms=9, color="#1a9641", mec="black", ls="none",
+    handles.append(Line2D([], [], marker="o", ms=9, color="white", mec="black", mew=2, ls="none",
                           label=f"start, facing {start_word} (arrow)"))
     ax.scatter(*end, marker="X", s=70, color="black", edgecolor="white", lw=0.8, zorder=10.5)
     handles.append(Line2D([], [], marker="X", ms=8, color="black", mec="white", ls="none",
@@ -235,12 +235,12 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
 
 
 def _colours(sdcs) -> dict:
-    """A colour for each SDC drawn, distinct for up to 17 of them: tab10 without its grey (grey is the floor's),
-    then Dark2."""
+    """A colour for each SDC drawn, distinct for up to 15 of them: tab10 without its red (the goal's) and grey (the
+    floor's), then Dark2 without its grey."""
     import matplotlib.pyplot as plt
 
     tab, dark = plt.get_cmap("tab10"), plt.get_cmap("Dark2")
-    palette = [tab(i) for i in (0, 1, 2, 3, 4, 5, 6, 8, 9)] + [dark(i) for i in range(8)]
+    palette = [tab(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)] + [dark(i) for i in range(7)]
     return {k: palette[r % len(palette)] for r, k in enumerate(sdcs)}
 
 
