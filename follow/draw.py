@@ -236,11 +236,12 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
 
 def _colours(sdcs) -> dict:
     """A colour for each SDC drawn, distinct for up to 15 of them: tab10 without its red (the goal's) and grey (the
-    floor's), then Dark2 without its grey."""
+    floor's), then seven darker or brighter ones unlike those."""
     import matplotlib.pyplot as plt
 
-    tab, dark = plt.get_cmap("tab10"), plt.get_cmap("Dark2")
-    palette = [tab(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)] + [dark(i) for i in range(7)]
+    tab = plt.get_cmap("tab10")
+    palette = [tab(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)] + ["#1b2a80", "#e6ab02", "#00876c", "#e7298a", "#a6d854",
+                                                            "#6a3d9a", "#b15928"]
     return {k: palette[r % len(palette)] for r, k in enumerate(sdcs)}
 
 
