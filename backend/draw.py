@@ -48,10 +48,11 @@ def place_labels(ax, items, *, taken: list | None = None, fontsize: float = 7, k
                  **text_kw) -> list:
     """Greedy label placement: each ``(x, y, text)`` of ``items`` in order (most important first) goes to the first
     spot around its point (:data:`_OFFSETS`) whose box overlaps no label placed before and no box of ``taken``
-    (window extents, e.g. :func:`point_boxes`; extended here); a label with no free spot is left out (drawn at its
-    first spot when ``keep_all``). Call once the axes' limits and the figure's layout are final. Returns the texts
+    (window extents, e.g. :func:`point_boxes`; extended here) and lies inside the axes; a label with no free spot is
+    left out (drawn at its first spot when ``keep_all``). Call once the axes' limits and the figure's layout are final. Returns the texts
     drawn (None where one was left out)."""
     renderer = ax.figure.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
     taken = [] if taken is None else taken
     style = {"fontsize": fontsize, "zorder": 9, "path_effects": halo(), **text_kw}
     out = []
@@ -60,7 +61,8 @@ def place_labels(ax, items, *, taken: list | None = None, fontsize: float = 7, k
         for dx, dy, ha, va in _OFFSETS:
             t = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", ha=ha, va=va, **style)
             box = t.get_window_extent(renderer)
-            if not any(box.overlaps(other) for other in taken):
+            inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+            if inside and not any(box.overlaps(other) for other in taken):
                 placed = t
                 break
             t.remove()

@@ -150,6 +150,18 @@ STATA_ROUNDS = 5
 """DAgger rounds on Stata floors when ``--rounds`` is not given (docs/stata-policy.md)."""
 
 
+def _panels(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 8:
+        import argparse
+
+        raise argparse.ArgumentTypeError(f"expected a number of panels from 0 to 8, got {text!r}")
+    return value
+
+
 def _epochs(text: str):
     if text == "inner":
         return text
@@ -339,7 +351,7 @@ def _cmd_show(args) -> int:
     trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
                        full_map=policy.params.get("config") == "full-map",
                        max_steps=policy.params.get("max_steps", 40), max_sdc_steps=policy.params.get("max_sdc_steps", 8))
-    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id}", caption=ep.text)
+    draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id}", caption=ep.text, panels=args.panels)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
@@ -463,5 +475,8 @@ def register(sub) -> None:
     _common(p)
     add_path_argument(p, "--model", kind="file", what="policy file", required=True, help="policy file")
     p.add_argument("--direction", help="id of the direction (default: the first)")
+    p.add_argument("--panels", type=_panels, default=0, metavar="N",
+                   help="draw a strip of up to N panels over the decisions, each to the end of one SDC, with the map "
+                        "known then (as the paper's Fig. 6; default 0: one picture of the whole rollout)")
     add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="picture to write (.png, .svg, .pdf)")
     p.set_defaults(func=_cmd_show)

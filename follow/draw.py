@@ -20,7 +20,7 @@ import numpy as np
 from routekit.backend.draw import compass, office_outline, place_labels, point_boxes
 from routekit.segment.atomic_write import atomic_output
 
-__all__ = ["draw_rollout", "rollout_figure", "draw_decoded", "goal_region", "sdc_text"]
+__all__ = ["draw_rollout", "rollout_figure", "panel_cuts", "draw_decoded", "goal_region", "sdc_text"]
 
 KNOWN = "#e3d49c"      # the known map M: a pale sand band under the route
 UNSEEN = "#d4d4d4"     # the rest of the floor
@@ -68,13 +68,14 @@ def _verdict(env, episode, end) -> str:
     return f"{word} the goal: end {err:.1f} {unit} from it"
 
 
-def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None) -> Path:
+def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None,
+                 panels: int = 0) -> Path:
     """Draw a :class:`routekit.follow.rollout.Trace` on its environment (:func:`rollout_figure`) and save the
     picture (format by suffix); returns the output path."""
     import matplotlib.pyplot as plt
 
     output = Path(output)
-    fig = rollout_figure(env, trace, title=title, caption=caption)
+    fig = rollout_figure(env, trace, title=title, caption=caption, panels=panels)
     try:
         fmt = output.suffix.lstrip(".") or "png"
         with atomic_output(output, "wb", encoding=None) as fh:
@@ -84,19 +85,111 @@ def draw_rollout(env, trace, output, *, title: str | None = None, caption: str |
     return output
 
 
-def rollout_figure(env, trace, *, title: str | None = None, caption: str | None = None):
+def rollout_figure(env, trace, *, title: str | None = None, caption: str | None = None, panels: int = 0):
     """The matplotlib figure of a :class:`routekit.follow.rollout.Trace` on its environment (the caller closes it).
 
-    Axes in the environment's unit (metres; grid steps on SAIL); the known map M as a pale sand-coloured band; each SDC's
-    moves in the SDC's colour and numbered (dashed and set aside where they return over travelled places), with a
-    legend entry, as words ("SDC 3: take the first hallway on the left"), for each SDC that moved; seen landmarks
-    as squares, in an SDC's colour and named when an action of that SDC was about them; the goal as its region
-    (:func:`goal_region`), under the end marker but larger than it; labels that do not overlap; the title says
-    whether the goal was reached and how far the end is from it. See the module docstring."""
+    Axes in the environment's unit (metres; grid steps on SAIL); the known map M as a pale sand-coloured band;
+    each SDC's moves in the SDC's colour and numbered (dashed and set aside where they return over travelled
+    places), with a legend entry, as words ("SDC 3: take the first hallway on the left"), for each SDC drawn; seen
+    landmarks as squares, in an SDC's colour and named when an action of that SDC was about them; the goal as its
+    region (:func:`goal_region`), under the end marker but larger than it; labels that do not overlap; the title
+    says whether the goal was reached and how far the end is from it. See the module docstring.
+
+    ``panels`` > 0 draws a strip of up to that many panels over the decisions instead, as the paper's Fig. 6
+    does: each panel the rollout up to the end of one SDC (:func:`panel_cuts`), with the map M as it was known
+    then, the last panel the whole rollout; one legend, beside the last panel."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    lo, hi, colours = _frame(env, trace)
+    w, h = hi - lo
+    moved = {s.sdc for s in trace.steps if len(s.action.move) > 1}
+    heading = (title or trace.episode.id) + (f"\n{_verdict(env, trace.episode, trace.end)}; {len(moved)} of "
+                                             f"{len(trace.episode.sdcs)} SDCs move")
+    if panels > 0:
+        cuts = panel_cuts(trace, panels)
+        pw = 4.2 if len(cuts) > 1 else 7.5
+        ph = float(np.clip(pw * h / max(w, 1e-9), 2.5, 6.5))
+        fig, axes = plt.subplots(1, len(cuts), figsize=(pw * len(cuts) + 4.2, ph + (1.9 if caption else 1.2)),
+                                 squeeze=False)
+        for j, (ax, cut) in enumerate(zip(axes[0], cuts)):
+            part = trace if cut == len(trace.steps) else _truncated(env, trace, cut)
+            sdc = part.steps[-1].sdc + 1 if part.steps else 1
+            ax.set_title(f"({chr(97 + j)}) decisions 1-{cut}, to the end of SDC {sdc}", fontsize=9)
+            _draw_trace(fig, ax, env, part, lo, hi, colours, legend=j == len(cuts) - 1,
+                        known_label="known map M (places, edges) at that decision")
+        fig.suptitle(heading, fontsize=10)
+        if caption:
+            axes[0][0].annotate(textwrap.fill(" ".join(caption.split()), int(28 * len(cuts) + 40)), (0, 0),
+                                xycoords="axes fraction", xytext=(0, -36), textcoords="offset points", fontsize=8,
+                                va="top", ha="left")
+        return fig
+    ax_w = 7.5
+    ax_h = float(np.clip(ax_w * h / max(w, 1e-9), 3.0, 8.0))
+    fig, ax = plt.subplots(figsize=(ax_w + 4.2, ax_h + (1.4 if caption else 0.8)))
+    ax.set_title(heading, fontsize=10)
+    if caption:  # the whole direction, wrapped under the map
+        ax.annotate(textwrap.fill(" ".join(caption.split()), 140), (0, 0), xycoords="axes fraction",
+                    xytext=(0, -36), textcoords="offset points", fontsize=8, va="top", ha="left")
+    _draw_trace(fig, ax, env, trace, lo, hi, colours, legend=True)
+    return fig
+
+
+def panel_cuts(trace, panels: int) -> list[int]:
+    """How many decisions each panel of a strip shows: the end of each SDC that moved (and of the last SDC), at
+    most ``panels`` of them spread evenly, always the whole rollout last."""
+    steps = trace.steps
+    if not steps:
+        return [0]
+    moved = {s.sdc for s in steps if len(s.action.move) > 1}
+    ends = [i + 1 for i, s in enumerate(steps) if (i + 1 == len(steps) or steps[i + 1].sdc != s.sdc)
+            and (s.sdc in moved or i + 1 == len(steps))]
+    if len(ends) > panels:
+        ends = [ends[int(round(j))] for j in np.linspace(0, len(ends) - 1, panels)]
+    return ends
+
+
+def _truncated(env, trace, cut: int):
+    """The rollout's first ``cut`` decisions as a trace, with the semantic map replayed from what was perceived
+    at each pose up to then (the final map when the rollout had the full map)."""
+    from dataclasses import replace
+
+    steps = trace.steps[:cut]
+    end = steps[-1].action.end if steps else trace.episode.start
+    full = len(trace.semantic_map.places) >= len(env.graph)
+    smap = env.new_map(trace.episode.start, full_map=full)
+    for pose in [s.pose for s in steps] + [end]:
+        smap.observe(env.perceive(pose))
+    return replace(trace, end=end, steps=steps, semantic_map=smap)
+
+
+def _frame(env, trace):
+    """Axes limits that hold the whole rollout, its goal and (without a background) its known map; the colour of
+    each SDC drawn."""
+    xy = {n: env.position(n) for n in env.graph.nodes}
+    region = goal_region(env, trace.episode)
+    used = {s.action.landmark: s.sdc for s in reversed(trace.steps) if s.action.landmark >= 0}
+    moved = {s.sdc for s in trace.steps if len(s.action.move) > 1}
+    colours = _colours(sorted(moved | set(used.values())))
+    background = hasattr(env, "draw_background")
+    pts = [env.position(trace.episode.start.place), env.position(trace.end.place)]
+    pts += [xy[p] for s in trace.steps for p in s.action.move]
+    pts += [np.array([env.landmarks[i].x, env.landmarks[i].y]) for i in used]
+    if region is not None:
+        pts += [p for ring in region[0] for p in ring]
+    if not background:
+        pts += [xy[n] for n in trace.semantic_map.places]
+    P = np.array(pts)
+    span = P.max(0) - P.min(0)
+    pad = 8.0 if background else max(1.5, 0.06 * float(span.max()))
+    return P.min(0) - pad, P.max(0) + pad, colours
+
+
+def _draw_trace(fig, ax, env, trace, lo, hi, colours, *, legend: bool,
+                known_label: str = "known map M at the end (places, edges)") -> None:
+    """Draw one rollout (or its first decisions) on ``ax``, labels last (see :func:`rollout_figure`)."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch, Polygon as PolygonPatch
     from matplotlib.transforms import offset_copy
@@ -107,8 +200,6 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
     start = env.position(trace.episode.start.place)
     end = env.position(trace.end.place)
     region = goal_region(env, trace.episode)
-
-    # what the picture is about, and a figure shaped to it
     travelled: set = {trace.episode.start.place}
     moves, moved, used = [], set(), {}
     for s in trace.steps:
@@ -120,24 +211,8 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
         moves.append((s.sdc, np.array([xy[p] for p in s.action.move]), back))
         travelled.update(s.action.move)
         moved.add(s.sdc)
-    colours = _colours(sorted(moved | set(used.values())))
     background = hasattr(env, "draw_background")
-    pts = [start, end] + [p for _, m, _ in moves for p in m]
-    pts += [np.array([env.landmarks[i].x, env.landmarks[i].y]) for i in used]
-    if region is not None:
-        pts += [p for ring in region[0] for p in ring]
-    if not background:
-        pts += [xy[n] for n in smap.places]
-    P = np.array(pts)
-    span = P.max(0) - P.min(0)
-    pad = 8.0 if background else max(1.5, 0.06 * float(span.max()))
-    lo, hi = P.min(0) - pad, P.max(0) + pad
-    w, h = hi - lo
-    ax_w = 7.5
-    ax_h = float(np.clip(ax_w * h / max(w, 1e-9), 3.0, 8.0))
-    fig, ax = plt.subplots(figsize=(ax_w + 4.2, ax_h + (1.4 if caption else 0.8)))
     handles = []
-
     if background:  # e.g. a Stata floor's occupancy grid
         env.draw_background(ax)
     for u, v in env.graph.edges:
@@ -151,7 +226,7 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
     if len(known):
         ax.scatter(*known.T, s=6, color="#8c7a3c", zorder=3)
         handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#8c7a3c", mec="#8c7a3c",
-                              label="known map M at the end (places, edges)"))
+                              label=known_label))
     if region is not None:
         for ring in region[0]:
             ax.add_patch(PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000",
@@ -209,13 +284,9 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
     ax.set_aspect("equal")
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
-    moved_n = f"{len(moved)} of {len(trace.episode.sdcs)} SDCs move"
-    ax.set_title((title or trace.episode.id) + f"\n{_verdict(env, trace.episode, trace.end)}; {moved_n}", fontsize=10)
-    ax.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
-              borderaxespad=0)
-    if caption:  # the whole direction, wrapped under the map
-        ax.annotate(textwrap.fill(" ".join(caption.split()), 140), (0, 0), xycoords="axes fraction",
-                    xytext=(0, -36), textcoords="offset points", fontsize=8, va="top", ha="left")
+    if legend:
+        ax.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
+                  borderaxespad=0)
     ax.apply_aspect()
     # labels last, where they overlap nothing drawn before: step numbers first, then the used landmarks' names
     taken = point_boxes(ax, [start, end], 10) + point_boxes(ax, tips, 7)
@@ -231,7 +302,6 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
     for i, sdc in used.items():
         o = env.landmarks[i]
         place_labels(ax, [(o.x, o.y, o.name)], taken=taken, fontsize=8, color=colours[sdc])
-    return fig
 
 
 def _colours(sdcs) -> dict:

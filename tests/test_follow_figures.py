@@ -232,3 +232,52 @@ def test_stata_rollout_with_the_goal_region_polygon(tmp_path, monkeypatch):
         _no_overlap(_label_boxes(fig))
     finally:
         plt.close(fig)
+
+
+def test_a_strip_of_panels_over_the_decisions(floor_c):
+    from routekit.follow.draw import panel_cuts
+
+    env, episodes = floor_c
+    ep = episodes["c1-003"]
+    trace = follow_dir(env, ep, FeatureSpace(), _expert, label=True)
+    cuts = panel_cuts(trace, 3)
+    assert 1 < len(cuts) <= 3 and cuts == sorted(set(cuts)) and cuts[-1] == len(trace.steps)
+    for c in cuts[:-1]:  # each panel ends an SDC
+        assert trace.steps[c].sdc != trace.steps[c - 1].sdc
+    fig = rollout_figure(env, trace, title="floor-c: c1-003", caption=ep.text, panels=3)
+    try:
+        assert len(fig.axes) == len(cuts)
+        assert fig._suptitle.get_text().startswith("floor-c: c1-003\nreached goal office 121")
+        known = []
+        for k, (ax, c) in enumerate(zip(fig.axes, cuts)):
+            assert ax.get_title().startswith(f"({'abc'[k]}) decisions 1-{c}, to the end of SDC ")
+            assert ax.get_xlabel() == "x (m)" and len(_region_patches_of(ax)) == 1
+            assert (ax.get_legend() is not None) == (k == len(cuts) - 1)  # one legend, by the last panel
+            known.append(len(ax.collections[0].get_offsets()))  # the known places drawn then
+            _no_overlap(_label_boxes_of(ax))
+        assert known == sorted(known) and known[0] < known[-1]  # the map M grows from panel to panel
+        assert all(_plain(t.get_text()) for t in fig.axes[-1].get_legend().get_texts())
+    finally:
+        plt.close(fig)
+
+
+def _region_patches_of(ax) -> list:
+    from matplotlib.patches import Polygon
+
+    return [p for p in ax.patches if isinstance(p, Polygon)]
+
+
+def _label_boxes_of(ax) -> list:
+    ax.figure.canvas.draw()
+    renderer = ax.figure.canvas.get_renderer()
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts
+            if t.get_text().strip() and len(t.get_text()) < 40]
+
+
+def test_policy_show_panels_option(capsys):
+    from routekit.segment.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["policy", "show", "--env", "office", "--model", "x.json", "--panels", "9", "-o", "x.png"])
+    assert exit_.value.code == 2
+    assert "expected a number of panels from 0 to 8" in capsys.readouterr().err
