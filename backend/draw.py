@@ -49,8 +49,8 @@ def place_labels(ax, items, *, taken: list | None = None, fontsize: float = 7, k
     """Greedy label placement: each ``(x, y, text)`` of ``items`` in order (most important first) goes to the first
     spot around its point (:data:`_OFFSETS`) whose box overlaps no label placed before and no box of ``taken``
     (window extents, e.g. :func:`point_boxes`; extended here) and lies inside the axes; a label with no free spot is
-    left out (drawn at its first spot when ``keep_all``). Call once the axes' limits and the figure's layout are final. Returns the texts
-    drawn (None where one was left out)."""
+    left out (drawn at its first spot when ``keep_all``). Call once the axes' limits and the figure's layout are
+    final. Returns the texts drawn (None where one was left out)."""
     renderer = ax.figure.canvas.get_renderer()
     frame = ax.get_window_extent(renderer)
     taken = [] if taken is None else taken

@@ -1,9 +1,10 @@
 """Fig. 6 of the imitation-learning paper: one direction followed by the policy through a partially known map.
 
 The picture shows the environment's background when it has one (a Stata floor's occupancy grid), the rest of the
-floor faintly, the part the robot knew at the end (places and edges of M) as a pale sand-coloured band, the landmarks it had
-seen, and the route: each SDC's moves in its own colour, numbered in order; a move that returns over places
-already travelled (a backtrack) is dashed and drawn a little aside, so that it does not hide the way out. The
+floor faintly, the part the robot knew at the end (places and edges of M) as a pale sand-coloured band, the
+landmarks it had seen, and the route: each SDC's moves in its own colour, numbered in order; a move that returns
+over places already travelled (a backtrack) is dashed and drawn a little aside, so that it does not hide the way
+out. With ``panels`` the same is drawn as a strip over the decisions, as the paper's Fig. 6 is. The
 landmarks an action of the rollout was about are drawn in that SDC's colour and named (labels placed so that they
 do not overlap, :func:`routekit.backend.draw.place_labels`). The goal is drawn as its region: a Stata floor's
 region polygon, the goal office's box behind its door (:func:`routekit.backend.draw.office_outline`; office maps

@@ -226,7 +226,8 @@ def test_stata_rollout_with_the_goal_region_polygon(tmp_path, monkeypatch):
         word = "reached" if env.success(ep, trace.end) else "missed"
         assert f"\n{word} goal region {ep.goal}: end {err:.1f} m from it (success within 5 m)" in ax.get_title()
         (poly,) = _region_patches(fig)
-        np.testing.assert_allclose(poly.get_xy()[:-1], np.column_stack(env.floor.regions[ep.goal].shape.exterior.xy)[:-1])
+        ring = np.column_stack(env.floor.regions[ep.goal].shape.exterior.xy)
+        np.testing.assert_allclose(poly.get_xy()[:-1], ring[:-1])
         legend = _legend(fig)
         assert f"goal region {ep.goal}" in legend and all(_plain(t) for t in legend)
         _no_overlap(_label_boxes(fig))
