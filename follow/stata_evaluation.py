@@ -313,11 +313,25 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         swapped = _swapped_episodes(main, {i: partner[i] for i in te if i in partner}, lambda j: sdcs[j], units)
         if swapped:
             tests["task:swapped"] = swapped
-        tasks += [delayed(fold_config)(name, c, fold_envs[name], fold_train[name], tests,
-                                       {"rounds": rounds, "seed": seed, **trainer_params}, True)
+        tasks += [(_task_order(c), delayed(fold_config)(name, c, fold_envs[name], fold_train[name], tests,
+                                                        {"rounds": rounds, "seed": seed, **trainer_params}, True))
                   for c in policy_configs]
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: config",
+    decoder_rows = any(c in DECODER_ROWS for c in configs)
+    global_params = {"protocol": protocol, "decoder_params": decoder_params, "predictions": predictions,
+                     "fold_sdcs": fold_sdcs, "partner": partner, "trained": trained,
+                     "receding": any(c.startswith("receding-horizon") for c in configs)}
+    beside = decoder_rows and len(folds) == 1 and bool(tasks)
+    if beside:   # one fold (the start split): its decoder rows run as one more task beside the policies
+        tasks.append((-1, delayed(_global_task)(data, **global_params)))
+    # longest first (the complete policy follows three more test sets than the others; random-destination trains
+    # nothing), so that no worker idles while the last long task runs; the order changes no result
+    tasks.sort(key=lambda t: t[0])
+    results = run_parallel([t for _, t in tasks], jobs=jobs, progress=progress, name="policy eval: config",
                            describe=lambda r: f"{r[0]}: {r[1]}")
+    global_result = next((r[2] for r in results if r[0] == _GLOBAL), None)
+    results = [r for r in results if r[0] != _GLOBAL]
+    if decoder_rows and not beside:   # several folds: they run in parallel, after the policies
+        global_result = evaluate_global(data, jobs=jobs, progress=progress, **global_params)
     test_all = [i for _, _, te in folds for i in te]
     goals = [floor.directions[i].goal_region for i in test_all]
     rows, history, per_route, policy_ends = [], {}, {}, {}
@@ -349,12 +363,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         if config != ORACLE:
             history[config] = {r[0]: r[3] for r in fold_results} if len(folds) > 1 else fold_results[0][3]
         rows.append(row)
-    global_result = None
-    if any(c in DECODER_ROWS for c in configs):
-        global_result = evaluate_global(data, protocol=protocol, jobs=jobs, progress=progress,
-                                        decoder_params=decoder_params, predictions=predictions,
-                                        fold_sdcs=fold_sdcs, partner=partner, trained=trained,
-                                        receding=any(c.startswith("receding-horizon") for c in configs))
+    if global_result is not None:
         for row in global_result.pop("rows"):
             if row["config"] in DECODER_ROWS:
                 per_route[row["config"]] = row.pop("per_route")
@@ -424,6 +433,24 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
                                                 progress=progress, decoder_params=decoder_params, **trainer_params)
         result["seconds"]["random_splits"] = round(time.perf_counter() - t0, 1)
     return result
+
+
+_GLOBAL = "decoder rows"
+
+
+def _task_order(config: str) -> int:
+    """Dispatch rank of a configuration's task (lower first): the complete policy, which also follows the oracle
+    and its own training directions, then the other DAgger rows, then ``supervised`` (one round), then
+    ``random-destination`` (no training)."""
+    return {"complete": 0, "supervised": 2, "random-destination": 3}.get(config, 1)
+
+
+def _global_task(data: dict, **params):
+    """The decoder rows (:func:`routekit.follow.stata_global.evaluate_global`) as one task of the policy batch,
+    on one worker (its folds run in turn), labelled for :func:`evaluate_stata`'s progress line."""
+    from .stata_global import evaluate_global
+
+    return _GLOBAL, params["protocol"], evaluate_global(data, jobs=1, progress=False, **params)
 
 
 def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None, decoder=None) -> dict:

@@ -90,6 +90,25 @@ def test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions(floo
     assert "own_training_success" in row and row["n"] == len(dirs)
 
 
+def test_start_split_decoder_rows_beside_the_policies_are_the_decoders_own(floor_dir):
+    """On one fold the decoder rows run as one more task of the policy batch (longest task first): the rows are
+    those of :func:`evaluate_global` run on its own, and one worker or two print the same table."""
+    data = stata_folds(floor_dir, sdc_folds=3, progress=False, cuts="decoder")
+    params = {"prepared": data, "rounds": 1, "configs": ["random-destination", "supervised", "global-decoder"],
+              "splits": 0, "progress": False, "decoder_params": {"epoch_candidates": (0,)}}
+    one = evaluate_stata(floor_dir, jobs=1, **params)
+    two = evaluate_stata(floor_dir, jobs=2, **params)
+    assert one["rows"] == two["rows"]
+    assert [r["config"] for r in one["rows"]] == ["random-destination", "supervised", "global-decoder",
+                                                  "global-decoder+gold-sdcs"]
+    alone = stata_global.evaluate_global(data, progress=False, decoder_params={"epoch_candidates": (0,)},
+                                         receding=False)
+    expected = {r["config"]: r for r in alone["rows"]}["global-decoder"]
+    got = {r["config"]: r for r in one["rows"]}["global-decoder"]
+    assert {k: got[k] for k in expected if k != "per_route"} == {k: v for k, v in expected.items()
+                                                                 if k != "per_route"}
+
+
 class _Recording:
     """Wraps an environment: remembers every node and object perceived, in order."""
 
