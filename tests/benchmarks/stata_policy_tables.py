@@ -69,9 +69,19 @@ def headline(start: dict, loro: dict) -> str:
     return "\n".join(out)
 
 
+def leave_one_route_out(decoder_rows: dict, dagger_rows: dict | None) -> dict:
+    """The leave-one-route-out result with the DAgger rows of their own run (``stata_loro_dagger.json``: the same
+    protocol, folds and tagger SDCs, ``--configs complete,supervised``) put first, for the headline."""
+    if dagger_rows is None:
+        return decoder_rows
+    return {**decoder_rows, "rows": dagger_rows["rows"] + decoder_rows["rows"]}
+
+
 def main() -> None:
     docs = {}
-    for name in ("stata.json", "stata_loro.json"):
+    for name in ("stata.json", "stata_loro.json", "stata_loro_dagger.json"):
+        if not (RESULTS / name).exists():
+            continue
         doc = json.loads((RESULTS / name).read_text())
         docs[name] = doc["result"]
         print(f"<!-- {name}: {doc['command']} -->")
@@ -79,7 +89,8 @@ def main() -> None:
         print()
     print(per_route(docs["stata.json"]))
     print()
-    print(headline(docs["stata.json"], docs["stata_loro.json"]))
+    print(headline(docs["stata.json"], leave_one_route_out(docs["stata_loro.json"],
+                                                           docs.get("stata_loro_dagger.json"))))
 
 
 if __name__ == "__main__":
