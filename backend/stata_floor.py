@@ -255,7 +255,10 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
            "edges": [[int(u), int(v)] for u, v in sorted(graph.edges)]}
     if use_cache:
         atomic_write_text(cache_file, json.dumps(doc))
-    return graph, free, {"cache_file": str(cache_file), "cached": False, "build_seconds": seconds}
+    # the graph as the cache will give it back (nodes and edges in sorted order): adjacency order breaks ties in
+    # the shortest paths and alignments downstream, so a fresh build must not differ from a cached load
+    return _graph_from_doc(doc, grid.resolution), free, {"cache_file": str(cache_file), "cached": False,
+                                                         "build_seconds": seconds}
 
 
 def _graph_from_doc(doc: dict, resolution: float) -> nx.Graph:

@@ -277,6 +277,29 @@ def test_roadmap_cached_once_and_rebuilt_when_the_map_changes(tmp_path, cache, m
     assert len(list((cache / "stata-roadmaps").glob("*.json"))) == 3  # one file per map content and parameters
 
 
+def test_a_fresh_roadmap_is_the_graph_a_cached_load_gives(tmp_path, cache, monkeypatch):
+    """Nodes, edges and every adjacency in the same order whether this call built the roadmap or read it: the
+    order breaks ties downstream (shortest paths, alignments), and the first Stata run on a fresh machine once
+    gave other figures than every later run. The skeleton's own insertion order is scrambled here so that it
+    differs from the cache's sorted one."""
+    real = stata_floor.skeleton_roadmap
+
+    def scrambled(*args, **kwargs):
+        g = real(*args, **kwargs)
+        out = nx.Graph()
+        out.add_nodes_from(reversed(list(g.nodes(data=True))))
+        out.add_edges_from(reversed(list(g.edges(data=True))))
+        return out
+
+    monkeypatch.setattr(stata_floor, "skeleton_roadmap", scrambled)
+    root = make_floor_dir(tmp_path / "f")
+    first, again = load_stata_map(root), load_stata_map(root)
+    assert not first.info["cached"] and again.info["cached"]
+    order = lambda g: (list(g.nodes), list(g.edges), [list(g.adj[n]) for n in g])  # noqa: E731
+    assert order(first.roadmap.graph) == order(again.roadmap.graph)
+    assert dict(first.roadmap.graph.nodes(data=True)) == dict(again.roadmap.graph.nodes(data=True))
+
+
 def test_roadmap_cache_is_keyed_by_content_not_by_where_the_floor_lies(tmp_path, cache, monkeypatch):
     """Issue 28: the cache used to be keyed by the map's path, so every checkout reading the same data folder
     shared entries, and "cached" was true for a roadmap another checkout's code had built. Now: a copy of the floor
