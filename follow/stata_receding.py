@@ -387,10 +387,10 @@ class DecoderPlanner:
         dist = nx.single_source_dijkstra_path_length(smap.known_graph(), end, weight="length") \
             if end in smap.places else {}
         here = dist.get(pose.place)
-        for r, a in enumerate(actions):
+        for r, a in enumerate(actions):   # scalars: Python's min/max, not np.clip (a call per action)
             B[r, c_end] = float(a.end.place == end)
             if here is not None and a.end.place in dist:
-                B[r, c_toward] = float(np.clip((here - dist[a.end.place]) / env.scale, -3.0, 3.0))
+                B[r, c_toward] = min(max((here - dist[a.end.place]) / env.scale, -3.0), 3.0)
         if mask is not None:
             B[:, c_end] *= mask[c_end]
             B[:, c_toward] *= mask[c_toward]
