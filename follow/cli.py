@@ -388,9 +388,9 @@ def demo(*, output, stage=lambda name: None, quiet: bool = False, **_) -> None:
     episodes = office_episodes(instructions, envs)
     train = [e for e in episodes if e.env != "floor-c"][::5]
     test = [e for e in episodes if e.env == "floor-c"]
-    print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, 5 rounds, "
+    print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, {DEMO_ROUNDS} rounds, "
           f"{len(train)} directions of floors a and b; {len(test)} directions of floor c", flush=True)
-    trainer = DaggerTrainer(rounds=5, jobs=2, progress=not quiet).fit(envs, train)
+    trainer = DaggerTrainer(rounds=DEMO_ROUNDS, jobs=2, progress=not quiet).fit(envs, train)
     stage(demo.stages[1])
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
@@ -403,7 +403,12 @@ def demo(*, output, stage=lambda name: None, quiet: bool = False, **_) -> None:
     print(f"== picture: {picture}")
 
 
-demo.stages = ("DAgger policy (imitation-learning paper): 5 rounds on 60 directions of floors a and b, 2 jobs",
+DEMO_ROUNDS = 3
+"""DAgger rounds of the demo's policy: 3, not 5, so that the demo fits its 60 s on 2 cores (issue 28; on floor c
+the policy reaches 43.33 % with 3 rounds and 44.67 % with 5 -- the demo shows the method, not a reported figure)."""
+
+demo.stages = (f"DAgger policy (imitation-learning paper): {DEMO_ROUNDS} rounds on 60 directions of floors a and b, "
+               "2 jobs",
                "the policy follows floor c's 150 directions through a map it discovers; Fig. 6 of one of them")
 
 
