@@ -282,15 +282,23 @@ def test_docs_stata_tables_are_the_saved_command_output():
     mod = _tables()
     start = json.loads((mod.RESULTS / "stata.json").read_text())
     loro = json.loads((mod.RESULTS / "stata_loro.json").read_text())
+    dagger = json.loads((mod.RESULTS / "stata_loro_dagger.json").read_text())
     assert start["command"].startswith("routekit policy eval --env stata")
     assert "leave-one-route-out" in loro["command"]
+    assert "leave-one-route-out" in dagger["command"] and "--configs complete,supervised" in dagger["command"]
     docs = (hand.ROOT / "docs" / "stata-policy.md").read_text()
-    for marker, doc in (("**Start split**", start), ("**Leave-one-route-out**", loro)):
+    for marker, doc in (("**Start split**", start), ("**Leave-one-route-out**", loro),
+                        ("**Leave-one-route-out, DAgger rows**", dagger)):
         at = docs.index(marker)
         assert docs.index(mod.table(doc["result"]["rows"]), at) > at
     assert mod.per_route(start["result"]) in docs
     following = (hand.ROOT / "docs" / "following.md").read_text()
-    assert mod.headline(start["result"], loro["result"]) in following
-    # the rows are the command's own: every test direction of each protocol, pooled
-    rows = {r["config"]: r for r in loro["result"]["rows"]}
+    merged = mod.leave_one_route_out(loro["result"], dagger["result"])
+    assert mod.headline(start["result"], merged) in following
+    # the rows are the command's own: every test direction of each protocol, pooled; the DAgger rows' run used the
+    # same folds (the same routes held out, in the same order) as the decoder rows'
+    rows = {r["config"]: r for r in merged["rows"]}
     assert rows["global-decoder"]["n"] == rows["receding-horizon"]["n"] == 150
+    assert rows["complete"]["n"] == rows["supervised"]["n"] == 150
+    assert [f["fold"] for f in dagger["result"]["expert_alone"]["per_fold"]] == \
+        [f["fold"] for f in loro["result"]["expert_alone"]["per_fold"]]
