@@ -547,3 +547,22 @@ def test_predicted_sdcs_come_from_taggers_that_never_saw_the_subject(tmp_path):
         assert not model.seen & {" ".join(e.tokens) for e in floor.directions if e.subject == d.subject}
     for model, texts in tested.items():
         assert not texts & model.seen and texts | model.seen == everything
+
+
+def test_every_deliberate_break_still_applies():
+    """tests/benchmarks/deliberate_breaks.py breaks the code on purpose and checks a test catches each break; every
+    edit must still find the text it replaces exactly once, and name a test that exists, or the script checks
+    nothing."""
+    import importlib.util
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("deliberate_breaks", root / "tests/benchmarks/deliberate_breaks.py")
+    breaks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(breaks)
+    assert len(breaks.BREAKS) >= 7
+    for cls, what, rel, old, new, test in breaks.BREAKS:
+        assert (root / rel).read_text().count(old) == 1, (rel, what)
+        assert old != new
+        file, name = test.split("::")
+        assert f"def {name}(" in (root / file).read_text(), test

@@ -1,0 +1,117 @@
+"""Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9).
+
+Each entry below is one deliberate edit of the source, of a kind that would change a published figure, and the test
+that must fail with it in place. The script applies one edit at a time to the checkout, runs that test, restores
+the file (also on Ctrl-C) and prints whether the break was caught; the exit status is 1 if any break went unnoticed.
+Run it from a checkout installed in editable mode (``pip install -e '.[test]'``) with ``../shared/data`` beside it;
+the whole run takes about 2 minutes on 2 cores (each test alone, in a few seconds)::
+
+    python tests/benchmarks/deliberate_breaks.py            # every break
+    python tests/benchmarks/deliberate_breaks.py 0 7        # breaks 0 and 7
+    python tests/benchmarks/deliberate_breaks.py --list     # what each break is
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+# (class of issue 28 item 9, what the break does, file, text replaced, replacement, test that must fail)
+BREAKS = [
+    ("unknown map", "office/SAIL semantic map learns every place of the floor at its first observation",
+     "follow/semantic_map.py", "        self.places |= obs.places\n",
+     "        self.places |= obs.places | set(self.graph.nodes)\n",
+     "tests/test_blind_spots.py::test_unknown_map_rows_read_only_what_they_perceived"),
+    ("unknown map", "Stata receding-horizon decoder plans over unperceived roadmap nodes",
+     "follow/stata_receding.py", "    ptr, idx = _pair_all(space)\n    pair_ok",
+     "    known = np.ones_like(known, dtype=bool)\n    ptr, idx = _pair_all(space)\n    pair_ok",
+     "tests/test_stata_policy.py::test_receding_horizon_reads_only_what_it_has_perceived"),
+    ("ablation", "an ablation row keeps the columns it claims to drop",
+     "follow/features.py", "                    mask[_COL[n]] = 0.0\n", "                    pass\n",
+     "tests/test_blind_spots.py::test_an_ablation_drops_its_columns_and_they_do_not_steer"),
+    ("success radius", "Stata success within 6 m instead of 5 m",
+     "follow/stata_environment.py", "        return self.error(episode, pose) <= self.success_radius\n",
+     "        return self.error(episode, pose) <= self.success_radius + 1.0\n",
+     "tests/test_blind_spots.py::test_stata_policy_and_table_criteria_agree_at_five_metres"),
+    ("success radius", "SAIL success ignores the goal heading",
+     "follow/environments.py",
+     "return goal.heading is None or abs((pose.heading - goal.heading + 180) % 360 - 180) < 1.0", "return True",
+     "tests/test_blind_spots.py::test_sail_error_is_straight_line_grid_steps_and_success_the_full_pose"),
+    ("goal distance", "office error measured in city-block metres, not straight-line",
+     "follow/environments.py",
+     'return float(min(np.hypot(*(self.position(g) - here)) for g in goals)) if goals else float("nan")',
+     'return float(min(np.abs(self.position(g) - here).sum() for g in goals)) if goals else float("nan")',
+     "tests/test_blind_spots.py::test_office_success_is_the_goal_door_and_error_the_straight_line"),
+    ("baseline sees the goal", "random destination drawn among the successful poses only",
+     "follow/evaluation.py", "        poses = [Pose(p, h) for p in env.nodes for h in headings]\n",
+     "        poses = [Pose(p, h) for p in env.nodes for h in headings if env.success(e, Pose(p, h))] or "
+     "[Pose(p, h) for p in env.nodes for h in headings]\n",
+     "tests/test_blind_spots.py::test_office_random_destination_is_uniform_whatever_the_goal"),
+    ("DAgger", "the expert drives every round (beta = 1 throughout)",
+     "follow/dagger.py", "        return lambda t: 1.0 if t == 1 else 0.0\n", "        return lambda t: 1.0\n",
+     "tests/test_blind_spots.py::test_beta_schedules_in_closed_form"),
+    ("DAgger", "each round forgets the earlier rounds' decisions",
+     "follow/dagger.py", "            added = 0\n", "            added = 0\n            self.data_ = Decisions()\n",
+     "tests/test_blind_spots.py::test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d"),
+    ("start heading", "the start heading whose rollout reaches the goal is kept",
+     "follow/evaluation.py", "        score = r[4]\n",
+     "        score = 0.0 if envs[episodes[k].env].success(episodes[k], r[1]) else 1.0\n",
+     "tests/test_blind_spots.py::test_start_heading_choice_is_the_least_mean_cost_never_the_goal"),
+    ("overlap", "leave-one-route-out trains each fold on its held-out route too",
+     "follow/stata_global.py", "        return [(r, [i for i in idx if route_name(floor.directions[i]) != r],",
+     "        return [(r, [i for i in idx],",
+     "tests/test_stata_decoder.py::test_leave_one_route_out_never_trains_on_the_held_out_route"),
+    ("overlap", "the start split trains on its test directions too",
+     "follow/stata_global.py", '        return [("start-split", list(tr), list(te))]',
+     '        return [("start-split", list(tr) + list(te), list(te))]',
+     "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest"),
+    ("overlap", "an office fold trains on its test floor too",
+     "follow/evaluation.py", "        train_inst = [i for i in instructions if i.map != fold]\n",
+     "        train_inst = list(instructions)\n",
+     "tests/test_follow_protocol.py::test_office_folds_hold_out_whole_floors"),
+    ("overlap", "the Stata expert's sub-goals come from a decoder trained on every direction",
+     "follow/stata_evaluation.py",
+     "    return name, train_decoder(space_of(env), floor, gold, train, decoder_params, receding=receding)",
+     "    return name, train_decoder(space_of(env), floor, gold, list(range(len(floor.directions))), "
+     "decoder_params, receding=receding)",
+     "tests/test_stata_policy.py::test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions"),
+]
+
+
+def run(index: int) -> bool:
+    """Apply break ``index``, run its test, restore the file; True when the test failed (the break was caught)."""
+    cls, what, rel, old, new, test = BREAKS[index]
+    path = ROOT / rel
+    src = path.read_text()
+    if src.count(old) != 1:
+        raise SystemExit(f"{rel}: break {index} ({what}) no longer applies: the text it replaces is not there once")
+    path.write_text(src.replace(old, new))
+    try:
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test], cwd=ROOT,
+                           capture_output=True, text=True, env={**os.environ, "ROUTEKIT_REQUIRE_SHARED": "1"})
+    finally:
+        path.write_text(src)
+    caught = r.returncode == 1
+    last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr.strip()[-200:]
+    print(f"[{index}] {cls}: {what}: {'caught' if caught else 'NOT CAUGHT'} by {test.split('::')[1]} ({last})",
+          flush=True)
+    return caught
+
+
+def main(argv: list[str]) -> int:
+    if "--list" in argv:
+        for k, (cls, what, rel, *_rest, test) in enumerate(BREAKS):
+            print(f"[{k}] {cls}: {what} ({rel}) -> {test}")
+        return 0
+    chosen = [int(a) for a in argv] or range(len(BREAKS))
+    missed = [k for k in chosen if not run(k)]
+    print(f"{len(chosen) - len(missed)} of {len(chosen)} breaks caught" + (f"; not caught: {missed}" if missed else ""))
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
