@@ -923,11 +923,48 @@ class GlobalDecoder:
         return [viterbi(space, self.scores(space, inputs, weights=self.at_epoch(e).weights_, groundings=grs),
                         starts).end for e in epochs]
 
+    def prior_decoder(self) -> "GlobalDecoder":
+        """A copy whose weights are the prior's (:data:`PRIOR` over the fitted vocabulary): nothing learned but
+        the vocabulary and the word-label tables (the ``global-decoder+prior`` row)."""
+        import copy
+
+        out = copy.copy(self)
+        out.weights_ = prior_weights(self.vocabulary_)
+        out.snapshots_ = [out.weights_]
+        return out
+
+    def grounded_objects(self, space: DecoderSpace, sdcs: Sequence, decoded: "Decoded", *,
+                         threshold: float = 0.5) -> list[tuple[int, ...]]:
+        """Per SDC of a decode, the objects (indices into the floor's objects) its landmark words ground on at the
+        segment's end or along it: seen from the end place (or a node of the path for a move) and naming the
+        landmark at least ``threshold`` (WordNet grounding), best first; ``()`` for an SDC without a landmark."""
+        inputs = sdc_inputs(sdcs)
+        sim = self._similarity()
+        out = []
+        for x, t in zip(inputs, decoded.transitions):
+            if not x.landmark:
+                out.append(())
+                continue
+            ground, _ = object_scores(space, x, similarity=sim, lexicon=self.lexicon_)
+            nodes = [int(space.state_node[space.dst[t]])]
+            node_index = {n: i for i, n in enumerate(space.env.graph)}
+            nodes += [node_index[n] for n in space.path_of(t)]
+            seen = (space.vis[nodes] > 0).any(axis=0)
+            score = np.where(seen, ground, 0.0)
+            hits = np.flatnonzero(score >= threshold)
+            out.append(tuple(int(o) for o in hits[np.argsort(-score[hits], kind="stable")]))
+        return out
+
     # -- decoding --------------------------------------------------------------------------------------------
-    def decode(self, space: DecoderSpace, sdcs: Sequence, start_region: str, *, k: int = 1):
-        """The best path (``k == 1``) or the ``k`` best (a list) for a direction from a start region."""
+    def decode(self, space: DecoderSpace, sdcs: Sequence, start_region: str, *, k: int = 1,
+               heading: float | None = None):
+        """The best path (``k == 1``) or the ``k`` best (a list) for a direction from a start region; with
+        ``heading`` (degrees, counter-clockwise from +x) the start facing is the start place's facing nearest it,
+        else it is decoded with the rest."""
         inputs = sdc_inputs(sdcs)
         starts = self.start_states(space, start_region)
+        if heading is not None:
+            starts = starts[[int(np.argmin(np.abs(_wrap(space.state_heading[starts] - heading))))]]
         if not inputs:
             s = int(starts[0])
             node = space.place_of_state(s)
