@@ -156,7 +156,7 @@ def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str]]:
 
 
 def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearance: float = 2.0,
-                door_snap: float = 3.0) -> PlaceGraph:
+                door_snap: float = 3.0, regions: bool = True) -> PlaceGraph:
     """The place graph of a :class:`~routekit.backend.stata_floor.StataMap` (module docstring).
 
     Parameters
@@ -170,6 +170,10 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
         A junction cluster whose widest node has more free space around it than this (metres) is an open area.
     door_snap : float, default 3.0
         A door object farther than this from every roadmap node is left unsnapped.
+    regions : bool, default True
+        Mark each region's anchor as a place. False leaves the regions out, so that nothing of the floor's
+        annotation of start and goal areas shapes the places (the global decoder's choice: a user's map has no
+        such annotation; the decoder adds the start region's anchor itself).
 
     Examples
     --------
@@ -241,12 +245,13 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
         if d[j] <= door_snap:
             door_node[k] = ids[j]
             flag(ids[j], doors=(k,))
-    for name in floor.regions:
+    for name in floor.regions if regions else ():
         flag(region_anchor(floor, name), regions=(name,))
     places = {n: Place(n, float(g.nodes[n]["x"]), float(g.nodes[n]["y"]), **f) for n, f in flags.items()}
     places = {n: places[n] for n in ids if n in places}
     return PlaceGraph(places, cluster_of, door_node, clearance, _segments(g, places),
-                      {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap})
+                      {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap,
+                       "regions": regions})
 
 
 def _segments(g: nx.Graph, places: dict) -> nx.Graph:

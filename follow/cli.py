@@ -462,8 +462,10 @@ def register(sub) -> None:
                         "0 for none)")
     p.add_argument("--split-rounds", type=int,
                    help="stata: DAgger rounds of each random split's policy (default --rounds)")
-    p.add_argument("--protocol", choices=("start-split", "leave-one-route-out"), default="start-split",
-                   help="stata: the paper's start split (default) or each route held out in turn")
+    p.add_argument("--protocol", choices=("start-split", "leave-one-route-out", "unseen-regions"),
+                   default="start-split",
+                   help="stata: the paper's start split (default), each route held out in turn, or each route held "
+                        "out with every route that shares a region with it (the transfer proxy)")
     add_path_argument(p, "--predictions", kind="out-file", metavar="FILE",
                    help="stata: write every test direction's decoded end, start heading and segments (JSON lines)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

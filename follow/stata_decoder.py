@@ -52,6 +52,8 @@ import numpy as np
 
 from routekit.backend.stata_places import PlaceGraph, place_graph, region_anchor, side_of
 
+from .stata_marginal import goal_gradient
+
 __all__ = ["goal_alignment", "object_scores", "GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
            "sdc_inputs", "grounding", "landmark_columns", "transition_features", "transition_scores", "viterbi",
            "kbest", "GlobalDecoder", "learn_lexicon"]
@@ -60,7 +62,7 @@ GEOMETRY = ("bias", "stay", "turn_left", "turn_right", "turn_back", "move", "len
             "len_15_30", "len_ge30", "dep_ahead", "dep_left", "dep_right", "dep_back", "fin_ahead", "fin_left",
             "fin_right", "fin_behind", "net_turn", "n_turns", "inter", "inter_0", "inter_1", "inter_2",
             "inter_3p", "doors_left", "doors_right", "doors_through", "to_intersection", "to_door", "to_end",
-            "to_region", "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
+            "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
             "door_nth_2", "door_nth_3p")
 LANDMARK = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_towards", "lex_end", "lex_along")
 FEATURES = GEOMETRY + LANDMARK
@@ -123,6 +125,20 @@ class DecoderSpace:
     order: np.ndarray = field(repr=False)
     group_start: np.ndarray = field(repr=False)
     sight: float = 10.0
+    anchors: dict = field(default_factory=dict, repr=False)
+    n_ends: int | None = None
+
+    @property
+    def end_states(self) -> np.ndarray:
+        """Mask of the states a path can end in: every place's but the start-only places' (:func:`decoder_space`)."""
+        n = len(self.place_nodes) if self.n_ends is None else self.n_ends
+        return self.state_place < n
+
+    def start_place(self, region: str) -> str:
+        """The place a direction from ``region`` starts at: the region's anchor."""
+        if region in self.anchors:
+            return self.anchors[region]
+        return region_anchor(self.env.floor, region)
 
     @property
     def n_states(self) -> int:
@@ -142,23 +158,35 @@ class DecoderSpace:
 
 
 def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
-                  max_move: float | None = None) -> DecoderSpace:
+                  max_move: float | None = None, starts: Sequence[str] | None = None) -> DecoderSpace:
     """The :class:`DecoderSpace` of a :class:`~routekit.follow.stata_environment.StataEnvironment`.
 
     Parameters
     ----------
     env : StataEnvironment
     places : PlaceGraph, optional
-        Default :func:`~routekit.backend.stata_places.place_graph` of ``env.floor``.
+        Default :func:`~routekit.backend.stata_places.place_graph` of ``env.floor`` with ``regions=False``: no
+        region shapes a place, a candidate end or a feature.
     sight : float, default 10.0
         Metres an object can be seen from (along the line of sight on the grid).
     max_move : float, optional
         Longest move of one SDC (metres; default unlimited).
+    starts : sequence of str, optional
+        Regions a direction may start in (default: every region of the floor). Each one's anchor
+        (:func:`~routekit.backend.stata_places.region_anchor`) that is not already a place becomes a *start-only*
+        place, appended after the others: its states have stays and moves out, and no move leads into it, so a
+        start region is where a path begins and never where another direction's path can end. Decoding from one
+        start is therefore the same whichever other regions the floor lists (their start-only states are
+        unreachable, and the transitions keep their relative order).
     """
     floor = env.floor
-    pg = places if places is not None else place_graph(floor)
+    pg = places if places is not None else place_graph(floor, regions=False)
     g = env.graph
+    anchors = {r: region_anchor(floor, r) for r in (floor.regions if starts is None else starts)}
     nodes = list(pg.places)
+    start_only = [a for a in dict.fromkeys(anchors[r] for r in sorted(anchors)) if a not in pg.places]
+    n_ends = len(nodes)
+    nodes += start_only
     pidx = {n: k for k, n in enumerate(nodes)}
     # states: (place, facing) with the facings along the place's edges, both ways, merged within 20 degrees
     st_place, st_head = [], []
@@ -183,7 +211,7 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
     pair_src, pair_dst, pair_nodes = [], [], []
     for a in nodes:
         lengths, paths = nx.single_source_dijkstra(g, a, weight="length")
-        for b in nodes:
+        for b in nodes[:n_ends]:
             if b != a and b in paths and (max_move is None or lengths[b] <= max_move):
                 pair_src.append(pidx[a])
                 pair_dst.append(pidx[b])
@@ -228,7 +256,7 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
     G[mv, _G["n_turns"]] = np.minimum(pf["n_turns"][pm] + (np.abs(dep) > 45), 6) / 3.0
     for c in ("length", "len_lt5", "len_5_15", "len_15_30", "len_ge30", "inter", "inter_0", "inter_1", "inter_2",
               "inter_3p", "doors_left", "doors_right", "doors_through", "to_intersection", "to_door", "to_end",
-              "to_region", "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
+              "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
               "door_nth_2", "door_nth_3p"):
         G[mv, _G[c]] = pf[c][pm]
     # interior roadmap nodes of each pair, for the along-the-path landmark terms (the start node stands in for
@@ -252,7 +280,8 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
     group_start = np.concatenate([[0], np.cumsum(counts)[:-1]])
     return DecoderSpace(env, pg, tuple(nodes), st_place, st_head, src, dst, pair, G, np.array(pair_src),
                         np.array(pair_dst), tuple(pair_nodes), np.array(ptr), np.array(idx, dtype=np.int64), vis,
-                        near, dist, tuple(t.name for t in floor.objects), front, back, state_node, counts, order, group_start, sight)
+                        near, dist, tuple(t.name for t in floor.objects), front, back, state_node, counts, order,
+                        group_start, sight, dict(anchors), n_ends)
 
 
 def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
@@ -264,7 +293,7 @@ def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
     out = {c: np.zeros(n) for c in ("departure", "arrival", "net_interior", "n_turns", "length", "len_lt5",
                                       "len_5_15", "len_15_30", "len_ge30", "inter", "inter_0", "inter_1",
                                       "inter_2", "inter_3p", "doors_left", "doors_right", "doors_through",
-                                      "to_intersection", "to_door", "to_end", "to_region", "to_open",
+                                      "to_intersection", "to_door", "to_end", "to_open",
                                       "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
                                       "door_nth_2", "door_nth_3p")}
     door_xy = {k: floor.objects[k].centroid for k in pg.door_node}
@@ -299,7 +328,6 @@ def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
         out["to_intersection"][p] = float(place.intersection)
         out["to_door"][p] = float(bool(place.doors))
         out["to_end"][p] = float(place.end)
-        out["to_region"][p] = float(bool(place.regions))
         out["to_open"][p] = float(place.open_area)
         if place.doors:
             last = path[-1]
@@ -546,6 +574,15 @@ def _backtrack(space: DecoderSpace, V, backs, s: int) -> Decoded:
     return _decoded(space, float(V[end]), path)
 
 
+def _best_end(space: DecoderSpace, scores: Sequence[np.ndarray], start_states) -> int:
+    """The end state of the best path (Viterbi's forward pass only)."""
+    V = np.full(space.n_states, -np.inf)
+    V[np.asarray(start_states, dtype=np.int64)] = 0.0
+    for sc in scores:
+        V, _ = viterbi_step(space, V, sc)
+    return int(np.argmax(V))
+
+
 def _best(V, final=None, final_bonus=None) -> int:
     total = V if final_bonus is None else V + final_bonus
     if final is not None:
@@ -673,7 +710,7 @@ PRIOR = {
     "l:end": {"to_end": 2.0}, "l:first": {"door_nth_1": 1.5, "inter_0": 0.5},
     "l:second": {"door_nth_2": 2.0, "inter_1": 1.0}, "l:third": {"door_nth_3p": 2.0, "inter_2": 1.0},
     "nolm": {"lm_end": 0.0},
-    "last": {"to_region": 1.0, "to_door": 0.5},
+    "last": {"to_door": 0.5},
 }
 """Prior weights, set from what the words mean before any figure was computed (not fitted): a landmark is
 grounded where the segment ends (along it for *past* / *through*, behind for *with your back to*, in front for
@@ -758,7 +795,12 @@ class GlobalDecoder:
     """
 
     def __init__(self, *, epochs: int = 3, lexicon: bool = True, margin: float = 1.0, min_count: int = 2,
-                 prior: bool = True, rate: float = 0.05, learn: str = "grounding", seed: int = 0):
+                 prior: bool = True, rate: float = 0.05, learn: str = "grounding", seed: int = 0,
+                 learner: str = "perceptron", l2: float = 1.0, normalise: str = "none", learn_rows: str = "all"):
+        self.learn_rows = learn_rows
+        self.normalise = normalise
+        self.learner = learner
+        self.l2 = l2
         self.epochs = epochs
         self.learn = learn
         self.prior = prior
@@ -770,7 +812,8 @@ class GlobalDecoder:
 
     def get_params(self, deep: bool = True) -> dict:
         return {"epochs": self.epochs, "lexicon": self.lexicon, "margin": self.margin, "min_count": self.min_count,
-                "prior": self.prior, "rate": self.rate, "learn": self.learn, "seed": self.seed}
+                "prior": self.prior, "rate": self.rate, "learn": self.learn, "seed": self.seed,
+                "learner": self.learner, "l2": self.l2, "normalise": self.normalise, "learn_rows": self.learn_rows}
 
     # -- helpers ---------------------------------------------------------------------------------------------
     @staticmethod
@@ -782,13 +825,16 @@ class GlobalDecoder:
     @staticmethod
     def start_states(space: DecoderSpace, region: str) -> np.ndarray:
         """Every facing at the start region's anchor (the start heading is decoded)."""
-        return space.states_at(region_anchor(space.env.floor, region))
+        return space.states_at(space.start_place(region))
 
     @staticmethod
     def goal_states(space: DecoderSpace, region: str) -> np.ndarray:
-        """Mask of the states whose place lies in the goal region (the nearest places when none does)."""
+        """Mask of the end states (:attr:`DecoderSpace.end_states`) whose place lies in the goal region (the
+        nearest places when none does)."""
         d = np.array([space.env.region_distance(region, n) for n in space.place_nodes])
-        return (d <= d.min() + 1e-9)[space.state_place]
+        ends = space.end_states
+        d_end = np.where(ends, d[space.state_place], np.inf)
+        return ends & (d_end <= d_end.min() + 1e-9)
 
     def _rows(self, inp: SdcInput) -> list[int]:
         return [0] + [self.vocabulary_[i] for i in inp.indicators if i in self.vocabulary_]
@@ -806,7 +852,22 @@ class GlobalDecoder:
         """Each SDC's transition scores under the fitted (or the given) weights."""
         W = self.weights_ if weights is None else weights
         grs = groundings if groundings is not None else self._groundings(space, inputs, self.lexicon_, {})
-        return [transition_scores(space, gr, W[self._rows(x)].sum(axis=0)) for x, gr in zip(inputs, grs)]
+        return [self._score(space, gr, W[self._rows(x)].sum(axis=0)) for x, gr in zip(inputs, grs)]
+
+    def _score(self, space: DecoderSpace, gr, u: np.ndarray) -> np.ndarray:
+        """One SDC's transition scores: ``phi . u``, or with ``normalise`` each factor (``"factor"``: the geometry
+        and the landmark blocks apart) or the whole score (``"sdc"``) as a log-probability over the transitions
+        leaving the same state, so that a factor without evidence among the candidates contributes nothing."""
+        mode = getattr(self, "normalise", "none")
+        total = transition_scores(space, gr, u)
+        if mode == "none":
+            return total
+        from .stata_marginal import log_normalise_by_source
+
+        if mode == "sdc":
+            return log_normalise_by_source(space, total)
+        geo = space.G @ u[:len(GEOMETRY)]
+        return log_normalise_by_source(space, geo) + log_normalise_by_source(space, total - geo)
 
     def _phi_sum(self, space, grs, rows, transitions) -> np.ndarray:
         D = np.zeros_like(self._W)
@@ -848,11 +909,23 @@ class GlobalDecoder:
             total = np.zeros_like(W)
             steps = 0
             rng = np.random.default_rng(self.seed)
+            W0 = W.copy()
             for epoch in range(self.epochs):
                 reached = 0
+                loglik = 0.0
                 for j in rng.permutation(len(data)):
                     d, grs = data[j], grs_of[j]
-                    sc = [transition_scores(space, gr, W[r].sum(axis=0)) for gr, r in zip(grs, d.rows)]
+                    sc = [self._score(space, gr, W[r].sum(axis=0)) for gr, r in zip(grs, d.rows)]
+                    if self.learner == "marginal":
+                        lp, grads = goal_gradient(space, sc, grs, d.start_states, d.final)
+                        loglik += lp
+                        reached += bool(d.final[_best_end(space, sc, d.start_states)])
+                        for r, gk in zip(d.rows, grads):
+                            W[r[:1] if self.learn_rows == "base" else r] += self.rate * mask * gk
+                        W -= (self.rate * self.l2 / len(data)) * mask * (W - W0)
+                        total += W
+                        steps += 1
+                        continue
                     V, backs = _forward(space, sc, d.start_states)
                     pred = _backtrack(space, V, backs, _best(V, final_bonus=d.bonus))
                     target = _backtrack(space, V, backs, _best(V, final=d.final))
@@ -862,7 +935,8 @@ class GlobalDecoder:
                                           - self._phi_sum(space, grs, d.rows, pred.transitions))
                     total += W
                     steps += 1
-                self.history_.append({"stage": stage, "epoch": epoch, "reached": reached, "n": len(data)})
+                self.history_.append({"stage": stage, "epoch": epoch, "reached": reached, "n": len(data),
+                                      **({"log_likelihood": round(loglik, 4)} if self.learner == "marginal" else {})})
                 if stage + 1 == stages:
                     self.snapshots_.append(total / steps)
             self.weights_ = total / steps if steps else W.copy()
@@ -876,7 +950,7 @@ class GlobalDecoder:
         alignment that ends in the goal region."""
         pairs = []
         for d, grs in zip(data, grs_of):
-            sc = [transition_scores(space, gr, self.weights_[r].sum(axis=0)) for gr, r in zip(grs, d.rows)]
+            sc = [self._score(space, gr, self.weights_[r].sum(axis=0)) for gr, r in zip(grs, d.rows)]
             target = viterbi(space, sc, d.start_states, final=d.final)
             for x, s in zip(d.inputs, target.states):
                 if x.landmark:
@@ -885,11 +959,11 @@ class GlobalDecoder:
         return pairs
 
     def to_json(self) -> dict:
-        """The fitted decoder as plain JSON (parameters, vocabulary, weights, lexicon); :meth:`from_json` reads it."""
+        """The fitted decoder as plain JSON (parameters, vocabulary, weights, lexicon); :meth:`from_json` reads it.
+        Nothing in it names a floor: no region, object instance or coordinate (``fitted_on_`` stays in memory)."""
         return {"params": self.get_params(), "vocabulary": dict(self.vocabulary_),
                 "weights": [[float(x) for x in row] for row in self.weights_],
-                "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],
-                "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())]}
+                "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())]}
 
     @classmethod
     def from_json(cls, doc: dict) -> "GlobalDecoder":

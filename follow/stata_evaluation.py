@@ -243,7 +243,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
                    cuts: str = "decoder", protocol: str = "start-split", decoder_params: dict | None = None,
                    predictions: bool = False, **trainer_params) -> dict:
     """The ``policy eval --env stata`` JSON: Table I's rows and the global decoder's
-    (:mod:`routekit.follow.stata_global`) under one protocol (``start-split`` or ``leave-one-route-out``), every
+    (:mod:`routekit.follow.stata_global`) under one protocol (``start-split``, ``leave-one-route-out`` or ``unseen-regions``), every
     criterion side by side with the swapped-words control, the follower ceiling, and (start split, ``splits >
     0``) :func:`random_splits` with ``split_rounds`` DAgger rounds (default ``rounds``).
 
@@ -393,8 +393,11 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     else:
         split = {"folds": [{"route": name, "train": len(tr), "test": len(te)} for name, tr, te in folds]}
         described = (f"leave-one-route-out: each of the {len(folds)} routes in turn tests and the other routes' "
-                     "directions train; test SDCs from an SDC tagger trained per fold on the training directions; "
-                     "figures pooled over the folds")
+                     "directions train" if protocol == "leave-one-route-out" else
+                     f"unseen-regions: each of the {len(folds)} routes in turn tests and only the routes sharing "
+                     "neither its start nor its goal region train")
+        described += ("; test SDCs from an SDC tagger trained per fold on the training directions; figures pooled "
+                      "over the folds")
     result = {"env": "stata", "floor": env.name, "data": str(data_dir), "protocol_name": protocol,
               "protocol": f"{described}; policies and the global decoder train on gold SDCs ({data['gold']}), "
                           f"expert sub-goals: {data.get('cuts', 'goal')}; test start heading unknown (policies: "

@@ -13,6 +13,11 @@ same weights. Both learn from the training directions' gold SDCs only.
   directions of every other route train; the SDC tagger is trained per fold on the training directions alone, so
   nothing fitted -- tagger, lexicon, weights -- sees a held-out route's words. Figures pool the test directions of
   all folds.
+- ``unseen-regions``: the transfer proxy, a floor the decoder has not seen as nearly as one floor allows. Each route
+  in turn is the test set, as in leave-one-route-out, and only the routes that share *neither* of its regions train
+  (every other route that starts or ends where it does is held out with it), so no training direction begins or
+  ends in the test route's start or goal area, or describes the way into them from there. The tagger is trained per
+  fold on the training directions, as in leave-one-route-out.
 
 **Criteria** (:func:`criteria`), all from the final place's position: ``success`` within 5 m of the goal region's
 polygon (distance 0 inside; the imitation-learning paper's radius, the project's Table I criterion),
@@ -20,12 +25,15 @@ polygon (distance 0 inside; the imitation-learning paper's radius, the project's
 (the original code's criterion), ``within_10m`` and ``within_15m`` of the polygon (Kollar et al. 2010's curve),
 and ``mean_error_m``.
 
-**Swapped-words control** (:func:`swapped_pairs`): each test direction is decoded from its own start with the words
-of another direction that leaves from the same start region for a different goal (the same subject's where there
-is one; for a start region with a single route, the same subject's direction from the nearest other start region,
-by centroid, whose goal differs), and scored against the *original* goal. A follower that grounds the words falls
-to the random-destination level on it (``random-destination``: the expectation over a uniformly random roadmap node,
-under each criterion).
+**Swapped-words control** (:func:`swapped_pairs`): each test direction whose start region begins more than one
+route is decoded from its own start with the words of another direction that leaves from the same start region for
+a different goal (the same subject's where there is one), and scored against the *original* goal
+(``swapped_words_success``): a follower that grounds the words falls to the random-destination level on it
+(``random-destination``: the expectation over a uniformly random roadmap node, under each criterion). The same
+decodes scored against the *partner's* goal (``swapped_words_partner_goal``) are the positive half: a follower that
+goes where the words lead reaches the partner's goal about as often as it reaches its own with its own words.
+Directions from a start region with a single route have no partner (since issue 33; before, the nearest other start
+region's direction stood in, which does not share the start).
 """
 
 from __future__ import annotations
@@ -44,14 +52,16 @@ from .stata_environment import route_name
 
 __all__ = ["goal_alignment", "decoder_episodes", "DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
            "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
-           "select_epochs", "train_decoder", "space_of", "EPOCH_CANDIDATES", "MAX_MOVE"]
+           "select_epochs", "train_decoder", "space_of", "EPOCH_CANDIDATES", "L2_CANDIDATES", "MAX_MOVE"]
 
-DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "receding-horizon", "receding-horizon+gold-sdcs")
-"""The decoder's rows: over the known map, and receding-horizon in the unknown map
-(:mod:`routekit.follow.stata_receding`), each with tagger and gold SDCs."""
-SWAPPED_ROWS = ("global-decoder", "receding-horizon")
-"""The decoder rows that also follow the swapped-words control."""
-PROTOCOLS = ("start-split", "leave-one-route-out")
+DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "receding-horizon",
+                "receding-horizon+gold-sdcs")
+"""The decoder's rows: over the known map with tagger SDCs, gold SDCs, and the prior weights (nothing learned but
+the vocabulary; tagger SDCs), and receding-horizon in the unknown map (:mod:`routekit.follow.stata_receding`) with
+tagger and gold SDCs."""
+SWAPPED_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "receding-horizon")
+"""The decoder rows that also follow the swapped-words control (the gold-SDC row with the partner's gold SDCs)."""
+PROTOCOLS = ("start-split", "leave-one-route-out", "unseen-regions")
 CRITERIA = ("success", "success_centroid", "inside_region", "within_10m", "within_15m")
 
 
@@ -94,21 +104,14 @@ def random_destination_criteria(env, goals: Sequence[str]) -> dict:
 
 
 def swapped_pairs(floor, indices: Sequence[int], env=None) -> dict[int, int]:
-    """``{test direction: the direction whose words it is decoded with}`` (module docstring); every pair's goals
-    differ. ``env`` (for region centroids) is needed only when a start region has a single route."""
+    """``{test direction: the direction whose words it is decoded with}``: another direction that leaves from the
+    same start region for a different goal, the same subject's where there is one (module docstring). A direction
+    whose start region has a single route has no partner. ``env`` is accepted for compatibility and unused."""
     dirs = floor.directions
     out = {}
     for i in indices:
         d = dirs[i]
         same_start = [j for j, e in enumerate(dirs) if e.start_region == d.start_region and e.goal_region != d.goal_region]
-        if not same_start and env is not None:
-            c = np.array(env.floor.regions[d.start_region].centroid)
-            others = sorted({e.start_region for e in dirs if e.start_region != d.start_region},
-                            key=lambda r: (float(np.hypot(*(np.array(env.floor.regions[r].centroid) - c))), r))
-            for r in others:
-                same_start = [j for j, e in enumerate(dirs) if e.start_region == r and e.goal_region != d.goal_region]
-                if same_start:
-                    break
         if not same_start:
             continue
         mine = [j for j in same_start if dirs[j].subject == d.subject]
@@ -124,10 +127,17 @@ def protocol_folds(data: dict, protocol: str) -> list[tuple[str, list[int], list
     if protocol == "start-split":
         tr, te, _ = data["split"]
         return [("start-split", list(tr), list(te))]
-    if protocol == "leave-one-route-out":
-        routes = sorted({route_name(floor.directions[i]) for i in idx}, key=lambda r: (len(r), r))
-        return [(r, [i for i in idx if route_name(floor.directions[i]) != r],
-                 [i for i in idx if route_name(floor.directions[i]) == r]) for r in routes]
+    if protocol in ("leave-one-route-out", "unseen-regions"):
+        dirs = floor.directions
+        routes = sorted({route_name(dirs[i]) for i in idx}, key=lambda r: (len(r), r))
+        regions = {route_name(dirs[i]): {dirs[i].start_region, dirs[i].goal_region} for i in idx}
+
+        def trains(i, r):
+            if protocol == "leave-one-route-out":
+                return route_name(dirs[i]) != r
+            return not ({dirs[i].start_region, dirs[i].goal_region} & regions[r])
+
+        return [(r, [i for i in idx if trains(i, r)], [i for i in idx if route_name(dirs[i]) == r]) for r in routes]
     raise ValueError(f"unknown protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})")
 
 
@@ -162,54 +172,74 @@ EPOCH_CANDIDATES = (0, 1, 2, 3)
 """Perceptron passes :func:`select_epochs` chooses among (0: the prior weights, with the lexicon learned)."""
 
 
+L2_CANDIDATES = (0.3, 3.0)
+"""L2 strengths toward the prior that :func:`select_epochs` chooses among for the marginal learner
+(``GlobalDecoder(learner="marginal")``); the perceptron has none."""
+
+
 def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=EPOCH_CANDIDATES,
-                  params: dict | None = None, groups: int = 2, inner_decoders: list | None = None) -> tuple[int, dict]:
-    """Choose the number of passes on the training directions alone: their routes are dealt into ``groups``
-    groups (in name order); a decoder trained on the other groups decodes each group's directions (gold SDCs)
-    after every candidate number of passes, and the candidate with the most successes wins (ties: fewer passes).
-    Returns ``(chosen, {candidate: inner success %})``; with fewer than two training routes, the largest.
-    ``inner_decoders``, a list, receives each group's ``(decoder, fitted-on directions, held directions)``."""
+                  params: dict | None = None, groups: int = 2, inner_decoders: list | None = None,
+                  l2_candidates: Sequence[float] | None = None) -> tuple[int, dict]:
+    """Choose the number of passes (and, with ``l2_candidates``, the L2 strength toward the prior) on the
+    training directions alone: their routes are dealt into ``groups`` groups (in name order); a decoder trained on
+    the other groups decodes each group's directions (gold SDCs) after every candidate number of passes, and the
+    candidate with the most successes wins (ties: fewer passes, then the stronger L2).
+    Returns ``(chosen passes, {candidate: inner success %})`` (keys ``"passes"``, or ``"passes@l2"`` with several
+    L2 strengths, and ``"l2"`` the chosen strength); with fewer than two training routes, the largest number of
+    passes. ``inner_decoders``, a list, receives each group's ``(decoder, fitted-on directions, held directions)``
+    (of the chosen L2 strength)."""
     from .stata_decoder import GlobalDecoder
 
     dirs = floor.directions
     routes = sorted({route_name(dirs[i]) for i in train})
+    l2s = tuple(l2_candidates) if l2_candidates else ((params or {}).get("l2", 1.0),)
     if len(routes) < 2:
-        return max(candidates), {}
+        return max(candidates), ({"l2": max(l2s)} if l2_candidates else {})
     group_of = {r: k % groups for k, r in enumerate(routes)}
-    hits = {c: 0 for c in candidates}
+    hits = {(c, l2): 0 for c in candidates for l2 in l2s}
     n = 0
     env = space.env
+    decoders: dict = {l2: [] for l2 in l2s}
     for g in range(min(groups, len(routes))):
         fit_on = [i for i in train if group_of[route_name(dirs[i])] != g]
         held = [i for i in train if group_of[route_name(dirs[i])] == g]
-        dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates)}).fit(
-            space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
-        if inner_decoders is not None:
-            inner_decoders.append((dec, fit_on, held))
-        for i in held:  # the groundings once per direction, the scores once per candidate
-            ends = dec.decode_at_epochs(space, gold[i], dirs[i].start_region, candidates)
-            for c, end in zip(candidates, ends):
-                hits[c] += env.region_distance(dirs[i].goal_region, end) <= env.success_radius
+        for l2 in l2s:
+            dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates), "l2": l2}).fit(
+                space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
+            decoders[l2].append((dec, fit_on, held))
+            for i in held:  # the groundings once per direction, the scores once per candidate
+                ends = dec.decode_at_epochs(space, gold[i], dirs[i].start_region, candidates)
+                for c, end in zip(candidates, ends):
+                    hits[c, l2] += env.region_distance(dirs[i].goal_region, end) <= env.success_radius
         n += len(held)
-    chosen = max(candidates, key=lambda c: (hits[c], -c))
-    return chosen, {str(c): round(100.0 * hits[c] / max(n, 1), 2) for c in candidates}
+    chosen, chosen_l2 = max(hits, key=lambda k: (hits[k], -k[0], k[1]))
+    if inner_decoders is not None:
+        inner_decoders.extend(decoders[chosen_l2])
+    if len(l2s) == 1:
+        return chosen, {str(c): round(100.0 * hits[c, l2s[0]] / max(n, 1), 2) for c in candidates}
+    out = {f"{c}@{l2:g}": round(100.0 * hits[c, l2] / max(n, 1), 2) for c in candidates for l2 in l2s}
+    return chosen, {**out, "l2": chosen_l2}
 
 
 def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None, *,
                   receding: bool = False):
-    """``(decoder, chosen passes, inner figures)``: the passes chosen by :func:`select_epochs` on ``train``, then
-    the decoder trained on all of ``train`` and taken at that many passes. With ``receding`` the inner figures
-    also hold the receding-horizon follower's unknown-SDC price chosen on the same inner split
-    (:func:`routekit.follow.stata_receding.select_unknown_cost`) under ``"unknown_cost"``."""
+    """``(decoder, chosen passes, inner figures)``: the passes (and, for the marginal learner, the L2 strength)
+    chosen by :func:`select_epochs` on ``train``, then the decoder trained on all of ``train`` and taken at that
+    many passes. With ``receding`` the inner figures also hold the receding-horizon follower's unknown-SDC price
+    chosen on the same inner split (:func:`routekit.follow.stata_receding.select_unknown_cost`) under
+    ``"unknown_cost"``."""
     from .stata_decoder import GlobalDecoder
 
     dirs = floor.directions
     params = dict(decoder_params or {})
     candidates = tuple(params.pop("epoch_candidates", EPOCH_CANDIDATES))
+    l2_candidates = params.pop("l2_candidates", L2_CANDIDATES if params.get("learner") == "marginal" else None)
     params["epochs"] = max(candidates)
     inner_decoders: list = []
     chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params,
-                                  inner_decoders=inner_decoders)
+                                  inner_decoders=inner_decoders, l2_candidates=l2_candidates)
+    if "l2" in inner:
+        params["l2"] = inner["l2"]
     decoder = GlobalDecoder(**params).fit(
         space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in train]).at_epoch(chosen)
     if receding:
@@ -256,7 +286,8 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
     out = {"fold": name, "train": list(train), "test": list(test), "ends": {}, "seconds": [],
            "receding_seconds": [], "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),
            "inner_selection": {"epochs": chosen,
-                               "inner_success": {k: v for k, v in inner.items() if k != "unknown_cost"},
+                               "inner_success": {k: v for k, v in inner.items() if k not in ("unknown_cost", "l2")},
+                               **({"l2": inner["l2"]} if "l2" in inner else {}),
                                **({"unknown_cost": inner["unknown_cost"]} if receding else {})},
            "unknown_cost": None if unknown_cost is None else round(unknown_cost, 4)}
     for row in DECODER_ROWS:
@@ -264,6 +295,7 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
     for row in SWAPPED_ROWS:
         out["ends"]["swapped:" + row] = {}
     out["detail"] = {}
+    prior = decoder.prior_decoder()
     for i in test:
         d = dirs[i]
         t0 = time.perf_counter()
@@ -272,10 +304,14 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
         oracle = decoder.decode(space, gold[i], d.start_region)
         out["ends"]["global-decoder"][i] = main.end
         out["ends"]["global-decoder+gold-sdcs"][i] = oracle.end
+        out["ends"]["global-decoder+prior"][i] = prior.decode(space, sdcs_of(i), d.start_region).end
         out["detail"][i] = {"start_heading": round(main.start_heading, 1),
                             "segments": [list(s) for s in main.segments]}
         if swapped and i in swapped:
-            out["ends"]["swapped:global-decoder"][i] = decoder.decode(space, sdcs_of(swapped[i]), d.start_region).end
+            j = swapped[i]
+            out["ends"]["swapped:global-decoder"][i] = decoder.decode(space, sdcs_of(j), d.start_region).end
+            out["ends"]["swapped:global-decoder+gold-sdcs"][i] = decoder.decode(space, gold[j], d.start_region).end
+            out["ends"]["swapped:global-decoder+prior"][i] = prior.decode(space, sdcs_of(j), d.start_region).end
         if not receding:
             continue
         t0 = time.perf_counter()
@@ -346,13 +382,17 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
         rec = {"config": row, **score_ends(env, goals, [ends[i] for i in test])}
         sw = {i: e for r in results for i, e in r["ends"].get("swapped:" + row, {}).items()}
         sw_test = [i for i in test if i in sw]
+        swapped_ok = row in SWAPPED_ROWS and bool(sw_test)
         rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],
-                                                   [sw[i] for i in sw_test])["success"]
-                                        if row in SWAPPED_ROWS and sw_test else None)
+                                                   [sw[i] for i in sw_test])["success"] if swapped_ok else None)
+        rec["swapped_words_partner_goal"] = (
+            score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test],
+                       [sw[i] for i in sw_test])["success"] if swapped_ok else None)
         per = [criteria(env, floor.directions[i].goal_region, ends[i]) for i in test]
         rec["per_route"] = route_breakdown(floor, test, [p["success"] for p in per], [p["error"] for p in per])
         rows.append(rec)
-    rnd = {"config": "random-destination", **random_destination_criteria(env, goals), "swapped_words_success": None}
+    rnd = {"config": "random-destination", **random_destination_criteria(env, goals), "swapped_words_success": None,
+           "swapped_words_partner_goal": None}
     rows.append(rnd)
     seconds = [s for r in results for s in r["seconds"]]
     rh_seconds = [s for r in results for s in r["receding_seconds"]]
@@ -378,6 +418,8 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
             {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject,
              **{row: r["ends"][row].get(i) for row in DECODER_ROWS},
              **{"swapped:" + row: r["ends"]["swapped:" + row].get(i) for row in SWAPPED_ROWS},
+             "partner": swapped.get(i), "partner_goal": (floor.directions[swapped[i]].goal_region
+                                                         if i in swapped else None),
              **r["detail"][i]} for r in results for i in r["test"]]
     return out
 

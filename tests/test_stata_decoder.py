@@ -224,7 +224,9 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
         assert set(tr).isdisjoint(te)
     rows = {r["config"]: r for r in out["rows"]}
     assert rows["global-decoder"]["n"] == len(dirs)
-    assert rows["global-decoder+gold-sdcs"]["swapped_words_success"] is None
+    # every decoder row follows the swapped control (the gold row with the partner's gold SDCs); random has none
+    assert rows["global-decoder+gold-sdcs"]["swapped_words_success"] is not None
+    assert rows["global-decoder+prior"]["swapped_words_partner_goal"] is not None
     assert rows["random-destination"]["swapped_words_success"] is None
     for key in ("success", "success_centroid", "inside_region", "within_10m", "within_15m", "mean_error_m"):
         assert key in rows["global-decoder"]
