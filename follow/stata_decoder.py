@@ -998,12 +998,13 @@ class GlobalDecoder:
                         starts).end for e in epochs]
 
     def prior_decoder(self) -> "GlobalDecoder":
-        """A copy whose weights are the prior's (:data:`PRIOR` over the fitted vocabulary): nothing learned but
-        the vocabulary and the word-label tables (the ``global-decoder+prior`` row)."""
+        """A copy that has learned nothing: the prior weights (:data:`PRIOR` over the fitted vocabulary) and no
+        lexicon, so WordNet alone grounds the landmarks (the ``global-decoder+prior`` row)."""
         import copy
 
         out = copy.copy(self)
         out.weights_ = prior_weights(self.vocabulary_)
+        out.lexicon_ = {}
         out.snapshots_ = [out.weights_]
         return out
 

@@ -6,7 +6,8 @@ tagger SDCs and with gold SDCs under variants of the *same* fitted weights:
 
 - ``learned``: the fitted weights (the ``global-decoder`` row);
 - ``prior``: the prior weights with the learned lexicon; ``prior-no-lexicon``: the prior without the lexicon columns;
-- ``learned-no-lexicon``, ``learned-no-to-region``: the fitted weights with those columns zeroed;
+- ``learned-no-lexicon``, ``learned-no-to-region``: the fitted weights with those columns zeroed (the latter only
+  on code that still has the ``to_region`` feature, before issue 33);
 - ``geometry-only``, ``wordnet-only``, ``lexicon-only``: the prior with every other factor's columns zeroed (the
   bias and length columns kept, so a path still has a cost); ``learned-geometry-only`` likewise on the fitted
   weights.
@@ -45,11 +46,17 @@ def _variants(decoder):
         out.weights_[:, cols] = 0.0
         return out
 
-    prior = decoder.prior_decoder()
-    return {"learned": decoder, "prior": prior, "prior-no-lexicon": zero(prior, lex),
-            "learned-no-lexicon": zero(decoder, lex), "learned-no-to-region": zero(decoder, [col["to_region"]]),
-            "geometry-only": zero(prior, lex + wn), "wordnet-only": zero(prior, lex + geo),
-            "lexicon-only": zero(prior, wn + geo), "learned-geometry-only": zero(decoder, lex + wn)}
+    import copy
+
+    prior = copy.copy(decoder.prior_decoder())
+    prior.lexicon_ = decoder.lexicon_            # the prior weights with the learned lexicon
+    out = {"learned": decoder, "prior": prior, "prior-no-lexicon": zero(prior, lex),
+           "learned-no-lexicon": zero(decoder, lex),
+           "geometry-only": zero(prior, lex + wn), "wordnet-only": zero(prior, lex + geo),
+           "lexicon-only": zero(prior, wn + geo), "learned-geometry-only": zero(decoder, lex + wn)}
+    if "to_region" in col:                       # the feature issue 33 removed
+        out["learned-no-to-region"] = zero(decoder, [col["to_region"]])
+    return out
 
 
 def _fold(name, env, floor, gold, train, test, sdcs, params):
