@@ -4,9 +4,10 @@ The floor's CARMEN occupancy grid (``map/occupancy.cmf.gz``) becomes a roadmap o
 (:func:`routekit.backend.roadmap.skeleton_roadmap`) loaded into a :class:`~routekit.backend.maps.Map` (node ids
 ``n0, n1, ...``, metres); ``map/objects.tag`` gives the named objects and ``map/regions.tag`` the regions that the
 route columns of ``directions.csv`` (``R<start> to R<goal>``, read by :mod:`routekit.segment.stata`) name as start
-and goal. Tag lines are ``tag:NAME polygon:x,y:x,y:...:`` or ``tag:NAME point:x,y:``, in grid cells; an object's
-polygon of fewer than 3 distinct vertices or of zero area is read as a point object, with a :class:`TagWarning`
-(a region's is an error: a region must have an area).
+and goal; a map-only floor (``map/`` and no ``directions.csv``) loads with no routes. Tag lines are
+``tag:NAME polygon:x,y:x,y:...:`` or ``tag:NAME point:x,y:``, in grid cells; an object's polygon of fewer than 3
+distinct vertices or of zero area is read as a point object, with a :class:`TagWarning` (a region's is an error: a
+region must have an area).
 
 An object is *visible* from a point when the point lies inside it, or a ray on the grid to one of its vertices
 crosses no blocking cell (unknown, or occupancy >= :data:`~routekit.backend.roadmap.FREE_BELOW`; the vertex's own
@@ -291,7 +292,8 @@ class StataMap:
     regions : dict
         ``map/regions.tag``: region name to polygon :class:`Tag`.
     routes : tuple of (str, str)
-        The distinct ``(start region, goal region)`` pairs of ``directions.csv``'s route columns, in column order.
+        The distinct ``(start region, goal region)`` pairs of ``directions.csv``'s route columns, in column order
+        (empty on a map-only floor, which has no ``directions.csv``).
     info : dict
         ``cache_file``, ``cached``, ``build_seconds`` (see :func:`cached_roadmap`) and the roadmap ``params``.
     """
@@ -361,8 +363,9 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     Parameters
     ----------
     path : str or Path
-        The floor directory (``directions.csv``, ``map/occupancy.cmf.gz``, ``map/objects.tag``,
-        ``map/regions.tag``).
+        The floor directory: ``map/occupancy.cmf.gz``, ``map/objects.tag``, ``map/regions.tag`` and, unless the
+        floor is map-only, ``directions.csv`` (read and checked by :func:`routekit.segment.stata.load_stata_floor`;
+        without it :attr:`StataMap.routes` is empty and the name is the directory's).
     spacing, min_spur, min_edge : float
         Roadmap parameters, metres (:func:`~routekit.backend.roadmap.skeleton_roadmap`).
     free_below : float
@@ -375,7 +378,8 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     Raises
     ------
     DataDirError
-        When the directory or a required file is missing, or a route names a region the regions file lacks.
+        When the directory or a map file is missing, or a route names a region the regions file lacks (or
+        ``directions.csv``, when present, is malformed).
     MapError
         For a bad line of a tag file (file and line), a region that is a point or a degenerate polygon.
 
@@ -384,16 +388,17 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     TagWarning
         For each degenerate polygon line of ``objects.tag``, read as a point object (:func:`parse_tags`).
     """
-    from routekit.segment.stata import load_stata_floor
+    from routekit.segment.stata import check_floor_dir, load_stata_floor
 
-    path = Path(path)
-    floor = load_stata_floor(path)
+    path = check_floor_dir(path, directions=False)
+    floor = load_stata_floor(path) if (path / "directions.csv").is_file() else None  # else a map-only floor
     map_file = path / "map" / "occupancy.cmf.gz"
     grid = read_carmen_map(map_file)
     regions_file = path / "map" / "regions.tag"
     regions = _regions(read_tags(regions_file, resolution=grid.resolution, degenerate="error"), regions_file)
     objects = tuple(read_tags(path / "map" / "objects.tag", resolution=grid.resolution))
-    routes = tuple(dict.fromkeys((d.start_region, d.goal_region) for d in floor.directions))
+    directions = floor.directions if floor is not None else []
+    routes = tuple(dict.fromkeys((d.start_region, d.goal_region) for d in directions))
     for start, goal in routes:
         for name in (start, goal):
             if name not in regions:
@@ -410,7 +415,8 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
         cx, cy = t.centroid
         nearest = ids[int(np.argmin(np.hypot(xy[:, 0] - cx, xy[:, 1] - cy)))] if ids else None
         map_objects.append(MapObject(label=t.name, x=cx, y=cy, place=nearest))
-    roadmap = Map(name=floor.floor or path.name, graph=graph, objects=tuple(map_objects), source=str(map_file))
+    floor_name = (floor.floor if floor is not None else None) or path.name
+    roadmap = Map(name=floor_name, graph=graph, objects=tuple(map_objects), source=str(map_file))
     return StataMap(path, grid, free, roadmap, objects, regions, routes, info)
 
 

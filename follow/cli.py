@@ -42,8 +42,8 @@ def _stata_training(args):
     from .stata_environment import stata_environment, stata_episodes
     from .stata_evaluation import gold_annotator
 
+    floor = load_stata_floor(_floor_dir(args))  # first: a map-only floor is refused before the map is built
     env = stata_environment(_floor_dir(args))
-    floor = load_stata_floor(_floor_dir(args))
     gold = floor.annotations[gold_annotator(floor)]
     if args.stata_expert == "decoder":
         from .stata_global import decoder_episodes, space_of, train_decoder

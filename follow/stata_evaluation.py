@@ -130,8 +130,8 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
     flagged heading-unknown)."""
     from routekit.segment.stata import load_stata_floor
 
+    floor = load_stata_floor(data_dir)  # first: a map-only floor is refused before its environment is built
     env = stata_environment(data_dir, **(env_params or {}))
-    floor = load_stata_floor(data_dir)
     gold = gold_annotator(floor)
     gold_sdcs = floor.annotations[gold]
     predicted = predicted_sdcs(floor, gold=gold, folds=sdc_folds, jobs=jobs, factory=tagger_factory,

@@ -5,7 +5,9 @@ Floor?`` then route columns ``R<start> to R<goal>`` and one row per subject; ``a
 subject_row_KK.xml`` with the SDCs of data row KK (0-based), one ``<instruction>`` per route column, each
 ``<annotation>`` holding ``<verb>``, ``<spatialRelation>``, ``<landmark>``, ``<figure>`` as character spans
 (``start == end``, usually both 0: empty); and ``map/occupancy.cmf.gz``, ``map/objects.tag``, ``map/regions.tag`` (required
-to be present; the SDC work does not read them).
+to be present; the SDC work does not read them). A *map-only* floor has ``map/`` and no ``directions.csv``: what
+needs only the map (:func:`routekit.backend.stata_floor.load_stata_map`) reads it, and :func:`load_stata_floor`
+refuses it in one line naming the missing ``directions.csv`` (:func:`check_floor_dir`).
 
 Character spans become token spans of routekit's tokenizer: a span covers every token it overlaps, after its
 own leading and trailing white space is dropped; a span that starts or ends inside a token is *snapped* outward
@@ -26,9 +28,11 @@ from .errors import DataDirError
 from .sdc import FIELDS, Sdc, Span
 from .tokenize import tokenize_with_offsets
 
-__all__ = ["Direction", "StataFloor", "load_stata_floor", "REQUIRED_FILES"]
+__all__ = ["Direction", "StataFloor", "load_stata_floor", "check_floor_dir", "REQUIRED_FILES", "MAP_FILES"]
 
-REQUIRED_FILES = ("directions.csv", "map/occupancy.cmf.gz", "map/objects.tag", "map/regions.tag")
+MAP_FILES = ("map/occupancy.cmf.gz", "map/objects.tag", "map/regions.tag")
+"""What a floor directory needs for its map alone (a map-only floor has these and no ``directions.csv``)."""
+REQUIRED_FILES = ("directions.csv", *MAP_FILES)
 _ROUTE = re.compile(r"^\s*R(\d+)\s+to\s+R(\d+)\s*$")
 _XML_FIELDS = {"verb": "verb", "spatialRelation": "spatial_relation", "landmark": "landmark", "figure": "figure"}
 
@@ -85,21 +89,42 @@ def _token_span(direction: Direction, start: int, end: int) -> tuple[Span | None
     return Span(a, b, " ".join(direction.tokens[a:b])), bool(snapped)
 
 
+def check_floor_dir(path, *, directions: bool) -> Path:
+    """``path`` as a :class:`~pathlib.Path` once it is a floor directory with the files a caller needs: the map's
+    (:data:`MAP_FILES`) and, with ``directions``, ``directions.csv`` too.
+
+    Raises
+    ------
+    DataDirError
+        In one line: no such directory; a required file missing (the first of :data:`REQUIRED_FILES`, or of
+        :data:`MAP_FILES` without ``directions``); with ``directions``, on a map-only floor, naming
+        ``DIR/directions.csv`` and saying that the directory has a map only.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise DataDirError("no such floor directory", path=path)
+    needed = REQUIRED_FILES if directions else MAP_FILES
+    missing = [rel for rel in needed if not (path / rel).is_file()]
+    if missing == ["directions.csv"]:
+        has = "a map only" if not (path / "annotations").is_dir() else "a map and annotations but no directions"
+        raise DataDirError(f"no such file (this command needs the floor's directions; {path} has {has})",
+                           path=path / "directions.csv")
+    if missing:
+        raise DataDirError(f"not a Stata-style floor directory: {missing[0]} is missing", path=path)
+    return path
+
+
 def load_stata_floor(path) -> StataFloor:
     """Load a Stata-style floor directory.
 
     Raises
     ------
     DataDirError
-        When a required file is missing, the CSV header has no route columns, or an annotation file is
+        When a required file is missing (on a map-only floor: naming ``directions.csv``, :func:`check_floor_dir`),
+        the CSV header has no route columns, or an annotation file is
         malformed or has spans outside its direction; the error names the file and element.
     """
-    path = Path(path)
-    if not path.is_dir():
-        raise DataDirError("no such floor directory", path=path)
-    for rel in REQUIRED_FILES:
-        if not (path / rel).is_file():
-            raise DataDirError(f"not a Stata-style floor directory: {rel} is missing", path=path)
+    path = check_floor_dir(path, directions=True)
     csv_path = path / "directions.csv"
     try:
         with open(csv_path, newline="", encoding="utf-8") as fh:
