@@ -15,7 +15,12 @@ name fewer, coarser things. :func:`place_graph` marks, on the roadmap's own node
   within ``door_snap`` metres; the object's position against the direction of travel says on which side a walker
   passes it (:func:`side_of`);
 - **regions**: each region's *anchor*, its node nearest the region's centroid among the nodes inside it (the node
-  nearest the region when none lies inside) -- the start and goal places of the routes (:func:`region_anchor`).
+  nearest the region when none lies inside) -- the start and goal places of the routes (:func:`region_anchor`);
+- **open areas**, spread: an open area's junction cluster gives one place, which can leave the middle of a wide
+  hall (whose skeleton is one line, with no junction) or parts of a lobby far from every place; so the roadmap
+  nodes with more than ``open_clearance`` of free space around them that lie farther than ``open_spacing`` metres
+  along the roadmap from every other place are thinned to more places, until each lies within that of one
+  (:func:`open_area_places`).
 
 The corridor runs between places become the place graph's edges (``segments``: a run of roadmap nodes between two
 places, with its length). Nothing here names a floor: every threshold is metres, read from the directory's grid.
@@ -28,7 +33,8 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-__all__ = ["Place", "PlaceGraph", "place_graph", "region_anchor", "side_of", "is_door_name", "PLACE_KINDS"]
+__all__ = ["Place", "PlaceGraph", "place_graph", "open_area_places", "region_anchor", "side_of", "is_door_name",
+           "PLACE_KINDS"]
 
 PLACE_KINDS = ("intersection", "door", "end", "region", "open")
 """Kinds a place can have, in the order :attr:`Place.kind` picks the one it shows."""
@@ -155,8 +161,53 @@ def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str]]:
     return out
 
 
+def open_area_places(g: nx.Graph, clearance: dict, *, open_clearance: float = 2.0, spacing: float = 4.0,
+                     taken=()) -> tuple:
+    """Roadmap nodes that spread places over the open areas, in the roadmap's node order.
+
+    The *wide* nodes (more than ``open_clearance`` metres of free space around them) are visited widest first (ties
+    by node order); one becomes a place when it lies farther than ``spacing`` metres along the roadmap (edge
+    ``length``) from every node of ``taken`` (the places already marked) and every node picked before. So every
+    wide node ends within ``spacing`` metres along the roadmap of a place, the picks lie more than ``spacing``
+    apart, and they sit where the space is widest -- the middle of a lobby rather than its rim.
+
+    Parameters
+    ----------
+    g : networkx.Graph
+        The roadmap: edges with ``length`` (metres).
+    clearance : dict
+        Node to metres of free space around it (:attr:`PlaceGraph.clearance`).
+    open_clearance : float, default 2.0
+        Nodes with more free space around them than this are wide.
+    spacing : float, default 4.0
+        Metres along the roadmap within which a place covers a wide node.
+    taken : iterable of nodes
+        Places already marked; a wide node near one needs no other.
+
+    Examples
+    --------
+    >>> g = nx.path_graph([f"n{k}" for k in range(8)])   # a hall 14 m long, nodes 2 m apart
+    >>> nx.set_edge_attributes(g, 2.0, "length")
+    >>> wide = {"n0": 1.0, "n1": 2.5, "n2": 3.0, "n3": 3.5, "n4": 3.5, "n5": 3.0, "n6": 2.5, "n7": 1.0}
+    >>> open_area_places(g, wide)   # n3 first (widest, then node order), then what lies over 4 m from it
+    ('n3', 'n6')
+    >>> open_area_places(g, wide, taken=["n1"])   # n1 covers n1 to n3: n4 is the widest left
+    ('n4',)
+    """
+    order = {n: k for k, n in enumerate(g)}
+    wide = sorted((n for n in g if clearance[n] > open_clearance), key=lambda n: (-clearance[n], order[n]))
+    taken = list(taken)
+    near = set(nx.multi_source_dijkstra_path_length(g, taken, cutoff=spacing, weight="length")) if taken else set()
+    picked = []
+    for n in wide:
+        if n not in near:
+            picked.append(n)
+            near.update(nx.single_source_dijkstra_path_length(g, n, cutoff=spacing, weight="length"))
+    return tuple(sorted(picked, key=order.__getitem__))
+
+
 def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearance: float = 2.0,
-                door_snap: float = 3.0) -> PlaceGraph:
+                door_snap: float = 3.0, open_spacing: float = 4.0) -> PlaceGraph:
     """The place graph of a :class:`~routekit.backend.stata_floor.StataMap` (module docstring).
 
     Parameters
@@ -170,6 +221,9 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
         A junction cluster whose widest node has more free space around it than this (metres) is an open area.
     door_snap : float, default 3.0
         A door object farther than this from every roadmap node is left unsnapped.
+    open_spacing : float, default 4.0
+        Nodes wider than ``open_clearance`` farther than this along the roadmap from every place are thinned to
+        more open-area places (:func:`open_area_places`).
 
     Examples
     --------
@@ -243,10 +297,13 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
             flag(ids[j], doors=(k,))
     for name in floor.regions:
         flag(region_anchor(floor, name), regions=(name,))
+    for n in open_area_places(g, clearance, open_clearance=open_clearance, spacing=open_spacing, taken=list(flags)):
+        flag(n, open_area=True)
     places = {n: Place(n, float(g.nodes[n]["x"]), float(g.nodes[n]["y"]), **f) for n, f in flags.items()}
     places = {n: places[n] for n in ids if n in places}
     return PlaceGraph(places, cluster_of, door_node, clearance, _segments(g, places),
-                      {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap})
+                      {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap,
+                       "open_spacing": open_spacing})
 
 
 def _segments(g: nx.Graph, places: dict) -> nx.Graph:

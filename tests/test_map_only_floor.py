@@ -8,11 +8,13 @@ import shutil
 import warnings
 
 import networkx as nx
+import numpy as np
 import pytest
 
 import test_follow_stata as hand
 from conftest import shared_data
 from routekit.backend.maps import Pose
+from routekit.backend.occupancy import write_carmen_map
 from routekit.backend.stata_floor import TagWarning, load_stata_map
 from routekit.backend.stata_places import place_graph
 from routekit.follow.stata_environment import stata_environment
@@ -108,6 +110,52 @@ def test_map_show_draws_a_map_only_floor(floors, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------------
+# open areas become places
+
+
+def farthest_from_places(pg, g) -> float:
+    """Metres along the roadmap from the wide nodes (more than ``open_clearance`` of free space) to their nearest
+    place, at the most."""
+    along = nx.multi_source_dijkstra_path_length(g, set(pg.places), weight="length")
+    return max(along[n] for n in g if pg.clearance[n] > pg.params["open_clearance"])
+
+
+def spread_places(pg) -> list[str]:
+    """The open-area places that are not a junction cluster's representative."""
+    return [n for n, p in pg.places.items() if p.open_area and p.cluster == -1]
+
+
+def assert_spread(pg, g) -> None:
+    """Every wide node lies within ``open_spacing`` of a place; the spread places are wide and farther apart."""
+    spacing = pg.params["open_spacing"]
+    assert farthest_from_places(pg, g) <= spacing
+    spread = spread_places(pg)
+    assert all(pg.clearance[n] > pg.params["open_clearance"] for n in spread)
+    for a in spread:
+        near = nx.single_source_dijkstra_path_length(g, a, cutoff=spacing, weight="length")
+        assert not set(near) & set(spread) - {a}, a
+
+
+def test_a_wide_hall_carries_places_along_it(tmp_path, cache):
+    """A 30 m x 8 m hall, map only: its skeleton is one line down the middle with an end at each side, the only
+    places before open areas were spread (the midline's middle lay 7 m from both)."""
+    root = tmp_path / "hall"
+    (root / "map").mkdir(parents=True)
+    cells = np.ones((320, 100), dtype=np.float32)
+    cells[10:310, 10:90] = 0.0
+    write_carmen_map(root / "map" / "occupancy.cmf.gz", cells, 0.1)
+    (root / "map" / "regions.tag").write_text("tag:R1 polygon:12,40:30,40:30,60:12,60:\n")
+    (root / "map" / "objects.tag").write_text("")
+    floor = load_stata_map(root)
+    g = floor.roadmap.graph
+    pg = place_graph(floor)
+    assert_spread(pg, g)
+    assert len(spread_places(pg)) >= 2 and pg.counts()["open"] == len(spread_places(pg))
+    xs = sorted(pg.places[n].x for n in pg.places)
+    assert max(np.diff(xs)) <= 2 * pg.params["open_spacing"]  # places all down the hall, none more than 8 m apart
+
+
+# ---------------------------------------------------------------------------
 # the real floors
 
 
@@ -142,3 +190,11 @@ def test_stata1_map_loads_with_one_warning_for_its_degenerate_polygon(stata1):
         warnings.simplefilter("always")
         load_stata_map(shared_data("stata1-map"))
     assert len(tag_warnings(again)) == 1 and "objects.tag:40:" in tag_warnings(again)[0]
+
+
+def test_stata1_open_areas_carry_places_spread_over_them(stata1):
+    """Floor 1 is open-plan: every roadmap node with more than 2 m of free space around it lies within 4 m along
+    the roadmap of a place (before: 5.5 m, with one place per open junction cluster)."""
+    env, _ = stata1
+    assert_spread(env.places, env.graph)
+    assert spread_places(env.places)
