@@ -794,9 +794,9 @@ class GlobalDecoder:
         fold's decoder against.
     """
 
-    def __init__(self, *, epochs: int = 3, lexicon: bool = True, margin: float = 1.0, min_count: int = 2,
-                 prior: bool = True, rate: float = 0.05, learn: str = "grounding", seed: int = 0,
-                 learner: str = "perceptron", l2: float = 1.0, normalise: str = "none", learn_rows: str = "all"):
+    def __init__(self, *, epochs: int = 2, lexicon: bool = True, margin: float = 1.0, min_count: int = 2,
+                 prior: bool = True, rate: float = 0.1, learn: str = "grounding", seed: int = 0,
+                 learner: str = "marginal", l2: float = 3.0, normalise: str = "none", learn_rows: str = "all"):
         self.learn_rows = learn_rows
         self.normalise = normalise
         self.learner = learner

@@ -168,11 +168,11 @@ def space_of(env):
     return _SPACES[key]
 
 
-EPOCH_CANDIDATES = (0, 1, 2, 3)
+EPOCH_CANDIDATES = (0, 1, 2)
 """Perceptron passes :func:`select_epochs` chooses among (0: the prior weights, with the lexicon learned)."""
 
 
-L2_CANDIDATES = (0.3, 3.0)
+L2_CANDIDATES = (3.0, 30.0)
 """L2 strengths toward the prior that :func:`select_epochs` chooses among for the marginal learner
 (``GlobalDecoder(learner="marginal")``); the perceptron has none."""
 
@@ -233,7 +233,8 @@ def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params
     dirs = floor.directions
     params = dict(decoder_params or {})
     candidates = tuple(params.pop("epoch_candidates", EPOCH_CANDIDATES))
-    l2_candidates = params.pop("l2_candidates", L2_CANDIDATES if params.get("learner") == "marginal" else None)
+    l2_candidates = params.pop("l2_candidates",
+                               L2_CANDIDATES if params.get("learner", "marginal") == "marginal" else None)
     params["epochs"] = max(candidates)
     inner_decoders: list = []
     chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params,
