@@ -79,6 +79,29 @@ BREAKS = [
      "    return name, train_decoder(space_of(env), floor, gold, list(range(len(floor.directions))), "
      "decoder_params, receding=receding)",
      "tests/test_stata_policy.py::test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions"),
+    ("floor-specific decoder", "the global decoder's places anchor every region again (issue 33)",
+     "follow/stata_decoder.py", "place_graph(floor, regions=False)", "place_graph(floor, regions=True)",
+     "tests/test_stata_transfer.py::test_removing_every_region_but_the_start_leaves_every_decode_unchanged"),
+    ("floor-specific decoder", "the model's JSON stores the training routes' region names",
+     "follow/stata_decoder.py",
+     '"lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())]}',
+     '"lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n'
+     '                "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())]}',
+     "tests/test_stata_transfer.py::test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate"),
+    ("floor-specific decoder", "a path feature reads the map's x coordinate",
+     "follow/stata_decoder.py", '        out["length"][p] = min(length, 60.0) / 10.0\n',
+     '        out["length"][p] = min(length, 60.0) / 10.0 - g.nodes[path[-1]]["x"] / 3.0\n',
+     "tests/test_stata_transfer.py::test_translating_rotating_and_renaming_a_floor_gives_the_same_decode"),
+    ("transfer proxy", "unseen-regions trains on the routes that share a region with the test route",
+     "follow/stata_global.py", "            return not ({dirs[i].start_region, dirs[i].goal_region} & regions[r])",
+     "            return route_name(dirs[i]) != r",
+     "tests/test_stata_transfer.py::test_unseen_regions_folds_never_train_on_a_route_sharing_a_region"),
+    ("swapped control", "the swapped-words control scored against the partner's goal, not the original",
+     "follow/stata_global.py",
+     '        rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],',
+     '        rec["swapped_words_success"] = (score_ends(env, [floor.directions[swapped[i]].goal_region '
+     'for i in sw_test],',
+     "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal"),
 ]
 
 

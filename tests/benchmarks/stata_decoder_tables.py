@@ -1,0 +1,189 @@
+"""docs/stata-decoder.md's tables of the global decoder (issue 33), rendered from the saved JSON, and the saved
+predictions rescored apart from the library's metric code.
+
+    python tests/benchmarks/stata_decoder_tables.py --render    # rewrite the tables between the docs' markers
+    python tests/benchmarks/stata_decoder_tables.py --check     # exit 1, naming file and row, on any difference
+
+Each saved result ``notebooks/policy_results/NAME.json`` (written by ``tests/benchmarks/save_result.py``) renders
+between ``<!-- results:NAME -->`` and ``<!-- /results -->``. Beside a decoder result lie its predictions
+(``NAME.predictions.jsonl``); :func:`rescore` recomputes every row's success, the within-10/15 m shares, both
+halves of the swapped control and the learned-minus-prior difference (with its paired standard error) from the end
+nodes alone, with its own point-to-polygon geometry (standard library only) -- only the roadmap's node positions
+and the region polygons are read from the floor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "notebooks" / "policy_results"
+DOCS = ROOT / "docs" / "stata-decoder.md"
+DECODER_RESULTS = ("stata_decoder_loro", "stata_decoder_unseen")
+ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "random-destination")
+NAMES = {"global-decoder": "global-decoder (learned, tagger SDCs)", "global-decoder+gold-sdcs": "global-decoder+gold-sdcs",
+         "global-decoder+prior": "global-decoder+prior (nothing learned)", "random-destination": "random-destination"}
+RADIUS = 5.0
+
+
+# -- geometry, standard library only ---------------------------------------------------------------------------
+def _seg_dist(p, a, b) -> float:
+    (px, py), (ax, ay), (bx, by) = p, a, b
+    dx, dy = bx - ax, by - ay
+    t = 0.0 if dx == dy == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy)))
+    return math.hypot(px - ax - t * dx, py - ay - t * dy)
+
+
+def _inside(p, poly) -> bool:
+    x, y = p
+    hit = False
+    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            hit = not hit
+    return hit
+
+
+def polygon_distance(p, poly) -> float:
+    """Metres from a point to a polygon (0 inside or on it)."""
+    edge = min(_seg_dist(p, a, b) for a, b in zip(poly, poly[1:] + poly[:1]))
+    return 0.0 if edge < 1e-9 or _inside(p, poly) else edge
+
+
+def regions(path: Path, resolution: float) -> dict:
+    """``regions.tag`` as ``{name: [(x, y) metres, ...]}`` (``tag:NAME polygon:x,y:x,y:...:``)."""
+    out = {}
+    for line in path.read_text().splitlines():
+        m = re.match(r"tag:(\S+)\s+polygon:(.*)", line.strip())
+        if m:
+            pts = [tuple(float(v) * resolution for v in c.split(",")) for c in m.group(2).strip(":").split(":") if c]
+            out[m.group(1)] = pts
+    return out
+
+
+def rescore(result: dict, predictions: list[dict], floor_dir: Path) -> dict:
+    """Per decoder row, recomputed from the predictions: success, within 10 / 15 m, swapped words against the
+    original and the partner's goal; and the learned-minus-prior difference in success with its paired standard
+    error over directions (module docstring)."""
+    from routekit.backend.stata_floor import load_stata_map
+    from routekit.segment.stata import load_stata_floor
+
+    floor_map = load_stata_map(floor_dir)
+    g = floor_map.roadmap.graph
+    polys = regions(floor_dir / "map" / "regions.tag", floor_map.grid.resolution)
+    dirs = load_stata_floor(floor_dir).directions
+
+    def err(goal, node):
+        return polygon_distance((g.nodes[node]["x"], g.nodes[node]["y"]), polys[goal])
+
+    out = {}
+    per: dict = {}
+    for row in ROWS[:3]:
+        if not predictions or row not in predictions[0]:
+            continue
+        e = [err(dirs[p["id"]].goal_region, p[row]) for p in predictions]
+        per[row] = [x <= RADIUS for x in e]
+        rec = {"success": 100.0 * sum(per[row]) / len(e), "within_10m": 100.0 * sum(x <= 10 for x in e) / len(e),
+               "within_15m": 100.0 * sum(x <= 15 for x in e) / len(e), "n": len(e)}
+        sw = [p for p in predictions if p.get("swapped:" + row) is not None]
+        if sw:
+            rec["swapped_words_success"] = 100.0 * sum(err(dirs[p["id"]].goal_region, p["swapped:" + row]) <= RADIUS
+                                                       for p in sw) / len(sw)
+            rec["swapped_words_partner_goal"] = 100.0 * sum(err(p["partner_goal"], p["swapped:" + row]) <= RADIUS
+                                                            for p in sw) / len(sw)
+        out[row] = {k: round(v, 2) if isinstance(v, float) else v for k, v in rec.items()}
+    if "global-decoder" in per and "global-decoder+prior" in per:
+        d = [int(a) - int(b) for a, b in zip(per["global-decoder"], per["global-decoder+prior"])]
+        n = len(d)
+        mean = sum(d) / n
+        sd = math.sqrt(sum((x - mean) ** 2 for x in d) / (n - 1)) if n > 1 else 0.0
+        out["learned_minus_prior"] = {"points": round(100.0 * mean, 2), "standard_error": round(100.0 * sd / math.sqrt(n), 2),
+                                      "n": n}
+    return out
+
+
+# -- tables ----------------------------------------------------------------------------------------------------
+def _f(v) -> str:
+    return "-" if v is None else f"{v:.2f}"
+
+
+def table(doc: dict) -> str:
+    """The rows of a saved decoder result as a markdown table."""
+    rows = {r["config"]: r for r in doc["result"]["rows"]}
+    head = ("| row | within 5 m % | within 10 m % | within 15 m % | 5 m of centroid % | inside region % | "
+            "mean error (m) | n | swapped words, original goal % | swapped words, partner's goal % |\n"
+            "|---|---|---|---|---|---|---|---|---|---|")
+    lines = [head]
+    for name in ROWS:
+        r = rows.get(name)
+        if r is None:
+            continue
+        lines.append(f"| {NAMES[name]} | {_f(r['success'])} | {_f(r['within_10m'])} | {_f(r['within_15m'])} | "
+                     f"{_f(r['success_centroid'])} | {_f(r['inside_region'])} | {_f(r['mean_error_m'])} | {r['n']} | "
+                     f"{_f(r.get('swapped_words_success'))} | {_f(r.get('swapped_words_partner_goal'))} |")
+    return "\n".join(lines)
+
+
+def summary(doc: dict) -> str:
+    """One line under the table: the command, its time and memory, the folds' choices, the learned-minus-prior
+    difference from the saved predictions."""
+    res = doc["result"]
+    choices: dict = {}
+    for f in res.get("folds", []):
+        sel = f.get("inner_selection", {})
+        key = f"{sel.get('epochs')} passes" + (f", L2 {sel['l2']:g}" if "l2" in sel else "")
+        choices[key] = choices.get(key, 0) + 1
+    chosen = "; ".join(f"{k} in {v} fold{'s' if v > 1 else ''}" for k, v in sorted(choices.items()))
+    paired = doc.get("rescored", {}).get("learned_minus_prior")
+    diff = (f" Learned minus prior, within 5 m: {paired['points']:+.2f} points (paired standard error "
+            f"{paired['standard_error']:.2f}, n {paired['n']})." if paired else "")
+    return (f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on {doc['provenance']['cores']} cores, "
+            f"{doc['peak_rss_kb'] / 1024:.0f} MB; chosen inside the folds: {chosen}; decoding "
+            f"{1000 * res['decode_seconds']['median']:.0f} ms median per direction.{diff}")
+
+
+def render_block(name: str) -> str:
+    doc = json.loads((RESULTS / f"{name}.json").read_text())
+    return table(doc) + "\n\n" + summary(doc)
+
+
+def _blocks(text: str):
+    return re.finditer(r"<!-- results:(\S+) -->\n(.*?)\n<!-- /results -->", text, flags=re.S)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--render", action="store_true")
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--rescore", metavar="NAME", help="rescore NAME's predictions and store them in its JSON")
+    ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data" / "stata8"))
+    args = ap.parse_args()
+    if args.rescore:
+        path = RESULTS / f"{args.rescore}.json"
+        doc = json.loads(path.read_text())
+        preds = [json.loads(x) for x in (RESULTS / f"{args.rescore}.predictions.jsonl").read_text().splitlines()]
+        doc["rescored"] = rescore(doc["result"], preds, Path(args.data))
+        path.write_text(json.dumps(doc, indent=1) + "\n")
+        print(json.dumps(doc["rescored"], indent=1))
+    text = DOCS.read_text()
+    bad = 0
+    new = text
+    for m in _blocks(text):
+        want = render_block(m.group(1))
+        if m.group(2) != want:
+            if args.check:
+                print(f"{DOCS}: results:{m.group(1)} differs from {RESULTS / (m.group(1) + '.json')}", file=sys.stderr)
+                bad += 1
+            new = new.replace(m.group(0), f"<!-- results:{m.group(1)} -->\n{want}\n<!-- /results -->")
+    if args.render and new != text:
+        DOCS.write_text(new)
+        print(f"rewrote {DOCS}", file=sys.stderr)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
