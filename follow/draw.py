@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -361,17 +362,24 @@ def sdc_text(sdc) -> str:
 _sdc_text = sdc_text  # the name draw_decoded and older callers use
 
 
-def draw_decoded(env, decoded, sdcs, goal: str, output, *, title: str | None = None,
-                 caption: str | None = None) -> Path:
+def draw_decoded(env, decoded, sdcs, goal: str | None, output, *, title: str | None = None,
+                 caption: str | None = None, grounded: Sequence[Sequence[int]] | None = None,
+                 start_region: str | None = None) -> Path:
     """Draw a direction decoded over the known map (:class:`routekit.follow.stata_decoder.Decoded`) on a Stata
-    floor: the occupancy grid in metres, the goal region as its polygon, each SDC's segment in its own colour and
-    numbered (SDCs that stay are listed with "(stays)"), start and end marked; the title says whether the end is
-    within the success radius of the goal region, and how far it is."""
+    floor: the occupancy grid in metres, the start region (``start_region``) and the goal region (``goal``; None
+    for a typed sentence, which has none) as their polygons, each SDC's segment in its own colour, every SDC's end
+    marked and numbered (SDCs that stay are listed with "(stays)"; ends at one place share a label, "2, 3"), the
+    objects each SDC's landmark grounds on (``grounded``: per SDC, indices into ``env.floor.objects``, as
+    :meth:`~routekit.follow.stata_decoder.GlobalDecoder.grounded_objects` gives them) as squares in the SDC's colour
+    with their names, and the start with its heading. With a goal the title says whether the end is within the
+    success radius of the goal region, and how far it is. Labels are placed where they overlap nothing drawn
+    (:func:`routekit.backend.draw.place_labels`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon as PolygonPatch
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Polygon as PolygonPatch
 
     output = Path(output)
     fig, ax = plt.subplots(figsize=(10, 8))
@@ -379,47 +387,91 @@ def draw_decoded(env, decoded, sdcs, goal: str, output, *, title: str | None = N
     xy = {n: env.position(n) for n in env.graph.nodes}
     for u, v in env.graph.edges:
         ax.plot(*np.array([xy[u], xy[v]]).T, color="#c8c8ff", lw=0.8, zorder=1)
-    shape = env.floor.regions[goal].shape
-    ring = shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior
-    ax.add_patch(PolygonPatch(np.column_stack(ring.xy), closed=True, facecolor="#ff4d4d", alpha=0.35,
-                              edgecolor="#b00000", lw=1.5, zorder=2, label=f"goal region {goal}"))
+    handles = [Line2D([], [], color="#c8c8ff", lw=0.8, label="roadmap")]
+
+    def region(name, face, edge, label):
+        """Draw a region's polygon; returns its ring (metres)."""
+        shape = env.floor.regions[name].shape
+        ring = np.column_stack((shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior).xy)
+        ax.add_patch(PolygonPatch(ring, closed=True, facecolor=face, alpha=0.35, edgecolor=edge, lw=1.5, zorder=2))
+        handles.append(Patch(facecolor=face, alpha=0.5, edgecolor=edge, lw=1.5, label=label))
+        return ring
+
+    extent = [np.array(xy[decoded.start])]
+    if start_region is not None:
+        extent += list(region(start_region, "#66c2a5", "#1a7a4c", f"start region {start_region}"))
+    if goal is not None:
+        region(goal, "#ff4d4d", "#b00000", f"goal region {goal}")
+        extent.append(np.array(env.floor.regions[goal].shape.centroid.coords[0]))
     colours = _colours(range(len(sdcs)))
-    pts_all = [xy[decoded.start]]
+    ends: dict[str, list[int]] = {}
     for k, (seg, sdc) in enumerate(zip(decoded.segments, sdcs)):
         c = colours[k]
-        text = textwrap.shorten(_sdc_text(sdc), 70, placeholder=" ...")
+        text = textwrap.fill(textwrap.shorten(sdc_text(sdc), 80, placeholder=" ..."), 48, subsequent_indent="    ")
+        end = seg[-1] if seg else decoded.start
+        ends.setdefault(end, []).append(k)
         if len(seg) < 2:
-            ax.plot([], [], color=c, lw=0, marker="o", label=f"SDC {k + 1}: {text} (stays)")
+            handles.append(Line2D([], [], color=c, lw=0, marker="o", mec="black", label=f"SDC {k + 1}: {text} (stays)"))
             continue
         pts = np.array([xy[p] for p in seg])
-        pts_all += list(pts)
-        ax.plot(*pts.T, color=c, lw=3.2, zorder=4, alpha=0.95, solid_capstyle="round",
-                label=f"SDC {k + 1}: {text}")
-        ax.annotate(str(k + 1), pts[-1], color=c, fontsize=10, fontweight="bold", zorder=6,
-                    xytext=(5, 5), textcoords="offset points")
+        extent += list(pts)
+        ax.plot(*pts.T, color=c, lw=3.2, zorder=4, alpha=0.95, solid_capstyle="round")
+        handles.append(Line2D([], [], color=c, lw=3.2, label=f"SDC {k + 1}: {text}"))
+    for place, ks in ends.items():
+        ax.scatter(*xy[place], s=46, color=colours[ks[-1]], edgecolor="black", lw=0.8, zorder=6)
+    marked = {}
+    for k, objs in enumerate(grounded or ()):
+        for o in objs:
+            marked.setdefault(int(o), k)
+    for o, k in marked.items():
+        x, y = env.floor.objects[o].centroid
+        ax.scatter([x], [y], marker="s", s=44, color=colours[k], edgecolor="black", lw=0.7, zorder=6)
+        extent.append(np.array([x, y]))
+    if marked:
+        handles.append(Line2D([], [], marker="s", ms=6, color="#888888", mec="black", ls="none",
+                              label="object a landmark grounds on (named, in its SDC's colour)"))
+    if ends:
+        handles.append(Line2D([], [], marker="o", ms=6, color="#888888", mec="black", ls="none",
+                              label="end of SDC k (numbered)"))
     s = xy[decoded.start]
-    ax.scatter(*s, marker="o", s=110, color="#1a9641", edgecolor="black", zorder=7, label="start")
+    ax.scatter(*s, marker="o", s=110, color="#1a9641", edgecolor="black", zorder=7)
     h = np.radians(decoded.start_heading)
-    ax.annotate("", xy=(s[0] + 2.5 * np.cos(h), s[1] + 2.5 * np.sin(h)), xytext=tuple(s),
-                arrowprops={"arrowstyle": "->", "color": "#1a9641", "lw": 2}, zorder=7)
+    tip = (s[0] + 2.5 * np.cos(h), s[1] + 2.5 * np.sin(h))
+    ax.annotate("", xy=tip, xytext=tuple(s), arrowprops={"arrowstyle": "->", "color": "#1a9641", "lw": 2}, zorder=7)
+    handles.append(Line2D([], [], marker="o", ms=9, color="#1a9641", mec="black", ls="none",
+                          label=f"start, facing {compass(decoded.start_heading)} (arrow)"))
     e = xy[decoded.end]
-    ax.scatter(*e, marker="X", s=120, color="black", zorder=8, label="end")
-    err = env.region_distance(goal, decoded.end)
-    reached = err <= env.success_radius
-    pts_all = np.array(pts_all + [np.array(shape.centroid.coords[0])])
-    lo, hi = pts_all.min(0) - 8, pts_all.max(0) + 8
+    ax.scatter(*e, marker="X", s=120, color="black", zorder=8)
+    handles.append(Line2D([], [], marker="X", ms=9, color="black", ls="none", label="end"))
+    extent = np.array(extent)
+    lo, hi = extent.min(0) - 8, extent.max(0) + 8
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    verdict = (f"reached: end {err:.1f} m from the goal region" if reached
-               else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)")
-    ax.set_title((title + "\n" if title else "") + verdict, fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    if caption:
-        fig.text(0.01, 0.01, textwrap.fill(" ".join(caption.split()), 150), fontsize=7, va="bottom")
-    fig.tight_layout(rect=(0, 0.08 if caption else 0, 1, 1))
+    lines = [title] if title else []
+    if goal is not None:
+        err = env.region_distance(goal, decoded.end)
+        lines.append(f"reached: end {err:.1f} m from the goal region" if err <= env.success_radius
+                     else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)")
+    if lines:
+        ax.set_title("\n".join(lines), fontsize=10)
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    fig.tight_layout()
+    ax.apply_aspect()
+    if caption:  # under the axes' label, wherever the equal aspect left the axes
+        ax.annotate(textwrap.fill(" ".join(caption.split()), 130), (0, 0), xycoords="axes fraction",
+                    xytext=(0, -36), textcoords="offset points", ha="left", va="top", fontsize=7)
+    # labels last, where they overlap nothing drawn: the SDC end numbers first, then the grounded objects' names
+    taken = point_boxes(ax, [s, e], 11) + point_boxes(ax, [tip], 7) + point_boxes(ax, [xy[p] for p in ends], 7)
+    taken += point_boxes(ax, [env.floor.objects[o].centroid for o in marked], 7)
+    for place, ks in ends.items():
+        place_labels(ax, [(*xy[place], ", ".join(str(k + 1) for k in ks))], taken=taken, fontsize=10,
+                     fontweight="bold", color=colours[ks[0]] if len(ks) == 1 else "black", keep_all=True)
+    for o, k in marked.items():
+        x, y = env.floor.objects[o].centroid
+        place_labels(ax, [(x, y, env.floor.objects[o].name)], taken=taken, fontsize=8, color=colours[k])
     fmt = output.suffix.lstrip(".") or "png"
     with atomic_output(output, "wb", encoding=None) as fh:
         fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
