@@ -178,6 +178,11 @@ def _epochs(text: str):
 
 
 def _cmd_train(args) -> int:
+    if args.config == GLOBAL_DECODER:
+        return _train_decoder_model(args)
+    if args.data and len(args.data) > 1:
+        raise UsageError("--data is given once, except with --env stata --config global-decoder")
+    args.data = args.data[0] if args.data else None
     _check_inputs(args)
     from .dagger import DaggerTrainer
 
@@ -194,7 +199,68 @@ def _cmd_train(args) -> int:
     return 0
 
 
+GLOBAL_DECODER = "global-decoder"
+"""``policy train --config``'s value for the known-map decoder (:mod:`routekit.follow.stata_model`)."""
+
+
+def _train_decoder_model(args) -> int:
+    """``policy train --env stata --config global-decoder``: the decoder model file (:func:`routekit.follow
+    .stata_model.train_model`; the tagger on every ``--data`` floor, the decoder on the first)."""
+    if args.env != "stata":
+        raise UsageError("--config global-decoder trains the known-map decoder of Stata-style floors: give --env "
+                         "stata --data DIR")
+    if not args.data:
+        raise UsageError("--config global-decoder needs --data DIR (a Stata-style floor directory; give it again "
+                         "for more floors)")
+    from .stata_model import save_model, train_model
+
+    model = train_model(args.data, progress=not args.quiet)
+    save_model(model, args.output)
+    print(f"wrote {args.output} (decoder trained on {model.settings['decoder_directions']} directions of "
+          f"{model.settings['decoder_floor']}, {model.settings['epochs']} passes chosen inside; SDC tagger on "
+          f"{model.settings['tagger_directions']} directions of {', '.join(model.settings['tagger_floors'])})",
+          file=sys.stderr)
+    return 0
+
+
+def _eval_decoder_model(args) -> int:
+    """``policy eval --env stata --model DECODER-MODEL``: the model's rows on every annotated direction of the
+    floor (:func:`routekit.follow.stata_model.evaluate_model`; nothing trained)."""
+    from routekit.segment.stata import load_stata_floor
+
+    from .stata_model import format_model_table, model_from_document, read_model_document
+
+    if args.env != "stata":
+        raise UsageError(f"--model is a Stata decoder model: give --env stata, not --env {args.env}")
+    doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
+    floor = load_stata_floor(_floor_dir(args))
+    from .stata_environment import stata_environment
+    from .stata_model import evaluate_model
+
+    model = model_from_document(doc, args.model)
+    env = stata_environment(_floor_dir(args))
+    result = evaluate_model(model, env, floor, progress=not args.quiet, predictions=bool(args.predictions))
+    predictions = result.pop("predictions", None)
+    held = "trained on this floor: not held out" if result["trained_on_this_floor"] else "not trained on this floor"
+    result = {"env": "stata", "data": str(args.data), "model": str(args.model),
+              "protocol": f"the given decoder model on every annotated direction of the floor (nothing trained here; "
+                          f"the model was {held}); SDCs from the model's tagger, gold SDCs for the gold row, the "
+                          f"start heading decoded", **result}
+    if args.predictions:
+        _write_predictions(args.predictions, predictions)
+    if args.json:
+        print_json(result)
+    else:
+        print(format_model_table(result))
+    return 0
+
+
 def _cmd_eval(args) -> int:
+    if args.model:
+        from .stata_model import model_kind
+
+        if model_kind(args.model) == "decoder":
+            return _eval_decoder_model(args)
     if args.kbest is not None and (args.env != "office" or args.model or args.kbest < 0):
         raise UsageError("--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
                          "chunking-selection row)")
@@ -279,41 +345,109 @@ def _write_predictions(path, predictions) -> None:
 
 
 def _cmd_decode(args) -> int:
-    """``policy decode``: train the global decoder on every route but the direction's own and draw its decode."""
+    """``policy decode``: decode a typed sentence (``--text``, with ``--model``) or one corpus direction with the
+    global decoder (a model file's, or one trained on every route but the direction's own) and draw or print it."""
+    if args.env != "stata":
+        raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
+    if args.output is None and not args.json:
+        raise UsageError("give -o PICTURE, --json, or both")
+    if args.text is not None:
+        return _decode_text(args)
+    if args.start is not None:
+        raise UsageError("--start is for --text: a corpus direction starts from its own start region")
     from routekit.segment.errors import CorpusError
     from routekit.segment.stata import load_stata_floor
 
-    if args.env != "stata":
-        raise UsageError("policy decode decodes a Stata-style floor: give --env stata --data DIR")
+    doc = None
+    if args.model:
+        from .stata_model import read_model_document
+
+        doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
     floor = load_stata_floor(_floor_dir(args))  # a bad floor directory is reported before the decoder is imported
     from .draw import draw_decoded
     from .stata_environment import route_name, stata_environment
     from .stata_evaluation import gold_annotator
     from .stata_global import fold_tagger, space_of, train_decoder
+    from .stata_model import cached_space, decoded_json
 
     env = stata_environment(_floor_dir(args))
     gold = floor.annotations[gold_annotator(floor)]
     idx = sorted(gold)
-    if not 0 <= args.direction < len(floor.directions) or args.direction not in gold:
-        raise CorpusError(f"no annotated direction {args.direction} (0-{len(floor.directions) - 1})",
+    number = 0 if args.direction is None else args.direction
+    kind = args.sdcs or "gold"
+    if not 0 <= number < len(floor.directions) or number not in gold:
+        raise CorpusError(f"no annotated direction {number} (0-{len(floor.directions) - 1})",
                           path=Path(_floor_dir(args)) / "directions.csv")
-    d = floor.directions[args.direction]
-    train = [i for i in idx if route_name(floor.directions[i]) != route_name(d)]
-    space = space_of(env)
-    decoder, chosen, _ = train_decoder(space, floor, gold, train)
-    sdcs = gold[args.direction] if args.sdcs == "gold" else fold_tagger(floor, gold, train).predict([list(d.tokens)])[0]
-    decoded = decoder.decode(space, sdcs, d.start_region)
-    draw_decoded(env, decoded, sdcs, d.goal_region, args.output,
-                 title=f"{env.name}: direction {d.index} ({d.subject}, {route_name(d)}), {args.sdcs} SDCs, "
-                       f"decoder trained on the other routes",
-                 caption=d.text)
+    d = floor.directions[number]
+    space = space_of(env) if doc is None else cached_space(env)
+    if doc is not None:
+        from .stata_model import model_from_document
+
+        model = model_from_document(doc, args.model)
+        decoder, chosen, tagger = model.decoder, model.settings.get("epochs"), model.tagger
+        trained = f"the decoder of {Path(args.model).name}"
+    else:
+        train = [i for i in idx if route_name(floor.directions[i]) != route_name(d)]
+        decoder, chosen, _ = train_decoder(space, floor, gold, train)
+        tagger = fold_tagger(floor, gold, train) if kind == "tagger" else None
+        trained = "decoder trained on the other routes"
+    sdcs = gold[number] if kind == "gold" else tagger.predict([list(d.tokens)])[0]
+    decoded = decoder.decode(space, sdcs, d.start_region, heading=args.heading)
+    described = decoded_json(decoder, space, d.tokens, sdcs, decoded)
+    if args.output:
+        draw_decoded(env, decoded, sdcs, d.goal_region, args.output,
+                     title=f"{env.name}: direction {d.index} ({d.subject}, {route_name(d)}), {kind} SDCs, {trained}",
+                     caption=d.text, grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
+                     start_region=d.start_region)
+        print(f"wrote {args.output}", file=sys.stderr)
     err = env.region_distance(d.goal_region, decoded.end)
     if args.json:
-        print_json({"direction": d.index, "route": route_name(d), "sdcs": args.sdcs, "end": decoded.end,
+        print_json({"direction": d.index, "route": route_name(d), "sdcs": kind, "end": decoded.end,
                     "error_m": round(err, 2), "success": err <= env.success_radius,
                     "start_heading": round(decoded.start_heading, 1), "epochs": chosen,
-                    "segments": [list(seg) for seg in decoded.segments], "output": str(args.output)})
-    print(f"wrote {args.output}", file=sys.stderr)
+                    "segments": [list(seg) for seg in decoded.segments],
+                    "model": None if args.model is None else str(args.model), "path": described["path"],
+                    "decoded_sdcs": described["sdcs"], "output": None if args.output is None else str(args.output)})
+    return 0
+
+
+def _decode_text(args) -> int:
+    """``policy decode --text``: tokenise, tag with the model's tagger, decode from ``--start`` over the floor's
+    map (the floor's directions are never read)."""
+    if args.direction is not None:
+        raise UsageError("--text and --direction both give the words to decode: give one")
+    if args.sdcs is not None:
+        raise UsageError("--sdcs is for --direction: a typed sentence's SDCs come from the model's tagger")
+    if not args.model:
+        raise UsageError("--text needs --model FILE (`policy train --env stata --config global-decoder` writes one)")
+    if args.start is None:
+        raise UsageError("--text needs --start REGION (the region of the floor's map/regions.tag it starts from)")
+    from .stata_model import read_model_document
+
+    doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
+    from .stata_environment import stata_environment
+    from .stata_model import cached_space, check_region, decode_text, decoded_json, model_from_document
+
+    env = stata_environment(_floor_dir(args))
+    check_region(env, args.start)
+    model = model_from_document(doc, args.model)
+    space = cached_space(env)
+    tokens, sdcs, decoded = decode_text(model, space, args.text, args.start, heading=args.heading)
+    described = decoded_json(model.decoder, space, tokens, sdcs, decoded)
+    if args.output:
+        from .draw import draw_decoded
+
+        heading = "start heading decoded" if args.heading is None else f"start heading {args.heading:g} deg given"
+        draw_decoded(env, decoded, sdcs, None, args.output,
+                     title=f"{env.name}: a typed sentence from {args.start}, {len(sdcs)} SDCs of the model's tagger, "
+                           f"{heading}",
+                     caption=args.text, grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
+                     start_region=args.start)
+        print(f"wrote {args.output}", file=sys.stderr)
+    if args.json:
+        print_json({"data": str(args.data), "model": str(args.model), "text": args.text, "tokens": tokens,
+                    "start_region": args.start, "heading": args.heading, **described,
+                    "output": None if args.output is None else str(args.output)})
     return 0
 
 
@@ -323,6 +457,10 @@ def _cmd_show(args) -> int:
 
     from .policy import LinearPolicy
 
+    from .stata_model import model_kind
+
+    if model_kind(args.model) == "decoder":
+        raise UsageError(f"{args.model} is a decoder model file: `policy decode --model FILE` draws its decodes")
     policy, env_name = LinearPolicy.load(args.model)  # a bad policy file is reported before matplotlib is imported
     if env_name != args.env:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
@@ -412,9 +550,15 @@ demo.stages = (f"DAgger policy (imitation-learning paper): {DEMO_ROUNDS} rounds 
                "the policy follows floor c's 150 directions through a map it discovers; Fig. 6 of one of them")
 
 
-def _common(p) -> None:
+def _common(p, *, several_data: bool = False) -> None:
     p.add_argument("--env", choices=("office", "sail", "stata"), default="office", help="environment (default office)")
-    add_path_argument(p, "--data", kind="dir", help="data directory (SAIL) or floor directory (stata)")
+    if several_data:
+        add_path_argument(p, "--data", kind="dir", action="append",
+                          help="data directory (SAIL) or floor directory (stata); --config global-decoder takes it "
+                               "more than once: the SDC tagger trains on every floor's annotated directions, the "
+                               "decoder on the first floor's (it learns over one floor's map)")
+    else:
+        add_path_argument(p, "--data", kind="dir", help="data directory (SAIL) or floor directory (stata)")
     add_path_argument(p, "--stata", kind="dir", what="floor directory",
                       help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
     p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
@@ -441,16 +585,22 @@ def register(sub) -> None:
     pp = sub.add_parser("policy", help="direction following in unknown maps (DAgger policy, imitation-learning paper)")
     psub = pp.add_subparsers(dest="policy_command", metavar="SUBCOMMAND")
     psub.required = True
-    p = psub.add_parser("train", help="train a policy on all directions of an environment")
-    _common(p)
-    p.add_argument("--config", default="complete", help="Table I configuration (default complete)")
-    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="policy file to write (JSON)")
+    p = psub.add_parser("train", help="train a policy on all directions of an environment (or, with --env stata "
+                                      "--config global-decoder, the known-map decoder and its SDC tagger)")
+    _common(p, several_data=True)
+    p.add_argument("--config", default="complete",
+                   help="Table I configuration (default complete), or global-decoder (--env stata): the global "
+                        "decoder with its SDC tagger, written as a decoder model file (docs/stata-decoder.md)")
+    add_path_argument(p, "-o", "--output", kind="out-file", required=True,
+                      help="policy file to write (JSON), or the decoder model file with --config global-decoder")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
     _common(p)
-    add_path_argument(p, "--model", kind="file", what="policy file",
-                      help="evaluate this policy file instead of training per fold")
+    add_path_argument(p, "--model", kind="file", what="model file",
+                      help="evaluate this policy file instead of training per fold; or, with --env stata, a decoder "
+                           "model file (`policy train --config global-decoder`): its rows on every annotated "
+                           "direction of --data, nothing trained")
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
     add_path_argument(p, "--history", kind="out-file", help="write each fold's per-round DAgger history here (JSON)")
     p.add_argument("--splits", type=int, default=0,
@@ -469,14 +619,26 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_eval)
-    p = psub.add_parser("decode", help="stata: decode one direction over the known map with the global decoder "
-                                       "(trained on the other routes) and draw it")
+    p = psub.add_parser("decode", help="stata: decode a typed sentence (--text, with --model) or one corpus direction "
+                                       "over the known map with the global decoder and draw or print it")
     _common(p)
-    p.add_argument("--direction", type=int, default=0, help="index of the direction in directions.csv order "
-                                                            "(default 0)")
-    p.add_argument("--sdcs", choices=("gold", "tagger"), default="gold",
-                   help="decode the gold SDCs (default) or a tagger's trained on the other routes")
-    add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="picture to write (.png, .svg, .pdf)")
+    add_path_argument(p, "--model", kind="file", what="decoder model file",
+                      help="a decoder model file (`policy train --env stata --config global-decoder`); without it "
+                           "--direction trains a decoder on the other routes")
+    p.add_argument("--text", help="a sentence to follow (needs --model and --start): tokenised as the corpus "
+                                  "directions are, SDCs from the model's tagger; only the floor's map is read")
+    p.add_argument("--start", metavar="REGION", help="--text: the start region (a name in DIR/map/regions.tag)")
+    p.add_argument("--heading", type=float, metavar="DEG",
+                   help="start heading in degrees counter-clockwise from +x (map east; 90 = north): the start "
+                        "place's facing nearest it (default: decoded with the rest)")
+    p.add_argument("--direction", type=int, default=None, help="index of the direction in directions.csv order "
+                                                               "(default 0)")
+    p.add_argument("--sdcs", choices=("gold", "tagger"), default=None,
+                   help="--direction: decode the gold SDCs (default) or a tagger's (the model's, or one trained on "
+                        "the other routes)")
+    add_path_argument(p, "-o", "--output", kind="out-file",
+                      help="picture to write (.png, .svg, .pdf): the map, the path, the SDC ends numbered, the "
+                           "grounded landmarks, the start region (and the goal region of a corpus direction)")
     p.add_argument("--json", action="store_true", help="print the decoded path as JSON")
     p.set_defaults(func=_cmd_decode)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
