@@ -369,3 +369,16 @@ def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start
     assert ax.get_title() == "typed"  # no goal: no reached / missed line
     assert any(TEXT in t for t in texts)
     close(figures[0])
+
+
+def test_eval_on_a_floor_without_annotations_tests_every_direction_without_the_gold_row(  # noqa: F811
+        floor_dir, trained, tmp_path):
+    model, _ = trained
+    bare = tmp_path / "bare"
+    shutil.copytree(floor_dir, bare)
+    shutil.rmtree(bare / "annotations")
+    floor = load_stata_floor(bare)
+    out = evaluate_model(model, stata_environment(bare), floor, progress=False)
+    assert out["gold_annotator"] is None and out["test"] == len(floor.directions)
+    assert [r["config"] for r in out["rows"]] == ["global-decoder", "global-decoder+prior", "random-destination"]
+    assert out["trained_on_this_floor"] is True  # the same directions.csv as the training floor's
