@@ -164,7 +164,9 @@ def space_of(env):
     key = (str(env.floor.path), env.name, env.graph.number_of_nodes(), env.success_radius)
     if key not in _SPACES:
         _SPACES.clear()
-        _SPACES[key] = decoder_space(env, max_move=MAX_MOVE)
+        from .stata_model import decoder_places
+
+        _SPACES[key] = decoder_space(env, max_move=MAX_MOVE, places=decoder_places(env))
     return _SPACES[key]
 
 

@@ -346,7 +346,7 @@ def load_model(path) -> DecoderModel:
 # the decoder space, cached on disk
 
 SPACE_SCHEMA = "routekit-decoder-space/1"
-_SPACE_CODE = ("follow/stata_decoder.py", "follow/stata_global.py", "follow/stata_environment.py",
+_SPACE_CODE = ("follow/stata_decoder.py", "follow/stata_global.py", "follow/stata_model.py", "follow/stata_environment.py",
                "follow/environments.py", "backend/stata_places.py", "backend/stata_floor.py", "backend/roadmap.py",
                "backend/occupancy.py")
 """The sources a decoder space is built by: a change to any of them makes the cached spaces stale."""
@@ -371,17 +371,32 @@ def _space_key(env) -> tuple[str, dict]:
 
 
 def _plain(value):
-    """``value`` as JSON-able lists when it is (nested) tuples of str / int / float / bool / None, else raise
-    TypeError."""
+    """``value`` as JSON-able lists when it is (nested) tuples of str / int / float / bool / None (a dict of str
+    keys as ``{"__dict__": ...}``), else raise TypeError."""
     if isinstance(value, tuple):
         return [_plain(v) for v in value]
+    if isinstance(value, dict) and all(isinstance(k, str) for k in value):
+        return {"__dict__": {k: _plain(v) for k, v in value.items()}}
     if value is None or isinstance(value, (str, bool, int, float)):
         return value
     raise TypeError(type(value).__name__)
 
 
 def _tuples(value):
+    if isinstance(value, dict) and set(value) == {"__dict__"}:
+        return {k: _tuples(v) for k, v in value["__dict__"].items()}
     return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+def decoder_places(env):
+    """The place graph the decoder reads (no region shapes a place), built once per environment."""
+    pg = getattr(env, "_decoder_places", None)
+    if pg is None:
+        from routekit.backend.stata_places import place_graph
+
+        pg = place_graph(env.floor, regions=False)
+        env._decoder_places = pg
+    return pg
 
 
 def cached_space(env, *, use_cache: bool = True):
@@ -390,8 +405,8 @@ def cached_space(env, *, use_cache: bool = True):
     The cache (``$ROUTEKIT_CACHE_DIR/stata-decoder-spaces/KEY.npz``, :func:`routekit.backend.disk_cache.cache_root`)
     is keyed by the content of the floor's map files, the environment's parameters and the sources that build the
     space (:data:`_SPACE_CODE`); every field of the space but the environment and its place graph is stored --
-    arrays as NumPy arrays, tuples as JSON, never a pickle -- and a loaded space takes ``env`` and ``env.places``
-    (the same :func:`~routekit.backend.stata_places.place_graph` of the same floor). A space with a field of
+    arrays as NumPy arrays, tuples as JSON, never a pickle -- and a loaded space takes ``env`` and the decoder's
+    place graph of the same floor (:func:`~routekit.backend.stata_places.place_graph` without regions). A space with a field of
     another kind, built over another place graph or handed back by ``space_of``'s in-process memo for another
     environment object (whose files may have changed since), is not cached. Building floor 8's space takes about 1.2 s;
     loading it a few hundredths.
@@ -415,11 +430,11 @@ def cached_space(env, *, use_cache: bool = True):
             doc = json.loads(str(data["__json__"]))
             if doc.get("meta") == meta and set(doc["fields"]) | set(data.files) >= set(names) | {"__json__"}:
                 values = {n: _tuples(doc["fields"][n]) if n in doc["fields"] else data[n] for n in names}
-                return DecoderSpace(env=env, places=env.places, **values)
+                return DecoderSpace(env=env, places=decoder_places(env), **values)
     except (OSError, ValueError, KeyError, TypeError):
         pass
     space = space_of(env)
-    if space.env is not env or tuple(space.places.places) != tuple(env.places.places):
+    if space.env is not env or tuple(space.places.places) != tuple(decoder_places(env).places):
         return space  # space_of's in-process memo of another environment object, or another place graph
     arrays, plain = {}, {}
     try:

@@ -221,14 +221,14 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
     out = evaluate_model(model, env, floor, progress=False, predictions=True)
     rows = {r["config"]: r for r in out["rows"]}
     pairs = swapped_pairs(floor, sorted(gold), env)
-    assert out["swapped_pairs"] == len(pairs) == len(dirs)
-    for i, j in pairs.items():  # a partner leaves from the same start where the start has another route
-        assert dirs[j].goal_region != dirs[i].goal_region
-        if dirs[i].start_region == "R1":
-            assert dirs[j].start_region == "R1"
+    multi = [d.index for d in dirs if len({e.goal_region for e in dirs if e.start_region == d.start_region}) > 1]
+    assert out["swapped_pairs"] == len(pairs) == len(multi) > 0
+    for i, j in pairs.items():  # a partner leaves from the same start for another goal
+        assert dirs[j].goal_region != dirs[i].goal_region and dirs[j].start_region == dirs[i].start_region
     # every decode, own words or the partner's, starts from the test direction's own start region
     starts = [s for _, s in grounder.calls]
-    assert sorted(starts) == sorted(dirs[i].start_region for i in gold for _ in range(2 * 3))
+    assert sorted(starts) == sorted(dirs[i].start_region for i in gold for _ in range(2 if i in pairs else 1)
+                                    for _ in range(3))
     for row in stata_model.MODEL_ROWS:
         r = rows[row]
         assert r["success"] == 100.0 and r["n"] == len(dirs)
@@ -238,6 +238,9 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
     assert rows["random-destination"]["swapped_words_success"] is None
     assert rows["random-destination"]["swapped_words_partner_goal"] is None
     for p in out["predictions"]:
+        if p["id"] not in pairs:
+            assert p["partner"] is None and p["swapped:global-decoder"] is None
+            continue
         assert p["partner"] == pairs[p["id"]] and p["partner_goal"] == dirs[p["partner"]].goal_region
         assert p["swapped:global-decoder"] == env.start_node(p["partner_goal"])
         assert p["global-decoder"] == env.start_node(dirs[p["id"]].goal_region)
@@ -262,8 +265,9 @@ def test_policy_eval_model_rows_rescored_from_the_predictions(floor_dir, trained
     for r in out["rows"][:-1]:
         row = r["config"]
         assert r["success"] == share([(p[row], p["goal"]) for p in lines])
-        assert r["swapped_words_success"] == share([(p["swapped:" + row], p["goal"]) for p in lines])
-        assert r["swapped_words_partner_goal"] == share([(p["swapped:" + row], p["partner_goal"]) for p in lines])
+        sw = [p for p in lines if p["partner"] is not None]
+        assert sw and r["swapped_words_success"] == share([(p["swapped:" + row], p["goal"]) for p in sw])
+        assert r["swapped_words_partner_goal"] == share([(p["swapped:" + row], p["partner_goal"]) for p in sw])
 
 
 def test_train_on_two_floors_tags_with_both_and_decodes_with_the_first(floor_dir, tmp_path, capsys):  # noqa: F811
@@ -276,7 +280,7 @@ def test_train_on_two_floors_tags_with_both_and_decodes_with_the_first(floor_dir
     assert model.settings["tagger_directions"] == 18 and model.settings["decoder_directions"] == 9
     assert model.settings["tagger_floors"] == [floor_dir.name, second.name]
     assert model.settings["decoder_floor"] == floor_dir.name
-    assert len(model.decoder.fitted_on_) == 9
+    assert not hasattr(model.decoder, "fitted_on_") or not model.decoder.fitted_on_   # no region names stored
     assert {f["floor"] for f in model.training_data} == {floor_dir.name, second.name}
     capsys.readouterr()
     assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--data", str(second), "-o",
