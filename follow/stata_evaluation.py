@@ -273,6 +273,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     else:
         fold_sdcs = fold_predictions(floor, gold, folds, partner, jobs=jobs, progress=progress)
     policy_configs = [c for c in configs if c not in DECODER_ROWS]
+    trains_policy = any(c != "random-destination" for c in policy_configs)   # the expert and the planner are theirs
     units = (lambda n: ()) if cuts == "decoder" else (lambda n: tuple([0] * n))
     trained, expert = {}, {}
     if cuts == "decoder" or any(c in DECODER_ROWS for c in configs):
@@ -286,7 +287,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
             fold_train[name] = decoder_episodes(env, floor, gold, tr, trained[name][0], space_of(env))
         else:
             fold_train[name] = [data["train"][i] for i in tr]
-    if cuts == "decoder" and policy_configs:
+    if cuts == "decoder" and trains_policy:
         rollout = {"max_steps": trainer_params["max_steps"],
                    "max_sdc_steps": trainer_params.get("max_sdc_steps", 8)}
         reach = run_parallel([delayed(expert_reach)(env, fold_train[name], name=name, **rollout)
@@ -294,7 +295,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
                              describe=lambda r: f"{r['fold']}: {r['subgoals']:.1f} % of sub-goals")
         expert = {"per_fold": reach, **_pooled_reach(reach)}
     fold_envs = {name: envs for name, _, _ in folds}
-    if cuts == "decoder":   # the policy's decoder features: the fold's decoder planning over what it perceived
+    if cuts == "decoder" and trains_policy:   # the policy's decoder features: the fold's decoder planning
         from .stata_global import space_of
         from .stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
 

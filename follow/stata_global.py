@@ -63,6 +63,9 @@ SWAPPED_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+pr
 """The decoder rows that also follow the swapped-words control (the gold-SDC row with the partner's gold SDCs)."""
 PROTOCOLS = ("start-split", "leave-one-route-out", "unseen-regions")
 CRITERIA = ("success", "success_centroid", "inside_region", "within_10m", "within_15m")
+KOLLAR_2010_WITHIN_15M = 60.0
+"""Kollar, Tellex, Roy & Roy (HRI 2010): about 60 % of the Stata directions followed to within 15 m of the
+destination with the complete semantic map (the corpus notes; their own split and criterion, not this project's)."""
 
 
 def criteria(env, goal: str, node: str) -> dict:

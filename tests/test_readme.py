@@ -101,11 +101,12 @@ def front_ends_table() -> dict[str, list[str]]:
 def expected_headline() -> dict[str, tuple[float, float]]:
     from routekit.backend.sail_eval import PUBLISHED
     from routekit.follow.evaluation import PAPER_TABLE1
+    from routekit.follow.stata_global import KOLLAR_2010_WITHIN_15M
 
     t4 = front_ends_table()
 
-    def row(doc: dict, config: str) -> float:
-        return next(r["success"] for r in doc["result"]["rows"] if r["config"] == config)
+    def row(doc: dict, config: str, key: str = "success") -> float:
+        return next(r[key] for r in doc["result"]["rows"] if r["config"] == config)
 
     def grounded(name: str, task: str) -> float:
         res = saved(name)["result"][task]
@@ -126,6 +127,8 @@ def expected_headline() -> dict[str, tuple[float, float]]:
         "SAIL paragraphs, DAgger policy": (row(saved("sail_paragraph.json"), "complete"),
                                            PUBLISHED["Chen & Mooney 2011"][1]),
         "Stata floor 8, DAgger policy": (row(saved("stata.json"), "complete"), PAPER_TABLE1["complete"][0]),
+        "Stata floor 8, known-map decoder": (row(saved("stata_decoder_loro.json"), "global-decoder", "within_15m"),
+                                             KOLLAR_2010_WITHIN_15M),
     }
 
 
@@ -153,6 +156,8 @@ def test_readme_headline_is_the_saved_output():
     note = text[text.index("On the Stata floor the policy"):]
     assert f"reaches {stata['random-destination']:.2f} % within 5 m" in note
     assert f"decoder reaches {stata['global-decoder']:.2f} %" in note
+    loro = {r["config"]: r["success"] for r in saved("stata_decoder_loro.json")["result"]["rows"]}
+    assert f"and {loro['global-decoder']:.2f} % within 5 m when each route is held" in note
 
 
 # -- the command-line example ------------------------------------------------------------------------------------

@@ -131,7 +131,7 @@ def table(doc: dict) -> str:
 def summary(doc: dict) -> str:
     """One line under the table: the command, its time and memory, the folds' choices, the learned-minus-prior
     difference from the saved predictions."""
-    res = doc["result"]
+    res = doc["result"].get("global_decoder", doc["result"])
     choices: dict = {}
     for f in res.get("folds", []):
         sel = f.get("inner_selection", {})
@@ -146,13 +146,51 @@ def summary(doc: dict) -> str:
             f"{1000 * res['decode_seconds']['median']:.0f} ms median per direction.{diff}")
 
 
+FACTOR_NAMES = {"learned": "learned (the decoder)", "prior": "prior weights, learned lexicon",
+                "prior-no-lexicon": "prior weights, no lexicon", "learned-no-lexicon": "learned, lexicon zeroed",
+                "learned-no-to-region": "learned, `to_region` zeroed",
+                "geometry-only": "prior, geometry only (landmark columns zeroed)",
+                "wordnet-only": "prior, WordNet landmark columns only", "lexicon-only": "prior, lexicon columns only",
+                "learned-geometry-only": "learned, geometry only"}
+
+
+def factor_table(doc: dict) -> str:
+    """The variants of ``stata_decoder_factors.py`` (tagger SDCs within 5 / 10 / 15 m, gold SDCs within 5 m)."""
+    rows = doc["rows"]
+    lines = ["| variant | tagger SDCs, within 5 m % | within 10 m % | within 15 m % | gold SDCs, within 5 m % |",
+             "|---|---|---|---|---|"]
+    for v in dict.fromkeys(k.split("/")[0] for k in rows):
+        t, g = rows[f"{v}/tagger"], rows[f"{v}/gold"]
+        lines.append(f"| {FACTOR_NAMES.get(v, v)} | {_f(t['success'])} | {_f(t['within_10m'])} | "
+                     f"{_f(t['within_15m'])} | {_f(g['success'])} |")
+    passes: dict = {}
+    for c in doc["chosen_passes"].values():
+        passes[c] = passes.get(c, 0) + 1
+    chosen = ", ".join(f"{c} in {n}" for c, n in sorted(passes.items()))
+    return "\n".join(lines) + (f"\n\n{doc['protocol']}, {rows['learned/tagger']['n']} directions; passes chosen "
+                                f"inside the folds: {chosen}.")
+
+
+def design_table(doc: dict) -> str:
+    """The rows of the design runs (``stata_decoder_design.py``)."""
+    lines = ["| decoder parameters | within 5 m % | within 10 m % | within 15 m % |", "|---|---|---|---|"]
+    for r in doc["rows"]:
+        params = ", ".join(f"{k} {v}" for k, v in r["params"].items())
+        lines.append(f"| {params} | {r['within_5m']:.1f} | {r['within_10m']:.1f} | {r['within_15m']:.1f} |")
+    return "\n".join(lines) + f"\n\n{doc['rows'][0]['directions']} training directions; {doc['note']}."
+
+
 def render_block(name: str) -> str:
     doc = json.loads((RESULTS / f"{name}.json").read_text())
+    if name.startswith("stata_decoder_factors"):
+        return factor_table(doc)
+    if name.startswith("stata_decoder_design"):
+        return design_table(doc)
     return table(doc) + "\n\n" + summary(doc)
 
 
 def _blocks(text: str):
-    return re.finditer(r"<!-- results:(\S+) -->\n(.*?)\n<!-- /results -->", text, flags=re.S)
+    return re.finditer(r"<!-- results:(\S+) -->\n(.*?)<!-- /results -->", text, flags=re.S)
 
 
 def main() -> int:
@@ -173,12 +211,17 @@ def main() -> int:
     bad = 0
     new = text
     for m in _blocks(text):
-        want = render_block(m.group(1))
+        if not (RESULTS / f"{m.group(1)}.json").exists():
+            print(f"{DOCS}: results:{m.group(1)} has no saved source {RESULTS / (m.group(1) + '.json')}",
+                  file=sys.stderr)
+            bad += 1
+            continue
+        want = render_block(m.group(1)) + "\n"
         if m.group(2) != want:
             if args.check:
                 print(f"{DOCS}: results:{m.group(1)} differs from {RESULTS / (m.group(1) + '.json')}", file=sys.stderr)
                 bad += 1
-            new = new.replace(m.group(0), f"<!-- results:{m.group(1)} -->\n{want}\n<!-- /results -->")
+            new = new.replace(m.group(0), f"<!-- results:{m.group(1)} -->\n{want}<!-- /results -->")
     if args.render and new != text:
         DOCS.write_text(new)
         print(f"rewrote {DOCS}", file=sys.stderr)
