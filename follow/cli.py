@@ -216,6 +216,9 @@ def _train_decoder_model(args) -> int:
 
     model = train_model(args.data, progress=not args.quiet)
     save_model(model, args.output)
+    from .features import _similarity_scorer
+
+    _similarity_scorer().save()   # the training floors' landmark words against their labels, for later decodes
     print(f"wrote {args.output} (decoder trained on {model.settings['decoder_directions']} directions of "
           f"{model.settings['decoder_floor']}, {model.settings['epochs']} passes chosen inside; SDC tagger on "
           f"{model.settings['tagger_directions']} directions of {', '.join(model.settings['tagger_floors'])})",
@@ -434,6 +437,9 @@ def _decode_text(args) -> int:
     space = cached_space(env)
     tokens, sdcs, decoded = decode_text(model, space, args.text, args.start, heading=args.heading)
     described = decoded_json(model.decoder, space, tokens, sdcs, decoded)
+    from .features import _similarity_scorer
+
+    _similarity_scorer().save()   # the next sentence with these words on this map opens no WordNet
     if args.output:
         from .draw import draw_decoded
 

@@ -343,12 +343,13 @@ _SCORER = None
 
 
 def _similarity_scorer():
-    """One :class:`~routekit.follow.lexical.LexicalSimilarity` per process (its memo serves every policy)."""
+    """One :class:`~routekit.follow.lexical.LexicalSimilarity` per process (its memo serves every policy; the scores
+    of earlier runs are read from the user cache, :func:`~routekit.follow.lexical.similarity_memo_file`)."""
     global _SCORER
     if _SCORER is None:
-        from .lexical import LexicalSimilarity
+        from .lexical import LexicalSimilarity, similarity_memo_file
 
-        _SCORER = LexicalSimilarity()
+        _SCORER = LexicalSimilarity(memo_file=similarity_memo_file())
     return _SCORER
 
 

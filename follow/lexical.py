@@ -203,6 +203,10 @@ class LexicalSimilarity:
     ----------
     reader : nltk WordNetCorpusReader, optional
         Default :func:`wordnet_reader()`, opened on first use.
+    memo_file : path, optional
+        A JSON file of scores computed by earlier runs (:meth:`save` adds this run's): a pair found there is not
+        scored again, so a process that meets only stored pairs never opens WordNet (opening it takes seconds).
+        The file records the WordNet files and scoring code it was computed with and is ignored for others.
 
     Examples
     --------
@@ -215,8 +219,11 @@ class LexicalSimilarity:
     (2, 4)
     """
 
-    def __init__(self, *, reader=None):
+    def __init__(self, *, reader=None, memo_file=None):
         self.reader = reader
+        self.memo_file = memo_file
+        self._memo: dict | None = None
+        self._new: dict = {}
         self._scores: dict[tuple[tuple[str, ...], str], np.ndarray] = {}
         self._lemmas: dict[str, str] = {}
         self._synsets: dict[str, tuple] = {}
@@ -306,8 +313,52 @@ class LexicalSimilarity:
         key = (tuple(words), name)
         cached = self._scores.get(key)
         if cached is None:
-            cached = self._scores[key] = self._compute(content_words(list(words)), content_words(name))
+            landmark, label = content_words(list(words)), content_words(name)
+            stored = self._stored().get(_memo_key(landmark, label))
+            cached = (np.array(stored, dtype=float) if stored is not None
+                      else self._compute(landmark, label))
+            if stored is None:
+                self._new[_memo_key(landmark, label)] = [float(v) for v in cached]
+            self._scores[key] = cached
         return cached.copy()
+
+    # -- the similarities kept on disk ------------------------------------------------------------------------
+    def _stored(self) -> dict:
+        """The scores saved by :meth:`save` in earlier runs (``{}`` without ``memo_file``)."""
+        if self._memo is None:
+            self._memo = {}
+            if self.memo_file is not None:
+                try:
+                    doc = json.loads(Path(self.memo_file).read_text(encoding="utf-8"))
+                    if doc.get("wordnet") == self._memo_tag():
+                        self._memo = dict(doc.get("scores", {}))
+                except (OSError, ValueError, AttributeError):
+                    pass
+        return self._memo
+
+    def _memo_tag(self) -> str:
+        """What the stored scores were computed from: the WordNet folder's file manifest and this module's
+        scoring source, so that another WordNet or another rule never reads them."""
+        src = os.environ.get("ROUTEKIT_WORDNET", DEFAULT_WORDNET)
+        try:
+            manifest = json.dumps(_source_manifest(Path(src)), sort_keys=True)
+        except (OSError, DataDirError):
+            manifest = src
+        code = Path(__file__).read_bytes()
+        return hashlib.sha256(manifest.encode() + code).hexdigest()[:20]
+
+    def save(self) -> None:
+        """Add the scores computed in this run to ``memo_file`` (atomically; kept with the others), so that a later
+        process scores the same landmark words against the same labels without opening WordNet."""
+        if self.memo_file is None or not self._new:
+            return
+        self._memo = None
+        merged = {**self._stored(), **self._new}
+        try:
+            atomic_write_text(self.memo_file, json.dumps({"wordnet": self._memo_tag(), "scores": merged}) + "\n")
+        except OSError:
+            return   # a memo that cannot be written is no error
+        self._memo, self._new = merged, {}
 
     def _compute(self, landmark: list[str], name: list[str]) -> np.ndarray:
         out = np.zeros(len(SIMILARITY_FEATURES))
@@ -325,6 +376,15 @@ class LexicalSimilarity:
         if not names:
             return np.zeros((0, len(SIMILARITY_FEATURES)))
         return np.stack([self.score(words, name) for name in names])
+
+
+def _memo_key(landmark: Sequence[str], label: Sequence[str]) -> str:
+    return " ".join(landmark) + "|" + " ".join(label)
+
+
+def similarity_memo_file() -> Path:
+    """Where :class:`LexicalSimilarity` keeps the scores of earlier runs (the user cache dir)."""
+    return cache_root() / "wordnet-scores.json"
 
 
 _SHARED: LexicalSimilarity | None = None

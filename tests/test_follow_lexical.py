@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 
@@ -158,3 +159,29 @@ def test_the_reader_reads_the_database_version_once(monkeypatch):
     type(reader).get_version.cache_clear()
     versions = {reader.get_version() for _ in range(5)}
     assert versions == {"3.0"} and len(calls) == 1
+
+
+def test_saved_scores_serve_a_later_scorer_without_wordnet(tmp_path):
+    """A pair scored and saved is read back bit for bit by a new scorer that never opens WordNet; a memo made with
+    another WordNet or scoring code is ignored."""
+    from routekit.follow.lexical import LexicalSimilarity
+
+    memo = tmp_path / "scores.json"
+    first = LexicalSimilarity(memo_file=memo)
+    pairs = [(["the", "couch"], "sofa"), (["elevators"], "elevator"), (["the", "kitchen"], "sink")]
+    want = [first.score(w, n) for w, n in pairs]
+    first.save()
+
+    class NoWordNet:
+        def __getattr__(self, name):
+            raise AssertionError("WordNet opened for a stored pair")
+
+    later = LexicalSimilarity(reader=NoWordNet(), memo_file=memo)
+    for (w, n), x in zip(pairs, want):
+        assert later.score(w, n).tolist() == x.tolist()
+    doc = json.loads(memo.read_text())
+    doc["wordnet"] = "another"
+    memo.write_text(json.dumps(doc))
+    stale = LexicalSimilarity(reader=NoWordNet(), memo_file=memo)
+    with pytest.raises(AssertionError, match="WordNet opened"):
+        stale.score(["the", "couch"], "sofa")
