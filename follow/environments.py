@@ -123,7 +123,6 @@ class Environment:
         self.nodes = nodes
         self.xy = np.array([[self.graph.nodes[n]["x"], self.graph.nodes[n]["y"]] for n in nodes], dtype=float)
         self.landmark_xy = np.array([[o.x, o.y] for o in self.landmarks], dtype=float).reshape(-1, 2)
-        self._dist = nx.floyd_warshall_numpy(self.graph, nodelist=nodes, weight="length")
         self._perceived: dict = {}
         self.cache: dict = {}
 
@@ -141,6 +140,16 @@ class Environment:
     def heading_to(self, a: str, b: str) -> float:
         d = self.position(b) - self.position(a)
         return math.degrees(math.atan2(d[1], d[0])) % 360.0
+
+    @property
+    def _dist(self) -> np.ndarray:
+        """All-pairs shortest-path lengths of the full graph, computed on first use (Floyd-Warshall: seconds on a
+        floor of a thousand nodes, which a decode of a typed sentence never needs)."""
+        d = self.__dict__.get("_dist_matrix")
+        if d is None:
+            d = self.__dict__["_dist_matrix"] = nx.floyd_warshall_numpy(self.graph, nodelist=self.nodes,
+                                                                        weight="length")
+        return d
 
     def distance(self, a: str, b: str) -> float:
         """Shortest-path length between two places in the full graph (the expert's privileged knowledge)."""
