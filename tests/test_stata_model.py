@@ -386,3 +386,24 @@ def test_eval_on_a_floor_without_annotations_tests_every_direction_without_the_g
     assert out["gold_annotator"] is None and out["test"] == len(floor.directions)
     assert [r["config"] for r in out["rows"]] == ["global-decoder", "global-decoder+prior", "random-destination"]
     assert out["trained_on_this_floor"] is True  # the same directions.csv as the training floor's
+
+
+def test_a_typed_sentence_decodes_on_the_map_only_first_floor(trained, capsys):  # noqa: F811
+    """A model trained on one floor decodes a typed sentence on stata1-map, a floor it never saw, that has a map
+    and no directions: the path starts at the start region's anchor and every grounded object is one of that
+    floor's objects, under its own label."""
+    from conftest import shared_data
+
+    from routekit.backend.stata_places import region_anchor
+
+    _, path = trained
+    floor1 = shared_data("stata1-map")
+    assert main(["policy", "decode", "--env", "stata", "--data", str(floor1), "--model", str(path), "--text",
+                 "Go past the elevators and walk to the tables near the windows.", "--start", "R5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    env = stata_environment(floor1)
+    start = env.position(region_anchor(env.floor, "R5"))
+    assert out["path"] and out["path"][0] == pytest.approx([float(v) for v in start])
+    assert out["sdcs"] and all(s["end"] is not None for s in out["sdcs"])
+    labels = {t.name for t in env.floor.objects}
+    assert all(g["name"] in labels for s in out["sdcs"] for g in s["grounded"])
