@@ -52,7 +52,7 @@ import numpy as np
 
 from routekit.backend.stata_places import PlaceGraph, place_graph, region_anchor, side_of
 
-from .stata_marginal import goal_gradient
+from .stata_marginal import LANDMARK_ORDER, goal_gradient
 
 __all__ = ["goal_alignment", "object_scores", "GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
            "sdc_inputs", "grounding", "landmark_columns", "transition_features", "transition_scores", "viterbi",
@@ -66,6 +66,7 @@ GEOMETRY = ("bias", "stay", "turn_left", "turn_right", "turn_back", "move", "len
             "door_nth_2", "door_nth_3p")
 LANDMARK = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_towards", "lex_end", "lex_along")
 FEATURES = GEOMETRY + LANDMARK
+assert LANDMARK == LANDMARK_ORDER, "stata_marginal.expected_features fills the landmark block in this order"
 _G = {n: k for k, n in enumerate(GEOMETRY)}
 NEAR_M = 3.0
 """Metres within which an object counts as *near* a place (``lm_near``)."""

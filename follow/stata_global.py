@@ -52,7 +52,7 @@ from .stata_environment import route_name
 
 __all__ = ["goal_alignment", "decoder_episodes", "DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
            "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
-           "select_epochs", "train_decoder", "space_of", "EPOCH_CANDIDATES", "L2_CANDIDATES", "MAX_MOVE"]
+           "select_epochs", "train_decoder", "space_of", "decoder_places", "EPOCH_CANDIDATES", "L2_CANDIDATES", "MAX_MOVE"]
 
 DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "receding-horizon",
                 "receding-horizon+gold-sdcs")
@@ -160,6 +160,17 @@ MAX_MOVE = 30.0
 there, in half the time)."""
 
 
+def decoder_places(env):
+    """The place graph the decoder reads (no region shapes a place), built once per environment."""
+    pg = getattr(env, "_decoder_places", None)
+    if pg is None:
+        from routekit.backend.stata_places import place_graph
+
+        pg = place_graph(env.floor, regions=False)
+        env._decoder_places = pg
+    return pg
+
+
 def space_of(env):
     """The decoder space of an environment, built once per process (a worker builds it on its first task)."""
     from .stata_decoder import decoder_space
@@ -167,8 +178,6 @@ def space_of(env):
     key = (str(env.floor.path), env.name, env.graph.number_of_nodes(), env.success_radius)
     if key not in _SPACES:
         _SPACES.clear()
-        from .stata_model import decoder_places
-
         _SPACES[key] = decoder_space(env, max_move=MAX_MOVE, places=decoder_places(env))
     return _SPACES[key]
 

@@ -18,7 +18,11 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["forward_backward", "expected_features", "goal_gradient", "log_normalise_by_source"]
+__all__ = ["forward_backward", "expected_features", "goal_gradient", "log_normalise_by_source", "LANDMARK_ORDER"]
+
+LANDMARK_ORDER = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_towards", "lex_end", "lex_along")
+"""The landmark block's columns in the order :func:`expected_features` fills them: the decoder's ``LANDMARK``
+(:mod:`routekit.follow.stata_decoder` imports this module and checks the two agree; this module never imports it)."""
 
 
 def _group_lse(values: np.ndarray, order: np.ndarray | None, starts: np.ndarray, counts: np.ndarray,
@@ -96,24 +100,24 @@ def _lse(v: np.ndarray) -> float:
 
 
 def expected_features(space, gr, mu: np.ndarray) -> np.ndarray:
-    """``sum_t mu[t] phi(t)`` over the :data:`~routekit.follow.stata_decoder.FEATURES` of one SDC whose landmark
+    """``sum_t mu[t] phi(t)`` over the features of one SDC (the geometry block ``space.G``, then
+    :data:`LANDMARK_ORDER`) whose landmark
     grounds as ``gr`` (:class:`~routekit.follow.stata_decoder.Grounding` or None), without building phi: the
     geometry block as ``G^T mu``, the landmark block from the marginals gathered per arrival state and per path."""
-    from .stata_decoder import GEOMETRY, LANDMARK
-
-    out = np.zeros(len(GEOMETRY) + len(LANDMARK))
+    n_geometry = space.G.shape[1]
+    out = np.zeros(n_geometry + len(LANDMARK_ORDER))
     gt = getattr(space, "_G_T", None)
     if gt is None:
         gt = np.ascontiguousarray(space.G.T)
         object.__setattr__(space, "_G_T", gt)
-    out[:len(GEOMETRY)] = gt @ mu
+    out[:n_geometry] = gt @ mu
     if gr is None:
         return out
     m_dst = np.bincount(space.dst, weights=mu, minlength=space.n_states)
     m_node = np.bincount(space.state_node, weights=m_dst, minlength=len(gr.node_g))
     mv = space.pair >= 0
     m_pair = np.bincount(space.pair[mv], weights=mu[mv], minlength=len(gr.along))
-    base = len(GEOMETRY)
+    base = n_geometry
     out[base + 0] = m_node @ gr.node_g
     out[base + 1] = m_node @ gr.node_near
     out[base + 6] = m_node @ gr.node_lex
@@ -131,7 +135,7 @@ def goal_gradient(space, scores, groundings, start_states, final) -> tuple[float
     log-probability ``-inf`` when no path reaches the goal."""
     logz, logz_goal, mu, mu_goal = forward_backward(space, scores, start_states, final)
     if not np.isfinite(logz_goal):
-        return -np.inf, [np.zeros(space.G.shape[1] + 8) for _ in scores]
+        return -np.inf, [np.zeros(space.G.shape[1] + len(LANDMARK_ORDER)) for _ in scores]
     # expected features are linear in the marginals: one pass over their difference
     grads = [expected_features(space, gr, mg - m) for gr, m, mg in zip(groundings, mu, mu_goal)]
     return logz_goal - logz, grads

@@ -388,17 +388,6 @@ def _tuples(value):
     return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 
-def decoder_places(env):
-    """The place graph the decoder reads (no region shapes a place), built once per environment."""
-    pg = getattr(env, "_decoder_places", None)
-    if pg is None:
-        from routekit.backend.stata_places import place_graph
-
-        pg = place_graph(env.floor, regions=False)
-        env._decoder_places = pg
-    return pg
-
-
 def cached_space(env, *, use_cache: bool = True):
     """:func:`routekit.follow.stata_global.space_of` of an environment, from the disk cache when it is current.
 
@@ -416,7 +405,7 @@ def cached_space(env, *, use_cache: bool = True):
     import numpy as np
 
     from .stata_decoder import DecoderSpace
-    from .stata_global import space_of
+    from .stata_global import decoder_places, space_of
 
     if not use_cache:
         return space_of(env)

@@ -209,11 +209,16 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
     assert sorted(name for name, _, _ in folds) == sorted({route_name(d) for d in data["floor"].directions})
     out = evaluate_global(data, protocol="leave-one-route-out", progress=False, tagger_factory=_RecordingTagger,
                           decoder_params={"epoch_candidates": (0, 1)})
-    assert all(set(f["inner_selection"]["inner_success"]) == {"0", "1"} for f in out["folds"])
+    from routekit.follow.stata_global import L2_CANDIDATES
+
+    # passes and L2 strength chosen together (the marginal learner): every pair scored inside, the choice recorded
+    assert all(set(f["inner_selection"]["inner_success"]) == {f"{e}@{l2:g}" for e in (0, 1) for l2 in L2_CANDIDATES}
+               and f["inner_selection"]["l2"] in L2_CANDIDATES for f in out["folds"])
     dirs = data["floor"].directions
     # per fold (run in order here): the inner selection's fits (one per group of training routes) and the final one
-    per_fold = len(fits) // len(folds)
-    assert per_fold == 3 and len(fits) == per_fold * len(folds) and len(_RecordingTagger.seen) == len(folds)
+    per_fold = len(fits) // len(folds)   # two groups per L2 strength, then the final fit
+    assert per_fold == 2 * len(L2_CANDIDATES) + 1 and len(fits) == per_fold * len(folds)
+    assert len(_RecordingTagger.seen) == len(folds)
     for k, ((name, tr, te), texts) in enumerate(zip(folds, _RecordingTagger.seen)):
         held = {(dirs[i].start_region, dirs[i].goal_region) for i in te}
         allowed = {(dirs[i].start_region, dirs[i].goal_region) for i in tr}

@@ -100,7 +100,7 @@ def test_start_split_decoder_rows_beside_the_policies_are_the_decoders_own(floor
     two = evaluate_stata(floor_dir, jobs=2, **params)
     assert one["rows"] == two["rows"]
     assert [r["config"] for r in one["rows"]] == ["random-destination", "supervised", "global-decoder",
-                                                  "global-decoder+gold-sdcs"]
+                                                  "global-decoder+gold-sdcs", "global-decoder+prior"]
     alone = stata_global.evaluate_global(data, progress=False, decoder_params={"epoch_candidates": (0,)},
                                          receding=False)
     expected = {r["config"]: r for r in alone["rows"]}["global-decoder"]
