@@ -14,24 +14,14 @@ import pytest
 
 import test_follow_stata as hand
 from routekit.backend.occupancy import write_carmen_map
-from routekit.follow.stata_decoder import GlobalDecoder, decoder_space, grounding, landmark_columns, sdc_inputs
+from routekit.follow.stata_decoder import GlobalDecoder, decoder_space, landmark_columns, sdc_inputs
 from routekit.follow.stata_environment import route_name, stata_environment
 from routekit.follow.stata_global import evaluate_global, protocol_folds
 from routekit.follow.stata_marginal import expected_features, forward_backward, goal_gradient
 from routekit.follow.stata_evaluation import stata_folds
 from routekit.segment.stata import load_stata_floor
 
-ROUTES = ("R1 to R2", "R3 to R2", "R1 to R3")
-TEXTS = {**hand.TEXTS, "R1 to R3": ("{w} down the hall past the door to the trash.",
-                                    [("{w}", "down", "the hall"), ("", "past", "the door"), ("", "to", "the trash")])}
-
-
-@pytest.fixture
-def floor_dir(tmp_path, monkeypatch):
-    monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(hand, "ROUTES", ROUTES)
-    monkeypatch.setattr(hand, "TEXTS", TEXTS)
-    return hand.make_floor(tmp_path / "floor")
+from test_stata_decoder import _paths, floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3)
 
 
 def _fitted(floor_dir, **params):
@@ -44,25 +34,7 @@ def _fitted(floor_dir, **params):
     return env, space, floor, gold, dec
 
 
-def _all_paths(space, starts, K):
-    by_src: dict = {}
-    for t, s in enumerate(space.src):
-        by_src.setdefault(int(s), []).append(t)
-    out = []
-
-    def extend(prefix, state):
-        if len(prefix) == K:
-            out.append(tuple(prefix))
-            return
-        for t in by_src.get(state, []):
-            extend(prefix + [t], int(space.dst[t]))
-
-    for s in starts:
-        extend([], int(s))
-    return out
-
-
-def test_forward_backward_equals_the_sum_over_every_path(floor_dir):
+def test_forward_backward_equals_the_sum_over_every_path(floor_dir):  # noqa: F811
     """log Z, log Z_goal and each SDC's transition marginals against brute-force enumeration of the paths."""
     env = stata_environment(floor_dir)
     space = decoder_space(env)
@@ -71,7 +43,7 @@ def test_forward_backward_equals_the_sum_over_every_path(floor_dir):
     K = 2
     scores = [rng.normal(size=len(space.src)) for _ in range(K)]
     final = space.state_place == 1
-    paths = _all_paths(space, starts, K)
+    paths = _paths(space, starts, K)
     totals = np.array([sum(scores[k][t] for k, t in enumerate(p)) for p in paths])
     ends_in = np.array([final[space.dst[p[-1]]] for p in paths])
     logz, logz_goal, mu, mu_goal = forward_backward(space, scores, starts, final)
@@ -87,7 +59,7 @@ def test_forward_backward_equals_the_sum_over_every_path(floor_dir):
         assert np.allclose(mu[k], want) and np.allclose(mu_goal[k], want_goal)
 
 
-def test_goal_gradient_is_the_derivative_of_log_p_goal(floor_dir):
+def test_goal_gradient_is_the_derivative_of_log_p_goal(floor_dir):  # noqa: F811
     """Expected features without phi equal phi's, and the gradient matches finite differences."""
     env, space, floor, gold, dec = _fitted(floor_dir, epochs=0, lexicon=False)
     d = floor.directions[0]
@@ -116,7 +88,7 @@ def test_goal_gradient_is_the_derivative_of_log_p_goal(floor_dir):
         assert (logp(W2)[0] - value) / 1e-6 == pytest.approx(total[r, c], abs=1e-4)
 
 
-def test_marginal_learning_raises_the_probability_of_the_goal(floor_dir):
+def test_marginal_learning_raises_the_probability_of_the_goal(floor_dir):  # noqa: F811
     env, space, floor, gold, dec = _fitted(floor_dir, learner="marginal", epochs=3, rate=0.2, l2=0.1)
     lls = [h["log_likelihood"] for h in dec.history_ if h["stage"] == dec.history_[-1]["stage"]]
     assert lls[-1] > lls[0]
@@ -126,7 +98,7 @@ def test_marginal_learning_raises_the_probability_of_the_goal(floor_dir):
     assert np.abs(stiff.weights_ - prior).sum() < np.abs(dec.weights_ - prior).sum()
 
 
-def _without_regions(src, dst, keep: set[str], rename: dict | None = None):
+def _without_regions(src, dst, keep: set[str]):
     import shutil
 
     shutil.copytree(src, dst)
@@ -136,7 +108,7 @@ def _without_regions(src, dst, keep: set[str], rename: dict | None = None):
     return dst
 
 
-def test_removing_every_region_but_the_start_leaves_every_decode_unchanged(floor_dir, tmp_path):
+def test_removing_every_region_but_the_start_leaves_every_decode_unchanged(floor_dir, tmp_path):  # noqa: F811
     env, space, floor, gold, dec = _fitted(floor_dir, epochs=2)
     doc = dec.to_json()
     for start in sorted({d.start_region for d in floor.directions}):
@@ -203,7 +175,7 @@ def _transformed(src, dst, *, shift=(37, 11)):
     return names, point
 
 
-def test_translating_rotating_and_renaming_a_floor_gives_the_same_decode(floor_dir, tmp_path):
+def test_translating_rotating_and_renaming_a_floor_gives_the_same_decode(floor_dir, tmp_path):  # noqa: F811
     env, space, floor, gold, dec = _fitted(floor_dir, epochs=2)
     names, point = _transformed(floor_dir, tmp_path / "turned")
     env2 = stata_environment_map_only(tmp_path / "turned")
@@ -219,7 +191,7 @@ def test_translating_rotating_and_renaming_a_floor_gives_the_same_decode(floor_d
         assert [len(s) == 1 for s in a.segments] == [len(s) == 1 for s in b.segments]
 
 
-def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_dir):
+def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_dir):  # noqa: F811
     env, space, floor, gold, dec = _fitted(floor_dir, epochs=2)
     text = json.dumps(dec.to_json())
     for name in env.floor.regions:
@@ -231,7 +203,7 @@ def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_di
     assert "fitted_on" not in dec.to_json()
 
 
-def test_unseen_regions_folds_never_train_on_a_route_sharing_a_region(floor_dir):
+def test_unseen_regions_folds_never_train_on_a_route_sharing_a_region(floor_dir):  # noqa: F811
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
     dirs = data["floor"].directions
     folds = protocol_folds(data, "unseen-regions")
@@ -246,7 +218,7 @@ def test_unseen_regions_folds_never_train_on_a_route_sharing_a_region(floor_dir)
     assert all(len(tr) < len(loro[n]) for n, tr, _ in folds)
 
 
-def test_each_half_of_the_swapped_control_is_scored_against_its_own_goal(floor_dir):
+def test_each_half_of_the_swapped_control_is_scored_against_its_own_goal(floor_dir):  # noqa: F811
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
     out = evaluate_global(data, protocol="leave-one-route-out", progress=False, predictions=True, receding=False,
                           decoder_params={"epoch_candidates": (0,)})
