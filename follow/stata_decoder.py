@@ -31,7 +31,10 @@ the SDC's active indicators ``I_k`` (its verb, spatial-relation and cue words as
 **Decoding** is exact Viterbi over the chain (:func:`viterbi`), or the k best paths by list Viterbi
 (:func:`kbest`); ``final`` restricts the last state (the goal region, in training).
 
-**Learning** (:class:`GlobalDecoder`): an averaged latent structured perceptron (Collins 2002; the latent
+**Learning** (:class:`GlobalDecoder`): by default (``learner="marginal"``, issue 33) the alignment is summed over
+rather than maximised: stochastic gradient ascent on ``log p(goal | words) = log Z_goal - log Z``
+(:mod:`routekit.follow.stata_marginal`), from the prior with an L2 penalty toward it. With ``learner="perceptron"``:
+an averaged latent structured perceptron (Collins 2002; the latent
 alignment as in Liang et al. 2006's bridging updates): on each training direction the *target* is the
 best-scoring path under the current weights that ends in the goal region, the *prediction* the best path with a
 margin (a cost of 1 on ending more than ``success_radius`` from the goal: loss-augmented decoding); a difference
@@ -756,8 +759,8 @@ class GlobalDecoder:
 
     Parameters
     ----------
-    epochs : int, default 3
-        Perceptron passes over the training directions per stage.
+    epochs : int, default 2
+        Passes over the training directions per stage.
     lexicon : bool, default True
         Learn the word -> object-tag lexicon (second stage); False keeps WordNet grounding alone.
     margin : float, default 1.0
@@ -766,14 +769,25 @@ class GlobalDecoder:
         Indicator words seen fewer times in the training SDCs are dropped.
     prior : bool, default True
         Start from :data:`PRIOR` (else from zero).
-    rate : float, default 0.05
-        Step of each perceptron update.
+    rate : float, default 0.1
+        Step of each update (the perceptron's, or the marginal learner's gradient step).
     learn : str, default "grounding"
         Which columns learning moves: ``"all"``, or a key of :data:`LEARNED` (the rest keep the prior).
     seed : int, default 0
         Order of the training directions in each pass.
+    learner : str, default "marginal"
+        ``"marginal"``: stochastic gradient ascent on ``log p(goal | words)`` summed over alignments
+        (:mod:`routekit.follow.stata_marginal`), with an L2 penalty toward the prior; ``"perceptron"``: the
+        latent structured perceptron (hard EM) of issue 25.
+    l2 : float, default 3.0
+        The marginal learner's L2 strength toward the prior weights (per pass over the data).
+    normalise : str, default "none"
+        ``"factor"`` or ``"sdc"``: each factor's (or the whole) score as a log-probability over the transitions
+        leaving a state. Tried in issue 33 and not adopted (docs/stata-decoder.md, "What was tried").
+    learn_rows : str, default "all"
+        ``"base"``: the marginal learner moves only the base row, never an indicator word's (tried, not adopted).
 
-    The defaults were chosen on the start split's five *training* routes alone (leave one of them out, train on
+    The perceptron's defaults were chosen on the start split's five *training* routes alone (leave one of them out, train on
     the other four; ``docs/stata-decoder.md``): there, learning every column from the prior fell below the prior
     alone (14.7 against 21.3 % within 5 m), learning the landmark and turn columns rose above it (26.7 %).
 
