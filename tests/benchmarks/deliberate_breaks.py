@@ -1,8 +1,10 @@
 """Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9).
 
 Each entry below is one deliberate edit of the source, of a kind that would change a published figure, and the test
-that must fail with it in place. The script applies one edit at a time to the checkout, runs that test, restores
-the file (also on Ctrl-C) and prints whether the break was caught; the exit status is 1 if any break went unnoticed.
+that must fail with it in place. The script first runs every chosen break's test on the clean tree (each must pass:
+``baseline: N passed``), then applies one edit at a time to the checkout, runs that test, restores the file (also
+on Ctrl-C) and prints whether the break was caught -- the test *failed* (failures, no errors: a collection error is
+not a catch) -- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
 Run it from a checkout installed in editable mode (``pip install -e '.[test]'``) with ``../shared/data`` beside it;
 the whole run takes about 2 minutes on 2 cores (each test alone, in a few seconds)::
 
@@ -105,8 +107,29 @@ BREAKS = [
 ]
 
 
+def _pytest(test: str) -> tuple[int, str]:
+    """Run one test; its exit status and pytest's last line."""
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test], cwd=ROOT,
+                       capture_output=True, text=True, env={**os.environ, "ROUTEKIT_REQUIRE_SHARED": "1"})
+    last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr.strip()[-200:]
+    return r.returncode, last
+
+
+def failed_for_the_break(code: int, last: str) -> bool:
+    """A test caught a break when it *failed* (pytest's exit status 1, failures and no errors): an error in
+    collection or in a fixture, or no test run, is the break not reaching the assertion.
+
+    >>> failed_for_the_break(1, "1 failed in 3.2s"), failed_for_the_break(1, "1 failed, 1 error in 3.2s")
+    (True, False)
+    >>> failed_for_the_break(2, "1 error in 0.5s"), failed_for_the_break(5, "no tests ran in 0.1s")
+    (False, False)
+    """
+    return code == 1 and "failed" in last and "error" not in last
+
+
 def run(index: int) -> bool:
-    """Apply break ``index``, run its test, restore the file; True when the test failed (the break was caught)."""
+    """Apply break ``index``, run its test, restore the file; True when the test failed for it
+    (:func:`failed_for_the_break`)."""
     cls, what, rel, old, new, test = BREAKS[index]
     path = ROOT / rel
     src = path.read_text()
@@ -114,15 +137,25 @@ def run(index: int) -> bool:
         raise SystemExit(f"{rel}: break {index} ({what}) no longer applies: the text it replaces is not there once")
     path.write_text(src.replace(old, new))
     try:
-        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test], cwd=ROOT,
-                           capture_output=True, text=True, env={**os.environ, "ROUTEKIT_REQUIRE_SHARED": "1"})
+        code, last = _pytest(test)
     finally:
         path.write_text(src)
-    caught = r.returncode == 1
-    last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr.strip()[-200:]
+    caught = failed_for_the_break(code, last)
     print(f"[{index}] {cls}: {what}: {'caught' if caught else 'NOT CAUGHT'} by {test.split('::')[1]} ({last})",
           flush=True)
     return caught
+
+
+def baseline(chosen) -> list[str]:
+    """Run each chosen break's test once on the clean tree; the tests that did not pass (a break counts as caught
+    only by a test that passes without it)."""
+    bad = []
+    for test in dict.fromkeys(BREAKS[k][5] for k in chosen):
+        code, last = _pytest(test)
+        if code != 0:
+            print(f"baseline: {test} does not pass on the clean tree ({last})", flush=True)
+            bad.append(test)
+    return bad
 
 
 def main(argv: list[str]) -> int:
@@ -131,9 +164,12 @@ def main(argv: list[str]) -> int:
             print(f"[{k}] {cls}: {what} ({rel}) -> {test}")
         return 0
     chosen = [int(a) for a in argv] or range(len(BREAKS))
-    missed = [k for k in chosen if not run(k)]
-    print(f"{len(chosen) - len(missed)} of {len(chosen)} breaks caught" + (f"; not caught: {missed}" if missed else ""))
-    return 1 if missed else 0
+    tests = list(dict.fromkeys(BREAKS[k][5] for k in chosen))
+    bad = baseline(chosen)
+    print(f"baseline: {len(tests) - len(bad)} passed" + (f", {len(bad)} not" if bad else ""), flush=True)
+    missed = [k for k in chosen if BREAKS[k][5] in bad or not run(k)]
+    print(f"caught: {len(chosen) - len(missed)} of {len(chosen)}" + (f"; not caught: {missed}" if missed else ""))
+    return 1 if missed or bad else 0
 
 
 if __name__ == "__main__":
