@@ -1030,6 +1030,7 @@ class GlobalDecoder:
         landmark at least ``threshold`` (WordNet grounding), best first; ``()`` for an SDC without a landmark."""
         inputs = sdc_inputs(sdcs)
         sim = self._similarity()
+        node_index = {n: i for i, n in enumerate(space.env.graph)}
         out = []
         for x, t in zip(inputs, decoded.transitions):
             if not x.landmark:
@@ -1037,7 +1038,6 @@ class GlobalDecoder:
                 continue
             ground, _ = object_scores(space, x, similarity=sim, lexicon=self.lexicon_)
             nodes = [int(space.state_node[space.dst[t]])]
-            node_index = {n: i for i, n in enumerate(space.env.graph)}
             nodes += [node_index[n] for n in space.path_of(t)]
             seen = (space.vis[nodes] > 0).any(axis=0)
             score = np.where(seen, ground, 0.0)

@@ -267,7 +267,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     envs = {env.name: env}
     gold = floor.annotations[data["gold"]]
     folds = protocol_folds(data, protocol)
-    partner = swapped_pairs(floor, [i for _, _, te in folds for i in te], env)
+    partner = swapped_pairs(floor, [i for _, _, te in folds for i in te])
     if protocol == "start-split":
         fold_sdcs = {folds[0][0]: {i: list(e.sdcs) for i, e in data["main"].items()}}
     else:

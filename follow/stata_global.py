@@ -106,10 +106,10 @@ def random_destination_criteria(env, goals: Sequence[str]) -> dict:
     return out
 
 
-def swapped_pairs(floor, indices: Sequence[int], env=None) -> dict[int, int]:
+def swapped_pairs(floor, indices: Sequence[int]) -> dict[int, int]:
     """``{test direction: the direction whose words it is decoded with}``: another direction that leaves from the
     same start region for a different goal, the same subject's where there is one (module docstring). A direction
-    whose start region has a single route has no partner. ``env`` is accepted for compatibility and unused."""
+    whose start region has a single route has no partner."""
     dirs = floor.directions
     out = {}
     for i in indices:
@@ -371,7 +371,7 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
     env, floor = data["env"], data["floor"]
     gold = floor.annotations[data["gold"]]
     folds = protocol_folds(data, protocol)
-    swapped = partner if partner is not None else swapped_pairs(floor, [i for _, _, te in folds for i in te], env)
+    swapped = partner if partner is not None else swapped_pairs(floor, [i for _, _, te in folds for i in te])
     # start split: the subject-cross-validated tagger SDCs that Table I's rows read; leave-one-route-out: a tagger
     # per fold, trained on the fold's training directions
     if fold_sdcs is None:

@@ -586,7 +586,7 @@ def evaluate_model(model: DecoderModel, env, floor, *, progress: bool = True, pr
     except DataDirError:
         annotator, gold = None, {}
     test = sorted(gold) if gold else [d.index for d in dirs if d.tokens]
-    partner = swapped_pairs(floor, test, env)
+    partner = swapped_pairs(floor, test)
     needed = sorted(set(test) | set(partner.values()))
     tagged = dict(zip(needed, model.tagger.predict([list(dirs[i].tokens) for i in needed])))
     prior = model.decoder.prior_decoder()

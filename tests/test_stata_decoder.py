@@ -175,8 +175,7 @@ def test_criteria_recomputed_from_positions(floor_dir):
 
 def test_swapped_pairs_keep_the_start_and_change_the_goal(floor_dir):
     floor = load_stata_floor(floor_dir)
-    env = stata_environment(floor_dir)
-    pairs = swapped_pairs(floor, range(len(floor.directions)), env)
+    pairs = swapped_pairs(floor, range(len(floor.directions)))
     assert pairs
     for i, j in pairs.items():
         a, b = floor.directions[i], floor.directions[j]

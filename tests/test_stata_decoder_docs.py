@@ -45,7 +45,7 @@ def test_saved_rows_are_what_their_predictions_rescore_to(name):
     floor = shared_data("stata8")
     doc = json.loads((mod.RESULTS / f"{name}.json").read_text())
     preds = [json.loads(x) for x in (mod.RESULTS / f"{name}.predictions.jsonl").read_text().splitlines()]
-    rescored = mod.rescore(doc["result"], preds, floor)
+    rescored = mod.rescore(preds, floor)
     rows = {r["config"]: r for r in doc["result"]["rows"]}
     for row in ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior"):
         for key, value in rescored[row].items():

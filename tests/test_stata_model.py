@@ -220,7 +220,7 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
     model = DecoderModel(grounder, tagger, {}, (), "test")
     out = evaluate_model(model, env, floor, progress=False, predictions=True)
     rows = {r["config"]: r for r in out["rows"]}
-    pairs = swapped_pairs(floor, sorted(gold), env)
+    pairs = swapped_pairs(floor, sorted(gold))
     multi = [d.index for d in dirs if len({e.goal_region for e in dirs if e.start_region == d.start_region}) > 1]
     assert out["swapped_pairs"] == len(pairs) == len(multi) > 0
     for i, j in pairs.items():  # a partner leaves from the same start for another goal

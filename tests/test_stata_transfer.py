@@ -199,7 +199,7 @@ def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_di
     for key in itertools.chain(dec.vocabulary_, (w for w, _ in dec.lexicon_)):
         assert key not in env.floor.regions
     labels = {t.name.lower() for t in env.floor.objects}
-    assert all(t in labels or t for _, t in dec.lexicon_)   # the lexicon pairs words with labels, not instances
+    assert dec.lexicon_ and all(t in labels for _, t in dec.lexicon_)   # words against labels, not instances
     assert "fitted_on" not in dec.to_json()
 
 

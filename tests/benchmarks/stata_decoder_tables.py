@@ -65,7 +65,7 @@ def regions(path: Path, resolution: float) -> dict:
     return out
 
 
-def rescore(result: dict, predictions: list[dict], floor_dir: Path) -> dict:
+def rescore(predictions: list[dict], floor_dir: Path) -> dict:
     """Per decoder row, recomputed from the predictions: success, within 10 / 15 m, swapped words against the
     original and the partner's goal; and the learned-minus-prior difference in success with its paired standard
     error over directions (module docstring)."""
@@ -204,7 +204,7 @@ def main() -> int:
         path = RESULTS / f"{args.rescore}.json"
         doc = json.loads(path.read_text())
         preds = [json.loads(x) for x in (RESULTS / f"{args.rescore}.predictions.jsonl").read_text().splitlines()]
-        doc["rescored"] = rescore(doc["result"], preds, Path(args.data))
+        doc["rescored"] = rescore(preds, Path(args.data))
         path.write_text(json.dumps(doc, indent=1) + "\n")
         print(json.dumps(doc["rescored"], indent=1))
     text = DOCS.read_text()
