@@ -223,6 +223,7 @@ class DaggerTrainer:
                                        rng=rng) for _ in range(self.epochs)]
             self.history_.append({"round": t, "decisions": added, "aggregate": len(self.data_),
                                   "visits": self.data_.visits(), "loss": round(losses[-1], 4),
+                                  "epoch_losses": [round(x, 4) for x in losses],
                                   "agreement": round(agree / max(total, 1), 4),
                                   "seconds": round(time.perf_counter() - started, 2)})
             if self.progress:
