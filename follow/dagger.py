@@ -35,7 +35,7 @@ from routekit.segment.errors import UsageError
 
 from .environments import Environment, Episode
 from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, verb_class
-from .policy import Decisions, LinearPolicy, choose, subgradient_step
+from .policy import Decisions, LinearPolicy, choose, softmax_fit, subgradient_step
 from .rollout import follow_dir
 
 __all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many", "ExpertDemonstrations",
@@ -46,6 +46,9 @@ _WORKER_ENVS_KEPT = 16
 """How many environments a worker process keeps warm (their caches) across rollout tasks, most recently used
 first; older ones are dropped so that a long-lived worker (loky's, a Dask cluster's) does not hold every
 environment it was ever sent."""
+
+LEARNERS = ("subgradient", "softmax")
+"""How :class:`DaggerTrainer` fits the aggregate each round."""
 
 DEFAULT_EPOCHS = 2
 """Passes per round by default: the best mean success over all six ordered pairs of office floors (train on
@@ -138,7 +141,16 @@ class DaggerTrainer:
     epochs : int, default DEFAULT_EPOCHS (2)
         Passes of stochastic subgradient steps over the aggregate per round.
     alpha0, gamma, lam : float
-        Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8.
+        Step ``alpha_t = alpha0 / t^gamma`` and the regulariser lambda of Eq. 8 (``lam=None``: 1e-4 for the
+        subgradient learner, 1e-5 for the softmax learner).
+    learner : {"subgradient", "softmax"}, default "subgradient"
+        ``"subgradient"``: ``epochs`` passes of Eq. 11 per round. ``"softmax"``: per round, the weights minimise
+        the count-weighted log-loss of the expert's rows with each state's candidates normalised against each
+        other (:func:`routekit.follow.policy.softmax_fit`, L-BFGS warm-started from the last round, at most
+        ``max_iter`` iterations; ``epochs`` is not read) -- the ranking learner issue 34 chose for the Stata
+        floors, where Eq. 11's steps did not fit the expert (``docs/stata-policy.md``).
+    max_iter : int, default 100
+        The softmax learner's L-BFGS iterations per round.
     max_steps, max_sdc_steps : int
         FOLLOW_DIR's step limits.
     jobs : int
@@ -159,8 +171,9 @@ class DaggerTrainer:
     """
 
     def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = DEFAULT_EPOCHS,
-                 alpha0: float = 0.02, gamma: float = 0.5, lam: float = 1e-4, max_steps: int = 40,
-                 max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False):
+                 alpha0: float = 0.02, gamma: float = 0.5, lam: float | None = None, max_steps: int = 40,
+                 max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False,
+                 learner: str = "subgradient", max_iter: int = 100):
         self.rounds = rounds
         self.schedule = schedule
         self.config = config
@@ -173,6 +186,8 @@ class DaggerTrainer:
         self.jobs = jobs
         self.seed = seed
         self.progress = progress
+        self.learner = learner
+        self.max_iter = max_iter
 
     def _rollout_params(self) -> dict:
         return {"full_map": self.config == "full-map", "max_steps": self.max_steps,
@@ -187,6 +202,8 @@ class DaggerTrainer:
         either way (tested)."""
         if self.rounds < 1:
             raise UsageError(f"rounds must be at least 1, got {self.rounds}")
+        if self.learner not in LEARNERS:
+            raise UsageError(f"unknown learner {self.learner!r} (expected one of {', '.join(LEARNERS)})")
         if self.config not in ABLATIONS:
             raise UsageError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
         episodes = [e for e in episodes if e.subgoals is not None and e.sdcs]
@@ -219,8 +236,12 @@ class DaggerTrainer:
             if added == 0:
                 raise RuntimeError(f"DAgger round {t} produced no decisions")
             rng = np.random.default_rng([self.seed, t])
-            losses = [subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=self.lam,
-                                       rng=rng) for _ in range(self.epochs)]
+            lam = self.lam if self.lam is not None else (1e-5 if self.learner == "softmax" else 1e-4)
+            if self.learner == "softmax":
+                losses = [softmax_fit(self.policy_, self.data_, lam=lam, max_iter=self.max_iter)]
+            else:
+                losses = [subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=lam,
+                                           rng=rng) for _ in range(self.epochs)]
             self.history_.append({"round": t, "decisions": added, "aggregate": len(self.data_),
                                   "visits": self.data_.visits(), "loss": round(losses[-1], 4),
                                   "epoch_losses": [round(x, 4) for x in losses],
@@ -235,7 +256,7 @@ class DaggerTrainer:
 
     def get_params(self) -> dict:
         return {k: getattr(self, k) for k in ("rounds", "schedule", "config", "epochs", "alpha0", "gamma", "lam",
-                                              "max_steps", "max_sdc_steps", "seed")}
+                                              "max_steps", "max_sdc_steps", "seed", "learner", "max_iter")}
 
 
 @dataclass(frozen=True)

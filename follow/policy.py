@@ -34,8 +34,8 @@ from routekit.segment.errors import ModelError
 
 from .features import FeatureSpace
 
-__all__ = ["LinearPolicy", "Decisions", "hinge_subgradient", "subgradient_step", "choose", "POLICY_FORMAT",
-           "POLICY_VERSION"]
+__all__ = ["LinearPolicy", "Decisions", "hinge_subgradient", "subgradient_step", "softmax_objective", "softmax_fit",
+           "choose", "POLICY_FORMAT", "POLICY_VERSION"]
 
 POLICY_FORMAT = "routekit-policy"
 POLICY_VERSION = 1
@@ -224,3 +224,78 @@ def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0
         if len(active):
             policy.W[active] -= step * d
     return loss_sum / counts.sum()
+
+
+def _stacked(data: Decisions, n_indicators: int):
+    """The aggregate as one matrix: every candidate row of every decision (float32), the decision each row belongs
+    to, the offsets of the decisions' first rows, the experts' rows and the decisions' indicator matrix."""
+    import scipy.sparse as sp
+
+    sizes = np.array([len(b) for b in data.blocks], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    rows = np.concatenate([b.astype(np.float32) for b in data.blocks])
+    owner = np.repeat(np.arange(len(sizes)), sizes)
+    n = len(sizes)
+    lens = np.array([len(a) for a in data.actives], dtype=np.int64)
+    cols = np.concatenate(data.actives) if lens.sum() else np.zeros(0, dtype=np.int64)
+    A = sp.csr_matrix((np.ones(len(cols)), cols, np.concatenate([[0], np.cumsum(lens)])), shape=(n, n_indicators))
+    S = sp.csr_matrix((np.ones(len(owner), dtype=np.float32), (owner, np.arange(len(owner)))),
+                      shape=(n, len(owner)))
+    return rows, owner, offsets, offsets[:-1] + np.asarray(data.experts, dtype=np.int64), A, S
+
+
+def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, nb: int) -> tuple[float, np.ndarray]:
+    """Count-weighted mean negative log-likelihood of the expert's rows under ``p(a | s) = exp(-w.phi(s, a)) /
+    sum_b exp(-w.phi(s, b))`` (the candidates of each state normalised against each other) plus ``lam/2 ||x||^2``,
+    and its gradient; ``x`` is the policy's flat weights ``[w | W]``."""
+    rows, owner, offsets, expert_rows, A, S = stacked
+    ni = A.shape[1]
+    w, W = x[:nb], x[nb:].reshape(ni, nb)
+    E = (w[None, :] + A @ W).astype(np.float32)
+    c = np.einsum("ij,ij->i", rows, E[owner])
+    m = np.minimum.reduceat(c, offsets[:-1])
+    z = np.exp(-(c - m[owner]))
+    Z = np.add.reduceat(z, offsets[:-1])
+    nll = c[expert_rows] - m + np.log(Z)
+    g = -(z / Z[owner]) * weights[owner]
+    g[expert_rows] += weights
+    GE = np.asarray(S @ (g[:, None] * rows), dtype=np.float64)
+    grad = np.concatenate([GE.sum(axis=0), np.asarray(A.T @ GE).ravel()]) / weights.sum()
+    value = float(weights @ nll) / weights.sum()
+    return value + 0.5 * lam * float(x @ x), grad + lam * x
+
+
+def softmax_fit(policy: LinearPolicy, data: Decisions, *, lam: float = 1e-5, max_iter: int = 100) -> float:
+    """Fit the policy's weights to the aggregated decisions by minimising :func:`softmax_objective` with L-BFGS,
+    warm-started from the current weights: a conditional-logit (ranking) learner over each state's candidates, the
+    alternative to Eq. 11's subgradient steps. A decision visited ``count`` times weighs ``count``. Returns the
+    final objective (without the penalty's share it is the mean log-loss of the expert's rows).
+
+    Examples
+    --------
+    Two decisions of three candidates, one feature: the expert's row has the smallest value in both, so the
+    fitted weight is positive and the policy picks the expert's rows.
+
+    >>> from routekit.follow.features import FeatureSpace
+    >>> fs = FeatureSpace()
+    >>> pol = LinearPolicy(fs)
+    >>> D = Decisions()
+    >>> for vals, e in (([0.1, 0.5, 0.9], 0), ([0.7, 0.2, 0.8], 1)):
+    ...     B = np.zeros((3, fs.n_base)); B[:, 0] = vals; D.add(None, B, np.zeros(0, dtype=int), e)
+    >>> _ = softmax_fit(pol, D, lam=1e-3)
+    >>> bool(pol.w[0] > 0), [int(np.argmin(pol.costs(b.astype(float), a))) for b, a in zip(D.blocks, D.actives)]
+    (True, [0, 1])
+    """
+    from scipy.optimize import minimize
+
+    if not len(data):
+        raise ValueError("no decisions to learn from")
+    nb = policy.features.n_base
+    stacked = _stacked(data, len(policy.features.indicators))
+    counts = np.asarray(data.counts, dtype=np.float64)
+    res = minimize(softmax_objective, policy.flat(), args=(stacked, counts, lam, nb), jac=True, method="L-BFGS-B",
+                   options={"maxiter": max_iter})
+    policy.w = res.x[:nb].copy()
+    policy.W = res.x[nb:].reshape(policy.W.shape).copy()
+    policy.t += 1
+    return float(res.fun)
