@@ -14,8 +14,9 @@ trained what).
 document, ``{"format": "routekit-stata-decoder", "version": 1, "decoder", "tagger", "settings", "training_data",
 "routekit_version", "sha256"}``: ``decoder`` is :meth:`~routekit.follow.stata_decoder.GlobalDecoder.to_json`
 (parameters, indicator vocabulary, weights, the word -> object-tag lexicon), ``tagger`` the base64 of the SDC
-tagger's own CRF model file (:meth:`routekit.segment.sdc_tagger.SdcTagger.save`, itself checksummed),
-``settings`` the passes chosen inside and their inner figures, ``training_data`` the SHA-256 of every file
+tagger's own CRF model file (:meth:`routekit.segment.sdc_tagger.SdcTagger.to_base64`, the file
+:meth:`~routekit.segment.sdc_tagger.SdcTagger.save` writes, itself checksummed; a Stata policy file carries its
+tagger the same way, :mod:`routekit.follow.policy`), ``settings`` the passes chosen inside and their inner figures, ``training_data`` the SHA-256 of every file
 training read (``directions.csv``, the annotation files, the map files), and ``sha256`` is over the canonical JSON
 (sorted keys, no spaces) of everything else. Nothing is pickled. A foreign file, a policy file, a CRF model file,
 another version, an edited or a truncated file each raise one :class:`~routekit.segment.errors.ModelError` line
@@ -41,13 +42,10 @@ map is read: no directions.
 
 from __future__ import annotations
 
-import base64
 import hashlib
 import json
-import os
 import re
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -198,18 +196,10 @@ def _digest(body: dict) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
-def _tagger_bytes(tagger) -> bytes:
-    """The tagger's CRF model file, as :meth:`~routekit.segment.sdc_tagger.SdcTagger.save` writes it."""
-    with tempfile.TemporaryDirectory(prefix="routekit-model-") as tmp:
-        path = Path(tmp) / "tagger.crf"
-        tagger.save(path)
-        return path.read_bytes()
-
-
 def model_document(model: DecoderModel) -> dict:
     """The JSON document of a model file (module docstring), ``sha256`` last."""
     body = {"format": MODEL_FORMAT, "version": MODEL_VERSION, "decoder": model.decoder.to_json(),
-            "tagger": base64.b64encode(_tagger_bytes(model.tagger)).decode("ascii"),
+            "tagger": model.tagger.to_base64(),
             "settings": model.settings, "training_data": [dict(f) for f in model.training_data],
             "routekit_version": model.routekit_version}
     body["sha256"] = _digest(body)
@@ -319,21 +309,16 @@ def model_from_document(doc: dict, path) -> DecoderModel:
 
     try:
         decoder = GlobalDecoder.from_json(doc["decoder"])
-        tagger_raw = base64.b64decode(doc["tagger"], validate=True)
+        tagger_text = doc["tagger"]
         settings = dict(doc["settings"])
         files = tuple(dict(f) for f in doc["training_data"])
         version = str(doc["routekit_version"])
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ModelError(f"malformed decoder model ({type(exc).__name__}: {exc})", path=path) from None
-    fd, tmp = tempfile.mkstemp(prefix="routekit-tagger-", suffix=".crf")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(tagger_raw)
-        tagger = SdcTagger.load(tmp)
+        tagger = SdcTagger.from_base64(tagger_text)
     except ModelError as exc:
         raise ModelError(f"malformed decoder model (its SDC tagger: {exc.problem})", path=path) from None
-    finally:
-        os.unlink(tmp)
     return DecoderModel(decoder, tagger, settings, files, version)
 
 

@@ -10,12 +10,17 @@ nested inside another's landmark are learnt and the outer one loses its landmark
 
 from __future__ import annotations
 
+import base64
+import os
+import tempfile
+from pathlib import Path
 from typing import Sequence
 
 from joblib import delayed
 
 from .crf import CrfChunker
 from .cross_validation import complement, fold_indices, run_parallel
+from .errors import ModelError
 from .features import RICH_TEMPLATE
 from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, Span, group_fields, sdc_tags, spans_from_tags
 
@@ -89,6 +94,38 @@ class SdcTagger:
         tagger = cls(c1=crf.c1, c2=crf.c2, max_iterations=crf.max_iterations)
         tagger.crf_ = crf
         return tagger
+
+    def to_base64(self) -> str:
+        """The model file :meth:`save` writes, as base64 text: how a JSON document carries its tagger (a decoder
+        model file's and a Stata policy file's ``tagger``; :meth:`from_base64` reads it back)."""
+        with tempfile.TemporaryDirectory(prefix="routekit-tagger-") as tmp:
+            path = Path(tmp) / "tagger.crf"
+            self.save(path)
+            return base64.b64encode(path.read_bytes()).decode("ascii")
+
+    @classmethod
+    def from_base64(cls, text) -> "SdcTagger":
+        """The tagger :meth:`to_base64` wrote.
+
+        Raises
+        ------
+        ModelError
+            When ``text`` is not base64 or the model file it holds is refused by :meth:`load` (truncated, edited,
+            foreign); the error names no file (the caller names the document that carried it).
+        """
+        try:
+            raw = base64.b64decode(text, validate=True)
+        except (TypeError, ValueError) as exc:  # binascii.Error is a ValueError
+            raise ModelError(f"not base64 text ({exc})") from None
+        fd, tmp = tempfile.mkstemp(prefix="routekit-tagger-", suffix=".crf")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(raw)
+            return cls.load(tmp)
+        except ModelError as exc:
+            raise ModelError(exc.problem) from None
+        finally:
+            os.unlink(tmp)
 
 
 def _sdc_fold(test, token_lists, sdcs, factory):
