@@ -391,7 +391,9 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     from routekit.segment.stata import check_floor_dir, load_stata_floor
 
     path = check_floor_dir(path, directions=False)
-    floor = load_stata_floor(path) if (path / "directions.csv").is_file() else None  # else a map-only floor
+    # without directions.csv, a map-only floor; the directions give the routes and the floor's name, and their
+    # annotations are no part of the map (not read here)
+    floor = load_stata_floor(path, annotations=False) if (path / "directions.csv").is_file() else None
     map_file = path / "map" / "occupancy.cmf.gz"
     grid = read_carmen_map(map_file)
     regions_file = path / "map" / "regions.tag"

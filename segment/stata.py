@@ -114,8 +114,9 @@ def check_floor_dir(path, *, directions: bool) -> Path:
     return path
 
 
-def load_stata_floor(path) -> StataFloor:
-    """Load a Stata-style floor directory.
+def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
+    """Load a Stata-style floor directory (without ``annotations``, its directions only: ``annotations/`` is not
+    read, and the floor has no annotators).
 
     Raises
     ------
@@ -150,13 +151,13 @@ def load_stata_floor(path) -> StataFloor:
             directions.append(Direction(len(directions), subject, r, j, f"R{a}", f"R{b}", text,
                                         tuple(t for t, _ in toks), tuple(o for _, o in toks)))
     by_cell = {(d.row, d.route): d for d in directions}
-    annotations: dict[str, dict[int, list[Sdc]]] = {}
+    sdcs_of: dict[str, dict[int, list[Sdc]]] = {}
     snapped: dict[str, int] = {}
     counted: dict[str, int] = {}
     folder = path / "annotations"
-    for ann_dir in sorted(p for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []:
+    for ann_dir in sorted(p for p in folder.iterdir() if p.is_dir()) if annotations and folder.is_dir() else []:
         name = ann_dir.name
-        annotations[name], snapped[name], counted[name] = {}, 0, 0
+        sdcs_of[name], snapped[name], counted[name] = {}, 0, 0
         for file in sorted(ann_dir.glob("subject_row_*.xml")):
             m = re.search(r"subject_row_(\d+)\.xml$", file.name)
             row = int(m.group(1))
@@ -194,5 +195,5 @@ def load_stata_floor(path) -> StataFloor:
                         counted[name] += 1
                         snapped[name] += moved
                     sdcs.append(Sdc(**{f: spans[f] for f in FIELDS}))
-                annotations[name][d.index] = sdcs
-    return StataFloor(path, floor, directions, annotations, snapped, counted)
+                sdcs_of[name][d.index] = sdcs
+    return StataFloor(path, floor, directions, sdcs_of, snapped, counted)
