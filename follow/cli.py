@@ -83,22 +83,53 @@ def _planner_doc(envs: dict):
     return {"decoder": planner.decoder.to_json(), "unknown_cost": planner.unknown_cost}
 
 
-def _stata_model_episodes(args):
-    """A floor's environment and its directions with SDCs from a tagger cross-validated by subject, start heading
-    unknown (for ``policy eval --model``)."""
-    from .stata_evaluation import stata_folds
+def _tagger_doc(args) -> dict:
+    """The SDC tagger a Stata policy file carries (:attr:`routekit.follow.policy.LinearPolicy.tagger`): trained on
+    the gold SDCs of every annotated direction of the training floor, as the decoder model file's
+    (:func:`routekit.follow.stata_model.train_model`)."""
+    from routekit.segment.stata import load_stata_floor
 
-    data = stata_folds(_floor_dir(args), jobs=args.jobs, cuts=args.stata_expert)
-    return {data["env"].name: data["env"]}, [data["main"][i] for i in data["indices"]], data
+    from .stata_evaluation import gold_annotator
+    from .stata_global import fold_tagger
+
+    floor = load_stata_floor(_floor_dir(args))
+    annotator = gold_annotator(floor)
+    gold = floor.annotations[annotator]
+    if not args.quiet:
+        print(f"training the SDC tagger the policy file keeps on the {len(gold)} directions {annotator} annotated",
+              file=sys.stderr)
+    tagger = fold_tagger(floor, gold, sorted(gold))
+    return {"crf": tagger.to_base64(), "floor": Path(floor.path).resolve().name, "directions": len(gold),
+            "gold_annotator": annotator}
 
 
-def _check_inputs(args) -> None:
+def _stata_model_episodes(args, tagger):
+    """A floor's environment and every direction with words, its SDCs from ``tagger`` (the policy file's), start
+    heading unknown (for ``policy eval --model``): only ``directions.csv`` and ``map/`` are read, never the
+    annotations."""
+    from routekit.segment.stata import load_stata_floor
+
+    from .stata_environment import stata_environment, stata_episodes
+
+    floor = load_stata_floor(_floor_dir(args), annotations=False)
+    env = stata_environment(_floor_dir(args))
+    indices = [d.index for d in floor.directions if d.tokens]
+    tagged = dict(zip(indices, tagger.predict([list(floor.directions[i].tokens) for i in indices])))
+    episodes = stata_episodes(env, floor, tagged, indices=indices, expert=False, heading_unknown=True,
+                              cuts=args.stata_expert)
+    # the goal as the only sub-goal: the corpus profile's route lengths
+    profiled = stata_episodes(env, floor, tagged, indices=indices, cuts="goal")
+    return {env.name: env}, episodes, {"env": env, "floor": floor, "indices": indices, "profiled": profiled}
+
+
+def _check_inputs(args, *, annotations: bool = True) -> None:
     """Read what the command will read first, with light modules only, so that a bad floor or SAIL directory or
-    policy file is reported in a fraction of a second, before the policy, scikit-learn and spaCy are imported."""
+    policy file is reported in a fraction of a second, before the policy, scikit-learn and spaCy are imported
+    (a Stata floor's annotations only with ``annotations``)."""
     if args.env == "stata":
         from routekit.segment.stata import load_stata_floor
 
-        load_stata_floor(_floor_dir(args))
+        load_stata_floor(_floor_dir(args), annotations=annotations)
     elif args.env == "sail":
         from routekit.backend.sail import load_sail_maps
 
@@ -194,6 +225,8 @@ def _cmd_train(args) -> int:
     trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=not args.quiet, **params)
     trainer.fit(envs, episodes)
     trainer.policy_.planner = _planner_doc(envs)
+    if args.env == "stata":
+        trainer.policy_.tagger = _tagger_doc(args)
     trainer.policy_.save(args.output, args.env)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
@@ -273,11 +306,13 @@ def _cmd_eval(args) -> int:
         policy, env_name = LinearPolicy.load(args.model)  # a bad policy file is reported before the heavy imports
         if env_name != args.env:
             raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
-    _check_inputs(args)
+        tagger = policy.sdc_tagger(args.model) if args.env == "stata" else None  # and a bad tagger in it
+    _check_inputs(args, annotations=not args.model)
     from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
 
     if args.model:
-        envs, episodes, stata = _stata_model_episodes(args) if args.env == "stata" else (*_training(args), None)
+        envs, episodes, stata = (_stata_model_episodes(args, tagger) if args.env == "stata"
+                                 else (*_training(args), None))
         envs = _planned_envs(envs, policy)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
                           full_map=policy.params.get("config") == "full-map",
@@ -285,9 +320,10 @@ def _cmd_eval(args) -> int:
                           max_sdc_steps=policy.params.get("max_sdc_steps", 8))
         ok, err = score_rollouts(envs, episodes, ends)
         sdcs = {"office": "gold-chunk SDCs", "sail": "SDC-tagger SDCs",
-                "stata": "SDCs of a tagger cross-validated by subject on this floor; start heading unknown: each "
-                         "heading towards a neighbour of the start tried"}[args.env]
-        result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; not held out)",
+                "stata": "SDCs of the policy file's SDC tagger, the floor's annotations not read; start heading "
+                         "unknown: each heading towards a neighbour of the start tried"}[args.env]
+        held = "not held out" if args.env != "stata" else "not held out on the floor the file was trained on"
+        result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; {held})",
                   "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
                             "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}
         if stata is not None:
@@ -295,13 +331,15 @@ def _cmd_eval(args) -> int:
 
             floor, indices = stata["floor"], stata["indices"]
             result["data"] = str(args.data)
+            result["tagger"] = {k: v for k, v in policy.tagger.items() if k != "crf"}
             result["rows"][0].update(within_fractions(err))
             result["per_route"] = {"model": route_breakdown(floor, indices, ok, err)}
             ceiling = follower_ceiling(floor)
             if ceiling:
                 judged = [i for i in indices if i in ceiling]
                 result["followers_per_route"] = route_breakdown(floor, judged, [ceiling[i] for i in judged])
-            result["corpus"] = corpus_profile(stata["env"], [stata["train"][i] for i in indices])
+            result["corpus"] = {**corpus_profile(stata["env"], stata["profiled"]),
+                                "sdcs": "the policy file's tagger"}
     else:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}
@@ -598,15 +636,18 @@ def register(sub) -> None:
                    help="Table I configuration (default complete), or global-decoder (--env stata): the global "
                         "decoder with its SDC tagger, written as a decoder model file (docs/stata-decoder.md)")
     add_path_argument(p, "-o", "--output", kind="out-file", required=True,
-                      help="policy file to write (JSON), or the decoder model file with --config global-decoder")
+                      help="policy file to write (JSON; --env stata: with the decoder its features read and an SDC "
+                           "tagger trained on the floor's gold SDCs), or the decoder model file with --config "
+                           "global-decoder")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
     _common(p)
     add_path_argument(p, "--model", kind="file", what="model file",
-                      help="evaluate this policy file instead of training per fold; or, with --env stata, a decoder "
-                           "model file (`policy train --config global-decoder`): its rows on every annotated "
-                           "direction of --data, nothing trained")
+                      help="evaluate this policy file instead of training per fold (--env stata: every direction "
+                           "of --data, SDCs from the file's tagger; the floor needs directions.csv and map/ only); "
+                           "or, with --env stata, a decoder model file (`policy train --config global-decoder`): its "
+                           "rows on every annotated direction of --data, nothing trained")
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
     add_path_argument(p, "--history", kind="out-file", help="write each fold's per-round DAgger history here (JSON)")
     p.add_argument("--splits", type=int, default=0,

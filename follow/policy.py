@@ -16,8 +16,13 @@ Fig. 4's iteration index), so the step keeps decaying across rounds. Blocks are 
 
 Policy files are JSON: ``{"format": "routekit-policy", "version": 1, "env", "feature_names", "features",
 "weights", "params", "sha256"}`` (Stata policies also ``"planner"``: the global decoder their ``decoder`` features
-read, :meth:`routekit.follow.stata_decoder.GlobalDecoder.to_json`, and its unknown-SDC cost), the hash over the canonical JSON of everything else; a missing, truncated,
-foreign or edited file raises :class:`routekit.segment.errors.ModelError`. Never pickle.
+read, :meth:`routekit.follow.stata_decoder.GlobalDecoder.to_json`, and its unknown-SDC cost; and ``"tagger"``: the
+SDC tagger that gives the test directions' SDCs, ``{"crf": base64 of its CRF model file
+(:meth:`routekit.segment.sdc_tagger.SdcTagger.to_base64`), "floor", "directions", "gold_annotator"}``, what it was
+trained on), the hash over the canonical JSON of everything else, the tagger included; a missing, truncated,
+foreign or edited file raises :class:`routekit.segment.errors.ModelError`. Never pickle. ``"tagger"`` came after
+version 1 without changing it: an older routekit reads such a file (and ignores the tagger), and a file without
+one still loads (:meth:`LinearPolicy.sdc_tagger` refuses it where the tagger is needed).
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ class LinearPolicy:
     t: int = 0
     params: dict = field(default_factory=dict)
     planner: dict | None = None
+    tagger: dict | None = None
 
     def __post_init__(self):
         nb, ni = self.features.n_base, len(self.features.indicators)
@@ -76,6 +82,27 @@ class LinearPolicy:
     def flat(self) -> np.ndarray:
         return np.concatenate([self.w, self.W.ravel()])
 
+    def sdc_tagger(self, path=None):
+        """The SDC tagger the policy file carries (:class:`routekit.segment.sdc_tagger.SdcTagger`).
+
+        Raises
+        ------
+        ModelError
+            Naming ``path`` (the policy file), in one line: the file carries no tagger, or its tagger does not load
+            (not base64, or a CRF model file that is truncated or edited).
+        """
+        if self.tagger is None:
+            raise ModelError("policy file carries no SDC tagger (written before policy files kept one, or edited): "
+                             "train it again with `routekit policy train --env stata`", path=path)
+        from routekit.segment.sdc_tagger import SdcTagger
+
+        try:
+            return SdcTagger.from_base64(self.tagger["crf"])
+        except KeyError:
+            raise ModelError('malformed policy file (its SDC tagger has no "crf")', path=path) from None
+        except ModelError as exc:
+            raise ModelError(f"malformed policy file (its SDC tagger: {exc.problem})", path=path) from None
+
     # -- files ----------------------------------------------------------------------------------------------
     def to_json(self, env: str) -> dict:
         body = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "env": env,
@@ -83,6 +110,8 @@ class LinearPolicy:
                 "weights": [float(x) for x in self.flat()], "params": dict(self.params, t=self.t)}
         if self.planner is not None:
             body["planner"] = self.planner
+        if self.tagger is not None:
+            body["tagger"] = self.tagger
         body["sha256"] = _digest(body)
         return body
 
@@ -124,7 +153,11 @@ class LinearPolicy:
         planner = doc.get("planner")
         if planner is not None and not isinstance(planner, dict):
             raise ModelError("malformed policy file (planner is not an object)", path=path)
-        return cls(feats, flat[:nb], flat[nb:], t=t, params=params, planner=planner), str(doc["env"])
+        tagger = doc.get("tagger")
+        if tagger is not None and not isinstance(tagger, dict):
+            raise ModelError("malformed policy file (tagger is not an object)", path=path)
+        return (cls(feats, flat[:nb], flat[nb:], t=t, params=params, planner=planner, tagger=tagger),
+                str(doc["env"]))
 
 
 def _digest(body: dict) -> str:
