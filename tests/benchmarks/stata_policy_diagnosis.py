@@ -105,6 +105,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("-o", "--output")
     ap.add_argument("--trainer", default="{}", help="extra DaggerTrainer parameters, as JSON")
+    ap.add_argument("--expert", default="decoder", choices=("decoder", "goal", "aligned"),
+                    help="the expert's sub-goals (routekit.follow.stata_environment.EXPERTS)")
     args = ap.parse_args(argv)
 
     from routekit.follow.dagger import DaggerTrainer
@@ -124,13 +126,18 @@ def main(argv=None) -> int:
     space = space_of(env)
     decoder, passes, _ = train_decoder(space, floor, gold, tr)
     planned = with_planner(env, DecoderPlanner(space, decoder, learned_unknown_cost(decoder, space, floor, gold, tr)))
-    train = decoder_episodes(planned, floor, gold, tr, decoder, space)
+    if args.expert == "decoder":
+        train = decoder_episodes(planned, floor, gold, tr, decoder, space)
+    else:
+        from routekit.follow.stata_environment import stata_episodes
+
+        train = [e for e in stata_episodes(planned, floor, gold, indices=tr, cuts=args.expert) if e.subgoals]
     print(f"decoder trained ({passes} passes) and {len(train)} training episodes in "
           f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
     trainer = DaggerTrainer(rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True,
                             **json.loads(args.trainer))
     trainer.fit({env.name: planned}, train)
-    out = {"data": args.data, "training_directions": len(train), "rounds": args.rounds,
+    out = {"data": args.data, "training_directions": len(train), "rounds": args.rounds, "expert": args.expert,
            "trainer": trainer.get_params(), "history": trainer.history_,
            "final": diagnose(planned, train, trainer.features_, trainer.policy_, STATA_MAX_STEPS),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
