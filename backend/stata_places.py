@@ -119,6 +119,10 @@ class PlaceGraph:
     segments : networkx.Graph
         Places joined by corridor runs: edge attributes ``length`` (metres) and ``nodes`` (the run's roadmap
         nodes, end to end).
+    arms : dict
+        Intersection place to the first roadmap edge (a frozenset of two nodes) of each of its cluster's arms that
+        are not spurs: an unknown-map follower counts the place as an intersection only once three of them are
+        known (:meth:`routekit.follow.stata_environment.StataEnvironment.is_target`).
     params : dict
         The thresholds it was built with.
     """
@@ -129,6 +133,7 @@ class PlaceGraph:
     clearance: dict = field(repr=False)
     segments: nx.Graph = field(repr=False)
     params: dict = field(default_factory=dict)
+    arms: dict = field(default_factory=dict, repr=False)
 
     def counts(self) -> dict:
         """How many places of each kind, intersection clusters and segments (for ``map show --json``)."""
@@ -143,8 +148,8 @@ class PlaceGraph:
                 "segments": self.segments.number_of_edges()}
 
 
-def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str]]:
-    """(length, far node) of every chain leaving ``cluster`` until a node where ``is_stop`` holds."""
+def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str, tuple[str, str]]]:
+    """(length, far node, first edge) of every chain leaving ``cluster`` until a node where ``is_stop`` holds."""
     out = []
     for u in cluster:
         for v in g.adj[u]:
@@ -157,7 +162,7 @@ def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str]]:
                 prev, cur = cur, nxt
                 if cur in cluster:
                     break
-            out.append((length, cur))
+            out.append((length, cur, (u, v)))
     return out
 
 
@@ -270,6 +275,7 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
             f[k] = f.get(k, ()) + v if isinstance(v, tuple) else v
 
     cluster_of: dict[str, int] = {}
+    arm_edges: dict[str, tuple] = {}
     for cid, comp in enumerate(sorted(nx.connected_components(jg), key=lambda c: min(c, key=str))):
         comp = set(comp)
         arms = _arms(g, comp, lambda n: g.degree(n) >= 3)
@@ -280,6 +286,7 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
             flag(rep, open_area=True, cluster=cid)
         elif len(real) >= 3:
             flag(rep, intersection=True, cluster=cid)
+            arm_edges[rep] = tuple(frozenset(a[2]) for a in real)
             for n in comp:
                 cluster_of[n] = cid
     for n in g:
@@ -307,7 +314,7 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
     places = {n: places[n] for n in ids if n in places}
     return PlaceGraph(places, cluster_of, door_node, clearance, _segments(g, places),
                       {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap,
-                       "open_spacing": open_spacing, "regions": regions})
+                       "open_spacing": open_spacing, "regions": regions}, arm_edges)
 
 
 def _segments(g: nx.Graph, places: dict) -> nx.Graph:

@@ -68,7 +68,7 @@ def candidate_moves(env, smap, pose: Pose, sdc_start: Pose) -> list[Action]:
     moves = smap.shortest_paths(pose.place)
     frontier = set(smap.frontier())
     for target in sorted(moves):
-        if target == pose.place or not (target in frontier or env.is_target(target)):
+        if target == pose.place or not (target in frontier or env.is_target(target, smap)):
             continue
         move = tuple(moves[target])
         end = Pose(target, env.heading_to(move[-2], move[-1]))

@@ -171,10 +171,13 @@ def _trainer_params(args, *, inner: bool = False) -> dict:
     if args.rounds is None:
         args.rounds = STATA_ROUNDS if args.env == "stata" else 25
     params = {"rounds": args.rounds, "epochs": epochs if epochs == "inner" else int(epochs), "seed": args.seed}
+    learner = getattr(args, "learner", None)
+    params["learner"] = learner or ("softmax" if args.env == "stata" else "subgradient")
     if args.env == "stata":
-        from .stata_evaluation import STATA_MAX_STEPS
+        from .stata_evaluation import STATA_MAX_SDC_STEPS, STATA_MAX_STEPS
 
         params["max_steps"] = STATA_MAX_STEPS
+        params["max_sdc_steps"] = STATA_MAX_SDC_STEPS
     return params
 
 
@@ -509,7 +512,6 @@ def _cmd_show(args) -> int:
     if env_name != args.env:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
     from .draw import draw_rollout
-    from .rollout import follow_dir
 
     if args.env == "stata" and policy.planner:   # no training: the saved planner, the directions' gold SDCs
         from routekit.segment.stata import load_stata_floor
@@ -521,7 +523,7 @@ def _cmd_show(args) -> int:
         floor = load_stata_floor(_floor_dir(args))
         envs = _planned_envs({env.name: env}, policy)
         episodes = stata_episodes(envs[env.name], floor, floor.annotations[gold_annotator(floor)], expert=False,
-                                  cuts="decoder")
+                                  cuts="decoder", heading_unknown=True)
     else:
         envs, episodes = _training(args)
     if args.direction:
@@ -531,12 +533,43 @@ def _cmd_show(args) -> int:
         ep = found[0]
     else:
         ep = episodes[0]
-    trace = follow_dir(envs[ep.env], ep, policy.features, _policy_actor(policy),
-                       full_map=policy.params.get("config") == "full-map",
-                       max_steps=policy.params.get("max_steps", 40), max_sdc_steps=policy.params.get("max_sdc_steps", 8))
+    params = {"full_map": policy.params.get("config") == "full-map", "max_steps": policy.params.get("max_steps", 40),
+              "max_sdc_steps": policy.params.get("max_sdc_steps", 8)}
+    trace = _shown_trace(envs[ep.env], ep, policy, params)
     draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id}", caption=ep.text, panels=args.panels)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
+
+
+def _shown_trace(env, ep, policy, params):
+    """The rollout ``policy show`` draws: an episode whose start heading is unknown (Stata) is followed from each
+    of the start's headings and the rollout of least mean chosen cost is kept, as evaluation does
+    (:func:`routekit.follow.evaluation.follow_all`) -- never the heading towards the goal."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from routekit.backend.maps import Pose
+
+    from .rollout import follow_dir
+
+    if ep.group != "heading-unknown":
+        return follow_dir(env, ep, policy.features, _policy_actor(policy), **params)
+    best = None
+    for h in env.start_headings(ep.start.place):
+        costs: list = []
+
+        def actor(B, active, actions, expert, costs=costs):
+            c = policy.costs(B, active)
+            k = int(np.argmin(c))
+            costs.append(float(c[k]))
+            return k
+
+        trace = follow_dir(env, replace(ep, start=Pose(ep.start.place, h)), policy.features, actor, **params)
+        score = float(np.mean(costs)) if costs else 0.0
+        if best is None or score < best[0] - 1e-12:
+            best = (score, trace)
+    return best[1]
 
 
 def _policy_actor(policy):
@@ -618,6 +651,10 @@ def _common(p, *, several_data: bool = False) -> None:
     p.add_argument("--epochs", type=_epochs, default=None,
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")
+    p.add_argument("--learner", choices=("subgradient", "softmax"), default=None,
+                   help="how each DAgger round fits the aggregate: Eq. 11's subgradient passes (default on office "
+                        "and SAIL) or the softmax ranking learner over each state's candidates (default on Stata "
+                        "floors, where the subgradient passes did not fit the expert: docs/stata-policy.md)")
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
     cores = available_cores()
     add_jobs_options(p, default=cores, help=f"parallel processes (default: the cores available, at most 8; here "

@@ -34,7 +34,7 @@ from routekit.segment.cross_validation import run_parallel
 from routekit.segment.errors import UsageError
 
 from .environments import Environment, Episode
-from .features import ABLATIONS, FeatureSpace, build_vocabulary, path_geometry, verb_class
+from .features import _NPATH, ABLATIONS, FeatureSpace, build_vocabulary, verb_class
 from .policy import Decisions, LinearPolicy, choose, softmax_fit, subgradient_step
 from .rollout import follow_dir
 
@@ -288,11 +288,11 @@ def expert_demonstrations(envs: dict, episodes: Sequence[Episode], **rollout_par
         if ep.subgoals is None or not ep.sdcs:
             continue
         env = envs[ep.env]
-        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True, **rollout_params)
+        rows: list = []   # each decision's base block: the STOP rows' path group is what the robot saw then
+        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
+                           record=lambda key, B, active, e: rows.append(B[e, :_NPATH].copy()), **rollout_params)
         passes.setdefault((ep.env, ep.id), []).append(
-            (ep, [(verb_class(ep.sdcs[s.sdc]), path_geometry(env, s.action.path, s.sdc_start.heading,
-                                                             s.action.end.heading))
-                  for s in trace.steps if s.action.is_stop]))
+            (ep, [(verb_class(ep.sdcs[s.sdc]), geo) for s, geo in zip(trace.steps, rows) if s.action.is_stop]))
     return ExpertDemonstrations(dict(rollout_params), passes)
 
 

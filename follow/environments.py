@@ -159,9 +159,18 @@ class Environment:
     def perceive(self, pose: Pose) -> Observation:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def is_target(self, place: str) -> bool:
-        """May a path action end at this known place (besides frontier places)?"""
+    def is_target(self, place: str, smap: SemanticMap | None = None) -> bool:
+        """May a path action end at this known place (besides frontier places)? ``smap``: judged on what the
+        semantic map holds (an unknown-map follower's view); None: on the full map."""
         return True
+
+    def observed_crossings(self, smap: SemanticMap) -> frozenset | None:
+        """The places the path features count side branches at, judged on ``smap`` (None: every place)."""
+        return None
+
+    def observed_door_xy(self, smap: SemanticMap) -> dict | None:
+        """``{place: door object positions}`` of the doors ``smap`` holds (None: the floor has no door objects)."""
+        return None
 
     def turn_headings(self, pose: Pose) -> list[float]:
         """Headings a turn-in-place action may face from ``pose`` (never the current one)."""
@@ -271,8 +280,9 @@ class OfficeEnvironment(Environment):
             self._perceived[pose.place] = obs
         return obs
 
-    def is_target(self, place: str) -> bool:
-        # junctions are pass-through points where a door branches off; the door itself is the target
+    def is_target(self, place: str, smap: SemanticMap | None = None) -> bool:
+        # junctions are pass-through points where a door branches off; the door itself is the target (a kind of
+        # the floor file's place, which perception of the place itself tells)
         return self.graph.nodes[place].get("kind") != "junction"
 
     def goal_places(self, episode: Episode) -> list[str]:

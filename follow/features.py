@@ -22,8 +22,8 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`)
     ``final_ahead`` / ``final_left`` / ``final_right`` / ``final_behind`` (the side rule of
     :func:`routekit.backend.actions.relative_side`); ``intersections`` (interior places with a hallway branching
     off, / 3); ``halls_left``, ``halls_right``, ``doors_left``, ``doors_right`` (branches passed at interior places
-    on each side, relative to the heading of travel, / 3; counted in the full graph: the openings one sees walking
-    by); ``ends_door`` with the side the door is entered from (``door_left`` / ``door_right`` / ``door_ahead``) and
+    on each side, relative to the heading of travel, / 3; counted on the semantic map: the known edges and the
+    perceived door objects, :func:`path_geometry`); ``ends_door`` with the side the door is entered from (``door_left`` / ``door_right`` / ``door_ahead``) and
     ``door_nth_0`` .. ``door_nth_3`` (how many doors on that side were passed first: the office's ordinals);
     ``hall_nth_0`` .. ``hall_nth_2`` (hallways passed on the side of the final turn before it); ``dead_end`` (no
     edge ahead of the final pose); ``empty`` (the path has not moved); one-hot ``edges_1`` .. ``edges_4_or_more``
@@ -166,9 +166,30 @@ def _door_sides(env, node: str, heading: float, door_xy: dict) -> list[str]:
     return [side_of(heading, dx - x, dy - y) for dx, dy in door_xy.get(node, ())]
 
 
-def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.ndarray:
+def _observed_view(env, smap):
+    """What the path features may read of the floor around a path, as the semantic map ``smap`` holds it: the
+    known graph's adjacency, the frontier, the places that count as crossings and the perceived door objects
+    (None: the full floor). Kept on ``smap`` until it changes."""
+    if smap is None:
+        return None
+    hit = smap.__dict__.get("_feature_view")
+    if hit is not None and hit[0] == smap.version:
+        return hit[1]
+    view = (smap.known_graph().adj, frozenset(smap.frontier()), env.observed_crossings(smap),
+            env.observed_door_xy(smap))
+    smap.__dict__["_feature_view"] = (smap.version, view)
+    return view
+
+
+def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=None) -> np.ndarray:
     """The ``path`` group for a path of places entered with heading ``h0`` and ending facing ``hf`` (None: along
     the last edge). Cached per environment.
+
+    With the semantic map ``smap`` (what :func:`routekit.follow.rollout.follow_dir` passes) every count is of what
+    ``smap`` holds: side branches are known edges, doors perceived door objects, crossings the places
+    :meth:`~routekit.follow.environments.Environment.observed_crossings` names, and ``dead_end`` needs a path end
+    with no known edge ahead that is no frontier place (where the corridor may go on unseen). Without it the
+    full floor is read (the expert's canonical paths and the documentation's examples).
 
     Examples
     --------
@@ -186,7 +207,19 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     >>> float(f[BASE_NAMES.index("net_turn")]), int(f[BASE_NAMES.index("final_right")])
     (-1.0, 1)
     """
-    key = ("geo", tuple(path), h0, hf)  # exact: a hit returns what recomputing would (whatever ran before)
+    view = _observed_view(env, smap)
+    if view is None:
+        adj, frontier = env.graph.adj, frozenset()
+        door_xy = getattr(env, "door_xy", None)
+        crossings = getattr(env, "intersection_nodes", None)
+    else:
+        adj, frontier, crossings, door_xy = view
+    # exact: a hit returns what recomputing would (whatever ran before); with a semantic map, the key holds all
+    # of it the path reads (known neighbours, crossings and perceived doors at each place, the end's frontier)
+    key = ("geo", tuple(path), h0, hf)
+    if view is not None:
+        key += tuple((tuple(sorted(adj[p])), crossings is None or p in crossings,
+                      door_xy.get(p) if door_xy else None) for p in path) + (path[-1] in frontier,)
     hit = env.cache.get(key)
     if hit is not None:
         return hit
@@ -214,14 +247,12 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     per_node = []
     inter = 0
     # a floor whose doors are objects, not door edges (a Stata place graph): ``door_xy`` holds the door objects
-    # at each door place and ``intersection_nodes`` the places where corridors meet -- only their branches count
-    door_xy = getattr(env, "door_xy", None)
-    crossings = getattr(env, "intersection_nodes", None)
+    # at each door place and ``crossings`` the places where corridors meet -- only their branches count
     for i in range(1, len(path) - 1):
         here, prev, nxt = path[i], path[i - 1], path[i + 1]
         h_in = heads[i - 1]
         got = {"halls_left": 0, "halls_right": 0, "doors_left": 0, "doors_right": 0}
-        for m, data in g.adj[here].items():
+        for m, data in adj[here].items():
             if m in (prev, nxt) or (crossings is not None and here not in crossings):
                 continue
             side = _side(env.heading_to(here, m) - h_in)
@@ -258,8 +289,8 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None) -> np.n
     if fs in ("left", "right"):
         before = sum(n[f"halls_{fs}"] for n in per_node)
         f[c[f"hall_nth_{min(before, 2)}"]] = 1.0
-    ahead = any(_side(env.heading_to(path[-1], m) - hf) == "ahead" and d.get("kind") != "door"
-                for m, d in g.adj[path[-1]].items())
+    ahead = path[-1] in frontier or any(_side(env.heading_to(path[-1], m) - hf) == "ahead" and d.get("kind") != "door"
+                                        for m, d in adj[path[-1]].items())
     f[c["dead_end"]] = 0.0 if ahead else 1.0
     f[c["empty"]] = 1.0 if len(path) == 1 else 0.0
     if len(path) > 1:
@@ -410,8 +441,9 @@ class FeatureSpace:
             self._sim = _similarity_scorer()
         return self._sim.score(list(words), name)
 
-    def rows(self, env, sdc: Sdc, sdc_start_heading: float, actions: Sequence[Action]) -> np.ndarray:
-        """The base block B (len(actions) x n_base), float64, masked by the ablation.
+    def rows(self, env, sdc: Sdc, sdc_start_heading: float, actions: Sequence[Action], smap=None) -> np.ndarray:
+        """The base block B (len(actions) x n_base), float64, masked by the ablation; ``smap``, the semantic map
+        the path features read (:func:`path_geometry`).
 
         Built block by block: the path rows of every action, the landmark rows of the actions with a landmark,
         one similarity per distinct landmark, their products, then the STOP columns."""
@@ -423,7 +455,7 @@ class FeatureSpace:
         if not n:
             return B
         h0 = sdc_start_heading
-        B[:, :_NPATH] = [path_geometry(env, a.path, h0, a.end.heading) for a in actions]
+        B[:, :_NPATH] = [path_geometry(env, a.path, h0, a.end.heading, smap) for a in actions]
         o = _NPATH
         marks = np.array([a.landmark for a in actions])
         with_mark = np.flatnonzero(marks >= 0)

@@ -110,7 +110,7 @@ def follow_dir(env: Environment, episode: Episode, features: FeatureSpace, actor
         sdc = episode.sdcs[cur]
         actions = with_landmarks(env, smap, candidate_moves(env, smap, pose, sdc_start),
                                  object_radius=object_radius, max_objects=max_objects)
-        B = features.rows(env, sdc, sdc_start.heading, actions)
+        B = features.rows(env, sdc, sdc_start.heading, actions, smap)
         planner = getattr(env, "planner", None)
         if planner is not None:   # the decoder group (a Stata floor's receding-horizon plan over M)
             planner.fill(B, env, episode, cur, sdc_start, pose, smap, actions, features.mask)

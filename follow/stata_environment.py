@@ -84,11 +84,13 @@ class StataEnvironment(Environment):
                                for t, o in zip(floor.objects, floor.roadmap.objects))
         from routekit.backend.stata_places import place_graph
 
-        # the places the language names (intersections, doors, ends, region anchors, open areas) are the targets
-        # a path action may end at besides the frontier, and what the path features count
-        self.places = place_graph(floor)
+        # the places the language names (intersections, doors, ends, open areas; not the regions of
+        # regions.tag, which a user's map does not have) are the targets a path action may end at besides the
+        # frontier, and what the path features count -- each judged on what the robot has perceived
+        self.places = place_graph(floor, regions=False)
         self._targets = set(self.places.places)
         self.intersection_nodes = frozenset(n for n, p in self.places.places.items() if p.intersection)
+        self.door_objects = {n: p.doors for n, p in self.places.places.items() if p.doors}
         self.door_xy = {n: tuple(tuple(floor.objects[k].centroid) for k in p.doors)
                         for n, p in self.places.places.items() if p.doors}
         self._setup()
@@ -109,8 +111,39 @@ class StataEnvironment(Environment):
             self._perceived[pose.place] = obs
         return obs
 
-    def is_target(self, place: str) -> bool:
-        return place in self._targets
+    def is_target(self, place: str, smap=None) -> bool:
+        """A place of the place graph; with ``smap``, only as far as the semantic map shows it: a door place
+        once one of its door objects is perceived, an intersection once three of its arms' first edges are
+        known, an end once every roadmap edge at it is known (it is no frontier), an open area as soon as it is
+        known (its width is the grid's, seen with the place)."""
+        p = self.places.places.get(place)
+        if p is None:
+            return False
+        if smap is None:
+            return True
+        if place not in smap.places:
+            return False
+        if p.open_area or self._observed_intersection(place, smap):
+            return True
+        if p.doors and any(k in smap.objects for k in p.doors):
+            return True
+        return p.end and all(q in smap.places for q in self.graph.adj[place])
+
+    def _observed_intersection(self, place: str, smap) -> bool:
+        arms = self.places.arms.get(place)
+        return bool(arms) and sum(e in smap.edges for e in arms) >= 3
+
+    def observed_crossings(self, smap) -> frozenset:
+        return frozenset(n for n in self.intersection_nodes if n in smap.places and self._observed_intersection(n, smap))
+
+    def observed_door_xy(self, smap) -> dict:
+        out = {}
+        for n, doors in self.door_objects.items():
+            if n in smap.places:
+                seen = tuple(tuple(self.floor.objects[k].centroid) for k in doors if k in smap.objects)
+                if seen:
+                    out[n] = seen
+        return out
 
     def region_distance(self, region: str, place: str) -> float:
         """Metres from a node to a region's polygon (0 inside)."""

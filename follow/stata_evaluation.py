@@ -48,7 +48,7 @@ from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
 from .stata_environment import (StataEnvironment, follower_ceiling, route_breakdown, route_name,  # noqa: F401
                                 stata_environment, stata_episodes)
 
-__all__ = ["PAPER_SPLIT", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
+__all__ = ["PAPER_SPLIT", "STATA_MAX_SDC_STEPS", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
            "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
            "corpus_profile", "route_breakdown"]
 
@@ -62,6 +62,11 @@ STATA_MAX_STEPS = 250
 decoder's sub-goals (``cuts="decoder"``) an SDC takes the expert at most 7 decisions on floor 8 (STOP included;
 median 5 for the SDC that needs most), directions have up to 27 SDCs, and the per-SDC limit of 8 stays
 (:func:`expert_reach` reports how often the expert reaches every sub-goal under these limits)."""
+
+
+STATA_MAX_SDC_STEPS = 20
+"""FOLLOW_DIR's per-SDC decision limit on these floors (8 elsewhere): with the goal expert (``--stata-expert
+goal``) the last SDC walks the whole route, up to 15 decisions on floor 8's longest (72 m)."""
 
 
 def gold_annotator(floor) -> str:

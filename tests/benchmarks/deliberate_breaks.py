@@ -104,6 +104,28 @@ BREAKS = [
      '        rec["swapped_words_success"] = (score_ends(env, [floor.directions[swapped[i]].goal_region '
      'for i in sw_test],',
      "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal"),
+    ("unknown map", "a door place is a target whether or not its door object was perceived",
+     "follow/stata_environment.py", "        if p.doors and any(k in smap.objects for k in p.doors):\n",
+     "        if p.doors:\n",
+     "tests/test_unknown_map_leaks.py::test_a_door_object_beyond_sight_range_changes_no_feature_or_action"),
+    ("unknown map", "every region of regions.tag becomes a place the policy may walk to",
+     "follow/stata_environment.py", "        self.places = place_graph(floor, regions=False)\n",
+     "        self.places = place_graph(floor)\n",
+     "tests/test_unknown_map_leaks.py::test_regions_other_than_the_start_shape_no_feature_or_action"),
+    ("unknown map", "dead_end read on the full graph at a frontier place",
+     "follow/features.py", "    ahead = path[-1] in frontier or any(",
+     "    adj = env.graph.adj\n    ahead = path[-1] in frontier and False or any(",
+     "tests/test_unknown_map_leaks.py::test_a_corridor_beyond_the_frontier_changes_no_feature"),
+    ("unknown map", "side branches counted on the full graph",
+     "follow/features.py", "        for m, data in adj[here].items():", "        for m, data in env.graph.adj[here].items():",
+     "tests/test_unknown_map_leaks.py::test_a_side_branch_out_of_sight_is_not_counted"),
+    ("unknown map", "a junction counts as an intersection with an arm out of sight",
+     "follow/stata_environment.py", "        return bool(arms) and sum(e in smap.edges for e in arms) >= 3\n",
+     "        return bool(arms)\n",
+     "tests/test_unknown_map_leaks.py::test_a_junction_whose_third_arm_is_unseen_is_no_intersection"),
+    ("learner", "the softmax learner leaves the weights where they were",
+     "follow/policy.py", "    policy.w = res.x[:nb].copy()\n", "    policy.w = policy.w\n",
+     "tests/test_policy_learners.py::test_softmax_fit_separates_what_it_can"),
 ]
 
 
