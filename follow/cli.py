@@ -103,7 +103,12 @@ def _tagger_doc(args) -> dict:
             "gold_annotator": annotator}
 
 
-def _stata_model_episodes(args, tagger):
+def _policy_expert(policy) -> str:
+    """The expert a Stata policy file was trained with (older files: the decoder's when it keeps a planner)."""
+    return policy.params.get("stata_expert") or ("decoder" if policy.planner else "goal")
+
+
+def _stata_model_episodes(args, tagger, cuts: str = "goal"):
     """A floor's environment and every direction with words, its SDCs from ``tagger`` (the policy file's), start
     heading unknown (for ``policy eval --model``): only ``directions.csv`` and ``map/`` are read, never the
     annotations."""
@@ -115,8 +120,7 @@ def _stata_model_episodes(args, tagger):
     env = stata_environment(_floor_dir(args))
     indices = [d.index for d in floor.directions if d.tokens]
     tagged = dict(zip(indices, tagger.predict([list(floor.directions[i].tokens) for i in indices])))
-    episodes = stata_episodes(env, floor, tagged, indices=indices, expert=False, heading_unknown=True,
-                              cuts=args.stata_expert)
+    episodes = stata_episodes(env, floor, tagged, indices=indices, expert=False, heading_unknown=True, cuts=cuts)
     # the goal as the only sub-goal: the corpus profile's route lengths
     profiled = stata_episodes(env, floor, tagged, indices=indices, cuts="goal")
     return {env.name: env}, episodes, {"env": env, "floor": floor, "indices": indices, "profiled": profiled}
@@ -230,6 +234,7 @@ def _cmd_train(args) -> int:
     trainer.policy_.planner = _planner_doc(envs)
     if args.env == "stata":
         trainer.policy_.tagger = _tagger_doc(args)
+        trainer.policy_.params["stata_expert"] = args.stata_expert   # how eval --model cuts its episodes
     trainer.policy_.save(args.output, args.env)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
@@ -314,7 +319,7 @@ def _cmd_eval(args) -> int:
     from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
 
     if args.model:
-        envs, episodes, stata = (_stata_model_episodes(args, tagger) if args.env == "stata"
+        envs, episodes, stata = (_stata_model_episodes(args, tagger, _policy_expert(policy)) if args.env == "stata"
                                  else (*_training(args), None))
         envs = _planned_envs(envs, policy)
         ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
@@ -513,7 +518,7 @@ def _cmd_show(args) -> int:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
     from .draw import draw_rollout
 
-    if args.env == "stata" and policy.planner:   # no training: the saved planner, the directions' gold SDCs
+    if args.env == "stata":   # no training: the saved planner (if any), the directions' gold SDCs
         from routekit.segment.stata import load_stata_floor
 
         from .stata_environment import stata_environment, stata_episodes
@@ -521,9 +526,9 @@ def _cmd_show(args) -> int:
 
         env = stata_environment(_floor_dir(args))
         floor = load_stata_floor(_floor_dir(args))
-        envs = _planned_envs({env.name: env}, policy)
+        envs = _planned_envs({env.name: env}, policy) if policy.planner else {env.name: env}
         episodes = stata_episodes(envs[env.name], floor, floor.annotations[gold_annotator(floor)], expert=False,
-                                  cuts="decoder", heading_unknown=True)
+                                  cuts=_policy_expert(policy), heading_unknown=True)
     else:
         envs, episodes = _training(args)
     if args.direction:
@@ -644,10 +649,12 @@ def _common(p, *, several_data: bool = False) -> None:
     p.add_argument("--rounds", type=int, default=None,
                    help="DAgger rounds N (default 25, as the paper; 5 on Stata floors, where more rounds did not "
                         "help and 25 do not fit the defaults' 15 minutes)")
-    p.add_argument("--stata-expert", choices=("decoder", "goal", "aligned"), default="decoder",
+    p.add_argument("--stata-expert", choices=("decoder", "goal", "aligned"), default="goal",
                    help="Stata floors: the expert's sub-goals -- each SDC's end on the global decoder's alignment "
-                        "that reaches the goal (default; the decoder trained on the training directions), the goal "
-                        "for the last SDC only, or the path cut per SDC by landmark alignment")
+                        "that reaches the goal (the decoder trained on the training directions; adds its planner "
+                        "features), the goal for the last SDC only (default: the expert reaches it on every "
+                        "training direction and the policy fits it, docs/stata-policy.md), or the path cut per SDC "
+                        "by landmark alignment")
     p.add_argument("--epochs", type=_epochs, default=None,
                    help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
                         "per fold on its training floors); default 2 elsewhere")

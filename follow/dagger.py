@@ -282,12 +282,20 @@ def expert_demonstrations(envs: dict, episodes: Sequence[Episode], **rollout_par
     :mod:`routekit.follow.features` are the means (:func:`canonical_paths`). The expert ignores the policy's
     features, so a pass depends on the episode, the map mode and the step limits only: trainings on subsets of one
     corpus can share them."""
+    import copy
+
     bare = FeatureSpace()
     passes = {}
+    plain = {}
+    for name, env in envs.items():   # the planner's advice is in no path feature: the expert walks without it
+        if getattr(env, "planner", None) is not None:
+            env = copy.copy(env)
+            env.planner = None
+        plain[name] = env
     for ep in episodes:
         if ep.subgoals is None or not ep.sdcs:
             continue
-        env = envs[ep.env]
+        env = plain[ep.env]
         rows: list = []   # each decision's base block: the STOP rows' path group is what the robot saw then
         trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
                            record=lambda key, B, active, e: rows.append(B[e, :_NPATH].copy()), **rollout_params)

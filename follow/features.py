@@ -176,9 +176,20 @@ def _observed_view(env, smap):
     if hit is not None and hit[0] == smap.version:
         return hit[1]
     view = (smap.known_graph().adj, frozenset(smap.frontier()), env.observed_crossings(smap),
-            env.observed_door_xy(smap))
+            env.observed_door_xy(smap), {})
     smap.__dict__["_feature_view"] = (smap.version, view)
     return view
+
+
+def _place_signature(view, place: str) -> tuple:
+    """What the path features read of one place under a view: its known neighbours, whether it is a crossing,
+    its perceived doors (memoised in the view)."""
+    adj, _, crossings, door_xy, memo = view
+    sig = memo.get(place)
+    if sig is None:
+        sig = memo[place] = (tuple(sorted(adj[place])), crossings is None or place in crossings,
+                             door_xy.get(place) if door_xy else None)
+    return sig
 
 
 def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=None) -> np.ndarray:
@@ -213,13 +224,12 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
         door_xy = getattr(env, "door_xy", None)
         crossings = getattr(env, "intersection_nodes", None)
     else:
-        adj, frontier, crossings, door_xy = view
+        adj, frontier, crossings, door_xy, _ = view
     # exact: a hit returns what recomputing would (whatever ran before); with a semantic map, the key holds all
     # of it the path reads (known neighbours, crossings and perceived doors at each place, the end's frontier)
     key = ("geo", tuple(path), h0, hf)
     if view is not None:
-        key += tuple((tuple(sorted(adj[p])), crossings is None or p in crossings,
-                      door_xy.get(p) if door_xy else None) for p in path) + (path[-1] in frontier,)
+        key += tuple(_place_signature(view, p) for p in path) + (path[-1] in frontier,)
     hit = env.cache.get(key)
     if hit is not None:
         return hit

@@ -272,9 +272,7 @@ def _stacked(data: Decisions, n_indicators: int):
     lens = np.array([len(a) for a in data.actives], dtype=np.int64)
     cols = np.concatenate(data.actives) if lens.sum() else np.zeros(0, dtype=np.int64)
     A = sp.csr_matrix((np.ones(len(cols)), cols, np.concatenate([[0], np.cumsum(lens)])), shape=(n, n_indicators))
-    S = sp.csr_matrix((np.ones(len(owner), dtype=np.float32), (owner, np.arange(len(owner)))),
-                      shape=(n, len(owner)))
-    return rows, owner, offsets, offsets[:-1] + np.asarray(data.experts, dtype=np.int64), A, S
+    return rows, owner, offsets, offsets[:-1] + np.asarray(data.experts, dtype=np.int64), A, None
 
 
 def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, nb: int) -> tuple[float, np.ndarray]:
@@ -285,14 +283,18 @@ def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, n
     ni = A.shape[1]
     w, W = x[:nb], x[nb:].reshape(ni, nb)
     E = (w[None, :] + A @ W).astype(np.float32)
-    c = np.einsum("ij,ij->i", rows, E[owner])
-    m = np.minimum.reduceat(c, offsets[:-1])
-    z = np.exp(-(c - m[owner]))
-    Z = np.add.reduceat(z, offsets[:-1])
+    sizes = np.diff(offsets)
+    c = np.einsum("ij,ij->i", rows, np.repeat(E, sizes, axis=0))   # each decision's rows are contiguous
+    starts = offsets[:-1]
+    m = np.minimum.reduceat(c, starts)
+    z = np.exp(-(c - np.repeat(m, sizes)))
+    Z = np.add.reduceat(z, starts)
     nll = c[expert_rows] - m + np.log(Z)
-    g = -(z / Z[owner]) * weights[owner]
+    g = -(z / np.repeat(Z, sizes)) * np.repeat(weights, sizes)
     g[expert_rows] += weights
-    GE = np.asarray(S @ (g[:, None] * rows), dtype=np.float64)
+    cum = np.cumsum(g[:, None] * rows, axis=0, dtype=np.float64)   # per-decision sums by differences of a
+    ends = cum[offsets[1:] - 1]                                       # running sum: faster than reduceat on rows
+    GE = ends - np.concatenate([np.zeros((1, ends.shape[1])), ends[:-1]])
     grad = np.concatenate([GE.sum(axis=0), np.asarray(A.T @ GE).ravel()]) / weights.sum()
     value = float(weights @ nll) / weights.sum()
     return value + 0.5 * lam * float(x @ x), grad + lam * x

@@ -245,7 +245,7 @@ def _fold_decoder(name, env, floor, gold, train, decoder_params, receding=False)
 
 def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None = None, jobs: int = 1, seed: int = 0,
                    splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
-                   cuts: str = "decoder", protocol: str = "start-split", decoder_params: dict | None = None,
+                   cuts: str = "goal", protocol: str = "start-split", decoder_params: dict | None = None,
                    predictions: bool = False, **trainer_params) -> dict:
     """The ``policy eval --env stata`` JSON: Table I's rows and the global decoder's
     (:mod:`routekit.follow.stata_global`) under one protocol (``start-split``, ``leave-one-route-out`` or ``unseen-regions``), every
@@ -267,7 +267,10 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
                    else ("complete", "supervised", "global-decoder", "receding-horizon", "random-destination"))
     started = time.perf_counter()
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
+    trainer_params.setdefault("max_sdc_steps", STATA_MAX_SDC_STEPS)
+    trainer_params.setdefault("learner", "softmax")
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
+    cuts = data.get("cuts", cuts)   # prepared data say which expert their training episodes were built for
     env, floor = data["env"], data["floor"]
     envs = {env.name: env}
     gold = floor.annotations[data["gold"]]
@@ -292,9 +295,8 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
             fold_train[name] = decoder_episodes(env, floor, gold, tr, trained[name][0], space_of(env))
         else:
             fold_train[name] = [data["train"][i] for i in tr]
-    if cuts == "decoder" and trains_policy:
-        rollout = {"max_steps": trainer_params["max_steps"],
-                   "max_sdc_steps": trainer_params.get("max_sdc_steps", 8)}
+    if trains_policy:
+        rollout = {"max_steps": trainer_params["max_steps"], "max_sdc_steps": trainer_params["max_sdc_steps"]}
         reach = run_parallel([delayed(expert_reach)(env, fold_train[name], name=name, **rollout)
                               for name, _, _ in folds], jobs=jobs, progress=progress, name="expert alone: fold",
                              describe=lambda r: f"{r['fold']}: {r['subgoals']:.1f} % of sub-goals")
@@ -495,6 +497,8 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
     from .dagger import DaggerTrainer, expert_demonstrations
 
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
+    trainer_params.setdefault("max_sdc_steps", STATA_MAX_SDC_STEPS)
+    trainer_params.setdefault("learner", "softmax")
     env = data["env"]
     envs = {env.name: env}
     idx = list(data["indices"])

@@ -307,11 +307,13 @@ class DecoderPlanner:
         self._inputs: dict = {}
         self._objects: dict = {}
         self._plans: dict = {}
+        self._scored: dict = {}
         self._sim = None
 
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_plans"], state["_inputs"], state["_objects"], state["_sim"] = {}, {}, {}, None
+        state["_scored"] = {}
         return state
 
     def _scores(self, x):
@@ -320,6 +322,20 @@ class DecoderPlanner:
         if hit is None:
             hit = self._objects[x.landmark] = object_scores(self.space, x, similarity=self._sim,
                                                             lexicon=self.decoder.lexicon_)
+        return hit
+
+    def _transition_scores(self, x, objects: np.ndarray) -> np.ndarray:
+        """One SDC's transition scores grounded on the perceived objects ``objects`` (a mask), memoised: a plan
+        scores the same SDCs over the same objects at every SDC start that sees nothing new."""
+        key = (x, objects.tobytes())
+        hit = self._scored.get(key)
+        if hit is None:
+            if len(self._scored) > 500:
+                self._scored.clear()
+            dec = self.decoder
+            hit = self._scored[key] = transition_scores(
+                self.space, grounding(self.space, x, similarity=self._sim, lexicon=dec.lexicon_, objects=objects,
+                                      scores=self._scores(x)), dec.weights_[dec._rows(x)].sum(axis=0))
         return hit
 
     def _start_states(self, smap, place: str, heading: float) -> np.ndarray:
@@ -362,11 +378,7 @@ class DecoderPlanner:
         starts = self._start_states(smap, sdc_start.place, sdc_start.heading)
         end = None
         if len(starts) and ahead:
-            W = dec.weights_
-            scores = [transition_scores(space, grounding(space, x, similarity=self._sim, lexicon=dec.lexicon_,
-                                                         objects=objects, scores=self._scores(x)),
-                                        W[dec._rows(x)].sum(axis=0))
-                      for x in ahead]
+            scores = [self._transition_scores(x, objects) for x in ahead]
             plan, _ = _decode_remaining(space, scores, perceived_transitions(space, known), starts,
                                         exit_states(space, smap), self.unknown_cost,
                                         tail=len(inputs) - k - len(ahead))

@@ -301,6 +301,7 @@ def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
     work = tmp_path / "notebooks"
     (work / "policy_results").mkdir(parents=True)
     shutil.copy(RESULTS, work / "policy_results" / "stata.json")
+    shutil.copy(RESULTS.with_name("stata_fig5.json"), work / "policy_results" / "stata_fig5.json")
     nb = nbformat.read(ROOT / "notebooks" / "stata.ipynb", as_version=4)
     nbclient.NotebookClient(nb, timeout=900, kernel_name=working_tree_kernel(tmp_path, monkeypatch),
                             resources={"metadata": {"path": str(work)}}).execute()

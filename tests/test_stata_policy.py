@@ -232,9 +232,9 @@ def test_policy_file_keeps_its_planner(floor_dir, tmp_path, capsys):
 
     model = tmp_path / "stata.policy.json"
     assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "-o", str(model),
-                 "--quiet"]) == 0
+                 "--stata-expert", "decoder", "--quiet"]) == 0
     policy, _ = LinearPolicy.load(model)
-    assert policy.planner and "decoder" in policy.planner
+    assert policy.planner and "decoder" in policy.planner and policy.params["stata_expert"] == "decoder"
     back = GlobalDecoder.from_json(policy.planner["decoder"])
     env = stata_environment(floor_dir)
     floor = load_stata_floor(floor_dir)

@@ -126,6 +126,9 @@ BREAKS = [
     ("learner", "the softmax learner leaves the weights where they were",
      "follow/policy.py", "    policy.w = res.x[:nb].copy()\n", "    policy.w = policy.w\n",
      "tests/test_policy_learners.py::test_softmax_fit_separates_what_it_can"),
+    ("DAgger", "the policy drives every round, the first included (the expert never does)",
+     "follow/dagger.py", "        return lambda t: 1.0 if t == 1 else 0.0\n", "        return lambda t: 0.0\n",
+     "tests/test_follow_core.py::test_supervised_keeps_to_expert_states_and_dagger_does_not"),
 ]
 
 

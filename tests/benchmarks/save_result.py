@@ -2,6 +2,8 @@
 
     python tests/benchmarks/save_result.py -o notebooks/policy_results/NAME.json -- \\
         routekit policy eval --env stata --data ../shared/data/stata8 --protocol unseen-regions --json --jobs 2
+    python tests/benchmarks/save_result.py -o notebooks/policy_results/NAME.json -- \\
+        python tests/benchmarks/stata_policy_speed.py --json      # a benchmark script that prints JSON
 
 The saved file is ``{"command", "wall_seconds", "peak_rss_kb", "provenance", "result"}``: the command as typed
 (``routekit ...``), the wall time and the peak resident memory of the command's processes (its workers included:
@@ -72,10 +74,12 @@ def main() -> int:
     ap.add_argument("command", nargs=argparse.REMAINDER, help="-- then the routekit command (prints JSON)")
     args = ap.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
-    if not command or command[0] != "routekit":
-        ap.error("give the command after --, starting with routekit")
+    if not command or command[0] not in ("routekit", "python"):
+        ap.error("give the command after --, starting with routekit (or python, for a benchmark script)")
     started = time.time()
-    proc = subprocess.run([sys.executable, "-m", "routekit", *command[1:]], stdout=subprocess.PIPE, text=True)
+    argv = [sys.executable, "-m", "routekit", *command[1:]] if command[0] == "routekit" else [sys.executable,
+                                                                                            *command[1:]]
+    proc = subprocess.run(argv, stdout=subprocess.PIPE, text=True)
     ended = time.time()
     if proc.returncode:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
