@@ -362,6 +362,14 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         sw_ok = [ok for r in fold_results if "task:swapped" in r[2] for ok in r[2]["task:swapped"][0]]
         row["swapped_words_success"] = (round(100.0 * float(np.mean(sw_ok)), 2)
                                         if config != ORACLE and sw_ok else None)
+        # the same rollouts against the partner direction's goal: where the swapped words lead
+        sw_ends = [p for r in fold_results if "task:swapped" in r[2] for p in r[2]["task:swapped"][2]]
+        sw_ids = [i for name, _, te in folds for i in te if i in partner and "task:swapped" in
+                  next(r[2] for r in fold_results if r[0] == name)]
+        if config != ORACLE and sw_ends:
+            hits = [env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius
+                    for i, p in zip(sw_ids, sw_ends)]
+            row["swapped_words_partner_goal"] = round(100.0 * float(np.mean(hits)), 2)
         ok = [o for r in fold_results for o in r[2][test_set][0]]
         err = [e for r in fold_results for e in r[2][test_set][1]]
         per_route[config] = route_breakdown(floor, test_all, ok, err)

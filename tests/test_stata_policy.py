@@ -5,6 +5,7 @@ receding-horizon row reading nothing it has not perceived (a recording environme
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -278,27 +279,23 @@ def _tables():
 
 
 def test_docs_stata_tables_are_the_saved_command_output():
-    """docs/stata-policy.md's tables and docs/following.md's Stata headline are the saved JSON, cell for cell."""
+    """docs/stata-policy.md's tables and docs/following.md's Stata headline are the saved JSON, cell for cell
+    (``stata_policy_tables.py --check``), and the saved runs are the commands and protocols the docs say."""
     mod = _tables()
-    start = json.loads((mod.RESULTS / "stata.json").read_text())
-    loro = json.loads((mod.RESULTS / "stata_loro.json").read_text())
-    dagger = json.loads((mod.RESULTS / "stata_loro_dagger.json").read_text())
+    for path in mod.DOCS:
+        text = path.read_text()
+        assert mod.render(text) == text, f"{path.name}: a table differs from its saved JSON (run --render)"
+        assert set(re.findall(r"<!-- results:([\w-]+) -->", text)) <= set(mod.TABLES)
+    start, loro, unseen = mod.load("stata"), mod.load("stata_loro_dagger"), mod.load("stata_unseen_dagger")
     assert start["command"].startswith("routekit policy eval --env stata")
-    assert "leave-one-route-out" in loro["command"]
-    assert "leave-one-route-out" in dagger["command"] and "--configs complete,supervised" in dagger["command"]
-    docs = (hand.ROOT / "docs" / "stata-policy.md").read_text()
-    for marker, doc in (("**Start split**", start), ("**Leave-one-route-out**", loro),
-                        ("**Leave-one-route-out, DAgger rows**", dagger)):
-        at = docs.index(marker)
-        assert docs.index(mod.table(doc["result"]["rows"]), at) > at
-    assert mod.per_route(start["result"]) in docs
-    following = (hand.ROOT / "docs" / "following.md").read_text()
-    merged = mod.leave_one_route_out(loro["result"], dagger["result"])
-    assert mod.headline(start["result"], merged) in following
-    # the rows are the command's own: every test direction of each protocol, pooled; the DAgger rows' run used the
-    # same folds (the same routes held out, in the same order) as the decoder rows'
-    rows = {r["config"]: r for r in merged["rows"]}
-    assert rows["global-decoder"]["n"] == rows["receding-horizon"]["n"] == 150
-    assert rows["complete"]["n"] == rows["supervised"]["n"] == 150
-    assert [f["fold"] for f in dagger["result"]["expert_alone"]["per_fold"]] == \
-        [f["fold"] for f in loro["result"]["expert_alone"]["per_fold"]]
+    assert "--protocol leave-one-route-out" in loro["command"] and "--protocol unseen-regions" in unseen["command"]
+    for doc in (start, loro, unseen):
+        assert doc["provenance"]["commit"] and not doc["provenance"]["dirty"]
+    # every test direction of each protocol, pooled over its folds
+    for doc, n in ((loro, 150), (unseen, 150)):
+        rows = {r["config"]: r for r in doc["result"]["rows"]}
+        assert rows["complete"]["n"] == rows["supervised"]["n"] == n
+        folds = doc["result"]["split"]["folds"]
+        assert sum(f["test"] for f in folds) == n
+    decoder_loro = mod.load("stata_decoder_loro")["result"]["split"]["folds"]
+    assert [f["route"] for f in loro["result"]["split"]["folds"]] == [f["route"] for f in decoder_loro]
