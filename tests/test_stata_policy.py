@@ -299,3 +299,37 @@ def test_docs_stata_tables_are_the_saved_command_output():
         assert sum(f["test"] for f in folds) == n
     decoder_loro = mod.load("stata_decoder_loro")["result"]["split"]["folds"]
     assert [f["route"] for f in loro["result"]["split"]["folds"]] == [f["route"] for f in decoder_loro]
+
+
+def test_policy_swapped_words_are_scored_against_the_original_goal(floor_dir, monkeypatch):
+    """The swapped-words control of a policy row: a stand-in that ends every swapped rollout where the partner's
+    words lead (the anchor of the partner's goal region) scores 100 % against the partner's goal and, since the
+    partners' goals lie far from the originals', 0 % against the original goal; scoring the control against the
+    partner's goal would print 100 for both."""
+    import routekit.follow.stata_evaluation as stata_evaluation
+
+    env = stata_environment(floor_dir)
+    floor = load_stata_floor(floor_dir)
+    partner = stata_global.swapped_pairs(floor, range(len(floor.directions)))
+    assert partner
+    seen = []
+
+    def stand_in(fold, config, envs, train, tests, params, keep_ends=False):
+        out = {k: ([False] * len(v), [9.0] * len(v), [e.start for e in v]) for k, v in tests.items()}
+        sw = tests.get("task:swapped", [])
+        ends = [Pose(env.start_node(floor.directions[partner[int(e.id.split("/")[1])]].goal_region), 0.0) for e in sw]
+        seen.extend(sw)
+        if sw:
+            out["task:swapped"] = ([env.success(e, p) for e, p in zip(sw, ends)], [0.0] * len(sw), ends)
+        return fold, config, out, [], False
+
+    monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
+    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False, configs=["complete"],
+                            protocol="leave-one-route-out")
+    row = {r["config"]: r for r in result["rows"]}["complete"]
+    assert seen and row["swapped_words_partner_goal"] == 100.0
+    for e in seen:   # the originals' goals are far from the partners'
+        i = int(e.id.split("/")[1])
+        far = floor.directions[partner[i]].goal_region
+        assert env.region_distance(floor.directions[i].goal_region, env.start_node(far)) > env.success_radius
+    assert row["swapped_words_success"] == 0.0

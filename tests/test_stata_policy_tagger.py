@@ -61,7 +61,7 @@ def test_the_file_round_trips_with_its_tagger(trained, tmp_path):
     policy, env = LinearPolicy.load(path)
     floor = load_stata_floor(floor_dir)
     gold = floor.annotations["gold"]
-    assert env == "stata" and policy.planner
+    assert env == "stata" and policy.params["stata_expert"] == "goal" and policy.planner is None   # the default
     assert {k: v for k, v in policy.tagger.items() if k != "crf"} == {
         "floor": floor_dir.name, "directions": len(gold), "gold_annotator": "gold"}
     # the tagger trained on all the floor's gold SDCs, here independently of the command

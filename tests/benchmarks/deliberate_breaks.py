@@ -129,6 +129,10 @@ BREAKS = [
     ("DAgger", "the policy drives every round, the first included (the expert never does)",
      "follow/dagger.py", "        return lambda t: 1.0 if t == 1 else 0.0\n", "        return lambda t: 0.0\n",
      "tests/test_follow_core.py::test_supervised_keeps_to_expert_states_and_dagger_does_not"),
+    ("swapped words", "the policy rows' partner-goal control scored against the original goal",
+     "follow/stata_evaluation.py", "            hits = [env.region_distance(floor.directions[partner[i]].goal_region",
+     "            hits = [env.region_distance(floor.directions[i].goal_region",
+     "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal"),
 ]
 
 

@@ -94,9 +94,9 @@ def fig5() -> str:
                       f"{rs['mean_error_std']:.2f} |"])
 
 
-def diagnosis() -> str:
+def diagnosis(before: str = "stata_policy_diagnosis_before", after: str = "stata_policy_diagnosis_after") -> str:
     """Before (issue-26 policy: the decoder's sub-goals, Eq. 11's passes) and after (the goal expert, softmax)."""
-    before, after = load("stata_policy_diagnosis_before"), load("stata_policy_diagnosis_after")
+    before, after = load(before), load(after)
     out = ["| measure | before | after |", "|---|---|---|"]
     b, a = before["result"], after["result"]
     fb, fa = b["final"], a["final"]
@@ -205,6 +205,7 @@ TABLES = {
     "stata_unseen_dagger": lambda: rows_table("stata_unseen_dagger"),
     "stata_fig5": fig5,
     "stata_policy_diagnosis": diagnosis,
+    "stata_policy_diagnosis_decoder": lambda: diagnosis(after="stata_policy_diagnosis_decoder_softmax"),
     "stata_policy_speed": speed,
     "office_sail_issue34": other_envs,
     "stata_headline": headline,
