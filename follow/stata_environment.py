@@ -9,10 +9,12 @@ the roadmap edges at those nodes, and the objects :meth:`~routekit.backend.stata
 returns within ``max_range`` metres (default 5 m, the original system's object range). The semantic map keeps
 an edge once both its ends are known (even from different views). The frontier is the
 semantic map's (known nodes with an unknown neighbour). Path actions may end at frontier nodes and at the
-*places* of the floor's place graph (:func:`routekit.backend.stata_places.place_graph`: intersections, doors, dead
-ends, region anchors, open areas -- what the language names), not at the plain waypoints every 1.5 m along a
-corridor; the expert's sub-goals are chosen among the same targets. The path features count the place graph's
-intersections passed and its doors on each side (``door_xy``: the door objects at each door place). The robot has a heading; a turn in place faces any neighbour.
+*places* of the floor's place graph without its regions (:func:`routekit.backend.stata_places.place_graph`:
+intersections, doors, dead ends, open areas -- what the language names), not at the plain waypoints every 1.5 m
+along a corridor -- each only once the robot has perceived what makes it a place (:meth:`StataEnvironment.is_target`:
+a door place once its door object is seen, an intersection once three of its arms are known, an end once no edge
+at it is unknown). The path features count the perceived intersections passed and the perceived doors on each side
+(:meth:`~StataEnvironment.observed_door_xy`). The robot has a heading; a turn in place faces any neighbour.
 
 **Measures**: ``error`` is the distance in metres from the final node to the goal region's polygon, 0 inside it;
 ``success`` is ``error <= success_radius`` (default 5 m, the imitation-learning paper's criterion).

@@ -35,8 +35,9 @@ def _movement(a) -> tuple:
     return (a.kind, a.end, a.move)
 
 
-def diagnose(planned, train, features, policy, max_steps: int) -> dict:
-    """Roll ``policy`` out on ``train`` with the expert labelling every state; the per-decision statistics."""
+def diagnose(planned, train, features, policy, **rollout_params) -> dict:
+    """Roll ``policy`` out on ``train`` with the expert labelling every state, under the trainer's step limits
+    (``rollout_params``); the per-decision statistics."""
     from routekit.follow.rollout import expert_choice, follow_dir  # noqa: F401
 
     rows = []
@@ -58,7 +59,7 @@ def diagnose(planned, train, features, policy, max_steps: int) -> dict:
                         "indistinct": any(_movement(actions[j]) != em for j in same)})
             return k
 
-        trace = follow_dir(planned, ep, features, actor, label=True, max_steps=max_steps)
+        trace = follow_dir(planned, ep, features, actor, label=True, **rollout_params)
         for s, entry in zip(trace.steps, log):
             pos = "first" if s.sdc == 0 else ("last" if s.sdc == n - 1 else "middle")
             goal = ep.subgoals[s.sdc].place
@@ -139,7 +140,7 @@ def main(argv=None) -> int:
     trainer.fit({env.name: planned}, train)
     out = {"data": args.data, "training_directions": len(train), "rounds": args.rounds, "expert": args.expert,
            "trainer": trainer.get_params(), "history": trainer.history_,
-           "final": diagnose(planned, train, trainer.features_, trainer.policy_, STATA_MAX_STEPS),
+           "final": diagnose(planned, train, trainer.features_, trainer.policy_, **trainer._rollout_params()),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
     text = json.dumps(out, indent=2)
     if args.output:
