@@ -169,15 +169,13 @@ def _door_sides(env, node: str, heading: float, door_xy: dict) -> list[str]:
 def _observed_view(env, smap):
     """What the path features may read of the floor around a path, as the semantic map ``smap`` holds it: the
     known graph's adjacency, the frontier, the places that count as crossings and the perceived door objects
-    (None: the full floor). Kept on ``smap`` until it changes."""
+    (None: the full floor). Kept in ``smap.derived`` until M changes."""
     if smap is None:
         return None
-    hit = smap.__dict__.get("_feature_view")
-    if hit is not None and hit[0] == smap.version:
-        return hit[1]
-    view = (smap.known_graph().adj, frozenset(smap.frontier()), env.observed_crossings(smap),
-            env.observed_door_xy(smap), {})
-    smap.__dict__["_feature_view"] = (smap.version, view)
+    view = smap.derived.get("path_features")
+    if view is None:
+        view = smap.derived["path_features"] = (smap.known_graph().adj, frozenset(smap.frontier()),
+                                                env.observed_crossings(smap), env.observed_door_xy(smap), {})
     return view
 
 

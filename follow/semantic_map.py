@@ -62,6 +62,7 @@ class SemanticMap:
         self.version = 0
         self._known = None
         self._paths: dict = {}
+        self.derived: dict = {}   # what consumers compute from M (the path features' view), emptied when M changes
 
     def observe(self, obs: Observation) -> None:
         """Add what was perceived (Fig. 3, line 10: M <- PERCEIVE_WORLD(M))."""
@@ -76,6 +77,7 @@ class SemanticMap:
         self.version += 1
         self._known = None
         self._paths = {}
+        self.derived = {}
 
     def shortest_paths(self, source: str) -> dict:
         """``{place: shortest known path from source}`` (by edge length), cached until M changes."""
