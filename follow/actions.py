@@ -66,15 +66,26 @@ def candidate_moves(env, smap, pose: Pose, sdc_start: Pose) -> list[Action]:
     for h in env.turn_headings(pose):
         out.append(Action(TURN, Pose(pose.place, h), (pose.place,), here))
     moves = smap.shortest_paths(pose.place)
-    frontier = set(smap.frontier())
+    targets = _targets(env, smap)
     for target in sorted(moves):
-        if target == pose.place or not (target in frontier or env.is_target(target, smap)):
+        if target == pose.place or target not in targets:
             continue
         move = tuple(moves[target])
         end = Pose(target, env.heading_to(move[-2], move[-1]))
         out.append(Action(PATH, end, move, feature_path(smap, sdc_start.place, target),
                           length=float(sum(env.graph.edges[u, v]["length"] for u, v in zip(move, move[1:])))))
     return out
+
+
+def _targets(env, smap) -> frozenset:
+    """The known places a path action may end at: the frontier and the environment's targets as M shows them
+    (kept in ``smap.derived`` until M changes)."""
+    hit = smap.derived.get("targets")
+    if hit is None:
+        frontier = set(smap.frontier())
+        hit = smap.derived["targets"] = frozenset(p for p in smap.places
+                                                  if p in frontier or env.is_target(p, smap))
+    return hit
 
 
 def with_landmarks(env, smap, moves: list[Action], *, object_radius: float | None = None,

@@ -167,7 +167,7 @@ class DaggerTrainer:
         The aggregate D after the last round.
     history_ : list of dict
         Per round: decisions added, aggregate size, mean hinge loss, share of expert-agreeing decisions, wall time
-        (rollouts, labelling, aggregation and the subgradient passes).
+        (rollouts, labelling, aggregation and the subgradient passes) and, of it, the fit's (``fit_seconds``).
     """
 
     def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = DEFAULT_EPOCHS,
@@ -235,6 +235,7 @@ class DaggerTrainer:
                 total += len(steps)
             if added == 0:
                 raise RuntimeError(f"DAgger round {t} produced no decisions")
+            fit_started = time.perf_counter()
             rng = np.random.default_rng([self.seed, t])
             lam = self.lam if self.lam is not None else (1e-5 if self.learner == "softmax" else 1e-4)
             if self.learner == "softmax":
@@ -246,7 +247,8 @@ class DaggerTrainer:
                                   "visits": self.data_.visits(), "loss": round(losses[-1], 4),
                                   "epoch_losses": [round(x, 4) for x in losses],
                                   "agreement": round(agree / max(total, 1), 4),
-                                  "seconds": round(time.perf_counter() - started, 2)})
+                                  "seconds": round(time.perf_counter() - started, 2),
+                                  "fit_seconds": round(time.perf_counter() - fit_started, 2)})
             if self.progress:
                 h = self.history_[-1]
                 print(f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "

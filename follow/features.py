@@ -217,6 +217,10 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
     (-1.0, 1)
     """
     view = _observed_view(env, smap)
+    if view is not None:   # the same path under the same view: what was computed (most decisions repeat paths)
+        hit = view[4].get((tuple(path), h0, hf))
+        if hit is not None:
+            return hit
     if view is None:
         adj, frontier = env.graph.adj, frozenset()
         door_xy = getattr(env, "door_xy", None)
@@ -230,6 +234,8 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
         key += tuple(_place_signature(view, p) for p in path) + (path[-1] in frontier,)
     hit = env.cache.get(key)
     if hit is not None:
+        if view is not None:
+            view[4][(tuple(path), h0, hf)] = hit
         return hit
     f = np.zeros(_NPATH)
     c = {n: i for i, n in enumerate(_PATH)}
@@ -307,6 +313,8 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
         f[c[("inter_1", "inter_2", "inter_3_or_more")[min(inter, 3) - 1]]] = 1.0
     f.flags.writeable = False  # shared by every later hit
     env.cache[key] = f
+    if view is not None:
+        view[4][(tuple(path), h0, hf)] = f
     return f
 
 
@@ -463,7 +471,12 @@ class FeatureSpace:
         if not n:
             return B
         h0 = sdc_start_heading
-        B[:, :_NPATH] = [path_geometry(env, a.path, h0, a.end.heading, smap) for a in actions]
+        geo = {}   # one path row per movement: its landmark variants share it
+        for a in actions:
+            k = (a.path, a.end.heading)
+            if k not in geo:
+                geo[k] = path_geometry(env, a.path, h0, a.end.heading, smap)
+        B[:, :_NPATH] = [geo[a.path, a.end.heading] for a in actions]
         o = _NPATH
         marks = np.array([a.landmark for a in actions])
         with_mark = np.flatnonzero(marks >= 0)

@@ -272,13 +272,15 @@ def _stacked(data: Decisions, n_indicators: int):
     lens = np.array([len(a) for a in data.actives], dtype=np.int64)
     cols = np.concatenate(data.actives) if lens.sum() else np.zeros(0, dtype=np.int64)
     A = sp.csr_matrix((np.ones(len(cols)), cols, np.concatenate([[0], np.cumsum(lens)])), shape=(n, n_indicators))
-    return rows, owner, offsets, offsets[:-1] + np.asarray(data.experts, dtype=np.int64), A, None
+    return rows, owner, offsets, offsets[:-1] + np.asarray(data.experts, dtype=np.int64), A, np.arange(len(rows))
 
 
 def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, nb: int) -> tuple[float, np.ndarray]:
     """Count-weighted mean negative log-likelihood of the expert's rows under ``p(a | s) = exp(-w.phi(s, a)) /
     sum_b exp(-w.phi(s, b))`` (the candidates of each state normalised against each other) plus ``lam/2 ||x||^2``,
     and its gradient; ``x`` is the policy's flat weights ``[w | W]``."""
+    import scipy.sparse as sp
+
     rows, owner, offsets, expert_rows, A, S = stacked
     ni = A.shape[1]
     w, W = x[:nb], x[nb:].reshape(ni, nb)
@@ -292,9 +294,9 @@ def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, n
     nll = c[expert_rows] - m + np.log(Z)
     g = -(z / np.repeat(Z, sizes)) * np.repeat(weights, sizes)
     g[expert_rows] += weights
-    cum = np.cumsum(g[:, None] * rows, axis=0, dtype=np.float64)   # per-decision sums by differences of a
-    ends = cum[offsets[1:] - 1]                                       # running sum: faster than reduceat on rows
-    GE = ends - np.concatenate([np.zeros((1, ends.shape[1])), ends[:-1]])
+    # per-decision sums of g_r * row_r: one sparse (decisions x rows) product, no temporary of the rows' size
+    GE = np.asarray(sp.csr_matrix((g.astype(np.float32), S, offsets), shape=(len(starts), len(rows))) @ rows,
+                    dtype=np.float64)   # float32 like the rows: no upcast copy of them
     grad = np.concatenate([GE.sum(axis=0), np.asarray(A.T @ GE).ravel()]) / weights.sum()
     value = float(weights @ nll) / weights.sum()
     return value + 0.5 * lam * float(x @ x), grad + lam * x
@@ -329,7 +331,7 @@ def softmax_fit(policy: LinearPolicy, data: Decisions, *, lam: float = 1e-5, max
     stacked = _stacked(data, len(policy.features.indicators))
     counts = np.asarray(data.counts, dtype=np.float64)
     res = minimize(softmax_objective, policy.flat(), args=(stacked, counts, lam, nb), jac=True, method="L-BFGS-B",
-                   options={"maxiter": max_iter})
+                   options={"maxiter": max_iter, "ftol": 1e-7})
     policy.w = res.x[:nb].copy()
     policy.W = res.x[nb:].reshape(policy.W.shape).copy()
     policy.t += 1

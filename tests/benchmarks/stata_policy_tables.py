@@ -173,6 +173,57 @@ def other_envs() -> str:
     return "\n".join(out)
 
 
+def targets() -> str:
+    """Issue 34's targets against the saved runs (met / missed computed here, not typed)."""
+    start, loro = load("stata"), load("stata_loro_dagger")
+    s = {r["config"]: r for r in start["result"]["rows"]}
+    lo = {r["config"]: r for r in loro["result"]["rows"]}
+    hist = start["result"]["history"]["complete"]
+    seeds_c = [load(n)["result"]["rows"] for n in ("stata", "stata_seed1", "stata_seed2")]
+    comp = [next(r["success"] for r in rows if r["config"] == "complete") for rows in seeds_c]
+    sup = [next(r["success"] for r in rows if r["config"] == "supervised") for rows in seeds_c]
+    unknown = [c for c in ("complete", "supervised") if c in lo]
+    best = max(unknown, key=lambda c: (lo[c]["success"], lo[c]["within_10m"]))
+    out = ["| measure | issue 34's target | measured | |", "|---|---|---|---|"]
+
+    def add(measure, target, value, ok):
+        out.append(f"| {measure} | {target} | {value} | {'met' if ok else 'missed'} |")
+    add("own training directions reached (start split, complete)", ">= 80 %",
+        f"{s['complete']['own_training_success']:.2f} %", s["complete"]["own_training_success"] >= 80)
+    add("agreement with the expert, last DAgger round (start split, complete)", ">= 90 %",
+        f"{100 * hist[-1]['agreement']:.2f} %", hist[-1]["agreement"] >= 0.9)
+    add("leave-one-route-out, best unknown-map row, within 5 / 10 m", ">= 25 / >= 45",
+        f"{lo[best]['success']:.2f} / {lo[best]['within_10m']:.2f} ({best})",
+        lo[best]["success"] >= 25 and lo[best]["within_10m"] >= 45)
+    add("start split `complete` within 5 m", ">= 25", f"{s['complete']['success']:.2f}", s["complete"]["success"] >= 25)
+    spread = max(float(np.std(comp)), float(np.std(sup)))
+    margin = float(np.mean(comp)) - float(np.mean(sup))
+    add("DAgger above supervised by more than the spread over 3 seeds (start split, within 5 m)",
+        "margin > spread", f"{np.mean(comp):.2f} +- {np.std(comp):.2f} vs {np.mean(sup):.2f} +- {np.std(sup):.2f}",
+        margin > spread)
+    add("DAgger vs supervised, leave-one-route-out (seed 0)", "above", f"{lo['complete']['success']:.2f} vs "
+        f"{lo['supervised']['success']:.2f}", lo["complete"]["success"] > lo["supervised"]["success"])
+    for name, rows in (("start split", s), ("leave-one-route-out", lo)):
+        sw, rnd = rows["complete"]["swapped_words_success"], rows["random-destination"]["success"]
+        add(f"swapped words vs the original goal, complete ({name})", "<= random + 5",
+            f"{sw:.2f} (random {rnd:.2f})", sw <= rnd + 5)
+    add("a floor-8 policy on a floor it never saw, within 5 m", ">= 15",
+        "not measurable here: `../shared/data` holds floor 1's map, not its directions", False)
+    add("leave-one-route-out, all DAgger rows, 2 cores", "<= 12 min", f"{loro['wall_seconds'] / 60:.1f} min",
+        loro["wall_seconds"] <= 720)
+    try:
+        fig = load("stata_fig5")
+        add("Fig. 5, 150 splits, 2 cores", "<= 60 min", f"{fig['wall_seconds'] / 60:.1f} min",
+            fig["wall_seconds"] <= 3600)
+    except FileNotFoundError:
+        add("Fig. 5, 150 splits, 2 cores", "<= 60 min", "not run", False)
+    sp = load("stata_policy_speed")["result"]
+    add("one DAgger round / one decision", "<= 5 s / <= 5 ms",
+        f"{sp['round_seconds_max']:.1f} s / {sp['decision_ms_median']:.2f} ms",
+        sp["round_seconds_max"] <= 5 and sp["decision_ms_median"] <= 5)
+    return "\n".join(out)
+
+
 HEADLINE = ("complete", "supervised", "global-decoder", "random-destination")
 
 
@@ -209,6 +260,7 @@ TABLES = {
     "stata_policy_speed": speed,
     "office_sail_issue34": other_envs,
     "stata_headline": headline,
+    "stata_targets_34": targets,
 }
 """Table name -> its markdown, from the saved files it reads."""
 
