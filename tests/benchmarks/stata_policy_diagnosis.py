@@ -9,6 +9,7 @@ passes chosen inside the fold, gives the expert's sub-goals and the planner feat
 
 * per round: decisions added, aggregate size, the hinge loss of every epoch, agreement with the expert (the same
   row of A_s; and the same *movement*, whatever landmark the row is paired with);
+* the expert alone under the same limits: how often it STOPs at every sub-goal and ends in the goal region;
 * with the final policy rolled out on the same training directions (the expert labelling every state): agreement
   by SDC position (first, middle, last) and by the expert's action kind (STOP, turn, path); how often the sub-goal
   place is itself a candidate's end (``subgoal_is_candidate``) and how often the expert's chosen row gets closer to
@@ -137,9 +138,13 @@ def main(argv=None) -> int:
           f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
     trainer = DaggerTrainer(rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True,
                             **json.loads(args.trainer))
+    from routekit.follow.stata_evaluation import expert_reach
+
+    reach = expert_reach(planned, train, **{k: v for k, v in trainer._rollout_params().items() if k != "full_map"})
     trainer.fit({env.name: planned}, train)
     out = {"data": args.data, "training_directions": len(train), "rounds": args.rounds, "expert": args.expert,
            "trainer": trainer.get_params(), "history": trainer.history_,
+           "expert_alone": reach,
            "final": diagnose(planned, train, trainer.features_, trainer.policy_, **trainer._rollout_params()),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
     text = json.dumps(out, indent=2)

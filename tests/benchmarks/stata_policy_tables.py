@@ -137,6 +137,11 @@ def diagnosis(before: str = "stata_policy_diagnosis_before", after: str = "stata
                f"{fa['candidates']['median']:g} / {fa['candidates']['max']} |")
     out.append(f"| own training directions reached % | {fb['own_training_success']:.2f} | "
                f"{fa['own_training_success']:.2f} |")
+    eb, ea = b.get("expert_alone"), a.get("expert_alone")
+
+    def reach(e):
+        return "-" if e is None else f"{e['subgoals']:.2f} / {e['goal']:.2f}"
+    out.append(f"| the expert alone: every sub-goal % / the goal region % | {reach(eb)} | {reach(ea)} |")
     out += ["", f"Before: {_command(before)}. After: {_command(after)}."]
     return "\n".join(out)
 
@@ -161,10 +166,11 @@ def _office_sail_rows(doc: dict, env: str) -> dict:
 
 
 def other_envs() -> str:
-    """Office and SAIL (single sentences) before and after the leaks were closed."""
+    """Office and SAIL (single sentences) before (commit d7eab3c) and after the leaks were closed."""
     out = ["| environment | row | before: success % | after: success % | before: mean error | after: mean error |",
            "|---|---|---|---|---|---|"]
-    for env, before, after in (("office", "office", "office_issue34"), ("sail", "sail_single", "sail_issue34")):
+    for env, before, after in (("office", "office_before34", "office_after34"),
+                               ("sail", "sail_before34", "sail_after34")):
         b, a = _office_sail_rows(load(before), env), _office_sail_rows(load(after), env)
         for c in ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised"):
             if c in b and c in a:
