@@ -3,9 +3,9 @@
     python tests/benchmarks/stata_policy_diagnosis.py [--data ../shared/data/stata8] [--rounds 5] [--jobs 2]
         [--json] [--learner hinge|ranking] [--action-set product|movement] [-o FILE]
 
-One training set: the start split's training directions of ``--data`` (gold SDCs; the fold's global decoder, its
-passes chosen inside the fold, gives the expert's sub-goals and the planner features, exactly as ``policy eval
---env stata`` trains the ``complete`` row). It trains the policy by DAgger and reports
+One training set: the start split's training directions of ``--data`` (gold SDCs), trained exactly as ``policy eval
+--env stata`` trains the ``complete`` row under the same expert (``--expert decoder``: the fold's global decoder,
+its passes chosen inside the fold, gives the sub-goals and the planner features; ``goal``: no decoder). It trains the policy by DAgger and reports
 
 * per round: decisions added, aggregate size, the hinge loss of every epoch, agreement with the expert (the same
   row of A_s; and the same *movement*, whatever landmark the row is paired with);
@@ -126,16 +126,18 @@ def main(argv=None) -> int:
     tr_k, _, _ = start_split([env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx])
     tr = [idx[k] for k in tr_k]
     space = space_of(env)
-    decoder, passes, _ = train_decoder(space, floor, gold, tr)
-    planned = with_planner(env, DecoderPlanner(space, decoder, learned_unknown_cost(decoder, space, floor, gold, tr)))
-    if args.expert == "decoder":
+    if args.expert == "decoder":   # the decoder's sub-goals and its planner features, as policy eval trains them
+        decoder, passes, _ = train_decoder(space, floor, gold, tr)
+        planned = with_planner(env, DecoderPlanner(space, decoder,
+                                                   learned_unknown_cost(decoder, space, floor, gold, tr)))
         train = decoder_episodes(planned, floor, gold, tr, decoder, space)
-    else:
+        print(f"decoder trained ({passes} passes)", file=sys.stderr)
+    else:   # no decoder: policy eval attaches the planner with the decoder's sub-goals only
         from routekit.follow.stata_environment import stata_episodes
 
-        train = [e for e in stata_episodes(planned, floor, gold, indices=tr, cuts=args.expert) if e.subgoals]
-    print(f"decoder trained ({passes} passes) and {len(train)} training episodes in "
-          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        planned = env
+        train = [e for e in stata_episodes(env, floor, gold, indices=tr, cuts=args.expert) if e.subgoals]
+    print(f"{len(train)} training episodes in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     trainer = DaggerTrainer(rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True,
                             **json.loads(args.trainer))
     from routekit.follow.stata_evaluation import expert_reach
