@@ -155,6 +155,8 @@ def test_readme_headline_is_the_saved_output():
     text = README.read_text(encoding="utf-8")
     note = text[text.index("On the Stata floor the policy"):]
     assert f"reaches {stata['random-destination']:.2f} % within 5 m" in note
+    own = next(r["own_training_success"] for r in saved("stata.json")["result"]["rows"] if r["config"] == "complete")
+    assert f"({own:.2f} % of its own training directions)" in note
     assert f"decoder reaches {stata['global-decoder']:.2f} %" in note
     loro = {r["config"]: r["success"] for r in saved("stata_decoder_loro.json")["result"]["rows"]}
     assert f"and {loro['global-decoder']:.2f} % within 5 m when each route is held" in note
