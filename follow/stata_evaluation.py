@@ -48,7 +48,8 @@ from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
 from .stata_environment import (StataEnvironment, follower_ceiling, route_breakdown, route_name,  # noqa: F401
                                 stata_environment, stata_episodes)
 
-__all__ = ["PAPER_SPLIT", "STATA_MAX_SDC_STEPS", "gold_annotator", "start_split", "predicted_sdcs", "follower_ceiling", "stata_folds",
+__all__ = ["PAPER_SPLIT", "STATA_MAX_SDC_STEPS", "gold_annotator", "start_split", "floor_start_split", "predicted_sdcs",
+           "follower_ceiling", "stata_folds",
            "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
            "corpus_profile", "route_breakdown"]
 
@@ -106,6 +107,13 @@ def start_split(start_x: Sequence[float], *, ratio: tuple[int, int] = PAPER_SPLI
     return np.flatnonzero(x < t), np.flatnonzero(x >= t), t
 
 
+def floor_start_split(env, floor, indices: Sequence[int]) -> tuple[list[int], list[int], float]:
+    """:func:`start_split` of a floor's directions ``indices`` by their start regions' centroid x: ``(training
+    direction indices, test direction indices, threshold)``."""
+    tr, te, t = start_split([env.floor.regions[floor.directions[i].start_region].centroid[0] for i in indices])
+    return [indices[k] for k in tr], [indices[k] for k in te], t
+
+
 def predicted_sdcs(floor, *, gold: str | None = None, folds: int = 5, jobs: int = 1, factory=None,
                    progress: bool = True) -> dict[int, list]:
     """Each direction's SDCs from a tagger trained on other subjects' gold annotations (module docstring)."""
@@ -143,9 +151,8 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
                                progress=progress)
     idx = sorted(set(gold_sdcs) & set(predicted))
     start_x = [env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx]
-    tr, te, threshold = start_split(start_x)
     return {"env": env, "floor": floor, "gold": gold, "indices": idx, "start_x": start_x,
-            "split": ([idx[k] for k in tr], [idx[k] for k in te], threshold),
+            "split": floor_start_split(env, floor, idx),
             "cuts": cuts,
             # with the decoder's cuts the training episodes are built per fold (decoder_episodes); these, with
             # the goal as the only sub-goal, give the corpus profile's route lengths

@@ -43,7 +43,7 @@ def main() -> None:
 
     from routekit.follow.stata_decoder import decoder_space
     from routekit.follow.stata_environment import route_name, stata_environment
-    from routekit.follow.stata_evaluation import gold_annotator, start_split
+    from routekit.follow.stata_evaluation import floor_start_split, gold_annotator
     from routekit.segment.stata import load_stata_floor
 
     t0 = time.perf_counter()
@@ -51,9 +51,7 @@ def main() -> None:
     env = stata_environment(args.data)
     floor = load_stata_floor(args.data)
     gold = floor.annotations[gold_annotator(floor)]
-    idx = sorted(gold)
-    tr, _, _ = start_split([env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx])
-    train = [idx[k] for k in tr]
+    train, _, _ = floor_start_split(env, floor, sorted(gold))
     routes = sorted({route_name(floor.directions[i]) for i in train})
     space = decoder_space(env, **space_params)
     errors = Parallel(n_jobs=args.jobs)(delayed(_fold)(space, floor, gold, train, r, params) for r in routes)

@@ -112,7 +112,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from routekit.follow.dagger import DaggerTrainer
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, gold_annotator, start_split
+    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, floor_start_split, gold_annotator
     from routekit.follow.stata_environment import stata_environment
     from routekit.follow.stata_global import decoder_episodes, space_of, train_decoder
     from routekit.follow.stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
@@ -122,9 +122,7 @@ def main(argv=None) -> int:
     floor = load_stata_floor(args.data)
     env = stata_environment(args.data)
     gold = floor.annotations[gold_annotator(floor)]
-    idx = sorted(gold)
-    tr_k, _, _ = start_split([env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx])
-    tr = [idx[k] for k in tr_k]
+    tr, _, _ = floor_start_split(env, floor, sorted(gold))
     space = space_of(env)
     if args.expert == "decoder":   # the decoder's sub-goals and its planner features, as policy eval trains them
         decoder, passes, _ = train_decoder(space, floor, gold, tr)
