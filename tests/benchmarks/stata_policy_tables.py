@@ -184,7 +184,8 @@ def targets() -> str:
     start, loro = load("stata"), load("stata_loro_dagger")
     s = {r["config"]: r for r in start["result"]["rows"]}
     lo = {r["config"]: r for r in loro["result"]["rows"]}
-    hist = start["result"]["history"]["complete"]
+    # the start split's complete row trains as the diagnosis (after) does: its DAgger history is that run's
+    hist = load("stata_policy_diagnosis_after")["result"]["history"]
     seeds_c = [load(n)["result"]["rows"] for n in ("stata", "stata_seed1", "stata_seed2")]
     comp = [next(r["success"] for r in rows if r["config"] == "complete") for rows in seeds_c]
     sup = [next(r["success"] for r in rows if r["config"] == "supervised") for rows in seeds_c]
@@ -193,10 +194,11 @@ def targets() -> str:
     out = ["| measure | issue 34's target | measured | |", "|---|---|---|---|"]
 
     def add(measure, target, value, ok):
-        out.append(f"| {measure} | {target} | {value} | {'met' if ok else 'missed'} |")
+        status = ok if isinstance(ok, str) else ("met" if ok else "missed")
+        out.append(f"| {measure} | {target} | {value} | {status} |")
     add("own training directions reached (start split, complete)", ">= 80 %",
         f"{s['complete']['own_training_success']:.2f} %", s["complete"]["own_training_success"] >= 80)
-    add("agreement with the expert, last DAgger round (start split, complete)", ">= 90 %",
+    add("agreement with the expert, last DAgger round (start split, complete; the diagnosis's run)", ">= 90 %",
         f"{100 * hist[-1]['agreement']:.2f} %", hist[-1]["agreement"] >= 0.9)
     add("leave-one-route-out, best unknown-map row, within 5 / 10 m", ">= 25 / >= 45",
         f"{lo[best]['success']:.2f} / {lo[best]['within_10m']:.2f} ({best})",
@@ -214,7 +216,7 @@ def targets() -> str:
         add(f"swapped words vs the original goal, complete ({name})", "<= random + 5",
             f"{sw:.2f} (random {rnd:.2f})", sw <= rnd + 5)
     add("a floor-8 policy on a floor it never saw, within 5 m", ">= 15",
-        "not measurable here: `../shared/data` holds floor 1's map, not its directions", False)
+        "`../shared/data` holds floor 1's map, not its directions; the unseen-regions proxy is above", "not measured")
     add("leave-one-route-out, all DAgger rows, 2 cores", "<= 12 min", f"{loro['wall_seconds'] / 60:.1f} min",
         loro["wall_seconds"] <= 720)
     try:
@@ -224,8 +226,11 @@ def targets() -> str:
     except FileNotFoundError:
         add("Fig. 5, 150 splits, 2 cores", "<= 60 min", "not run", False)
     sp = load("stata_policy_speed")["result"]
-    add("one DAgger round / one decision", "<= 5 s / <= 5 ms",
-        f"{sp['round_seconds_max']:.1f} s / {sp['decision_ms_median']:.2f} ms",
+    later = sp["round_seconds"][1:]
+    add("one DAgger round / one decision (median)", "<= 5 s / <= 5 ms",
+        f"{sp['round_seconds_max']:.1f} s (round 1, with the expert's pass; later rounds {min(later):.1f} to "
+        f"{max(later):.1f} s) / {sp['decision_ms_median']:.2f} ms",
+        "decision met, round missed" if sp["decision_ms_median"] <= 5 and sp["round_seconds_max"] > 5 else
         sp["round_seconds_max"] <= 5 and sp["decision_ms_median"] <= 5)
     return "\n".join(out)
 
@@ -262,7 +267,6 @@ TABLES = {
     "stata_unseen_dagger": lambda: rows_table("stata_unseen_dagger"),
     "stata_fig5": fig5,
     "stata_policy_diagnosis": diagnosis,
-    "stata_policy_diagnosis_decoder": lambda: diagnosis(after="stata_policy_diagnosis_decoder_softmax"),
     "stata_policy_speed": speed,
     "office_sail_issue34": other_envs,
     "stata_headline": headline,
@@ -270,7 +274,9 @@ TABLES = {
 }
 """Table name -> its markdown, from the saved files it reads."""
 
-_BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)(.*?)(\n<!-- /results -->)", re.S)
+_BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)((?:(?!<!-- results:).)*?)(<!-- /results -->)", re.S)
+"""A table's block: its marker line, the rendered body (each line ending in a newline; empty before the first
+render) and the end marker; a body never runs into the next block's marker."""
 
 
 def render(text: str, *, missing: list | None = None) -> str:
@@ -284,7 +290,7 @@ def render(text: str, *, missing: list | None = None) -> str:
             if missing is not None:
                 missing.append(f"{name}: {exc.filename}")
             return m.group(0)
-        return m.group(1) + body + m.group(4)
+        return m.group(1) + body + "\n" + m.group(4)
     return _BLOCK.sub(sub, text)
 
 
