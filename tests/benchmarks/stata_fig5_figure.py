@@ -2,7 +2,7 @@
 distance error over the splits (the complete policy), with the random-destination level and the mean marked.
 
     python tests/benchmarks/stata_fig5_figure.py [--json notebooks/policy_results/stata_fig5.json]
-        [-o docs/img/stata-fig5.png]
+        [-o docs/stata-fig5.png]
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", type=Path, default=ROOT / "notebooks" / "policy_results" / "stata_fig5.json")
-    ap.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "img" / "stata-fig5.png")
+    ap.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "stata-fig5.png")
     args = ap.parse_args(argv)
     import matplotlib
 
