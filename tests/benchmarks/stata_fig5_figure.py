@@ -40,7 +40,7 @@ def main(argv=None) -> int:
         ax.hist(x, bins=15, color="#4878a8", edgecolor="white")
         ax.axvline(x.mean(), color="black", lw=1.5, label=f"mean {x.mean():.1f} (sd {x.std():.1f})")
         if base is not None:
-            ax.axvline(base, color="#c44e52", lw=1.5, ls="--", label=f"random destination {base:.1f}")
+            ax.axvline(base, color="#c44e52", lw=1.5, ls="--", label=f"random destination, start split {base:.1f}")
         ax.set_xlabel(label)
         ax.set_ylabel("splits")
         ax.legend(fontsize=8, frameon=False)
