@@ -294,7 +294,8 @@ def test_docs_stata_tables_are_the_saved_command_output():
     # every test direction of each protocol, pooled over its folds
     for doc, n in ((loro, 150), (unseen, 150)):
         rows = {r["config"]: r for r in doc["result"]["rows"]}
-        assert rows["complete"]["n"] == rows["supervised"]["n"] == n
+        assert rows["complete"]["n"] == rows["random-destination"]["n"] == n
+        assert all(r["n"] == n for r in rows.values())
         folds = doc["result"]["split"]["folds"]
         assert sum(f["test"] for f in folds) == n
     decoder_loro = mod.load("stata_decoder_loro")["result"]["split"]["folds"]
