@@ -184,6 +184,7 @@ def targets() -> str:
     start, loro = load("stata"), load("stata_loro_dagger")
     s = {r["config"]: r for r in start["result"]["rows"]}
     lo = {r["config"]: r for r in loro["result"]["rows"]}
+    un = {r["config"]: r for r in load("stata_unseen_dagger")["result"]["rows"]}
     # the start split's complete row trains as the diagnosis (after) does: its DAgger history is that run's
     hist = load("stata_policy_diagnosis_after")["result"]["history"]
     seeds_c = [load(n)["result"]["rows"] for n in ("stata", "stata_seed1", "stata_seed2")]
@@ -216,7 +217,8 @@ def targets() -> str:
         add(f"swapped words vs the original goal, complete ({name})", "<= random + 5",
             f"{sw:.2f} (random {rnd:.2f})", sw <= rnd + 5)
     add("a floor-8 policy on a floor it never saw, within 5 m", ">= 15",
-        "`../shared/data` holds floor 1's map, not its directions; the unseen-regions proxy is above", "not measured")
+        f"floor 1's directions are not in `../shared/data`; the unseen-regions proxy: {un['complete']['success']:.2f} "
+        f"(random {un['random-destination']['success']:.2f})", "not measured")
     add("leave-one-route-out, all DAgger rows, 2 cores", "<= 12 min", f"{loro['wall_seconds'] / 60:.1f} min",
         loro["wall_seconds"] <= 720)
     try:
