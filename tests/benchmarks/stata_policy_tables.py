@@ -172,8 +172,7 @@ def other_envs() -> str:
     for env, before, after in (("office", "office_before34", "office_after34"),
                                ("sail", "sail_before34", "sail_after34")):
         b, a = _office_sail_rows(load(before), env), _office_sail_rows(load(after), env)
-        for c in ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised"):
-            if c in b and c in a:
+        for c in [c for c in b if c in a]:
                 out.append(f"| {env} | {c} | {b[c]['success']:.2f} | {a[c]['success']:.2f} | "
                            f"{b[c]['mean_error_m']:.2f} | {a[c]['mean_error_m']:.2f} |")
     return "\n".join(out)
