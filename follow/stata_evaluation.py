@@ -67,7 +67,8 @@ median 5 for the SDC that needs most), directions have up to 27 SDCs, and the pe
 
 STATA_MAX_SDC_STEPS = 20
 """FOLLOW_DIR's per-SDC decision limit on these floors (8 elsewhere): with the goal expert (``--stata-expert
-goal``) the last SDC walks the whole route, up to 15 decisions on floor 8's longest (72 m)."""
+goal``) the last SDC walks the whole route, which 8 decisions cut short (:func:`expert_reach` reports how often
+the expert alone reaches the goal under the limits: on every training direction of floor 8 with 20)."""
 
 
 def gold_annotator(floor) -> str:
