@@ -133,6 +133,10 @@ BREAKS = [
      "follow/stata_evaluation.py", "            hits = [env.region_distance(floor.directions[partner[i]].goal_region",
      "            hits = [env.region_distance(floor.directions[i].goal_region",
      "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal"),
+    ("fold leak", "a Stata fold's policy trains on its test directions too (goal expert)",
+     "follow/stata_evaluation.py", '            fold_train[name] = [data["train"][i] for i in tr]\n',
+     '            fold_train[name] = [data["train"][i] for i in list(tr) + list(te)]\n',
+     "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest"),
 ]
 
 
