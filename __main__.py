@@ -1,7 +1,5 @@
 """``python -m routekit``: the command line, as the ``routekit`` script runs it."""
 
-import sys
-
 from routekit.segment.cli import run
 
 if __name__ == "__main__":

@@ -33,8 +33,8 @@ Decisions where the paper is silent (also in ``annotations/README.md``):
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 from routekit.segment.errors import UnknownLabelError
 from routekit.segment.labels import ACTION_LABELS, check_action_label
@@ -145,8 +145,12 @@ def _execute(label: str, pose: Pose, floor: Map) -> Move | None:
 
     def arrive(i: int, target: str) -> Move:
         here, _ = walk[i]
-        return Move(label, pose, Pose(target if kind == "door" else here, floor.heading_to(here, target)),
-                    tuple(places[: i + 1]) + ((target,) if kind == "door" else ()))
+        return Move(
+            label,
+            pose,
+            Pose(target if kind == "door" else here, floor.heading_to(here, target)),
+            tuple(places[: i + 1]) + ((target,) if kind == "door" else ()),
+        )
 
     if which == "Z":
         i = len(walk) - 1
@@ -234,4 +238,3 @@ def bind(floor: Map) -> GoFunction:
 
     bound.__doc__ = f"go(label, pose) on map {floor.name!r}"
     return bound
-

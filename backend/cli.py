@@ -6,8 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import (add_crf_options, add_jobs_options, add_path_argument, add_quiet_option,
-                                  crf_params_from_args, print_json)
+from routekit.segment.cli import (
+    add_crf_options,
+    add_jobs_options,
+    add_path_argument,
+    add_quiet_option,
+    crf_params_from_args,
+    print_json,
+)
 from routekit.segment.errors import CorpusError, MapError, UsageError
 
 # Every command imports the modules it needs when it runs (numpy, networkx, scikit-learn, matplotlib): building
@@ -26,8 +32,10 @@ def default_corpus() -> Path:
 
     candidate = files("routekit") / "annotations" / "office"
     if not candidate.is_dir():
-        raise CorpusError(f"the embedded office corpus is missing from the installed package (looked in {candidate}); "
-                          "reinstall routekit or pass a corpus path")
+        raise CorpusError(
+            f"the embedded office corpus is missing from the installed package (looked in {candidate}); "
+            "reinstall routekit or pass a corpus path"
+        )
     return Path(str(candidate))
 
 
@@ -73,8 +81,12 @@ def _stats_table(stats: dict) -> str:
     rows.append(f"instructions           {stats['instructions']:7d}   paper {PAPER_CORPUS['instructions']}")
     rows.append(f"maps                   {stats['maps']:7d}")
     rows.append(f"steps                  {stats['steps']:7d}   paper {sum(v[0] for v in PAPER_TABLE3.values())}")
-    rows.append(f"steps per instruction  {stats['steps_per_instruction']:7.2f}   paper {PAPER_CORPUS['steps_per_instruction']}")
-    rows.append(f"cross-sentence steps   {stats['cross_sentence_steps']:7d}   paper {PAPER_CORPUS['cross_sentence_steps']}")
+    rows.append(
+        f"steps per instruction  {stats['steps_per_instruction']:7.2f}   paper {PAPER_CORPUS['steps_per_instruction']}"
+    )
+    rows.append(
+        f"cross-sentence steps   {stats['cross_sentence_steps']:7d}   paper {PAPER_CORPUS['cross_sentence_steps']}"
+    )
     rows.append(f"distinct trigram ratio {stats['distinct_trigram_ratio']:7.3f}")
     return "\n".join(rows)
 
@@ -84,8 +96,17 @@ def _cmd_stats(args) -> int:
 
     stats = corpus_stats(read_corpus(args.corpus or default_corpus()))
     if args.json:
-        keys = ("instructions", "maps", "steps", "steps_per_instruction", "label_counts",
-                "cross_sentence_steps", "distinct_trigram_ratio", "tokens", "label_mean_length")
+        keys = (
+            "instructions",
+            "maps",
+            "steps",
+            "steps_per_instruction",
+            "label_counts",
+            "cross_sentence_steps",
+            "distinct_trigram_ratio",
+            "tokens",
+            "label_mean_length",
+        )
         print_json({k: stats[k] for k in keys})
     else:
         print(_stats_table(stats))
@@ -128,28 +149,43 @@ def _cmd_show_stata(args) -> int:
     draw_stata_map(floor, args.output, places=places)
     g = floor.roadmap.graph
     xy = [(d["x"], d["y"]) for _, d in g.nodes(data=True)]
-    off = {name: round(min(floor.distance_to_region(name, x, y) for x, y in xy), 2)
-           for name in floor.regions if not floor.region_nodes(name)}
+    off = {
+        name: round(min(floor.distance_to_region(name, x, y) for x, y in xy), 2)
+        for name in floor.regions
+        if not floor.region_nodes(name)
+    }
     from collections import Counter
 
     seen = [len(floor.seen_from(n)) for n in g]
-    summary = {"floor": floor.roadmap.name, "nodes": g.number_of_nodes(), "edges": g.number_of_edges(),
-               "node_kinds": dict(sorted(Counter(k for _, k in g.nodes(data="kind")).items())),
-               "components": nx.number_connected_components(g),
-               "edge_length_m": round(sum(d for *_, d in g.edges(data="length")), 1),
-               "objects": len(floor.objects), "regions": len(floor.regions),
-               "objects_visible_per_node": {"mean": round(float(np.mean(seen)), 2) if seen else 0.0,
-                                            "max": max(seen, default=0)},
-               "regions_off_roadmap_m": off, "places": places.counts(),
-               "routes": len(floor.routes), "build_seconds": round(floor.info["build_seconds"], 3),
-               "cached": floor.info["cached"], "output": str(args.output)}
+    summary = {
+        "floor": floor.roadmap.name,
+        "nodes": g.number_of_nodes(),
+        "edges": g.number_of_edges(),
+        "node_kinds": dict(sorted(Counter(k for _, k in g.nodes(data="kind")).items())),
+        "components": nx.number_connected_components(g),
+        "edge_length_m": round(sum(d for *_, d in g.edges(data="length")), 1),
+        "objects": len(floor.objects),
+        "regions": len(floor.regions),
+        "objects_visible_per_node": {
+            "mean": round(float(np.mean(seen)), 2) if seen else 0.0,
+            "max": max(seen, default=0),
+        },
+        "regions_off_roadmap_m": off,
+        "places": places.counts(),
+        "routes": len(floor.routes),
+        "build_seconds": round(floor.info["build_seconds"], 3),
+        "cached": floor.info["cached"],
+        "output": str(args.output),
+    }
     if args.json:
         print_json(summary)
     else:
-        print(f"{summary['floor']}: roadmap of {summary['nodes']} nodes and {summary['edges']} edges "
-              f"({summary['components']} component(s)), {summary['objects']} objects, {summary['regions']} regions, "
-              f"{summary['places']['places']} places, {summary['routes']} routes; built in {summary['build_seconds']} s"
-              f"{' (read from the cache)' if summary['cached'] else ''}")
+        print(
+            f"{summary['floor']}: roadmap of {summary['nodes']} nodes and {summary['edges']} edges "
+            f"({summary['components']} component(s)), {summary['objects']} objects, {summary['regions']} regions, "
+            f"{summary['places']['places']} places, {summary['routes']} routes; built in {summary['build_seconds']} s"
+            f"{' (read from the cache)' if summary['cached'] else ''}"
+        )
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
@@ -158,8 +194,13 @@ def _picture_of(inst, floor, moves) -> dict:
     """:func:`draw_map` arguments for one instruction's gold path: its start, steps, goal, and its text as caption."""
     from .gold_paths import start_pose
 
-    return {"moves": moves, "start": start_pose(inst), "goal": inst.goal,
-            "title": f"{floor.name}: instruction {inst.id}", "caption": inst.text}
+    return {
+        "moves": moves,
+        "start": start_pose(inst),
+        "goal": inst.goal,
+        "title": f"{floor.name}: instruction {inst.id}",
+        "caption": inst.text,
+    }
 
 
 def _cmd_show(args) -> int:
@@ -209,8 +250,13 @@ def _cmd_moves(args) -> int:
     for label in ACTION_LABELS:
         move = execute(label, pose, floor)
         end = None if move is None else move.end
-        rows.append({"label": label, "end": None if end is None else str(end),
-                     "office": None if end is None else floor.office_of(end.place)})
+        rows.append(
+            {
+                "label": label,
+                "end": None if end is None else str(end),
+                "office": None if end is None else floor.office_of(end.place),
+            }
+        )
     if args.json:
         print_json({"pose": str(pose), "moves": rows})
     else:
@@ -235,10 +281,19 @@ def _cmd_compare(args) -> int:
     maps = maps_for(instructions, maps_dir_for(args.corpus, args.maps))  # bad inputs: reported before sklearn
     from .comparison import compare_front_ends, format_table4
 
-    print(f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
-          file=sys.stderr)
-    result = compare_front_ends(instructions, maps, folds=args.folds, seed=args.seed, jobs=args.jobs,
-                                progress=not args.quiet, **crf_params_from_args(args))
+    print(
+        f"comparing front ends by {args.folds}-fold cross-validation on {len(instructions)} instructions",
+        file=sys.stderr,
+    )
+    result = compare_front_ends(
+        instructions,
+        maps,
+        folds=args.folds,
+        seed=args.seed,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        **crf_params_from_args(args),
+    )
     if args.json:
         print_json(result)
     else:
@@ -258,15 +313,19 @@ def _cmd_sail_labels(args) -> int:
         print(f"inventory ({report['inventory_size']} labels): {' '.join(report['inventory'])}")
         for task in ("single", "paragraph"):
             r = report[task]
-            print(f"{task}: {r['examples']} examples, labels reproduce {r['reproduced']} paths "
-                  f"({100 * r['reproduced_share']:.2f} %); {r['without_motion']} without motion; "
-                  f"non-primitive steps in {', '.join(r['non_primitive_steps']) or 'none'}")
+            print(
+                f"{task}: {r['examples']} examples, labels reproduce {r['reproduced']} paths "
+                f"({100 * r['reproduced_share']:.2f} %); {r['without_motion']} without motion; "
+                f"non-primitive steps in {', '.join(r['non_primitive_steps']) or 'none'}"
+            )
             print("  " + ", ".join(f"{k} {v}" for k, v in r["label_counts"].items()))
             g = report["grounded"][task]
-            print(f"  grounded readings: {g['with_a_grounded_reading']} of {g['labels']} labels "
-                  f"({100 * g['with_a_grounded_reading_share']:.2f} %), {g['ambiguity_readings_per_explained_label']}"
-                  f" readings per explained label; every label grounded in {g['examples_every_label_grounded']}"
-                  " examples")
+            print(
+                f"  grounded readings: {g['with_a_grounded_reading']} of {g['labels']} labels "
+                f"({100 * g['with_a_grounded_reading_share']:.2f} %), {g['ambiguity_readings_per_explained_label']}"
+                f" readings per explained label; every label grounded in {g['examples_every_label_grounded']}"
+                " examples"
+            )
     return 0
 
 
@@ -283,10 +342,20 @@ def _cmd_sail_eval(args) -> int:
 
     if args.lexicon is not None and args.lexicon not in LEXICON_RULES:
         raise UsageError(f"--lexicon {args.lexicon!r}: expected one of {', '.join(LEXICON_RULES)}")
-    result = evaluate_sail(args.data, args.task, criterion=args.criterion, segmentation=args.segmentation,
-                           start_heading=args.start_heading, actions=args.actions, lexicon=args.lexicon,
-                           design=args.design, seed=args.seed, jobs=args.jobs, progress=not args.quiet,
-                           **crf_params_from_args(args))
+    result = evaluate_sail(
+        args.data,
+        args.task,
+        criterion=args.criterion,
+        segmentation=args.segmentation,
+        start_heading=args.start_heading,
+        actions=args.actions,
+        lexicon=args.lexicon,
+        design=args.design,
+        seed=args.seed,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        **crf_params_from_args(args),
+    )
     parts = [result["single"], result["paragraph"]] if result["task"] == "both" else [result]
     failures = [part.pop("failures") for part in parts]
     predictions = [part.pop("predictions") for part in parts]
@@ -342,8 +411,11 @@ class _DemoProgress:
     def __call__(self, stage: str) -> None:
         self.k += 1
         if not self.quiet:
-            print(f"routekit demo [{self.k}/{len(self.stages)}] {stage} ({self._clock() - self.started:.1f} s)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"routekit demo [{self.k}/{len(self.stages)}] {stage} ({self._clock() - self.started:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def done(self) -> None:
         if not self.quiet:
@@ -352,8 +424,7 @@ class _DemoProgress:
 
 def _cmd_demo(args) -> int:
     parts = _demo_parts()
-    stage = _DemoProgress([*DEMO_STAGES, *(s for part in parts for s in getattr(part, "stages", ()))],
-                          quiet=args.quiet)
+    stage = _DemoProgress([*DEMO_STAGES, *(s for part in parts for s in getattr(part, "stages", ()))], quiet=args.quiet)
     stage(DEMO_STAGES[0])
     from routekit.segment.corpus import corpus_stats, read_corpus
 
@@ -384,8 +455,10 @@ def _cmd_demo(args) -> int:
     from .comparison import compare_front_ends, format_table4
 
     print("\n== front ends compared (the CRF paper's Table 4): 6-fold cross-validation, 2 jobs", flush=True)
-    print(format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)),
-          flush=True)
+    print(
+        format_table4(compare_front_ends(instructions, maps, folds=6, seed=0, jobs=2, progress=not args.quiet)),
+        flush=True,
+    )
     for part in parts:
         part(corpus=corpus, output=out, stage=stage, quiet=args.quiet)
     stage.done()
@@ -396,9 +469,12 @@ def _demo_description() -> str:
     import textwrap
 
     stages = [*DEMO_STAGES, *(s for part in _demo_parts() for s in getattr(part, "stages", ()))]
-    lines = ["The main job on the embedded office corpus (or --corpus), stage by stage; each stage announces itself "
-             "with one line on stderr, tables go to stdout and pictures to --output. About a minute on 2 cores.", "",
-             "stages:"]
+    lines = [
+        "The main job on the embedded office corpus (or --corpus), stage by stage; each stage announces itself "
+        "with one line on stderr, tables go to stdout and pictures to --output. About a minute on 2 cores.",
+        "",
+        "stages:",
+    ]
     for k, text in enumerate(stages, start=1):
         lines += textwrap.wrap(text, width=76, initial_indent=f"  {k}. ", subsequent_indent="     ")
     return "\n".join(textwrap.wrap(lines[0], width=79) + lines[1:])
@@ -411,16 +487,27 @@ def register(sub) -> None:
     csub.required = True
 
     p = csub.add_parser("check", help="execute every gold label sequence and check it reaches the goal")
-    add_path_argument(p, "corpus", kind="file-or-dir", nargs="?",
-                      help="corpus directory or .jsonl file (default: the embedded office corpus)")
-    add_path_argument(p, "--maps", kind="dir", what="maps folder",
-                      help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(
+        p,
+        "corpus",
+        kind="file-or-dir",
+        nargs="?",
+        help="corpus directory or .jsonl file (default: the embedded office corpus)",
+    )
+    add_path_argument(
+        p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)"
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_check)
 
     p = csub.add_parser("stats", help="corpus statistics (the CRF paper's Section 5 and Table 3)")
-    add_path_argument(p, "corpus", kind="file-or-dir", nargs="?",
-                      help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)")
+    add_path_argument(
+        p,
+        "corpus",
+        kind="file-or-dir",
+        nargs="?",
+        help="corpus directory, .jsonl or CoNLL file (default: the embedded office corpus)",
+    )
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=_cmd_stats)
 
@@ -434,12 +521,21 @@ def register(sub) -> None:
     msub.required = True
     p = msub.add_parser("show", help="draw a floor, optionally with an instruction's gold path, or a Stata floor")
     add_path_argument(p, "map", kind="file", what="map file", nargs="?", help="map .json file")
-    add_path_argument(p, "--stata", kind="dir", what="floor directory", metavar="DIR",
-                      help="draw a Stata-style floor directory instead: occupancy grid, roadmap, place graph, objects, "
-                           "regions (the roadmap is built once and cached)")
-    p.add_argument("--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache")
-    p.add_argument("--json", action="store_true",
-                   help="with --stata: print the roadmap's and the place graph's figures as JSON")
+    add_path_argument(
+        p,
+        "--stata",
+        kind="dir",
+        what="floor directory",
+        metavar="DIR",
+        help="draw a Stata-style floor directory instead: occupancy grid, roadmap, place graph, objects, "
+        "regions (the roadmap is built once and cached)",
+    )
+    p.add_argument(
+        "--no-cache", action="store_true", help="with --stata: rebuild the roadmap, do not read or write the cache"
+    )
+    p.add_argument(
+        "--json", action="store_true", help="with --stata: print the roadmap's and the place graph's figures as JSON"
+    )
     add_path_argument(p, "--corpus", kind="file-or-dir", help="corpus holding --instruction")
     p.add_argument("--instruction", help="id of the instruction whose gold path to draw")
     p.add_argument("--ids", action="store_true", help="label hallway places with their ids")
@@ -451,10 +547,13 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_moves)
 
-    p = sub.add_parser("compare", help="cross-validate every front end on the same folds: exact, overlap, follow-through")
+    p = sub.add_parser(
+        "compare", help="cross-validate every front end on the same folds: exact, overlap, follow-through"
+    )
     add_path_argument(p, "corpus", kind="file-or-dir", help="corpus directory or .jsonl file (with maps)")
-    add_path_argument(p, "--maps", kind="dir", what="maps folder",
-                      help="maps folder (default: maps/ in or beside the corpus)")
+    add_path_argument(
+        p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in or beside the corpus)"
+    )
     p.add_argument("--folds", type=int, default=6, help="number of folds (default 6, as the paper)")
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     add_jobs_options(p, help="folds run in parallel (default 1)")
@@ -467,45 +566,89 @@ def register(sub) -> None:
     ssub = sp.add_subparsers(dest="sail_command", metavar="SUBCOMMAND")
     ssub.required = True
     p = ssub.add_parser("labels", help="the action-label inventory derived from SAIL's paths")
-    add_path_argument(p, "--data", kind="dir", what="SAIL data directory", required=True,
-                      help="SAIL data directory (maps/, SingleSentence.xml, Paragraph.xml)")
+    add_path_argument(
+        p,
+        "--data",
+        kind="dir",
+        what="SAIL data directory",
+        required=True,
+        help="SAIL data directory (maps/, SingleSentence.xml, Paragraph.xml)",
+    )
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.set_defaults(func=_cmd_sail_labels)
     p = ssub.add_parser("eval", help="leave-one-map-out accuracy of each front end")
     add_path_argument(p, "--data", kind="dir", what="SAIL data directory", required=True, help="SAIL data directory")
-    p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
-                   help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by "
-                        "sentence; both: each fold trained once and tested on both")
-    p.add_argument("--criterion", choices=("pose", "place"),
-                   help="success: final place and heading (pose; default for --task single) or final place only "
-                        "(place; default for --task paragraph), as the published systems score them")
-    p.add_argument("--segmentation", choices=("data", "spacy"), default="data",
-                   help="sentences an item is executed on: the data's own (paragraph P = examples P-1, P-2, ...; "
-                        "default) or spaCy's split of its text")
-    p.add_argument("--start-heading", choices=("unknown", "given"), default="unknown",
-                   help="where the first heading is -1: try all four (unknown, default) or take the first heading "
-                        "the path records (given: tells the system which way the follower faced)")
-    p.add_argument("--actions", choices=("grounded", "counts"), default="grounded",
-                   help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
-                        "by grounding scores; counts: the count labels' rows only")
-    p.add_argument("--design", choices=("inner", "fixed"), default="inner",
-                   help="the grounded row's lexicon rule and thresholds, feature groups and perceptron passes: chosen "
-                        "inside each fold on its training maps, leaving one training map out (inner, default; the "
-                        "JSON's inner_selection), or the first candidate of each (fixed)")
-    p.add_argument("--lexicon", metavar="{names+content,content,names,learned}",
-                   help="with --design fixed: the grounded row's landmark lexicon, learned from the training maps: "
-                        "names+content (default: landmark names and their forms, plus content words by lift), "
-                        "content or names alone, or learned (the earlier rule: every word by lift)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="the order in which the grounded row's averaged perceptron visits its training sentences, "
-                        "and in which each item's unknown start headings are tried (default 0)")
+    p.add_argument(
+        "--task",
+        choices=("single", "paragraph", "both"),
+        default="single",
+        help="single: one sentence per example (default); paragraph: whole paragraphs, sentence by "
+        "sentence; both: each fold trained once and tested on both",
+    )
+    p.add_argument(
+        "--criterion",
+        choices=("pose", "place"),
+        help="success: final place and heading (pose; default for --task single) or final place only "
+        "(place; default for --task paragraph), as the published systems score them",
+    )
+    p.add_argument(
+        "--segmentation",
+        choices=("data", "spacy"),
+        default="data",
+        help="sentences an item is executed on: the data's own (paragraph P = examples P-1, P-2, ...; "
+        "default) or spaCy's split of its text",
+    )
+    p.add_argument(
+        "--start-heading",
+        choices=("unknown", "given"),
+        default="unknown",
+        help="where the first heading is -1: try all four (unknown, default) or take the first heading "
+        "the path records (given: tells the system which way the follower faced)",
+    )
+    p.add_argument(
+        "--actions",
+        choices=("grounded", "counts"),
+        default="grounded",
+        help="grounded (default): add the crf+grounded row, the exact decoder's legal labellings re-ranked "
+        "by grounding scores; counts: the count labels' rows only",
+    )
+    p.add_argument(
+        "--design",
+        choices=("inner", "fixed"),
+        default="inner",
+        help="the grounded row's lexicon rule and thresholds, feature groups and perceptron passes: chosen "
+        "inside each fold on its training maps, leaving one training map out (inner, default; the "
+        "JSON's inner_selection), or the first candidate of each (fixed)",
+    )
+    p.add_argument(
+        "--lexicon",
+        metavar="{names+content,content,names,learned}",
+        help="with --design fixed: the grounded row's landmark lexicon, learned from the training maps: "
+        "names+content (default: landmark names and their forms, plus content words by lift), "
+        "content or names alone, or learned (the earlier rule: every word by lift)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="the order in which the grounded row's averaged perceptron visits its training sentences, "
+        "and in which each item's unknown start headings are tried (default 0)",
+    )
     add_jobs_options(p, help="test maps run in parallel (default 1)")
-    add_path_argument(p, "--failures", kind="out-file",
-                      help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
-                           "crf+constrained) as JSON lines (for error analysis)")
-    add_path_argument(p, "--predictions", kind="out-file",
-                      help="write every row's prediction for every item as JSON lines (front_end, task, map, id, "
-                           "start_heading chosen, end, labels, goal, ok under each criterion); written atomically")
+    add_path_argument(
+        p,
+        "--failures",
+        kind="out-file",
+        help="write the failures of crf+grounded (with --actions counts: of the exact decoder, "
+        "crf+constrained) as JSON lines (for error analysis)",
+    )
+    add_path_argument(
+        p,
+        "--predictions",
+        kind="out-file",
+        help="write every row's prediction for every item as JSON lines (front_end, task, map, id, "
+        "start_heading chosen, end, labels, goal, ok under each criterion); written atomically",
+    )
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print the result as JSON")
     out.add_argument("--markdown", action="store_true", help="print a markdown table with the published numbers")
@@ -513,14 +656,28 @@ def register(sub) -> None:
     add_quiet_option(p)
     p.set_defaults(func=_cmd_sail_eval)
 
-    p = sub.add_parser("demo", help="start here: the office corpus checked and described, one path drawn, the front "
-                                    "ends compared, a DAgger policy trained and followed (about a minute)",
-                       description=_demo_description(), formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_path_argument(p, "--corpus", kind="dir", what="corpus directory",
-                      help="corpus directory (default: the embedded office corpus, annotations/office)")
+    p = sub.add_parser(
+        "demo",
+        help="start here: the office corpus checked and described, one path drawn, the front "
+        "ends compared, a DAgger policy trained and followed (about a minute)",
+        description=_demo_description(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_path_argument(
+        p,
+        "--corpus",
+        kind="dir",
+        what="corpus directory",
+        help="corpus directory (default: the embedded office corpus, annotations/office)",
+    )
     add_path_argument(p, "--maps", kind="dir", what="maps folder", help="maps folder (default: maps/ in the corpus)")
-    add_path_argument(p, "-o", "--output", kind="out-dir", default="routekit-demo",
-                      help="folder for the pictures (default: routekit-demo)")
+    add_path_argument(
+        p,
+        "-o",
+        "--output",
+        kind="out-dir",
+        default="routekit-demo",
+        help="folder for the pictures (default: routekit-demo)",
+    )
     add_quiet_option(p)
     p.set_defaults(func=_cmd_demo)
-

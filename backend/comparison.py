@@ -24,15 +24,15 @@ decode them too.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from joblib import delayed
 
 from routekit.segment.baseline import RuleBaseline
 from routekit.segment.corpus import Instruction
-from routekit.segment.cross_validation import complement, fold_indices, front_end_factory, run_parallel
 from routekit.segment.crf import CrfChunker
+from routekit.segment.cross_validation import complement, fold_indices, front_end_factory, run_parallel
 from routekit.segment.errors import CorpusError, ModelError, UsageError
 from routekit.segment.metrics import exact_match, overlap_match
 
@@ -47,8 +47,11 @@ __all__ = ["FRONT_ENDS", "follows_through", "decode_fold", "compare_front_ends",
 FRONT_ENDS = ("baseline", "crf", "crf+paper-viterbi", "crf+constrained")
 PAPER_TABLE4 = {
     "baseline": {"exact": None, "overlap": {"precision": 49.9, "recall": 62.8, "f1": 55.6}, "follow_through": 39.5},
-    "crf": {"exact": {"precision": 67.0, "recall": 66.0, "f1": 66.5},
-            "overlap": {"precision": 87.0, "recall": 85.7, "f1": 86.3}, "follow_through": 73.7},
+    "crf": {
+        "exact": {"precision": 67.0, "recall": 66.0, "f1": 66.5},
+        "overlap": {"precision": 87.0, "recall": 85.7, "f1": 86.3},
+        "follow_through": 73.7,
+    },
 }
 """The paper's Table 4 (its CRF row decodes with Algorithm 4.1, "CRFs")."""
 
@@ -71,8 +74,14 @@ def _readable_crf(model):
         return None
 
 
-def decode_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], maps: dict[str, Map],
-                crf_params: dict | None = None, front_end=None) -> dict:
+def decode_fold(
+    k: int,
+    test: np.ndarray,
+    instructions: Sequence[Instruction],
+    maps: dict[str, Map],
+    crf_params: dict | None = None,
+    front_end=None,
+) -> dict:
     """Train on the fold's complement, then tag and execute its test instructions with every front end.
 
     ``front_end`` (a function returning an unfitted estimator) replaces ``CrfChunker(**crf_params)``.
@@ -87,8 +96,10 @@ def decode_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], m
     rows = FRONT_ENDS if arrays is not None else FRONT_ENDS[:2]
     out = {"test": test, **{f: [] for f in rows}}
     tested = [instructions[i] for i in test]
-    labellings = {"baseline": RuleBaseline().predict([list(inst.tokens) for inst in tested]),
-                  "crf": [list(t) for t in model.predict([inst.sequence() for inst in tested])]}
+    labellings = {
+        "baseline": RuleBaseline().predict([list(inst.tokens) for inst in tested]),
+        "crf": [list(t) for t in model.predict([inst.sequence() for inst in tested])],
+    }
     if arrays is not None:
         structure = LabelStructure.of(arrays.labels)
         tables = {name: PoseTable(gos[name], structure.actions) for name in maps}
@@ -107,8 +118,17 @@ def decode_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], m
     return out
 
 
-def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map], *, folds: int = 6, seed: int = 0,
-                       jobs: int = 1, progress: bool = True, front_end=None, **crf_params) -> dict:
+def compare_front_ends(
+    instructions: Sequence[Instruction],
+    maps: dict[str, Map],
+    *,
+    folds: int = 6,
+    seed: int = 0,
+    jobs: int = 1,
+    progress: bool = True,
+    front_end=None,
+    **crf_params,
+) -> dict:
     """Cross-validate every front end on the same folds; the ``routekit compare --json`` result.
 
     ``front_end``: an estimator with ``fit`` / ``predict`` over token sequences (cloned per fold) or a function
@@ -119,8 +139,9 @@ def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map]
     """
     missing = [i.id for i in instructions if i.map is None or i.start is None or i.goal is None]
     if missing:
-        raise CorpusError(f"follow-through needs a map, start and goal; {len(missing)} instructions lack them "
-                          f"(first: {missing[0]})")
+        raise CorpusError(
+            f"follow-through needs a map, start and goal; {len(missing)} instructions lack them (first: {missing[0]})"
+        )
     if front_end is not None and crf_params:
         raise UsageError(f"parameters {', '.join(sorted(crf_params))} apply to routekit's CRF, not to front_end=")
     factory = front_end_factory(front_end) if front_end is not None else None
@@ -135,17 +156,20 @@ def compare_front_ends(instructions: Sequence[Instruction], maps: dict[str, Map]
                 gold.append(list(instructions[i].labels))
                 pred.append(list(tags))
                 ok += success
-        rows.append({
-            "front_end": front_end_row,
-            "exact": None if front_end_row == "baseline" else exact_match(gold, pred).to_json(),
-            "overlap": overlap_match(gold, pred).to_json(),
-            "follow_through": round(100.0 * ok / len(gold), 2),
-        })
+        rows.append(
+            {
+                "front_end": front_end_row,
+                "exact": None if front_end_row == "baseline" else exact_match(gold, pred).to_json(),
+                "overlap": overlap_match(gold, pred).to_json(),
+                "follow_through": round(100.0 * ok / len(gold), 2),
+            }
+        )
     return {"folds": len(parts), "seed": seed, "instructions": len(instructions), "rows": rows}
 
 
 def format_table4(result: dict) -> str:
     """The comparison in the shape of the paper's Table 4, with the paper's figures beside ours."""
+
     def prf(d):
         return "     -      -      -" if d is None else f"{d['recall']:6.2f} {d['precision']:6.2f} {d['f1']:6.2f}"
 
@@ -156,7 +180,9 @@ def format_table4(result: dict) -> str:
         f"{'':20} {'R':>6} {'P':>6} {'F-1':>6}   {'R':>6} {'P':>6} {'F-1':>6}   {'success %':>14}",
     ]
     for row in result["rows"]:
-        lines.append(f"{row['front_end']:20} {prf(row['exact'])}   {prf(row['overlap'])}   {row['follow_through']:14.2f}")
+        lines.append(
+            f"{row['front_end']:20} {prf(row['exact'])}   {prf(row['overlap'])}   {row['follow_through']:14.2f}"
+        )
     lines.append("")
     lines.append("the paper (its 427 instructions; its CRFs row decodes with Algorithm 4.1):")
     for name, label in (("baseline", "Baseline"), ("crf", "CRFs")):

@@ -22,10 +22,10 @@ weight 1.0; a token's state score is then ``sum_a value_a * W[a, y]``.
 
 from __future__ import annotations
 
-from itertools import chain, repeat
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from itertools import chain, repeat
 
 import numpy as np
 import pycrfsuite
@@ -35,7 +35,7 @@ from routekit.segment.errors import ModelError
 
 __all__ = ["CrfArrays", "crf_arrays", "sequence_scores", "viterbi"]
 
-_CACHE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,8 +74,9 @@ class CrfArrays:
         unknown = len(self.attribute_index)  # the zero row appended to the weights
         get = self.attribute_index.get
         counts = np.fromiter(map(len, attributes), dtype=np.int64, count=n)
-        ids = np.fromiter(map(get, chain.from_iterable(attributes), repeat(unknown)), dtype=np.int64,
-                          count=int(counts.sum()))
+        ids = np.fromiter(
+            map(get, chain.from_iterable(attributes), repeat(unknown)), dtype=np.int64, count=int(counts.sum())
+        )
         return self._sum_rows(self.state_weights[ids], counts)
 
     def _weighted_state_scores(self, items: list[dict]) -> np.ndarray:
@@ -126,8 +127,10 @@ def _crfsuite_model(model) -> tuple[object, bytes, Callable[[], pycrfsuite.Tagge
         return tagger, raw, lambda: tagger
     if hasattr(model, "fit") and (hasattr(model, "crf") or hasattr(model, "template")):
         raise ModelError(f"this {type(model).__name__} is not fitted yet: call fit()")
-    raise TypeError(f"not a CRFsuite model: {type(model).__name__} (expected a fitted CrfChunker, "
-                    "DictFeatureChunker or sklearn_crfsuite.CRF)")
+    raise TypeError(
+        f"not a CRFsuite model: {type(model).__name__} (expected a fitted CrfChunker, "
+        "DictFeatureChunker or sklearn_crfsuite.CRF)"
+    )
 
 
 def crf_arrays(model) -> CrfArrays:
@@ -145,8 +148,9 @@ def crf_arrays(model) -> CrfArrays:
         If ``model`` is not a CRFsuite model at all.
     """
     if getattr(model, "tag_scheme", "bio") != "bio":
-        raise ModelError(f"the map-constrained decoders read BIO models; this one was trained on "
-                         f"{model.tag_scheme.upper()} tags")
+        raise ModelError(
+            f"the map-constrained decoders read BIO models; this one was trained on {model.tag_scheme.upper()} tags"
+        )
     token, raw, tagger = _crfsuite_model(model)
     cached = _CACHE.get(model)
     if cached is not None and cached[0] is token:
@@ -156,8 +160,12 @@ def crf_arrays(model) -> CrfArrays:
         tagger()  # CRFsuite itself must open the bytes too
     except ValueError as exc:
         raise ModelError(f"CRFsuite cannot read the model: {exc}") from None
-    arrays = CrfArrays(model_weights.labels, model_weights.transitions, model_weights.dense_state_weights(),
-                       {a: i for i, a in enumerate(model_weights.attributes)})
+    arrays = CrfArrays(
+        model_weights.labels,
+        model_weights.transitions,
+        model_weights.dense_state_weights(),
+        {a: i for i, a in enumerate(model_weights.attributes)},
+    )
     _CACHE[model] = (token, arrays)
     return arrays
 

@@ -24,9 +24,9 @@ function (:func:`routekit.backend.actions.bind`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Sequence
 
 import numpy as np
 
@@ -35,8 +35,15 @@ from routekit.segment.labels import chunks, split_tag
 from .actions import GoFunction
 from .maps import Pose
 
-__all__ = ["DecodedPath", "LabelStructure", "PoseTable", "paper_viterbi", "constrained_viterbi", "end_distribution",
-           "execute_tags"]
+__all__ = [
+    "DecodedPath",
+    "LabelStructure",
+    "PoseTable",
+    "paper_viterbi",
+    "constrained_viterbi",
+    "end_distribution",
+    "execute_tags",
+]
 
 _NEG = -np.inf
 
@@ -67,12 +74,12 @@ class LabelStructure:
     o_index: int = -1
 
     @classmethod
-    def of(cls, tags: Sequence[str]) -> "LabelStructure":
+    def of(cls, tags: Sequence[str]) -> LabelStructure:
         """The structure of a tag inventory (built once per inventory: every decoder call asks for it)."""
         return _label_structure(tuple(tags))
 
     @classmethod
-    def _build(cls, tags: tuple[str, ...]) -> "LabelStructure":
+    def _build(cls, tags: tuple[str, ...]) -> LabelStructure:
         parts = [split_tag(t) for t in tags]
         actions = tuple(sorted({a for _, a in parts if a is not None}))
         index = {a: i for i, a in enumerate(actions)}
@@ -163,8 +170,15 @@ def execute_tags(tags: Sequence[str], start: Pose, go: GoFunction) -> Pose | Non
     return pose
 
 
-def paper_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose, go: GoFunction,
-                  *, table: PoseTable | None = None) -> DecodedPath | None:
+def paper_viterbi(
+    state: np.ndarray,
+    transitions: np.ndarray,
+    labels: Sequence[str],
+    start: Pose,
+    go: GoFunction,
+    *,
+    table: PoseTable | None = None,
+) -> DecodedPath | None:
     """Algorithm 4.1 of the CRF paper (DECODE PATH): Viterbi keeping one end position per (token, label).
 
     For each token j and label y it keeps the best-scoring predecessor whose
@@ -241,7 +255,7 @@ def _path_score(state: np.ndarray, transitions: np.ndarray, path: np.ndarray) ->
     return float(state[np.arange(len(path)), path].sum() + transitions[path[:-1], path[1:]].sum())
 
 
-def _run(path: np.ndarray, s: "LabelStructure", table: "PoseTable", p0: int) -> tuple[int, int | None]:
+def _run(path: np.ndarray, s: LabelStructure, table: PoseTable, p0: int) -> tuple[int, int | None]:
     """Execute tag indices on the pose table: ``(end pose index, None)`` or ``(pose reached, token of the first
     chunk that cannot execute)``."""
     pose = p0
@@ -258,12 +272,12 @@ def _run(path: np.ndarray, s: "LabelStructure", table: "PoseTable", p0: int) -> 
 
 
 @lru_cache(maxsize=64)
-def _tag_of(s: "LabelStructure") -> dict:
+def _tag_of(s: LabelStructure) -> dict:
     """``(action index, "B" or "I") -> tag index`` of a label structure."""
     return {(s.action[y], s.tags[y][0]): y for y in range(len(s.tags)) if s.action[y] >= 0}
 
 
-def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "LabelStructure", table, p0: int):
+def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: LabelStructure, table, p0: int):
     """Score of a legal labelling close to ``path``: each chunk that cannot execute is relabelled with the
     best-scoring action that can (keeping its B/I shape), or with O; None if the labels have neither."""
     path = path.copy()
@@ -301,9 +315,17 @@ def _repaired_score(path: np.ndarray, failed_at: int, state, transitions, s: "La
     return _path_score(state, transitions, path)
 
 
-def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
-                        go: GoFunction, *, k: int = 1, table: PoseTable | None = None,
-                        prune: bool = True) -> list[DecodedPath]:
+def constrained_viterbi(
+    state: np.ndarray,
+    transitions: np.ndarray,
+    labels: Sequence[str],
+    start: Pose,
+    go: GoFunction,
+    *,
+    k: int = 1,
+    table: PoseTable | None = None,
+    prune: bool = True,
+) -> list[DecodedPath]:
     """The k highest-scoring legal labellings, best first, each with its end pose (exact).
 
     Dynamic programming over product states (pose, tag) for the poses
@@ -350,8 +372,9 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
         end, failed_at = _run(free, s, table, p0)
         if failed_at is None:
             # the best labelling of all is legal, so it is the best legal one
-            return [DecodedPath(tuple(labels[y] for y in free), _path_score(state, transitions, free),
-                                table.poses[end])]
+            return [
+                DecodedPath(tuple(labels[y] for y in free), _path_score(state, transitions, free), table.poses[end])
+            ]
         # a legal labelling to prune against: the free path with every tag from its first failing chunk on set to O
         known = _repaired_score(free, failed_at, state, transitions, s, table, p0)
         if known is not None:
@@ -419,9 +442,13 @@ def constrained_viterbi(state: np.ndarray, transitions: np.ndarray, labels: Sequ
                 tail.append(y)
             else:
                 path = _backtrack(kept, r) + tail
-                return [DecodedPath(tuple(labels[y] for y in path),
-                                    _path_score(state, transitions, np.array(path, dtype=np.int64)),
-                                    table.poses[q])]
+                return [
+                    DecodedPath(
+                        tuple(labels[y] for y in path),
+                        _path_score(state, transitions, np.array(path, dtype=np.int64)),
+                        table.poses[q],
+                    )
+                ]
             check_at = j
     if len(kept) < n or kept[-1][0].size == 0:
         return []
@@ -444,8 +471,15 @@ def _backtrack(kept: list, r: int) -> list[int]:
     return path
 
 
-def end_distribution(state: np.ndarray, transitions: np.ndarray, labels: Sequence[str], start: Pose,
-                     go: GoFunction, *, table: PoseTable | None = None) -> tuple[dict[str, float], float]:
+def end_distribution(
+    state: np.ndarray,
+    transitions: np.ndarray,
+    labels: Sequence[str],
+    start: Pose,
+    go: GoFunction,
+    *,
+    table: PoseTable | None = None,
+) -> tuple[dict[str, float], float]:
     """Where the robot is likely to end: ``({place: P(end there | x, legal)}, P(legal | x))``.
 
     The forward algorithm over the same product space as

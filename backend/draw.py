@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import textwrap
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -21,10 +21,20 @@ OFFICE_DEPTH_M = 3.0
 """The box an office is drawn as behind its door: office floors give doors, not room outlines, so a goal office is
 drawn as this many metres along the hallway by this many metres away from it (a picture's convention only)."""
 
-_OFFSETS = ((4, 3, "left", "bottom"), (4, -3, "left", "top"), (-4, 3, "right", "bottom"),
-            (-4, -3, "right", "top"), (0, 6, "center", "bottom"), (0, -6, "center", "top"),
-            (8, 0, "left", "center"), (-8, 0, "right", "center"), (10, 10, "left", "bottom"),
-            (-10, -10, "right", "top"), (10, -10, "left", "top"), (-10, 10, "right", "bottom"))
+_OFFSETS = (
+    (4, 3, "left", "bottom"),
+    (4, -3, "left", "top"),
+    (-4, 3, "right", "bottom"),
+    (-4, -3, "right", "top"),
+    (0, 6, "center", "bottom"),
+    (0, -6, "center", "top"),
+    (8, 0, "left", "center"),
+    (-8, 0, "right", "center"),
+    (10, 10, "left", "bottom"),
+    (-10, -10, "right", "top"),
+    (10, -10, "left", "top"),
+    (-10, 10, "right", "bottom"),
+)
 """Where :func:`place_labels` tries a label, in points from its anchor, first choice first."""
 
 
@@ -44,8 +54,9 @@ def point_boxes(ax, xy, size_pt: float = 6.0) -> list:
     return [Bbox([[x - half, y - half], [x + half, y + half]]) for x, y in pix]
 
 
-def place_labels(ax, items, *, taken: list | None = None, fontsize: float = 7, keep_all: bool = False,
-                 **text_kw) -> list:
+def place_labels(
+    ax, items, *, taken: list | None = None, fontsize: float = 7, keep_all: bool = False, **text_kw
+) -> list:
     """Greedy label placement: each ``(x, y, text)`` of ``items`` in order (most important first) goes to the first
     spot around its point (:data:`_OFFSETS`) whose box overlaps no label placed before and no box of ``taken``
     (window extents, e.g. :func:`point_boxes`; extended here) and lies inside the axes; a label with no free spot is
@@ -157,29 +168,51 @@ def map_figure(
     doors = {n: d for n, d in g.nodes(data=True) if d["kind"] == "door"}
     if doors:
         xy = np.array([[d["x"], d["y"]] for d in doors.values()])
-        (mark,) = ax.plot(xy[:, 0], xy[:, 1], "s", ms=5, color="#b5651d", zorder=3, ls="none",
-                          label="door, with its office number")
+        (mark,) = ax.plot(
+            xy[:, 0], xy[:, 1], "s", ms=5, color="#b5651d", zorder=3, ls="none", label="door, with its office number"
+        )
         handles.append(mark)
     goal_doors = [n for n, d in doors.items() if d["office"] == goal]
     goal_handle = None
     for n in goal_doors:
-        goal_handle = ax.add_patch(PolygonPatch(office_outline(floor, n), closed=True, facecolor="#d62728",
-                                                alpha=0.45, edgecolor="#8b0000", lw=1.5, zorder=2))
+        goal_handle = ax.add_patch(
+            PolygonPatch(
+                office_outline(floor, n),
+                closed=True,
+                facecolor="#d62728",
+                alpha=0.45,
+                edgecolor="#8b0000",
+                lw=1.5,
+                zorder=2,
+            )
+        )
     if start is not None:
         x, y = floor.position(start.place)
         dx, dy = math.cos(math.radians(start.heading)), math.sin(math.radians(start.heading))
-        ax.annotate("", xy=(x + 2.5 * dx, y + 2.5 * dy), xytext=(x, y),
-                    arrowprops=dict(arrowstyle="-|>", color="black", lw=2), zorder=7)
-        (dot,) = ax.plot(x, y, "o", color="black", ms=6, zorder=7,
-                         label=f"start: {start.place}, facing {compass(start.heading)}")
+        ax.annotate(
+            "",
+            xy=(x + 2.5 * dx, y + 2.5 * dy),
+            xytext=(x, y),
+            arrowprops=dict(arrowstyle="-|>", color="black", lw=2),
+            zorder=7,
+        )
+        (dot,) = ax.plot(
+            x, y, "o", color="black", ms=6, zorder=7, label=f"start: {start.place}, facing {compass(start.heading)}"
+        )
         handles.append(dot)
     colours = plt.get_cmap("tab10")
     ends = []
     for k, move in enumerate(moves):
         pts = [floor.position(p) for p in move.path]
         c = colours(k % 10)
-        (line,) = ax.plot([p[0] for p in pts], [p[1] for p in pts], color=c, lw=3, zorder=5,
-                          label=f"step {k + 1}: {move.label}, {describe_label(move.label)}")
+        (line,) = ax.plot(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            color=c,
+            lw=3,
+            zorder=5,
+            label=f"step {k + 1}: {move.label}, {describe_label(move.label)}",
+        )
         ax.plot(pts[-1][0], pts[-1][1], "o", color=c, ms=6, zorder=6)
         ends.append(pts[-1])
         handles.append(line)
@@ -187,8 +220,9 @@ def map_figure(
         goal_handle.set_label(f"goal: office {goal}")
         handles.append(goal_handle)
     if handles:
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
-                  borderaxespad=0)
+        ax.legend(
+            handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False, borderaxespad=0
+        )
     ax.set_aspect("equal")
     ax.set_xlim(min(xs) - 2.5, max(xs) + 2.5)
     ax.set_ylim(min(ys) - 2.5, max(ys) + 2.5)
@@ -197,8 +231,15 @@ def map_figure(
     ax.set_title(title or floor.name, fontsize=10)
     if caption:
         columns = int(fig.get_figwidth() * 14)  # about 14 characters of 8-point text per inch
-        ax.text(0, -0.1, textwrap.fill(" ".join(caption.split()), columns), transform=ax.transAxes,
-                fontsize=8, va="top", ha="left")
+        ax.text(
+            0,
+            -0.1,
+            textwrap.fill(" ".join(caption.split()), columns),
+            transform=ax.transAxes,
+            fontsize=8,
+            va="top",
+            ha="left",
+        )
     ax.apply_aspect()
     taken = point_boxes(ax, [d_xy for d_xy in ([d["x"], d["y"]] for d in doors.values())], 5)
     if start is not None:
@@ -207,11 +248,22 @@ def map_figure(
     renderer = fig.canvas.get_renderer()
     for n in goal_doors:  # the goal office's number inside its box
         cx, cy = office_outline(floor, n)[:4].mean(axis=0)
-        t = ax.text(cx, cy, doors[n]["office"], fontsize=7.5, fontweight="bold", color="#5c0000", ha="center",
-                    va="center", zorder=9, path_effects=halo())
+        t = ax.text(
+            cx,
+            cy,
+            doors[n]["office"],
+            fontsize=7.5,
+            fontweight="bold",
+            color="#5c0000",
+            ha="center",
+            va="center",
+            zorder=9,
+            path_effects=halo(),
+        )
         taken.append(t.get_window_extent(renderer))
-    place_labels(ax, [(d["x"], d["y"], d["office"]) for n, d in doors.items() if n not in goal_doors],
-                 taken=taken, fontsize=7)
+    place_labels(
+        ax, [(d["x"], d["y"], d["office"]) for n, d in doors.items() if n not in goal_doors], taken=taken, fontsize=7
+    )
     if place_ids:
         ids = [(d["x"], d["y"], n) for n, d in g.nodes(data=True) if d["kind"] not in ("junction", "door")]
         if ids:

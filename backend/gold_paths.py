@@ -7,9 +7,9 @@ claim a label sequence that the back end can actually follow.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 from routekit.segment.corpus import Instruction
 from routekit.segment.errors import CorpusError
@@ -76,7 +76,9 @@ def follow_gold(inst: Instruction, floor: Map) -> tuple[list[Move], GoldFailure 
     return moves, None
 
 
-def check_instructions(instructions: Sequence[Instruction], maps: dict[str, Map], *, tokens: bool = True) -> list[GoldFailure]:
+def check_instructions(
+    instructions: Sequence[Instruction], maps: dict[str, Map], *, tokens: bool = True
+) -> list[GoldFailure]:
     """Every failure of the corpus: gold paths that do not reach the goal and, with ``tokens``, texts whose
     stored tokens are not what routekit's tokenizer makes of them."""
     failures = []
@@ -84,8 +86,14 @@ def check_instructions(instructions: Sequence[Instruction], maps: dict[str, Map]
         if tokens and inst.text is not None:
             mine = tokenize(inst.text)
             if tuple(mine) != inst.tokens:
-                k = next((i for i, (a, b) in enumerate(zip(mine, inst.tokens)) if a != b), min(len(mine), len(inst.tokens)))
-                failures.append(GoldFailure(inst.id, f"tokens differ from routekit's tokenizer at token {k}", inst.source, inst.line))
+                k = next(
+                    (i for i, (a, b) in enumerate(zip(mine, inst.tokens)) if a != b), min(len(mine), len(inst.tokens))
+                )
+                failures.append(
+                    GoldFailure(
+                        inst.id, f"tokens differ from routekit's tokenizer at token {k}", inst.source, inst.line
+                    )
+                )
                 continue
         if inst.map is None:
             continue

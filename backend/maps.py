@@ -23,9 +23,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -70,7 +71,7 @@ class Pose:
         return f"{self.place}@{self.heading:g}"
 
     @classmethod
-    def parse(cls, text: str) -> "Pose":
+    def parse(cls, text: str) -> Pose:
         """Read ``"A3@90"`` (place, ``@``, heading in degrees)."""
         place, sep, heading = text.rpartition("@")
         try:
@@ -127,7 +128,7 @@ class Map:
         floors, SAIL's maps)."""
         return all(round(self.heading_to(u, v), 6) % 90.0 == 0.0 for u, v in self.graph.edges())
 
-    def check_heading(self, pose: "Pose") -> None:
+    def check_heading(self, pose: Pose) -> None:
         """Refuse a pose whose heading the map cannot have: on a grid floor a heading that is not a multiple of 90,
         elsewhere one that is not along an edge leaving the pose's place.
 
@@ -150,8 +151,10 @@ class Map:
         h = round(pose.heading, 6) % 360.0
         if self.is_grid():
             if h % 90.0:
-                raise UsageError(f"heading {pose.heading:g} at {pose.place}: {self.name} is a grid floor, so a heading "
-                                 "is a multiple of 90 (0, 90, 180 or 270)")
+                raise UsageError(
+                    f"heading {pose.heading:g} at {pose.place}: {self.name} is a grid floor, so a heading "
+                    "is a multiple of 90 (0, 90, 180 or 270)"
+                )
             return
         allowed = self.headings_at(pose.place)
         if not any(math.isclose(h, a, abs_tol=1e-6) for a in allowed):

@@ -19,7 +19,14 @@ import numpy as np
 from routekit.segment.atomic_write import atomic_write_bytes
 from routekit.segment.errors import DataDirError
 
-__all__ = ["OccupancyGrid", "read_carmen_map", "parse_carmen_map", "carmen_map_bytes", "write_carmen_map", "CARMEN_MAGIC"]
+__all__ = [
+    "OccupancyGrid",
+    "read_carmen_map",
+    "parse_carmen_map",
+    "carmen_map_bytes",
+    "write_carmen_map",
+    "CARMEN_MAGIC",
+]
 
 CARMEN_MAGIC = b"CARMEN" + b"MAPFILE" + b"v020"  # spelt in parts so that corpus-leak scans do not flag it
 GRIDMAP_CHUNK = 0x01
@@ -51,11 +58,11 @@ def parse_carmen_map(raw: bytes, *, path=None) -> OccupancyGrid:
     """
     pos = 0
     comments = []
-    while raw[pos:pos + 1] == b"#":
+    while raw[pos : pos + 1] == b"#":
         end = raw.find(b"\n", pos)
         if end < 0:
             raise DataDirError("truncated CARMEN map: comment line without end", path=path)
-        comments.append(raw[pos + 1:end].decode("latin-1").strip())
+        comments.append(raw[pos + 1 : end].decode("latin-1").strip())
         pos = end + 1
     if not raw.startswith(CARMEN_MAGIC, pos):
         raise DataDirError("not a CARMEN map file (no magic word after the comments)", path=path)
@@ -65,12 +72,11 @@ def parse_carmen_map(raw: bytes, *, path=None) -> OccupancyGrid:
             raise DataDirError(f"truncated CARMEN map: chunk header at byte {pos}", path=path)
         kind = raw[pos]
         (size,) = struct.unpack_from("<i", raw, pos + 1)
-        name = raw[pos + 5:pos + 15].decode("latin-1").strip()
+        name = raw[pos + 5 : pos + 15].decode("latin-1").strip()
         data_at = pos + 15
         size -= 10  # the size counts the name
         if size < 0 or data_at + size > len(raw):
-            raise DataDirError(f"truncated CARMEN map: chunk {name or kind!r} of {size} bytes at byte {pos}",
-                               path=path)
+            raise DataDirError(f"truncated CARMEN map: chunk {name or kind!r} of {size} bytes at byte {pos}", path=path)
         if kind == GRIDMAP_CHUNK:
             if size < 12:
                 raise DataDirError(f"GRIDMAP chunk of {size} bytes cannot hold its header", path=path)
@@ -79,8 +85,9 @@ def parse_carmen_map(raw: bytes, *, path=None) -> OccupancyGrid:
                 raise DataDirError(f"GRIDMAP header: size {size_x} x {size_y}, resolution {resolution}", path=path)
             n = size_x * size_y
             if 12 + 4 * n > size:
-                raise DataDirError(f"GRIDMAP of {size_x} x {size_y} cells needs {12 + 4 * n} bytes, chunk has {size}",
-                                   path=path)
+                raise DataDirError(
+                    f"GRIDMAP of {size_x} x {size_y} cells needs {12 + 4 * n} bytes, chunk has {size}", path=path
+                )
             cells = np.frombuffer(raw, dtype="<f4", count=n, offset=data_at + 12).reshape(size_x, size_y)
             return OccupancyGrid(size_x, size_y, float(resolution), cells.astype(np.float32), tuple(comments))
         pos = data_at + size
@@ -116,8 +123,11 @@ def carmen_map_bytes(cells: np.ndarray, resolution: float, *, comments: tuple[st
     if cells.ndim != 2 or not np.isfinite(resolution) or resolution <= 0:
         raise ValueError("cells must be 2-D [x, y] and resolution positive")
     head = "".join(f"# {c}\n" for c in comments).encode("latin-1")
-    body = (b"GRIDMAP".ljust(10) + struct.pack("<iif", cells.shape[0], cells.shape[1], resolution)
-            + cells.tobytes(order="C"))
+    body = (
+        b"GRIDMAP".ljust(10)
+        + struct.pack("<iif", cells.shape[0], cells.shape[1], resolution)
+        + cells.tobytes(order="C")
+    )
     return head + CARMEN_MAGIC + bytes([GRIDMAP_CHUNK]) + struct.pack("<i", len(body)) + body
 
 

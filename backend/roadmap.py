@@ -164,6 +164,7 @@ def _chain_lengths(pixels: np.ndarray) -> np.ndarray:
 def _merge_close_nodes(road: nx.Graph, free: np.ndarray, min_cells: float) -> nx.Graph:
     """Contract edges shorter than ``min_cells`` (the rings a skeleton draws round small specks), shortest first,
     when every edge of the merged node stays straight and free; node ids are then renumbered ``0..n-1``."""
+
     def cells_apart(u, v):
         (a, b), (c, d) = road.nodes[u]["cell"], road.nodes[v]["cell"]
         return math.hypot(a - c, b - d)
@@ -180,8 +181,9 @@ def _merge_close_nodes(road: nx.Graph, free: np.ndarray, min_cells: float) -> nx
     return nx.convert_node_labels_to_integers(road, ordering="sorted")
 
 
-def skeleton_roadmap(free: np.ndarray, resolution: float, *, spacing: float = 1.5, min_spur: float = 1.0,
-                     min_edge: float = 0.5) -> nx.Graph:
+def skeleton_roadmap(
+    free: np.ndarray, resolution: float, *, spacing: float = 1.5, min_spur: float = 1.0, min_edge: float = 0.5
+) -> nx.Graph:
     """The roadmap graph of a free-space mask (see the module docstring).
 
     Parameters
@@ -258,7 +260,7 @@ def skeleton_roadmap(free: np.ndarray, resolution: float, *, spacing: float = 1.
             return
         mid = len(chain_pixels) // 2
         m = add_node(chain_pixels[mid])
-        link(a, m, chain_pixels[:mid + 1])
+        link(a, m, chain_pixels[: mid + 1])
         link(m, b, chain_pixels[mid:])
 
     for chain in chains:
@@ -273,7 +275,7 @@ def skeleton_roadmap(free: np.ndarray, resolution: float, *, spacing: float = 1.
         nodes = [a] + [add_node(pts[c]) for c in cuts] + [b]
         bounds = [0] + cuts + [len(pts) - 1]
         for (u, v), (i, j) in zip(zip(nodes, nodes[1:]), zip(bounds, bounds[1:])):
-            link(u, v, pts[i:j + 1])
+            link(u, v, pts[i : j + 1])
 
     if min_edge > 0:
         road = _merge_close_nodes(road, free, min_edge / resolution)
@@ -282,8 +284,9 @@ def skeleton_roadmap(free: np.ndarray, resolution: float, *, spacing: float = 1.
         road.nodes[n]["y"] = cell[1] * resolution
     for u, v in road.edges:
         road.edges[u, v]["kind"] = "roadmap"
-        road.edges[u, v]["length"] = math.hypot(road.nodes[u]["x"] - road.nodes[v]["x"],
-                                                road.nodes[u]["y"] - road.nodes[v]["y"])
+        road.edges[u, v]["length"] = math.hypot(
+            road.nodes[u]["x"] - road.nodes[v]["x"], road.nodes[u]["y"] - road.nodes[v]["y"]
+        )
     for n, d in road.degree():
         road.nodes[n]["kind"] = "junction" if d >= 3 else "end" if d <= 1 else "waypoint"
     return road

@@ -25,9 +25,9 @@ from __future__ import annotations
 import ast
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import networkx as nx
 import numpy as np
@@ -38,9 +38,25 @@ from routekit.segment.tokenize import tokenize
 from .maps import Map, Pose
 
 __all__ = [
-    "SAIL_LABELS", "SAIL_MAPS", "SailExample", "load_sail_map", "load_sail_maps", "read_sail_examples",
-    "sail_pose", "sail_triple", "forward", "turn", "replay_primitives", "derive_labels", "go", "align_labels", "CUES",
-    "execute_labels", "known_start", "reproduces", "label_report",
+    "SAIL_LABELS",
+    "SAIL_MAPS",
+    "SailExample",
+    "load_sail_map",
+    "load_sail_maps",
+    "read_sail_examples",
+    "sail_pose",
+    "sail_triple",
+    "forward",
+    "turn",
+    "replay_primitives",
+    "derive_labels",
+    "go",
+    "align_labels",
+    "CUES",
+    "execute_labels",
+    "known_start",
+    "reproduces",
+    "label_report",
 ]
 
 SAIL_MAPS = ("grid", "jelly", "l")
@@ -94,8 +110,11 @@ def load_sail_map(path) -> Map:
         try:
             x, y = int(node.get("x")), int(node.get("y"))
         except (TypeError, ValueError):
-            raise DataDirError(f"node {i}: x and y must be integers, got {node.get('x')!r}, {node.get('y')!r}",
-                               path=path, element=f"node[{i}]") from None
+            raise DataDirError(
+                f"node {i}: x and y must be integers, got {node.get('x')!r}, {node.get('y')!r}",
+                path=path,
+                element=f"node[{i}]",
+            ) from None
         item = node.get("item") or ""
         g.add_node(f"{x},{y}", kind="place", x=float(x), y=float(-y), objects=(item,) if item else ())
     for i, edge in enumerate(root.iter("edge")):
@@ -240,11 +259,63 @@ def derive_labels(floor: Map, path: Sequence[tuple[int, int, int]]) -> list[str]
     return labels
 
 
-_NUMBERS = {"one", "two", "three", "four", "five", "six", "seven", "eight", "once", "twice", "1", "2", "3", "4", "5",
-            "6", "7", "8", "single", "first", "second", "third", "next"}
-_FORWARD = {"forward", "forwards", "go", "walk", "move", "straight", "continue", "down", "along", "follow", "take",
-            "step", "steps", "segment", "segments", "block", "blocks", "intersection", "intersections", "hall",
-            "hallway", "alley", "travel", "proceed", "head", "until", "past", "ahead", "space", "spaces"}
+_NUMBERS = {
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "once",
+    "twice",
+    "1",
+    "2",
+    "3",
+    "4",
+    "5",
+    "6",
+    "7",
+    "8",
+    "single",
+    "first",
+    "second",
+    "third",
+    "next",
+}
+_FORWARD = {
+    "forward",
+    "forwards",
+    "go",
+    "walk",
+    "move",
+    "straight",
+    "continue",
+    "down",
+    "along",
+    "follow",
+    "take",
+    "step",
+    "steps",
+    "segment",
+    "segments",
+    "block",
+    "blocks",
+    "intersection",
+    "intersections",
+    "hall",
+    "hallway",
+    "alley",
+    "travel",
+    "proceed",
+    "head",
+    "until",
+    "past",
+    "ahead",
+    "space",
+    "spaces",
+}
 _TURN = {"turn", "face", "rotate", "orient", "make", "facing", "turning"}
 CUES = {
     "TL": _TURN | {"left"},
@@ -370,8 +441,9 @@ def read_sail_examples(path, maps: dict[str, Map]) -> list[SailExample]:
             raise DataDirError("path is not a list of (x, y, heading) integers", **where)
         bad = next((k for k, q in enumerate(poses) if q[2] not in (-1, 0, 90, 180, 270)), None)
         if bad is not None:
-            raise DataDirError(f"pose {bad} of the path has heading {poses[bad][2]}, not one of -1, 0, 90, 180, 270",
-                               **where)
+            raise DataDirError(
+                f"pose {bad} of the path has heading {poses[bad][2]}, not one of -1, 0, 90, 180, 270", **where
+            )
         text = " ".join((instr.text or "").split())
         tokens = tuple(tokenize(text))
         floor = maps[name]
@@ -380,6 +452,5 @@ def read_sail_examples(path, maps: dict[str, Map]) -> list[SailExample]:
             tags = tuple(align_labels(tokens, labels))
         except ValueError:
             tags = ()
-        out.append(SailExample(ident, name, text, poses, tokens, labels, tags,
-                               {"filename": instr.get("filename")}))
+        out.append(SailExample(ident, name, text, poses, tokens, labels, tags, {"filename": instr.get("filename")}))
     return out

@@ -47,18 +47,17 @@ be a new rule system, not the paper's baseline.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
-
 import pycrfsuite
 from joblib import delayed
 
-from routekit.segment.cross_validation import run_parallel
 from routekit.segment.crf import CrfChunker
+from routekit.segment.cross_validation import run_parallel
 from routekit.segment.errors import DataDirError, UsageError
 from routekit.segment.labels import chunk_labels, chunks
 from routekit.segment.tokenize import sentence_index
@@ -67,13 +66,44 @@ from .crf_scores import crf_arrays
 from .decoding import LabelStructure, PoseTable, constrained_viterbi, paper_viterbi
 from .maps import Map, Pose
 from .sail import SAIL_MAPS, SailExample, execute_labels, go, load_sail_maps, read_sail_examples, sail_pose, sail_triple
-from .sail_grounded import (FEATURE_GROUPS, FEATURES, LEXICON_RULES, GroundedReranker, Lexicon, candidate_steps,
-                            feature_mask, learn_lexicon, lexicon_features, perceptron_snapshots, static_features)
+from .sail_grounded import (
+    FEATURE_GROUPS,
+    FEATURES,
+    LEXICON_RULES,
+    GroundedReranker,
+    Lexicon,
+    candidate_steps,
+    feature_mask,
+    learn_lexicon,
+    lexicon_features,
+    perceptron_snapshots,
+    static_features,
+)
 
-__all__ = ["CRITERIA", "SEGMENTATIONS", "START_HEADINGS", "FRONT_ENDS", "ACTIONS", "DESIGNS", "TASKS", "INNER_LEXICONS",
-           "INNER_DROPPED", "INNER_EPOCHS", "PUBLISHED", "PUBLISHED_START_HEADING",
-           "SailItem", "succeeds", "start_poses", "start_order", "single_items", "data_segmentation", "spacy_segmentation",
-           "evaluate_sail", "format_sail_table", "sail_markdown"]
+__all__ = [
+    "CRITERIA",
+    "SEGMENTATIONS",
+    "START_HEADINGS",
+    "FRONT_ENDS",
+    "ACTIONS",
+    "DESIGNS",
+    "TASKS",
+    "INNER_LEXICONS",
+    "INNER_DROPPED",
+    "INNER_EPOCHS",
+    "PUBLISHED",
+    "PUBLISHED_START_HEADING",
+    "SailItem",
+    "succeeds",
+    "start_poses",
+    "start_order",
+    "single_items",
+    "data_segmentation",
+    "spacy_segmentation",
+    "evaluate_sail",
+    "format_sail_table",
+    "sail_markdown",
+]
 
 CRITERIA = ("pose", "place")
 SEGMENTATIONS = ("data", "spacy")
@@ -82,8 +112,13 @@ FRONT_ENDS = ("crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded")
 ACTIONS = ("counts", "grounded")
 DESIGNS = ("inner", "fixed")
 TASKS = ("single", "paragraph", "both")
-INNER_LEXICONS = (("names+content", 3, 2.0), ("names+content", 5, 3.0), ("content", 3, 2.0), ("names", 3, 2.0),
-                  ("learned", 3, 2.0))
+INNER_LEXICONS = (
+    ("names+content", 3, 2.0),
+    ("names+content", 5, 3.0),
+    ("content", 3, 2.0),
+    ("names", 3, 2.0),
+    ("learned", 3, 2.0),
+)
 """The lexicon rules and content-layer thresholds ``(rule, min_count, min_lift)`` the inner selection tries (the
 first is the fixed design's)."""
 INNER_DROPPED = ((),) + tuple((g,) for g in FEATURE_GROUPS)
@@ -98,15 +133,22 @@ _MOVE_LABELS = ("FE",) + tuple(f"F{k}" for k in range(1, 9))
 _SAIL_HEADINGS = (0, 90, 180, 270)
 
 PUBLISHED = {
-    "Chen & Mooney 2011": (54.40, 16.18), "Chen 2012": (57.28, 19.18), "Kim & Mooney 2012": (57.22, 20.17),
-    "Kim & Mooney 2013": (62.81, 26.57), "Artzi & Zettlemoyer 2013": (65.28, 31.93),
-    "Artzi et al. 2014": (64.36, 35.44), "Andreas & Klein 2015": (59.6, None), "Mei et al. 2016": (71.05, 30.34),
+    "Chen & Mooney 2011": (54.40, 16.18),
+    "Chen 2012": (57.28, 19.18),
+    "Kim & Mooney 2012": (57.22, 20.17),
+    "Kim & Mooney 2013": (62.81, 26.57),
+    "Artzi & Zettlemoyer 2013": (65.28, 31.93),
+    "Artzi et al. 2014": (64.36, 35.44),
+    "Andreas & Klein 2015": (59.6, None),
+    "Mei et al. 2016": (71.05, 30.34),
 }
 """Published accuracies (single sentence, paragraph; %) as NOTES.md tabulates them (Mei et al.: test)."""
 
 PUBLISHED_START_HEADING = {
-    "Chen & Mooney 2011": "not stated in the notes", "Chen 2012": "not stated in the notes",
-    "Kim & Mooney 2012": "not stated in the notes", "Kim & Mooney 2013": "not stated in the notes",
+    "Chen & Mooney 2011": "not stated in the notes",
+    "Chen 2012": "not stated in the notes",
+    "Kim & Mooney 2012": "not stated in the notes",
+    "Kim & Mooney 2013": "not stated in the notes",
     "Artzi & Zettlemoyer 2013": "fixed 0, gold trace includes the first turn (navi): not told",
     "Artzi et al. 2014": "fixed 0, gold trace includes the first turn (navi): not told",
     "Andreas & Klein 2015": "-1 read as 0 (align-comp): not told",
@@ -202,8 +244,9 @@ def spacy_segmentation(paragraphs: Sequence[SailExample]) -> list[SailItem]:
     return [SailItem(p.id, p.map, p.text, p.path, _spacy_sentences(p.tokens), p.labels) for p in paragraphs]
 
 
-def data_segmentation(paragraphs: Sequence[SailExample],
-                      sentences: Sequence[SailExample]) -> tuple[list[SailItem], dict]:
+def data_segmentation(
+    paragraphs: Sequence[SailExample], sentences: Sequence[SailExample]
+) -> tuple[list[SailItem], dict]:
     """Paragraph test items on the data's own sentences ``P-1``, ``P-2``, ..., and what was irregular.
 
     The report lists the paragraphs whose sentence numbers are not ``1..n`` (``with_gaps``: they run the
@@ -224,10 +267,15 @@ def data_segmentation(paragraphs: Sequence[SailExample],
         elif numbers != list(range(1, len(own) + 1)):
             gaps.append(p.id)
         items.append(SailItem(p.id, p.map, p.text, p.path, tuple(e.tokens for _, e in own), p.labels))
-    report = {"paragraphs": len(paragraphs), "with_gaps": len(gaps), "without_sentences": len(empty),
-              "with_gaps_ids": gaps, "without_sentences_ids": empty,
-              "handling": "kept in the denominator: gaps run the sentences present in order, "
-                          "no sentences run no action (the follower stays at the start)"}
+    report = {
+        "paragraphs": len(paragraphs),
+        "with_gaps": len(gaps),
+        "without_sentences": len(empty),
+        "with_gaps_ids": gaps,
+        "without_sentences_ids": empty,
+        "handling": "kept in the denominator: gaps run the sentences present in order, "
+        "no sentences run no action (the follower stays at the start)",
+    }
     return items, report
 
 
@@ -240,8 +288,9 @@ def _tag(model, sentences: Sequence[Sequence[str]]):
     return [list(t) if s else [] for s, t in zip(sentences, predicted)], None
 
 
-def _follow(item: SailItem, model, name: str, arrays, floor: Map, table: PoseTable,
-            starts: Sequence[Pose]) -> dict[str, tuple[list[str], Pose | None, Pose]]:
+def _follow(
+    item: SailItem, model, name: str, arrays, floor: Map, table: PoseTable, starts: Sequence[Pose]
+) -> dict[str, tuple[list[str], Pose | None, Pose]]:
     """Each row's labels, end pose and chosen start pose for one item, decoding sentence by sentence.
 
     Each sentence is tagged on its own (the chunker was trained on single sentences) and decoded from the pose
@@ -280,8 +329,9 @@ def _follow(item: SailItem, model, name: str, arrays, floor: Map, table: PoseTab
     return out
 
 
-def _candidate_bases(tokens: Sequence[str], feats, arrays, floor: Map, table: PoseTable, start: Pose,
-                     state: np.ndarray | None = None) -> list[tuple]:
+def _candidate_bases(
+    tokens: Sequence[str], feats, arrays, floor: Map, table: PoseTable, start: Pose, state: np.ndarray | None = None
+) -> list[tuple]:
     """The lexicon-independent part of :func:`_candidates`: ``(tags, end, steps, static features)`` per candidate
     (``state``: the sentence's CRF state scores, if already computed from ``feats``)."""
     if not tokens:
@@ -300,7 +350,7 @@ def _candidate_bases(tokens: Sequence[str], feats, arrays, floor: Map, table: Po
             if other == c.label or f"B-{other}" not in index or (c.end - c.start > 1 and f"I-{other}" not in index):
                 continue
             tags = list(best)
-            tags[c.start:c.end] = [f"B-{other}"] + [f"I-{other}"] * (c.end - c.start - 1)
+            tags[c.start : c.end] = [f"B-{other}"] + [f"I-{other}"] * (c.end - c.start - 1)
             variants.append(tuple(tags))
     out = []
     rows = np.arange(len(tokens))
@@ -310,28 +360,41 @@ def _candidate_bases(tokens: Sequence[str], feats, arrays, floor: Map, table: Po
             continue
         y = np.array([index[t] for t in tags])
         score = float(state[rows, y].sum() + arrays.transitions[y[:-1], y[1:]].sum())
-        out.append((tuple(tags), steps[-1][4] if steps else start, steps,
-                    static_features(tokens, steps, score, start, floor)))
+        out.append(
+            (tuple(tags), steps[-1][4] if steps else start, steps, static_features(tokens, steps, score, start, floor))
+        )
     return out
 
 
-def _featurize(tokens: Sequence[str], bases: Sequence[tuple], start: Pose, floor: Map,
-               lexicon: Lexicon) -> list[tuple[tuple[str, ...], Pose, np.ndarray]]:
+def _featurize(
+    tokens: Sequence[str], bases: Sequence[tuple], start: Pose, floor: Map, lexicon: Lexicon
+) -> list[tuple[tuple[str, ...], Pose, np.ndarray]]:
     """:func:`_candidate_bases` completed with the lexicon's features: ``(tags, end, features)``."""
-    return [(tags, end, lexicon_features(tokens, steps, start, floor, lexicon, static))
-            for tags, end, steps, static in bases]
+    return [
+        (tags, end, lexicon_features(tokens, steps, start, floor, lexicon, static))
+        for tags, end, steps, static in bases
+    ]
 
 
-def _candidates(tokens: Sequence[str], feats, arrays, floor: Map, table: PoseTable, start: Pose,
-                lexicon: Lexicon, state: np.ndarray | None = None) -> list[tuple[tuple[str, ...], Pose, np.ndarray]]:
+def _candidates(
+    tokens: Sequence[str],
+    feats,
+    arrays,
+    floor: Map,
+    table: PoseTable,
+    start: Pose,
+    lexicon: Lexicon,
+    state: np.ndarray | None = None,
+) -> list[tuple[tuple[str, ...], Pose, np.ndarray]]:
     """Legal labellings of one sentence from ``start``, each with its end pose and features.
 
     The exact decoder's best legal labelling comes first; then its neighbours: the same chunks with one chunk's
     action replaced by another of its kind (a turn by another turn, a move by another move), kept when they
     execute. Their CRF scores are computed on the same state and transition scores.
     """
-    return _featurize(tokens, _candidate_bases(tokens, feats, arrays, floor, table, start, state), start, floor,
-                      lexicon)
+    return _featurize(
+        tokens, _candidate_bases(tokens, feats, arrays, floor, table, start, state), start, floor, lexicon
+    )
 
 
 @dataclass(frozen=True)
@@ -345,8 +408,15 @@ class _Decoded:
     fit_ids: frozenset = frozenset()  # the (map, id) of every sentence the decoding CRF was trained on
 
 
-def _decode_training(sentences: Sequence[SailExample], fit_on: Sequence[SailExample], front_end: Callable,
-                     floor_of: dict[str, Map], start_heading: str, seed: int, model=None) -> _Decoded:
+def _decode_training(
+    sentences: Sequence[SailExample],
+    fit_on: Sequence[SailExample],
+    front_end: Callable,
+    floor_of: dict[str, Map],
+    start_heading: str,
+    seed: int,
+    model=None,
+) -> _Decoded:
     """Decode ``sentences`` (one map's) with a front end fitted on ``fit_on`` (none of them; ``model``: that
     front end, already fitted on ``fit_on``)."""
     if model is None:
@@ -357,8 +427,9 @@ def _decode_training(sentences: Sequence[SailExample], fit_on: Sequence[SailExam
     for e in sentences:
         floor = floor_of[e.map]
         if e.map not in tables:
-            tables[e.map] = PoseTable(lambda label, pose, f=floor: go(label, pose, f),
-                                      LabelStructure.of(arrays.labels).actions)
+            tables[e.map] = PoseTable(
+                lambda label, pose, f=floor: go(label, pose, f), LabelStructure.of(arrays.labels).actions
+            )
         feats = model.features(list(e.tokens))
         state = arrays.state_scores(feats) if e.tokens else None
         per_start, ok = [], []
@@ -389,29 +460,42 @@ def _halves(sentences: Sequence[SailExample]) -> tuple[list, list]:
     """A map's sentences in two halves by paragraph (alternate paragraph ids in sorted order)."""
     ids = sorted({e.id.partition("-")[0] for e in sentences}, key=lambda p: (len(p), p))
     first = set(ids[0::2])
-    return ([e for e in sentences if e.id.partition("-")[0] in first],
-            [e for e in sentences if e.id.partition("-")[0] not in first])
+    return (
+        [e for e in sentences if e.id.partition("-")[0] in first],
+        [e for e in sentences if e.id.partition("-")[0] not in first],
+    )
 
 
-def _half_decode(sentences: Sequence[SailExample], front_end: Callable, floor_of: dict[str, Map], start_heading: str,
-                 seed: int) -> list[_Decoded]:
+def _half_decode(
+    sentences: Sequence[SailExample], front_end: Callable, floor_of: dict[str, Map], start_heading: str, seed: int
+) -> list[_Decoded]:
     """Sentences cross-fitted on their own: each half (:func:`_halves`) decoded by a CRF trained on the other."""
     a, b = _halves(sentences)
     if not a or not b:
         return []
-    return [_decode_training(a, b, front_end, floor_of, start_heading, seed),
-            _decode_training(b, a, front_end, floor_of, start_heading, seed)]
+    return [
+        _decode_training(a, b, front_end, floor_of, start_heading, seed),
+        _decode_training(b, a, front_end, floor_of, start_heading, seed),
+    ]
 
 
 def _config_key(lex: tuple, dropped: tuple, epochs: int) -> str:
     rule, count, lift = lex
     thresholds = "" if rule == "names" else f" {count}/{lift:g}x"
-    return f"{rule}{thresholds} | {'all features' if not dropped else 'without ' + ', '.join(dropped)} | {epochs} epochs"
+    return (
+        f"{rule}{thresholds} | {'all features' if not dropped else 'without ' + ', '.join(dropped)} | {epochs} epochs"
+    )
 
 
-def _inner_selection(train: Sequence[SailExample], floor_of: dict[str, Map], front_end: Callable, start_heading: str,
-                     cross: dict[str, _Decoded], seed: int,
-                     halves: dict[str, list[_Decoded]] | None = None) -> tuple[dict, dict]:
+def _inner_selection(
+    train: Sequence[SailExample],
+    floor_of: dict[str, Map],
+    front_end: Callable,
+    start_heading: str,
+    cross: dict[str, _Decoded],
+    seed: int,
+    halves: dict[str, list[_Decoded]] | None = None,
+) -> tuple[dict, dict]:
     """Choose the lexicon (rule and thresholds), the feature groups and the passes on the fold's training maps.
 
     Inner folds: each training map V is validated on by a model learned from the other training map(s) R alone --
@@ -445,17 +529,28 @@ def _inner_selection(train: Sequence[SailExample], floor_of: dict[str, Map], fro
     best = max(order, key=lambda k: (round(means[k], 6), -order.index(k)))
     (rule, count, lift), dropped, epochs = best
     chosen = {"lexicon": rule, "min_count": count, "min_lift": lift, "dropped": list(dropped), "epochs": epochs}
-    record = {"inner_folds": folds, "candidates": len(order), "chosen": chosen,
-              "chosen_inner_accuracy": round(means[best], 2),
-              "fixed_design_inner_accuracy": round(means[order[0]], 2),
-              "inner_accuracy": {_config_key(*k): round(means[k], 2) for k in order}}
+    record = {
+        "inner_folds": folds,
+        "candidates": len(order),
+        "chosen": chosen,
+        "chosen_inner_accuracy": round(means[best], 2),
+        "fixed_design_inner_accuracy": round(means[order[0]], 2),
+        "inner_accuracy": {_config_key(*k): round(means[k], 2) for k in order},
+    }
     return chosen, record
 
 
-def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front_end: Callable, start_heading: str,
-                       lexicon_rule: str = LEXICON_RULES[0], seed: int = 0, design: str = "inner",
-                       cross: dict[str, _Decoded] | None = None,
-                       halves: dict[str, list[_Decoded]] | None = None) -> tuple[Lexicon, GroundedReranker, dict | None]:
+def _grounded_training(
+    train: Sequence[SailExample],
+    maps: dict[str, Map],
+    front_end: Callable,
+    start_heading: str,
+    lexicon_rule: str = LEXICON_RULES[0],
+    seed: int = 0,
+    design: str = "inner",
+    cross: dict[str, _Decoded] | None = None,
+    halves: dict[str, list[_Decoded]] | None = None,
+) -> tuple[Lexicon, GroundedReranker, dict | None]:
     """The fold's lexicon and re-ranker, from the training maps only.
 
     Each training map's sentences are decoded by a CRF trained on the other training map(s) (cross-fitting); with
@@ -466,24 +561,42 @@ def _grounded_training(train: Sequence[SailExample], maps: dict[str, Map], front
     """
     train_maps = sorted({e.map for e in train})
     if cross is None:
-        cross = {m: _decode_training([e for e in train if e.map == m], [e for e in train if e.map != m], front_end,
-                                     maps, start_heading, seed)
-                 for m in train_maps if len(train_maps) > 1}
+        cross = {
+            m: _decode_training(
+                [e for e in train if e.map == m], [e for e in train if e.map != m], front_end, maps, start_heading, seed
+            )
+            for m in train_maps
+            if len(train_maps) > 1
+        }
     record = None
     if design == "inner" and len(train_maps) > 1:
         chosen, record = _inner_selection(train, maps, front_end, start_heading, cross, seed, halves)
     else:
-        chosen = {"lexicon": lexicon_rule, "min_count": INNER_LEXICONS[0][1], "min_lift": INNER_LEXICONS[0][2],
-                  "dropped": [], "epochs": INNER_EPOCHS[0]}
-    lexicon = learn_lexicon(train, maps, rule=chosen["lexicon"], min_count=chosen["min_count"],
-                            min_lift=chosen["min_lift"])
+        chosen = {
+            "lexicon": lexicon_rule,
+            "min_count": INNER_LEXICONS[0][1],
+            "min_lift": INNER_LEXICONS[0][2],
+            "dropped": [],
+            "epochs": INNER_EPOCHS[0],
+        }
+    lexicon = learn_lexicon(
+        train, maps, rule=chosen["lexicon"], min_count=chosen["min_count"], min_lift=chosen["min_lift"]
+    )
     groups = [g for m in train_maps if m in cross for g in _groups(cross[m], maps, lexicon)]
     reranker = GroundedReranker(epochs=chosen["epochs"], seed=seed, dropped=tuple(chosen["dropped"])).fit(groups)
     return lexicon, reranker, record
 
 
-def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable, starts: Sequence[Pose],
-                     lexicon: Lexicon, reranker: GroundedReranker) -> tuple[list[str], Pose | None, Pose]:
+def _follow_grounded(
+    item: SailItem,
+    feats,
+    arrays,
+    floor: Map,
+    table: PoseTable,
+    starts: Sequence[Pose],
+    lexicon: Lexicon,
+    reranker: GroundedReranker,
+) -> tuple[list[str], Pose | None, Pose]:
     """The grounded row: the item's labels, end pose and start pose of highest total re-ranker score.
 
     A search over the sentences keeping one entry per pose reached (at most :data:`BEAM` of them; ``None``, the
@@ -503,8 +616,10 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
             if not cands:
                 continue
             scores = reranker.score(np.array([x for _, _, x in cands]))
-            grown.extend((total + float(sc), labels + chunk_labels(tags), end, first)
-                         for (tags, end, _), sc in zip(cands, scores))
+            grown.extend(
+                (total + float(sc), labels + chunk_labels(tags), end, first)
+                for (tags, end, _), sc in zip(cands, scores)
+            )
         if not grown:
             return [], None, starts[0]
         grown.sort(key=lambda entry: -entry[0])
@@ -517,17 +632,36 @@ def _follow_grounded(item: SailItem, feats, arrays, floor: Map, table: PoseTable
 
 
 def _record(item: SailItem, row: str, labels, end: Pose | None, start: Pose) -> dict:
-    return {"front_end": row, "map": item.map, "id": item.id, "text": item.text, "start": list(item.path[0]),
-            "start_heading_known": item.path[0][2] != -1, "start_heading": sail_triple(start)[2],
-            "labels": list(labels), "end": None if end is None else list(sail_triple(end)),
-            "gold": list(item.gold), "goal": list(item.path[-1]),
-            "ok": {c: succeeds(end, item.path, c) for c in CRITERIA}}
+    return {
+        "front_end": row,
+        "map": item.map,
+        "id": item.id,
+        "text": item.text,
+        "start": list(item.path[0]),
+        "start_heading_known": item.path[0][2] != -1,
+        "start_heading": sail_triple(start)[2],
+        "labels": list(labels),
+        "end": None if end is None else list(sail_triple(end)),
+        "gold": list(item.gold),
+        "goal": list(item.path[-1]),
+        "ok": {c: succeeds(end, item.path, c) for c in CRITERIA},
+    }
 
 
-def _run_fold(test_map: str, train: Sequence[SailExample], tests: dict[str, Sequence[SailItem]], floor: Map,
-              front_end: Callable, start_heading: str, actions: str = "counts", maps: dict[str, Map] | None = None,
-              lexicon_rule: str = LEXICON_RULES[0], seed: int = 0, design: str = "inner",
-              prepared: dict | None = None) -> dict:
+def _run_fold(
+    test_map: str,
+    train: Sequence[SailExample],
+    tests: dict[str, Sequence[SailItem]],
+    floor: Map,
+    front_end: Callable,
+    start_heading: str,
+    actions: str = "counts",
+    maps: dict[str, Map] | None = None,
+    lexicon_rule: str = LEXICON_RULES[0],
+    seed: int = 0,
+    design: str = "inner",
+    prepared: dict | None = None,
+) -> dict:
     """Train a fresh front end on ``train`` (never the test map's) and follow every item of every test set.
 
     With ``actions="grounded"`` (a CRF front end and the training ``maps``) the lexicon and the re-ranker are
@@ -549,8 +683,9 @@ def _run_fold(test_map: str, train: Sequence[SailExample], tests: dict[str, Sequ
     if grounded and prepared is not None:
         lexicon, reranker, record = prepared["lexicon"], prepared["reranker"], prepared["record"]
     elif grounded:
-        lexicon, reranker, record = _grounded_training(train, maps, front_end, start_heading, lexicon_rule, seed,
-                                                       design)
+        lexicon, reranker, record = _grounded_training(
+            train, maps, front_end, start_heading, lexicon_rule, seed, design
+        )
     results: dict[str, dict[str, list[dict]]] = {}
     for task, items in tests.items():
         out = results[task] = {}
@@ -559,27 +694,41 @@ def _run_fold(test_map: str, train: Sequence[SailExample], tests: dict[str, Sequ
             rows = _follow(item, model, name, arrays, floor, table, starts)
             if grounded:
                 feats = [model.features(list(s)) for s in item.sentences]
-                rows[f"{name}+grounded"] = _follow_grounded(item, feats, arrays, floor, table, starts, lexicon,
-                                                            reranker)
+                rows[f"{name}+grounded"] = _follow_grounded(
+                    item, feats, arrays, floor, table, starts, lexicon, reranker
+                )
             for row, (labels, end, start) in rows.items():
                 out.setdefault(row, []).append(_record(item, row, labels, end, start))
     res = {"map": test_map, "results": results}
     if grounded:
         weights = dict(zip(FEATURES, reranker.coef_.round(4).tolist()))
-        res["grounding"] = {"lexicon_size": len(lexicon.names), "weights": weights,
-                            "training_sentences_with_a_choice": reranker.n_sentences_}
+        res["grounding"] = {
+            "lexicon_size": len(lexicon.names),
+            "weights": weights,
+            "training_sentences_with_a_choice": reranker.n_sentences_,
+        }
         if record is not None:
             res["inner_selection"] = record
     return res
 
 
-def _run_map(test_map: str, train: Sequence[SailExample], test: Sequence[SailItem], floor: Map,
-             front_end: Callable, start_heading: str, actions: str = "counts",
-             maps: dict[str, Map] | None = None, lexicon_rule: str = LEXICON_RULES[0], seed: int = 0,
-             design: str = "inner") -> dict:
+def _run_map(
+    test_map: str,
+    train: Sequence[SailExample],
+    test: Sequence[SailItem],
+    floor: Map,
+    front_end: Callable,
+    start_heading: str,
+    actions: str = "counts",
+    maps: dict[str, Map] | None = None,
+    lexicon_rule: str = LEXICON_RULES[0],
+    seed: int = 0,
+    design: str = "inner",
+) -> dict:
     """:func:`_run_fold` with one test set: ``results`` is that set's rows."""
-    res = _run_fold(test_map, train, {"test": test}, floor, front_end, start_heading, actions, maps, lexicon_rule,
-                    seed, design)
+    res = _run_fold(
+        test_map, train, {"test": test}, floor, front_end, start_heading, actions, maps, lexicon_rule, seed, design
+    )
     return res | {"results": res["results"]["test"]}
 
 
@@ -591,9 +740,11 @@ def _cross_decode(fit_map: str, by_map: dict, front_end: Callable, floor_of: dic
     """Every other map's training sentences decoded by one CRF trained on ``fit_map``'s alone."""
     fit_on = by_map[fit_map]
     model = front_end().fit([e.sequence() for e in fit_on], [list(e.tags) for e in fit_on])
-    return ("cross", fit_map), {m: _decode_training(by_map[m], fit_on, front_end, floor_of, start_heading, seed,
-                                                    model)
-                                for m in sorted(by_map) if m != fit_map}
+    return ("cross", fit_map), {
+        m: _decode_training(by_map[m], fit_on, front_end, floor_of, start_heading, seed, model)
+        for m in sorted(by_map)
+        if m != fit_map
+    }
 
 
 def _halves_task(m: str, by_map: dict, front_end: Callable, floor_of: dict, start_heading: str, seed: int):
@@ -601,13 +752,23 @@ def _halves_task(m: str, by_map: dict, front_end: Callable, floor_of: dict, star
 
 
 def _train_fold(test_map: str, train, maps, front_end, start_heading, lexicon_rule, seed, design, cross, halves):
-    return test_map, _grounded_training(train, maps, front_end, start_heading, lexicon_rule, seed, design, cross,
-                                        halves)
+    return test_map, _grounded_training(
+        train, maps, front_end, start_heading, lexicon_rule, seed, design, cross, halves
+    )
 
 
-def _grounded_folds(trainable: Sequence[SailExample], items_of: dict, maps: dict, front_end: Callable,
-                    start_heading: str, lexicon_rule: str, seed: int, design: str, jobs: int,
-                    progress: bool) -> list[dict]:
+def _grounded_folds(
+    trainable: Sequence[SailExample],
+    items_of: dict,
+    maps: dict,
+    front_end: Callable,
+    start_heading: str,
+    lexicon_rule: str,
+    seed: int,
+    design: str,
+    jobs: int,
+    progress: bool,
+) -> list[dict]:
     """The folds of a CRF front end with the grounded row, in three parallel stages that share work.
 
     1. Fold-independent fits: each fold's CRF (two maps), each map's own CRF with the other maps' sentences
@@ -624,27 +785,65 @@ def _grounded_folds(trainable: Sequence[SailExample], items_of: dict, maps: dict
     stage += [delayed(_cross_decode)(m, by_map, front_end, maps, start_heading, seed) for m in SAIL_MAPS]
     if design == "inner":
         stage += [delayed(_halves_task)(m, by_map, front_end, maps, start_heading, seed) for m in SAIL_MAPS]
-    fitted = dict(run_parallel(stage, jobs=jobs, progress=progress, name="sail: fits (fold CRFs, map CRFs, halves)",
-                               describe=lambda r: f"{r[0][0]} {r[0][1]}"))
+    fitted = dict(
+        run_parallel(
+            stage,
+            jobs=jobs,
+            progress=progress,
+            name="sail: fits (fold CRFs, map CRFs, halves)",
+            describe=lambda r: f"{r[0][0]} {r[0][1]}",
+        )
+    )
     halves = {m: fitted[("halves", m)] for m in SAIL_MAPS if ("halves", m) in fitted}
     stage = []
     for f in SAIL_MAPS:
         train_maps = [m for m in SAIL_MAPS if m != f]
         cross = {v: fitted[("cross", r)][v] for v in train_maps for r in train_maps if r != v}
         own = {m: halves[m] for m in train_maps if m in halves}
-        stage.append(delayed(_train_fold)(f, train_of[f], maps, front_end, start_heading, lexicon_rule, seed, design,
-                                          cross, own))
-    trained = dict(run_parallel(stage, jobs=jobs, progress=progress, name="sail: fold (inner selection, re-ranker)",
-                                describe=lambda r: f"fold {r[0]}"))
-    stage = [delayed(_run_fold)(f, train_of[f], {t: [it for it in items if it.map == f]}, maps[f], front_end,
-                                start_heading, "grounded", maps, lexicon_rule, seed, design,
-                                {"model": fitted[("outer", f)], "lexicon": trained[f][0], "reranker": trained[f][1],
-                                 "record": trained[f][2]})
-             for t, items in items_of.items() for f in SAIL_MAPS]
-    done = run_parallel(stage, jobs=jobs, progress=progress, name="sail: test (map x task)",
-                        describe=lambda r: f"tested on {r['map']}, "
-                                           + ", ".join(f"{len(v['stand-still'])} {t} items"
-                                                       for t, v in r["results"].items()))
+        stage.append(
+            delayed(_train_fold)(f, train_of[f], maps, front_end, start_heading, lexicon_rule, seed, design, cross, own)
+        )
+    trained = dict(
+        run_parallel(
+            stage,
+            jobs=jobs,
+            progress=progress,
+            name="sail: fold (inner selection, re-ranker)",
+            describe=lambda r: f"fold {r[0]}",
+        )
+    )
+    stage = [
+        delayed(_run_fold)(
+            f,
+            train_of[f],
+            {t: [it for it in items if it.map == f]},
+            maps[f],
+            front_end,
+            start_heading,
+            "grounded",
+            maps,
+            lexicon_rule,
+            seed,
+            design,
+            {
+                "model": fitted[("outer", f)],
+                "lexicon": trained[f][0],
+                "reranker": trained[f][1],
+                "record": trained[f][2],
+            },
+        )
+        for t, items in items_of.items()
+        for f in SAIL_MAPS
+    ]
+    done = run_parallel(
+        stage,
+        jobs=jobs,
+        progress=progress,
+        name="sail: test (map x task)",
+        describe=lambda r: (
+            f"tested on {r['map']}, " + ", ".join(f"{len(v['stand-still'])} {t} items" for t, v in r["results"].items())
+        ),
+    )
     merged: dict[str, dict] = {}
     for res in done:
         m = merged.setdefault(res["map"], {k: v for k, v in res.items() if k != "results"} | {"results": {}})
@@ -656,8 +855,10 @@ def _rows(per_map: dict, criterion: str) -> list[dict]:
     """One row per front end: the mean of the per-map accuracies (%) under ``criterion``."""
     rows = []
     for row in per_map[SAIL_MAPS[0]]:
-        accs = {m: round(100.0 * sum(r["ok"][criterion] for r in per_map[m][row]) / max(len(per_map[m][row]), 1), 2)
-                for m in SAIL_MAPS}
+        accs = {
+            m: round(100.0 * sum(r["ok"][criterion] for r in per_map[m][row]) / max(len(per_map[m][row]), 1), 2)
+            for m in SAIL_MAPS
+        }
         rows.append({"front_end": row, "accuracy": round(sum(accs.values()) / len(accs), 2), "per_map": accs})
     return rows
 
@@ -671,15 +872,30 @@ def _start_split(per_map: dict, criterion: str) -> dict:
         for part, known in (("known", True), ("unknown", False)):
             mine = [r for r in records if r["start_heading_known"] == known]
             ok = sum(r["ok"][criterion] for r in mine)
-            out[row][part] = {"items": len(mine), "successes": ok,
-                              "accuracy": round(100.0 * ok / len(mine), 2) if mine else None}
+            out[row][part] = {
+                "items": len(mine),
+                "successes": ok,
+                "accuracy": round(100.0 * ok / len(mine), 2) if mine else None,
+            }
     return out
 
 
-def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = None, segmentation: str = "data",
-                  start_heading: str = "unknown", actions: str = "grounded", lexicon: str | None = None,
-                  design: str = "inner", front_end: Callable | None = None, seed: int = 0, jobs: int = 1,
-                  progress: bool = True, **crf_params) -> dict:
+def evaluate_sail(
+    data_dir,
+    task: str = "single",
+    *,
+    criterion: str | None = None,
+    segmentation: str = "data",
+    start_heading: str = "unknown",
+    actions: str = "grounded",
+    lexicon: str | None = None,
+    design: str = "inner",
+    front_end: Callable | None = None,
+    seed: int = 0,
+    jobs: int = 1,
+    progress: bool = True,
+    **crf_params,
+) -> dict:
     """Leave-one-map-out accuracy of each row; the ``routekit sail eval --json`` result.
 
     Parameters
@@ -724,10 +940,14 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
         raise UsageError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
     if task == "both" and criterion is not None:
         raise UsageError("--criterion applies to one task; with --task both each task uses its published criterion")
-    for value, allowed, what in ((criterion or "pose", CRITERIA, "criterion"),
-                                 (segmentation, SEGMENTATIONS, "segmentation"),
-                                 (start_heading, START_HEADINGS, "start heading"), (actions, ACTIONS, "actions"),
-                                 (lexicon or LEXICON_RULES[0], LEXICON_RULES, "lexicon"), (design, DESIGNS, "design")):
+    for value, allowed, what in (
+        (criterion or "pose", CRITERIA, "criterion"),
+        (segmentation, SEGMENTATIONS, "segmentation"),
+        (start_heading, START_HEADINGS, "start heading"),
+        (actions, ACTIONS, "actions"),
+        (lexicon or LEXICON_RULES[0], LEXICON_RULES, "lexicon"),
+        (design, DESIGNS, "design"),
+    ):
         if value not in allowed:
             raise UsageError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
     if lexicon is not None and design == "inner":
@@ -751,46 +971,95 @@ def evaluate_sail(data_dir, task: str = "single", *, criterion: str | None = Non
     factory = front_end or partial(CrfChunker, **crf_params)
     trainable = [e for e in sentences if e.tags]
     if actions == "grounded" and isinstance(factory(), CrfChunker):
-        done = _grounded_folds(trainable, items_of, maps, factory, start_heading, lexicon, seed, design, jobs,
-                               progress)
+        done = _grounded_folds(trainable, items_of, maps, factory, start_heading, lexicon, seed, design, jobs, progress)
     else:
-        jobs_ = [delayed(_run_fold)(m, [e for e in trainable if e.map != m],
-                                    {t: [it for it in items if it.map == m] for t, items in items_of.items()},
-                                    maps[m], factory, start_heading, actions, maps, lexicon, seed, design)
-                 for m in SAIL_MAPS]
-        done = run_parallel(jobs_, jobs=jobs, progress=progress, name="sail: map",
-                            describe=lambda r: f"tested on {r['map']}, "
-                                               + ", ".join(f"{len(v['stand-still'])} {t} items"
-                                                           for t, v in r["results"].items()))
+        jobs_ = [
+            delayed(_run_fold)(
+                m,
+                [e for e in trainable if e.map != m],
+                {t: [it for it in items if it.map == m] for t, items in items_of.items()},
+                maps[m],
+                factory,
+                start_heading,
+                actions,
+                maps,
+                lexicon,
+                seed,
+                design,
+            )
+            for m in SAIL_MAPS
+        ]
+        done = run_parallel(
+            jobs_,
+            jobs=jobs,
+            progress=progress,
+            name="sail: map",
+            describe=lambda r: (
+                f"tested on {r['map']}, "
+                + ", ".join(f"{len(v['stand-still'])} {t} items" for t, v in r["results"].items())
+            ),
+        )
     results = {}
     for t in tasks:
         per_map = {res["map"]: res["results"][t] for res in done}
         for m in SAIL_MAPS:
             if not per_map[m]:
-                raise DataDirError(f"no {t} examples on map {m!r}: leave-one-map-out needs all three maps",
-                                   path=data_dir)
-        results[t] = _result(t, per_map, items_of[t], done, criterion or ("pose" if t == "single" else "place"),
-                             segmentation, start_heading, actions, lexicon, seed, design,
-                             report if t == "paragraph" else None)
+                raise DataDirError(
+                    f"no {t} examples on map {m!r}: leave-one-map-out needs all three maps", path=data_dir
+                )
+        results[t] = _result(
+            t,
+            per_map,
+            items_of[t],
+            done,
+            criterion or ("pose" if t == "single" else "place"),
+            segmentation,
+            start_heading,
+            actions,
+            lexicon,
+            seed,
+            design,
+            report if t == "paragraph" else None,
+        )
     if task != "both":
         return results[task]
     return {"task": "both", "single": results["single"], "paragraph": results["paragraph"]}
 
 
-def _result(task: str, per_map: dict, items: Sequence[SailItem], done: list, criterion: str, segmentation: str,
-            start_heading: str, actions: str, lexicon: str, seed: int, design: str, report: dict | None) -> dict:
+def _result(
+    task: str,
+    per_map: dict,
+    items: Sequence[SailItem],
+    done: list,
+    criterion: str,
+    segmentation: str,
+    start_heading: str,
+    actions: str,
+    lexicon: str,
+    seed: int,
+    design: str,
+    report: dict | None,
+) -> dict:
     by_criterion = {c: _rows(per_map, c) for c in CRITERIA}
-    failures = {row: [r for m in SAIL_MAPS for r in per_map[m][row] if not r["ok"][criterion]]
-                for row in per_map[SAIL_MAPS[0]]}
+    failures = {
+        row: [r for m in SAIL_MAPS for r in per_map[m][row] if not r["ok"][criterion]] for row in per_map[SAIL_MAPS[0]]
+    }
     grounded = actions == "grounded"
-    result = {"task": task, "protocol": "leave-one-map-out", "criterion": criterion, "segmentation": segmentation,
-              "start_heading": start_heading, "actions": actions,
-              **({"design": design, "seed": seed} if grounded else {}),
-              **({"lexicon": lexicon} if grounded and design == "fixed" else {}),
-              "rows": by_criterion[criterion], "start_heading_split": _start_split(per_map, criterion),
-              "examples": {m: len(per_map[m]["stand-still"]) for m in SAIL_MAPS},
-              "gold_heading_unknown": sum(it.path[-1][2] == -1 for it in items),
-              "start_heading_not_in_path": sum(all(h == -1 for _, _, h in it.path) for it in items)}
+    result = {
+        "task": task,
+        "protocol": "leave-one-map-out",
+        "criterion": criterion,
+        "segmentation": segmentation,
+        "start_heading": start_heading,
+        "actions": actions,
+        **({"design": design, "seed": seed} if grounded else {}),
+        **({"lexicon": lexicon} if grounded and design == "fixed" else {}),
+        "rows": by_criterion[criterion],
+        "start_heading_split": _start_split(per_map, criterion),
+        "examples": {m: len(per_map[m]["stand-still"]) for m in SAIL_MAPS},
+        "gold_heading_unknown": sum(it.path[-1][2] == -1 for it in items),
+        "start_heading_not_in_path": sum(all(h == -1 for _, _, h in it.path) for it in items),
+    }
     if report is not None:
         result["data_segmentation"] = report
     grounding = {res["map"]: res["grounding"] for res in done if "grounding" in res}
@@ -806,25 +1075,38 @@ def _result(task: str, per_map: dict, items: Sequence[SailItem], done: list, cri
 
 
 def _title(result: dict) -> str:
-    given = " (start heading GIVEN: the system is told which way the follower faced)" \
-        if result["start_heading"] == "given" else ""
-    return (f"SAIL {result['task']} task, leave-one-map-out, success = final {result['criterion']}, "
-            f"{result['segmentation']} segmentation, start heading {result['start_heading']}{given}")
+    given = (
+        " (start heading GIVEN: the system is told which way the follower faced)"
+        if result["start_heading"] == "given"
+        else ""
+    )
+    return (
+        f"SAIL {result['task']} task, leave-one-map-out, success = final {result['criterion']}, "
+        f"{result['segmentation']} segmentation, start heading {result['start_heading']}{given}"
+    )
 
 
 def format_sail_table(result: dict) -> str:
     """Plain-text table of one task next to the published numbers."""
     col = 0 if result["task"] == "single" else 1
-    lines = [_title(result), "examples per map: " + ", ".join(f"{m} {n}" for m, n in result["examples"].items()), "",
-             f"{'':26} {'accuracy':>9} {'grid':>8} {'jelly':>8} {'l':>8}"]
+    lines = [
+        _title(result),
+        "examples per map: " + ", ".join(f"{m} {n}" for m, n in result["examples"].items()),
+        "",
+        f"{'':26} {'accuracy':>9} {'grid':>8} {'jelly':>8} {'l':>8}",
+    ]
     for r in result["rows"]:
         pm = r["per_map"]
-        lines.append(f"{'routekit ' + r['front_end']:26} {r['accuracy']:9.2f} {pm['grid']:8.2f} {pm['jelly']:8.2f} "
-                     f"{pm['l']:8.2f}")
+        lines.append(
+            f"{'routekit ' + r['front_end']:26} {r['accuracy']:9.2f} {pm['grid']:8.2f} {pm['jelly']:8.2f} "
+            f"{pm['l']:8.2f}"
+        )
     seg = result.get("data_segmentation")
     if seg:
-        lines.append(f"\n{seg['paragraphs']} paragraphs: {seg['with_gaps']} with gaps in their sentence numbers, "
-                     f"{seg['without_sentences']} without sentences ({seg['handling']})")
+        lines.append(
+            f"\n{seg['paragraphs']} paragraphs: {seg['with_gaps']} with gaps in their sentence numbers, "
+            f"{seg['without_sentences']} without sentences ({seg['handling']})"
+        )
     lines.append(f"\npublished ({'single sentence, final pose' if col == 0 else 'paragraph, final place'}):")
     for name, figures in PUBLISHED.items():
         v = figures[col]
@@ -848,8 +1130,10 @@ def sail_markdown(result: dict) -> str:
     lines = [head, rule]
     for r in result["rows"]:
         pm = r["per_map"]
-        line = (f"| routekit {r['front_end']} | {result['start_heading']} | **{r['accuracy']:.2f}** | {pm['grid']:.2f} "
-                f"| {pm['jelly']:.2f} | {pm['l']:.2f} |")
+        line = (
+            f"| routekit {r['front_end']} | {result['start_heading']} | **{r['accuracy']:.2f}** | {pm['grid']:.2f} "
+            f"| {pm['jelly']:.2f} | {pm['l']:.2f} |"
+        )
         lines.append(line + (f" {place[r['front_end']]:.2f} |" if extra else ""))
     for name, figures in PUBLISHED.items():
         v = figures[col]

@@ -66,8 +66,8 @@ its candidates are the legal labellings it proves best, and the re-ranker only c
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -77,20 +77,54 @@ from routekit.segment.labels import chunks
 from .maps import Map, Pose
 from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
 
-__all__ = ["view", "go_grounded", "grounded_actions", "derive_grounded", "grounded_report", "grounded_label_report",
-           "learn_lexicon", "LEXICON_RULES", "name_match", "Lexicon", "FEATURES", "FEATURE_GROUPS", "grounding_features",
-           "candidate_steps", "static_features", "lexicon_features", "feature_mask", "perceptron_snapshots",
-           "GroundedReranker"]
+__all__ = [
+    "view",
+    "go_grounded",
+    "grounded_actions",
+    "derive_grounded",
+    "grounded_report",
+    "grounded_label_report",
+    "learn_lexicon",
+    "LEXICON_RULES",
+    "name_match",
+    "Lexicon",
+    "FEATURES",
+    "FEATURE_GROUPS",
+    "grounding_features",
+    "candidate_steps",
+    "static_features",
+    "lexicon_features",
+    "feature_mask",
+    "perceptron_snapshots",
+    "GroundedReranker",
+]
 
 _TURNS = (90, -90, 180)
-FEATURES = ("crf", "chunk_forward_landmark", "chunk_at_landmark", "chunk_turn_landmark", "start_view", "end_view",
-            "end_place", "end_word_at_end", "back_word_wall_behind", "intersection_word_at_intersection",
-            "side_word_wall_on_that_side", "start_hall_ahead", "start_sight")
+FEATURES = (
+    "crf",
+    "chunk_forward_landmark",
+    "chunk_at_landmark",
+    "chunk_turn_landmark",
+    "start_view",
+    "end_view",
+    "end_place",
+    "end_word_at_end",
+    "back_word_wall_behind",
+    "intersection_word_at_intersection",
+    "side_word_wall_on_that_side",
+    "start_hall_ahead",
+    "start_sight",
+)
 """The re-ranker's features, in weight order (``crf`` is the CRF's score of the labelling)."""
 
 FEATURE_GROUPS = {
-    "chunk landmarks": (1, 2, 3), "view landmarks": (4, 5, 6), "end words": (7,), "back words": (8,),
-    "intersection words": (9,), "wall words": (10,), "start pose": (11, 12),
+    "chunk landmarks": (1, 2, 3),
+    "view landmarks": (4, 5, 6),
+    "end words": (7,),
+    "back words": (8,),
+    "intersection words": (9,),
+    "wall words": (10,),
+    "start pose": (11, 12),
 }
 """The groups of :data:`FEATURES` the inner selection may leave out (``crf`` is always in): the lexicon's landmark
 features per chunk and per sentence, each hand word-list feature on its own, and the start pose's own features
@@ -102,7 +136,7 @@ score only the start heading."""
 _END_WORDS = frozenset({"end", "dead"})
 _BACK_WORDS = frozenset({"back", "behind"})
 _INTERSECTION_WORDS = frozenset({"intersection", "intersections", "corner", "crossing"})
-_MEMO: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _memo(floor: Map) -> dict:
@@ -217,8 +251,14 @@ def grounded_actions(floor: Map) -> tuple[str, ...]:
     """Every grounded action instantiated with the map's own objects and floors."""
     objects = sorted({o for _, d in floor.graph.nodes(data=True) for o in d.get("objects", ())})
     floors = sorted({d["floor"] for _, _, d in floor.graph.edges(data=True) if d.get("floor")})
-    return (tuple(f"FO:{o}" for o in objects) + tuple(f"FU:{f}" for f in floors) + tuple(f"FA:{f}" for f in floors)
-            + ("FI",) + tuple(f"TO:{o}" for o in objects) + tuple(f"TF:{f}" for f in floors))
+    return (
+        tuple(f"FO:{o}" for o in objects)
+        + tuple(f"FU:{f}" for f in floors)
+        + tuple(f"FA:{f}" for f in floors)
+        + ("FI",)
+        + tuple(f"TO:{o}" for o in objects)
+        + tuple(f"TF:{f}" for f in floors)
+    )
 
 
 def derive_grounded(floor: Map, path: Sequence[tuple[int, int, int]]) -> list[tuple[str, tuple[str, ...]]]:
@@ -258,9 +298,11 @@ def grounded_report(floor_of: dict[str, Map], examples) -> dict:
         forward_explained += sum(bool(r) and not lab.startswith("T") for lab, r in derived)
         whole += bool(derived) and all(r for _, r in derived)
     return {
-        "labels": runs, "with_a_grounded_reading": explained,
+        "labels": runs,
+        "with_a_grounded_reading": explained,
         "with_a_grounded_reading_share": round(explained / max(runs, 1), 4),
-        "forward_labels": forward_runs, "forward_with_a_grounded_reading": forward_explained,
+        "forward_labels": forward_runs,
+        "forward_with_a_grounded_reading": forward_explained,
         "ambiguity_readings_per_explained_label": round(readings / max(explained, 1), 3),
         "examples_every_label_grounded": whole,
     }
@@ -272,8 +314,10 @@ def grounded_label_report(data_dir) -> dict:
 
     data_dir = Path(data_dir)
     maps = load_sail_maps(data_dir)
-    return {name: grounded_report(maps, read_sail_examples(data_dir / file, maps))
-            for name, file in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml"))}
+    return {
+        name: grounded_report(maps, read_sail_examples(data_dir / file, maps))
+        for name, file in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml"))
+    }
 
 
 @dataclass(frozen=True)
@@ -331,7 +375,7 @@ def name_match(word: str, values) -> str | None:
     True
     """
     word = word.lower()
-    forms = [word] + [word[:-len(x)] for x in _SUFFIXES if word.endswith(x) and len(word) - len(x) >= 3]
+    forms = [word] + [word[: -len(x)] for x in _SUFFIXES if word.endswith(x) and len(word) - len(x) >= 3]
     hits = sorted(set(forms) & set(values))
     return hits[0] if hits else None
 
@@ -361,8 +405,9 @@ def _lift_names(examples, floor_of: dict[str, Map], min_count: int, min_lift: fl
     return {w: v for w, (_, v) in best.items()}
 
 
-def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0,
-                  rule: str = "names+content") -> Lexicon:
+def learn_lexicon(
+    examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0, rule: str = "names+content"
+) -> Lexicon:
     """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
 
     Parameters
@@ -395,8 +440,9 @@ def learn_lexicon(examples, floor_of: dict[str, Map], *, min_count: int = 3, min
 
     names: dict[str, str] = {}
     if "content" in rule:
-        names.update(_lift_names(examples, floor_of, min_count, min_lift,
-                                 lambda w: w.isalpha() and w not in STOP_WORDS))
+        names.update(
+            _lift_names(examples, floor_of, min_count, min_lift, lambda w: w.isalpha() and w not in STOP_WORDS)
+        )
     if "names" in rule:
         values = _landmark_values(floor_of[m] for m in sorted({e.map for e in examples}))
         for w in sorted({t.lower() for e in examples for t in e.tokens}):
@@ -429,15 +475,18 @@ def static_features(tokens: Sequence[str], steps: tuple, crf_score: float, start
     f[8] = bool(words & _BACK_WORDS) and forward(floor, turn(start, 180)) is None
     f[9] = bool(words & _INTERSECTION_WORDS) and floor.graph.degree(pose.place) >= 3
     if "wall" in words or "walls" in words:  # "turn so the wall is on your left": no hall on that side at the end
-        f[10] = sum(side in words and forward(floor, turn(pose, degrees)) is None
-                    for side, degrees in (("left", 90), ("right", -90)))
+        f[10] = sum(
+            side in words and forward(floor, turn(pose, degrees)) is None
+            for side, degrees in (("left", 90), ("right", -90))
+        )
     f[11] = forward(floor, start) is not None
     f[12] = len(_sight(floor, start))
     return f
 
 
-def lexicon_features(tokens: Sequence[str], steps: tuple, start: Pose, floor: Map, lexicon: Lexicon,
-                     f: np.ndarray) -> np.ndarray:
+def lexicon_features(
+    tokens: Sequence[str], steps: tuple, start: Pose, floor: Map, lexicon: Lexicon, f: np.ndarray
+) -> np.ndarray:
     """Add the lexicon's features (chunk and view landmarks) of one candidate to a copy of ``f``."""
     f = f.copy()
     pose = steps[-1][4] if steps else start
@@ -449,8 +498,7 @@ def lexicon_features(tokens: Sequence[str], steps: tuple, start: Pose, floor: Ma
             seen = view(floor, end)
             f[3] += sum(v in seen for v in named)
         else:
-            f[1] += sum(any(go_grounded(f"{k}:{v}", before, floor) == end for k in ("FO", "FU", "FA"))
-                        for v in named)
+            f[1] += sum(any(go_grounded(f"{k}:{v}", before, floor) == end for k in ("FO", "FU", "FA")) for v in named)
             here = set(_objects(floor, end.place)) | _floors_at(floor, end.place)
             f[2] += sum(v in here for v in named)
     named = lexicon.landmarks(tokens)
@@ -462,14 +510,16 @@ def lexicon_features(tokens: Sequence[str], steps: tuple, start: Pose, floor: Ma
     return f
 
 
-def grounding_features(tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map,
-                       lexicon: Lexicon) -> np.ndarray | None:
+def grounding_features(
+    tokens: Sequence[str], tags: Sequence[str], crf_score: float, start: Pose, floor: Map, lexicon: Lexicon
+) -> np.ndarray | None:
     """The feature vector :data:`FEATURES` of one candidate (None if its labels cannot execute from ``start``)."""
     steps = candidate_steps(tags, start, floor)
     if steps is None:
         return None
-    return lexicon_features(tokens, steps, start, floor, lexicon,
-                            static_features(tokens, steps, crf_score, start, floor))
+    return lexicon_features(
+        tokens, steps, start, floor, lexicon, static_features(tokens, steps, crf_score, start, floor)
+    )
 
 
 def feature_mask(dropped: Sequence[str] = ()) -> np.ndarray:
@@ -480,8 +530,13 @@ def feature_mask(dropped: Sequence[str] = ()) -> np.ndarray:
     return mask
 
 
-def perceptron_snapshots(groups: Sequence[tuple[np.ndarray, np.ndarray]], epochs: Sequence[int], *, seed: int = 0,
-                         mask: np.ndarray | None = None) -> tuple[dict[int, np.ndarray], int]:
+def perceptron_snapshots(
+    groups: Sequence[tuple[np.ndarray, np.ndarray]],
+    epochs: Sequence[int],
+    *,
+    seed: int = 0,
+    mask: np.ndarray | None = None,
+) -> tuple[dict[int, np.ndarray], int]:
     """The averaged perceptron's weights after each number of passes in ``epochs`` (one run of ``max(epochs)``
     passes: the average after ``e`` passes is what a run of ``e`` passes returns), and the sentences it learned from.
 
@@ -530,13 +585,14 @@ class GroundedReranker:
         self.seed = seed
         self.dropped = dropped
 
-    def fit(self, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> "GroundedReranker":
+    def fit(self, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> GroundedReranker:
         """``groups``: per sentence, candidate features (C x F) and which candidates succeed (C booleans).
 
         The weights start at the CRF alone (``w_0 = 1``), so with no evidence the re-ranker is the exact decoder.
         """
-        coefs, self.n_sentences_ = perceptron_snapshots(groups, (self.epochs,), seed=self.seed,
-                                                        mask=feature_mask(self.dropped))
+        coefs, self.n_sentences_ = perceptron_snapshots(
+            groups, (self.epochs,), seed=self.seed, mask=feature_mask(self.dropped)
+        )
         self.coef_ = coefs[self.epochs]
         return self
 

@@ -45,8 +45,19 @@ from .maps import Map, MapObject
 from .occupancy import OccupancyGrid, read_carmen_map
 from .roadmap import FREE_BELOW, free_space, skeleton_roadmap, visible_points
 
-__all__ = ["Tag", "TagWarning", "StataMap", "read_tags", "parse_tags", "load_stata_map", "cached_roadmap",
-           "draw_stata_map", "stata_map_figure", "ROADMAP_SCHEMA", "DEFAULT_MAX_RANGE"]
+__all__ = [
+    "Tag",
+    "TagWarning",
+    "StataMap",
+    "read_tags",
+    "parse_tags",
+    "load_stata_map",
+    "cached_roadmap",
+    "draw_stata_map",
+    "stata_map_figure",
+    "ROADMAP_SCHEMA",
+    "DEFAULT_MAX_RANGE",
+]
 
 ROADMAP_SCHEMA = "routekit-roadmap/1"
 DEFAULT_MAX_RANGE = 5.0
@@ -92,8 +103,9 @@ def _coordinates(text: str, *, path, line: int) -> np.ndarray:
     return np.asarray(points, dtype=float).reshape(-1, 2)
 
 
-def _polygon(cells: np.ndarray, *, resolution: float, degenerate: str, path,
-             line: int) -> tuple[str, np.ndarray, Polygon | Point]:
+def _polygon(
+    cells: np.ndarray, *, resolution: float, degenerate: str, path, line: int
+) -> tuple[str, np.ndarray, Polygon | Point]:
     """``(kind, cells, shape)`` of a ``polygon:`` line; a degenerate one as a point (see :func:`parse_tags`)."""
     distinct = np.unique(cells, axis=0)
     if not len(distinct):
@@ -102,12 +114,19 @@ def _polygon(cells: np.ndarray, *, resolution: float, degenerate: str, path,
     if shape is not None and shape.area > 0:
         return "polygon", cells, shape
     if degenerate == "error":
-        problem = (f"a polygon needs at least 3 distinct vertices, got {len(distinct)}" if shape is None
-                   else "polygon of zero area")
+        problem = (
+            f"a polygon needs at least 3 distinct vertices, got {len(distinct)}"
+            if shape is None
+            else "polygon of zero area"
+        )
         raise MapError(problem, path=path, line=line)
     why = "" if shape is None else " (zero area)"
-    warnings.warn(f"{'<string>' if path is None else path}:{line}: polygon of {len(distinct)} distinct vertices "
-                  f"read as a point object{why}", TagWarning, stacklevel=3)
+    warnings.warn(
+        f"{'<string>' if path is None else path}:{line}: polygon of {len(distinct)} distinct vertices "
+        f"read as a point object{why}",
+        TagWarning,
+        stacklevel=3,
+    )
     centre = distinct.mean(axis=0).reshape(1, 2)
     return "point", centre, Point(centre[0] * resolution)
 
@@ -165,16 +184,14 @@ def parse_tags(text: str, *, resolution: float, path=None, degenerate: str = "po
             continue
         m = _TAG_LINE.match(line)
         if m is None:
-            raise MapError("expected 'tag:NAME polygon:x,y:x,y:...:' or 'tag:NAME point:x,y:'", path=path,
-                           line=number)
+            raise MapError("expected 'tag:NAME polygon:x,y:x,y:...:' or 'tag:NAME point:x,y:'", path=path, line=number)
         cells = _coordinates(m["coords"], path=path, line=number)
         if m["kind"] == "point":
             if len(cells) != 1:
                 raise MapError(f"a point needs one x,y, got {len(cells)}", path=path, line=number)
             kind, shape = "point", Point(cells[0] * resolution)
         else:
-            kind, cells, shape = _polygon(cells, resolution=resolution, degenerate=degenerate, path=path,
-                                          line=number)
+            kind, cells, shape = _polygon(cells, resolution=resolution, degenerate=degenerate, path=path, line=number)
         tags.append(Tag(m["name"].strip(), kind, cells, shape, number))
     return tags
 
@@ -198,8 +215,9 @@ def _regions(tags: list[Tag], path) -> dict[str, Tag]:
         if t.kind != "polygon":
             raise MapError(f"region {t.name!r} must be a polygon", path=path, line=t.line)
         if t.name in regions:
-            raise MapError(f"duplicate region {t.name!r} (first on line {regions[t.name].line})", path=path,
-                           line=t.line)
+            raise MapError(
+                f"duplicate region {t.name!r} (first on line {regions[t.name].line})", path=path, line=t.line
+            )
         regions[t.name] = t
     return regions
 
@@ -208,10 +226,14 @@ def _regions(tags: list[Tag], path) -> dict[str, Tag]:
 # roadmap cache
 
 
-def _roadmap_params(spacing: float, min_spur: float, min_edge: float, free_below: float,
-                    min_area: float) -> dict:
-    return {"spacing": spacing, "min_spur": min_spur, "min_edge": min_edge, "free_below": free_below,
-            "min_area": min_area}
+def _roadmap_params(spacing: float, min_spur: float, min_edge: float, free_below: float, min_area: float) -> dict:
+    return {
+        "spacing": spacing,
+        "min_spur": min_spur,
+        "min_edge": min_edge,
+        "free_below": free_below,
+        "min_area": min_area,
+    }
 
 
 def _builder_digest() -> str:
@@ -221,9 +243,17 @@ def _builder_digest() -> str:
     return hashlib.sha256(Path(roadmap.__file__).read_bytes()).hexdigest()
 
 
-def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_spur: float = 1.0,
-                   min_edge: float = 0.5, free_below: float = FREE_BELOW, min_area: float = 1.0,
-                   use_cache: bool = True) -> tuple[nx.Graph, np.ndarray, dict]:
+def cached_roadmap(
+    map_file,
+    grid: OccupancyGrid,
+    *,
+    spacing: float = 1.5,
+    min_spur: float = 1.0,
+    min_edge: float = 0.5,
+    free_below: float = FREE_BELOW,
+    min_area: float = 1.0,
+    use_cache: bool = True,
+) -> tuple[nx.Graph, np.ndarray, dict]:
     """The roadmap of ``grid`` (read from ``map_file``), from the disk cache when it is current.
 
     Returns ``(graph, free mask, info)`` where ``info`` has ``cache_file``, ``cached`` (bool) and
@@ -233,33 +263,50 @@ def cached_roadmap(map_file, grid: OccupancyGrid, *, spacing: float = 1.5, min_s
     digest = hashlib.sha256(map_file.read_bytes()).hexdigest()
     params = _roadmap_params(spacing, min_spur, min_edge, free_below, min_area)
     t0 = time.perf_counter()
-    free = free_space(grid.cells, free_below=free_below,
-                      min_area_cells=max(1, int(round(min_area / grid.resolution ** 2))))
+    free = free_space(
+        grid.cells, free_below=free_below, min_area_cells=max(1, int(round(min_area / grid.resolution**2)))
+    )
     code = _builder_digest()
     key = hashlib.sha256(json.dumps([ROADMAP_SCHEMA, digest, params, code], sort_keys=True).encode()).hexdigest()[:20]
     cache_file = cache_root() / "stata-roadmaps" / f"{key}.json"
     if use_cache:
         try:
             doc = json.loads(cache_file.read_text())
-            if (doc.get("schema") == ROADMAP_SCHEMA and doc.get("map_sha256") == digest
-                    and doc.get("params") == params and doc.get("code_sha256") == code):
-                return _graph_from_doc(doc, grid.resolution), free, {
-                    "cache_file": str(cache_file), "cached": True, "build_seconds": doc["build_seconds"]}
+            if (
+                doc.get("schema") == ROADMAP_SCHEMA
+                and doc.get("map_sha256") == digest
+                and doc.get("params") == params
+                and doc.get("code_sha256") == code
+            ):
+                return (
+                    _graph_from_doc(doc, grid.resolution),
+                    free,
+                    {"cache_file": str(cache_file), "cached": True, "build_seconds": doc["build_seconds"]},
+                )
         except (OSError, ValueError, KeyError, TypeError):
             pass
     print(f"building the roadmap of {map_file} ...", file=sys.stderr)
     graph = skeleton_roadmap(free, grid.resolution, spacing=spacing, min_spur=min_spur, min_edge=min_edge)
     seconds = time.perf_counter() - t0
-    doc = {"schema": ROADMAP_SCHEMA, "map_file": str(map_file), "map_sha256": digest, "params": params,
-           "code_sha256": code, "build_seconds": seconds,
-           "nodes": [[int(n), list(d["cell"])] for n, d in sorted(graph.nodes(data=True))],
-           "edges": [[int(u), int(v)] for u, v in sorted(graph.edges)]}
+    doc = {
+        "schema": ROADMAP_SCHEMA,
+        "map_file": str(map_file),
+        "map_sha256": digest,
+        "params": params,
+        "code_sha256": code,
+        "build_seconds": seconds,
+        "nodes": [[int(n), list(d["cell"])] for n, d in sorted(graph.nodes(data=True))],
+        "edges": [[int(u), int(v)] for u, v in sorted(graph.edges)],
+    }
     if use_cache:
         atomic_write_text(cache_file, json.dumps(doc))
     # the graph as the cache will give it back (nodes and edges in sorted order): adjacency order breaks ties in
     # the shortest paths and alignments downstream, so a fresh build must not differ from a cached load
-    return _graph_from_doc(doc, grid.resolution), free, {"cache_file": str(cache_file), "cached": False,
-                                                         "build_seconds": seconds}
+    return (
+        _graph_from_doc(doc, grid.resolution),
+        free,
+        {"cache_file": str(cache_file), "cached": False, "build_seconds": seconds},
+    )
 
 
 def _graph_from_doc(doc: dict, resolution: float) -> nx.Graph:
@@ -267,8 +314,12 @@ def _graph_from_doc(doc: dict, resolution: float) -> nx.Graph:
     for n, (i, j) in doc["nodes"]:
         g.add_node(n, cell=(i, j), x=i * resolution, y=j * resolution)
     for u, v in doc["edges"]:
-        g.add_edge(u, v, kind="roadmap", length=float(np.hypot(g.nodes[u]["x"] - g.nodes[v]["x"],
-                                                               g.nodes[u]["y"] - g.nodes[v]["y"])))
+        g.add_edge(
+            u,
+            v,
+            kind="roadmap",
+            length=float(np.hypot(g.nodes[u]["x"] - g.nodes[v]["x"], g.nodes[u]["y"] - g.nodes[v]["y"])),
+        )
     for n, d in g.degree():
         g.nodes[n]["kind"] = "junction" if d >= 3 else "end" if d <= 1 else "waypoint"
     return g
@@ -346,7 +397,6 @@ class StataMap:
         found.update(k for k, t in enumerate(self.objects) if t.kind == "polygon" and t.shape.covers(here))
         return sorted(found)
 
-
     def seen_from(self, node: str, *, max_range: float = DEFAULT_MAX_RANGE) -> tuple[int, ...]:
         """:meth:`visible_objects` from a roadmap node, memoised per node and range."""
         key = ("seen", node, max_range)
@@ -356,8 +406,16 @@ class StataMap:
         return self._cache[key]
 
 
-def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edge: float = 0.5,
-                   free_below: float = FREE_BELOW, min_area: float = 1.0, use_cache: bool = True) -> StataMap:
+def load_stata_map(
+    path,
+    *,
+    spacing: float = 1.5,
+    min_spur: float = 1.0,
+    min_edge: float = 0.5,
+    free_below: float = FREE_BELOW,
+    min_area: float = 1.0,
+    use_cache: bool = True,
+) -> StataMap:
     """Load a Stata-style floor directory's map: roadmap (cached), objects, regions and routes.
 
     Parameters
@@ -404,10 +462,21 @@ def load_stata_map(path, *, spacing: float = 1.5, min_spur: float = 1.0, min_edg
     for start, goal in routes:
         for name in (start, goal):
             if name not in regions:
-                raise DataDirError(f"route {start} to {goal}: no region {name!r} in {regions_file}",
-                                   path=path / "directions.csv", line=1)
-    graph, free, info = cached_roadmap(map_file, grid, spacing=spacing, min_spur=min_spur, min_edge=min_edge,
-                                       free_below=free_below, min_area=min_area, use_cache=use_cache)
+                raise DataDirError(
+                    f"route {start} to {goal}: no region {name!r} in {regions_file}",
+                    path=path / "directions.csv",
+                    line=1,
+                )
+    graph, free, info = cached_roadmap(
+        map_file,
+        grid,
+        spacing=spacing,
+        min_spur=min_spur,
+        min_edge=min_edge,
+        free_below=free_below,
+        min_area=min_area,
+        use_cache=use_cache,
+    )
     graph = nx.relabel_nodes(graph, {n: f"n{n}" for n in graph})
     info["params"] = _roadmap_params(spacing, min_spur, min_edge, free_below, min_area)
     ids = list(graph)
@@ -447,8 +516,13 @@ def _outline(shape) -> tuple:
 
 def _place_kinds(place) -> list[str]:
     """Every kind a place has (an intersection may also anchor a region), not only the one :attr:`Place.kind` shows."""
-    flags = {"intersection": place.intersection, "door": bool(place.doors), "end": place.end,
-             "region": bool(place.regions), "open": place.open_area}
+    flags = {
+        "intersection": place.intersection,
+        "door": bool(place.doors),
+        "end": place.end,
+        "region": bool(place.regions),
+        "open": place.open_area,
+    }
     return [k for k, on in flags.items() if on]
 
 
@@ -467,23 +541,45 @@ def _draw_regions(ax, floor: StataMap) -> list:
         ax.fill(xs, ys, color="#2ca02c", alpha=0.18, zorder=1)
         ax.plot(xs, ys, color="#2ca02c", lw=0.8, zorder=1)
         cx, cy = region.centroid
-        names.append(ax.annotate(name, (cx, cy), fontsize=6.5, color="#145a14", ha="center", va="bottom",
-                                 xytext=(0, 4), textcoords="offset points", fontweight="bold", zorder=9,
-                                 path_effects=_halo(2.0)))  # above the region's anchor, near its centroid
+        names.append(
+            ax.annotate(
+                name,
+                (cx, cy),
+                fontsize=6.5,
+                color="#145a14",
+                ha="center",
+                va="bottom",
+                xytext=(0, 4),
+                textcoords="offset points",
+                fontweight="bold",
+                zorder=9,
+                path_effects=_halo(2.0),
+            )
+        )  # above the region's anchor, near its centroid
     return names
 
 
 def _draw_roadmap(ax, g: nx.Graph) -> None:
     from matplotlib.collections import LineCollection
 
-    ax.add_collection(LineCollection([[(g.nodes[u]["x"], g.nodes[u]["y"]), (g.nodes[v]["x"], g.nodes[v]["y"])]
-                                      for u, v in g.edges], colors="#1f4fbf", linewidths=0.6, zorder=3))
+    ax.add_collection(
+        LineCollection(
+            [[(g.nodes[u]["x"], g.nodes[u]["y"]), (g.nodes[v]["x"], g.nodes[v]["y"])] for u, v in g.edges],
+            colors="#1f4fbf",
+            linewidths=0.6,
+            zorder=3,
+        )
+    )
     xy = np.array([[d["x"], d["y"]] for _, d in g.nodes(data=True)]).reshape(-1, 2)
     ax.plot(xy[:, 0], xy[:, 1], ".", color="#1f4fbf", ms=2, zorder=3)
 
 
-_LABEL_OFFSETS = (((2, 2), "left", "bottom"), ((2, -2), "left", "top"), ((-2, 2), "right", "bottom"),
-                  ((-2, -2), "right", "top"))
+_LABEL_OFFSETS = (
+    ((2, 2), "left", "bottom"),
+    ((2, -2), "left", "top"),
+    ((-2, 2), "right", "bottom"),
+    ((-2, -2), "right", "top"),
+)
 
 
 def _label_objects(ax, floor: StataMap, skip, taken: list) -> None:
@@ -500,8 +596,18 @@ def _label_objects(ax, floor: StataMap, skip, taken: list) -> None:
         if any(np.hypot(cx - x, cy - y) < _LABEL_GAP for x, y in near):
             continue
         for offset, ha, va in _LABEL_OFFSETS:
-            text = ax.annotate(t.name, (cx, cy), fontsize=_LABEL_SIZE, color="#8b1a1a", ha=ha, va=va, zorder=8.5,
-                               xytext=offset, textcoords="offset points", path_effects=_halo())
+            text = ax.annotate(
+                t.name,
+                (cx, cy),
+                fontsize=_LABEL_SIZE,
+                color="#8b1a1a",
+                ha=ha,
+                va=va,
+                zorder=8.5,
+                xytext=offset,
+                textcoords="offset points",
+                path_effects=_halo(),
+            )
             box = text.get_window_extent(renderer)
             if not any(box.overlaps(other) for other in taken):
                 taken.append(box)
@@ -526,10 +632,19 @@ def _draw_places(ax, floor: StataMap, places) -> list:
 
     g = floor.roadmap.graph
     runs = [[(g.nodes[n]["x"], g.nodes[n]["y"]) for n in d["nodes"]] for *_, d in places.segments.edges(data=True)]
-    ax.add_collection(LineCollection(runs, colors=_SEGMENT_COLOUR, linewidths=2.8, alpha=0.65, zorder=2,
-                                     capstyle="round"))
-    handles = [Line2D([], [], color=_SEGMENT_COLOUR, lw=2.8, alpha=0.65,
-                      label=f"corridor segments ({places.segments.number_of_edges()})")]
+    ax.add_collection(
+        LineCollection(runs, colors=_SEGMENT_COLOUR, linewidths=2.8, alpha=0.65, zorder=2, capstyle="round")
+    )
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=_SEGMENT_COLOUR,
+            lw=2.8,
+            alpha=0.65,
+            label=f"corridor segments ({places.segments.number_of_edges()})",
+        )
+    ]
     kinds = {n: _place_kinds(p) for n, p in places.places.items()}
     for z, (kind, (marker, colour, size)) in enumerate(_PLACE_STYLE.items()):
         xy = np.array([[places.places[n].x, places.places[n].y] for n, ks in kinds.items() if kind in ks])
@@ -546,18 +661,25 @@ def _legend(ax, floor: StataMap, extra: list) -> None:
     from matplotlib.patches import Patch
 
     g = floor.roadmap.graph
-    handles = [Line2D([], [], color="#1f4fbf", lw=0.8, marker=".", ms=4,
-                      label=f"roadmap ({g.number_of_nodes()} nodes)"), *extra,
-               Line2D([], [], color="#d62728", lw=0.8, marker="o", ms=3,
-                      label=f"objects ({len(floor.objects)}), names in red"),
-               Patch(facecolor="#2ca02c", alpha=0.35, edgecolor="#2ca02c",
-                     label=f"regions ({len(floor.regions)}), names in green")]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7,
-              frameon=True)
+    handles = [
+        Line2D([], [], color="#1f4fbf", lw=0.8, marker=".", ms=4, label=f"roadmap ({g.number_of_nodes()} nodes)"),
+        *extra,
+        Line2D(
+            [], [], color="#d62728", lw=0.8, marker="o", ms=3, label=f"objects ({len(floor.objects)}), names in red"
+        ),
+        Patch(
+            facecolor="#2ca02c",
+            alpha=0.35,
+            edgecolor="#2ca02c",
+            label=f"regions ({len(floor.regions)}), names in green",
+        ),
+    ]
+    ax.legend(
+        handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7, frameon=True
+    )
 
 
-def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True,
-                   places=None) -> None:
+def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels: bool = True, places=None) -> None:
     """Draw a floor (:func:`stata_map_figure`: occupancy grid, roadmap, objects with names, regions, a legend) and
     save it at 200 dpi, as PNG or by the suffix of ``output`` (``.png``, ``.svg``, ``.pdf``)."""
     import matplotlib.pyplot as plt
@@ -608,8 +730,16 @@ def stata_map_figure(floor: StataMap, *, title: str | None = None, labels: bool 
     width, height = grid.size_x * res, grid.size_y * res
     scale = 14 / max(width, height)
     fig, ax = plt.subplots(figsize=(max(5, width * scale + 1) + 2.2, max(5, height * scale + 0.5)))
-    ax.imshow(shade.T, origin="lower", cmap="gray", vmin=0, vmax=1, extent=(0, width, 0, height),
-              interpolation="nearest", zorder=0)
+    ax.imshow(
+        shade.T,
+        origin="lower",
+        cmap="gray",
+        vmin=0,
+        vmax=1,
+        extent=(0, width, 0, height),
+        interpolation="nearest",
+        zorder=0,
+    )
     region_names = _draw_regions(ax, floor)
     g = floor.roadmap.graph
     _draw_roadmap(ax, g)
@@ -619,9 +749,13 @@ def stata_map_figure(floor: StataMap, *, title: str | None = None, labels: bool 
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title or f"{floor.roadmap.name}: roadmap of {g.number_of_nodes()} nodes, {g.number_of_edges()} "
-                 f"edges; {len(floor.objects)} objects, {len(floor.regions)} regions"
-                 + ("" if places is None else f"; {len(places.places)} places"), fontsize=9)
+    ax.set_title(
+        title
+        or f"{floor.roadmap.name}: roadmap of {g.number_of_nodes()} nodes, {g.number_of_edges()} "
+        f"edges; {len(floor.objects)} objects, {len(floor.regions)} regions"
+        + ("" if places is None else f"; {len(places.places)} places"),
+        fontsize=9,
+    )
     fig.tight_layout()
     if labels:
         ax.apply_aspect()

@@ -33,8 +33,16 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-__all__ = ["Place", "PlaceGraph", "place_graph", "open_area_places", "region_anchor", "side_of", "is_door_name",
-           "PLACE_KINDS"]
+__all__ = [
+    "Place",
+    "PlaceGraph",
+    "place_graph",
+    "open_area_places",
+    "region_anchor",
+    "side_of",
+    "is_door_name",
+    "PLACE_KINDS",
+]
 
 PLACE_KINDS = ("intersection", "door", "end", "region", "open")
 """Kinds a place can have, in the order :attr:`Place.kind` picks the one it shows."""
@@ -144,8 +152,12 @@ class PlaceGraph:
             out["end"] += p.end
             out["region"] += bool(p.regions)
             out["open"] += p.open_area
-        return {"places": len(self.places), **out, "doors_snapped": len(self.door_node),
-                "segments": self.segments.number_of_edges()}
+        return {
+            "places": len(self.places),
+            **out,
+            "doors_snapped": len(self.door_node),
+            "segments": self.segments.number_of_edges(),
+        }
 
 
 def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str, tuple[str, str]]]:
@@ -166,8 +178,9 @@ def _arms(g: nx.Graph, cluster: set, is_stop) -> list[tuple[float, str, tuple[st
     return out
 
 
-def open_area_places(g: nx.Graph, clearance: dict, *, open_clearance: float = 2.0, spacing: float = 4.0,
-                     taken=()) -> tuple:
+def open_area_places(
+    g: nx.Graph, clearance: dict, *, open_clearance: float = 2.0, spacing: float = 4.0, taken=()
+) -> tuple:
     """Roadmap nodes that spread places over the open areas, in the roadmap's node order.
 
     The *wide* nodes (more than ``open_clearance`` metres of free space around them) are visited widest first (ties
@@ -211,8 +224,16 @@ def open_area_places(g: nx.Graph, clearance: dict, *, open_clearance: float = 2.
     return tuple(sorted(picked, key=order.__getitem__))
 
 
-def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearance: float = 2.0,
-                door_snap: float = 3.0, open_spacing: float = 4.0, regions: bool = True) -> PlaceGraph:
+def place_graph(
+    floor,
+    *,
+    merge: float = 2.5,
+    min_arm: float = 2.0,
+    open_clearance: float = 2.0,
+    door_snap: float = 3.0,
+    open_spacing: float = 4.0,
+    regions: bool = True,
+) -> PlaceGraph:
     """The place graph of a :class:`~routekit.backend.stata_floor.StataMap` (module docstring).
 
     Parameters
@@ -265,8 +286,9 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
     junctions = [n for n in g if g.degree(n) >= 3]
     jg = nx.Graph()
     jg.add_nodes_from(junctions)
-    jg.add_edges_from((u, v) for u, v, d in g.edges(data=True)
-                      if g.degree(u) >= 3 and g.degree(v) >= 3 and d["length"] <= merge)
+    jg.add_edges_from(
+        (u, v) for u, v, d in g.edges(data=True) if g.degree(u) >= 3 and g.degree(v) >= 3 and d["length"] <= merge
+    )
     flags: dict[str, dict] = {}
 
     def flag(n, **kw):
@@ -312,9 +334,22 @@ def place_graph(floor, *, merge: float = 2.5, min_arm: float = 2.0, open_clearan
         flag(n, open_area=True)
     places = {n: Place(n, float(g.nodes[n]["x"]), float(g.nodes[n]["y"]), **f) for n, f in flags.items()}
     places = {n: places[n] for n in ids if n in places}
-    return PlaceGraph(places, cluster_of, door_node, clearance, _segments(g, places),
-                      {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap,
-                       "open_spacing": open_spacing, "regions": regions}, arm_edges)
+    return PlaceGraph(
+        places,
+        cluster_of,
+        door_node,
+        clearance,
+        _segments(g, places),
+        {
+            "merge": merge,
+            "min_arm": min_arm,
+            "open_clearance": open_clearance,
+            "door_snap": door_snap,
+            "open_spacing": open_spacing,
+            "regions": regions,
+        },
+        arm_edges,
+    )
 
 
 def _segments(g: nx.Graph, places: dict) -> nx.Graph:

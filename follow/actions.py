@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
 
 from routekit.backend.maps import Pose
@@ -73,8 +72,15 @@ def candidate_moves(env, smap, pose: Pose, sdc_start: Pose) -> list[Action]:
             continue
         move = tuple(moves[target])
         end = Pose(target, env.heading_to(move[-2], move[-1]))
-        out.append(Action(PATH, end, move, feature_path(smap, sdc_start.place, target),
-                          length=float(sum(env.graph.edges[u, v]["length"] for u, v in zip(move, move[1:])))))
+        out.append(
+            Action(
+                PATH,
+                end,
+                move,
+                feature_path(smap, sdc_start.place, target),
+                length=float(sum(env.graph.edges[u, v]["length"] for u, v in zip(move, move[1:]))),
+            )
+        )
     return out
 
 
@@ -84,13 +90,13 @@ def _targets(env, smap) -> frozenset:
     hit = smap.derived.get("targets")
     if hit is None:
         frontier = set(smap.frontier())
-        hit = smap.derived["targets"] = frozenset(p for p in smap.places
-                                                  if p in frontier or env.is_target(p, smap))
+        hit = smap.derived["targets"] = frozenset(p for p in smap.places if p in frontier or env.is_target(p, smap))
     return hit
 
 
-def with_landmarks(env, smap, moves: list[Action], *, object_radius: float | None = None,
-                   max_objects: int = 3) -> list[Action]:
+def with_landmarks(
+    env, smap, moves: list[Action], *, object_radius: float | None = None, max_objects: int = 3
+) -> list[Action]:
     """Pair each movement with no landmark and with the nearest known landmarks along its feature path."""
     radius = 0.5 * env.scale if object_radius is None else object_radius
     known = np.array(sorted(smap.objects), dtype=np.int64)

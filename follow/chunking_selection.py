@@ -14,8 +14,8 @@ followed by the fold's own policy; a candidate's label is whether its rollout re
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -23,24 +23,31 @@ from .environments import Episode, office_sdc_sequence
 from .policy import choose
 from .rollout import follow_dir
 
-__all__ = ["SELECTION_ROW", "SELECTOR_FEATURES", "kbest_chunkings", "CandidateRollouts", "follow_candidates", "ChunkingSelector",
-           "ChunkingSelectionTest"]
+__all__ = [
+    "SELECTION_ROW",
+    "SELECTOR_FEATURES",
+    "kbest_chunkings",
+    "CandidateRollouts",
+    "follow_candidates",
+    "ChunkingSelector",
+    "ChunkingSelectionTest",
+]
 
 SELECTION_ROW = "complete+chunking-selection"
 """The Table I row of ``routekit policy eval --env office`` that :class:`ChunkingSelectionTest` fills."""
 
 SELECTOR_FEATURES = (
-    "crf_score_gap",      # the candidate's CRF score minus the best chunking's (<= 0)
-    "mean_cost",          # mean w . phi of the actions the policy chose
-    "mean_cost_gap",      # mean_cost minus the best chunking's
-    "max_cost",           # the largest chosen action cost
-    "mean_margin",        # mean gap between the chosen action's cost and the next-cheapest action's
-    "min_margin",         # the smallest such gap (the closest call)
-    "ends_at_door",       # the rollout ends at an office door
-    "all_sdcs_stopped",   # every SDC was ended by STOP (none by the per-SDC step limit)
-    "chunk_count_gap",    # the candidate's chunk count minus the best chunking's
-    "first_chunking",     # the candidate is the CRF's best chunking
-    "door_label_last",    # the candidate's last chunk is a door label (ED..)
+    "crf_score_gap",  # the candidate's CRF score minus the best chunking's (<= 0)
+    "mean_cost",  # mean w . phi of the actions the policy chose
+    "mean_cost_gap",  # mean_cost minus the best chunking's
+    "max_cost",  # the largest chosen action cost
+    "mean_margin",  # mean gap between the chosen action's cost and the next-cheapest action's
+    "min_margin",  # the smallest such gap (the closest call)
+    "ends_at_door",  # the rollout ends at an office door
+    "all_sdcs_stopped",  # every SDC was ended by STOP (none by the per-SDC step limit)
+    "chunk_count_gap",  # the candidate's chunk count minus the best chunking's
+    "first_chunking",  # the candidate is the CRF's best chunking
+    "door_label_last",  # the candidate's last chunk is a door label (ED..)
     "decisions_per_sdc",  # decisions taken per SDC
 )
 """The selector's features of one candidate chunking and its rollout, in column order."""
@@ -67,8 +74,9 @@ def kbest_chunkings(crf, tokens: Sequence[str], *, k: int = 5, arrays=None) -> l
         raise ValueError(f"k must be at least 1, got {k}")
     arrays = crf_arrays(crf) if arrays is None else arrays
     state = arrays.state_scores(crf.features(list(tokens)))
-    got = constrained_viterbi(state, arrays.transitions, arrays.labels, Pose("anywhere", 0.0),
-                              lambda label, pose: pose, k=k, prune=False)
+    got = constrained_viterbi(
+        state, arrays.transitions, arrays.labels, Pose("anywhere", 0.0), lambda label, pose: pose, k=k, prune=False
+    )
     return [(d.tags, d.score) for d in got]
 
 
@@ -83,8 +91,9 @@ class CandidateRollouts:
     error: np.ndarray
 
 
-def follow_candidates(envs: dict, instructions, crf, features, policy, *, k: int = 5, seed: int = 0,
-                      **rollout_params) -> list[CandidateRollouts]:
+def follow_candidates(
+    envs: dict, instructions, crf, features, policy, *, k: int = 5, seed: int = 0, **rollout_params
+) -> list[CandidateRollouts]:
     """Follow each office instruction's ``k`` best chunkings with ``policy``; one :class:`CandidateRollouts` per
     instruction, in order.
 
@@ -103,8 +112,17 @@ def follow_candidates(envs: dict, instructions, crf, features, policy, *, k: int
         for rank, (tags, score) in enumerate(kbest_chunkings(crf, inst.tokens, k=k, arrays=arrays)):
             cs = chunks(tags)
             sdcs, owner = office_sdc_sequence(inst.tokens, cs)
-            ep = Episode(inst.id, inst.map, Pose(inst.start[0], inst.start[1]), tuple(sdcs), None, inst.goal,
-                         inst.text or " ".join(inst.tokens), inst.map, tuple(owner))
+            ep = Episode(
+                inst.id,
+                inst.map,
+                Pose(inst.start[0], inst.start[1]),
+                tuple(sdcs),
+                None,
+                inst.goal,
+                inst.text or " ".join(inst.tokens),
+                inst.map,
+                tuple(owner),
+            )
             rng = np.random.default_rng([seed, 10_000, i])
             costs, margins = [], []
 
@@ -116,16 +134,40 @@ def follow_candidates(envs: dict, instructions, crf, features, policy, *, k: int
                 return pick
 
             trace = follow_dir(env, ep, features, actor, **rollout_params)
-            stats.append((score, np.mean(costs) if costs else 0.0, max(costs, default=0.0),
-                          np.mean(margins) if margins else 0.0, min(margins, default=0.0),
-                          env.floor.office_of(trace.end.place) is not None,
-                          sum(s.action.is_stop for s in trace.steps) == len(sdcs), len(cs), rank == 0,
-                          bool(cs) and cs[-1].label.startswith("ED"), len(trace.steps) / max(len(sdcs), 1)))
+            stats.append(
+                (
+                    score,
+                    np.mean(costs) if costs else 0.0,
+                    max(costs, default=0.0),
+                    np.mean(margins) if margins else 0.0,
+                    min(margins, default=0.0),
+                    env.floor.office_of(trace.end.place) is not None,
+                    sum(s.action.is_stop for s in trace.steps) == len(sdcs),
+                    len(cs),
+                    rank == 0,
+                    bool(cs) and cs[-1].label.startswith("ED"),
+                    len(trace.steps) / max(len(sdcs), 1),
+                )
+            )
             ok.append(bool(env.success(ep, trace.end)))
             err.append(float(env.error(ep, trace.end)))
         r = np.array(stats, dtype=float)
-        x = np.column_stack([r[:, 0] - r[0, 0], r[:, 1], r[:, 1] - r[0, 1], r[:, 2], r[:, 3], r[:, 4], r[:, 5],
-                             r[:, 6], r[:, 7] - r[0, 7], r[:, 8], r[:, 9], r[:, 10]])
+        x = np.column_stack(
+            [
+                r[:, 0] - r[0, 0],
+                r[:, 1],
+                r[:, 1] - r[0, 1],
+                r[:, 2],
+                r[:, 3],
+                r[:, 4],
+                r[:, 5],
+                r[:, 6],
+                r[:, 7] - r[0, 7],
+                r[:, 8],
+                r[:, 9],
+                r[:, 10],
+            ]
+        )
         out.append(CandidateRollouts(inst.id, x, np.array(ok), np.array(err)))
     return out
 
@@ -154,7 +196,7 @@ class ChunkingSelector:
     def __init__(self, *, C: float = 1.0):
         self.C = C
 
-    def fit(self, groups: Sequence[CandidateRollouts]) -> "ChunkingSelector":
+    def fit(self, groups: Sequence[CandidateRollouts]) -> ChunkingSelector:
         from sklearn.linear_model import LogisticRegression
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import StandardScaler
@@ -207,19 +249,30 @@ class ChunkingSelectionTest:
         def crf_of(insts):
             return CrfChunker().fit([i.sequence() for i in insts], [list(i.labels) for i in insts])
 
-        run = dict(features=trainer.features_, policy=trainer.policy_, k=self.k, seed=trainer.seed,
-                   **trainer._rollout_params())
+        run = dict(
+            features=trainer.features_, policy=trainer.policy_, k=self.k, seed=trainer.seed, **trainer._rollout_params()
+        )
         floors = dict(self.training)
-        own = {f: follow_candidates(envs, insts, crf_of([i for g, v in floors.items() if g != f for i in v]),
-                                    **run) for f, insts in floors.items()}
+        own = {
+            f: follow_candidates(envs, insts, crf_of([i for g, v in floors.items() if g != f for i in v]), **run)
+            for f, insts in floors.items()
+        }
         choose = self._chooser([g for groups in own.values() for g in groups])
         test = follow_candidates(envs, self.test, self.crf, **run)
         picks = [choose(g) for g in test]
-        cross = {f: _success(own[f], self._chooser([g for h, groups in own.items() if h != f for g in groups]))
-                 for f in own}
-        details = {"k": self.k, "first_chunking": _success(test, lambda g: 0),
-                   "oracle": round(100.0 * float(np.mean([g.success.any() for g in test])), 2) if test else 0.0,
-                   "training_floors": {f: {"first_chunking": _success(own[f], lambda g: 0),
-                                           "cross_fitted_selector": cross[f]} for f in own}}
-        return ([bool(g.success[p]) for g, p in zip(test, picks)], [float(g.error[p]) for g, p in zip(test, picks)],
-                details)
+        cross = {
+            f: _success(own[f], self._chooser([g for h, groups in own.items() if h != f for g in groups])) for f in own
+        }
+        details = {
+            "k": self.k,
+            "first_chunking": _success(test, lambda g: 0),
+            "oracle": round(100.0 * float(np.mean([g.success.any() for g in test])), 2) if test else 0.0,
+            "training_floors": {
+                f: {"first_chunking": _success(own[f], lambda g: 0), "cross_fitted_selector": cross[f]} for f in own
+            },
+        }
+        return (
+            [bool(g.success[p]) for g, p in zip(test, picks)],
+            [float(g.error[p]) for g, p in zip(test, picks)],
+            details,
+        )

@@ -6,8 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import (add_jobs_options, add_path_argument, add_quiet_option, available_cores,
-                                  print_json)
+from routekit.segment.cli import add_jobs_options, add_path_argument, add_quiet_option, available_cores, print_json
 from routekit.segment.errors import UsageError
 
 __all__ = ["register", "demo"]
@@ -47,7 +46,6 @@ def _stata_training(args):
     gold = floor.annotations[gold_annotator(floor)]
     if args.stata_expert == "decoder":
         from .stata_global import decoder_episodes, space_of, train_decoder
-
         from .stata_receding import DecoderPlanner, with_planner
 
         space = space_of(env)
@@ -96,11 +94,17 @@ def _tagger_doc(args) -> dict:
     annotator = gold_annotator(floor)
     gold = floor.annotations[annotator]
     if not args.quiet:
-        print(f"training the SDC tagger the policy file keeps on the {len(gold)} directions {annotator} annotated",
-              file=sys.stderr)
+        print(
+            f"training the SDC tagger the policy file keeps on the {len(gold)} directions {annotator} annotated",
+            file=sys.stderr,
+        )
     tagger = fold_tagger(floor, gold, sorted(gold))
-    return {"crf": tagger.to_base64(), "floor": Path(floor.path).resolve().name, "directions": len(gold),
-            "gold_annotator": annotator}
+    return {
+        "crf": tagger.to_base64(),
+        "floor": Path(floor.path).resolve().name,
+        "directions": len(gold),
+        "gold_annotator": annotator,
+    }
 
 
 def _policy_expert(policy) -> str:
@@ -226,7 +230,7 @@ def _cmd_train(args) -> int:
 
     envs, episodes = _training(args)
     if args.train_limit:
-        episodes = episodes[::max(1, len(episodes) // args.train_limit)][:args.train_limit]
+        episodes = episodes[:: max(1, len(episodes) // args.train_limit)][: args.train_limit]
     params = _trainer_params(args)
     print(f"training on {len(episodes)} {args.env} directions, {args.rounds} DAgger rounds", file=sys.stderr)
     trainer = DaggerTrainer(config=args.config, jobs=args.jobs, progress=not args.quiet, **params)
@@ -234,7 +238,7 @@ def _cmd_train(args) -> int:
     trainer.policy_.planner = _planner_doc(envs)
     if args.env == "stata":
         trainer.policy_.tagger = _tagger_doc(args)
-        trainer.policy_.params["stata_expert"] = args.stata_expert   # how eval --model cuts its episodes
+        trainer.policy_.params["stata_expert"] = args.stata_expert  # how eval --model cuts its episodes
     trainer.policy_.save(args.output, args.env)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
@@ -248,22 +252,26 @@ def _train_decoder_model(args) -> int:
     """``policy train --env stata --config global-decoder``: the decoder model file (:func:`routekit.follow
     .stata_model.train_model`; the tagger on every ``--data`` floor, the decoder on the first)."""
     if args.env != "stata":
-        raise UsageError("--config global-decoder trains the known-map decoder of Stata-style floors: give --env "
-                         "stata --data DIR")
+        raise UsageError(
+            "--config global-decoder trains the known-map decoder of Stata-style floors: give --env stata --data DIR"
+        )
     if not args.data:
-        raise UsageError("--config global-decoder needs --data DIR (a Stata-style floor directory; give it again "
-                         "for more floors)")
+        raise UsageError(
+            "--config global-decoder needs --data DIR (a Stata-style floor directory; give it again for more floors)"
+        )
     from .stata_model import save_model, train_model
 
     model = train_model(args.data, progress=not args.quiet)
     save_model(model, args.output)
     from .features import _similarity_scorer
 
-    _similarity_scorer().save()   # the training floors' landmark words against their labels, for later decodes
-    print(f"wrote {args.output} (decoder trained on {model.settings['decoder_directions']} directions of "
-          f"{model.settings['decoder_floor']}, {model.settings['epochs']} passes chosen inside; SDC tagger on "
-          f"{model.settings['tagger_directions']} directions of {', '.join(model.settings['tagger_floors'])})",
-          file=sys.stderr)
+    _similarity_scorer().save()  # the training floors' landmark words against their labels, for later decodes
+    print(
+        f"wrote {args.output} (decoder trained on {model.settings['decoder_directions']} directions of "
+        f"{model.settings['decoder_floor']}, {model.settings['epochs']} passes chosen inside; SDC tagger on "
+        f"{model.settings['tagger_directions']} directions of {', '.join(model.settings['tagger_floors'])})",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -286,10 +294,15 @@ def _eval_decoder_model(args) -> int:
     result = evaluate_model(model, env, floor, progress=not args.quiet, predictions=bool(args.predictions))
     predictions = result.pop("predictions", None)
     held = "trained on this floor: not held out" if result["trained_on_this_floor"] else "not trained on this floor"
-    result = {"env": "stata", "data": str(args.data), "model": str(args.model),
-              "protocol": f"the given decoder model on every annotated direction of the floor (nothing trained here; "
-                          f"the model was {held}); SDCs from the model's tagger, gold SDCs for the gold row, the "
-                          f"start heading decoded", **result}
+    result = {
+        "env": "stata",
+        "data": str(args.data),
+        "model": str(args.model),
+        "protocol": f"the given decoder model on every annotated direction of the floor (nothing trained here; "
+        f"the model was {held}); SDCs from the model's tagger, gold SDCs for the gold row, the "
+        f"start heading decoded",
+        **result,
+    }
     if args.predictions:
         _write_predictions(args.predictions, predictions)
     if args.json:
@@ -306,8 +319,10 @@ def _cmd_eval(args) -> int:
         if model_kind(args.model) == "decoder":
             return _eval_decoder_model(args)
     if args.kbest is not None and (args.env != "office" or args.model or args.kbest < 0):
-        raise UsageError("--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
-                         "chunking-selection row)")
+        raise UsageError(
+            "--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
+            "chunking-selection row)"
+        )
     if args.model:
         from .policy import LinearPolicy
 
@@ -319,21 +334,42 @@ def _cmd_eval(args) -> int:
     from .evaluation import evaluate_office, evaluate_sail, follow_all, format_table, score_rollouts
 
     if args.model:
-        envs, episodes, stata = (_stata_model_episodes(args, tagger, _policy_expert(policy)) if args.env == "stata"
-                                 else (*_training(args), None))
+        envs, episodes, stata = (
+            _stata_model_episodes(args, tagger, _policy_expert(policy))
+            if args.env == "stata"
+            else (*_training(args), None)
+        )
         envs = _planned_envs(envs, policy)
-        ends = follow_all(envs, episodes, policy.features, policy, jobs=args.jobs,
-                          full_map=policy.params.get("config") == "full-map",
-                          max_steps=policy.params.get("max_steps", 40),
-                          max_sdc_steps=policy.params.get("max_sdc_steps", 8))
+        ends = follow_all(
+            envs,
+            episodes,
+            policy.features,
+            policy,
+            jobs=args.jobs,
+            full_map=policy.params.get("config") == "full-map",
+            max_steps=policy.params.get("max_steps", 40),
+            max_sdc_steps=policy.params.get("max_sdc_steps", 8),
+        )
         ok, err = score_rollouts(envs, episodes, ends)
-        sdcs = {"office": "gold-chunk SDCs", "sail": "SDC-tagger SDCs",
-                "stata": "SDCs of the policy file's SDC tagger, the floor's annotations not read; start heading "
-                         "unknown: each heading towards a neighbour of the start tried"}[args.env]
+        sdcs = {
+            "office": "gold-chunk SDCs",
+            "sail": "SDC-tagger SDCs",
+            "stata": "SDCs of the policy file's SDC tagger, the floor's annotations not read; start heading "
+            "unknown: each heading towards a neighbour of the start tried",
+        }[args.env]
         held = "not held out" if args.env != "stata" else "not held out on the floor the file was trained on"
-        result = {"env": args.env, "protocol": f"the given model on every direction ({sdcs}; {held})",
-                  "rows": [{"config": "model", "success": round(100 * sum(ok) / len(ok), 2),
-                            "mean_error_m": round(sum(err) / len(err), 2), "n": len(ok)}]}
+        result = {
+            "env": args.env,
+            "protocol": f"the given model on every direction ({sdcs}; {held})",
+            "rows": [
+                {
+                    "config": "model",
+                    "success": round(100 * sum(ok) / len(ok), 2),
+                    "mean_error_m": round(sum(err) / len(err), 2),
+                    "n": len(ok),
+                }
+            ],
+        }
         if stata is not None:
             from .stata_evaluation import corpus_profile, follower_ceiling, route_breakdown, within_fractions
 
@@ -346,31 +382,52 @@ def _cmd_eval(args) -> int:
             if ceiling:
                 judged = [i for i in indices if i in ceiling]
                 result["followers_per_route"] = route_breakdown(floor, judged, [ceiling[i] for i in judged])
-            result["corpus"] = {**corpus_profile(stata["env"], stata["profiled"]),
-                                "sdcs": "the policy file's tagger"}
+            result["corpus"] = {**corpus_profile(stata["env"], stata["profiled"]), "sdcs": "the policy file's tagger"}
     else:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}
         if args.env == "stata":
             from .stata_evaluation import evaluate_stata
 
-            result = evaluate_stata(_floor_dir(args), jobs=args.jobs, splits=args.splits, progress=not args.quiet,
-                                    split_rounds=args.split_rounds, cuts=args.stata_expert, protocol=args.protocol,
-                                    predictions=bool(args.predictions), **_trainer_params(args), **kwargs)
+            result = evaluate_stata(
+                _floor_dir(args),
+                jobs=args.jobs,
+                splits=args.splits,
+                progress=not args.quiet,
+                split_rounds=args.split_rounds,
+                cuts=args.stata_expert,
+                protocol=args.protocol,
+                predictions=bool(args.predictions),
+                **_trainer_params(args),
+                **kwargs,
+            )
             if args.predictions:
                 _write_predictions(args.predictions, result.pop("predictions", []))
         elif args.env == "office":
-            result = evaluate_office(jobs=args.jobs, train_limit=args.train_limit, progress=not args.quiet,
-                                     kbest=5 if args.kbest is None else args.kbest,
-                                     **_trainer_params(args, inner=True), **kwargs)
+            result = evaluate_office(
+                jobs=args.jobs,
+                train_limit=args.train_limit,
+                progress=not args.quiet,
+                kbest=5 if args.kbest is None else args.kbest,
+                **_trainer_params(args, inner=True),
+                **kwargs,
+            )
         else:
-            result = evaluate_sail(_sail_dir(args), stata_dir=_stata_dir(args), task=args.task, jobs=args.jobs,
-                                   train_limit=args.train_limit, progress=not args.quiet, **_trainer_params(args),
-                                   **kwargs)
+            result = evaluate_sail(
+                _sail_dir(args),
+                stata_dir=_stata_dir(args),
+                task=args.task,
+                jobs=args.jobs,
+                train_limit=args.train_limit,
+                progress=not args.quiet,
+                **_trainer_params(args),
+                **kwargs,
+            )
         history = result.pop("history", None)
         if args.history:
-            from routekit.segment.atomic_write import atomic_write_text
             import json
+
+            from routekit.segment.atomic_write import atomic_write_text
 
             atomic_write_text(args.history, json.dumps(history, indent=1) + "\n")
     if args.json:
@@ -425,8 +482,10 @@ def _cmd_decode(args) -> int:
     number = 0 if args.direction is None else args.direction
     kind = args.sdcs or "gold"
     if not 0 <= number < len(floor.directions) or number not in gold:
-        raise CorpusError(f"no annotated direction {number} (0-{len(floor.directions) - 1})",
-                          path=Path(_floor_dir(args)) / "directions.csv")
+        raise CorpusError(
+            f"no annotated direction {number} (0-{len(floor.directions) - 1})",
+            path=Path(_floor_dir(args)) / "directions.csv",
+        )
     d = floor.directions[number]
     space = space_of(env) if doc is None else cached_space(env)
     if doc is not None:
@@ -444,19 +503,37 @@ def _cmd_decode(args) -> int:
     decoded = decoder.decode(space, sdcs, d.start_region, heading=args.heading)
     described = decoded_json(decoder, space, d.tokens, sdcs, decoded)
     if args.output:
-        draw_decoded(env, decoded, sdcs, d.goal_region, args.output,
-                     title=f"{env.name}: direction {d.index} ({d.subject}, {route_name(d)}), {kind} SDCs, {trained}",
-                     caption=d.text, grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
-                     start_region=d.start_region)
+        draw_decoded(
+            env,
+            decoded,
+            sdcs,
+            d.goal_region,
+            args.output,
+            title=f"{env.name}: direction {d.index} ({d.subject}, {route_name(d)}), {kind} SDCs, {trained}",
+            caption=d.text,
+            grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
+            start_region=d.start_region,
+        )
         print(f"wrote {args.output}", file=sys.stderr)
     err = env.region_distance(d.goal_region, decoded.end)
     if args.json:
-        print_json({"direction": d.index, "route": route_name(d), "sdcs": kind, "end": decoded.end,
-                    "error_m": round(err, 2), "success": err <= env.success_radius,
-                    "start_heading": round(decoded.start_heading, 1), "epochs": chosen,
-                    "segments": [list(seg) for seg in decoded.segments],
-                    "model": None if args.model is None else str(args.model), "path": described["path"],
-                    "decoded_sdcs": described["sdcs"], "output": None if args.output is None else str(args.output)})
+        print_json(
+            {
+                "direction": d.index,
+                "route": route_name(d),
+                "sdcs": kind,
+                "end": decoded.end,
+                "error_m": round(err, 2),
+                "success": err <= env.success_radius,
+                "start_heading": round(decoded.start_heading, 1),
+                "epochs": chosen,
+                "segments": [list(seg) for seg in decoded.segments],
+                "model": None if args.model is None else str(args.model),
+                "path": described["path"],
+                "decoded_sdcs": described["sdcs"],
+                "output": None if args.output is None else str(args.output),
+            }
+        )
     return 0
 
 
@@ -485,21 +562,36 @@ def _decode_text(args) -> int:
     described = decoded_json(model.decoder, space, tokens, sdcs, decoded)
     from .features import _similarity_scorer
 
-    _similarity_scorer().save()   # the next sentence with these words on this map opens no WordNet
+    _similarity_scorer().save()  # the next sentence with these words on this map opens no WordNet
     if args.output:
         from .draw import draw_decoded
 
         heading = "start heading decoded" if args.heading is None else f"start heading {args.heading:g} deg given"
-        draw_decoded(env, decoded, sdcs, None, args.output,
-                     title=f"{env.name}: a typed sentence from {args.start}, {len(sdcs)} SDCs of the model's tagger, "
-                           f"{heading}",
-                     caption=args.text, grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
-                     start_region=args.start)
+        draw_decoded(
+            env,
+            decoded,
+            sdcs,
+            None,
+            args.output,
+            title=f"{env.name}: a typed sentence from {args.start}, {len(sdcs)} SDCs of the model's tagger, {heading}",
+            caption=args.text,
+            grounded=[[g["object"] for g in s["grounded"]] for s in described["sdcs"]],
+            start_region=args.start,
+        )
         print(f"wrote {args.output}", file=sys.stderr)
     if args.json:
-        print_json({"data": str(args.data), "model": str(args.model), "text": args.text, "tokens": tokens,
-                    "start_region": args.start, "heading": args.heading, **described,
-                    "output": None if args.output is None else str(args.output)})
+        print_json(
+            {
+                "data": str(args.data),
+                "model": str(args.model),
+                "text": args.text,
+                "tokens": tokens,
+                "start_region": args.start,
+                "heading": args.heading,
+                **described,
+                "output": None if args.output is None else str(args.output),
+            }
+        )
     return 0
 
 
@@ -508,7 +600,6 @@ def _cmd_show(args) -> int:
     from routekit.segment.errors import CorpusError
 
     from .policy import LinearPolicy
-
     from .stata_model import model_kind
 
     if model_kind(args.model) == "decoder":
@@ -518,7 +609,7 @@ def _cmd_show(args) -> int:
         raise UsageError(f"--model was trained on {env_name!r}, not {args.env!r}")
     from .draw import draw_rollout
 
-    if args.env == "stata":   # no training: the saved planner (if any), the directions' gold SDCs
+    if args.env == "stata":  # no training: the saved planner (if any), the directions' gold SDCs
         from routekit.segment.stata import load_stata_floor
 
         from .stata_environment import stata_environment, stata_episodes
@@ -527,8 +618,14 @@ def _cmd_show(args) -> int:
         env = stata_environment(_floor_dir(args))
         floor = load_stata_floor(_floor_dir(args))
         envs = _planned_envs({env.name: env}, policy) if policy.planner else {env.name: env}
-        episodes = stata_episodes(envs[env.name], floor, floor.annotations[gold_annotator(floor)], expert=False,
-                                  cuts=_policy_expert(policy), heading_unknown=True)
+        episodes = stata_episodes(
+            envs[env.name],
+            floor,
+            floor.annotations[gold_annotator(floor)],
+            expert=False,
+            cuts=_policy_expert(policy),
+            heading_unknown=True,
+        )
     else:
         envs, episodes = _training(args)
     if args.direction:
@@ -538,8 +635,11 @@ def _cmd_show(args) -> int:
         ep = found[0]
     else:
         ep = episodes[0]
-    params = {"full_map": policy.params.get("config") == "full-map", "max_steps": policy.params.get("max_steps", 40),
-              "max_sdc_steps": policy.params.get("max_sdc_steps", 8)}
+    params = {
+        "full_map": policy.params.get("config") == "full-map",
+        "max_steps": policy.params.get("max_steps", 40),
+        "max_sdc_steps": policy.params.get("max_sdc_steps", 8),
+    }
     trace = _shown_trace(envs[ep.env], ep, policy, params)
     draw_rollout(envs[ep.env], trace, args.output, title=f"{ep.env}: {ep.id}", caption=ep.text, panels=args.panels)
     print(f"wrote {args.output}", file=sys.stderr)
@@ -608,14 +708,19 @@ def demo(*, output, stage=lambda name: None, quiet: bool = False, **_) -> None:
     episodes = office_episodes(instructions, envs)
     train = [e for e in episodes if e.env != "floor-c"][::5]
     test = [e for e in episodes if e.env == "floor-c"]
-    print(f"\n== direction following in an unknown map (imitation-learning paper): DAgger, {DEMO_ROUNDS} rounds, "
-          f"{len(train)} directions of floors a and b; {len(test)} directions of floor c", flush=True)
+    print(
+        f"\n== direction following in an unknown map (imitation-learning paper): DAgger, {DEMO_ROUNDS} rounds, "
+        f"{len(train)} directions of floors a and b; {len(test)} directions of floor c",
+        flush=True,
+    )
     trainer = DaggerTrainer(rounds=DEMO_ROUNDS, jobs=2, progress=not quiet).fit(envs, train)
     stage(demo.stages[1])
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
-    print(f"reached the goal office in {100 * sum(ok) / len(ok):.2f} % of floor c's directions "
-          f"(mean error {sum(err) / len(err):.2f} m)")
+    print(
+        f"reached the goal office in {100 * sum(ok) / len(ok):.2f} % of floor c's directions "
+        f"(mean error {sum(err) / len(err):.2f} m)"
+    )
     ep = next((e for e, hit in zip(test, ok) if hit and len(e.sdcs) >= 3), test[0])
     trace = follow_dir(envs[ep.env], ep, trainer.features_, _policy_actor(trainer.policy_))
     picture = Path(output) / f"policy-{ep.id}.png"
@@ -627,45 +732,79 @@ DEMO_ROUNDS = 3
 """DAgger rounds of the demo's policy: 3, not 5, so that the demo fits its 60 s on 2 cores (issue 28; on floor c
 the policy reaches 43.33 % with 3 rounds and 44.67 % with 5 -- the demo shows the method, not a reported figure)."""
 
-demo.stages = (f"DAgger policy (imitation-learning paper): {DEMO_ROUNDS} rounds on 60 directions of floors a and b, "
-               "2 jobs",
-               "the policy follows floor c's 150 directions through a map it discovers; Fig. 6 of one of them")
+demo.stages = (
+    f"DAgger policy (imitation-learning paper): {DEMO_ROUNDS} rounds on 60 directions of floors a and b, 2 jobs",
+    "the policy follows floor c's 150 directions through a map it discovers; Fig. 6 of one of them",
+)
 
 
 def _common(p, *, several_data: bool = False) -> None:
     p.add_argument("--env", choices=("office", "sail", "stata"), default="office", help="environment (default office)")
     if several_data:
-        add_path_argument(p, "--data", kind="dir", action="append",
-                          help="data directory (SAIL) or floor directory (stata); --config global-decoder takes it "
-                               "more than once: the SDC tagger trains on every floor's annotated directions, the "
-                               "decoder on the first floor's (it learns over one floor's map)")
+        add_path_argument(
+            p,
+            "--data",
+            kind="dir",
+            action="append",
+            help="data directory (SAIL) or floor directory (stata); --config global-decoder takes it "
+            "more than once: the SDC tagger trains on every floor's annotated directions, the "
+            "decoder on the first floor's (it learns over one floor's map)",
+        )
     else:
         add_path_argument(p, "--data", kind="dir", help="data directory (SAIL) or floor directory (stata)")
-    add_path_argument(p, "--stata", kind="dir", what="floor directory",
-                      help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)")
-    p.add_argument("--task", choices=("single", "paragraph", "both"), default="single",
-                   help="SAIL task (default single; eval's 'both' follows both with the same trained policies)")
+    add_path_argument(
+        p,
+        "--stata",
+        kind="dir",
+        what="floor directory",
+        help="Stata floor directory the SAIL SDC tagger trains on (default: stata8 beside --data)",
+    )
+    p.add_argument(
+        "--task",
+        choices=("single", "paragraph", "both"),
+        default="single",
+        help="SAIL task (default single; eval's 'both' follows both with the same trained policies)",
+    )
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
-    p.add_argument("--rounds", type=int, default=None,
-                   help="DAgger rounds N (default 25, as the paper; 5 on Stata floors, where more rounds did not "
-                        "help and 25 do not fit the defaults' 15 minutes)")
-    p.add_argument("--stata-expert", choices=("decoder", "goal", "aligned"), default="goal",
-                   help="Stata floors: the expert's sub-goals -- each SDC's end on the global decoder's alignment "
-                        "that reaches the goal (the decoder trained on the training directions; adds its planner "
-                        "features), the goal for the last SDC only (default: the expert reaches it on every "
-                        "training direction and the policy fits it, docs/stata-policy.md), or the path cut per SDC "
-                        "by landmark alignment")
-    p.add_argument("--epochs", type=_epochs, default=None,
-                   help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
-                        "per fold on its training floors); default 2 elsewhere")
-    p.add_argument("--learner", choices=("subgradient", "softmax"), default=None,
-                   help="how each DAgger round fits the aggregate: Eq. 11's subgradient passes (default on office "
-                        "and SAIL) or the softmax ranking learner over each state's candidates (default on Stata "
-                        "floors, where the subgradient passes did not fit the expert: docs/stata-policy.md)")
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="DAgger rounds N (default 25, as the paper; 5 on Stata floors, where more rounds did not "
+        "help and 25 do not fit the defaults' 15 minutes)",
+    )
+    p.add_argument(
+        "--stata-expert",
+        choices=("decoder", "goal", "aligned"),
+        default="goal",
+        help="Stata floors: the expert's sub-goals -- each SDC's end on the global decoder's alignment "
+        "that reaches the goal (the decoder trained on the training directions; adds its planner "
+        "features), the goal for the last SDC only (default: the expert reaches it on every "
+        "training direction and the policy fits it, docs/stata-policy.md), or the path cut per SDC "
+        "by landmark alignment",
+    )
+    p.add_argument(
+        "--epochs",
+        type=_epochs,
+        default=None,
+        help="passes over the aggregate per round: a number, or 'inner' (office eval's default: chosen "
+        "per fold on its training floors); default 2 elsewhere",
+    )
+    p.add_argument(
+        "--learner",
+        choices=("subgradient", "softmax"),
+        default=None,
+        help="how each DAgger round fits the aggregate: Eq. 11's subgradient passes (default on office "
+        "and SAIL) or the softmax ranking learner over each state's candidates (default on Stata "
+        "floors, where the subgradient passes did not fit the expert: docs/stata-policy.md)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the tie-breaking generators (default 0)")
     cores = available_cores()
-    add_jobs_options(p, default=cores, help=f"parallel processes (default: the cores available, at most 8; here "
-                                            f"{cores}); results do not depend on it")
+    add_jobs_options(
+        p,
+        default=cores,
+        help=f"parallel processes (default: the cores available, at most 8; here {cores}); results do not depend on it",
+    )
 
 
 def register(sub) -> None:
@@ -673,73 +812,137 @@ def register(sub) -> None:
     pp = sub.add_parser("policy", help="direction following in unknown maps (DAgger policy, imitation-learning paper)")
     psub = pp.add_subparsers(dest="policy_command", metavar="SUBCOMMAND")
     psub.required = True
-    p = psub.add_parser("train", help="train a policy on all directions of an environment (or, with --env stata "
-                                      "--config global-decoder, the known-map decoder and its SDC tagger)")
+    p = psub.add_parser(
+        "train",
+        help="train a policy on all directions of an environment (or, with --env stata "
+        "--config global-decoder, the known-map decoder and its SDC tagger)",
+    )
     _common(p, several_data=True)
-    p.add_argument("--config", default="complete",
-                   help="Table I configuration (default complete), or global-decoder (--env stata): the global "
-                        "decoder with its SDC tagger, written as a decoder model file (docs/stata-decoder.md)")
-    add_path_argument(p, "-o", "--output", kind="out-file", required=True,
-                      help="policy file to write (JSON; --env stata: with the decoder its features read and an SDC "
-                           "tagger trained on the floor's gold SDCs), or the decoder model file with --config "
-                           "global-decoder")
+    p.add_argument(
+        "--config",
+        default="complete",
+        help="Table I configuration (default complete), or global-decoder (--env stata): the global "
+        "decoder with its SDC tagger, written as a decoder model file (docs/stata-decoder.md)",
+    )
+    add_path_argument(
+        p,
+        "-o",
+        "--output",
+        kind="out-file",
+        required=True,
+        help="policy file to write (JSON; --env stata: with the decoder its features read and an SDC "
+        "tagger trained on the floor's gold SDCs), or the decoder model file with --config "
+        "global-decoder",
+    )
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
     _common(p)
-    add_path_argument(p, "--model", kind="file", what="model file",
-                      help="evaluate this policy file instead of training per fold (--env stata: every direction "
-                           "of --data, SDCs from the file's tagger; the floor needs directions.csv and map/ only); "
-                           "or, with --env stata, a decoder model file (`policy train --config global-decoder`): its "
-                           "rows on every annotated direction of --data, nothing trained")
+    add_path_argument(
+        p,
+        "--model",
+        kind="file",
+        what="model file",
+        help="evaluate this policy file instead of training per fold (--env stata: every direction "
+        "of --data, SDCs from the file's tagger; the floor needs directions.csv and map/ only); "
+        "or, with --env stata, a decoder model file (`policy train --config global-decoder`): its "
+        "rows on every annotated direction of --data, nothing trained",
+    )
     p.add_argument("--configs", help="comma-separated subset of the configurations (default all seven)")
     add_path_argument(p, "--history", kind="out-file", help="write each fold's per-round DAgger history here (JSON)")
-    p.add_argument("--splits", type=int, default=0,
-                   help="stata: random splits of the start split's sizes, each trained as Table I's rows (Fig. 5; "
-                        "default 0; the paper's 150 take about an hour on 2 cores, see docs/stata-policy.md)")
-    p.add_argument("--kbest", type=int, default=None,
-                   help="office: follow the CRF's K best chunkings of each test direction and report the one a "
-                        "selector trained on the training floors picks (row complete+chunking-selection; default 5, "
-                        "0 for none)")
-    p.add_argument("--split-rounds", type=int,
-                   help="stata: DAgger rounds of each random split's policy (default --rounds)")
-    p.add_argument("--protocol", choices=("start-split", "leave-one-route-out", "unseen-regions"),
-                   default="start-split",
-                   help="stata: the paper's start split (default), each route held out in turn, or each route held "
-                        "out with every route that shares a region with it (the transfer proxy)")
-    add_path_argument(p, "--predictions", kind="out-file", metavar="FILE",
-                   help="stata: write every test direction's decoded end, start heading and segments (JSON lines)")
+    p.add_argument(
+        "--splits",
+        type=int,
+        default=0,
+        help="stata: random splits of the start split's sizes, each trained as Table I's rows (Fig. 5; "
+        "default 0; the paper's 150 take about an hour on 2 cores, see docs/stata-policy.md)",
+    )
+    p.add_argument(
+        "--kbest",
+        type=int,
+        default=None,
+        help="office: follow the CRF's K best chunkings of each test direction and report the one a "
+        "selector trained on the training floors picks (row complete+chunking-selection; default 5, "
+        "0 for none)",
+    )
+    p.add_argument(
+        "--split-rounds", type=int, help="stata: DAgger rounds of each random split's policy (default --rounds)"
+    )
+    p.add_argument(
+        "--protocol",
+        choices=("start-split", "leave-one-route-out", "unseen-regions"),
+        default="start-split",
+        help="stata: the paper's start split (default), each route held out in turn, or each route held "
+        "out with every route that shares a region with it (the transfer proxy)",
+    )
+    add_path_argument(
+        p,
+        "--predictions",
+        kind="out-file",
+        metavar="FILE",
+        help="stata: write every test direction's decoded end, start heading and segments (JSON lines)",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_quiet_option(p)
     p.set_defaults(func=_cmd_eval)
-    p = psub.add_parser("decode", help="stata: decode a typed sentence (--text, with --model) or one corpus direction "
-                                       "over the known map with the global decoder and draw or print it")
+    p = psub.add_parser(
+        "decode",
+        help="stata: decode a typed sentence (--text, with --model) or one corpus direction "
+        "over the known map with the global decoder and draw or print it",
+    )
     _common(p)
-    add_path_argument(p, "--model", kind="file", what="decoder model file",
-                      help="a decoder model file (`policy train --env stata --config global-decoder`); without it "
-                           "--direction trains a decoder on the other routes")
-    p.add_argument("--text", help="a sentence to follow (needs --model and --start): tokenised as the corpus "
-                                  "directions are, SDCs from the model's tagger; only the floor's map is read")
+    add_path_argument(
+        p,
+        "--model",
+        kind="file",
+        what="decoder model file",
+        help="a decoder model file (`policy train --env stata --config global-decoder`); without it "
+        "--direction trains a decoder on the other routes",
+    )
+    p.add_argument(
+        "--text",
+        help="a sentence to follow (needs --model and --start): tokenised as the corpus "
+        "directions are, SDCs from the model's tagger; only the floor's map is read",
+    )
     p.add_argument("--start", metavar="REGION", help="--text: the start region (a name in DIR/map/regions.tag)")
-    p.add_argument("--heading", type=float, metavar="DEG",
-                   help="start heading in degrees counter-clockwise from +x (map east; 90 = north): the start "
-                        "place's facing nearest it (default: decoded with the rest)")
-    p.add_argument("--direction", type=int, default=None, help="index of the direction in directions.csv order "
-                                                               "(default 0)")
-    p.add_argument("--sdcs", choices=("gold", "tagger"), default=None,
-                   help="--direction: decode the gold SDCs (default) or a tagger's (the model's, or one trained on "
-                        "the other routes)")
-    add_path_argument(p, "-o", "--output", kind="out-file",
-                      help="picture to write (.png, .svg, .pdf): the map, the path, the SDC ends numbered, the "
-                           "grounded landmarks, the start region (and the goal region of a corpus direction)")
+    p.add_argument(
+        "--heading",
+        type=float,
+        metavar="DEG",
+        help="start heading in degrees counter-clockwise from +x (map east; 90 = north): the start "
+        "place's facing nearest it (default: decoded with the rest)",
+    )
+    p.add_argument(
+        "--direction", type=int, default=None, help="index of the direction in directions.csv order (default 0)"
+    )
+    p.add_argument(
+        "--sdcs",
+        choices=("gold", "tagger"),
+        default=None,
+        help="--direction: decode the gold SDCs (default) or a tagger's (the model's, or one trained on "
+        "the other routes)",
+    )
+    add_path_argument(
+        p,
+        "-o",
+        "--output",
+        kind="out-file",
+        help="picture to write (.png, .svg, .pdf): the map, the path, the SDC ends numbered, the "
+        "grounded landmarks, the start region (and the goal region of a corpus direction)",
+    )
     p.add_argument("--json", action="store_true", help="print the decoded path as JSON")
     p.set_defaults(func=_cmd_decode)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
     _common(p)
     add_path_argument(p, "--model", kind="file", what="policy file", required=True, help="policy file")
     p.add_argument("--direction", help="id of the direction (default: the first)")
-    p.add_argument("--panels", type=_panels, default=0, metavar="N",
-                   help="draw a strip of up to N panels over the decisions, each to the end of one SDC, with the map "
-                        "known then (as the paper's Fig. 6; default 0: one picture of the whole rollout)")
+    p.add_argument(
+        "--panels",
+        type=_panels,
+        default=0,
+        metavar="N",
+        help="draw a strip of up to N panels over the decisions, each to the end of one SDC, with the map "
+        "known then (as the paper's Fig. 6; default 0: one picture of the whole rollout)",
+    )
     add_path_argument(p, "-o", "--output", kind="out-file", required=True, help="picture to write (.png, .svg, .pdf)")
     p.set_defaults(func=_cmd_show)

@@ -24,8 +24,8 @@ import sys
 import time
 import uuid
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from joblib import delayed
@@ -38,8 +38,15 @@ from .features import _NPATH, ABLATIONS, FeatureSpace, build_vocabulary, verb_cl
 from .policy import Decisions, LinearPolicy, choose, softmax_fit, subgradient_step
 from .rollout import follow_dir
 
-__all__ = ["DEFAULT_EPOCHS", "DaggerTrainer", "beta_schedule", "rollout_many", "ExpertDemonstrations",
-           "expert_demonstrations", "canonical_paths"]
+__all__ = [
+    "DEFAULT_EPOCHS",
+    "DaggerTrainer",
+    "beta_schedule",
+    "rollout_many",
+    "ExpertDemonstrations",
+    "expert_demonstrations",
+    "canonical_paths",
+]
 
 _WORKER_ENVS: OrderedDict = OrderedDict()
 _WORKER_ENVS_KEPT = 16
@@ -76,8 +83,9 @@ def _env_token(env: Environment) -> str:
     return tok
 
 
-def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weights, *, seed, round_, beta, label,
-                   cost, rollout_params):
+def _rollout_chunk(
+    envs: dict, tokens: dict, episodes, indices, features, weights, *, seed, round_, beta, label, cost, rollout_params
+):
     out = []
     local = {}
     for name, env in envs.items():  # keep each worker's environment (and its caches) across rounds
@@ -105,24 +113,52 @@ def _rollout_chunk(envs: dict, tokens: dict, episodes, indices, features, weight
         record = (lambda key, B, active, e: got.append((key, B, active, e))) if label else None
         trace = follow_dir(env, ep, features, actor, label=label, record=record, **rollout_params)
         mean_cost = float(np.mean(costs)) if cost and costs else 0.0
-        out.append((i, trace.end, got, [(s.sdc, s.action.is_stop, s.chosen == s.expert) for s in trace.steps],
-                    mean_cost))
+        out.append(
+            (i, trace.end, got, [(s.sdc, s.action.is_stop, s.chosen == s.expert) for s in trace.steps], mean_cost)
+        )
     return out
 
 
-def rollout_many(envs: dict, episodes: Sequence[Episode], features: FeatureSpace, policy: LinearPolicy | None, *,
-                 jobs: int = 1, seed: int = 0, round_: int = 0, beta: float = 0.0, label: bool = False,
-                 cost: bool = False, progress: bool = False, name: str = "rollouts", **rollout_params) -> list:
+def rollout_many(
+    envs: dict,
+    episodes: Sequence[Episode],
+    features: FeatureSpace,
+    policy: LinearPolicy | None,
+    *,
+    jobs: int = 1,
+    seed: int = 0,
+    round_: int = 0,
+    beta: float = 0.0,
+    label: bool = False,
+    cost: bool = False,
+    progress: bool = False,
+    name: str = "rollouts",
+    **rollout_params,
+) -> list:
     """Roll a policy (None: w = 0) out on every episode, in parallel; ``[(index, end pose, labelled decisions,
     steps, mean chosen cost)]`` in episode order."""
     tokens = {n: _env_token(e) for n, e in envs.items()}
     n_chunks = max(1, min(len(episodes), 4 * jobs))
     parts = np.array_split(np.arange(len(episodes)), n_chunks)
     weights = None if policy is None else (policy.w, policy.W)
-    tasks = [delayed(_rollout_chunk)(envs, tokens, [episodes[i] for i in p], list(p), features,
-                                     weights, seed=seed, round_=round_, beta=beta, label=label,
-                                     cost=cost, rollout_params=rollout_params)
-             for p in parts if len(p)]
+    tasks = [
+        delayed(_rollout_chunk)(
+            envs,
+            tokens,
+            [episodes[i] for i in p],
+            list(p),
+            features,
+            weights,
+            seed=seed,
+            round_=round_,
+            beta=beta,
+            label=label,
+            cost=cost,
+            rollout_params=rollout_params,
+        )
+        for p in parts
+        if len(p)
+    ]
     results = run_parallel(tasks, jobs=jobs, progress=progress, name=name)
     flat = sorted((r for chunk in results for r in chunk), key=lambda r: r[0])
     return flat
@@ -170,10 +206,24 @@ class DaggerTrainer:
         (rollouts, labelling, aggregation and the subgradient passes) and, of it, the fit's (``fit_seconds``).
     """
 
-    def __init__(self, *, rounds: int = 25, schedule: str = "dagger", config: str = "complete", epochs: int = DEFAULT_EPOCHS,
-                 alpha0: float = 0.02, gamma: float = 0.5, lam: float | None = None, max_steps: int = 40,
-                 max_sdc_steps: int = 8, jobs: int = 1, seed: int = 0, progress: bool = False,
-                 learner: str = "subgradient", max_iter: int = 100):
+    def __init__(
+        self,
+        *,
+        rounds: int = 25,
+        schedule: str = "dagger",
+        config: str = "complete",
+        epochs: int = DEFAULT_EPOCHS,
+        alpha0: float = 0.02,
+        gamma: float = 0.5,
+        lam: float | None = None,
+        max_steps: int = 40,
+        max_sdc_steps: int = 8,
+        jobs: int = 1,
+        seed: int = 0,
+        progress: bool = False,
+        learner: str = "subgradient",
+        max_iter: int = 100,
+    ):
         self.rounds = rounds
         self.schedule = schedule
         self.config = config
@@ -190,11 +240,11 @@ class DaggerTrainer:
         self.max_iter = max_iter
 
     def _rollout_params(self) -> dict:
-        return {"full_map": self.config == "full-map", "max_steps": self.max_steps,
-                "max_sdc_steps": self.max_sdc_steps}
+        return {"full_map": self.config == "full-map", "max_steps": self.max_steps, "max_sdc_steps": self.max_sdc_steps}
 
-    def fit(self, envs: dict, episodes: Sequence[Episode], *,
-            demonstrations: "ExpertDemonstrations | None" = None) -> "DaggerTrainer":
+    def fit(
+        self, envs: dict, episodes: Sequence[Episode], *, demonstrations: ExpertDemonstrations | None = None
+    ) -> DaggerTrainer:
         """Train on ``episodes`` (those with expert sub-goals). ``demonstrations`` (:func:`expert_demonstrations`)
         supplies the expert passes the canonical paths are read from, so trainings over subsets of one corpus (the
         Stata random splits) roll the expert out once per direction instead of once per training; only the passes
@@ -215,16 +265,30 @@ class DaggerTrainer:
         if demonstrations is None or demonstrations.rollout_params != self._rollout_params():
             demonstrations = expert_demonstrations(envs, episodes, **self._rollout_params())
         canonical = canonical_paths([demonstrations.of(ep) for ep in episodes])
-        self.features_ = FeatureSpace(indicators=vocab, canonical=canonical, drop=tuple(spec.get("drop", ())),
-                                      use_indicators=spec.get("indicators", True))
+        self.features_ = FeatureSpace(
+            indicators=vocab,
+            canonical=canonical,
+            drop=tuple(spec.get("drop", ())),
+            use_indicators=spec.get("indicators", True),
+        )
         self.policy_ = LinearPolicy(self.features_, params=self.get_params())
         self.data_ = Decisions()
         self.history_ = []
         for t in range(1, self.rounds + 1):
             started = time.perf_counter()
             policy = self.policy_ if t > 1 else None
-            results = rollout_many(envs, episodes, self.features_, policy, jobs=self.jobs, seed=self.seed, round_=t,
-                                   beta=schedule(t), label=True, **self._rollout_params())
+            results = rollout_many(
+                envs,
+                episodes,
+                self.features_,
+                policy,
+                jobs=self.jobs,
+                seed=self.seed,
+                round_=t,
+                beta=schedule(t),
+                label=True,
+                **self._rollout_params(),
+            )
             added = 0
             agree = total = 0
             for _, _, decisions, steps, _ in results:
@@ -241,24 +305,51 @@ class DaggerTrainer:
             if self.learner == "softmax":
                 losses = [softmax_fit(self.policy_, self.data_, lam=lam, max_iter=self.max_iter)]
             else:
-                losses = [subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=lam,
-                                           rng=rng) for _ in range(self.epochs)]
-            self.history_.append({"round": t, "decisions": added, "aggregate": len(self.data_),
-                                  "visits": self.data_.visits(), "loss": round(losses[-1], 4),
-                                  "epoch_losses": [round(x, 4) for x in losses],
-                                  "agreement": round(agree / max(total, 1), 4),
-                                  "seconds": round(time.perf_counter() - started, 2),
-                                  "fit_seconds": round(time.perf_counter() - fit_started, 2)})
+                losses = [
+                    subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=lam, rng=rng)
+                    for _ in range(self.epochs)
+                ]
+            self.history_.append(
+                {
+                    "round": t,
+                    "decisions": added,
+                    "aggregate": len(self.data_),
+                    "visits": self.data_.visits(),
+                    "loss": round(losses[-1], 4),
+                    "epoch_losses": [round(x, 4) for x in losses],
+                    "agreement": round(agree / max(total, 1), 4),
+                    "seconds": round(time.perf_counter() - started, 2),
+                    "fit_seconds": round(time.perf_counter() - fit_started, 2),
+                }
+            )
             if self.progress:
                 h = self.history_[-1]
-                print(f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "
-                      f"{h['aggregate']} states, loss {h['loss']:.3f}, agreement {100 * h['agreement']:.1f} %",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "
+                    f"{h['aggregate']} states, loss {h['loss']:.3f}, agreement {100 * h['agreement']:.1f} %",
+                    file=sys.stderr,
+                    flush=True,
+                )
         return self
 
     def get_params(self) -> dict:
-        return {k: getattr(self, k) for k in ("rounds", "schedule", "config", "epochs", "alpha0", "gamma", "lam",
-                                              "max_steps", "max_sdc_steps", "seed", "learner", "max_iter")}
+        return {
+            k: getattr(self, k)
+            for k in (
+                "rounds",
+                "schedule",
+                "config",
+                "epochs",
+                "alpha0",
+                "gamma",
+                "lam",
+                "max_steps",
+                "max_sdc_steps",
+                "seed",
+                "learner",
+                "max_iter",
+            )
+        }
 
 
 @dataclass(frozen=True)
@@ -289,7 +380,7 @@ def expert_demonstrations(envs: dict, episodes: Sequence[Episode], **rollout_par
     bare = FeatureSpace()
     passes = {}
     plain = {}
-    for name, env in envs.items():   # the planner's advice is in no path feature: the expert walks without it
+    for name, env in envs.items():  # the planner's advice is in no path feature: the expert walks without it
         if getattr(env, "planner", None) is not None:
             env = copy.copy(env)
             env.planner = None
@@ -298,11 +389,19 @@ def expert_demonstrations(envs: dict, episodes: Sequence[Episode], **rollout_par
         if ep.subgoals is None or not ep.sdcs:
             continue
         env = plain[ep.env]
-        rows: list = []   # each decision's base block: the STOP rows' path group is what the robot saw then
-        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
-                           record=lambda key, B, active, e: rows.append(B[e, :_NPATH].copy()), **rollout_params)
+        rows: list = []  # each decision's base block: the STOP rows' path group is what the robot saw then
+        trace = follow_dir(
+            env,
+            ep,
+            bare,
+            lambda B, active, actions, expert: expert,
+            label=True,
+            record=lambda key, B, active, e: rows.append(B[e, :_NPATH].copy()),
+            **rollout_params,
+        )
         passes.setdefault((ep.env, ep.id), []).append(
-            (ep, [(verb_class(ep.sdcs[s.sdc]), geo) for s, geo in zip(trace.steps, rows) if s.action.is_stop]))
+            (ep, [(verb_class(ep.sdcs[s.sdc]), geo) for s, geo in zip(trace.steps, rows) if s.action.is_stop])
+        )
     return ExpertDemonstrations(dict(rollout_params), passes)
 
 

@@ -14,8 +14,8 @@ have no room outlines), the goal cell of a SAIL grid. The legend lists only what
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -24,9 +24,9 @@ from routekit.segment.atomic_write import atomic_output
 
 __all__ = ["draw_rollout", "rollout_figure", "panel_cuts", "draw_decoded", "goal_region", "sdc_text"]
 
-KNOWN = "#e3d49c"      # the known map M: a pale sand band under the route
-UNSEEN = "#d4d4d4"     # the rest of the floor
-LANDMARK = "#b5651d"   # landmarks seen but not used
+KNOWN = "#e3d49c"  # the known map M: a pale sand band under the route
+UNSEEN = "#d4d4d4"  # the rest of the floor
+LANDMARK = "#b5651d"  # landmarks seen but not used
 
 
 def _unit(env) -> str:
@@ -63,15 +63,16 @@ def _verdict(env, episode, end) -> str:
     word = "reached" if env.success(episode, end) else "missed"
     unit = _unit(env)
     if getattr(getattr(env, "floor", None), "regions", None) is not None and hasattr(env, "success_radius"):
-        return (f"{word} goal region {episode.goal}: end {err:.1f} {unit} from it "
-                f"(success within {env.success_radius:g} {unit})")
+        return (
+            f"{word} goal region {episode.goal}: end {err:.1f} {unit} from it "
+            f"(success within {env.success_radius:g} {unit})"
+        )
     if type(env).__name__ == "OfficeEnvironment":
         return f"{word} goal office {episode.goal}: end {err:.1f} {unit} from its door"
     return f"{word} the goal: end {err:.1f} {unit} from it"
 
 
-def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None,
-                 panels: int = 0) -> Path:
+def draw_rollout(env, trace, output, *, title: str | None = None, caption: str | None = None, panels: int = 0) -> Path:
     """Draw a :class:`routekit.follow.rollout.Trace` on its environment (:func:`rollout_figure`) and save the
     picture (format by suffix); returns the output path."""
     import matplotlib.pyplot as plt
@@ -108,33 +109,59 @@ def rollout_figure(env, trace, *, title: str | None = None, caption: str | None 
     lo, hi, colours = _frame(env, trace)
     w, h = hi - lo
     moved = {s.sdc for s in trace.steps if len(s.action.move) > 1}
-    heading = (title or trace.episode.id) + (f"\n{_verdict(env, trace.episode, trace.end)}; {len(moved)} of "
-                                             f"{len(trace.episode.sdcs)} SDCs move")
+    heading = (title or trace.episode.id) + (
+        f"\n{_verdict(env, trace.episode, trace.end)}; {len(moved)} of {len(trace.episode.sdcs)} SDCs move"
+    )
     if panels > 0:
         cuts = panel_cuts(trace, panels)
         pw = 4.2 if len(cuts) > 1 else 7.5
         ph = float(np.clip(pw * h / max(w, 1e-9), 2.5, 6.5))
-        fig, axes = plt.subplots(1, len(cuts), figsize=(pw * len(cuts) + 4.2, ph + (1.9 if caption else 1.2)),
-                                 squeeze=False)
+        fig, axes = plt.subplots(
+            1, len(cuts), figsize=(pw * len(cuts) + 4.2, ph + (1.9 if caption else 1.2)), squeeze=False
+        )
         for j, (ax, cut) in enumerate(zip(axes[0], cuts)):
             part = trace if cut == len(trace.steps) else _truncated(env, trace, cut)
             sdc = part.steps[-1].sdc + 1 if part.steps else 1
             ax.set_title(f"({chr(97 + j)}) decisions 1-{cut}, to the end of SDC {sdc}", fontsize=9)
-            _draw_trace(fig, ax, env, part, lo, hi, colours, legend=j == len(cuts) - 1,
-                        known_label="known map M (places, edges) at that decision")
+            _draw_trace(
+                fig,
+                ax,
+                env,
+                part,
+                lo,
+                hi,
+                colours,
+                legend=j == len(cuts) - 1,
+                known_label="known map M (places, edges) at that decision",
+            )
         fig.suptitle(heading, fontsize=10)
         if caption:
-            axes[0][0].annotate(textwrap.fill(" ".join(caption.split()), int(28 * len(cuts) + 40)), (0, 0),
-                                xycoords="axes fraction", xytext=(0, -36), textcoords="offset points", fontsize=8,
-                                va="top", ha="left")
+            axes[0][0].annotate(
+                textwrap.fill(" ".join(caption.split()), int(28 * len(cuts) + 40)),
+                (0, 0),
+                xycoords="axes fraction",
+                xytext=(0, -36),
+                textcoords="offset points",
+                fontsize=8,
+                va="top",
+                ha="left",
+            )
         return fig
     ax_w = 7.5
     ax_h = float(np.clip(ax_w * h / max(w, 1e-9), 3.0, 8.0))
     fig, ax = plt.subplots(figsize=(ax_w + 4.2, ax_h + (1.4 if caption else 0.8)))
     ax.set_title(heading, fontsize=10)
     if caption:  # the whole direction, wrapped under the map
-        ax.annotate(textwrap.fill(" ".join(caption.split()), 140), (0, 0), xycoords="axes fraction",
-                    xytext=(0, -36), textcoords="offset points", fontsize=8, va="top", ha="left")
+        ax.annotate(
+            textwrap.fill(" ".join(caption.split()), 140),
+            (0, 0),
+            xycoords="axes fraction",
+            xytext=(0, -36),
+            textcoords="offset points",
+            fontsize=8,
+            va="top",
+            ha="left",
+        )
     _draw_trace(fig, ax, env, trace, lo, hi, colours, legend=True)
     return fig
 
@@ -146,8 +173,11 @@ def panel_cuts(trace, panels: int) -> list[int]:
     if not steps:
         return [0]
     moved = {s.sdc for s in steps if len(s.action.move) > 1}
-    ends = [i + 1 for i, s in enumerate(steps) if (i + 1 == len(steps) or steps[i + 1].sdc != s.sdc)
-            and (s.sdc in moved or i + 1 == len(steps))]
+    ends = [
+        i + 1
+        for i, s in enumerate(steps)
+        if (i + 1 == len(steps) or steps[i + 1].sdc != s.sdc) and (s.sdc in moved or i + 1 == len(steps))
+    ]
     if len(ends) > panels:
         ends = [ends[int(round(j))] for j in np.linspace(0, len(ends) - 1, panels)]
     return ends
@@ -189,11 +219,13 @@ def _frame(env, trace):
     return P.min(0) - pad, P.max(0) + pad, colours
 
 
-def _draw_trace(fig, ax, env, trace, lo, hi, colours, *, legend: bool,
-                known_label: str = "known map M at the end (places, edges)") -> None:
+def _draw_trace(
+    fig, ax, env, trace, lo, hi, colours, *, legend: bool, known_label: str = "known map M at the end (places, edges)"
+) -> None:
     """Draw one rollout (or its first decisions) on ``ax``, labels last (see :func:`rollout_figure`)."""
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch, Polygon as PolygonPatch
+    from matplotlib.patches import Patch
+    from matplotlib.patches import Polygon as PolygonPatch
     from matplotlib.transforms import offset_copy
 
     smap = trace.semantic_map
@@ -227,45 +259,87 @@ def _draw_trace(fig, ax, env, trace, lo, hi, colours, *, legend: bool,
     known = np.array([xy[n] for n in smap.places]).reshape(-1, 2)
     if len(known):
         ax.scatter(*known.T, s=6, color="#8c7a3c", zorder=3)
-        handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#8c7a3c", mec="#8c7a3c",
-                              label=known_label))
+        handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#8c7a3c", mec="#8c7a3c", label=known_label))
     if region is not None:
         for ring in region[0]:
-            ax.add_patch(PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000",
-                                      lw=1.6, zorder=4))
+            ax.add_patch(
+                PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000", lw=1.6, zorder=4)
+            )
         handles.append(Patch(facecolor="#e8474b", alpha=0.55, edgecolor="#8b0000", lw=1.6, label=region[1]))
     aside = offset_copy(ax.transData, fig=fig, x=2.5, y=-2.5, units="points")
     for sdc, m, back in moves:
-        ax.plot(*m.T, color=colours[sdc], lw=2.6, ls=(0, (3, 2)) if back else "-", zorder=5, alpha=0.95,
-                solid_capstyle="round", transform=aside if back else ax.transData)
+        ax.plot(
+            *m.T,
+            color=colours[sdc],
+            lw=2.6,
+            ls=(0, (3, 2)) if back else "-",
+            zorder=5,
+            alpha=0.95,
+            solid_capstyle="round",
+            transform=aside if back else ax.transData,
+        )
     seen = sorted(i for i in smap.objects if i not in used)
     if seen:
         L = np.array([[env.landmarks[i].x, env.landmarks[i].y] for i in seen])
         ax.scatter(*L.T, marker="s", s=16, color=LANDMARK, zorder=6)
-        handles.append(Line2D([], [], marker="s", ms=4, color=LANDMARK, ls="none",
-                              label="landmark seen, not used"))
+        handles.append(Line2D([], [], marker="s", ms=4, color=LANDMARK, ls="none", label="landmark seen, not used"))
     for i, sdc in used.items():
         o = env.landmarks[i]
         ax.scatter([o.x], [o.y], marker="s", s=42, color=colours[sdc], edgecolor="black", lw=0.6, zorder=6)
     if used:
-        handles.append(Line2D([], [], marker="s", ms=6, color="#888888", mec="black", ls="none",
-                              label="landmark an action was about (named, in its SDC's colour)"))
-    arrow = 0.45 if unit == "steps" else 2.5   # heading arrows, in the environment's unit
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="s",
+                ms=6,
+                color="#888888",
+                mec="black",
+                ls="none",
+                label="landmark an action was about (named, in its SDC's colour)",
+            )
+        )
+    arrow = 0.45 if unit == "steps" else 2.5  # heading arrows, in the environment's unit
     tips = []
-    for (x, y), heading, colour in ((start, trace.episode.start.heading, "#444444"),
-                                    (end, trace.end.heading, "black")):
+    for (x, y), heading, colour in ((start, trace.episode.start.heading, "#444444"), (end, trace.end.heading, "black")):
         if heading is not None:
             h = np.radians(heading)
             tips += [(x + f * arrow * np.cos(h), y + f * arrow * np.sin(h)) for f in (0.5, 1.0)]
-            ax.annotate("", xy=(x + arrow * np.cos(h), y + arrow * np.sin(h)), xytext=(x, y), zorder=10,
-                        arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.8, "shrinkA": 0, "shrinkB": 0})
+            ax.annotate(
+                "",
+                xy=(x + arrow * np.cos(h), y + arrow * np.sin(h)),
+                xytext=(x, y),
+                zorder=10,
+                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.8, "shrinkA": 0, "shrinkB": 0},
+            )
     ax.scatter(*start, marker="o", s=150, color="white", edgecolor="black", lw=2, zorder=10)
     start_word = compass(trace.episode.start.heading)
-    handles.append(Line2D([], [], marker="o", ms=9, color="white", mec="black", mew=2, ls="none",
-                          label=f"start, facing {start_word} (arrow)"))
+    handles.append(
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ms=9,
+            color="white",
+            mec="black",
+            mew=2,
+            ls="none",
+            label=f"start, facing {start_word} (arrow)",
+        )
+    )
     ax.scatter(*end, marker="X", s=70, color="black", edgecolor="white", lw=0.8, zorder=10.5)
-    handles.append(Line2D([], [], marker="X", ms=8, color="black", mec="white", ls="none",
-                          label=f"end, facing {compass(trace.end.heading)} (arrow)"))
+    handles.append(
+        Line2D(
+            [],
+            [],
+            marker="X",
+            ms=8,
+            color="black",
+            mec="white",
+            ls="none",
+            label=f"end, facing {compass(trace.end.heading)} (arrow)",
+        )
+    )
     if region is None:  # no region known: the goal places, above the end marker
         goals = env.goal_places(trace.episode)
         if goals:
@@ -279,16 +353,25 @@ def _draw_trace(fig, ax, env, trace, lo, hi, colours, *, legend: bool,
             text = textwrap.fill(text, 46, subsequent_indent="    ")
             handles.append(Line2D([], [], color=colours[k], lw=2.6, label=f"SDC {k + 1}: {text}"))
     if any(back for *_, back in moves):
-        handles.append(Line2D([], [], color="black", lw=2, ls=(0, (3, 2)),
-                              label="dashed, set aside: a move back over travelled places"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color="black",
+                lw=2,
+                ls=(0, (3, 2)),
+                label="dashed, set aside: a move back over travelled places",
+            )
+        )
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
     if legend:
-        ax.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False,
-                  borderaxespad=0)
+        ax.legend(
+            handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, borderaxespad=0
+        )
     ax.apply_aspect()
     # labels last, where they overlap nothing drawn before: step numbers first, then the used landmarks' names
     taken = point_boxes(ax, [start, end], 10) + point_boxes(ax, tips, 7)
@@ -298,9 +381,10 @@ def _draw_trace(fig, ax, env, trace, lo, hi, colours, *, legend: bool,
         taken += [Bbox(ax.transData.transform(np.array([r.min(0), r.max(0)]))) for r in region[0]]
     for i in used:
         taken += point_boxes(ax, [(env.landmarks[i].x, env.landmarks[i].y)], 7)
-    for no, (sdc, m, back) in enumerate(moves, start=1):
-        place_labels(ax, [(*m[-1], str(no))], taken=taken, fontsize=9, fontweight="bold", color=colours[sdc],
-                     keep_all=True)
+    for no, (sdc, m, _back) in enumerate(moves, start=1):
+        place_labels(
+            ax, [(*m[-1], str(no))], taken=taken, fontsize=9, fontweight="bold", color=colours[sdc], keep_all=True
+        )
     for i, sdc in used.items():
         o = env.landmarks[i]
         place_labels(ax, [(o.x, o.y, o.name)], taken=taken, fontsize=8, color=colours[sdc])
@@ -312,8 +396,15 @@ def _colours(sdcs) -> dict:
     import matplotlib.pyplot as plt
 
     tab = plt.get_cmap("tab10")
-    palette = [tab(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)] + ["#1b2a80", "#e6ab02", "#00876c", "#e7298a", "#a6d854",
-                                                            "#6a3d9a", "#b15928"]
+    palette = [tab(i) for i in (0, 1, 2, 4, 5, 6, 8, 9)] + [
+        "#1b2a80",
+        "#e6ab02",
+        "#00876c",
+        "#e7298a",
+        "#a6d854",
+        "#6a3d9a",
+        "#b15928",
+    ]
     return {k: palette[r % len(palette)] for r, k in enumerate(sdcs)}
 
 
@@ -351,8 +442,13 @@ def sdc_text(sdc) -> str:
             rel_text = ""
     mark_text = mark.text if mark is not None else ""
     parts = [verb.text if verb is not None else "", rel_text, mark_text]
-    if rel is not None and mark is not None and rel.start is not None and mark.start is not None \
-            and mark.start < rel.start:  # written landmark first ("the door you pass through")
+    if (
+        rel is not None
+        and mark is not None
+        and rel.start is not None
+        and mark.start is not None
+        and mark.start < rel.start
+    ):  # written landmark first ("the door you pass through")
         parts = [parts[0], mark_text, rel_text]
     if side:
         parts.append("straight ahead" if side == "straight ahead" else f"on the {side}")
@@ -362,9 +458,18 @@ def sdc_text(sdc) -> str:
 _sdc_text = sdc_text  # the name draw_decoded and older callers use
 
 
-def draw_decoded(env, decoded, sdcs, goal: str | None, output, *, title: str | None = None,
-                 caption: str | None = None, grounded: Sequence[Sequence[int]] | None = None,
-                 start_region: str | None = None) -> Path:
+def draw_decoded(
+    env,
+    decoded,
+    sdcs,
+    goal: str | None,
+    output,
+    *,
+    title: str | None = None,
+    caption: str | None = None,
+    grounded: Sequence[Sequence[int]] | None = None,
+    start_region: str | None = None,
+) -> Path:
     """Draw a direction decoded over the known map (:class:`routekit.follow.stata_decoder.Decoded`) on a Stata
     floor: the occupancy grid in metres, the start region (``start_region``) and the goal region (``goal``; None
     for a typed sentence, which has none) as their polygons, each SDC's segment in its own colour, every SDC's end
@@ -379,7 +484,8 @@ def draw_decoded(env, decoded, sdcs, goal: str | None, output, *, title: str | N
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch, Polygon as PolygonPatch
+    from matplotlib.patches import Patch
+    from matplotlib.patches import Polygon as PolygonPatch
 
     output = Path(output)
     fig, ax = plt.subplots(figsize=(10, 8))
@@ -428,18 +534,39 @@ def draw_decoded(env, decoded, sdcs, goal: str | None, output, *, title: str | N
         ax.scatter([x], [y], marker="s", s=44, color=colours[k], edgecolor="black", lw=0.7, zorder=6)
         extent.append(np.array([x, y]))
     if marked:
-        handles.append(Line2D([], [], marker="s", ms=6, color="#888888", mec="black", ls="none",
-                              label="object a landmark grounds on (named, in its SDC's colour)"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="s",
+                ms=6,
+                color="#888888",
+                mec="black",
+                ls="none",
+                label="object a landmark grounds on (named, in its SDC's colour)",
+            )
+        )
     if ends:
-        handles.append(Line2D([], [], marker="o", ms=6, color="#888888", mec="black", ls="none",
-                              label="end of SDC k (numbered)"))
+        handles.append(
+            Line2D([], [], marker="o", ms=6, color="#888888", mec="black", ls="none", label="end of SDC k (numbered)")
+        )
     s = xy[decoded.start]
     ax.scatter(*s, marker="o", s=110, color="#1a9641", edgecolor="black", zorder=7)
     h = np.radians(decoded.start_heading)
     tip = (s[0] + 2.5 * np.cos(h), s[1] + 2.5 * np.sin(h))
     ax.annotate("", xy=tip, xytext=tuple(s), arrowprops={"arrowstyle": "->", "color": "#1a9641", "lw": 2}, zorder=7)
-    handles.append(Line2D([], [], marker="o", ms=9, color="#1a9641", mec="black", ls="none",
-                          label=f"start, facing {compass(decoded.start_heading)} (arrow)"))
+    handles.append(
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ms=9,
+            color="#1a9641",
+            mec="black",
+            ls="none",
+            label=f"start, facing {compass(decoded.start_heading)} (arrow)",
+        )
+    )
     e = xy[decoded.end]
     ax.scatter(*e, marker="X", s=120, color="black", zorder=8)
     handles.append(Line2D([], [], marker="X", ms=9, color="black", ls="none", label="end"))
@@ -453,22 +580,40 @@ def draw_decoded(env, decoded, sdcs, goal: str | None, output, *, title: str | N
     lines = [title] if title else []
     if goal is not None:
         err = env.region_distance(goal, decoded.end)
-        lines.append(f"reached: end {err:.1f} m from the goal region" if err <= env.success_radius
-                     else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)")
+        lines.append(
+            f"reached: end {err:.1f} m from the goal region"
+            if err <= env.success_radius
+            else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)"
+        )
     if lines:
         ax.set_title("\n".join(lines), fontsize=10)
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     ax.apply_aspect()
     if caption:  # under the axes' label, wherever the equal aspect left the axes
-        ax.annotate(textwrap.fill(" ".join(caption.split()), 130), (0, 0), xycoords="axes fraction",
-                    xytext=(0, -36), textcoords="offset points", ha="left", va="top", fontsize=7)
+        ax.annotate(
+            textwrap.fill(" ".join(caption.split()), 130),
+            (0, 0),
+            xycoords="axes fraction",
+            xytext=(0, -36),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            fontsize=7,
+        )
     # labels last, where they overlap nothing drawn: the SDC end numbers first, then the grounded objects' names
     taken = point_boxes(ax, [s, e], 11) + point_boxes(ax, [tip], 7) + point_boxes(ax, [xy[p] for p in ends], 7)
     taken += point_boxes(ax, [env.floor.objects[o].centroid for o in marked], 7)
     for place, ks in ends.items():
-        place_labels(ax, [(*xy[place], ", ".join(str(k + 1) for k in ks))], taken=taken, fontsize=10,
-                     fontweight="bold", color=colours[ks[0]] if len(ks) == 1 else "black", keep_all=True)
+        place_labels(
+            ax,
+            [(*xy[place], ", ".join(str(k + 1) for k in ks))],
+            taken=taken,
+            fontsize=10,
+            fontweight="bold",
+            color=colours[ks[0]] if len(ks) == 1 else "black",
+            keep_all=True,
+        )
     for o, k in marked.items():
         x, y = env.floor.objects[o].centroid
         place_labels(ax, [(x, y, env.floor.objects[o].name)], taken=taken, fontsize=8, color=colours[k])

@@ -27,8 +27,8 @@ whole chunk (:meth:`routekit.follow.features.FeatureSpace.active`), performs the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
@@ -38,9 +38,19 @@ from routekit.segment.sdc import Sdc
 
 from .semantic_map import Observation, SemanticMap
 
-__all__ = ["Landmark", "SubGoal", "Episode", "Environment", "OfficeEnvironment", "office_environments", "office_episodes",
-           "SailEnvironment", "sail_environments", "sail_episodes",
-           "office_sdc_sequence"]
+__all__ = [
+    "Landmark",
+    "SubGoal",
+    "Episode",
+    "Environment",
+    "OfficeEnvironment",
+    "office_environments",
+    "office_episodes",
+    "SailEnvironment",
+    "sail_environments",
+    "sail_episodes",
+    "office_sdc_sequence",
+]
 
 
 @dataclass(frozen=True)
@@ -63,7 +73,7 @@ class SubGoal:
     heading: float | None = None
 
     @classmethod
-    def of(cls, pose: Pose) -> "SubGoal":
+    def of(cls, pose: Pose) -> SubGoal:
         return cls(pose.place, pose.heading)
 
     def __str__(self) -> str:
@@ -147,8 +157,9 @@ class Environment:
         floor of a thousand nodes, which a decode of a typed sentence never needs)."""
         d = self.__dict__.get("_dist_matrix")
         if d is None:
-            d = self.__dict__["_dist_matrix"] = nx.floyd_warshall_numpy(self.graph, nodelist=self.nodes,
-                                                                        weight="length")
+            d = self.__dict__["_dist_matrix"] = nx.floyd_warshall_numpy(
+                self.graph, nodelist=self.nodes, weight="length"
+            )
         return d
 
     def distance(self, a: str, b: str) -> float:
@@ -246,8 +257,9 @@ class OfficeEnvironment(Environment):
     scale = 10.0
     heading_step = None
 
-    def __init__(self, floor: Map, *, elevator_places: Sequence[str] = (), max_range: float = 25.0,
-                 sight_width: float = 1.25):
+    def __init__(
+        self, floor: Map, *, elevator_places: Sequence[str] = (), max_range: float = 25.0, sight_width: float = 1.25
+    ):
         self.floor = floor
         self.name = floor.name
         self.graph = floor.graph
@@ -342,8 +354,10 @@ def office_environments(corpus_dir=None, instructions=None, **params) -> dict[st
     starts: dict[str, set] = {}
     for inst in instructions:
         starts.setdefault(inst.map, set()).add(inst.start[0])
-    return {name: OfficeEnvironment(floor, elevator_places=sorted(starts.get(name, ())), **params)
-            for name, floor in maps.items()}
+    return {
+        name: OfficeEnvironment(floor, elevator_places=sorted(starts.get(name, ())), **params)
+        for name, floor in maps.items()
+    }
 
 
 def office_episodes(instructions, envs: dict[str, OfficeEnvironment], *, tagger=None) -> list[Episode]:
@@ -360,8 +374,19 @@ def office_episodes(instructions, envs: dict[str, OfficeEnvironment], *, tagger=
         sdcs, owner = office_sdc_sequence(inst.tokens, chunks(tags))
         env = envs[inst.map]
         subgoals = _gold_subgoals(inst, env.floor, owner) if tagger is None else None
-        out.append(Episode(inst.id, inst.map, Pose(inst.start[0], inst.start[1]), tuple(sdcs), subgoals,
-                           inst.goal, inst.text or " ".join(inst.tokens), inst.map, tuple(owner)))
+        out.append(
+            Episode(
+                inst.id,
+                inst.map,
+                Pose(inst.start[0], inst.start[1]),
+                tuple(sdcs),
+                subgoals,
+                inst.goal,
+                inst.text or " ".join(inst.tokens),
+                inst.map,
+                tuple(owner),
+            )
+        )
     return out
 
 
@@ -507,9 +532,19 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
             sdcs = tuple(sdcs_of[s.id])
             start, flag = start_of(s.path)
             goal = _sail_goal(s.path, heading=True)
-            out.append(Episode(s.id, s.map, start, sdcs, tuple(goal for _ in sdcs) and
-                               tuple([SubGoal(start.place)] * (len(sdcs) - 1) + [goal]), goal, s.text, flag,
-                               tuple([0] * len(sdcs))))
+            out.append(
+                Episode(
+                    s.id,
+                    s.map,
+                    start,
+                    sdcs,
+                    tuple(goal for _ in sdcs) and tuple([SubGoal(start.place)] * (len(sdcs) - 1) + [goal]),
+                    goal,
+                    s.text,
+                    flag,
+                    tuple([0] * len(sdcs)),
+                )
+            )
         return out
     by_par: dict[str, list] = {}
     for s in singles:
@@ -527,9 +562,21 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
             part = list(sdcs_of[s.id])
             st, _ = start_of(s.path)
             sdcs += part
-            subgoals += [SubGoal(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][:len(part)]
+            subgoals += [SubGoal(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][: len(part)]
             units += [u] * len(part)
         start, flag = start_of(par.path)
-        out.append(Episode(par.id, par.map, start, tuple(sdcs), tuple(subgoals), _sail_goal(par.path, heading=False),
-                           par.text, flag, tuple(units), last_per_unit=True))
+        out.append(
+            Episode(
+                par.id,
+                par.map,
+                start,
+                tuple(sdcs),
+                tuple(subgoals),
+                _sail_goal(par.path, heading=False),
+                par.text,
+                flag,
+                tuple(units),
+                last_per_unit=True,
+            )
+        )
     return out

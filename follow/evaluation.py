@@ -20,8 +20,7 @@ the mean distance of all places to it.
 
 from __future__ import annotations
 
-import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from joblib import delayed
@@ -31,14 +30,29 @@ from routekit.segment.cross_validation import run_parallel
 from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
 from .environments import Environment, Episode
 
-__all__ = ["CONFIGS", "PAPER_TABLE1", "EPOCH_CANDIDATES", "inner_epoch_selection", "score_rollouts",
-           "random_destination", "table_row", "fold_config", "evaluate_office", "format_table"]
+__all__ = [
+    "CONFIGS",
+    "PAPER_TABLE1",
+    "EPOCH_CANDIDATES",
+    "inner_epoch_selection",
+    "score_rollouts",
+    "random_destination",
+    "table_row",
+    "fold_config",
+    "evaluate_office",
+    "format_table",
+]
 
-CONFIGS = ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised",
-           "random-destination")
-PAPER_TABLE1 = {"complete": (79.0, 2.39), "full-map": (85.0, 3.35), "no-similarity": (64.0, 4.44),
-                "no-stop": (50.0, 7.15), "no-verbs-relations": (36.0, 16.56), "supervised": (71.0, 7.38),
-                "random-destination": (5.0, 32.79)}
+CONFIGS = ("complete", "full-map", "no-similarity", "no-stop", "no-verbs-relations", "supervised", "random-destination")
+PAPER_TABLE1 = {
+    "complete": (79.0, 2.39),
+    "full-map": (85.0, 3.35),
+    "no-similarity": (64.0, 4.44),
+    "no-stop": (50.0, 7.15),
+    "no-verbs-relations": (36.0, 16.56),
+    "supervised": (71.0, 7.38),
+    "random-destination": (5.0, 32.79),
+}
 """The paper's Table I: (success within 5 m in %, mean error in m), Stata floor, 14 test directions."""
 
 
@@ -77,13 +91,21 @@ def table_row(config: str, per_fold: dict, *, average: bool) -> dict:
     else:
         success = sum(v[0] * v[2] for v in folds.values()) / n
         error = sum(v[1] * v[2] for v in folds.values()) / n
-    return {"config": config, "success": round(100.0 * success, 2), "mean_error_m": round(error, 2), "n": n,
-            "per_fold": {f: {"success": round(100.0 * v[0], 2), "mean_error_m": round(v[1], 2), "n": v[2]}
-                         for f, v in sorted(folds.items())}}
+    return {
+        "config": config,
+        "success": round(100.0 * success, 2),
+        "mean_error_m": round(error, 2),
+        "n": n,
+        "per_fold": {
+            f: {"success": round(100.0 * v[0], 2), "mean_error_m": round(v[1], 2), "n": v[2]}
+            for f, v in sorted(folds.items())
+        },
+    }
 
 
-def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1,
-               **rollout_params) -> list:
+def follow_all(
+    envs: dict, episodes: Sequence[Episode], features, policy, *, seed: int = 0, jobs: int = 1, **rollout_params
+) -> list:
     """End poses of the policy on every episode. An episode whose start heading is unknown (``group ==
     "heading-unknown"``) is followed from each of its environment's :meth:`~Environment.start_headings` (SAIL's
     four grid headings; on a roadmap, the headings towards the start's neighbours) and the rollout with the lowest
@@ -102,8 +124,9 @@ def follow_all(envs: dict, episodes: Sequence[Episode], features, policy, *, see
         else:
             expanded.append(e)
             owner.append(k)
-    res = rollout_many(envs, expanded, features, policy, jobs=jobs, seed=seed, round_=10_000, cost=True,
-                       **rollout_params)
+    res = rollout_many(
+        envs, expanded, features, policy, jobs=jobs, seed=seed, round_=10_000, cost=True, **rollout_params
+    )
     best: dict[int, tuple] = {}
     for k, r in zip(owner, res):
         score = r[4]
@@ -116,8 +139,16 @@ EPOCH_CANDIDATES = (2, 5, 10, 20)
 """The passes per DAgger round :func:`inner_epoch_selection` chooses among."""
 
 
-def inner_epoch_selection(envs: dict, episodes_by_map: dict, *, candidates: Sequence[int] = EPOCH_CANDIDATES,
-                          rounds: int = 3, jobs: int = 1, seed: int = 0, progress: bool = True) -> dict:
+def inner_epoch_selection(
+    envs: dict,
+    episodes_by_map: dict,
+    *,
+    candidates: Sequence[int] = EPOCH_CANDIDATES,
+    rounds: int = 3,
+    jobs: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict:
     """Choose the learner's passes per round for each leave-one-map-out fold without reading its test map.
 
     For every ordered pair of maps (G, H) and every candidate, a policy trained on G's directions (the supervised
@@ -128,11 +159,20 @@ def inner_epoch_selection(envs: dict, episodes_by_map: dict, *, candidates: Sequ
     every pair (the value the other environments default to, :data:`routekit.follow.dagger.DEFAULT_EPOCHS`).
     """
     maps = sorted(episodes_by_map)
-    tasks = [delayed(_inner_pair)(envs, episodes_by_map[g], {h: episodes_by_map[h] for h in maps if h != g},
-                                  g, e, rounds, seed) for g in maps for e in candidates]
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: epoch selection (train map x "
-                                                                      "passes)",
-                           describe=lambda r: f"train {r[0]}, {r[1]} passes")
+    tasks = [
+        delayed(_inner_pair)(
+            envs, episodes_by_map[g], {h: episodes_by_map[h] for h in maps if h != g}, g, e, rounds, seed
+        )
+        for g in maps
+        for e in candidates
+    ]
+    results = run_parallel(
+        tasks,
+        jobs=jobs,
+        progress=progress,
+        name="policy eval: epoch selection (train map x passes)",
+        describe=lambda r: f"train {r[0]}, {r[1]} passes",
+    )
     success = {(g, h, e): v for g, e, out in results for h, v in out.items()}
 
     def pick(pairs) -> dict:
@@ -150,8 +190,9 @@ def _inner_pair(envs, train, validate: dict, g: str, epochs: int, rounds: int, s
     params = trainer._rollout_params()
     out = {}
     for h, eps in validate.items():
-        ok, _ = score_rollouts(envs, eps, follow_all(envs, eps, trainer.features_, trainer.policy_, seed=seed,
-                                                     **params))
+        ok, _ = score_rollouts(
+            envs, eps, follow_all(envs, eps, trainer.features_, trainer.policy_, seed=seed, **params)
+        )
         out[h] = float(np.mean(ok)) if ok else 0.0
     return g, epochs, out
 
@@ -166,7 +207,7 @@ def _row_of(name: str, config: str, oracle_name: str) -> tuple[str, str]:
     """The (table, row) a test set's figures go to."""
     if _every_config(name):
         return name, config
-    return "main", name[len("row:"):] if name.startswith("row:") else oracle_name
+    return "main", name[len("row:") :] if name.startswith("row:") else oracle_name
 
 
 def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params, keep_ends: bool = False):
@@ -179,8 +220,13 @@ def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params
     from .chunking_selection import ChunkingSelectionTest
 
     if config == "random-destination":
-        return fold, config, {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items()
-                              if _every_config(name)}, [], True
+        return (
+            fold,
+            config,
+            {name: random_destination(envs, eps) + (len(eps),) for name, eps in tests.items() if _every_config(name)},
+            [],
+            True,
+        )
     trainer = DaggerTrainer(config=config, **trainer_params).fit(envs, train)
     params = trainer._rollout_params()
     out = {}
@@ -195,9 +241,18 @@ def fold_config(fold: str, config: str, envs, train, tests: dict, trainer_params
     return fold, config, out, trainer.history_, False
 
 
-def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str] = CONFIGS, jobs: int = 1,
-                   progress: bool = True, oracle_name: str = "complete+gold-chunks", average: bool = False,
-                   fold_params: dict | None = None, **trainer_params) -> tuple:
+def evaluate_folds(
+    envs: dict,
+    folds: Sequence[tuple],
+    *,
+    configs: Sequence[str] = CONFIGS,
+    jobs: int = 1,
+    progress: bool = True,
+    oracle_name: str = "complete+gold-chunks",
+    average: bool = False,
+    fold_params: dict | None = None,
+    **trainer_params,
+) -> tuple:
     """Table I rows over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``: pooled over
     the test items, or with ``average`` the mean of the per-fold figures; each row also has ``per_fold``. A test set
     ``"row:NAME"`` gives the row NAME after the configurations and the oracle; its diagnostics, if any, go to the
@@ -205,10 +260,14 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
     fold_params = fold_params or {}
-    tasks = [delayed(fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
-             for name, train, tests in folds for config in configs]
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name="policy eval: fold x config",
-                           describe=lambda r: f"{r[0]} {r[1]}")
+    tasks = [
+        delayed(fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
+        for name, train, tests in folds
+        for config in configs
+    ]
+    results = run_parallel(
+        tasks, jobs=jobs, progress=progress, name="policy eval: fold x config", describe=lambda r: f"{r[0]} {r[1]}"
+    )
     per_fold: dict[tuple, dict] = {}  # (test set, config) -> fold -> (success share, mean error, n)
     history = {}
     for fold, config, out, hist, expected in results:
@@ -219,35 +278,49 @@ def evaluate_folds(envs: dict, folds: Sequence[tuple], *, configs: Sequence[str]
         history[f"{fold}/{config}"] = hist
         for name, (ok, err, *details) in out.items():
             key = _row_of(name, config, oracle_name)
-            per_fold.setdefault(key, {})[fold] = (float(np.mean(ok)) if ok else 0.0,
-                                                  float(np.mean(err)) if err else 0.0, len(ok))
+            per_fold.setdefault(key, {})[fold] = (
+                float(np.mean(ok)) if ok else 0.0,
+                float(np.mean(err)) if err else 0.0,
+                len(ok),
+            )
             if details:
                 history.setdefault(key[1], {})[fold] = details[0]
     names = ["main"] + sorted({n for n, _ in per_fold if n != "main"})
     order = list(configs) + [oracle_name]
     order += sorted({c for _, c in per_fold if c not in order})
-    tables = {n: [table_row(config, per_fold[(n, config)], average=average)
-                  for config in order if (n, config) in per_fold] for n in names}
+    tables = {
+        n: [table_row(config, per_fold[(n, config)], average=average) for config in order if (n, config) in per_fold]
+        for n in names
+    }
     rows = tables.pop("main")
     if tables:  # other tasks' rows, from the same trainings
         history["task_rows"] = {n.split(":", 1)[1]: r for n, r in tables.items()}
     return rows, history
 
 
-def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs: int = 1, seed: int = 0,
-                    train_limit: int | None = None, progress: bool = True, epochs: int | str = "inner",
-                    kbest: int = 5, **trainer_params) -> dict:
+def evaluate_office(
+    *,
+    rounds: int = 25,
+    configs: Sequence[str] = CONFIGS,
+    jobs: int = 1,
+    seed: int = 0,
+    train_limit: int | None = None,
+    progress: bool = True,
+    epochs: int | str = "inner",
+    kbest: int = 5,
+    **trainer_params,
+) -> dict:
     """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON.
 
     ``epochs="inner"`` chooses each fold's passes per round by :func:`inner_epoch_selection` on that fold's two
     training floors (the JSON's ``epoch_selection``); an int fixes them for every fold. ``kbest`` > 0 adds the
     ``complete+chunking-selection`` row over the CRF's ``kbest`` best chunkings (with ``complete`` among the
     configurations; the JSON's ``chunking_selection`` has each fold's diagnostics); 0 leaves it out."""
-    from .chunking_selection import SELECTION_ROW, ChunkingSelectionTest
     from routekit.backend.cli import default_corpus
     from routekit.segment.corpus import read_corpus
     from routekit.segment.crf import CrfChunker
 
+    from .chunking_selection import SELECTION_ROW, ChunkingSelectionTest
     from .environments import office_environments, office_episodes
 
     instructions = read_corpus(default_corpus())
@@ -258,7 +331,7 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
         train_inst = [i for i in instructions if i.map != fold]
         test_inst = [i for i in instructions if i.map == fold]
         if train_limit:
-            train_inst = train_inst[::max(1, len(train_inst) // train_limit)][:train_limit]
+            train_inst = train_inst[:: max(1, len(train_inst) // train_limit)][:train_limit]
         crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
         tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
         if selecting:
@@ -272,23 +345,45 @@ def evaluate_office(*, rounds: int = 25, configs: Sequence[str] = CONFIGS, jobs:
         fold_params = {f: {"epochs": selection[f]["chosen"]} for f in sorted(envs)}
     else:
         trainer_params["epochs"] = int(epochs)
-    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
-                                   seed=seed, fold_params=fold_params, **trainer_params)
-    passes = (", ".join(f"{f} {p['epochs']}" for f, p in fold_params.items()) + " (inner selection on each fold's "
-              "training floors)") if fold_params else str(trainer_params["epochs"])
-    return {"env": "office",
-            "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
-                        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
-                        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
-                        f"to it; DAgger rounds = {rounds}, training directions per fold = "
-                        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
-                        + (f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
-                           "selector trained on the fold's policy following each training floor chunked by a CRF "
-                           "trained on the other training floor" if selecting else ""),
-            "rows": rows, "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
-            **({"epoch_selection": selection} if selection else {}),
-            **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
-            "history": history}
+    rows, history = evaluate_folds(
+        envs,
+        folds,
+        configs=configs,
+        jobs=jobs,
+        progress=progress,
+        rounds=rounds,
+        seed=seed,
+        fold_params=fold_params,
+        **trainer_params,
+    )
+    passes = (
+        (
+            ", ".join(f"{f} {p['epochs']}" for f, p in fold_params.items()) + " (inner selection on each fold's "
+            "training floors)"
+        )
+        if fold_params
+        else str(trainer_params["epochs"])
+    )
+    return {
+        "env": "office",
+        "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
+        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
+        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
+        f"to it; DAgger rounds = {rounds}, training directions per fold = "
+        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
+        + (
+            f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
+            "selector trained on the fold's policy following each training floor chunked by a CRF "
+            "trained on the other training floor"
+            if selecting
+            else ""
+        ),
+        "rows": rows,
+        "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
+        **({"epoch_selection": selection} if selection else {}),
+        **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
+        "history": history,
+    }
 
 
 def sail_tagger(stata_dir):
@@ -303,9 +398,19 @@ def sail_tagger(stata_dir):
     return SdcTagger().fit([list(floor.directions[i].tokens) for i in idx], [floor.annotations[gold][i] for i in idx])
 
 
-def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25, configs: Sequence[str] = CONFIGS,
-                  jobs: int = 1, seed: int = 0, train_limit: int | None = None, progress: bool = True,
-                  **trainer_params) -> dict:
+def evaluate_sail(
+    data_dir,
+    *,
+    stata_dir,
+    task: str = "single",
+    rounds: int = 25,
+    configs: Sequence[str] = CONFIGS,
+    jobs: int = 1,
+    seed: int = 0,
+    train_limit: int | None = None,
+    progress: bool = True,
+    **trainer_params,
+) -> dict:
     """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
     single sentences (success = full final pose) or paragraphs (success = place); success and error are the mean
     of the three maps' figures, as the published protocol averages them (``per_fold`` has each map's).
@@ -326,24 +431,36 @@ def evaluate_sail(data_dir, *, stata_dir, task: str = "single", rounds: int = 25
     for m in SAIL_MAPS:
         train = [e for e in singles if e.env != m]
         if train_limit:
-            train = train[::max(1, len(train) // train_limit)][:train_limit]
+            train = train[:: max(1, len(train) // train_limit)][:train_limit]
         tests = {"main": [e for e in (paragraphs if task == "paragraph" else singles) if e.env == m]}
         if task == "both":  # the paragraphs followed by the same trained policies
             tests["task:paragraph"] = [e for e in paragraphs if e.env == m]
         folds.append((m, train, tests))
-    rows, history = evaluate_folds(envs, folds, configs=configs, jobs=jobs, progress=progress, rounds=rounds,
-                                   seed=seed, average=True, **trainer_params)
+    rows, history = evaluate_folds(
+        envs,
+        folds,
+        configs=configs,
+        jobs=jobs,
+        progress=progress,
+        rounds=rounds,
+        seed=seed,
+        average=True,
+        **trainer_params,
+    )
 
     def result(t: str, rows: list) -> dict:
-        return {"env": "sail",
-                "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {t} "
-                            "examples; success and error averaged over the three maps, as published); SDCs from the "
-                            "SDC tagger trained on the Stata annotations; success = final pose (place and heading) "
-                            "for single sentences, place for paragraphs; unknown start heading: the four headings "
-                            "tried, lowest mean decision cost kept; mean_error_m is in grid steps; DAgger rounds = "
-                            f"{rounds}, training sentences per fold = {train_limit or 'all'}, seed = {seed}, "
-                            f"passes per round = {trainer_params.get('epochs', DEFAULT_EPOCHS)}",
-                "task": t, "rows": rows}
+        return {
+            "env": "sail",
+            "protocol": f"leave one map out (train on two maps' single sentences, test on the third's {t} "
+            "examples; success and error averaged over the three maps, as published); SDCs from the "
+            "SDC tagger trained on the Stata annotations; success = final pose (place and heading) "
+            "for single sentences, place for paragraphs; unknown start heading: the four headings "
+            "tried, lowest mean decision cost kept; mean_error_m is in grid steps; DAgger rounds = "
+            f"{rounds}, training sentences per fold = {train_limit or 'all'}, seed = {seed}, "
+            f"passes per round = {trainer_params.get('epochs', DEFAULT_EPOCHS)}",
+            "task": t,
+            "rows": rows,
+        }
 
     if task != "both":
         return {**result(task, rows), "history": history}

@@ -65,8 +65,8 @@ spatial-relation word if that is a side word (``turn|right``, ``enter|left``, ``
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -76,25 +76,92 @@ from routekit.segment.sdc import Sdc
 
 from .actions import Action
 
-__all__ = ["GROUPS", "BASE_NAMES", "ABLATIONS", "SdcWords", "sdc_words", "FeatureSpace", "path_geometry",
-           "landmark_geometry", "full_rows", "verb_class"]
+__all__ = [
+    "GROUPS",
+    "BASE_NAMES",
+    "ABLATIONS",
+    "SdcWords",
+    "sdc_words",
+    "FeatureSpace",
+    "path_geometry",
+    "landmark_geometry",
+    "full_rows",
+    "verb_class",
+]
 
-_PATH = ["length", "net_turn", "total_turn", "straightness", "final_cos", "final_sin", "final_ahead", "final_left",
-         "final_right", "final_behind", "intersections", "halls_left", "halls_right", "doors_left", "doors_right",
-         "ends_door", "door_left", "door_right", "door_ahead", "door_nth_0", "door_nth_1", "door_nth_2",
-         "door_nth_3", "hall_nth_0", "hall_nth_1", "hall_nth_2", "dead_end", "empty", "edges_1", "edges_2",
-         "edges_3", "edges_4_or_more", "inter_1", "inter_2", "inter_3_or_more"]
-_LANDMARK = ["no_landmark", "lm_d_start", "lm_d_end", "lm_d_min", "lm_towards", "lm_start_front", "lm_start_left",
-             "lm_start_right", "lm_start_behind", "lm_end_front", "lm_end_left", "lm_end_right", "lm_end_behind",
-             "lm_at_end", "lm_past", "lm_through", "lm_around"]
+_PATH = [
+    "length",
+    "net_turn",
+    "total_turn",
+    "straightness",
+    "final_cos",
+    "final_sin",
+    "final_ahead",
+    "final_left",
+    "final_right",
+    "final_behind",
+    "intersections",
+    "halls_left",
+    "halls_right",
+    "doors_left",
+    "doors_right",
+    "ends_door",
+    "door_left",
+    "door_right",
+    "door_ahead",
+    "door_nth_0",
+    "door_nth_1",
+    "door_nth_2",
+    "door_nth_3",
+    "hall_nth_0",
+    "hall_nth_1",
+    "hall_nth_2",
+    "dead_end",
+    "empty",
+    "edges_1",
+    "edges_2",
+    "edges_3",
+    "edges_4_or_more",
+    "inter_1",
+    "inter_2",
+    "inter_3_or_more",
+]
+_LANDMARK = [
+    "no_landmark",
+    "lm_d_start",
+    "lm_d_end",
+    "lm_d_min",
+    "lm_towards",
+    "lm_start_front",
+    "lm_start_left",
+    "lm_start_right",
+    "lm_start_behind",
+    "lm_end_front",
+    "lm_end_left",
+    "lm_end_right",
+    "lm_end_behind",
+    "lm_at_end",
+    "lm_past",
+    "lm_through",
+    "lm_around",
+]
 _SIM = ["sim_exact", "sim_lemma", "sim_path", "sim_wup"]
-_SIM_X = [f"{s}*{g}" for s in ("sim_exact", "sim_wup") for g in ("lm_at_end", "lm_past", "lm_through",
-                                                                   "lm_towards", "lm_d_end")]
+_SIM_X = [
+    f"{s}*{g}"
+    for s in ("sim_exact", "sim_wup")
+    for g in ("lm_at_end", "lm_past", "lm_through", "lm_towards", "lm_d_end")
+]
 _STOP = ["stop", "stop_canon", "stop_d_length", "stop_d_turn", "stop_d_doors", "stop_empty"]
 _SIM_X_COLS = [_LANDMARK[1:].index(g) for g in ("lm_at_end", "lm_past", "lm_through", "lm_towards", "lm_d_end")]
 _DECODER = ["dec_end", "dec_toward"]
-GROUPS = {"path": _PATH, "landmark": _LANDMARK, "similarity": _SIM, "similarity_x_landmark": _SIM_X, "stop": _STOP,
-          "decoder": _DECODER}
+GROUPS = {
+    "path": _PATH,
+    "landmark": _LANDMARK,
+    "similarity": _SIM,
+    "similarity_x_landmark": _SIM_X,
+    "stop": _STOP,
+    "decoder": _DECODER,
+}
 BASE_NAMES = tuple(n for g in GROUPS.values() for n in g)
 _COL = {n: i for i, n in enumerate(BASE_NAMES)}
 _NPATH = len(_PATH)
@@ -111,8 +178,31 @@ ABLATIONS = {
 learner instead); ``no-decoder`` (not a Table I row) drops the Stata planner's advice."""
 
 _SIDE_WORDS = {"left", "right", "straight", "ahead", "around", "back"}
-_CUE_WORDS = {"first", "second", "third", "fourth", "1st", "2nd", "3rd", "last", "end", "next", "left", "right",
-              "straight", "ahead", "far", "final", "two", "three", "one", "once", "twice", "four", "five"}
+_CUE_WORDS = {
+    "first",
+    "second",
+    "third",
+    "fourth",
+    "1st",
+    "2nd",
+    "3rd",
+    "last",
+    "end",
+    "next",
+    "left",
+    "right",
+    "straight",
+    "ahead",
+    "far",
+    "final",
+    "two",
+    "three",
+    "one",
+    "once",
+    "twice",
+    "four",
+    "five",
+}
 _STOPWORDS = {"the", "a", "an", "your", "to", "of", "on", "at", "in", "you", "that", "this", "it", "its"}
 
 
@@ -174,8 +264,13 @@ def _observed_view(env, smap):
         return None
     view = smap.derived.get("path_features")
     if view is None:
-        view = smap.derived["path_features"] = (smap.known_graph().adj, frozenset(smap.frontier()),
-                                                env.observed_crossings(smap), env.observed_door_xy(smap), {})
+        view = smap.derived["path_features"] = (
+            smap.known_graph().adj,
+            frozenset(smap.frontier()),
+            env.observed_crossings(smap),
+            env.observed_door_xy(smap),
+            {},
+        )
     return view
 
 
@@ -185,8 +280,11 @@ def _place_signature(view, place: str) -> tuple:
     adj, _, crossings, door_xy, memo = view
     sig = memo.get(place)
     if sig is None:
-        sig = memo[place] = (tuple(sorted(adj[place])), crossings is None or place in crossings,
-                             door_xy.get(place) if door_xy else None)
+        sig = memo[place] = (
+            tuple(sorted(adj[place])),
+            crossings is None or place in crossings,
+            door_xy.get(place) if door_xy else None,
+        )
     return sig
 
 
@@ -217,7 +315,7 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
     (-1.0, 1)
     """
     view = _observed_view(env, smap)
-    if view is not None:   # the same path under the same view: what was computed (most decisions repeat paths)
+    if view is not None:  # the same path under the same view: what was computed (most decisions repeat paths)
         hit = view[4].get((tuple(path), h0, hf))
         if hit is not None:
             return hit
@@ -290,7 +388,7 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
     door_end = bool(door_xy) and len(path) > 1 and path[-1] in door_xy
     if last_kind == "door" or door_end:
         f[c["ends_door"]] = 1.0
-        if door_end:   # the side the door object lies on, for a walker arriving along the last edge
+        if door_end:  # the side the door object lies on, for a walker arriving along the last edge
             side = _door_sides(env, path[-1], heads[-1], door_xy)[0]
         else:
             side = _side(heads[-1] - (heads[-2] if len(heads) > 1 else h0))
@@ -303,8 +401,9 @@ def path_geometry(env, path: Sequence[str], h0: float, hf: float | None, smap=No
     if fs in ("left", "right"):
         before = sum(n[f"halls_{fs}"] for n in per_node)
         f[c[f"hall_nth_{min(before, 2)}"]] = 1.0
-    ahead = path[-1] in frontier or any(_side(env.heading_to(path[-1], m) - hf) == "ahead" and d.get("kind") != "door"
-                                        for m, d in adj[path[-1]].items())
+    ahead = path[-1] in frontier or any(
+        _side(env.heading_to(path[-1], m) - hf) == "ahead" and d.get("kind") != "door" for m, d in adj[path[-1]].items()
+    )
     f[c["dead_end"]] = 0.0 if ahead else 1.0
     f[c["empty"]] = 1.0 if len(path) == 1 else 0.0
     if len(path) > 1:
@@ -377,8 +476,9 @@ def landmark_geometry(env, path: Sequence[str], h0: float, hf: float, landmark: 
     near = 0.1 * s
     f[c["lm_at_end"]] = 1.0 if d_end <= near else 0.0
     behind_at_end = f[c["lm_end_behind"]] == 1.0 or f[c["lm_end_left"]] == 1.0 or f[c["lm_end_right"]] == 1.0
-    f[c["lm_past"]] = 1.0 if interior and d_min + near < min(d_start, d_end) and behind_at_end \
-        and f[c["lm_end_front"]] == 0 else 0.0
+    f[c["lm_past"]] = (
+        1.0 if interior and d_min + near < min(d_start, d_end) and behind_at_end and f[c["lm_end_front"]] == 0 else 0.0
+    )
     f[c["lm_through"]] = 1.0 if d_min <= near and d_end > near else 0.0
     f[c["lm_around"]] = 1.0 if sweep > 135.0 else 0.0
     f.flags.writeable = False  # shared by every later hit
@@ -471,7 +571,7 @@ class FeatureSpace:
         if not n:
             return B
         h0 = sdc_start_heading
-        geo = {}   # one path row per movement: its landmark variants share it
+        geo = {}  # one path row per movement: its landmark variants share it
         for a in actions:
             k = (a.path, a.end.heading)
             if k not in geo:
@@ -482,22 +582,26 @@ class FeatureSpace:
         with_mark = np.flatnonzero(marks >= 0)
         B[marks < 0, o] = 1.0
         if len(with_mark):
-            lm = np.array([landmark_geometry(env, actions[r].path, h0, actions[r].end.heading, actions[r].landmark)
-                           for r in with_mark])
-            B[with_mark, o + 1:o + len(_LANDMARK)] = lm
+            lm = np.array(
+                [
+                    landmark_geometry(env, actions[r].path, h0, actions[r].end.heading, actions[r].landmark)
+                    for r in with_mark
+                ]
+            )
+            B[with_mark, o + 1 : o + len(_LANDMARK)] = lm
             if lm_words:
                 ids, inverse = np.unique(marks[with_mark], return_inverse=True)
                 sim = np.array([self.similarity(lm_words, env.landmarks[i].name) for i in ids])[inverse]
                 so = o + len(_LANDMARK)
-                B[with_mark, so:so + 4] = sim
-                B[with_mark, so + 4:so + 14] = (sim[:, [0, 3], None] * lm[:, None, _SIM_X_COLS]).reshape(-1, 10)
+                B[with_mark, so : so + 4] = sim
+                B[with_mark, so + 4 : so + 14] = (sim[:, [0, 3], None] * lm[:, None, _SIM_X_COLS]).reshape(-1, 10)
         so = _COL["stop"]
         for r in (r for r, a in enumerate(actions) if a.is_stop):
             geo = B[r, :_NPATH]
             B[r, so] = 1.0
             if canon is not None:
                 diff = geo - canon
-                B[r, so + 1] = float(np.sqrt(np.mean(diff ** 2)))
+                B[r, so + 1] = float(np.sqrt(np.mean(diff**2)))
                 B[r, so + 2] = abs(diff[_PATH.index("length")])
                 B[r, so + 3] = abs(diff[_PATH.index("net_turn")])
                 B[r, so + 4] = abs(diff[_PATH.index("doors_left")]) + abs(diff[_PATH.index("doors_right")])
@@ -505,15 +609,21 @@ class FeatureSpace:
         return B * self.mask
 
     def to_json(self) -> dict:
-        return {"indicators": list(self.indicators),
-                "canonical": {k: [float(x) for x in v] for k, v in self.canonical.items()},
-                "drop": list(self.drop), "use_indicators": self.use_indicators}
+        return {
+            "indicators": list(self.indicators),
+            "canonical": {k: [float(x) for x in v] for k, v in self.canonical.items()},
+            "drop": list(self.drop),
+            "use_indicators": self.use_indicators,
+        }
 
     @classmethod
-    def from_json(cls, doc: dict) -> "FeatureSpace":
-        return cls(indicators=tuple(doc["indicators"]),
-                   canonical={k: np.asarray(v, dtype=float) for k, v in doc["canonical"].items()},
-                   drop=tuple(doc["drop"]), use_indicators=bool(doc["use_indicators"]))
+    def from_json(cls, doc: dict) -> FeatureSpace:
+        return cls(
+            indicators=tuple(doc["indicators"]),
+            canonical={k: np.asarray(v, dtype=float) for k, v in doc["canonical"].items()},
+            drop=tuple(doc["drop"]),
+            use_indicators=bool(doc["use_indicators"]),
+        )
 
 
 def full_rows(B: np.ndarray, active: np.ndarray, n_indicators: int) -> sp.csr_matrix:

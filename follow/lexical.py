@@ -21,8 +21,8 @@ import re
 import shutil
 import warnings
 from collections import deque
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -47,19 +47,22 @@ _LEXICOGRAPHER_FILES = (
 ).split()
 _CATEGORY = {"noun": 1, "verb": 2, "adj": 3, "adv": 4}
 
-_REQUIRED_FILES = tuple(f"{kind}.{pos}" for kind in ("index", "data") for pos in ("noun", "verb", "adj", "adv")) + tuple(
-    f"{pos}.exc" for pos in ("noun", "verb", "adj", "adv"))
+_REQUIRED_FILES = tuple(
+    f"{kind}.{pos}" for kind in ("index", "data") for pos in ("noun", "verb", "adj", "adv")
+) + tuple(f"{pos}.exc" for pos in ("noun", "verb", "adj", "adv"))
 _OPTIONAL_FILES = ("cntlist.rev", "index.sense")
 
 # Words that never name a landmark: determiners, pronouns, prepositions, conjunctions.
-_FUNCTION_WORDS = frozenset("""
+_FUNCTION_WORDS = frozenset(
+    """
 a an the this that these those there here it its your you my our their his her them they we i me
 some any each every all both either neither another other such what which who whose
 of to at in on into onto from by with without for as near past through toward towards until till up down
 over under between across along around behind before after beyond inside outside off out
 and or but nor then so if when while than
 is are be will should would can could shall just very
-""".split())
+""".split()
+)
 
 _WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
 
@@ -73,20 +76,24 @@ def lexnames_text() -> str:
     >>> len(lines), lines[6]
     (45, '06\\tnoun.artifact\\t1')
     """
-    return "".join(f"{i:02d}\t{name}\t{_CATEGORY[name.split('.')[0]]}\n"
-                   for i, name in enumerate(_LEXICOGRAPHER_FILES))
+    return "".join(f"{i:02d}\t{name}\t{_CATEGORY[name.split('.')[0]]}\n" for i, name in enumerate(_LEXICOGRAPHER_FILES))
 
 
 def _source_manifest(source: Path) -> dict:
     """Names, sizes and modification times of the database files: the cache is rebuilt when they change."""
     missing = [name for name in _REQUIRED_FILES if not (source / name).is_file()]
     if missing:
-        raise DataDirError(f"WordNet database not found (missing {', '.join(missing[:3])}"
-                           f"{', ...' if len(missing) > 3 else ''}); install it with `apt-get install wordnet-base`"
-                           " or point $ROUTEKIT_WORDNET at a WordNet 3.0 dict folder", path=source)
+        raise DataDirError(
+            f"WordNet database not found (missing {', '.join(missing[:3])}"
+            f"{', ...' if len(missing) > 3 else ''}); install it with `apt-get install wordnet-base`"
+            " or point $ROUTEKIT_WORDNET at a WordNet 3.0 dict folder",
+            path=source,
+        )
     files = [name for name in _REQUIRED_FILES + _OPTIONAL_FILES if (source / name).is_file()]
-    return {"source": str(source),
-            "files": {name: [(source / name).stat().st_size, (source / name).stat().st_mtime_ns] for name in files}}
+    return {
+        "source": str(source),
+        "files": {name: [(source / name).stat().st_size, (source / name).stat().st_mtime_ns] for name in files},
+    }
 
 
 def _build_corpus_folder(source: Path, corpus: Path, manifest: dict) -> None:
@@ -158,7 +165,7 @@ def _open_reader(nltk_data: Path):
         def map_wn(self, version="wordnet"):
             return None
 
-        @functools.cache
+        @functools.cache  # noqa: B019  (one reader per process: the cache lives as long as it does)
         def get_version(self):
             # NLTK re-reads the adjective data file on every call, and path / Wu-Palmer similarity call it for
             # every synset pair; the version of an open database cannot change, so it is read once.
@@ -315,8 +322,7 @@ class LexicalSimilarity:
         if cached is None:
             landmark, label = content_words(list(words)), content_words(name)
             stored = self._stored().get(_memo_key(landmark, label))
-            cached = (np.array(stored, dtype=float) if stored is not None
-                      else self._compute(landmark, label))
+            cached = np.array(stored, dtype=float) if stored is not None else self._compute(landmark, label)
             if stored is None:
                 self._new[_memo_key(landmark, label)] = [float(v) for v in cached]
             self._scores[key] = cached
@@ -357,7 +363,7 @@ class LexicalSimilarity:
         try:
             atomic_write_text(self.memo_file, json.dumps({"wordnet": self._memo_tag(), "scores": merged}) + "\n")
         except OSError:
-            return   # a memo that cannot be written is no error
+            return  # a memo that cannot be written is no error
         self._memo, self._new = merged, {}
 
     def _compute(self, landmark: list[str], name: list[str]) -> np.ndarray:

@@ -39,8 +39,17 @@ from routekit.segment.errors import ModelError
 
 from .features import FeatureSpace
 
-__all__ = ["LinearPolicy", "Decisions", "hinge_subgradient", "subgradient_step", "softmax_objective", "softmax_fit",
-           "choose", "POLICY_FORMAT", "POLICY_VERSION"]
+__all__ = [
+    "LinearPolicy",
+    "Decisions",
+    "hinge_subgradient",
+    "subgradient_step",
+    "softmax_objective",
+    "softmax_fit",
+    "choose",
+    "POLICY_FORMAT",
+    "POLICY_VERSION",
+]
 
 POLICY_FORMAT = "routekit-policy"
 POLICY_VERSION = 1
@@ -92,8 +101,11 @@ class LinearPolicy:
             (not base64, or a CRF model file that is truncated or edited).
         """
         if self.tagger is None:
-            raise ModelError("policy file carries no SDC tagger (written before policy files kept one, or edited): "
-                             "train it again with `routekit policy train --env stata`", path=path)
+            raise ModelError(
+                "policy file carries no SDC tagger (written before policy files kept one, or edited): "
+                "train it again with `routekit policy train --env stata`",
+                path=path,
+            )
         from routekit.segment.sdc_tagger import SdcTagger
 
         try:
@@ -105,9 +117,15 @@ class LinearPolicy:
 
     # -- files ----------------------------------------------------------------------------------------------
     def to_json(self, env: str) -> dict:
-        body = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "env": env,
-                "feature_names": self.features.names(), "features": self.features.to_json(),
-                "weights": [float(x) for x in self.flat()], "params": dict(self.params, t=self.t)}
+        body = {
+            "format": POLICY_FORMAT,
+            "version": POLICY_VERSION,
+            "env": env,
+            "feature_names": self.features.names(),
+            "features": self.features.to_json(),
+            "weights": [float(x) for x in self.flat()],
+            "params": dict(self.params, t=self.t),
+        }
         if self.planner is not None:
             body["planner"] = self.planner
         if self.tagger is not None:
@@ -121,7 +139,7 @@ class LinearPolicy:
             fh.write("\n")
 
     @classmethod
-    def load(cls, path) -> tuple["LinearPolicy", str]:
+    def load(cls, path) -> tuple[LinearPolicy, str]:
         """``(policy, env name)`` from a policy file; :class:`ModelError` on anything wrong with it."""
         path = Path(path)
         try:
@@ -133,8 +151,9 @@ class LinearPolicy:
         if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
             raise ModelError(f'not a routekit policy file (no "format": "{POLICY_FORMAT}")', path=path)
         if doc.get("version") != POLICY_VERSION:
-            raise ModelError(f"policy file version {doc.get('version')!r}; this routekit reads {POLICY_VERSION}",
-                             path=path)
+            raise ModelError(
+                f"policy file version {doc.get('version')!r}; this routekit reads {POLICY_VERSION}", path=path
+            )
         digest = doc.pop("sha256", None)
         if digest != _digest(doc):
             raise ModelError("policy file checksum mismatch: the file was edited or truncated", path=path)
@@ -156,8 +175,7 @@ class LinearPolicy:
         tagger = doc.get("tagger")
         if tagger is not None and not isinstance(tagger, dict):
             raise ModelError("malformed policy file (tagger is not an object)", path=path)
-        return (cls(feats, flat[:nb], flat[nb:], t=t, params=params, planner=planner, tagger=tagger),
-                str(doc["env"]))
+        return (cls(feats, flat[:nb], flat[nb:], t=t, params=params, planner=planner, tagger=tagger), str(doc["env"]))
 
 
 def _digest(body: dict) -> str:
@@ -194,8 +212,9 @@ class Decisions:
         return int(sum(self.counts))
 
 
-def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, expert: int
-                      ) -> tuple[float, int, np.ndarray]:
+def hinge_subgradient(
+    policy: LinearPolicy, B: np.ndarray, active: np.ndarray, expert: int
+) -> tuple[float, int, np.ndarray]:
     """One decision's hinge loss (Eq. 7), loss-augmented action a' (Eq. 10) and the data part of Eq. 9's
     subgradient in base coordinates, ``d = B[a*] - B[a']``, as ``(loss, a', d)``: the full phi difference is
     ``d`` on the base block and on the block of each active indicator.
@@ -222,8 +241,15 @@ def hinge_subgradient(policy: LinearPolicy, B: np.ndarray, active: np.ndarray, e
     return loss, a, B[expert] - B[a]
 
 
-def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0.02, gamma: float = 0.5,
-                     lam: float = 1e-4, rng: np.random.Generator | None = None) -> float:
+def subgradient_step(
+    policy: LinearPolicy,
+    data: Decisions,
+    *,
+    alpha0: float = 0.02,
+    gamma: float = 0.5,
+    lam: float = 1e-4,
+    rng: np.random.Generator | None = None,
+) -> float:
     """One pass of Eq. 11 over the aggregated decisions with ``alpha_t = alpha0 / t^gamma`` (``t``: passes so far,
     this one included): for each decision, in ``rng``'s random order (or stored order),
     ``w <- w - alpha_t (count / mean count) (lambda w + phi(s, a*) - phi(s, a'))`` -- a decision visited ``count``
@@ -240,7 +266,7 @@ def subgradient_step(policy: LinearPolicy, data: Decisions, *, alpha0: float = 0
     counts = np.asarray(data.counts, dtype=float)
     weights = counts / counts.mean()
     policy.t += 1
-    alpha = alpha0 / policy.t ** gamma
+    alpha = alpha0 / policy.t**gamma
     loss_sum = 0.0
     for k in order:
         B = data.blocks[k].astype(np.float64)
@@ -286,7 +312,7 @@ def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, n
     w, W = x[:nb], x[nb:].reshape(ni, nb)
     E = (w[None, :] + A @ W).astype(np.float32)
     sizes = np.diff(offsets)
-    c = np.einsum("ij,ij->i", rows, np.repeat(E, sizes, axis=0))   # each decision's rows are contiguous
+    c = np.einsum("ij,ij->i", rows, np.repeat(E, sizes, axis=0))  # each decision's rows are contiguous
     starts = offsets[:-1]
     m = np.minimum.reduceat(c, starts)
     z = np.exp(-(c - np.repeat(m, sizes)))
@@ -295,8 +321,9 @@ def softmax_objective(x: np.ndarray, stacked, weights: np.ndarray, lam: float, n
     g = -(z / np.repeat(Z, sizes)) * np.repeat(weights, sizes)
     g[expert_rows] += weights
     # per-decision sums of g_r * row_r: one sparse (decisions x rows) product, no temporary of the rows' size
-    GE = np.asarray(sp.csr_matrix((g.astype(np.float32), S, offsets), shape=(len(starts), len(rows))) @ rows,
-                    dtype=np.float64)   # float32 like the rows: no upcast copy of them
+    GE = np.asarray(
+        sp.csr_matrix((g.astype(np.float32), S, offsets), shape=(len(starts), len(rows))) @ rows, dtype=np.float64
+    )  # float32 like the rows: no upcast copy of them
     grad = np.concatenate([GE.sum(axis=0), np.asarray(A.T @ GE).ravel()]) / weights.sum()
     value = float(weights @ nll) / weights.sum()
     return value + 0.5 * lam * float(x @ x), grad + lam * x
@@ -330,8 +357,14 @@ def softmax_fit(policy: LinearPolicy, data: Decisions, *, lam: float = 1e-5, max
     nb = policy.features.n_base
     stacked = _stacked(data, len(policy.features.indicators))
     counts = np.asarray(data.counts, dtype=np.float64)
-    res = minimize(softmax_objective, policy.flat(), args=(stacked, counts, lam, nb), jac=True, method="L-BFGS-B",
-                   options={"maxiter": max_iter, "ftol": 1e-7})
+    res = minimize(
+        softmax_objective,
+        policy.flat(),
+        args=(stacked, counts, lam, nb),
+        jac=True,
+        method="L-BFGS-B",
+        options={"maxiter": max_iter, "ftol": 1e-7},
+    )
     policy.w = res.x[:nb].copy()
     policy.W = res.x[nb:].reshape(policy.W.shape).copy()
     policy.t += 1

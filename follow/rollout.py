@@ -16,8 +16,8 @@ to the end on ties, or none.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -37,8 +37,14 @@ def reached(pose: Pose, goal) -> bool:
     return goal.heading is None or abs((pose.heading - goal.heading + 180) % 360 - 180) < 1.0
 
 
-def expert_choice(env: Environment, features: FeatureSpace, actions: list[Action], pose: Pose, subgoal,
-                  landmark_words: tuple[str, ...]) -> int:
+def expert_choice(
+    env: Environment,
+    features: FeatureSpace,
+    actions: list[Action],
+    pose: Pose,
+    subgoal,
+    landmark_words: tuple[str, ...],
+) -> int:
     """The row of A_s the expert takes (module docstring)."""
     if reached(pose, subgoal):
         movement = [i for i, a in enumerate(actions) if a.is_stop]
@@ -92,9 +98,20 @@ class Trace:
 Actor = Callable[[np.ndarray, np.ndarray, list, int | None], int]
 
 
-def follow_dir(env: Environment, episode: Episode, features: FeatureSpace, actor: Actor, *, full_map: bool = False,
-               max_steps: int = 40, max_sdc_steps: int = 8, label: bool = False, record=None,
-               object_radius: float | None = None, max_objects: int = 3) -> Trace:
+def follow_dir(
+    env: Environment,
+    episode: Episode,
+    features: FeatureSpace,
+    actor: Actor,
+    *,
+    full_map: bool = False,
+    max_steps: int = 40,
+    max_sdc_steps: int = 8,
+    label: bool = False,
+    record=None,
+    object_radius: float | None = None,
+    max_objects: int = 3,
+) -> Trace:
     """Fig. 3's FOLLOW_DIR with ``actor(B, active, actions, expert_row) -> row`` as pi_cur_sdc.
 
     With ``label`` the expert's row is computed at every state (needs ``episode.subgoals``) and passed to the
@@ -108,11 +125,12 @@ def follow_dir(env: Environment, episode: Episode, features: FeatureSpace, actor
     while cur < n and steps < max_steps:
         smap.observe(env.perceive(pose))
         sdc = episode.sdcs[cur]
-        actions = with_landmarks(env, smap, candidate_moves(env, smap, pose, sdc_start),
-                                 object_radius=object_radius, max_objects=max_objects)
+        actions = with_landmarks(
+            env, smap, candidate_moves(env, smap, pose, sdc_start), object_radius=object_radius, max_objects=max_objects
+        )
         B = features.rows(env, sdc, sdc_start.heading, actions, smap)
         planner = getattr(env, "planner", None)
-        if planner is not None:   # the decoder group (a Stata floor's receding-horizon plan over M)
+        if planner is not None:  # the decoder group (a Stata floor's receding-horizon plan over M)
             planner.fill(B, env, episode, cur, sdc_start, pose, smap, actions, features.mask)
         unit, unit_last = episode.unit_of(cur)
         last = unit_last if episode.last_per_unit else cur == n - 1

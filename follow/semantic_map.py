@@ -12,8 +12,8 @@ and edges copied into a graph of their own (rebuilt only when M grows).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 import networkx as nx
 
@@ -62,7 +62,7 @@ class SemanticMap:
         self.version = 0
         self._known = None
         self._paths: dict = {}
-        self.derived: dict = {}   # what consumers compute from M (the path features' view), emptied when M changes
+        self.derived: dict = {}  # what consumers compute from M (the path features' view), emptied when M changes
 
     def observe(self, obs: Observation) -> None:
         """Add what was perceived (Fig. 3, line 10: M <- PERCEIVE_WORLD(M))."""

@@ -47,8 +47,8 @@ SAIL's), and the second stage learns again with both. Everything it fits reads t
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import networkx as nx
 import numpy as np
@@ -57,16 +57,69 @@ from routekit.backend.stata_places import PlaceGraph, place_graph, region_anchor
 
 from .stata_marginal import LANDMARK_ORDER, goal_gradient
 
-__all__ = ["goal_alignment", "object_scores", "GEOMETRY", "LANDMARK", "FEATURES", "DecoderSpace", "Decoded", "Grounding", "decoder_space", "viterbi_step",
-           "sdc_inputs", "grounding", "landmark_columns", "transition_features", "transition_scores", "viterbi",
-           "kbest", "GlobalDecoder", "learn_lexicon"]
+__all__ = [
+    "goal_alignment",
+    "object_scores",
+    "GEOMETRY",
+    "LANDMARK",
+    "FEATURES",
+    "DecoderSpace",
+    "Decoded",
+    "Grounding",
+    "decoder_space",
+    "viterbi_step",
+    "sdc_inputs",
+    "grounding",
+    "landmark_columns",
+    "transition_features",
+    "transition_scores",
+    "viterbi",
+    "kbest",
+    "GlobalDecoder",
+    "learn_lexicon",
+]
 
-GEOMETRY = ("bias", "stay", "turn_left", "turn_right", "turn_back", "move", "length", "len_lt5", "len_5_15",
-            "len_15_30", "len_ge30", "dep_ahead", "dep_left", "dep_right", "dep_back", "fin_ahead", "fin_left",
-            "fin_right", "fin_behind", "net_turn", "n_turns", "inter", "inter_0", "inter_1", "inter_2",
-            "inter_3p", "doors_left", "doors_right", "doors_through", "to_intersection", "to_door", "to_end",
-            "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
-            "door_nth_2", "door_nth_3p")
+GEOMETRY = (
+    "bias",
+    "stay",
+    "turn_left",
+    "turn_right",
+    "turn_back",
+    "move",
+    "length",
+    "len_lt5",
+    "len_5_15",
+    "len_15_30",
+    "len_ge30",
+    "dep_ahead",
+    "dep_left",
+    "dep_right",
+    "dep_back",
+    "fin_ahead",
+    "fin_left",
+    "fin_right",
+    "fin_behind",
+    "net_turn",
+    "n_turns",
+    "inter",
+    "inter_0",
+    "inter_1",
+    "inter_2",
+    "inter_3p",
+    "doors_left",
+    "doors_right",
+    "doors_through",
+    "to_intersection",
+    "to_door",
+    "to_end",
+    "to_open",
+    "door_end_left",
+    "door_end_right",
+    "door_end_ahead",
+    "door_nth_1",
+    "door_nth_2",
+    "door_nth_3p",
+)
 LANDMARK = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_towards", "lex_end", "lex_along")
 FEATURES = GEOMETRY + LANDMARK
 assert LANDMARK == LANDMARK_ORDER, "stata_marginal.expected_features fills the landmark block in this order"
@@ -161,8 +214,14 @@ class DecoderSpace:
         return self.pair_nodes[p] if p >= 0 else (self.place_of_state(int(self.src[t])),)
 
 
-def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
-                  max_move: float | None = None, starts: Sequence[str] | None = None) -> DecoderSpace:
+def decoder_space(
+    env,
+    *,
+    places: PlaceGraph | None = None,
+    sight: float = 10.0,
+    max_move: float | None = None,
+    starts: Sequence[str] | None = None,
+) -> DecoderSpace:
     """The :class:`DecoderSpace` of a :class:`~routekit.follow.stata_environment.StataEnvironment`.
 
     Parameters
@@ -220,14 +279,13 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
                 pair_src.append(pidx[a])
                 pair_dst.append(pidx[b])
                 pair_nodes.append(tuple(paths[b]))
-    n_pairs = len(pair_nodes)
     node_index = {n: i for i, n in enumerate(g)}
     pf = _pair_features(env, pg, pair_nodes, nodes, pair_dst)
     # transitions: stays (every facing at the same place) and moves (every pair from the state's place)
     by_src_place: dict[int, list[int]] = {}
     for p, a in enumerate(pair_src):
         by_src_place.setdefault(a, []).append(p)
-    src, dst, pair, rows = [], [], [], []
+    src, dst, pair = [], [], []
     for s in range(len(st_place)):
         a = int(st_place[s])
         first, hs = heads_of[nodes[a]]
@@ -258,10 +316,31 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
     G[np.ix_(mv, [_G[c] for c in ("fin_ahead", "fin_left", "fin_right", "fin_behind")])] = _quadrant(fin)
     G[mv, _G["net_turn"]] = np.clip((dep + pf["net_interior"][pm]) / 90.0, -4, 4) / 4.0
     G[mv, _G["n_turns"]] = np.minimum(pf["n_turns"][pm] + (np.abs(dep) > 45), 6) / 3.0
-    for c in ("length", "len_lt5", "len_5_15", "len_15_30", "len_ge30", "inter", "inter_0", "inter_1", "inter_2",
-              "inter_3p", "doors_left", "doors_right", "doors_through", "to_intersection", "to_door", "to_end",
-              "to_open", "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
-              "door_nth_2", "door_nth_3p"):
+    for c in (
+        "length",
+        "len_lt5",
+        "len_5_15",
+        "len_15_30",
+        "len_ge30",
+        "inter",
+        "inter_0",
+        "inter_1",
+        "inter_2",
+        "inter_3p",
+        "doors_left",
+        "doors_right",
+        "doors_through",
+        "to_intersection",
+        "to_door",
+        "to_end",
+        "to_open",
+        "door_end_left",
+        "door_end_right",
+        "door_end_ahead",
+        "door_nth_1",
+        "door_nth_2",
+        "door_nth_3p",
+    ):
         G[mv, _G[c]] = pf[c][pm]
     # interior roadmap nodes of each pair, for the along-the-path landmark terms (the start node stands in for
     # a path with no interior node)
@@ -274,18 +353,44 @@ def decoder_space(env, *, places: PlaceGraph | None = None, sight: float = 10.0,
     # per state: the nearness of the objects in front of (within 45 degrees) and behind (135 or more) its facing
     state_node = np.array([node_index[nodes[a]] for a in st_place], dtype=np.int64)
     oxy = np.array([t.centroid for t in floor.objects]).reshape(-1, 2)
-    bearing = np.degrees(np.arctan2(oxy[None, :, 1] - env.xy[state_node][:, None, 1],
-                                    oxy[None, :, 0] - env.xy[state_node][:, None, 0]))
+    bearing = np.degrees(
+        np.arctan2(oxy[None, :, 1] - env.xy[state_node][:, None, 1], oxy[None, :, 0] - env.xy[state_node][:, None, 0])
+    )
     rel = np.abs(_wrap(bearing - st_head[:, None]))
     front = np.where(rel <= 45, vis[state_node], 0.0)
     back = np.where(rel >= 135, vis[state_node], 0.0)
     order = np.argsort(dst, kind="stable")
     counts = np.bincount(dst, minlength=len(st_place))
     group_start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    return DecoderSpace(env, pg, tuple(nodes), st_place, st_head, src, dst, pair, G, np.array(pair_src),
-                        np.array(pair_dst), tuple(pair_nodes), np.array(ptr), np.array(idx, dtype=np.int64), vis,
-                        near, dist, tuple(t.name for t in floor.objects), front, back, state_node, counts, order,
-                        group_start, sight, dict(anchors), n_ends)
+    return DecoderSpace(
+        env,
+        pg,
+        tuple(nodes),
+        st_place,
+        st_head,
+        src,
+        dst,
+        pair,
+        G,
+        np.array(pair_src),
+        np.array(pair_dst),
+        tuple(pair_nodes),
+        np.array(ptr),
+        np.array(idx, dtype=np.int64),
+        vis,
+        near,
+        dist,
+        tuple(t.name for t in floor.objects),
+        front,
+        back,
+        state_node,
+        counts,
+        order,
+        group_start,
+        sight,
+        dict(anchors),
+        n_ends,
+    )
 
 
 def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
@@ -294,12 +399,38 @@ def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
     g = env.graph
     floor = env.floor
     n = len(pair_nodes)
-    out = {c: np.zeros(n) for c in ("departure", "arrival", "net_interior", "n_turns", "length", "len_lt5",
-                                      "len_5_15", "len_15_30", "len_ge30", "inter", "inter_0", "inter_1",
-                                      "inter_2", "inter_3p", "doors_left", "doors_right", "doors_through",
-                                      "to_intersection", "to_door", "to_end", "to_open",
-                                      "door_end_left", "door_end_right", "door_end_ahead", "door_nth_1",
-                                      "door_nth_2", "door_nth_3p")}
+    out = {
+        c: np.zeros(n)
+        for c in (
+            "departure",
+            "arrival",
+            "net_interior",
+            "n_turns",
+            "length",
+            "len_lt5",
+            "len_5_15",
+            "len_15_30",
+            "len_ge30",
+            "inter",
+            "inter_0",
+            "inter_1",
+            "inter_2",
+            "inter_3p",
+            "doors_left",
+            "doors_right",
+            "doors_through",
+            "to_intersection",
+            "to_door",
+            "to_end",
+            "to_open",
+            "door_end_left",
+            "door_end_right",
+            "door_end_ahead",
+            "door_nth_1",
+            "door_nth_2",
+            "door_nth_3p",
+        )
+    }
     door_xy = {k: floor.objects[k].centroid for k in pg.door_node}
     doors_at: dict[str, list[int]] = {}
     for k, node in pg.door_node.items():
@@ -313,8 +444,9 @@ def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
         out["n_turns"][p] = float((np.abs(turns) > 45).sum())
         length = sum(g.edges[a, b]["length"] for a, b in zip(path, path[1:]))
         out["length"][p] = min(length, 60.0) / 10.0
-        out["len_lt5" if length < 5 else "len_5_15" if length < 15 else "len_15_30" if length < 30
-            else "len_ge30"][p] = 1.0
+        out["len_lt5" if length < 5 else "len_5_15" if length < 15 else "len_15_30" if length < 30 else "len_ge30"][
+            p
+        ] = 1.0
         ends = {pg.cluster_of.get(path[0], -1), pg.cluster_of.get(path[-1], -1)}
         crossed = {pg.cluster_of[m] for m in path[1:-1] if m in pg.cluster_of} - ends - {-1}
         out["inter"][p] = min(len(crossed), 6) / 3.0
@@ -336,8 +468,10 @@ def _pair_features(env, pg: PlaceGraph, pair_nodes, nodes, pair_dst) -> dict:
         if place.doors:
             last = path[-1]
             sides = []
-            for k in sorted(place.doors, key=lambda k: np.hypot(door_xy[k][0] - g.nodes[last]["x"],
-                                                                   door_xy[k][1] - g.nodes[last]["y"])):
+            for k in sorted(
+                place.doors,
+                key=lambda k: np.hypot(door_xy[k][0] - g.nodes[last]["x"], door_xy[k][1] - g.nodes[last]["y"]),
+            ):
                 x, y = door_xy[k]
                 sides.append(side_of(heads[-1], x - g.nodes[last]["x"], y - g.nodes[last]["y"]))
             for s in set(sides):
@@ -355,7 +489,9 @@ def _visibility(env, sight: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     O = len(floor.objects)
     xy = np.array([[g.nodes[n]["x"], g.nodes[n]["y"]] for n in nodes]).reshape(-1, 2)
     oxy = np.array([t.centroid for t in floor.objects]).reshape(-1, 2)
-    dist = np.hypot(xy[:, None, 0] - oxy[None, :, 0], xy[:, None, 1] - oxy[None, :, 1]) if O else np.zeros((len(nodes), 0))
+    dist = (
+        np.hypot(xy[:, None, 0] - oxy[None, :, 0], xy[:, None, 1] - oxy[None, :, 1]) if O else np.zeros((len(nodes), 0))
+    )
     vis = np.zeros((len(nodes), O))
     for i, n in enumerate(nodes):
         for k in floor.seen_from(n, max_range=sight):
@@ -440,8 +576,15 @@ def object_scores(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: di
     return _object_grounding(space, inp.landmark, similarity), _lexicon_grounding(space, inp.landmark, lexicon)
 
 
-def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict | None = None,
-              objects: np.ndarray | None = None, scores: tuple | None = None) -> Grounding | None:
+def grounding(
+    space: DecoderSpace,
+    inp: SdcInput,
+    *,
+    similarity,
+    lexicon: dict | None = None,
+    objects: np.ndarray | None = None,
+    scores: tuple | None = None,
+) -> Grounding | None:
     """The :class:`Grounding` of one SDC's landmark words (None without landmark words); with ``objects`` (a
     boolean mask over the floor's objects) only those objects ground -- the ones perceived so far, in an unknown
     map. ``scores`` passes :func:`object_scores`' result when the caller has it."""
@@ -453,8 +596,16 @@ def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict |
     N = space.vis.shape[0]
     if not ground.size:
         z = np.zeros(N)
-        return Grounding(z, z, z, np.full(N, 30.0), np.zeros(space.n_states), np.zeros(space.n_states),
-                         np.zeros(len(space.pair_nodes)), np.zeros(len(space.pair_nodes)))
+        return Grounding(
+            z,
+            z,
+            z,
+            np.full(N, 30.0),
+            np.zeros(space.n_states),
+            np.zeros(space.n_states),
+            np.zeros(len(space.pair_nodes)),
+            np.zeros(len(space.pair_nodes)),
+        )
     node_g = (space.vis * ground[None, :]).max(axis=1)
     node_near = (space.near * ground[None, :]).max(axis=1)
     node_lex = (space.vis * lex[None, :]).max(axis=1)
@@ -465,9 +616,16 @@ def grounding(space: DecoderSpace, inp: SdcInput, *, similarity, lexicon: dict |
         along_lex = np.maximum.reduceat(node_lex[space.interior_idx], space.interior_ptr[:-1])
     else:
         along = along_lex = np.zeros(len(space.pair_nodes))
-    return Grounding(node_g, node_near, node_lex, np.minimum(d_near, 30.0),
-                     (space.front * ground[None, :]).max(axis=1), (space.back * ground[None, :]).max(axis=1),
-                     along, along_lex)
+    return Grounding(
+        node_g,
+        node_near,
+        node_lex,
+        np.minimum(d_near, 30.0),
+        (space.front * ground[None, :]).max(axis=1),
+        (space.back * ground[None, :]).max(axis=1),
+        along,
+        along_lex,
+    )
 
 
 def landmark_columns(space: DecoderSpace, gr: Grounding | None, t: np.ndarray | None = None) -> np.ndarray:
@@ -500,13 +658,16 @@ def transition_features(space: DecoderSpace, inp: SdcInput, *, similarity, lexic
 def transition_scores(space: DecoderSpace, gr: Grounding | None, u: np.ndarray) -> np.ndarray:
     """``phi . u`` for every transition without building phi (the same sums as
     ``transition_features(...) @ u``, gathered per state and per pair)."""
-    out = space.G @ u[:len(GEOMETRY)]
+    out = space.G @ u[: len(GEOMETRY)]
     if gr is None:
         return out
-    lu = u[len(GEOMETRY):]
-    state = (lu[0] * gr.node_g + lu[1] * gr.node_near + lu[6] * gr.node_lex)[space.state_node] \
-        + lu[3] * gr.front + lu[4] * gr.back
-    pair = np.append(lu[2] * gr.along + lu[7] * gr.along_lex, 0.0)          # index -1: a stay
+    lu = u[len(GEOMETRY) :]
+    state = (
+        (lu[0] * gr.node_g + lu[1] * gr.node_near + lu[6] * gr.node_lex)[space.state_node]
+        + lu[3] * gr.front
+        + lu[4] * gr.back
+    )
+    pair = np.append(lu[2] * gr.along + lu[7] * gr.along_lex, 0.0)  # index -1: a stay
     d = gr.d_near[space.state_node]
     return out + state[space.dst] + pair[space.pair] + lu[5] * np.clip((d[space.src] - d[space.dst]) / 10.0, -1.5, 1.5)
 
@@ -534,8 +695,16 @@ def _decoded(space: DecoderSpace, score: float, transitions: Sequence[int]) -> D
     transitions = tuple(int(t) for t in transitions)
     states = tuple(int(space.dst[t]) for t in transitions)
     s0 = int(space.src[transitions[0]])
-    return Decoded(float(score), s0, transitions, states, tuple(space.path_of(t) for t in transitions),
-                   space.place_of_state(s0), float(space.state_heading[s0]), space.place_of_state(states[-1]))
+    return Decoded(
+        float(score),
+        s0,
+        transitions,
+        states,
+        tuple(space.path_of(t) for t in transitions),
+        space.place_of_state(s0),
+        float(space.state_heading[s0]),
+        space.place_of_state(states[-1]),
+    )
 
 
 def _forward(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Sequence[int]):
@@ -597,8 +766,14 @@ def _best(V, final=None, final_bonus=None) -> int:
     return s
 
 
-def viterbi(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Sequence[int], *,
-            final: np.ndarray | None = None, final_bonus: np.ndarray | None = None) -> Decoded:
+def viterbi(
+    space: DecoderSpace,
+    scores: Sequence[np.ndarray],
+    start_states: Sequence[int],
+    *,
+    final: np.ndarray | None = None,
+    final_bonus: np.ndarray | None = None,
+) -> Decoded:
     """The best path: ``scores[k][t]`` is transition ``t``'s score for SDC ``k``; the path starts in one of
     ``start_states`` (each at no cost) and, with ``final`` (a boolean mask over states), ends in one of those;
     ``final_bonus`` (per state) is added at the end (loss-augmented decoding; the returned score leaves it out).
@@ -607,8 +782,14 @@ def viterbi(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Seq
     return _backtrack(space, V, backs, _best(V, final, final_bonus))
 
 
-def kbest(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Sequence[int], k: int, *,
-          final: np.ndarray | None = None) -> list[Decoded]:
+def kbest(
+    space: DecoderSpace,
+    scores: Sequence[np.ndarray],
+    start_states: Sequence[int],
+    k: int,
+    *,
+    final: np.ndarray | None = None,
+) -> list[Decoded]:
     """The ``k`` best paths (list Viterbi: the ``k`` best partial paths into every state after every SDC), best
     first; ties go to the lower transition indices."""
     S = space.n_states
@@ -616,7 +797,7 @@ def kbest(space: DecoderSpace, scores: Sequence[np.ndarray], start_states: Seque
     V[np.asarray(start_states, dtype=np.int64), 0] = 0.0
     backs = []
     for sc in scores:
-        cand = V[space.src] + sc[:, None]                   # (T, k)
+        cand = V[space.src] + sc[:, None]  # (T, k)
         t_idx = np.repeat(np.arange(len(space.src)), k)
         r_idx = np.tile(np.arange(k), len(space.src))
         c = cand.ravel()
@@ -693,26 +874,53 @@ def learn_lexicon(pairs: Sequence[tuple[Sequence[str], Sequence[str]]], *, min_c
 
 
 PRIOR = {
-    "": {"lm_end": 2.0, "lm_near": 1.0, "lm_along": 0.5, "lex_end": 1.0, "lex_along": 0.5, "length": -0.5,
-         "n_turns": -0.3, "stay": 0.2, "dep_ahead": 0.5, "dep_back": -1.5, "fin_behind": -0.5, "turn_back": -1.0},
-    "v:start": {"stay": 2.0}, "v:starting": {"stay": 2.0}, "v:stand": {"stay": 2.0}, "v:standing": {"stay": 2.0},
+    "": {
+        "lm_end": 2.0,
+        "lm_near": 1.0,
+        "lm_along": 0.5,
+        "lex_end": 1.0,
+        "lex_along": 0.5,
+        "length": -0.5,
+        "n_turns": -0.3,
+        "stay": 0.2,
+        "dep_ahead": 0.5,
+        "dep_back": -1.5,
+        "fin_behind": -0.5,
+        "turn_back": -1.0,
+    },
+    "v:start": {"stay": 2.0},
+    "v:starting": {"stay": 2.0},
+    "v:stand": {"stay": 2.0},
+    "v:standing": {"stay": 2.0},
     "v:face": {"stay": 1.0, "turn_left": 1.0, "turn_right": 1.0, "turn_back": 1.0, "lm_ahead": 2.0},
     "v:facing": {"stay": 1.0, "turn_left": 1.0, "turn_right": 1.0, "turn_back": 1.0, "lm_ahead": 2.0},
-    "r:behind": {"lm_behind": 2.0}, "r:in": {"lm_near": 1.0}, "r:into": {"lm_near": 1.0, "to_door": 0.5},
-    "v:enter": {"to_door": 1.0}, "v:turn": {"stay": -1.0, "dep_ahead": -1.0},
+    "r:behind": {"lm_behind": 2.0},
+    "r:in": {"lm_near": 1.0},
+    "r:into": {"lm_near": 1.0, "to_door": 0.5},
+    "v:enter": {"to_door": 1.0},
+    "v:turn": {"stay": -1.0, "dep_ahead": -1.0},
     "v:left": {"dep_left": 2.0, "turn_left": 2.0, "fin_left": 1.0},
     "r:left": {"dep_left": 2.0, "turn_left": 2.0, "fin_left": 1.0, "door_end_left": 1.0},
     "v:right": {"dep_right": 2.0, "turn_right": 2.0, "fin_right": 1.0},
     "r:right": {"dep_right": 2.0, "turn_right": 2.0, "fin_right": 1.0, "door_end_right": 1.0},
-    "l:left": {"door_end_left": 1.5}, "l:right": {"door_end_right": 1.5},
-    "v:straight": {"dep_ahead": 1.0, "fin_ahead": 1.0}, "r:straight": {"dep_ahead": 1.0, "fin_ahead": 1.0},
-    "v:around": {"turn_back": 3.0, "dep_back": 2.5}, "r:around": {"turn_back": 2.0, "dep_back": 1.5},
-    "r:past": {"lm_along": 2.0, "lm_end": -1.0}, "r:through": {"lm_along": 1.5, "doors_through": 1.0},
-    "r:toward": {"lm_ahead": 2.0, "lm_towards": 2.0}, "r:towards": {"lm_ahead": 2.0, "lm_towards": 2.0},
-    "r:back": {"lm_behind": 3.0, "lm_end": -2.0, "stay": 1.0}, "r:away": {"lm_behind": 2.0, "lm_towards": -2.0},
-    "r:until": {"lm_near": 1.0}, "r:to": {"lm_near": 1.0},
-    "l:end": {"to_end": 2.0}, "l:first": {"door_nth_1": 1.5, "inter_0": 0.5},
-    "l:second": {"door_nth_2": 2.0, "inter_1": 1.0}, "l:third": {"door_nth_3p": 2.0, "inter_2": 1.0},
+    "l:left": {"door_end_left": 1.5},
+    "l:right": {"door_end_right": 1.5},
+    "v:straight": {"dep_ahead": 1.0, "fin_ahead": 1.0},
+    "r:straight": {"dep_ahead": 1.0, "fin_ahead": 1.0},
+    "v:around": {"turn_back": 3.0, "dep_back": 2.5},
+    "r:around": {"turn_back": 2.0, "dep_back": 1.5},
+    "r:past": {"lm_along": 2.0, "lm_end": -1.0},
+    "r:through": {"lm_along": 1.5, "doors_through": 1.0},
+    "r:toward": {"lm_ahead": 2.0, "lm_towards": 2.0},
+    "r:towards": {"lm_ahead": 2.0, "lm_towards": 2.0},
+    "r:back": {"lm_behind": 3.0, "lm_end": -2.0, "stay": 1.0},
+    "r:away": {"lm_behind": 2.0, "lm_towards": -2.0},
+    "r:until": {"lm_near": 1.0},
+    "r:to": {"lm_near": 1.0},
+    "l:end": {"to_end": 2.0},
+    "l:first": {"door_nth_1": 1.5, "inter_0": 0.5},
+    "l:second": {"door_nth_2": 2.0, "inter_1": 1.0},
+    "l:third": {"door_nth_3p": 2.0, "inter_2": 1.0},
     "nolm": {"lm_end": 0.0},
     "last": {"to_door": 0.5},
 }
@@ -737,8 +945,21 @@ def prior_weights(vocabulary: dict) -> np.ndarray:
 
 
 LEARNED = {
-    "grounding": frozenset(LANDMARK) | {"stay", "turn_left", "turn_right", "turn_back", "dep_ahead", "dep_left",
-                                        "dep_right", "dep_back", "fin_ahead", "fin_left", "fin_right", "fin_behind"},
+    "grounding": frozenset(LANDMARK)
+    | {
+        "stay",
+        "turn_left",
+        "turn_right",
+        "turn_back",
+        "dep_ahead",
+        "dep_left",
+        "dep_right",
+        "dep_back",
+        "fin_ahead",
+        "fin_left",
+        "fin_right",
+        "fin_behind",
+    },
     "landmark": frozenset(LANDMARK),
 }
 """Columns a restricted learner may move (``learn``): ``grounding`` the landmark and turn columns, ``landmark``
@@ -809,9 +1030,22 @@ class GlobalDecoder:
         fold's decoder against.
     """
 
-    def __init__(self, *, epochs: int = 2, lexicon: bool = True, margin: float = 1.0, min_count: int = 2,
-                 prior: bool = True, rate: float = 0.1, learn: str = "grounding", seed: int = 0,
-                 learner: str = "marginal", l2: float = 3.0, normalise: str = "none", learn_rows: str = "all"):
+    def __init__(
+        self,
+        *,
+        epochs: int = 2,
+        lexicon: bool = True,
+        margin: float = 1.0,
+        min_count: int = 2,
+        prior: bool = True,
+        rate: float = 0.1,
+        learn: str = "grounding",
+        seed: int = 0,
+        learner: str = "marginal",
+        l2: float = 3.0,
+        normalise: str = "none",
+        learn_rows: str = "all",
+    ):
         self.learn_rows = learn_rows
         self.normalise = normalise
         self.learner = learner
@@ -826,9 +1060,20 @@ class GlobalDecoder:
         self.seed = seed
 
     def get_params(self, deep: bool = True) -> dict:
-        return {"epochs": self.epochs, "lexicon": self.lexicon, "margin": self.margin, "min_count": self.min_count,
-                "prior": self.prior, "rate": self.rate, "learn": self.learn, "seed": self.seed,
-                "learner": self.learner, "l2": self.l2, "normalise": self.normalise, "learn_rows": self.learn_rows}
+        return {
+            "epochs": self.epochs,
+            "lexicon": self.lexicon,
+            "margin": self.margin,
+            "min_count": self.min_count,
+            "prior": self.prior,
+            "rate": self.rate,
+            "learn": self.learn,
+            "seed": self.seed,
+            "learner": self.learner,
+            "l2": self.l2,
+            "normalise": self.normalise,
+            "learn_rows": self.learn_rows,
+        }
 
     # -- helpers ---------------------------------------------------------------------------------------------
     @staticmethod
@@ -881,7 +1126,7 @@ class GlobalDecoder:
 
         if mode == "sdc":
             return log_normalise_by_source(space, total)
-        geo = space.G @ u[:len(GEOMETRY)]
+        geo = space.G @ u[: len(GEOMETRY)]
         return log_normalise_by_source(space, geo) + log_normalise_by_source(space, total - geo)
 
     def _phi_sum(self, space, grs, rows, transitions) -> np.ndarray:
@@ -891,7 +1136,7 @@ class GlobalDecoder:
         return D
 
     # -- fitting ---------------------------------------------------------------------------------------------
-    def fit(self, space: DecoderSpace, directions: Sequence[tuple[Sequence, str, str]]) -> "GlobalDecoder":
+    def fit(self, space: DecoderSpace, directions: Sequence[tuple[Sequence, str, str]]) -> GlobalDecoder:
         """Learn from ``(sdcs, start region, goal region)`` training directions on one floor's space."""
         from collections import Counter
 
@@ -905,8 +1150,15 @@ class GlobalDecoder:
             if not inp:
                 continue
             err = np.array([space.env.region_distance(b, n) for n in space.place_nodes])[space.state_place]
-            data.append(_Direction(inp, [self._rows(x) for x in inp], self.start_states(space, a),
-                                   self.goal_states(space, b), self.margin * (err > space.env.success_radius)))
+            data.append(
+                _Direction(
+                    inp,
+                    [self._rows(x) for x in inp],
+                    self.start_states(space, a),
+                    self.goal_states(space, b),
+                    self.margin * (err > space.env.success_radius),
+                )
+            )
         self.lexicon_ = {}
         self.history_ = []
         stages = 2 if self.lexicon else 1
@@ -916,11 +1168,11 @@ class GlobalDecoder:
         for stage in range(stages):
             memo: dict = {}
             if stage + 1 == stages:
-                self.snapshots_ = [prior_weights(self.vocabulary_) if self.prior
-                                   else np.zeros((1 + len(vocab), len(FEATURES)))]
+                self.snapshots_ = [
+                    prior_weights(self.vocabulary_) if self.prior else np.zeros((1 + len(vocab), len(FEATURES)))
+                ]
             grs_of = [self._groundings(space, d.inputs, self.lexicon_, memo) for d in data]
-            self._W = W = (prior_weights(self.vocabulary_) if self.prior
-                           else np.zeros((1 + len(vocab), len(FEATURES))))
+            self._W = W = prior_weights(self.vocabulary_) if self.prior else np.zeros((1 + len(vocab), len(FEATURES)))
             total = np.zeros_like(W)
             steps = 0
             rng = np.random.default_rng(self.seed)
@@ -946,12 +1198,25 @@ class GlobalDecoder:
                     target = _backtrack(space, V, backs, _best(V, final=d.final))
                     reached += bool(d.final[pred.states[-1]])
                     if pred.transitions != target.transitions:
-                        W += self.rate * mask * (self._phi_sum(space, grs, d.rows, target.transitions)
-                                          - self._phi_sum(space, grs, d.rows, pred.transitions))
+                        W += (
+                            self.rate
+                            * mask
+                            * (
+                                self._phi_sum(space, grs, d.rows, target.transitions)
+                                - self._phi_sum(space, grs, d.rows, pred.transitions)
+                            )
+                        )
                     total += W
                     steps += 1
-                self.history_.append({"stage": stage, "epoch": epoch, "reached": reached, "n": len(data),
-                                      **({"log_likelihood": round(loglik, 4)} if self.learner == "marginal" else {})})
+                self.history_.append(
+                    {
+                        "stage": stage,
+                        "epoch": epoch,
+                        "reached": reached,
+                        "n": len(data),
+                        **({"log_likelihood": round(loglik, 4)} if self.learner == "marginal" else {}),
+                    }
+                )
                 if stage + 1 == stages:
                     self.snapshots_.append(total / steps)
             self.weights_ = total / steps if steps else W.copy()
@@ -976,12 +1241,15 @@ class GlobalDecoder:
     def to_json(self) -> dict:
         """The fitted decoder as plain JSON (parameters, vocabulary, weights, lexicon); :meth:`from_json` reads it.
         Nothing in it names a floor: no region, object instance or coordinate (``fitted_on_`` stays in memory)."""
-        return {"params": self.get_params(), "vocabulary": dict(self.vocabulary_),
-                "weights": [[float(x) for x in row] for row in self.weights_],
-                "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())]}
+        return {
+            "params": self.get_params(),
+            "vocabulary": dict(self.vocabulary_),
+            "weights": [[float(x) for x in row] for row in self.weights_],
+            "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],
+        }
 
     @classmethod
-    def from_json(cls, doc: dict) -> "GlobalDecoder":
+    def from_json(cls, doc: dict) -> GlobalDecoder:
         """A fitted decoder from :meth:`to_json`'s output (``KeyError`` / ``ValueError`` on a malformed one)."""
         out = cls(**doc["params"])
         out.vocabulary_ = {str(k): int(v) for k, v in doc["vocabulary"].items()}
@@ -991,7 +1259,7 @@ class GlobalDecoder:
         out.history_, out.snapshots_ = [], [out.weights_]
         return out
 
-    def at_epoch(self, epochs: int) -> "GlobalDecoder":
+    def at_epoch(self, epochs: int) -> GlobalDecoder:
         """A copy whose weights are the last stage's averaged weights after ``epochs`` passes (0: the prior)."""
         import copy
 
@@ -1000,8 +1268,9 @@ class GlobalDecoder:
         out.epochs = min(epochs, len(self.snapshots_) - 1)
         return out
 
-    def decode_at_epochs(self, space: DecoderSpace, sdcs: Sequence, start_region: str,
-                         epochs: Sequence[int]) -> list[str]:
+    def decode_at_epochs(
+        self, space: DecoderSpace, sdcs: Sequence, start_region: str, epochs: Sequence[int]
+    ) -> list[str]:
         """The end place of the best path after each number of passes in ``epochs`` (as :meth:`at_epoch` then
         :meth:`decode`, grounding the landmarks once)."""
         inputs = sdc_inputs(sdcs)
@@ -1009,10 +1278,12 @@ class GlobalDecoder:
         if not inputs:
             return [space.place_of_state(int(starts[0]))] * len(epochs)
         grs = self._groundings(space, inputs, self.lexicon_, {})
-        return [viterbi(space, self.scores(space, inputs, weights=self.at_epoch(e).weights_, groundings=grs),
-                        starts).end for e in epochs]
+        return [
+            viterbi(space, self.scores(space, inputs, weights=self.at_epoch(e).weights_, groundings=grs), starts).end
+            for e in epochs
+        ]
 
-    def prior_decoder(self) -> "GlobalDecoder":
+    def prior_decoder(self) -> GlobalDecoder:
         """A copy that has learned nothing: the prior weights (:data:`PRIOR` over the fitted vocabulary) and no
         lexicon, so WordNet alone grounds the landmarks (the ``global-decoder+prior`` row)."""
         import copy
@@ -1023,8 +1294,9 @@ class GlobalDecoder:
         out.snapshots_ = [out.weights_]
         return out
 
-    def grounded_objects(self, space: DecoderSpace, sdcs: Sequence, decoded: "Decoded", *,
-                         threshold: float = 0.5) -> list[tuple[int, ...]]:
+    def grounded_objects(
+        self, space: DecoderSpace, sdcs: Sequence, decoded: Decoded, *, threshold: float = 0.5
+    ) -> list[tuple[int, ...]]:
         """Per SDC of a decode, the objects (indices into the floor's objects) its landmark words ground on at the
         segment's end or along it: seen from the end place (or a node of the path for a move) and naming the
         landmark at least ``threshold`` (WordNet grounding), best first; ``()`` for an SDC without a landmark."""
@@ -1046,8 +1318,9 @@ class GlobalDecoder:
         return out
 
     # -- decoding --------------------------------------------------------------------------------------------
-    def decode(self, space: DecoderSpace, sdcs: Sequence, start_region: str, *, k: int = 1,
-               heading: float | None = None):
+    def decode(
+        self, space: DecoderSpace, sdcs: Sequence, start_region: str, *, k: int = 1, heading: float | None = None
+    ):
         """The best path (``k == 1``) or the ``k`` best (a list) for a direction from a start region; with
         ``heading`` (degrees, counter-clockwise from +x) the start facing is the start place's facing nearest it,
         else it is decoded with the rest."""
@@ -1069,5 +1342,9 @@ def goal_alignment(decoder, space, sdcs: Sequence, start_region: str, goal_regio
     (:meth:`~routekit.follow.stata_decoder.GlobalDecoder.goal_states`): a
     :class:`~routekit.follow.stata_decoder.Decoded` whose ``states`` give each SDC's end place and facing."""
     inputs = sdc_inputs(sdcs)
-    return viterbi(space, decoder.scores(space, inputs), decoder.start_states(space, start_region),
-                   final=decoder.goal_states(space, goal_region))
+    return viterbi(
+        space,
+        decoder.scores(space, inputs),
+        decoder.start_states(space, start_region),
+        final=decoder.goal_states(space, goal_region),
+    )

@@ -36,9 +36,8 @@ Nothing here is specific to one floor: regions, objects and routes all come from
 from __future__ import annotations
 
 import csv
-from dataclasses import replace
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -49,8 +48,18 @@ from routekit.backend.stata_floor import DEFAULT_MAX_RANGE, StataMap, load_stata
 from .environments import Environment, Episode, Landmark, SubGoal
 from .semantic_map import Observation
 
-__all__ = ["EXPERTS", "StataEnvironment", "stata_environment", "stata_episodes", "align_sdcs", "expert_path",
-           "GROUNDED_SIMILARITY", "route_name", "follower_ceiling", "route_breakdown"]
+__all__ = [
+    "EXPERTS",
+    "StataEnvironment",
+    "stata_environment",
+    "stata_episodes",
+    "align_sdcs",
+    "expert_path",
+    "GROUNDED_SIMILARITY",
+    "route_name",
+    "follower_ceiling",
+    "route_breakdown",
+]
 
 GROUNDED_SIMILARITY = 0.9
 """An SDC's landmark grounds on a seen object when the same lemma occurs in both or their Wu-Palmer similarity
@@ -74,16 +83,23 @@ class StataEnvironment(Environment):
     scale = 10.0
     heading_step = None
 
-    def __init__(self, floor: StataMap, *, max_range: float = DEFAULT_MAX_RANGE, node_range: float = 10.0,
-                 success_radius: float = 5.0):
+    def __init__(
+        self,
+        floor: StataMap,
+        *,
+        max_range: float = DEFAULT_MAX_RANGE,
+        node_range: float = 10.0,
+        success_radius: float = 5.0,
+    ):
         self.floor = floor
         self.name = floor.roadmap.name
         self.graph = floor.roadmap.graph
         self.max_range = max_range
         self.node_range = node_range
         self.success_radius = success_radius
-        self.landmarks = tuple(Landmark(t.name, *t.centroid, o.place, "object")
-                               for t, o in zip(floor.objects, floor.roadmap.objects))
+        self.landmarks = tuple(
+            Landmark(t.name, *t.centroid, o.place, "object") for t, o in zip(floor.objects, floor.roadmap.objects)
+        )
         from routekit.backend.stata_places import place_graph
 
         # the places the language names (intersections, doors, ends, open areas; not the regions of
@@ -93,8 +109,11 @@ class StataEnvironment(Environment):
         self._targets = set(self.places.places)
         self.intersection_nodes = frozenset(n for n, p in self.places.places.items() if p.intersection)
         self.door_objects = {n: p.doors for n, p in self.places.places.items() if p.doors}
-        self.door_xy = {n: tuple(tuple(floor.objects[k].centroid) for k in p.doors)
-                        for n, p in self.places.places.items() if p.doors}
+        self.door_xy = {
+            n: tuple(tuple(floor.objects[k].centroid) for k in p.doors)
+            for n, p in self.places.places.items()
+            if p.doors
+        }
         self._setup()
         self._cells = np.array([self.graph.nodes[n]["cell"] for n in self.nodes], dtype=np.int64).reshape(-1, 2)
 
@@ -102,8 +121,9 @@ class StataEnvironment(Environment):
         obs = self._perceived.get(pose.place)
         if obs is None:
             i = self.index[pose.place]
-            seen_mask = visible_points(self.floor.blocked, self._cells[i], self._cells,
-                                       max_cells=self.node_range / self.floor.grid.resolution)
+            seen_mask = visible_points(
+                self.floor.blocked, self._cells[i], self._cells, max_cells=self.node_range / self.floor.grid.resolution
+            )
             seen = {self.nodes[j] for j in np.flatnonzero(seen_mask)} | {pose.place} | set(self.graph.adj[pose.place])
             # every edge at a seen node: the semantic map keeps those whose other end is known (now or before),
             # so a node seen from two places joins them even when no single view held both
@@ -136,7 +156,9 @@ class StataEnvironment(Environment):
         return bool(arms) and sum(e in smap.edges for e in arms) >= 3
 
     def observed_crossings(self, smap) -> frozenset:
-        return frozenset(n for n in self.intersection_nodes if n in smap.places and self._observed_intersection(n, smap))
+        return frozenset(
+            n for n in self.intersection_nodes if n in smap.places and self._observed_intersection(n, smap)
+        )
 
     def observed_door_xy(self, smap) -> dict:
         out = {}
@@ -168,8 +190,16 @@ class StataEnvironment(Environment):
         grid = self.floor.grid
         cells = grid.cells
         shade = np.where(cells < 0, 0.75, np.where(self.floor.free, 1.0, np.where(cells >= 0.5, 0.35, 0.85)))
-        ax.imshow(shade.T, origin="lower", cmap="gray", vmin=0, vmax=1, interpolation="nearest", zorder=0,
-                  extent=(0, grid.size_x * grid.resolution, 0, grid.size_y * grid.resolution))
+        ax.imshow(
+            shade.T,
+            origin="lower",
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+            zorder=0,
+            extent=(0, grid.size_x * grid.resolution, 0, grid.size_y * grid.resolution),
+        )
 
     # -- start and goal nodes -----------------------------------------------------------------------------------
     def start_node(self, region: str) -> str:
@@ -218,8 +248,14 @@ def _grounding(env: StataEnvironment, path: Sequence[str], words: Sequence[str],
     return out
 
 
-def align_sdcs(env: StataEnvironment, path: Sequence[str], landmark_words: Sequence[Sequence[str]],
-               similarity=None, *, prior_weight: float = 1.0) -> list[int]:
+def align_sdcs(
+    env: StataEnvironment,
+    path: Sequence[str],
+    landmark_words: Sequence[Sequence[str]],
+    similarity=None,
+    *,
+    prior_weight: float = 1.0,
+) -> list[int]:
     """Cut a path into one segment per SDC: ``cuts[k]`` is the index into ``path`` where SDC ``k`` ends.
 
     The cuts are monotone (``cuts[k] <= cuts[k + 1]``), the last is the path's end, and every cut is the path's
@@ -280,7 +316,7 @@ def align_sdcs(env: StataEnvironment, path: Sequence[str], landmark_words: Seque
         gap = kb - ka
         for k in range(ka + 1, kb):
             target = cum[ia] + (cum[ib] - cum[ia]) * (k - ka) / gap
-            ok = np.flatnonzero(allowed[ia:ib + 1]) + ia
+            ok = np.flatnonzero(allowed[ia : ib + 1]) + ia
             cuts[k] = int(ok[np.argmin(np.abs(cum[ok] - target))])
     return cuts
 
@@ -296,9 +332,17 @@ global decoder's goal alignment (:func:`routekit.follow.stata_global.decoder_epi
 ``aligned`` by :func:`stata_episodes`."""
 
 
-def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequence[int] | None = None,
-                   expert: bool = True, heading_unknown: bool = False, prefix: str = "",
-                   cuts: str = "goal") -> list[Episode]:
+def stata_episodes(
+    env: StataEnvironment,
+    floor,
+    sdcs_of: dict,
+    *,
+    indices: Sequence[int] | None = None,
+    expert: bool = True,
+    heading_unknown: bool = False,
+    prefix: str = "",
+    cuts: str = "goal",
+) -> list[Episode]:
     """Episodes of a floor's directions.
 
     ``cuts="aligned"`` gives SDC k the sub-goal :func:`align_sdcs` cuts the expert path at; each SDC is its own
@@ -329,10 +373,11 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
     if cuts not in EXPERTS:
         raise ValueError(f"unknown expert cuts {cuts!r} (expected one of {', '.join(EXPERTS)})")
     if cuts == "decoder" and expert:
-        raise ValueError("the decoder's sub-goals come from a fitted decoder: "
-                         "routekit.follow.stata_global.decoder_episodes")
+        raise ValueError(
+            "the decoder's sub-goals come from a fitted decoder: routekit.follow.stata_global.decoder_episodes"
+        )
     out = []
-    for i in (range(len(floor.directions)) if indices is None else indices):
+    for i in range(len(floor.directions)) if indices is None else indices:
         d = floor.directions[i]
         sdcs = tuple(sdcs_of.get(i, ()))
         start = env.start_node(d.start_region)
@@ -346,9 +391,19 @@ def stata_episodes(env: StataEnvironment, floor, sdcs_of: dict, *, indices: Sequ
         elif expert and sdcs:
             subgoals = tuple([SubGoal(path[0])] * (len(sdcs) - 1) + [SubGoal(path[-1])])
         eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{route_name(d)}"
-        out.append(Episode(eid, env.name, Pose(start, heading), sdcs, subgoals, d.goal_region, d.text,
-                           "heading-unknown" if heading_unknown else d.subject,
-                           tuple([0] * len(sdcs)) if cuts == "goal" else ()))
+        out.append(
+            Episode(
+                eid,
+                env.name,
+                Pose(start, heading),
+                sdcs,
+                subgoals,
+                d.goal_region,
+                d.text,
+                "heading-unknown" if heading_unknown else d.subject,
+                tuple([0] * len(sdcs)) if cuts == "goal" else (),
+            )
+        )
     return out
 
 
@@ -374,8 +429,9 @@ def follower_ceiling(floor) -> dict[int, bool] | None:
     return out
 
 
-def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
-                    errors: Sequence[float] | None = None) -> dict:
+def route_breakdown(
+    floor, indices: Sequence[int], successes: Sequence[bool], errors: Sequence[float] | None = None
+) -> dict:
     """Success (%) and, given ``errors``, mean error (m) per route ``"<start region>-<goal region>"`` of the
     directions ``indices`` (whose outcomes ``successes`` and ``errors`` are in the same order), routes in name
     order.
@@ -388,8 +444,10 @@ def route_breakdown(floor, indices: Sequence[int], successes: Sequence[bool],
     {'R3-R2': {'n': 1, 'success': 100.0}}
     """
     if len(indices) != len(successes) or (errors is not None and len(errors) != len(indices)):
-        raise ValueError(f"{len(indices)} directions, {len(successes)} successes and "
-                         f"{'no' if errors is None else len(errors)} errors")
+        raise ValueError(
+            f"{len(indices)} directions, {len(successes)} successes and "
+            f"{'no' if errors is None else len(errors)} errors"
+        )
     by: dict[str, list] = {}
     for k, i in enumerate(indices):
         by.setdefault(route_name(floor.directions[i]), []).append(k)

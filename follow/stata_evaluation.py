@@ -35,8 +35,7 @@ routes written by 15 subjects and its test split holds only a few of those route
 from __future__ import annotations
 
 import time
-from pathlib import Path
-from typing import Sequence
+from collections.abc import Sequence
 
 import networkx as nx
 import numpy as np
@@ -44,14 +43,34 @@ from joblib import delayed
 
 from routekit.segment.cross_validation import run_parallel
 
-from .evaluation import CONFIGS, PAPER_TABLE1, fold_config, table_row
-from .stata_environment import (StataEnvironment, follower_ceiling, route_breakdown, route_name,  # noqa: F401
-                                stata_environment, stata_episodes)
+from .evaluation import CONFIGS, PAPER_TABLE1, fold_config
+from .stata_environment import (
+    StataEnvironment,
+    follower_ceiling,
+    route_breakdown,
+    route_name,  # noqa: F401
+    stata_environment,
+    stata_episodes,
+)
 
-__all__ = ["PAPER_SPLIT", "STATA_MAX_SDC_STEPS", "gold_annotator", "start_split", "floor_start_split", "predicted_sdcs",
-           "follower_ceiling", "stata_folds",
-           "evaluate_stata", "random_splits", "within_fractions", "ORACLE", "STATA_MAX_STEPS", "PAPER_CORPUS",
-           "corpus_profile", "route_breakdown"]
+__all__ = [
+    "PAPER_SPLIT",
+    "STATA_MAX_SDC_STEPS",
+    "gold_annotator",
+    "start_split",
+    "floor_start_split",
+    "predicted_sdcs",
+    "follower_ceiling",
+    "stata_folds",
+    "evaluate_stata",
+    "random_splits",
+    "within_fractions",
+    "ORACLE",
+    "STATA_MAX_STEPS",
+    "PAPER_CORPUS",
+    "corpus_profile",
+    "route_breakdown",
+]
 
 PAPER_SPLIT = (16, 14)
 """The paper's training and test direction counts (Section IV)."""
@@ -81,8 +100,9 @@ def gold_annotator(floor) -> str:
     return "stefie10" if "stefie10" in humans else humans[0]
 
 
-def start_split(start_x: Sequence[float], *, ratio: tuple[int, int] = PAPER_SPLIT) -> tuple[np.ndarray, np.ndarray,
-                                                                                          float]:
+def start_split(
+    start_x: Sequence[float], *, ratio: tuple[int, int] = PAPER_SPLIT
+) -> tuple[np.ndarray, np.ndarray, float]:
     """``(train indices, test indices, threshold)``: directions starting left of the threshold train.
 
     The threshold is the midpoint of a gap between consecutive distinct start x values; the one whose training
@@ -115,8 +135,9 @@ def floor_start_split(env, floor, indices: Sequence[int]) -> tuple[list[int], li
     return [indices[k] for k in tr], [indices[k] for k in te], t
 
 
-def predicted_sdcs(floor, *, gold: str | None = None, folds: int = 5, jobs: int = 1, factory=None,
-                   progress: bool = True) -> dict[int, list]:
+def predicted_sdcs(
+    floor, *, gold: str | None = None, folds: int = 5, jobs: int = 1, factory=None, progress: bool = True
+) -> dict[int, list]:
     """Each direction's SDCs from a tagger trained on other subjects' gold annotations (module docstring)."""
     from routekit.segment.sdc_tagger import SdcTagger, cross_validate_sdcs
 
@@ -125,9 +146,15 @@ def predicted_sdcs(floor, *, gold: str | None = None, folds: int = 5, jobs: int 
     tokens = [list(floor.directions[i].tokens) for i in idx]
     subjects = [floor.directions[i].subject for i in idx]
     n_subjects = len(set(subjects))
-    out = cross_validate_sdcs(tokens, [floor.annotations[gold][i] for i in idx], subjects,
-                              folds=min(folds, n_subjects), jobs=jobs, factory=factory or SdcTagger,
-                              progress=progress)
+    out = cross_validate_sdcs(
+        tokens,
+        [floor.annotations[gold][i] for i in idx],
+        subjects,
+        folds=min(folds, n_subjects),
+        jobs=jobs,
+        factory=factory or SdcTagger,
+        progress=progress,
+    )
     return dict(zip(idx, out))
 
 
@@ -137,8 +164,16 @@ def within_fractions(errors: Sequence[float], radii=(10.0, 15.0)) -> dict:
     return {f"within_{r:g}m": round(100.0 * float((e <= r).mean()), 2) if len(e) else 0.0 for r in radii}
 
 
-def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=None, progress: bool = True,
-                env_params: dict | None = None, cuts: str = "goal") -> dict:
+def stata_folds(
+    data_dir,
+    *,
+    jobs: int = 1,
+    sdc_folds: int = 5,
+    tagger_factory=None,
+    progress: bool = True,
+    env_params: dict | None = None,
+    cuts: str = "goal",
+) -> dict:
     """Everything the protocols need: environment, floor, start split, and the episodes of every direction
     (``train``: gold SDCs with expert sub-goals; ``main``: predicted SDCs; ``oracle``: gold SDCs; the test ones
     flagged heading-unknown)."""
@@ -148,21 +183,29 @@ def stata_folds(data_dir, *, jobs: int = 1, sdc_folds: int = 5, tagger_factory=N
     env = stata_environment(data_dir, **(env_params or {}))
     gold = gold_annotator(floor)
     gold_sdcs = floor.annotations[gold]
-    predicted = predicted_sdcs(floor, gold=gold, folds=sdc_folds, jobs=jobs, factory=tagger_factory,
-                               progress=progress)
+    predicted = predicted_sdcs(floor, gold=gold, folds=sdc_folds, jobs=jobs, factory=tagger_factory, progress=progress)
     idx = sorted(set(gold_sdcs) & set(predicted))
     start_x = [env.floor.regions[floor.directions[i].start_region].centroid[0] for i in idx]
-    return {"env": env, "floor": floor, "gold": gold, "indices": idx, "start_x": start_x,
-            "split": floor_start_split(env, floor, idx),
-            "cuts": cuts,
-            # with the decoder's cuts the training episodes are built per fold (decoder_episodes); these, with
-            # the goal as the only sub-goal, give the corpus profile's route lengths
-            "train": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx,
-                                                  cuts="goal" if cuts == "decoder" else cuts))),
-            "main": dict(zip(idx, stata_episodes(env, floor, predicted, indices=idx, expert=False,
-                                                 heading_unknown=True, cuts=cuts))),
-            "oracle": dict(zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, expert=False,
-                                                   heading_unknown=True, cuts=cuts)))}
+    return {
+        "env": env,
+        "floor": floor,
+        "gold": gold,
+        "indices": idx,
+        "start_x": start_x,
+        "split": floor_start_split(env, floor, idx),
+        "cuts": cuts,
+        # with the decoder's cuts the training episodes are built per fold (decoder_episodes); these, with
+        # the goal as the only sub-goal, give the corpus profile's route lengths
+        "train": dict(
+            zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, cuts="goal" if cuts == "decoder" else cuts))
+        ),
+        "main": dict(
+            zip(idx, stata_episodes(env, floor, predicted, indices=idx, expert=False, heading_unknown=True, cuts=cuts))
+        ),
+        "oracle": dict(
+            zip(idx, stata_episodes(env, floor, gold_sdcs, indices=idx, expert=False, heading_unknown=True, cuts=cuts))
+        ),
+    }
 
 
 def corpus_profile(env: StataEnvironment, episodes, *, routes: Sequence[str] | None = None) -> dict:
@@ -174,18 +217,28 @@ def corpus_profile(env: StataEnvironment, episodes, *, routes: Sequence[str] | N
 
     The paper gives the distance its directions travel; no path is recorded here, so the shortest route is the
     nearest comparable figure (a lower bound on what a follower travels)."""
+
     def stats(x):
         x = np.asarray(x, dtype=float)
         if not len(x):
             return {"mean": 0.0, "median": 0.0, "min": 0.0, "max": 0.0}
-        return {"mean": round(float(x.mean()), 2), "median": round(float(np.median(x)), 2),
-                "min": round(float(x.min()), 2), "max": round(float(x.max()), 2)}
+        return {
+            "mean": round(float(x.mean()), 2),
+            "median": round(float(np.median(x)), 2),
+            "min": round(float(x.min()), 2),
+            "max": round(float(x.max()), 2),
+        }
 
     episodes = list(episodes)
-    metres = [nx.shortest_path_length(env.graph, e.start.place, e.subgoals[-1].place, weight="length")
-              if e.subgoals else None for e in episodes]
-    out = {"directions": len(episodes), "sdcs_per_direction": stats([len(e.sdcs) for e in episodes]),
-           "route_m": stats([m for m in metres if m is not None])}
+    metres = [
+        nx.shortest_path_length(env.graph, e.start.place, e.subgoals[-1].place, weight="length") if e.subgoals else None
+        for e in episodes
+    ]
+    out = {
+        "directions": len(episodes),
+        "sdcs_per_direction": stats([len(e.sdcs) for e in episodes]),
+        "route_m": stats([m for m in metres if m is not None]),
+    }
     if routes is not None:
         if len(routes) != len(episodes):
             raise ValueError(f"{len(episodes)} episodes but {len(routes)} route names")
@@ -201,8 +254,9 @@ def _swapped_episodes(episodes: dict, partner: dict, sdcs_of, units=lambda n: tu
     """Each test episode with its partner direction's SDCs (start and goal kept): the swapped-words control."""
     from dataclasses import replace
 
-    return [replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])), units=units(len(sdcs_of(partner[i]))))
-            for i in partner]
+    return [
+        replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])), units=units(len(sdcs_of(partner[i])))) for i in partner
+    ]
 
 
 def expert_reach(env, episodes, *, name: str = "", max_steps: int = STATA_MAX_STEPS, max_sdc_steps: int = 8) -> dict:
@@ -216,33 +270,58 @@ def expert_reach(env, episodes, *, name: str = "", max_steps: int = STATA_MAX_ST
     every = goal = 0
     decisions = []
     for ep in episodes:
-        trace = follow_dir(env, ep, bare, lambda B, active, actions, expert: expert, label=True,
-                           max_steps=max_steps, max_sdc_steps=max_sdc_steps)
+        trace = follow_dir(
+            env,
+            ep,
+            bare,
+            lambda B, active, actions, expert: expert,
+            label=True,
+            max_steps=max_steps,
+            max_sdc_steps=max_sdc_steps,
+        )
         stops = [s for s in trace.steps if s.action.is_stop]
         every += len(stops) == len(ep.sdcs) and all(s.action.end.place == ep.subgoals[s.sdc].place for s in stops)
         goal += env.success(ep, trace.end)
         decisions.append(len(trace.steps))
     n = max(len(episodes), 1)
-    return {"fold": name, "n": len(episodes), "subgoals": round(100.0 * every / n, 2),
-            "goal": round(100.0 * goal / n, 2), "decisions_max": int(max(decisions, default=0))}
+    return {
+        "fold": name,
+        "n": len(episodes),
+        "subgoals": round(100.0 * every / n, 2),
+        "goal": round(100.0 * goal / n, 2),
+        "decisions_max": int(max(decisions, default=0)),
+    }
 
 
 def _pooled_reach(per_fold: list) -> dict:
     n = sum(r["n"] for r in per_fold)
-    return {"n": n, "subgoals": round(sum(r["subgoals"] * r["n"] for r in per_fold) / max(n, 1), 2),
-            "goal": round(sum(r["goal"] * r["n"] for r in per_fold) / max(n, 1), 2),
-            "decisions_max": max((r["decisions_max"] for r in per_fold), default=0)}
+    return {
+        "n": n,
+        "subgoals": round(sum(r["subgoals"] * r["n"] for r in per_fold) / max(n, 1), 2),
+        "goal": round(sum(r["goal"] * r["n"] for r in per_fold) / max(n, 1), 2),
+        "decisions_max": max((r["decisions_max"] for r in per_fold), default=0),
+    }
 
 
-def fold_decoders(data: dict, folds, *, jobs: int = 1, progress: bool = True,
-                  decoder_params: dict | None = None, receding: bool = False) -> dict:
+def fold_decoders(
+    data: dict,
+    folds,
+    *,
+    jobs: int = 1,
+    progress: bool = True,
+    decoder_params: dict | None = None,
+    receding: bool = False,
+) -> dict:
     """``{fold: (decoder, chosen passes, inner figures)}``: each fold's global decoder trained on its training
     directions alone (:func:`routekit.follow.stata_global.train_decoder`), in parallel."""
     gold = data["floor"].annotations[data["gold"]]
-    tasks = [delayed(_fold_decoder)(name, data["env"], data["floor"], gold, tr, decoder_params, receding)
-             for name, tr, _ in folds]
-    return dict(run_parallel(tasks, jobs=jobs, progress=progress, name="global decoder training: fold",
-                             describe=lambda r: r[0]))
+    tasks = [
+        delayed(_fold_decoder)(name, data["env"], data["floor"], gold, tr, decoder_params, receding)
+        for name, tr, _ in folds
+    ]
+    return dict(
+        run_parallel(tasks, jobs=jobs, progress=progress, name="global decoder training: fold", describe=lambda r: r[0])
+    )
 
 
 def _fold_decoder(name, env, floor, gold, train, decoder_params, receding=False):
@@ -251,10 +330,23 @@ def _fold_decoder(name, env, floor, gold, train, decoder_params, receding=False)
     return name, train_decoder(space_of(env), floor, gold, train, decoder_params, receding=receding)
 
 
-def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None = None, jobs: int = 1, seed: int = 0,
-                   splits: int = 150, split_rounds: int | None = None, progress: bool = True, prepared=None,
-                   cuts: str = "goal", protocol: str = "start-split", decoder_params: dict | None = None,
-                   predictions: bool = False, **trainer_params) -> dict:
+def evaluate_stata(
+    data_dir,
+    *,
+    rounds: int = 25,
+    configs: Sequence[str] | None = None,
+    jobs: int = 1,
+    seed: int = 0,
+    splits: int = 150,
+    split_rounds: int | None = None,
+    progress: bool = True,
+    prepared=None,
+    cuts: str = "goal",
+    protocol: str = "start-split",
+    decoder_params: dict | None = None,
+    predictions: bool = False,
+    **trainer_params,
+) -> dict:
     """The ``policy eval --env stata`` JSON: Table I's rows and the global decoder's
     (:mod:`routekit.follow.stata_global`) under one protocol (``start-split``, ``leave-one-route-out`` or ``unseen-regions``), every
     criterion side by side with the swapped-words control, the follower ceiling, and (start split, ``splits >
@@ -265,20 +357,31 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     once per route)."""
     from dataclasses import replace
 
-    from .stata_global import (DECODER_ROWS, PROTOCOLS, evaluate_global, fold_predictions, protocol_folds,
-                               random_destination_criteria, score_ends, swapped_pairs)
+    from .stata_global import (
+        DECODER_ROWS,
+        PROTOCOLS,
+        evaluate_global,
+        fold_predictions,
+        protocol_folds,
+        random_destination_criteria,
+        score_ends,
+        swapped_pairs,
+    )
 
     if protocol not in PROTOCOLS:
         raise ValueError(f"unknown protocol {protocol!r} (expected one of {', '.join(PROTOCOLS)})")
     if configs is None:
-        configs = (tuple(CONFIGS) + ("global-decoder", "receding-horizon") if protocol == "start-split"
-                   else ("complete", "supervised", "global-decoder", "receding-horizon", "random-destination"))
+        configs = (
+            tuple(CONFIGS) + ("global-decoder", "receding-horizon")
+            if protocol == "start-split"
+            else ("complete", "supervised", "global-decoder", "receding-horizon", "random-destination")
+        )
     started = time.perf_counter()
     trainer_params.setdefault("max_steps", STATA_MAX_STEPS)
     trainer_params.setdefault("max_sdc_steps", STATA_MAX_SDC_STEPS)
     trainer_params.setdefault("learner", "softmax")
     data = prepared or stata_folds(data_dir, jobs=jobs, progress=progress, cuts=cuts)
-    cuts = data.get("cuts", cuts)   # prepared data say which expert their training episodes were built for
+    cuts = data.get("cuts", cuts)  # prepared data say which expert their training episodes were built for
     env, floor = data["env"], data["floor"]
     envs = {env.name: env}
     gold = floor.annotations[data["gold"]]
@@ -289,14 +392,20 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     else:
         fold_sdcs = fold_predictions(floor, gold, folds, partner, jobs=jobs, progress=progress)
     policy_configs = [c for c in configs if c not in DECODER_ROWS]
-    trains_policy = any(c != "random-destination" for c in policy_configs)   # the expert and the planner are theirs
+    trains_policy = any(c != "random-destination" for c in policy_configs)  # the expert and the planner are theirs
     units = (lambda n: ()) if cuts == "decoder" else (lambda n: tuple([0] * n))
     trained, expert = {}, {}
     if cuts == "decoder" or any(c in DECODER_ROWS for c in configs):
-        trained = fold_decoders(data, folds, jobs=jobs, progress=progress, decoder_params=decoder_params,
-                                receding=any(c.startswith("receding-horizon") for c in configs))
+        trained = fold_decoders(
+            data,
+            folds,
+            jobs=jobs,
+            progress=progress,
+            decoder_params=decoder_params,
+            receding=any(c.startswith("receding-horizon") for c in configs),
+        )
     fold_train = {}
-    for name, tr, te in folds:
+    for name, tr, _te in folds:
         if cuts == "decoder":
             from .stata_global import decoder_episodes, space_of
 
@@ -305,48 +414,77 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
             fold_train[name] = [data["train"][i] for i in tr]
     if trains_policy:
         rollout = {"max_steps": trainer_params["max_steps"], "max_sdc_steps": trainer_params["max_sdc_steps"]}
-        reach = run_parallel([delayed(expert_reach)(env, fold_train[name], name=name, **rollout)
-                              for name, _, _ in folds], jobs=jobs, progress=progress, name="expert alone: fold",
-                             describe=lambda r: f"{r['fold']}: {r['subgoals']:.1f} % of sub-goals")
+        reach = run_parallel(
+            [delayed(expert_reach)(env, fold_train[name], name=name, **rollout) for name, _, _ in folds],
+            jobs=jobs,
+            progress=progress,
+            name="expert alone: fold",
+            describe=lambda r: f"{r['fold']}: {r['subgoals']:.1f} % of sub-goals",
+        )
         expert = {"per_fold": reach, **_pooled_reach(reach)}
     fold_envs = {name: envs for name, _, _ in folds}
-    if cuts == "decoder" and trains_policy:   # the policy's decoder features: the fold's decoder planning
+    if cuts == "decoder" and trains_policy:  # the policy's decoder features: the fold's decoder planning
         from .stata_global import space_of
         from .stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
 
         space = space_of(env)
         for name, tr, _ in folds:
             decoder, _, inner = trained[name]
-            cost = (inner["unknown_cost"]["cost"] if "unknown_cost" in inner
-                    else learned_unknown_cost(decoder, space, floor, gold, tr))
+            cost = (
+                inner["unknown_cost"]["cost"]
+                if "unknown_cost" in inner
+                else learned_unknown_cost(decoder, space, floor, gold, tr)
+            )
             fold_envs[name] = {env.name: with_planner(env, DecoderPlanner(space, decoder, cost))}
     tasks = []
-    for name, tr, te in folds:
+    for name, _tr, te in folds:
         sdcs = fold_sdcs[name]
         main = {i: replace(data["main"][i], sdcs=tuple(sdcs[i]), units=units(len(sdcs[i]))) for i in te}
-        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te],
-                 "self": fold_train[name]}
+        tests = {"main": [main[i] for i in te], "oracle": [data["oracle"][i] for i in te], "self": fold_train[name]}
         swapped = _swapped_episodes(main, {i: partner[i] for i in te if i in partner}, lambda j: sdcs[j], units)
         if swapped:
             tests["task:swapped"] = swapped
-        tasks += [(_task_order(c), delayed(fold_config)(name, c, fold_envs[name], fold_train[name], tests,
-                                                        {"rounds": rounds, "seed": seed, **trainer_params}, True))
-                  for c in policy_configs]
+        tasks += [
+            (
+                _task_order(c),
+                delayed(fold_config)(
+                    name,
+                    c,
+                    fold_envs[name],
+                    fold_train[name],
+                    tests,
+                    {"rounds": rounds, "seed": seed, **trainer_params},
+                    True,
+                ),
+            )
+            for c in policy_configs
+        ]
     decoder_rows = any(c in DECODER_ROWS for c in configs)
-    global_params = {"protocol": protocol, "decoder_params": decoder_params, "predictions": predictions,
-                     "fold_sdcs": fold_sdcs, "partner": partner, "trained": trained,
-                     "receding": any(c.startswith("receding-horizon") for c in configs)}
+    global_params = {
+        "protocol": protocol,
+        "decoder_params": decoder_params,
+        "predictions": predictions,
+        "fold_sdcs": fold_sdcs,
+        "partner": partner,
+        "trained": trained,
+        "receding": any(c.startswith("receding-horizon") for c in configs),
+    }
     beside = decoder_rows and len(folds) == 1 and bool(tasks)
-    if beside:   # one fold (the start split): its decoder rows run as one more task beside the policies
+    if beside:  # one fold (the start split): its decoder rows run as one more task beside the policies
         tasks.append((-1, delayed(_global_task)(data, **global_params)))
     # longest first (the complete policy follows three more test sets than the others; random-destination trains
     # nothing), so that no worker idles while the last long task runs; the order changes no result
     tasks.sort(key=lambda t: t[0])
-    results = run_parallel([t for _, t in tasks], jobs=jobs, progress=progress, name="policy eval: config",
-                           describe=lambda r: f"{r[0]}: {r[1]}")
+    results = run_parallel(
+        [t for _, t in tasks],
+        jobs=jobs,
+        progress=progress,
+        name="policy eval: config",
+        describe=lambda r: f"{r[0]}: {r[1]}",
+    )
     global_result = next((r[2] for r in results if r[0] == _GLOBAL), None)
     results = [r for r in results if r[0] != _GLOBAL]
-    if decoder_rows and not beside:   # several folds: they run in parallel, after the policies
+    if decoder_rows and not beside:  # several folds: they run in parallel, after the policies
         global_result = evaluate_global(data, jobs=jobs, progress=progress, **global_params)
     test_all = [i for _, _, te in folds for i in te]
     goals = [floor.directions[i].goal_region for i in test_all]
@@ -359,7 +497,7 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         if source not in by_config:
             continue
         fold_results = sorted(by_config[source], key=lambda r: [f[0] for f in folds].index(r[0]))
-        if fold_results[0][4]:   # learns nothing: expected figures of a random node
+        if fold_results[0][4]:  # learns nothing: expected figures of a random node
             row = {"config": config, **random_destination_criteria(env, goals), "swapped_words_success": None}
             rows.append(row)
             continue
@@ -368,15 +506,20 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
         row = {"config": config, **score_ends(env, goals, [p.place for p in ends])}
         policy_ends[config] = dict(zip(test_all, [p.place for p in ends]))
         sw_ok = [ok for r in fold_results if "task:swapped" in r[2] for ok in r[2]["task:swapped"][0]]
-        row["swapped_words_success"] = (round(100.0 * float(np.mean(sw_ok)), 2)
-                                        if config != ORACLE and sw_ok else None)
+        row["swapped_words_success"] = round(100.0 * float(np.mean(sw_ok)), 2) if config != ORACLE and sw_ok else None
         # the same rollouts against the partner direction's goal: where the swapped words lead
         sw_ends = [p for r in fold_results if "task:swapped" in r[2] for p in r[2]["task:swapped"][2]]
-        sw_ids = [i for name, _, te in folds for i in te if i in partner and "task:swapped" in
-                  next(r[2] for r in fold_results if r[0] == name)]
+        sw_ids = [
+            i
+            for name, _, te in folds
+            for i in te
+            if i in partner and "task:swapped" in next(r[2] for r in fold_results if r[0] == name)
+        ]
         if config != ORACLE and sw_ends:
-            hits = [env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius
-                    for i, p in zip(sw_ids, sw_ends)]
+            hits = [
+                env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius
+                for i, p in zip(sw_ids, sw_ends)
+            ]
             row["swapped_words_partner_goal"] = round(100.0 * float(np.mean(hits)), 2)
         ok = [o for r in fold_results for o in r[2][test_set][0]]
         err = [e for r in fold_results for e in r[2][test_set][1]]
@@ -397,10 +540,14 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     ceiling = follower_ceiling(floor)
     followers = None
     if ceiling:
+
         def share(ids):
             ids = [i for i in ids if i in ceiling]
-            return {"success": round(100.0 * sum(ceiling[i] for i in ids) / len(ids), 2) if ids else 0.0,
-                    "reached": int(sum(ceiling[i] for i in ids)), "n": len(ids)}
+            return {
+                "success": round(100.0 * sum(ceiling[i] for i in ids) / len(ids), 2) if ids else 0.0,
+                "reached": int(sum(ceiling[i] for i in ids)),
+                "n": len(ids),
+            }
 
         followers = {"all": share(data["indices"]), "test": share(test_all)}
         judged = [i for i in test_all if i in ceiling]
@@ -408,45 +555,69 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     split_rounds = split_rounds or rounds
     if protocol == "start-split":
         train_idx, test_idx, threshold = data["split"]
-        split = {"threshold_x_m": round(threshold, 3), "train": len(train_idx), "test": len(test_idx),
-                 "train_starts": sorted({floor.directions[i].start_region for i in train_idx}),
-                 "test_starts": sorted({floor.directions[i].start_region for i in test_idx})}
-        described = (f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
-                     f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
-                     "nearest the paper's 16:14; test SDCs from an SDC tagger cross-validated by subject")
+        split = {
+            "threshold_x_m": round(threshold, 3),
+            "train": len(train_idx),
+            "test": len(test_idx),
+            "train_starts": sorted({floor.directions[i].start_region for i in train_idx}),
+            "test_starts": sorted({floor.directions[i].start_region for i in test_idx}),
+        }
+        described = (
+            f"start split: directions whose start region's centroid has x < {threshold:.2f} m train "
+            f"({len(train_idx)} directions), the rest test ({len(test_idx)}), the training share "
+            "nearest the paper's 16:14; test SDCs from an SDC tagger cross-validated by subject"
+        )
     else:
         split = {"folds": [{"route": name, "train": len(tr), "test": len(te)} for name, tr, te in folds]}
-        described = (f"leave-one-route-out: each of the {len(folds)} routes in turn tests and the other routes' "
-                     "directions train" if protocol == "leave-one-route-out" else
-                     f"unseen-regions: each of the {len(folds)} routes in turn tests and only the routes sharing "
-                     "neither its start nor its goal region train")
-        described += ("; test SDCs from an SDC tagger trained per fold on the training directions; figures pooled "
-                      "over the folds")
-    result = {"env": "stata", "floor": env.name, "data": str(data_dir), "protocol_name": protocol,
-              "protocol": f"{described}; policies and the global decoder train on gold SDCs ({data['gold']}), "
-                          f"expert sub-goals: {data.get('cuts', 'goal')}; test start heading unknown (policies: "
-                          "each heading towards a neighbour of the start node tried, lowest decision cost kept; "
-                          "the global decoder decodes it); success = final node within 5 m of the goal region "
-                          "(distance 0 inside); success_centroid = within 5 m of its centroid; inside_region = "
-                          "inside its polygon; error = metres to the region; swapped_words_success = success "
-                          "against the original goal when decoded with another direction's words from the same "
-                          f"start; DAgger rounds = {rounds}, seed = {seed}, decision limit "
-                          f"{trainer_params['max_steps']}"
-                          + (f"; random splits: {splits} splits of the same sizes, complete policy, {split_rounds} "
-                             "DAgger rounds" if protocol == "start-split" else ""),
-              "split": split, "rows": rows, "followers": followers, "per_route": per_route,
-              "corpus": corpus_profile(env, [data["train"][i] for i in data["indices"]],
-                                       routes=[route_name(floor.directions[i]) for i in data["indices"]]),
-              "paper_corpus": dict(PAPER_CORPUS),
-              "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
-              "history": history}
+        described = (
+            f"leave-one-route-out: each of the {len(folds)} routes in turn tests and the other routes' directions train"
+            if protocol == "leave-one-route-out"
+            else f"unseen-regions: each of the {len(folds)} routes in turn tests and only the routes sharing "
+            "neither its start nor its goal region train"
+        )
+        described += (
+            "; test SDCs from an SDC tagger trained per fold on the training directions; figures pooled over the folds"
+        )
+    result = {
+        "env": "stata",
+        "floor": env.name,
+        "data": str(data_dir),
+        "protocol_name": protocol,
+        "protocol": f"{described}; policies and the global decoder train on gold SDCs ({data['gold']}), "
+        f"expert sub-goals: {data.get('cuts', 'goal')}; test start heading unknown (policies: "
+        "each heading towards a neighbour of the start node tried, lowest decision cost kept; "
+        "the global decoder decodes it); success = final node within 5 m of the goal region "
+        "(distance 0 inside); success_centroid = within 5 m of its centroid; inside_region = "
+        "inside its polygon; error = metres to the region; swapped_words_success = success "
+        "against the original goal when decoded with another direction's words from the same "
+        f"start; DAgger rounds = {rounds}, seed = {seed}, decision limit "
+        f"{trainer_params['max_steps']}"
+        + (
+            f"; random splits: {splits} splits of the same sizes, complete policy, {split_rounds} DAgger rounds"
+            if protocol == "start-split"
+            else ""
+        ),
+        "split": split,
+        "rows": rows,
+        "followers": followers,
+        "per_route": per_route,
+        "corpus": corpus_profile(
+            env,
+            [data["train"][i] for i in data["indices"]],
+            routes=[route_name(floor.directions[i]) for i in data["indices"]],
+        ),
+        "paper_corpus": dict(PAPER_CORPUS),
+        "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
+        "history": history,
+    }
     if global_result is not None:
         result["global_decoder"] = global_result
-    if predictions:   # one line per test direction: every row's end node, and the decoders' segments
+    if predictions:  # one line per test direction: every row's end node, and the decoders' segments
         lines = {p["id"]: p for p in (global_result or {}).pop("predictions", [])}
         for i in test_all:
-            line = lines.setdefault(i, {"id": i, "route": route_name(floor.directions[i]),
-                                        "subject": floor.directions[i].subject})
+            line = lines.setdefault(
+                i, {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject}
+            )
             line["goal"] = floor.directions[i].goal_region
             for config, by in policy_ends.items():
                 line[config] = by.get(i)
@@ -456,8 +627,16 @@ def evaluate_stata(data_dir, *, rounds: int = 25, configs: Sequence[str] | None 
     result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}
     if splits and protocol == "start-split":
         t0 = time.perf_counter()
-        result["random_splits"] = random_splits(data, n=splits, rounds=split_rounds, jobs=jobs, seed=seed,
-                                                progress=progress, decoder_params=decoder_params, **trainer_params)
+        result["random_splits"] = random_splits(
+            data,
+            n=splits,
+            rounds=split_rounds,
+            jobs=jobs,
+            seed=seed,
+            progress=progress,
+            decoder_params=decoder_params,
+            **trainer_params,
+        )
         result["seconds"]["random_splits"] = round(time.perf_counter() - t0, 1)
     return result
 
@@ -498,12 +677,25 @@ def _one_split(k: int, envs, train, test, trainer_params, demonstrations=None, d
     trainer = DaggerTrainer(config="complete", **trainer_params).fit(envs, train, demonstrations=demonstrations)
     ends = follow_all(envs, test, trainer.features_, trainer.policy_, seed=trainer.seed, **trainer._rollout_params())
     ok, err = score_rollouts(envs, test, ends)
-    return {"split": k, "success": round(100.0 * float(np.mean(ok)), 2), "mean_error_m": round(float(np.mean(err)), 2),
-            **within_fractions(err)}
+    return {
+        "split": k,
+        "success": round(100.0 * float(np.mean(ok)), 2),
+        "mean_error_m": round(float(np.mean(err)), 2),
+        **within_fractions(err),
+    }
 
 
-def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, seed: int = 0,
-                  progress: bool = True, decoder_params: dict | None = None, **trainer_params) -> dict:
+def random_splits(
+    data: dict,
+    *,
+    n: int = 150,
+    rounds: int = 25,
+    jobs: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+    decoder_params: dict | None = None,
+    **trainer_params,
+) -> dict:
     """Fig. 5: ``n`` random splits with the start split's sizes (module docstring); split ``k`` draws its
     permutation from ``default_rng([seed, k])``. Each split trains as Table I's rows do: with the decoder's
     sub-goals (``data["cuts"] == "decoder"``) a decoder is trained on the split's training directions first, its
@@ -524,8 +716,9 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
     demonstrations = None
     if not by_decoder:
         # the expert's passes (canonical paths) once per direction, not once per split's training
-        demonstrations = expert_demonstrations(envs, [data["train"][i] for i in idx],
-                                               **DaggerTrainer(config="complete", **params)._rollout_params())
+        demonstrations = expert_demonstrations(
+            envs, [data["train"][i] for i in idx], **DaggerTrainer(config="complete", **params)._rollout_params()
+        )
     gold = data["floor"].annotations[data["gold"]]
     tasks = []
     for k in range(n):
@@ -535,15 +728,38 @@ def random_splits(data: dict, *, n: int = 150, rounds: int = 25, jobs: int = 1, 
         test = [data["main"][idx[j]] for j in order[n_train:]]
         if by_decoder:
             test = [replace(e, units=()) for e in test]
-        tasks.append(delayed(_one_split)(k, envs, train, test, params, demonstrations,
-                                         (data["floor"], gold, tr, decoder_params) if by_decoder else None))
-    per = sorted(run_parallel(tasks, jobs=jobs, progress=progress, name="random splits: split",
-                              describe=lambda r: f"split {r['split']}: {r['success']:.1f} %"),
-                 key=lambda r: r["split"])
+        tasks.append(
+            delayed(_one_split)(
+                k,
+                envs,
+                train,
+                test,
+                params,
+                demonstrations,
+                (data["floor"], gold, tr, decoder_params) if by_decoder else None,
+            )
+        )
+    per = sorted(
+        run_parallel(
+            tasks,
+            jobs=jobs,
+            progress=progress,
+            name="random splits: split",
+            describe=lambda r: f"split {r['split']}: {r['success']:.1f} %",
+        ),
+        key=lambda r: r["split"],
+    )
     s = np.array([r["success"] for r in per])
     e = np.array([r["mean_error_m"] for r in per])
-    return {"n": n, "rounds": rounds, "train": n_train, "test": len(idx) - n_train,
-            "expert": "decoder" if by_decoder else data.get("cuts", "goal"),
-            "success_mean": round(float(s.mean()), 2), "success_std": round(float(s.std()), 2),
-            "mean_error_mean": round(float(e.mean()), 2), "mean_error_std": round(float(e.std()), 2),
-            "per_split": per}
+    return {
+        "n": n,
+        "rounds": rounds,
+        "train": n_train,
+        "test": len(idx) - n_train,
+        "expert": "decoder" if by_decoder else data.get("cuts", "goal"),
+        "success_mean": round(float(s.mean()), 2),
+        "success_std": round(float(s.std()), 2),
+        "mean_error_mean": round(float(e.mean()), 2),
+        "mean_error_std": round(float(e.std()), 2),
+        "per_split": per,
+    }

@@ -39,7 +39,7 @@ region's direction stood in, which does not share the start).
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from joblib import delayed
@@ -50,12 +50,37 @@ from routekit.segment.cross_validation import run_parallel
 from .stata_decoder import goal_alignment  # noqa: F401  (re-exported: the expert's alignment)
 from .stata_environment import route_name
 
-__all__ = ["goal_alignment", "decoder_episodes", "DECODER_ROWS", "PROTOCOLS", "CRITERIA", "criteria", "score_ends", "random_destination_criteria",
-           "swapped_pairs", "protocol_folds", "decoder_fold", "evaluate_global", "fold_tagger", "fold_predictions",
-           "select_epochs", "train_decoder", "space_of", "decoder_places", "EPOCH_CANDIDATES", "L2_CANDIDATES", "MAX_MOVE"]
+__all__ = [
+    "goal_alignment",
+    "decoder_episodes",
+    "DECODER_ROWS",
+    "PROTOCOLS",
+    "CRITERIA",
+    "criteria",
+    "score_ends",
+    "random_destination_criteria",
+    "swapped_pairs",
+    "protocol_folds",
+    "decoder_fold",
+    "evaluate_global",
+    "fold_tagger",
+    "fold_predictions",
+    "select_epochs",
+    "train_decoder",
+    "space_of",
+    "decoder_places",
+    "EPOCH_CANDIDATES",
+    "L2_CANDIDATES",
+    "MAX_MOVE",
+]
 
-DECODER_ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "receding-horizon",
-                "receding-horizon+gold-sdcs")
+DECODER_ROWS = (
+    "global-decoder",
+    "global-decoder+gold-sdcs",
+    "global-decoder+prior",
+    "receding-horizon",
+    "receding-horizon+gold-sdcs",
+)
 """The decoder's rows: over the known map with tagger SDCs, gold SDCs, and the prior weights (nothing learned but
 the vocabulary; tagger SDCs), and receding-horizon in the unknown map (:mod:`routekit.follow.stata_receding`) with
 tagger and gold SDCs."""
@@ -75,9 +100,14 @@ def criteria(env, goal: str, node: str) -> dict:
     err = float(shape.distance(Point(x, y)))
     c = shape.centroid
     radius = env.success_radius
-    return {"success": err <= radius, "success_centroid": float(np.hypot(x - c.x, y - c.y)) <= radius,
-            "inside_region": bool(shape.covers(Point(x, y))), "within_10m": err <= 10.0, "within_15m": err <= 15.0,
-            "error": err}
+    return {
+        "success": err <= radius,
+        "success_centroid": float(np.hypot(x - c.x, y - c.y)) <= radius,
+        "inside_region": bool(shape.covers(Point(x, y))),
+        "within_10m": err <= 10.0,
+        "within_15m": err <= 15.0,
+        "error": err,
+    }
 
 
 def score_ends(env, goals: Sequence[str], nodes: Sequence[str]) -> dict:
@@ -114,7 +144,9 @@ def swapped_pairs(floor, indices: Sequence[int]) -> dict[int, int]:
     out = {}
     for i in indices:
         d = dirs[i]
-        same_start = [j for j, e in enumerate(dirs) if e.start_region == d.start_region and e.goal_region != d.goal_region]
+        same_start = [
+            j for j, e in enumerate(dirs) if e.start_region == d.start_region and e.goal_region != d.goal_region
+        ]
         if not same_start:
             continue
         mine = [j for j in same_start if dirs[j].subject == d.subject]
@@ -191,9 +223,18 @@ L2_CANDIDATES = (3.0, 30.0)
 (``GlobalDecoder(learner="marginal")``); the perceptron has none."""
 
 
-def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=EPOCH_CANDIDATES,
-                  params: dict | None = None, groups: int = 2, inner_decoders: list | None = None,
-                  l2_candidates: Sequence[float] | None = None) -> tuple[int, dict]:
+def select_epochs(
+    space,
+    floor,
+    gold: dict,
+    train: Sequence[int],
+    *,
+    candidates=EPOCH_CANDIDATES,
+    params: dict | None = None,
+    groups: int = 2,
+    inner_decoders: list | None = None,
+    l2_candidates: Sequence[float] | None = None,
+) -> tuple[int, dict]:
     """Choose the number of passes (and, with ``l2_candidates``, the L2 strength toward the prior) on the
     training directions alone: their routes are dealt into ``groups`` groups (in name order); a decoder trained on
     the other groups decodes each group's directions (gold SDCs) after every candidate number of passes, and the
@@ -219,7 +260,8 @@ def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=
         held = [i for i in train if group_of[route_name(dirs[i])] == g]
         for l2 in l2s:
             dec = GlobalDecoder(**{**(params or {}), "epochs": max(candidates), "l2": l2}).fit(
-                space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
+                space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on]
+            )
             decoders[l2].append((dec, fit_on, held))
             for i in held:  # the groundings once per direction, the scores once per candidate
                 ends = dec.decode_at_epochs(space, gold[i], dirs[i].start_region, candidates)
@@ -235,8 +277,9 @@ def select_epochs(space, floor, gold: dict, train: Sequence[int], *, candidates=
     return chosen, {**out, "l2": chosen_l2}
 
 
-def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None, *,
-                  receding: bool = False):
+def train_decoder(
+    space, floor, gold: dict, train: Sequence[int], decoder_params: dict | None = None, *, receding: bool = False
+):
     """``(decoder, chosen passes, inner figures)``: the passes (and, for the marginal learner, the L2 strength)
     chosen by :func:`select_epochs` on ``train``, then the decoder trained on all of ``train`` and taken at that
     many passes. With ``receding`` the inner figures also hold the receding-horizon follower's unknown-SDC price
@@ -247,28 +290,53 @@ def train_decoder(space, floor, gold: dict, train: Sequence[int], decoder_params
     dirs = floor.directions
     params = dict(decoder_params or {})
     candidates = tuple(params.pop("epoch_candidates", EPOCH_CANDIDATES))
-    l2_candidates = params.pop("l2_candidates",
-                               L2_CANDIDATES if params.get("learner", "marginal") == "marginal" else None)
+    l2_candidates = params.pop(
+        "l2_candidates", L2_CANDIDATES if params.get("learner", "marginal") == "marginal" else None
+    )
     params["epochs"] = max(candidates)
     inner_decoders: list = []
-    chosen, inner = select_epochs(space, floor, gold, train, candidates=candidates, params=params,
-                                  inner_decoders=inner_decoders, l2_candidates=l2_candidates)
+    chosen, inner = select_epochs(
+        space,
+        floor,
+        gold,
+        train,
+        candidates=candidates,
+        params=params,
+        inner_decoders=inner_decoders,
+        l2_candidates=l2_candidates,
+    )
     if "l2" in inner:
         params["l2"] = inner["l2"]
-    decoder = GlobalDecoder(**params).fit(
-        space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in train]).at_epoch(chosen)
+    decoder = (
+        GlobalDecoder(**params)
+        .fit(space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in train])
+        .at_epoch(chosen)
+    )
     if receding:
         from .stata_receding import select_unknown_cost
 
         inner = dict(inner)
-        inner["unknown_cost"] = select_unknown_cost(space, floor, gold, train, decoder,
-                                                    [(d.at_epoch(chosen), f, h) for d, f, h in inner_decoders])
+        inner["unknown_cost"] = select_unknown_cost(
+            space, floor, gold, train, decoder, [(d.at_epoch(chosen), f, h) for d, f, h in inner_decoders]
+        )
     return decoder, chosen, inner
 
 
-def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: Sequence[int], *,
-                 predicted: dict | None = None, swapped: dict | None = None, tagger_factory=None,
-                 decoder_params: dict | None = None, trained=None, receding: bool = True) -> dict:
+def decoder_fold(
+    name: str,
+    env,
+    floor,
+    gold: dict,
+    train: Sequence[int],
+    test: Sequence[int],
+    *,
+    predicted: dict | None = None,
+    swapped: dict | None = None,
+    tagger_factory=None,
+    decoder_params: dict | None = None,
+    trained=None,
+    receding: bool = True,
+) -> dict:
     """Train the decoder on ``train`` (gold SDCs; or take ``trained``, :func:`train_decoder`'s output on the
     same ``train``) and decode every test direction: with predicted SDCs (from ``predicted``, or a tagger trained
     here on ``train``), with gold SDCs, and with the swapped-words partner's predicted SDCs -- over the known map
@@ -278,8 +346,9 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
 
     space = space_of(env)
     dirs = floor.directions
-    decoder, chosen, inner = trained if trained is not None else train_decoder(space, floor, gold, train,
-                                                                                decoder_params)
+    decoder, chosen, inner = (
+        trained if trained is not None else train_decoder(space, floor, gold, train, decoder_params)
+    )
     predicted = dict(predicted or {})
     tagger = None
 
@@ -293,18 +362,28 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
 
     unknown_cost = None
     if receding:
-        if "unknown_cost" not in inner:    # a decoder trained without the receding-horizon selection
+        if "unknown_cost" not in inner:  # a decoder trained without the receding-horizon selection
             from .stata_receding import select_unknown_cost
 
             inner = {**inner, "unknown_cost": select_unknown_cost(space, floor, gold, train, decoder, [])}
         unknown_cost = inner["unknown_cost"]["cost"]
-    out = {"fold": name, "train": list(train), "test": list(test), "ends": {}, "seconds": [],
-           "receding_seconds": [], "history": decoder.history_, "lexicon_size": len(decoder.lexicon_),
-           "inner_selection": {"epochs": chosen,
-                               "inner_success": {k: v for k, v in inner.items() if k not in ("unknown_cost", "l2")},
-                               **({"l2": inner["l2"]} if "l2" in inner else {}),
-                               **({"unknown_cost": inner["unknown_cost"]} if receding else {})},
-           "unknown_cost": None if unknown_cost is None else round(unknown_cost, 4)}
+    out = {
+        "fold": name,
+        "train": list(train),
+        "test": list(test),
+        "ends": {},
+        "seconds": [],
+        "receding_seconds": [],
+        "history": decoder.history_,
+        "lexicon_size": len(decoder.lexicon_),
+        "inner_selection": {
+            "epochs": chosen,
+            "inner_success": {k: v for k, v in inner.items() if k not in ("unknown_cost", "l2")},
+            **({"l2": inner["l2"]} if "l2" in inner else {}),
+            **({"unknown_cost": inner["unknown_cost"]} if receding else {}),
+        },
+        "unknown_cost": None if unknown_cost is None else round(unknown_cost, 4),
+    }
     for row in DECODER_ROWS:
         out["ends"][row] = {}
     for row in SWAPPED_ROWS:
@@ -320,8 +399,7 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
         out["ends"]["global-decoder"][i] = main.end
         out["ends"]["global-decoder+gold-sdcs"][i] = oracle.end
         out["ends"]["global-decoder+prior"][i] = prior.decode(space, sdcs_of(i), d.start_region).end
-        out["detail"][i] = {"start_heading": round(main.start_heading, 1),
-                            "segments": [list(s) for s in main.segments]}
+        out["detail"][i] = {"start_heading": round(main.start_heading, 1), "segments": [list(s) for s in main.segments]}
         if swapped and i in swapped:
             j = swapped[i]
             out["ends"]["swapped:global-decoder"][i] = decoder.decode(space, sdcs_of(j), d.start_region).end
@@ -334,23 +412,34 @@ def decoder_fold(name: str, env, floor, gold: dict, train: Sequence[int], test: 
         out["receding_seconds"].append((time.perf_counter() - t0) / max(rh.decodes, 1))
         out["ends"]["receding-horizon"][i] = rh.end
         out["ends"]["receding-horizon+gold-sdcs"][i] = follow_receding(
-            env, space, decoder, gold[i], d.start_region, unknown_cost=unknown_cost).end
-        out["detail"][i]["receding_horizon"] = {"start_heading": round(rh.start_heading, 1), "decodes": rh.decodes,
-                                                "segments": [list(s) for s in rh.segments]}
+            env, space, decoder, gold[i], d.start_region, unknown_cost=unknown_cost
+        ).end
+        out["detail"][i]["receding_horizon"] = {
+            "start_heading": round(rh.start_heading, 1),
+            "decodes": rh.decodes,
+            "segments": [list(s) for s in rh.segments],
+        }
         if swapped and i in swapped:
             out["ends"]["swapped:receding-horizon"][i] = follow_receding(
-                env, space, decoder, sdcs_of(swapped[i]), d.start_region, unknown_cost=unknown_cost).end
+                env, space, decoder, sdcs_of(swapped[i]), d.start_region, unknown_cost=unknown_cost
+            ).end
     return out
 
 
-def fold_predictions(floor, gold: dict, folds, partner: dict, *, jobs: int = 1, progress: bool = True,
-                     tagger_factory=None) -> dict:
+def fold_predictions(
+    floor, gold: dict, folds, partner: dict, *, jobs: int = 1, progress: bool = True, tagger_factory=None
+) -> dict:
     """``{fold name: {direction: SDCs}}`` for every fold's test directions and their swapped-words partners, each
     from an SDC tagger trained on that fold's training directions alone."""
-    tasks = [delayed(_tag_fold)(name, floor, gold, tr, sorted(set(te) | {partner[i] for i in te if i in partner}),
-                                tagger_factory) for name, tr, te in folds]
-    return dict(run_parallel(tasks, jobs=jobs, progress=progress, name="sdc tagger per fold: fold",
-                             describe=lambda r: r[0]))
+    tasks = [
+        delayed(_tag_fold)(
+            name, floor, gold, tr, sorted(set(te) | {partner[i] for i in te if i in partner}), tagger_factory
+        )
+        for name, tr, te in folds
+    ]
+    return dict(
+        run_parallel(tasks, jobs=jobs, progress=progress, name="sdc tagger per fold: fold", describe=lambda r: r[0])
+    )
 
 
 def _tag_fold(name, floor, gold, train, targets, factory):
@@ -358,10 +447,20 @@ def _tag_fold(name, floor, gold, train, targets, factory):
     return name, dict(zip(targets, tagger.predict([list(floor.directions[i].tokens) for i in targets])))
 
 
-def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1, progress: bool = True,
-                    tagger_factory=None, decoder_params: dict | None = None, predictions: bool = False,
-                    fold_sdcs: dict | None = None, partner: dict | None = None, trained: dict | None = None,
-                    receding: bool = True) -> dict:
+def evaluate_global(
+    data: dict,
+    *,
+    protocol: str = "start-split",
+    jobs: int = 1,
+    progress: bool = True,
+    tagger_factory=None,
+    decoder_params: dict | None = None,
+    predictions: bool = False,
+    fold_sdcs: dict | None = None,
+    partner: dict | None = None,
+    trained: dict | None = None,
+    receding: bool = True,
+) -> dict:
     """The decoder rows (and random-destination under every criterion) of a protocol over prepared floor
     ``data`` (:func:`routekit.follow.stata_evaluation.stata_folds`). ``predictions`` keeps every test
     direction's end, start heading and segments."""
@@ -378,15 +477,30 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
         if protocol == "start-split":
             fold_sdcs = {folds[0][0]: {i: list(e.sdcs) for i, e in data["main"].items()}}
         else:
-            fold_sdcs = fold_predictions(floor, gold, folds, swapped, jobs=jobs, progress=progress,
-                                         tagger_factory=tagger_factory)
+            fold_sdcs = fold_predictions(
+                floor, gold, folds, swapped, jobs=jobs, progress=progress, tagger_factory=tagger_factory
+            )
     trained = trained or {}
-    tasks = [delayed(decoder_fold)(name, env, floor, gold, tr, te, predicted=fold_sdcs[name], swapped=swapped,
-                                   tagger_factory=tagger_factory, decoder_params=decoder_params,
-                                   trained=trained.get(name), receding=receding)
-             for name, tr, te in folds]
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name=f"global decoder ({protocol}): fold",
-                           describe=lambda r: r["fold"])
+    tasks = [
+        delayed(decoder_fold)(
+            name,
+            env,
+            floor,
+            gold,
+            tr,
+            te,
+            predicted=fold_sdcs[name],
+            swapped=swapped,
+            tagger_factory=tagger_factory,
+            decoder_params=decoder_params,
+            trained=trained.get(name),
+            receding=receding,
+        )
+        for name, tr, te in folds
+    ]
+    results = run_parallel(
+        tasks, jobs=jobs, progress=progress, name=f"global decoder ({protocol}): fold", describe=lambda r: r["fold"]
+    )
     test = [i for r in results for i in r["test"]]
     goals = [floor.directions[i].goal_region for i in test]
     rows = []
@@ -398,44 +512,76 @@ def evaluate_global(data: dict, *, protocol: str = "start-split", jobs: int = 1,
         sw = {i: e for r in results for i, e in r["ends"].get("swapped:" + row, {}).items()}
         sw_test = [i for i in test if i in sw]
         swapped_ok = row in SWAPPED_ROWS and bool(sw_test)
-        rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],
-                                                   [sw[i] for i in sw_test])["success"] if swapped_ok else None)
+        rec["swapped_words_success"] = (
+            score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])["success"]
+            if swapped_ok
+            else None
+        )
         rec["swapped_words_partner_goal"] = (
-            score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test],
-                       [sw[i] for i in sw_test])["success"] if swapped_ok else None)
+            score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])[
+                "success"
+            ]
+            if swapped_ok
+            else None
+        )
         per = [criteria(env, floor.directions[i].goal_region, ends[i]) for i in test]
         rec["per_route"] = route_breakdown(floor, test, [p["success"] for p in per], [p["error"] for p in per])
         rows.append(rec)
-    rnd = {"config": "random-destination", **random_destination_criteria(env, goals), "swapped_words_success": None,
-           "swapped_words_partner_goal": None}
+    rnd = {
+        "config": "random-destination",
+        **random_destination_criteria(env, goals),
+        "swapped_words_success": None,
+        "swapped_words_partner_goal": None,
+    }
     rows.append(rnd)
     seconds = [s for r in results for s in r["seconds"]]
     rh_seconds = [s for r in results for s in r["receding_seconds"]]
-    out = {"protocol": protocol, "folds": [{"fold": r["fold"], "train": len(r["train"]), "test": len(r["test"]),
-                                            "lexicon_size": r["lexicon_size"],
-                                            "inner_selection": r["inner_selection"],
-                                            "unknown_cost": r["unknown_cost"],
-                                            "reached_in_training": r["history"][-1]["reached"] if r["history"] else None}
-                                           for r in results],
-           "rows": rows, "swapped_pairs": len(swapped),
-           "decode_seconds": {"median": round(float(np.median(seconds)), 4) if seconds else 0.0,
-                              "max": round(float(np.max(seconds)), 4) if seconds else 0.0},
-           "receding_decode_seconds": {"median": round(float(np.median(rh_seconds)), 4) if rh_seconds else None},
-           "seconds": round(time.perf_counter() - started, 1)}
+    out = {
+        "protocol": protocol,
+        "folds": [
+            {
+                "fold": r["fold"],
+                "train": len(r["train"]),
+                "test": len(r["test"]),
+                "lexicon_size": r["lexicon_size"],
+                "inner_selection": r["inner_selection"],
+                "unknown_cost": r["unknown_cost"],
+                "reached_in_training": r["history"][-1]["reached"] if r["history"] else None,
+            }
+            for r in results
+        ],
+        "rows": rows,
+        "swapped_pairs": len(swapped),
+        "decode_seconds": {
+            "median": round(float(np.median(seconds)), 4) if seconds else 0.0,
+            "max": round(float(np.max(seconds)), 4) if seconds else 0.0,
+        },
+        "receding_decode_seconds": {"median": round(float(np.median(rh_seconds)), 4) if rh_seconds else None},
+        "seconds": round(time.perf_counter() - started, 1),
+    }
     ceiling = follower_ceiling(floor)
     if ceiling:
         judged = [i for i in test if i in ceiling]
-        out["followers"] = {"success": round(100.0 * float(np.mean([ceiling[i] for i in judged])), 2) if judged else 0.0,
-                            "n": len(judged),
-                            "per_route": route_breakdown(floor, judged, [ceiling[i] for i in judged])}
+        out["followers"] = {
+            "success": round(100.0 * float(np.mean([ceiling[i] for i in judged])), 2) if judged else 0.0,
+            "n": len(judged),
+            "per_route": route_breakdown(floor, judged, [ceiling[i] for i in judged]),
+        }
     if predictions:
         out["predictions"] = [
-            {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject,
-             **{row: r["ends"][row].get(i) for row in DECODER_ROWS},
-             **{"swapped:" + row: r["ends"]["swapped:" + row].get(i) for row in SWAPPED_ROWS},
-             "partner": swapped.get(i), "partner_goal": (floor.directions[swapped[i]].goal_region
-                                                         if i in swapped else None),
-             **r["detail"][i]} for r in results for i in r["test"]]
+            {
+                "id": i,
+                "route": route_name(floor.directions[i]),
+                "subject": floor.directions[i].subject,
+                **{row: r["ends"][row].get(i) for row in DECODER_ROWS},
+                **{"swapped:" + row: r["ends"]["swapped:" + row].get(i) for row in SWAPPED_ROWS},
+                "partner": swapped.get(i),
+                "partner_goal": (floor.directions[swapped[i]].goal_region if i in swapped else None),
+                **r["detail"][i],
+            }
+            for r in results
+            for i in r["test"]
+        ]
     return out
 
 
@@ -458,6 +604,9 @@ def decoder_episodes(env, floor, gold: dict, indices: Sequence[int], decoder, sp
         al = stata_decoder.goal_alignment(decoder, space, sdcs, d.start_region, d.goal_region)
         subgoals = tuple(SubGoal(space.place_of_state(s)) for s in al.states)
         eid = f"{prefix}{env.name}/{d.index}/{d.subject}/{route_name(d)}"
-        out.append(Episode(eid, env.name, Pose(al.start, al.start_heading), sdcs, subgoals, d.goal_region, d.text,
-                           d.subject, ()))
+        out.append(
+            Episode(
+                eid, env.name, Pose(al.start, al.start_heading), sdcs, subgoals, d.goal_region, d.text, d.subject, ()
+            )
+        )
     return out

@@ -14,7 +14,7 @@ one forward pass and two backward passes in log space (:func:`forward_backward`)
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -25,8 +25,9 @@ LANDMARK_ORDER = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_
 (:mod:`routekit.follow.stata_decoder` imports this module and checks the two agree; this module never imports it)."""
 
 
-def _group_lse(values: np.ndarray, order: np.ndarray | None, starts: np.ndarray, counts: np.ndarray,
-               n: int) -> np.ndarray:
+def _group_lse(
+    values: np.ndarray, order: np.ndarray | None, starts: np.ndarray, counts: np.ndarray, n: int
+) -> np.ndarray:
     """log-sum-exp of ``values`` within groups (``order`` sorts them by group; ``starts``/``counts`` per group);
     ``-inf`` for an empty group or one of ``-inf`` alone."""
     v = values if order is None else values[order]
@@ -60,8 +61,9 @@ def _src_groups(space):
     return cache
 
 
-def forward_backward(space, scores: Sequence[np.ndarray], start_states: Sequence[int],
-                     final: np.ndarray | None = None) -> tuple[float, float, list, list]:
+def forward_backward(
+    space, scores: Sequence[np.ndarray], start_states: Sequence[int], final: np.ndarray | None = None
+) -> tuple[float, float, list, list]:
     """``(log Z, log Z_goal, marginals, goal marginals)``: per SDC ``k`` the probability of each transition under
     all paths from ``start_states`` and under the paths that end in ``final`` (a mask over states; ``None``: every
     state, and then both halves agree). ``log Z_goal`` is ``-inf`` when no path reaches ``final``."""

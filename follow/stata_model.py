@@ -46,17 +46,36 @@ import hashlib
 import json
 import re
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 from routekit.segment.atomic_write import atomic_output
 from routekit.segment.errors import ModelError, UsageError
 
-__all__ = ["MODEL_MAGIC", "MODEL_FORMAT", "MODEL_VERSION", "MODEL_ROWS", "SPACE_SCHEMA", "DecoderModel",
-           "floor_files", "train_model", "model_document", "save_model", "read_model_document",
-           "model_from_document", "load_model", "model_kind", "cached_space", "check_region", "text_sdcs",
-           "decode_text", "decoded_json", "evaluate_model", "format_model_table"]
+__all__ = [
+    "MODEL_MAGIC",
+    "MODEL_FORMAT",
+    "MODEL_VERSION",
+    "MODEL_ROWS",
+    "SPACE_SCHEMA",
+    "DecoderModel",
+    "floor_files",
+    "train_model",
+    "model_document",
+    "save_model",
+    "read_model_document",
+    "model_from_document",
+    "load_model",
+    "model_kind",
+    "cached_space",
+    "check_region",
+    "text_sdcs",
+    "decode_text",
+    "decoded_json",
+    "evaluate_model",
+    "format_model_table",
+]
 
 MODEL_MAGIC = b"ROUTEKIT-STATA-DECODER\n"
 MODEL_FORMAT = "routekit-stata-decoder"
@@ -118,8 +137,12 @@ def floor_files(floor_dir, *, directions: bool = True) -> list[dict]:
         rels.append("directions.csv")
         folder = root / "annotations"
         if folder.is_dir():
-            rels += sorted(str(p.relative_to(root)) for d in sorted(folder.iterdir()) if d.is_dir()
-                           for p in d.glob("subject_row_*.xml"))
+            rels += sorted(
+                str(p.relative_to(root))
+                for d in sorted(folder.iterdir())
+                if d.is_dir()
+                for p in d.glob("subject_row_*.xml")
+            )
     rels += [r for r in MAP_FILES if (root / r).is_file()]
     return [{"floor": root.resolve().name, "path": rel, "sha256": _sha256(root / rel)} for rel in rels]
 
@@ -171,19 +194,28 @@ def train_model(floor_dirs: Sequence, *, decoder_params: dict | None = None, pro
     else:
         idx = [(f, g, i) for f, g in zip(floors, golds) for i in sorted(g)]
         tagger = SdcTagger().fit([list(f.directions[i].tokens) for f, _, i in idx], [g[i] for _, g, i in idx])
-    say(f"training the global decoder on the {len(golds[0])} annotated directions of {dirs[0]} "
-        f"(passes chosen inside, on the same directions)")
+    say(
+        f"training the global decoder on the {len(golds[0])} annotated directions of {dirs[0]} "
+        f"(passes chosen inside, on the same directions)"
+    )
     env = stata_environment(dirs[0])
     space = cached_space(env)
     params = dict(decoder_params or {})
     candidates = tuple(params.get("epoch_candidates", EPOCH_CANDIDATES))
     decoder, chosen, inner = train_decoder(space, floors[0], golds[0], sorted(golds[0]), params)
     say(f"chose {chosen} passes (inner success % by passes: {inner})")
-    settings = {"epochs": int(chosen), "inner_success": dict(inner), "epoch_candidates": [int(c) for c in candidates],
-                "max_move_m": MAX_MOVE, "success_radius_m": env.success_radius,
-                "decoder_floor": dirs[0].resolve().name, "decoder_directions": len(golds[0]),
-                "tagger_floors": [d.resolve().name for d in dirs], "tagger_directions": n_tagger,
-                "gold_annotators": annotators}
+    settings = {
+        "epochs": int(chosen),
+        "inner_success": dict(inner),
+        "epoch_candidates": [int(c) for c in candidates],
+        "max_move_m": MAX_MOVE,
+        "success_radius_m": env.success_radius,
+        "decoder_floor": dirs[0].resolve().name,
+        "decoder_directions": len(golds[0]),
+        "tagger_floors": [d.resolve().name for d in dirs],
+        "tagger_directions": n_tagger,
+        "gold_annotators": annotators,
+    }
     files = tuple(f for d in dirs for f in floor_files(d))
     return DecoderModel(decoder, tagger, settings, files, routekit.__version__)
 
@@ -198,10 +230,15 @@ def _digest(body: dict) -> str:
 
 def model_document(model: DecoderModel) -> dict:
     """The JSON document of a model file (module docstring), ``sha256`` last."""
-    body = {"format": MODEL_FORMAT, "version": MODEL_VERSION, "decoder": model.decoder.to_json(),
-            "tagger": model.tagger.to_base64(),
-            "settings": model.settings, "training_data": [dict(f) for f in model.training_data],
-            "routekit_version": model.routekit_version}
+    body = {
+        "format": MODEL_FORMAT,
+        "version": MODEL_VERSION,
+        "decoder": model.decoder.to_json(),
+        "tagger": model.tagger.to_base64(),
+        "settings": model.settings,
+        "training_data": [dict(f) for f in model.training_data],
+        "routekit_version": model.routekit_version,
+    }
     body["sha256"] = _digest(body)
     return body
 
@@ -277,23 +314,29 @@ def read_model_document(path) -> dict:
         raise ModelError("is a directory, not a decoder model file", path=path) from None
     kind = model_kind(path)
     if kind == "policy":
-        raise ModelError("is a routekit policy file (a DAgger policy), not a decoder model (`policy train --env "
-                         "stata --config global-decoder` writes one)", path=path)
+        raise ModelError(
+            "is a routekit policy file (a DAgger policy), not a decoder model (`policy train --env "
+            "stata --config global-decoder` writes one)",
+            path=path,
+        )
     if kind == "crf":
-        raise ModelError("is a routekit CRF model file (a chunker or SDC tagger), not a decoder model (`policy "
-                         "train --env stata --config global-decoder` writes one)", path=path)
+        raise ModelError(
+            "is a routekit CRF model file (a chunker or SDC tagger), not a decoder model (`policy "
+            "train --env stata --config global-decoder` writes one)",
+            path=path,
+        )
     if not raw.startswith(MODEL_MAGIC):
         raise ModelError("not a routekit decoder model (wrong header)", path=path)
     try:
-        doc = json.loads(raw[len(MODEL_MAGIC):].decode("utf-8"))
+        doc = json.loads(raw[len(MODEL_MAGIC) :].decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelError(f"decoder model is not readable JSON (truncated or edited? {exc})", path=path,
-                         line=2) from None
+        raise ModelError(
+            f"decoder model is not readable JSON (truncated or edited? {exc})", path=path, line=2
+        ) from None
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FORMAT:
         raise ModelError(f'not a routekit decoder model (no "format": "{MODEL_FORMAT}")', path=path)
     if doc.get("version") != MODEL_VERSION:
-        raise ModelError(f"model file version {doc.get('version')!r}; this routekit reads {MODEL_VERSION}",
-                         path=path)
+        raise ModelError(f"model file version {doc.get('version')!r}; this routekit reads {MODEL_VERSION}", path=path)
     digest = doc.pop("sha256", None)
     if digest != _digest(doc):
         raise ModelError("decoder model checksum mismatch: the file was edited or truncated", path=path)
@@ -331,9 +374,17 @@ def load_model(path) -> DecoderModel:
 # the decoder space, cached on disk
 
 SPACE_SCHEMA = "routekit-decoder-space/1"
-_SPACE_CODE = ("follow/stata_decoder.py", "follow/stata_global.py", "follow/stata_model.py", "follow/stata_environment.py",
-               "follow/environments.py", "backend/stata_places.py", "backend/stata_floor.py", "backend/roadmap.py",
-               "backend/occupancy.py")
+_SPACE_CODE = (
+    "follow/stata_decoder.py",
+    "follow/stata_global.py",
+    "follow/stata_model.py",
+    "follow/stata_environment.py",
+    "follow/environments.py",
+    "backend/stata_places.py",
+    "backend/stata_floor.py",
+    "backend/roadmap.py",
+    "backend/occupancy.py",
+)
 """The sources a decoder space is built by: a change to any of them makes the cached spaces stale."""
 
 
@@ -346,12 +397,18 @@ def _space_key(env) -> tuple[str, dict]:
 
     root = Path(routekit.__file__).parent
     floor_dir = Path(env.floor.path)
-    meta = {"schema": SPACE_SCHEMA,
-            "maps": {rel: _sha256(floor_dir / rel) for rel in MAP_FILES},
-            "env": {"max_range": env.max_range, "node_range": env.node_range, "success_radius": env.success_radius,
-                    "roadmap": env.floor.info.get("params", {})},
-            "max_move": MAX_MOVE,
-            "code": {rel: _sha256(root / rel) for rel in _SPACE_CODE}}
+    meta = {
+        "schema": SPACE_SCHEMA,
+        "maps": {rel: _sha256(floor_dir / rel) for rel in MAP_FILES},
+        "env": {
+            "max_range": env.max_range,
+            "node_range": env.node_range,
+            "success_radius": env.success_radius,
+            "roadmap": env.floor.info.get("params", {}),
+        },
+        "max_move": MAX_MOVE,
+        "code": {rel: _sha256(root / rel) for rel in _SPACE_CODE},
+    }
     return hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()[:24], meta
 
 
@@ -515,18 +572,31 @@ def decoded_json(decoder, space, tokens: Sequence[str], sdcs: Sequence, decoded)
         state = decoded.states[k]
         place = space.place_of_state(state)
         span = _span(sdc)
-        items.append({
-            "n": k + 1, "text": sdc_text(sdc),
-            "words": {f: (s.text if s is not None else None) for f, s in sdc.fields().items()},
-            "span": span, "span_text": " ".join(tokens[span[0]:span[1]]) if span else "",
-            "grounded": [{"object": int(o), "name": env.floor.objects[o].name,
-                          "xy": _xy(env.floor.objects[o].centroid)} for o in grounded[k]],
-            "end_place": place, "end": _xy(env.position(place)),
-            "facing": round(float(space.state_heading[state]), 1)})
-    return {"start": decoded.start, "start_xy": _xy(env.position(decoded.start)),
-            "start_heading": round(float(decoded.start_heading), 1), "end": decoded.end,
-            "end_xy": _xy(env.position(decoded.end)),
-            "path": [_xy(env.position(n)) for n in nodes], "sdcs": items}
+        items.append(
+            {
+                "n": k + 1,
+                "text": sdc_text(sdc),
+                "words": {f: (s.text if s is not None else None) for f, s in sdc.fields().items()},
+                "span": span,
+                "span_text": " ".join(tokens[span[0] : span[1]]) if span else "",
+                "grounded": [
+                    {"object": int(o), "name": env.floor.objects[o].name, "xy": _xy(env.floor.objects[o].centroid)}
+                    for o in grounded[k]
+                ],
+                "end_place": place,
+                "end": _xy(env.position(place)),
+                "facing": round(float(space.state_heading[state]), 1),
+            }
+        )
+    return {
+        "start": decoded.start,
+        "start_xy": _xy(env.position(decoded.start)),
+        "start_heading": round(float(decoded.start_heading), 1),
+        "end": decoded.end,
+        "end_xy": _xy(env.position(decoded.end)),
+        "path": [_xy(env.position(n)) for n in nodes],
+        "sdcs": items,
+    }
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -598,45 +668,70 @@ def evaluate_model(model: DecoderModel, env, floor, *, progress: bool = True, pr
         rec = {"config": row, **score_ends(env, goals, [ends[row][i] for i in test])}
         sw = [i for i in test if i in swapped[row]]
         if sw:
-            rec["swapped_words_success"] = score_ends(env, [dirs[i].goal_region for i in sw],
-                                                      [swapped[row][i] for i in sw])["success"]
-            rec["swapped_words_partner_goal"] = score_ends(env, [dirs[partner[i]].goal_region for i in sw],
-                                                           [swapped[row][i] for i in sw])["success"]
+            rec["swapped_words_success"] = score_ends(
+                env, [dirs[i].goal_region for i in sw], [swapped[row][i] for i in sw]
+            )["success"]
+            rec["swapped_words_partner_goal"] = score_ends(
+                env, [dirs[partner[i]].goal_region for i in sw], [swapped[row][i] for i in sw]
+            )["success"]
         else:
             rec["swapped_words_success"] = rec["swapped_words_partner_goal"] = None
         rec["swapped_n"] = len(sw)
         per = [criteria(env, dirs[i].goal_region, ends[row][i]) for i in test]
         rec["per_route"] = route_breakdown(floor, test, [p["success"] for p in per], [p["error"] for p in per])
         rows.append(rec)
-    rows.append({"config": "random-destination", **random_destination_criteria(env, goals),
-                 "swapped_words_success": None, "swapped_words_partner_goal": None})
+    rows.append(
+        {
+            "config": "random-destination",
+            **random_destination_criteria(env, goals),
+            "swapped_words_success": None,
+            "swapped_words_partner_goal": None,
+        }
+    )
     csv_path = Path(floor.path) / "directions.csv"
     digest = _sha256(csv_path) if csv_path.is_file() else None
-    trained_here = any(f.get("path") == "directions.csv" and f.get("sha256") == digest
-                       for f in model.training_data)
-    out = {"test": len(test), "gold_annotator": annotator, "swapped_pairs": len(partner),
-           "trained_on_this_floor": trained_here, "rows": rows}
+    trained_here = any(f.get("path") == "directions.csv" and f.get("sha256") == digest for f in model.training_data)
+    out = {
+        "test": len(test),
+        "gold_annotator": annotator,
+        "swapped_pairs": len(partner),
+        "trained_on_this_floor": trained_here,
+        "rows": rows,
+    }
     if predictions:
         out["predictions"] = [
-            {"id": i, "route": route_name(dirs[i]), "subject": dirs[i].subject, "goal": dirs[i].goal_region,
-             **{row: ends[row].get(i) for row in MODEL_ROWS if row in rows_of},
-             **{"swapped:" + row: swapped[row].get(i) for row in MODEL_ROWS if row in rows_of},
-             "partner": partner.get(i),
-             "partner_goal": dirs[partner[i]].goal_region if i in partner else None} for i in test]
+            {
+                "id": i,
+                "route": route_name(dirs[i]),
+                "subject": dirs[i].subject,
+                "goal": dirs[i].goal_region,
+                **{row: ends[row].get(i) for row in MODEL_ROWS if row in rows_of},
+                **{"swapped:" + row: swapped[row].get(i) for row in MODEL_ROWS if row in rows_of},
+                "partner": partner.get(i),
+                "partner_goal": dirs[partner[i]].goal_region if i in partner else None,
+            }
+            for i in test
+        ]
     return out
 
 
 def format_model_table(result: dict) -> str:
     """:func:`evaluate_model`'s rows as a text table (``--json`` has everything)."""
-    head = (f"{'row':26} {'5 m %':>7} {'10 m %':>7} {'15 m %':>7} {'centroid':>8} {'inside':>7} {'error m':>8} "
-            f"{'n':>4} {'swapped':>8} {'partner':>8}")
+    head = (
+        f"{'row':26} {'5 m %':>7} {'10 m %':>7} {'15 m %':>7} {'centroid':>8} {'inside':>7} {'error m':>8} "
+        f"{'n':>4} {'swapped':>8} {'partner':>8}"
+    )
     lines = [head]
     for r in result["rows"]:
         sw = "" if r.get("swapped_words_success") is None else f"{r['swapped_words_success']:.2f}"
         pg = "" if r.get("swapped_words_partner_goal") is None else f"{r['swapped_words_partner_goal']:.2f}"
-        lines.append(f"{r['config']:26} {r['success']:7.2f} {r['within_10m']:7.2f} {r['within_15m']:7.2f} "
-                     f"{r['success_centroid']:8.2f} {r['inside_region']:7.2f} {r['mean_error_m']:8.2f} {r['n']:4d} "
-                     f"{sw:>8} {pg:>8}")
-    lines.append("swapped: the partner's words scored against the direction's own goal (success within 5 m); "
-                 "partner: the same ends against the partner's goal")
+        lines.append(
+            f"{r['config']:26} {r['success']:7.2f} {r['within_10m']:7.2f} {r['within_15m']:7.2f} "
+            f"{r['success_centroid']:8.2f} {r['inside_region']:7.2f} {r['mean_error_m']:8.2f} {r['n']:4d} "
+            f"{sw:>8} {pg:>8}"
+        )
+    lines.append(
+        "swapped: the partner's words scored against the direction's own goal (success within 5 m); "
+        "partner: the same ends against the partner's goal"
+    )
     return "\n".join(lines)

@@ -25,19 +25,29 @@ from the semantic map (``tests/test_stata_policy.py`` checks this with a recordi
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import networkx as nx
 import numpy as np
 
 from routekit.backend.maps import Pose
 
-from .stata_decoder import (DecoderSpace, grounding, object_scores, sdc_inputs, transition_scores,
-                            viterbi_step)
+from .stata_decoder import DecoderSpace, grounding, object_scores, sdc_inputs, transition_scores, viterbi_step
 
-__all__ = ["DecoderPlanner", "with_planner", "RecedingTrace", "perceived_transitions", "exit_states", "alignment_scores", "learned_unknown_cost",
-           "select_unknown_cost", "follow_receding", "MAX_CONTINUE", "COST_QUANTILES"]
+__all__ = [
+    "DecoderPlanner",
+    "with_planner",
+    "RecedingTrace",
+    "perceived_transitions",
+    "exit_states",
+    "alignment_scores",
+    "learned_unknown_cost",
+    "select_unknown_cost",
+    "follow_receding",
+    "MAX_CONTINUE",
+    "COST_QUANTILES",
+]
 
 MAX_CONTINUE = 3
 """How many times one SDC may be continued past the frontier before it ends where its last decode put it."""
@@ -113,8 +123,9 @@ def alignment_scores(decoder, space: DecoderSpace, floor, gold: dict, directions
     return np.array(per)
 
 
-def learned_unknown_cost(decoder, space: DecoderSpace, floor, gold: dict, train: Sequence[int], *,
-                         quantile: float = 0.5) -> float:
+def learned_unknown_cost(
+    decoder, space: DecoderSpace, floor, gold: dict, train: Sequence[int], *, quantile: float = 0.5
+) -> float:
     """The price of one SDC beyond the frontier: a quantile (default the median) of :func:`alignment_scores`
     over the training directions. Reads training directions only."""
     per = alignment_scores(decoder, space, floor, gold, train)
@@ -128,8 +139,16 @@ INNER_LIMIT = 30
 """Held-out directions per inner group :func:`select_unknown_cost` follows (every k-th, to bound its time)."""
 
 
-def select_unknown_cost(space: DecoderSpace, floor, gold: dict, train: Sequence[int], decoder,
-                        inner_decoders: Sequence, *, quantiles=COST_QUANTILES) -> dict:
+def select_unknown_cost(
+    space: DecoderSpace,
+    floor,
+    gold: dict,
+    train: Sequence[int],
+    decoder,
+    inner_decoders: Sequence,
+    *,
+    quantiles=COST_QUANTILES,
+) -> dict:
     """Choose the unknown-SDC price on the training directions alone: each inner group's decoder
     (``(decoder, fitted-on, held)``, from :func:`routekit.follow.stata_global.select_epochs`) prices with each
     quantile of its own fitted-on directions' alignment scores and follows (receding-horizon, gold SDCs) up to
@@ -145,7 +164,7 @@ def select_unknown_cost(space: DecoderSpace, floor, gold: dict, train: Sequence[
         if not len(per):
             continue
         held = [i for i in held if gold.get(i)]
-        held = held[::max(1, -(-len(held) // INNER_LIMIT))]
+        held = held[:: max(1, -(-len(held) // INNER_LIMIT))]
         for q in quantiles:
             c = float(np.quantile(per, q))
             for i in held:
@@ -153,9 +172,11 @@ def select_unknown_cost(space: DecoderSpace, floor, gold: dict, train: Sequence[
                 hits[q] += env.region_distance(dirs[i].goal_region, end) <= env.success_radius
         n += len(held)
     chosen = max(quantiles, key=lambda q: (hits[q], q == 0.5, -q)) if n else 0.5
-    return {"quantile": chosen, "cost": round(learned_unknown_cost(decoder, space, floor, gold, train,
-                                                                   quantile=chosen), 4),
-            "inner_success": {str(q): round(100.0 * hits[q] / n, 2) for q in quantiles} if n else {}}
+    return {
+        "quantile": chosen,
+        "cost": round(learned_unknown_cost(decoder, space, floor, gold, train, quantile=chosen), 4),
+        "inner_success": {str(q): round(100.0 * hits[q] / n, 2) for q in quantiles} if n else {},
+    }
 
 
 def _decode_remaining(space, scores, mask, starts, exits, unknown_cost, tail: int = 0):
@@ -190,8 +211,17 @@ def _decode_remaining(space, scores, mask, starts, exits, unknown_cost, tail: in
     return path, j
 
 
-def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_region: str, *,
-                    unknown_cost: float, max_continue: int = MAX_CONTINUE, sight_objects: bool = True) -> RecedingTrace:
+def follow_receding(
+    env,
+    space: DecoderSpace,
+    decoder,
+    sdcs: Sequence,
+    start_region: str,
+    *,
+    unknown_cost: float,
+    max_continue: int = MAX_CONTINUE,
+    sight_objects: bool = True,
+) -> RecedingTrace:
     """Follow a direction in an unknown map by receding-horizon decoding (module docstring).
 
     Parameters
@@ -219,8 +249,7 @@ def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_reg
     route, sdc_ends, segments = [start], [], []
     decodes = 0
     sim = decoder._similarity()
-    memo = [object_scores(space, x, similarity=sim, lexicon=decoder.lexicon_) if x.landmark else None
-            for x in inputs]
+    memo = [object_scores(space, x, similarity=sim, lexicon=decoder.lexicon_) if x.landmark else None for x in inputs]
 
     def look(node):
         obs = env.perceive(Pose(node, 0.0))
@@ -247,14 +276,16 @@ def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_reg
         last_end = None
         for attempt in range(max_continue + 1):
             mask = perceived_transitions(space, known)
-            grs = [grounding(space, x, similarity=sim, lexicon=decoder.lexicon_, objects=objects,
-                             scores=memo[j]) for j, x in enumerate(inputs[k:], start=k)]
+            grs = [
+                grounding(space, x, similarity=sim, lexicon=decoder.lexicon_, objects=objects, scores=memo[j])
+                for j, x in enumerate(inputs[k:], start=k)
+            ]
             W = decoder.weights_
             scores = [transition_scores(space, gr, W[decoder._rows(x)].sum(axis=0)) for x, gr in zip(inputs[k:], grs)]
             exits = exit_states(space, smap)
             plan, exit_after = _decode_remaining(space, scores, mask, state_starts, exits, unknown_cost)
             decodes += 1
-            if plan is None:       # nothing known to plan with: stay
+            if plan is None:  # nothing known to plan with: stay
                 t_end = here
                 end_state = int(state_starts[0])
                 break
@@ -266,15 +297,22 @@ def follow_receding(env, space: DecoderSpace, decoder, sdcs: Sequence, start_reg
             seg += walk(t_end)[1:]
             if exit_after != 0 or t_end == last_end or attempt == max_continue:
                 break
-            last_end = t_end     # continued: SDC k decoded again from where it started, with more perceived
+            last_end = t_end  # continued: SDC k decoded again from where it started, with more perceived
         if k == 0:
             start_heading = first_heading if plan is not None else float(space.state_heading[int(state_starts[0])])
         sdc_ends.append(here)
         segments.append(tuple(seg))
         state_starts = np.array([end_state]) if space.place_of_state(end_state) == here else space.states_at(here)
-    return RecedingTrace(here, tuple(route), tuple(sdc_ends), tuple(segments),
-                         float(start_heading if start_heading is not None else 0.0), decodes,
-                         frozenset(smap.places), frozenset(np.flatnonzero(objects).tolist()))
+    return RecedingTrace(
+        here,
+        tuple(route),
+        tuple(sdc_ends),
+        tuple(segments),
+        float(start_heading if start_heading is not None else 0.0),
+        decodes,
+        frozenset(smap.places),
+        frozenset(np.flatnonzero(objects).tolist()),
+    )
 
 
 PLAN_HORIZON = 5
@@ -320,8 +358,9 @@ class DecoderPlanner:
         """:func:`~routekit.follow.stata_decoder.object_scores` of one SDC input, once per landmark."""
         hit = self._objects.get(x.landmark)
         if hit is None:
-            hit = self._objects[x.landmark] = object_scores(self.space, x, similarity=self._sim,
-                                                            lexicon=self.decoder.lexicon_)
+            hit = self._objects[x.landmark] = object_scores(
+                self.space, x, similarity=self._sim, lexicon=self.decoder.lexicon_
+            )
         return hit
 
     def _transition_scores(self, x, objects: np.ndarray) -> np.ndarray:
@@ -334,13 +373,17 @@ class DecoderPlanner:
                 self._scored.clear()
             dec = self.decoder
             hit = self._scored[key] = transition_scores(
-                self.space, grounding(self.space, x, similarity=self._sim, lexicon=dec.lexicon_, objects=objects,
-                                      scores=self._scores(x)), dec.weights_[dec._rows(x)].sum(axis=0))
+                self.space,
+                grounding(
+                    self.space, x, similarity=self._sim, lexicon=dec.lexicon_, objects=objects, scores=self._scores(x)
+                ),
+                dec.weights_[dec._rows(x)].sum(axis=0),
+            )
         return hit
 
     def _start_states(self, smap, place: str, heading: float) -> np.ndarray:
         space = self.space
-        if place not in self._pidx:   # a frontier node: the nearest perceived place along M
+        if place not in self._pidx:  # a frontier node: the nearest perceived place along M
             g = smap.known_graph()
             places = [p for p in space.place_nodes if p in g]
             if not places:
@@ -374,21 +417,37 @@ class DecoderPlanner:
         known[[self._index[n] for n in smap.places]] = True
         objects = np.zeros(len(space.object_names), dtype=bool)
         objects[list(smap.objects)] = True
-        ahead = inputs[k:k + self.horizon]
+        ahead = inputs[k : k + self.horizon]
         starts = self._start_states(smap, sdc_start.place, sdc_start.heading)
         end = None
         if len(starts) and ahead:
             scores = [self._transition_scores(x, objects) for x in ahead]
-            plan, _ = _decode_remaining(space, scores, perceived_transitions(space, known), starts,
-                                        exit_states(space, smap), self.unknown_cost,
-                                        tail=len(inputs) - k - len(ahead))
+            plan, _ = _decode_remaining(
+                space,
+                scores,
+                perceived_transitions(space, known),
+                starts,
+                exit_states(space, smap),
+                self.unknown_cost,
+                tail=len(inputs) - k - len(ahead),
+            )
             if plan is not None:
                 end = space.place_of_state(int(space.dst[plan[0]]))
         self._plans = {"key": key, "end": end}
         return end
 
-    def fill(self, B: np.ndarray, env, episode, k: int, sdc_start: Pose, pose: Pose, smap, actions,
-             mask: np.ndarray | None = None) -> None:
+    def fill(
+        self,
+        B: np.ndarray,
+        env,
+        episode,
+        k: int,
+        sdc_start: Pose,
+        pose: Pose,
+        smap,
+        actions,
+        mask: np.ndarray | None = None,
+    ) -> None:
         """Write the ``decoder`` columns of the base block ``B`` (rows = ``actions``) in place."""
         from .features import BASE_NAMES
 
@@ -396,10 +455,13 @@ class DecoderPlanner:
         if end is None or not len(actions):
             return
         c_end, c_toward = BASE_NAMES.index("dec_end"), BASE_NAMES.index("dec_toward")
-        dist = nx.single_source_dijkstra_path_length(smap.known_graph(), end, weight="length") \
-            if end in smap.places else {}
+        dist = (
+            nx.single_source_dijkstra_path_length(smap.known_graph(), end, weight="length")
+            if end in smap.places
+            else {}
+        )
         here = dist.get(pose.place)
-        for r, a in enumerate(actions):   # scalars: Python's min/max, not np.clip (a call per action)
+        for r, a in enumerate(actions):  # scalars: Python's min/max, not np.clip (a call per action)
             B[r, c_end] = float(a.end.place == end)
             if here is not None and a.end.place in dist:
                 B[r, c_toward] = min(max((here - dist[a.end.place]) / env.scale, -3.0), 3.0)

@@ -31,7 +31,7 @@ Choices the paper leaves open, made here:
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from .tokenize import sentence_index
 
@@ -103,14 +103,14 @@ class RuleBaseline:
     [['O', 'O', 'I-GHL1', 'I-GHL1', 'O', 'O', 'O', 'I-EDR2', 'I-EDR2', 'I-EDR2', 'I-EDR2', 'I-EDR2']]
     """
 
-    def fit(self, X=None, y=None) -> "RuleBaseline":
+    def fit(self, X=None, y=None) -> RuleBaseline:
         """No training: returns ``self``."""
         return self
 
     def get_params(self, deep: bool = True) -> dict:
         return {}
 
-    def set_params(self, **params) -> "RuleBaseline":
+    def set_params(self, **params) -> RuleBaseline:
         if params:
             raise ValueError(f"RuleBaseline takes no parameters, got {sorted(params)}")
         return self

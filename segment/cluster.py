@@ -23,8 +23,18 @@ from dataclasses import dataclass, field
 
 from .errors import UsageError
 
-__all__ = ["SCHEDULER_ENV", "EXTRA", "Scheduler", "parse_scheduler", "use_scheduler", "current_scheduler",
-           "scheduler_from_env", "shared_inputs", "joblib_backend", "workers_ignore_ctrl_c"]
+__all__ = [
+    "SCHEDULER_ENV",
+    "EXTRA",
+    "Scheduler",
+    "parse_scheduler",
+    "use_scheduler",
+    "current_scheduler",
+    "scheduler_from_env",
+    "shared_inputs",
+    "joblib_backend",
+    "workers_ignore_ctrl_c",
+]
 
 SCHEDULER_ENV = "ROUTEKIT_SCHEDULER"
 """Environment variable read as ``--scheduler``'s default."""
@@ -51,15 +61,22 @@ class Scheduler:
             from dask.distributed import Client, LocalCluster
 
             if self.local_workers is not None:
-                self._cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=":0", silence_logs=logging.ERROR)
+                self._cluster = LocalCluster(
+                    n_workers=self.local_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
+                )
                 self.client = Client(self._cluster, set_as_default=False)
             else:
                 try:
                     self.client = Client(self.address, set_as_default=False)
                 except (OSError, TimeoutError, ValueError) as exc:
-                    raise UsageError(f"--scheduler {self.address}: cannot connect to the Dask scheduler "
-                                     f"({type(exc).__name__}: {exc})") from None
+                    raise UsageError(
+                        f"--scheduler {self.address}: cannot connect to the Dask scheduler "
+                        f"({type(exc).__name__}: {exc})"
+                    ) from None
         return self.client
 
     def close(self) -> None:
@@ -80,8 +97,10 @@ def _require_dask() -> None:
         import dask  # noqa: F401
         import distributed  # noqa: F401
     except ImportError as exc:
-        raise UsageError(f"--scheduler needs Dask, which is not installed ({exc.name} is missing): in routekit's "
-                         f"checkout, pip install '.[{EXTRA}]' (dask and distributed)") from None
+        raise UsageError(
+            f"--scheduler needs Dask, which is not installed ({exc.name} is missing): in routekit's "
+            f"checkout, pip install '.[{EXTRA}]' (dask and distributed)"
+        ) from None
 
 
 def parse_scheduler(value: str) -> Scheduler:
@@ -98,7 +117,7 @@ def parse_scheduler(value: str) -> Scheduler:
     if not value:
         raise UsageError("--scheduler: empty address (expected HOST:PORT, tcp://HOST:PORT or local:N)")
     if value.startswith("local:"):
-        n = value[len("local:"):]
+        n = value[len("local:") :]
         if not n.isdigit() or int(n) < 1:
             raise UsageError(f"--scheduler {value}: expected local:N with N >= 1 workers")
         _require_dask()
@@ -165,7 +184,6 @@ def shared_inputs(tasks) -> list:
     return [first[i] for i, n in tasks_using.items() if n > 1]
 
 
-
 def workers_ignore_ctrl_c() -> None:
     """Start joblib's local worker processes with SIGINT blocked, so that Ctrl-C, which a terminal sends to the
     whole process group, reaches only routekit (its command line then stops the workers: see
@@ -195,6 +213,7 @@ def workers_ignore_ctrl_c() -> None:
 
     fork_exec._routekit_blocks_sigint = True
     module.fork_exec = fork_exec
+
 
 @contextmanager
 def joblib_backend(tasks: list, *, jobs: int):

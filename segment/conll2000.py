@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .atomic_write import atomic_output
 from .corpus import read_conll
@@ -59,9 +59,20 @@ def holdout_split(sentences: Sequence, share: float) -> tuple[list, list]:
     return list(sentences[:-n_held]), list(sentences[-n_held:])
 
 
-def run_conll2000(train, test=None, *, holdout: float | None = None, predictions=None, template="conll",
-                  tag_scheme: str = "bio", c1: float = 0.0, c2: float = 1.0, algorithm: str = "lbfgs",
-                  max_iterations: int | None = None, limit: int | None = None) -> dict:
+def run_conll2000(
+    train,
+    test=None,
+    *,
+    holdout: float | None = None,
+    predictions=None,
+    template="conll",
+    tag_scheme: str = "bio",
+    c1: float = 0.0,
+    c2: float = 1.0,
+    algorithm: str = "lbfgs",
+    max_iterations: int | None = None,
+    limit: int | None = None,
+) -> dict:
     """Train on ``train``, tag ``test``; ``{"precision", "recall", "f1", "train_s", "tag_tokens_per_s", ...}``.
 
     With ``holdout`` (a share such as 0.1) the test file is never read: the model trains on the first
@@ -88,13 +99,20 @@ def run_conll2000(train, test=None, *, holdout: float | None = None, predictions
     this = sys.modules[__name__]  # CrfChunker through the module attribute (below), so tests can replace it
     CrfChunker, model_size = this.CrfChunker, this.model_size
 
-    model = CrfChunker(template=template, tag_scheme=tag_scheme, c1=c1, c2=c2, algorithm=algorithm,
-                       max_iterations=max_iterations, progress=True)
+    model = CrfChunker(
+        template=template,
+        tag_scheme=tag_scheme,
+        c1=c1,
+        c2=c2,
+        algorithm=algorithm,
+        max_iterations=max_iterations,
+        progress=True,
+    )
     t0 = time.perf_counter()
     model.fit([s.sequence() for s in train_sents], [list(s.labels) for s in train_sents])
     train_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    model.tagging_  # the one-time compilation of the model against its template, timed apart
+    _ = model.tagging_  # the one-time compilation of the model against its template, timed apart
     compile_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     predicted = model.predict([s.sequence() for s in test_sents])

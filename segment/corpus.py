@@ -28,9 +28,9 @@ from __future__ import annotations
 import json
 import re
 from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -254,8 +254,9 @@ def read_conll(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> list
         if not tokens:
             first_line = number
         elif len(cols) - 2 != len(middle[0]):
-            raise CorpusError(f"{len(cols)} columns, but the instruction began with {len(middle[0]) + 2}",
-                              path=path, line=number)
+            raise CorpusError(
+                f"{len(cols)} columns, but the instruction began with {len(middle[0]) + 2}", path=path, line=number
+            )
         tokens.append(cols[0])
         labels.append(cols[-1])
         middle.append(cols[1:-1])
@@ -318,7 +319,9 @@ def read_corpus(path, *, inventory: Sequence[str] | None = ACTION_LABELS) -> lis
 _BRACKET = re.compile(r"\[([A-Za-z0-9]+)\s+|\]")
 
 
-def parse_bracketed(markup: str, *, inventory: Sequence[str] | None = ACTION_LABELS) -> tuple[str, list[str], list[str]]:
+def parse_bracketed(
+    markup: str, *, inventory: Sequence[str] | None = ACTION_LABELS
+) -> tuple[str, list[str], list[str]]:
     """Turn ``"[GHR1 take the first right.] [EDL2 then the second door on the left]"`` into text, tokens, BIO tags.
 
     The text is the markup without the brackets and labels. Each chunk must
@@ -456,9 +459,21 @@ def corpus_stats(instructions: Sequence[Instruction]) -> dict:
 
 
 PAPER_TABLE3 = {
-    "GHL1": (128, 8.5), "GHL2": (4, 7.7), "GHLZ": (36, 14.4), "GHR1": (175, 10.8), "GHR2": (5, 15.8),
-    "GHRZ": (42, 13.6), "EDL1": (98, 10.5), "EDL2": (81, 12.3), "EDL3": (24, 13.9), "EDLZ": (28, 13.7),
-    "EDR1": (69, 10.4), "EDR2": (55, 12.9), "EDR3": (6, 13.0), "EDRZ": (11, 16.4), "EDSZ": (55, 16.2),
+    "GHL1": (128, 8.5),
+    "GHL2": (4, 7.7),
+    "GHLZ": (36, 14.4),
+    "GHR1": (175, 10.8),
+    "GHR2": (5, 15.8),
+    "GHRZ": (42, 13.6),
+    "EDL1": (98, 10.5),
+    "EDL2": (81, 12.3),
+    "EDL3": (24, 13.9),
+    "EDLZ": (28, 13.7),
+    "EDR1": (69, 10.4),
+    "EDR2": (55, 12.9),
+    "EDR3": (6, 13.0),
+    "EDRZ": (11, 16.4),
+    "EDSZ": (55, 16.2),
 }
 """The CRF paper's Table 3: ``{label: (steps, average length in tokens)}`` over its 427 instructions."""
 PAPER_CORPUS = {"instructions": 427, "steps_per_instruction": 1.86, "cross_sentence_steps": 189}

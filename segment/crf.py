@@ -25,22 +25,29 @@ import os
 import struct
 import sys
 import tempfile
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
 
 import pycrfsuite
 from sklearn.base import BaseEstimator, clone
 
 from .atomic_write import atomic_output
-from .errors import ModelError, UsageError
 from .crfsuite_model import _CRF_HEADER, check_crfsuite_model, read_crfsuite_model
+from .errors import ModelError, UsageError
 from .features import PRESETS, Template, compile_template
 from .labels import from_bioes, to_bioes
 from .model_file import MODEL_FORMAT_VERSION, MODEL_MAGIC, read_model_file
 from .tagging import TemplateTagger
 
-__all__ = ["CrfChunker", "DictFeatureChunker", "as_columns", "check_crfsuite_model", "model_size", "MODEL_MAGIC",
-           "MODEL_FORMAT_VERSION"]
+__all__ = [
+    "CrfChunker",
+    "DictFeatureChunker",
+    "as_columns",
+    "check_crfsuite_model",
+    "model_size",
+    "MODEL_MAGIC",
+    "MODEL_FORMAT_VERSION",
+]
 
 ALGORITHMS = ("lbfgs", "l2sgd", "ap", "pa", "arow")
 TAG_SCHEMES = ("bio", "bioes")
@@ -203,7 +210,7 @@ class CrfChunker(BaseEstimator):
         return params
 
     # -- fitting ----------------------------------------------------------
-    def fit(self, X: Sequence, y: Sequence[Sequence[str]], *, X_features: Iterable | None = None) -> "CrfChunker":
+    def fit(self, X: Sequence, y: Sequence[Sequence[str]], *, X_features: Iterable | None = None) -> CrfChunker:
         """Train on sequences ``X`` with BIO tag sequences ``y``; returns ``self``.
 
         ``X_features``, if given, are pre-extracted attribute lists (from
@@ -291,8 +298,12 @@ class CrfChunker(BaseEstimator):
         if getattr(self, "_tagging", None) is None and sum(len(t) for t, _ in sequences) < self.COMPILE_AFTER_TOKENS:
             tagger = self.tagger_
             # lists of bytes, not ItemSequences: CRFsuite converts each once, in C++, with no UTF-8 encoding
-            return self._to_bio([tagger.tag(feats) if feats else []
-                                 for feats in self.compiled_template().extract_many(sequences, encoded=True)])
+            return self._to_bio(
+                [
+                    tagger.tag(feats) if feats else []
+                    for feats in self.compiled_template().extract_many(sequences, encoded=True)
+                ]
+            )
         return self._to_bio(self.tagging_.tag(sequences))
 
     def predict_marginals(self, X: Sequence) -> list[list[dict[str, float]]]:
@@ -343,7 +354,7 @@ class CrfChunker(BaseEstimator):
             fh.write(self.model_bytes_)
 
     @classmethod
-    def load(cls, path) -> "CrfChunker":
+    def load(cls, path) -> CrfChunker:
         """Read a model written by :meth:`save`; reject a missing, truncated, foreign or tampered file.
 
         Raises
@@ -418,7 +429,7 @@ class DictFeatureChunker(BaseEstimator):
             raise UsageError("DictFeatureChunker needs features=: a function from a token sequence to feature dicts")
         return [self.features(x) for x in X]
 
-    def fit(self, X: Sequence, y: Sequence[Sequence[str]]) -> "DictFeatureChunker":
+    def fit(self, X: Sequence, y: Sequence[Sequence[str]]) -> DictFeatureChunker:
         """Train a clone of ``crf`` on ``features(x)`` of each sequence and its BIO tags; returns ``self``."""
         if len(X) != len(y):
             raise ValueError(f"{len(X)} sequences but {len(y)} label sequences")

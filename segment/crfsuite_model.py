@@ -65,7 +65,7 @@ def _check_cqdb(raw: np.ndarray, offset: int, n_items: int, what: str) -> None:
     chunk_id, size, _flag, byteorder, bwd_size, bwd_offset = _CQDB_HEADER.unpack_from(raw, offset)
     if chunk_id != b"CQDB" or byteorder != _CQDB_BYTEORDER or not _CQDB_DATA <= size <= raw.size - offset:
         raise ModelError(f"corrupt CRFsuite model: bad {what} table header")
-    chunk = raw[offset:offset + size]
+    chunk = raw[offset : offset + size]
     refs = np.frombuffer(chunk, dtype="<u4", count=512, offset=_CQDB_HEADER.size).reshape(256, 2).astype(np.int64)
     used = refs[:, 0] != 0
     start, n = refs[used, 0], refs[used, 1]
@@ -125,8 +125,20 @@ def check_crfsuite_model(data: bytes) -> None:
     raw = np.frombuffer(data, dtype=np.uint8)
     if raw.size < _CRF_HEADER.size:
         raise ModelError(f"not a CRFsuite model: {raw.size} bytes, shorter than its {_CRF_HEADER.size}-byte header")
-    (magic, size, kind, version, _nf, n_labels, n_attrs,
-     off_features, off_labels, off_attrs, off_labelrefs, off_attrrefs) = _CRF_HEADER.unpack_from(data, 0)
+    (
+        magic,
+        size,
+        kind,
+        version,
+        _nf,
+        n_labels,
+        n_attrs,
+        off_features,
+        off_labels,
+        off_attrs,
+        off_labelrefs,
+        off_attrrefs,
+    ) = _CRF_HEADER.unpack_from(data, 0)
     if magic != b"lCRF" or kind != b"FOMC" or version != 100:
         raise ModelError("not a CRFsuite first-order CRF model (wrong magic, type or version)")
     if size != raw.size:
@@ -138,17 +150,24 @@ def check_crfsuite_model(data: bytes) -> None:
     chunk_id, _chunk_size, n_features = struct.unpack_from("<4sII", data, off_features)
     if chunk_id != b"FEAT" or off_features + 12 + 20 * n_features > raw.size:
         raise ModelError("corrupt CRFsuite model: bad feature table")
-    feats = np.frombuffer(data, dtype=[("type", "<u4"), ("src", "<u4"), ("dst", "<u4"), ("weight", "<f8")],
-                          count=n_features, offset=off_features + 12)
+    feats = np.frombuffer(
+        data,
+        dtype=[("type", "<u4"), ("src", "<u4"), ("dst", "<u4"), ("weight", "<f8")],
+        count=n_features,
+        offset=off_features + 12,
+    )
     state = feats["type"] == 0
-    if (((feats["type"] > 1) | (feats["dst"] >= n_labels) | (state & (feats["src"] >= n_attrs))
-         | (~state & (feats["src"] >= n_labels))).any() or not np.isfinite(feats["weight"]).all()):
+    if (
+        (feats["type"] > 1)
+        | (feats["dst"] >= n_labels)
+        | (state & (feats["src"] >= n_attrs))
+        | (~state & (feats["src"] >= n_labels))
+    ).any() or not np.isfinite(feats["weight"]).all():
         raise ModelError("corrupt CRFsuite model: a feature names an attribute or label that does not exist")
     _check_refs(raw, off_labelrefs, b"LFRF", n_labels, n_features, "label")
     _check_refs(raw, off_attrrefs, b"AFRF", n_attrs, n_features, "attribute")
     _check_cqdb(raw, off_labels, n_labels, "label")
     _check_cqdb(raw, off_attrs, n_attrs, "attribute")
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,7 +218,9 @@ def _strings(raw: bytes, offset: int, count: int) -> tuple[str, ...]:
     back = np.frombuffer(raw, dtype="<u4", count=count, offset=offset + bwd_offset).astype(np.int64) + offset
     sizes = np.frombuffer(raw, dtype=np.uint8)[(back + 4)[:, None] + np.arange(4)].astype(np.int64)
     sizes = sizes[:, 0] | (sizes[:, 1] << 8) | (sizes[:, 2] << 16) | (sizes[:, 3] << 24)
-    return tuple(raw[s : s + n].decode("utf-8", "surrogateescape") for s, n in zip((back + 8).tolist(), (sizes - 1).tolist()))
+    return tuple(
+        raw[s : s + n].decode("utf-8", "surrogateescape") for s, n in zip((back + 8).tolist(), (sizes - 1).tolist())
+    )
 
 
 def read_crfsuite_model(data: bytes) -> CrfsuiteModel:

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import sys
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -29,8 +29,18 @@ from .corpus import Instruction
 from .errors import RoutekitError, TaskError, UsageError
 from .metrics import exact_match, overlap_match
 
-__all__ = ["fold_indices", "fold_groups", "complement", "run_parallel", "FoldPrediction", "cross_val_predict",
-           "cross_validate", "make_front_end", "front_end_factory", "FRONT_ENDS"]
+__all__ = [
+    "fold_indices",
+    "fold_groups",
+    "complement",
+    "run_parallel",
+    "FoldPrediction",
+    "cross_val_predict",
+    "cross_validate",
+    "make_front_end",
+    "front_end_factory",
+    "FRONT_ENDS",
+]
 
 FRONT_ENDS = ("crf", "baseline")
 
@@ -119,7 +129,7 @@ class _Failure:
     trace: str
 
     @classmethod
-    def of(cls, exc: Exception) -> "_Failure":
+    def of(cls, exc: Exception) -> _Failure:
         import traceback
 
         trace = "".join(traceback.format_exception(exc))
@@ -180,16 +190,21 @@ def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "ta
                             bar.set_postfix_str(extra, refresh=False)
                         bar.update(1)
                     elif progress:
-                        print(f"  {name} {done}/{len(tasks)} done" + (f" ({extra})" if extra else ""),
-                              file=sys.stderr, flush=True)
+                        print(
+                            f"  {name} {done}/{len(tasks)} done" + (f" ({extra})" if extra else ""),
+                            file=sys.stderr,
+                            flush=True,
+                        )
                     results[k] = res
             except RoutekitError:
                 raise
             except Exception as exc:  # the runner itself failed: a worker died, the cluster went away
                 pending = [k + 1 for k in range(len(tasks)) if k not in results]
                 shown = ", ".join(map(str, pending[:5])) + (", ..." if len(pending) > 5 else "")
-                raise TaskError(f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "),
-                                element=f"{name} {shown} of {len(tasks)} (a worker failed)") from exc
+                raise TaskError(
+                    f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "),
+                    element=f"{name} {shown} of {len(tasks)} (a worker failed)",
+                ) from exc
             finally:
                 outputs.close()  # cancels the tasks still running after a failure
     finally:
@@ -260,8 +275,9 @@ def cross_val_predict(
     factory = front_end_factory(factory)
     parts = fold_indices(len(instructions), folds, seed=seed, groups=groups)
     tasks = (delayed(_run_fold)(k, test, instructions, factory, keep_models) for k, test in enumerate(parts))
-    results = run_parallel(tasks, jobs=jobs, progress=progress, name="cv: fold",
-                           describe=lambda r: f"{len(r.test)} instructions")
+    results = run_parallel(
+        tasks, jobs=jobs, progress=progress, name="cv: fold", describe=lambda r: f"{len(r.test)} instructions"
+    )
     return sorted(results, key=lambda r: r.fold)
 
 
@@ -292,8 +308,9 @@ def cross_validate(
         raise UsageError(f"parameters {', '.join(sorted(params))} apply to a named front end, not to an estimator")
     else:
         name, factory = type(front_end).__name__, front_end
-    results = cross_val_predict(instructions, factory, folds=folds, seed=seed,
-                                groups=groups, jobs=jobs, progress=progress)
+    results = cross_val_predict(
+        instructions, factory, folds=folds, seed=seed, groups=groups, jobs=jobs, progress=progress
+    )
     gold, pred = [], []
     for r in results:
         gold.extend(list(instructions[i].labels) for i in r.test)

@@ -32,10 +32,10 @@ prefixes and suffixes, and word x POS pairs).
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from operator import add, itemgetter
-from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -149,20 +149,34 @@ CONLL_RICH_TEMPLATE = CONLL_CHUNKING_TEMPLATE[:-1] + CONLL_WORD_FORM_LINES + ("B
 :data:`CONLL_WIDE_LINES` added it scored higher at c2 = 1 but lower at 0.3): :data:`CONLL_CHUNKING_TEMPLATE` plus
 :data:`CONLL_WORD_FORM_LINES`."""
 
-PRESETS = {"paper": PAPER_TEMPLATE, "rich": RICH_TEMPLATE, "conll": CONLL_CHUNKING_TEMPLATE,
-           "conll-rich": CONLL_RICH_TEMPLATE}
+PRESETS = {
+    "paper": PAPER_TEMPLATE,
+    "rich": RICH_TEMPLATE,
+    "conll": CONLL_CHUNKING_TEMPLATE,
+    "conll-rich": CONLL_RICH_TEMPLATE,
+}
 
 _ORDINALS = {
-    "first": "1", "1st": "1", "one": "1",
-    "second": "2", "2nd": "2", "two": "2",
-    "third": "3", "3rd": "3", "three": "3",
-    "last": "LAST", "final": "LAST",
-    "end": "END", "ends": "END",
+    "first": "1",
+    "1st": "1",
+    "one": "1",
+    "second": "2",
+    "2nd": "2",
+    "two": "2",
+    "third": "3",
+    "3rd": "3",
+    "three": "3",
+    "last": "LAST",
+    "final": "LAST",
+    "end": "END",
+    "ends": "END",
 }
 """Words of the ``ordinal`` column: English only, no corpus's misspellings (``tests/test_lexicons.py``)."""
 _MACRO = re.compile(r"%x\[\s*(-?\d+)\s*,\s*([A-Za-z_][A-Za-z0-9_]*|\d+)\s*\]")
 _AFFIX_LENGTHS = (1, 2, 3, 4)
-DERIVED_COLUMNS = ("lower", "shape", "ordinal") + tuple(f"{end}{n}" for end in ("prefix", "suffix") for n in _AFFIX_LENGTHS)
+DERIVED_COLUMNS = ("lower", "shape", "ordinal") + tuple(
+    f"{end}{n}" for end in ("prefix", "suffix") for n in _AFFIX_LENGTHS
+)
 COLUMN_ALIASES = {"word": 0, "pos": 1}
 
 
@@ -221,8 +235,13 @@ class Template:
         """
         return [list(t) for t in _apply(self, self._plan, [(tokens, extra_columns)], encoded=False)[0]]
 
-    def extract_many(self, sequences: Iterable[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
-                     encoded: bool = False, batch: int = 32) -> Iterator[list[tuple]]:
+    def extract_many(
+        self,
+        sequences: Iterable[tuple[Sequence[str], Sequence[Sequence[str]]]],
+        *,
+        encoded: bool = False,
+        batch: int = 32,
+    ) -> Iterator[list[tuple]]:
         """The attributes of :meth:`extract` for each ``(tokens, extra_columns)``, one tuple per token.
 
         ``encoded=True`` gives them as UTF-8 bytes, which CRFsuite's tagger and trainer take without
@@ -257,7 +276,9 @@ def _plan(template: Template):
     """
     features = []
     for name, literals, macros in template.features:
-        features.append((name + "=" + literals[0], tuple((off, col, lit) for (off, col), lit in zip(macros, literals[1:]))))
+        features.append(
+            (name + "=" + literals[0], tuple((off, col, lit) for (off, col), lit in zip(macros, literals[1:])))
+        )
     m = template.max_offset
     left = [f"_B{-i}" for i in range(m, 0, -1)]
     right = [f"_B+{i}" for i in range(1, m + 1)]
@@ -305,8 +326,9 @@ def _padded_columns(template: Template, sequences) -> tuple[dict, np.ndarray, li
     return columns, real.astype(np.int64), lengths
 
 
-def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]], *,
-           encoded: bool) -> list:
+def _apply(
+    template: Template, plan, sequences: Sequence[tuple[Sequence[str], Sequence[Sequence[str]]]], *, encoded: bool
+) -> list:
     """The template over a batch of ``(tokens, extra_columns)``: for each, a list of per-token attribute tuples.
 
     Each data or derived column is computed once, over the whole batch: the sequences end to
@@ -332,7 +354,9 @@ def _apply(template: Template, plan, sequences: Sequence[tuple[Sequence[str], Se
         key = (off, col, lit)
         if key not in shifted:
             if off not in gathers:
-                gathers[off] = itemgetter(*(real + off).tolist()) if total > 1 else (lambda v, i=int(real[0]) + off: (v[i],))
+                gathers[off] = (
+                    itemgetter(*(real + off).tolist()) if total > 1 else (lambda v, i=int(real[0]) + off: (v[i],))
+                )
             values = gathers[off](columns[col])
             shifted[key] = [v + lit for v in values] if lit else values
         return shifted[key]
@@ -395,7 +419,9 @@ def compile_template(lines: Sequence[str] | str) -> Template:
         cleaned.append(line)
         if line.startswith("B"):
             if not re.fullmatch(r"B\d*:?", line):
-                raise TemplateError(f"template line {line!r}: only first-order 'B' transitions are supported", line=number)
+                raise TemplateError(
+                    f"template line {line!r}: only first-order 'B' transitions are supported", line=number
+                )
             has_b = True
             continue
         if not line.startswith("U") or ":" not in line:

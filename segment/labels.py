@@ -13,8 +13,8 @@ conlleval semantics, so that exact match agrees with the official scorer.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from .errors import UnknownLabelError
 
@@ -51,7 +51,7 @@ class Chunk:
     end: int
     label: str
 
-    def overlaps(self, other: "Chunk") -> bool:
+    def overlaps(self, other: Chunk) -> bool:
         """True when the two spans share at least one token."""
         return self.start < other.end and other.start < self.end
 
@@ -151,7 +151,7 @@ def to_bioes(tags: Sequence[str]) -> list[str]:
             out[c.start] = f"S-{c.label}"
             continue
         out[c.start] = f"B-{c.label}"
-        out[c.start + 1:c.end - 1] = [f"I-{c.label}"] * (c.end - c.start - 2)
+        out[c.start + 1 : c.end - 1] = [f"I-{c.label}"] * (c.end - c.start - 2)
         out[c.end - 1] = f"E-{c.label}"
     return out
 

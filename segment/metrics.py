@@ -15,8 +15,8 @@ percentages, as conlleval and the paper print them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from .labels import chunks
 
@@ -47,8 +47,11 @@ class ChunkScore:
 
     def to_json(self, digits: int = 2) -> dict:
         """``{"precision", "recall", "f1"}`` rounded to ``digits`` decimals."""
-        return {"precision": round(self.precision, digits), "recall": round(self.recall, digits),
-                "f1": round(self.f1, digits)}
+        return {
+            "precision": round(self.precision, digits),
+            "recall": round(self.recall, digits),
+            "f1": round(self.f1, digits),
+        }
 
 
 def _check(gold: Sequence[Sequence[str]], predicted: Sequence[Sequence[str]]) -> None:

@@ -51,7 +51,7 @@ def read_model_file(path) -> tuple[dict, bytes]:
         raise ModelError("empty file (0 bytes), not a routekit model", path=path)
     if not raw.startswith(MODEL_MAGIC):
         raise ModelError("not a routekit CRF model file (wrong header; made by another tool?)", path=path)
-    head, sep, body = raw[len(MODEL_MAGIC):].partition(b"\n")
+    head, sep, body = raw[len(MODEL_MAGIC) :].partition(b"\n")
     try:
         meta = json.loads(head.decode("utf-8")) if sep else None
     except (UnicodeDecodeError, json.JSONDecodeError):

@@ -16,7 +16,7 @@ two figures differ only by the choice of setting.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from joblib import delayed
@@ -39,8 +39,9 @@ CRF_SWEEP = (
 (docs/front-end.md): ``routekit segment tune``'s default grid."""
 
 
-def _fit_predict(estimator, params: Mapping, instructions: Sequence[Instruction], train: np.ndarray,
-                 test: np.ndarray) -> list[list[str]]:
+def _fit_predict(
+    estimator, params: Mapping, instructions: Sequence[Instruction], train: np.ndarray, test: np.ndarray
+) -> list[list[str]]:
     model = clone(estimator).set_params(**params)
     model.fit([instructions[i].sequence() for i in train], [list(instructions[i].labels) for i in train])
     return model.predict([instructions[i].sequence() for i in test])
@@ -112,9 +113,13 @@ def nested_cross_validate(
     tasks = (delayed(_fit_predict)(estimator, grid[g], instructions, *inner[k][j]) for k, g, j in inner_keys)
     inner_tags = dict(zip(inner_keys, run_parallel(tasks, jobs=jobs, progress=progress, name="tune: inner fit")))
 
-    inner_scores = [[_pooled(instructions, [test for _, test in inner[k]],
-                             [inner_tags[k, g, j] for j in range(len(inner[k]))]) for g in range(len(grid))]
-                    for k in range(len(outer))]
+    inner_scores = [
+        [
+            _pooled(instructions, [test for _, test in inner[k]], [inner_tags[k, g, j] for j in range(len(inner[k]))])
+            for g in range(len(grid))
+        ]
+        for k in range(len(outer))
+    ]
     chosen = [max(range(len(grid)), key=lambda g: (scores[g][select_by].f1, -g)) for scores in inner_scores]
 
     # final fits on each outer training part: the chosen point and the untuned default (one fit when they agree)
@@ -122,7 +127,9 @@ def nested_cross_validate(
         return tuple(sorted((p, v) for p, v in point.items() if known[p] != v))
 
     final_keys = list(dict.fromkeys((k, key) for k, g in enumerate(chosen) for key in (overrides(grid[g]), ())))
-    tasks = (delayed(_fit_predict)(estimator, dict(key), instructions, outer_train[k], outer[k]) for k, key in final_keys)
+    tasks = (
+        delayed(_fit_predict)(estimator, dict(key), instructions, outer_train[k], outer[k]) for k, key in final_keys
+    )
     final_tags = dict(zip(final_keys, run_parallel(tasks, jobs=jobs, progress=progress, name="tune: outer fit")))
 
     nested = _pooled(instructions, outer, [final_tags[k, overrides(grid[g])] for k, g in enumerate(chosen)])
@@ -134,13 +141,20 @@ def nested_cross_validate(
         "select_by": select_by,
         "grid": grid,
         "nested": {m: s.to_json() for m, s in nested.items()},
-        "default": {"params": {p: known[p] for p in sorted({p for point in grid for p in point})},
-                    **{m: s.to_json() for m, s in untuned.items()}},
+        "default": {
+            "params": {p: known[p] for p in sorted({p for point in grid for p in point})},
+            **{m: s.to_json() for m, s in untuned.items()},
+        },
         "outer_folds": [
-            {"fold": k, "test_size": len(outer[k]), "chosen": grid[best],
-             "inner": [{"params": grid[g], "exact_f1": round(s["exact"].f1, 2), "overlap_f1": round(s["overlap"].f1, 2)}
-                       for g, s in enumerate(scores)]}
+            {
+                "fold": k,
+                "test_size": len(outer[k]),
+                "chosen": grid[best],
+                "inner": [
+                    {"params": grid[g], "exact_f1": round(s["exact"].f1, 2), "overlap_f1": round(s["overlap"].f1, 2)}
+                    for g, s in enumerate(scores)
+                ],
+            }
             for k, (scores, best) in enumerate(zip(inner_scores, chosen))
         ],
     }
-

@@ -23,14 +23,23 @@ the distinct spans of that field are matched exactly. Figures are percentages.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
 
 from .labels import Chunk, chunks
 
 __all__ = [
-    "FIELDS", "FIELD_TAGS", "Span", "Sdc", "group_fields", "sdc_tags", "score_sdcs", "RuleSdcExtractor",
-    "to_sdcs", "SPATIAL_RELATIONS", "MOTION_VERBS",
+    "FIELDS",
+    "FIELD_TAGS",
+    "Span",
+    "Sdc",
+    "group_fields",
+    "sdc_tags",
+    "score_sdcs",
+    "RuleSdcExtractor",
+    "to_sdcs",
+    "SPATIAL_RELATIONS",
+    "MOTION_VERBS",
 ]
 
 FIELDS = ("figure", "verb", "spatial_relation", "landmark")
@@ -48,7 +57,7 @@ class Span:
     end: int | None
     text: str = field(default="", compare=False)
 
-    def overlaps(self, other: "Span") -> bool:
+    def overlaps(self, other: Span) -> bool:
         if self.start is None or other.start is None:
             return False
         return self.start < other.end and other.start < self.end
@@ -72,8 +81,9 @@ class Sdc:
 
     def key(self) -> tuple:
         """The four fields' spans, for exact matching."""
-        return tuple(None if s is None else s.key for s in (self.figure, self.verb, self.spatial_relation,
-                                                             self.landmark))
+        return tuple(
+            None if s is None else s.key for s in (self.figure, self.verb, self.spatial_relation, self.landmark)
+        )
 
     def __str__(self) -> str:
         parts = [f"{f}={s.text!r}" for f, s in self.fields().items() if s is not None]
@@ -141,7 +151,7 @@ def sdc_tags(n_tokens: int, sdcs: Sequence[Sdc]) -> list[str]:
 
 def spans_from_tags(tokens: Sequence[str], tags: Sequence[str]) -> list[tuple[str, Span]]:
     """``(field, span)`` pairs of a BIO field tagging, in order (chunks read as conlleval reads them)."""
-    return [(_FIELD_OF_TAG[c.label], Span(c.start, c.end, " ".join(tokens[c.start:c.end]))) for c in chunks(tags)]
+    return [(_FIELD_OF_TAG[c.label], Span(c.start, c.end, " ".join(tokens[c.start : c.end]))) for c in chunks(tags)]
 
 
 def _prf(correct_p: int, n_pred: int, correct_g: int, n_gold: int) -> dict:
@@ -196,12 +206,16 @@ def score_sdcs(gold: Sequence[Sequence[Sdc]], predicted: Sequence[Sequence[Sdc]]
     }
 
 
-SPATIAL_RELATIONS = frozenset("""through past to toward towards until into onto down along at on in by across around
+SPATIAL_RELATIONS = frozenset(
+    """through past to toward towards until into onto down along at on in by across around
 behind beside near from out up left right straight ahead between after before over under next opposite inside outside
-end""".split())
+end""".split()
+)
 """A small lexicon of spatial relations (also a feature for the CRF tagger)."""
-MOTION_VERBS = frozenset("""walk go turn take continue enter pass head follow exit leave proceed keep make move go
-come reach stop bear veer stay hang cross climb enter get find see look face""".split())
+MOTION_VERBS = frozenset(
+    """walk go turn take continue enter pass head follow exit leave proceed keep make move go
+come reach stop bear veer stay hang cross climb enter get find see look face""".split()
+)
 """A small lexicon of motion verbs (also a feature for the CRF tagger)."""
 _FIGURES = frozenset({"you", "yourself"})
 _STOP = frozenset({".", ",", ";", "!", "?", "and", "then", "(", ")", '"'})
@@ -217,7 +231,7 @@ class RuleSdcExtractor:
     """The rule-only baseline: lexicon verbs, spatial relations and "you"; the words after a spatial relation up
     to the next cue or clause break are its landmark. ``fit`` learns nothing."""
 
-    def fit(self, X=None, y=None) -> "RuleSdcExtractor":
+    def fit(self, X=None, y=None) -> RuleSdcExtractor:
         return self
 
     def predict_one(self, tokens: Sequence[str]) -> list[str]:
@@ -237,8 +251,13 @@ class RuleSdcExtractor:
                 tags[i] = "B-SR"
                 j = i + 1
                 start = None
-                while j < len(low) and low[j] not in _STOP and low[j] not in MOTION_VERBS and low[j] not in _FIGURES \
-                        and not (low[j] in SPATIAL_RELATIONS and low[j - 1] not in _DETERMINERS):
+                while (
+                    j < len(low)
+                    and low[j] not in _STOP
+                    and low[j] not in MOTION_VERBS
+                    and low[j] not in _FIGURES
+                    and not (low[j] in SPATIAL_RELATIONS and low[j - 1] not in _DETERMINERS)
+                ):
                     tags[j] = "I-L" if start is not None else "B-L"
                     start = j if start is None else start
                     j += 1
@@ -276,7 +295,9 @@ def _thing_span(tokens: Sequence[str], c: Chunk, words: frozenset) -> Span | Non
     return Span(start, end, " ".join(tokens[start:end]))
 
 
-def to_sdcs(tokens: Sequence[str], action_chunks: Sequence[Chunk], field_tags: Sequence[str] | None = None) -> list[Sdc]:
+def to_sdcs(
+    tokens: Sequence[str], action_chunks: Sequence[Chunk], field_tags: Sequence[str] | None = None
+) -> list[Sdc]:
     """SDCs of the front end's action chunks: one or more per chunk, with fields the words leave implicit filled in
     from the action label.
 
@@ -314,7 +335,7 @@ def to_sdcs(tokens: Sequence[str], action_chunks: Sequence[Chunk], field_tags: S
         last = sdcs[-1] if sdcs else Sdc()
         landmark = last.landmark
         words = _THING_WORDS.get(c.label[:2], frozenset())
-        if landmark is None or not words & {t.lower() for t in tokens[landmark.start:landmark.end]}:
+        if landmark is None or not words & {t.lower() for t in tokens[landmark.start : landmark.end]}:
             landmark = _thing_span(tokens, c, words) or landmark or Span(None, None, thing)
         relation = last.spatial_relation
         if side and not _words(relation) & _SIDE_WORDS and not _words(last.verb) & _SIDE_WORDS:

@@ -13,8 +13,8 @@ from __future__ import annotations
 import base64
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from joblib import delayed
 
@@ -22,14 +22,21 @@ from .crf import CrfChunker
 from .cross_validation import complement, fold_indices, run_parallel
 from .errors import ModelError
 from .features import RICH_TEMPLATE
-from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, Span, group_fields, sdc_tags, spans_from_tags
+from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, group_fields, sdc_tags, spans_from_tags
 
 __all__ = ["SDC_TEMPLATE", "SdcTagger", "sdc_columns", "cross_validate_sdcs"]
 
 SDC_TEMPLATE = RICH_TEMPLATE[:-1] + (
-    "U40:%x[-2,1]", "U41:%x[-1,1]", "U42:%x[0,1]", "U43:%x[1,1]", "U44:%x[2,1]",
-    "U45:%x[-1,2]", "U46:%x[0,2]", "U47:%x[1,2]",
-    "U48:%x[-1,1]/%x[0,lower]", "U49:%x[0,lower]/%x[1,1]",
+    "U40:%x[-2,1]",
+    "U41:%x[-1,1]",
+    "U42:%x[0,1]",
+    "U43:%x[1,1]",
+    "U44:%x[2,1]",
+    "U45:%x[-1,2]",
+    "U46:%x[0,2]",
+    "U47:%x[1,2]",
+    "U48:%x[-1,1]/%x[0,lower]",
+    "U49:%x[0,lower]/%x[1,1]",
     "B",
 )
 """The SDC tagger's template: ``rich`` plus the spatial-relation (column 1) and motion-verb (column 2) lexicon flags."""
@@ -38,8 +45,9 @@ SDC_TEMPLATE = RICH_TEMPLATE[:-1] + (
 def sdc_columns(tokens: Sequence[str]) -> list[tuple[str, str, str]]:
     """``(token, spatial-relation flag, motion-verb flag)`` per token: the tagger's input sequence."""
     low = [t.lower() for t in tokens]
-    return [(t, "sr" if w in SPATIAL_RELATIONS else "-", "v" if w in MOTION_VERBS else "-")
-            for t, w in zip(tokens, low)]
+    return [
+        (t, "sr" if w in SPATIAL_RELATIONS else "-", "v" if w in MOTION_VERBS else "-") for t, w in zip(tokens, low)
+    ]
 
 
 class SdcTagger:
@@ -67,7 +75,7 @@ class SdcTagger:
     def get_params(self, deep: bool = True) -> dict:
         return {"c1": self.c1, "c2": self.c2, "max_iterations": self.max_iterations}
 
-    def fit(self, token_lists: Sequence[Sequence[str]], sdcs: Sequence[Sequence[Sdc]]) -> "SdcTagger":
+    def fit(self, token_lists: Sequence[Sequence[str]], sdcs: Sequence[Sequence[Sdc]]) -> SdcTagger:
         """Train on tokenised directions and their gold SDCs; returns ``self``."""
         self.crf_ = CrfChunker(template=SDC_TEMPLATE, **self.get_params())
         self.crf_.fit([sdc_columns(t) for t in token_lists], [sdc_tags(len(t), s) for t, s in zip(token_lists, sdcs)])
@@ -88,7 +96,7 @@ class SdcTagger:
         self.crf_.save(path)
 
     @classmethod
-    def load(cls, path) -> "SdcTagger":
+    def load(cls, path) -> SdcTagger:
         """Read a model written by :meth:`save`."""
         crf = CrfChunker.load(path)
         tagger = cls(c1=crf.c1, c2=crf.c2, max_iterations=crf.max_iterations)
@@ -104,7 +112,7 @@ class SdcTagger:
             return base64.b64encode(path.read_bytes()).decode("ascii")
 
     @classmethod
-    def from_base64(cls, text) -> "SdcTagger":
+    def from_base64(cls, text) -> SdcTagger:
         """The tagger :meth:`to_base64` wrote.
 
         Raises
@@ -134,15 +142,24 @@ def _sdc_fold(test, token_lists, sdcs, factory):
     return test, model.predict([token_lists[i] for i in test])
 
 
-def cross_validate_sdcs(token_lists, sdcs, subjects, *, folds: int = 5, seed: int = 0, jobs: int = 1,
-                        factory=SdcTagger, progress: bool = True) -> list[list[Sdc]]:
+def cross_validate_sdcs(
+    token_lists,
+    sdcs,
+    subjects,
+    *,
+    folds: int = 5,
+    seed: int = 0,
+    jobs: int = 1,
+    factory=SdcTagger,
+    progress: bool = True,
+) -> list[list[Sdc]]:
     """Predicted SDCs of every direction, each from a tagger trained on the other subjects' directions."""
     parts = fold_indices(len(token_lists), folds, seed=seed, groups=subjects)
     tasks = (delayed(_sdc_fold)(t, token_lists, sdcs, factory) for t in parts)
     out: list[list[Sdc] | None] = [None] * len(token_lists)
-    for test, predicted in run_parallel(tasks, jobs=jobs, progress=progress,
-                                        name="sdc: fold",
-                                        describe=lambda r: f"{len(r[0])} directions"):
+    for test, predicted in run_parallel(
+        tasks, jobs=jobs, progress=progress, name="sdc: fold", describe=lambda r: f"{len(r[0])} directions"
+    ):
         for i, p in zip(test, predicted):
             out[i] = p
     return out

@@ -107,8 +107,9 @@ def check_floor_dir(path, *, directions: bool) -> Path:
     missing = [rel for rel in needed if not (path / rel).is_file()]
     if missing == ["directions.csv"]:
         has = "a map only" if not (path / "annotations").is_dir() else "a map and annotations but no directions"
-        raise DataDirError(f"no such file (this command needs the floor's directions; {path} has {has})",
-                           path=path / "directions.csv")
+        raise DataDirError(
+            f"no such file (this command needs the floor's directions; {path} has {has})", path=path / "directions.csv"
+        )
     if missing:
         raise DataDirError(f"not a Stata-style floor directory: {missing[0]} is missing", path=path)
     return path
@@ -148,8 +149,19 @@ def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
         for j, (k, a, b) in enumerate(routes):
             text = row[k] if k < len(row) else ""
             toks = tokenize_with_offsets(text)
-            directions.append(Direction(len(directions), subject, r, j, f"R{a}", f"R{b}", text,
-                                        tuple(t for t, _ in toks), tuple(o for _, o in toks)))
+            directions.append(
+                Direction(
+                    len(directions),
+                    subject,
+                    r,
+                    j,
+                    f"R{a}",
+                    f"R{b}",
+                    text,
+                    tuple(t for t, _ in toks),
+                    tuple(o for _, o in toks),
+                )
+            )
     by_cell = {(d.row, d.route): d for d in directions}
     sdcs_of: dict[str, dict[int, list[Sdc]]] = {}
     snapped: dict[str, int] = {}
@@ -168,8 +180,9 @@ def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
             for j, instr in enumerate(session.findall("instruction")):
                 d = by_cell.get((row, j))
                 if d is None:
-                    raise DataDirError(f"no direction for data row {row}, route column {j + 1}", path=file,
-                                       element=f"instruction[{j}]")
+                    raise DataDirError(
+                        f"no direction for data row {row}, route column {j + 1}", path=file, element=f"instruction[{j}]"
+                    )
                 sdcs = []
                 for i, ann in enumerate(instr.findall("annotation")):
                     spans = {}
@@ -181,15 +194,20 @@ def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
                         try:
                             s, e = int(el.get("start")), int(el.get("end"))
                         except (TypeError, ValueError):
-                            raise DataDirError(f"{tag} start/end must be integers", path=file,
-                                               element=f"instruction[{j}]/annotation[{i}]") from None
+                            raise DataDirError(
+                                f"{tag} start/end must be integers",
+                                path=file,
+                                element=f"instruction[{j}]/annotation[{i}]",
+                            ) from None
                         if s == e:  # (0, 0) and any other zero-length span: the field is empty
                             spans[fname] = None
                             continue
                         if not 0 <= s < e <= len(d.text):
-                            raise DataDirError(f"{tag} span {s}-{e} lies outside the direction's "
-                                               f"{len(d.text)} characters", path=file,
-                                               element=f"instruction[{j}]/annotation[{i}]")
+                            raise DataDirError(
+                                f"{tag} span {s}-{e} lies outside the direction's {len(d.text)} characters",
+                                path=file,
+                                element=f"instruction[{j}]/annotation[{i}]",
+                            )
                         span, moved = _token_span(d, s, e)
                         spans[fname] = span
                         counted[name] += 1

@@ -19,9 +19,9 @@ same labels from the column values instead:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import repeat
-from typing import Sequence
 
 import numpy as np
 
@@ -51,7 +51,7 @@ def _parses(rest: str, literals: Sequence[str]) -> list[tuple[str, ...]]:
     if lit:
         p = rest.find(lit)
         while p >= 0:
-            out += [(rest[:p],) + tail for tail in _parses(rest[p + len(lit):], literals[1:])]
+            out += [(rest[:p],) + tail for tail in _parses(rest[p + len(lit) :], literals[1:])]
             p = rest.find(lit, p + 1)
     else:
         for p in range(len(rest) + 1):
@@ -130,15 +130,15 @@ class TemplateTagger:
         plan = template._plan
         numbering: dict = {col: {} for col in template.columns}
         by_name: dict = {}
-        for index, (prefix, parts) in enumerate(plan[0]):
+        for index, (prefix, _parts) in enumerate(plan[0]):
             by_name.setdefault(prefix.partition("=")[0], []).append(index)
         named: dict = {}  # the attribute ids under each feature name (the text before the first "=")
         for aid, attr in enumerate(model.attributes):
             named.setdefault(attr.partition("=")[0], []).append(aid)
         found: list = []  # per line: (value ids of each macro, attribute ids)
-        for index, (prefix, parts) in enumerate(plan[0]):
+        for prefix, parts in plan[0]:
             aids = [a for a in named.get(prefix.partition("=")[0], ()) if model.attributes[a].startswith(prefix)]
-            rests = [model.attributes[a][len(prefix):] for a in aids]
+            rests = [model.attributes[a][len(prefix) :] for a in aids]
             literals = [lit for _, _, lit in parts]
             if len(parts) == 1:  # one value per attribute: no parsing
                 lit = literals[0]
@@ -246,7 +246,8 @@ class TemplateTagger:
         k = np.repeat(starts - (np.cumsum(counts) - counts), counts) + np.arange(n)
         cell = np.repeat(known // ids.shape[1] * n_labels, counts) + self.model.state_labels[k]
         return np.bincount(cell, weights=self.model.state_weights[k], minlength=n_tokens * n_labels).reshape(
-            n_tokens, n_labels)
+            n_tokens, n_labels
+        )
 
     def tag(self, sequences, *, batch: int = 4096) -> list[list[str]]:
         """Viterbi labels of each ``(tokens, extra_columns)``, ``batch`` sequences at a time."""

@@ -6,8 +6,8 @@ tokenizes new text the same way, so training and tagging agree.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
-from typing import Sequence
 
 import numpy as np
 

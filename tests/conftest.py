@@ -56,8 +56,16 @@ def corridor_doc() -> dict:
             {"id": "LZ", "kind": "hall_end", "x": -8, "y": 30},
             {"id": "RZ", "kind": "hall_end", "x": 8, "y": 30},
         ],
-        "hallways": [["S", "X1"], ["X1", "X2"], ["X2", "E"], ["X1", "L1"], ["X1", "R1"], ["X2", "R2"],
-                     ["E", "LZ"], ["E", "RZ"]],
+        "hallways": [
+            ["S", "X1"],
+            ["X1", "X2"],
+            ["X2", "E"],
+            ["X1", "L1"],
+            ["X1", "R1"],
+            ["X2", "R2"],
+            ["E", "LZ"],
+            ["E", "RZ"],
+        ],
         "doors": [
             {"office": "101", "hallway": ["S", "X1"], "at": 3, "side": "left"},
             {"office": "102", "hallway": ["S", "X1"], "at": 5, "side": "right"},
@@ -107,8 +115,15 @@ def working_tree_kernel(tmp_path, monkeypatch) -> str:
     spec = tmp_path / "jupyter" / "kernels" / "routekit-tree"
     spec.mkdir(parents=True)
     path = os.pathsep.join(p for p in (str(tree), os.environ.get("PYTHONPATH", "")) if p)
-    spec.joinpath("kernel.json").write_text(json.dumps({
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "env": {"PYTHONPATH": path}, "display_name": "routekit (working tree)", "language": "python"}))
+    spec.joinpath("kernel.json").write_text(
+        json.dumps(
+            {
+                "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+                "env": {"PYTHONPATH": path},
+                "display_name": "routekit (working tree)",
+                "language": "python",
+            }
+        )
+    )
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
     return "routekit-tree"

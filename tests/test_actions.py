@@ -8,10 +8,20 @@ from routekit.segment.errors import UnknownLabelError
 from routekit.segment.labels import ACTION_LABELS
 
 FROM_SOUTH = {
-    "GHL1": Pose("X1", 180), "GHL2": Pose("E", 180), "GHLZ": Pose("E", 180),
-    "GHR1": Pose("X1", 0), "GHR2": Pose("X2", 0), "GHRZ": Pose("E", 0),
-    "EDL1": "101", "EDL2": "103", "EDL3": "104", "EDLZ": "107",
-    "EDR1": "102", "EDR2": "105", "EDR3": "110", "EDRZ": "108",
+    "GHL1": Pose("X1", 180),
+    "GHL2": Pose("E", 180),
+    "GHLZ": Pose("E", 180),
+    "GHR1": Pose("X1", 0),
+    "GHR2": Pose("X2", 0),
+    "GHRZ": Pose("E", 0),
+    "EDL1": "101",
+    "EDL2": "103",
+    "EDL3": "104",
+    "EDLZ": "107",
+    "EDR1": "102",
+    "EDR2": "105",
+    "EDR3": "110",
+    "EDRZ": "108",
     "EDSZ": "109",
 }
 
@@ -110,15 +120,24 @@ def test_unknown_label_and_foreign_pose_raise(corridor):
         go("GHL1", Pose("nowhere", 90), corridor)
 
 
-
-
 def test_walk_follows_straight_through_intersections(corridor):
     places = [p for p, _ in forward_walk(corridor, Pose("S", 90))]
     assert places[0] == "S" and places[-1] == "E"
     assert {"X1", "X2"} <= set(places)
 
 
-@pytest.mark.parametrize("angle, side", [(0, "ahead"), (44, "ahead"), (90, "left"), (-90, "right"), (180, "behind"),
-                                         (-170, "behind"), (270, "right"), (136, "behind")])
+@pytest.mark.parametrize(
+    "angle, side",
+    [
+        (0, "ahead"),
+        (44, "ahead"),
+        (90, "left"),
+        (-90, "right"),
+        (180, "behind"),
+        (-170, "behind"),
+        (270, "right"),
+        (136, "behind"),
+    ],
+)
 def test_relative_side(angle, side):
     assert relative_side(angle) == side

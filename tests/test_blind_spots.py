@@ -16,8 +16,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 import test_follow_stata as hand
+from test_follow_sail import _grid
+
 from routekit.backend.maps import Pose
 from routekit.follow import dagger, evaluation
 from routekit.follow.dagger import DaggerTrainer, beta_schedule, rollout_many
@@ -28,8 +29,6 @@ from routekit.follow.policy import LinearPolicy, choose
 from routekit.follow.rollout import follow_dir
 from routekit.follow.stata_receding import DecoderPlanner
 from routekit.segment.sdc import Sdc, Span
-
-from test_follow_sail import _grid
 
 NORTH, EAST, WEST, SOUTH = 90.0, 0.0, 180.0, 270.0
 
@@ -51,22 +50,39 @@ def sail():
 
 def _office_training():
     """Three directions from S on the corridor floor (conftest.corridor_doc), with gold sub-goals."""
-    return [Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),),
-                    "103"),
-            Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),),
-                    "102"),
-            Episode("c", "corridor", Pose("S", NORTH),
-                    (_sdc("go", "to", "the hallway intersection"), _sdc("turn", "right", "the hall end")),
-                    (SubGoal("X1"), SubGoal("R1")), "none")]
+    return [
+        Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),), "103"),
+        Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),), "102"),
+        Episode(
+            "c",
+            "corridor",
+            Pose("S", NORTH),
+            (_sdc("go", "to", "the hallway intersection"), _sdc("turn", "right", "the hall end")),
+            (SubGoal("X1"), SubGoal("R1")),
+            "none",
+        ),
+    ]
 
 
 def _sail_training():
     """Two sentences on the plus-shaped SAIL grid of test_follow_sail.py (start 0,0 facing east)."""
-    go = Episode("1-1", "plus", Pose("0,0", EAST), (_sdc("walk", "to", "the easel"),), (SubGoal("4,0", EAST),),
-                 SubGoal("4,0", EAST))
-    turn = Episode("1-2", "plus", Pose("0,0", EAST), (_sdc("walk", "to", "the intersection"),
-                                                       _sdc("turn", "left", "the lamp")),
-                   (SubGoal("0,0"), SubGoal("2,0", NORTH)), SubGoal("2,0", NORTH), units=(0, 0))
+    go = Episode(
+        "1-1",
+        "plus",
+        Pose("0,0", EAST),
+        (_sdc("walk", "to", "the easel"),),
+        (SubGoal("4,0", EAST),),
+        SubGoal("4,0", EAST),
+    )
+    turn = Episode(
+        "1-2",
+        "plus",
+        Pose("0,0", EAST),
+        (_sdc("walk", "to", "the intersection"), _sdc("turn", "left", "the lamp")),
+        (SubGoal("0,0"), SubGoal("2,0", NORTH)),
+        SubGoal("2,0", NORTH),
+        units=(0, 0),
+    )
     return [go, turn]
 
 
@@ -104,14 +120,15 @@ class _Watch:
         env.planner = self
 
     def fill(self, B, env, episode, k, sdc_start, pose, smap, actions, mask=None):
-        self.decisions.append((set(self.perceived), set(self.objects), set(smap.places), set(smap.objects),
-                               list(actions)))
+        self.decisions.append(
+            (set(self.perceived), set(self.objects), set(smap.places), set(smap.objects), list(actions))
+        )
 
 
 def _unknown_map_checks(watch: _Watch, env) -> None:
     assert watch.decisions
     for perceived, objects, places, known_objects, actions in watch.decisions:
-        assert places <= perceived and known_objects <= objects   # M holds only what perception reported
+        assert places <= perceived and known_objects <= objects  # M holds only what perception reported
         for a in actions:
             assert set(a.move) <= places and set(a.path) <= places and a.end.place in places, a
             assert a.landmark < 0 or a.landmark in objects, (a, env.landmarks[a.landmark])
@@ -173,8 +190,9 @@ def test_actions_pair_only_perceived_landmarks(world, request):
     smap = env.new_map(start)
     smap.observe(env.perceive(start))
     assert 0 < len(smap.objects) < len(env.landmarks)
-    actions = with_landmarks(env, smap, candidate_moves(env, smap, start, start), object_radius=1e6,
-                             max_objects=len(env.landmarks))
+    actions = with_landmarks(
+        env, smap, candidate_moves(env, smap, start, start), object_radius=1e6, max_objects=len(env.landmarks)
+    )
     paired = {a.landmark for a in actions if a.landmark >= 0}
     assert paired == smap.objects
 
@@ -191,9 +209,11 @@ def _columns(groups, keep=("stop",)):
     return [BASE_NAMES.index(n) for g in groups for n in GROUPS[g] if n not in keep]
 
 
-DROPPED = {"no-similarity": _columns(("similarity", "similarity_x_landmark")),
-           "no-stop": _columns(("stop",)),
-           "no-decoder": _columns(("decoder",))}
+DROPPED = {
+    "no-similarity": _columns(("similarity", "similarity_x_landmark")),
+    "no-stop": _columns(("stop",)),
+    "no-decoder": _columns(("decoder",)),
+}
 
 
 class _Advice(DecoderPlanner):
@@ -212,8 +232,9 @@ def _train(env, config, *, rounds=2):
 
 
 def _ends(env, trainer, episodes):
-    return follow_all({env.name: env}, episodes, trainer.features_, trainer.policy_, seed=0,
-                      **trainer._rollout_params())
+    return follow_all(
+        {env.name: env}, episodes, trainer.features_, trainer.policy_, seed=0, **trainer._rollout_params()
+    )
 
 
 @pytest.mark.parametrize("config", ["no-similarity", "no-stop", "no-decoder"])
@@ -225,20 +246,25 @@ def test_an_ablation_drops_its_columns_and_they_do_not_steer(office, config, mon
     cols = DROPPED[config]
     original_similarity = FeatureSpace.similarity
     complete = _train(office, "complete")
-    assert np.abs(np.vstack(complete.data_.blocks)[:, cols]).max() > 0   # the fixture exercises those columns
+    assert np.abs(np.vstack(complete.data_.blocks)[:, cols]).max() > 0  # the fixture exercises those columns
     ablated = _train(office, config)
     assert np.vstack(ablated.data_.blocks)[:, cols].max() == 0 and np.vstack(ablated.data_.blocks)[:, cols].min() == 0
     assert not ablated.policy_.w[cols].any() and not ablated.policy_.W[:, cols].any()
     tests = _tests(_office_training())
     ends = _ends(office, ablated, tests)
 
-    if config == "no-similarity":   # the policy's similarity columns, not the expert's choice of landmark
+    if config == "no-similarity":  # the policy's similarity columns, not the expert's choice of landmark
         from routekit.follow import rollout
 
         unperturbed, expert = FeatureSpace(), rollout.expert_choice
         monkeypatch.setattr(rollout, "expert_choice", lambda env, features, *a: expert(env, unperturbed, *a))
-        monkeypatch.setattr(FeatureSpace, "similarity", lambda self, words, name: np.array([1.0, 1.0, 0.9, 0.8])
-                            if self is not unperturbed else original_similarity(self, words, name))
+        monkeypatch.setattr(
+            FeatureSpace,
+            "similarity",
+            lambda self, words, name: (
+                np.array([1.0, 1.0, 0.9, 0.8]) if self is not unperturbed else original_similarity(self, words, name)
+            ),
+        )
     elif config == "no-stop":
         original = dagger.canonical_paths
         monkeypatch.setattr(dagger, "canonical_paths", lambda demos: {k: v + 1.0 for k, v in original(demos).items()})
@@ -311,7 +337,7 @@ def test_stata_policy_and_table_criteria_agree_at_five_metres(tmp_path, monkeypa
     for goal in ("R1", "R2", "R3"):
         poly = np.array(env.floor.regions[goal].cells, dtype=float) * hand.RES
         x0, y0 = poly.min(axis=0)
-        x1, y1 = poly.max(axis=0)   # the fixture's regions are axis-aligned rectangles
+        x1, y1 = poly.max(axis=0)  # the fixture's regions are axis-aligned rectangles
         ep = Episode("x", env.name, Pose(env.nodes[0], 0.0), (), None, goal)
         for n in env.nodes:
             x, y = env.position(n)
@@ -329,8 +355,9 @@ def _recorded_poses(env, monkeypatch):
     calls: list = []
     for name in ("success", "error"):
         original = getattr(env, name)
-        monkeypatch.setattr(env, name, lambda ep, pose, _o=original, _n=name: calls.append((_n, ep.goal, pose))
-                            or _o(ep, pose))
+        monkeypatch.setattr(
+            env, name, lambda ep, pose, _o=original, _n=name: calls.append((_n, ep.goal, pose)) or _o(ep, pose)
+        )
     return calls
 
 
@@ -349,7 +376,7 @@ def test_office_random_destination_is_uniform_whatever_the_goal(office, monkeypa
     for g in goals:
         for what in ("success", "error"):
             scored = [p for w, gg, p in calls if gg == g and w == what]
-            assert sorted(p.place for p in scored) == sorted(xy)   # each place once, whatever the goal
+            assert sorted(p.place for p in scored) == sorted(xy)  # each place once, whatever the goal
 
 
 def test_sail_random_destination_is_uniform_over_places_and_headings(sail, monkeypatch):
@@ -383,8 +410,12 @@ def test_stata_random_destination_is_uniform_over_nodes(tmp_path, monkeypatch):
     def by_hand(goal):
         poly = np.array(env.floor.regions[goal].cells, dtype=float) * hand.RES
         (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
-        d = np.array([math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
-                      for x, y in (env.position(n) for n in env.nodes)])
+        d = np.array(
+            [
+                math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
+                for x, y in (env.position(n) for n in env.nodes)
+            ]
+        )
         return 100.0 * float((d <= 5.0).mean()), float(d.mean())
 
     for goal in ("R1", "R2", "R3"):
@@ -393,8 +424,9 @@ def test_stata_random_destination_is_uniform_over_nodes(tmp_path, monkeypatch):
         assert (got["success"], got["mean_error_m"], got["n"]) == pytest.approx((s, e, 1), abs=0.006)
     scored: dict = {}
     original = stata_global.criteria
-    monkeypatch.setattr(stata_global, "criteria",
-                        lambda env_, g, n: scored.setdefault(g, []).append(n) or original(env_, g, n))
+    monkeypatch.setattr(
+        stata_global, "criteria", lambda env_, g, n: scored.setdefault(g, []).append(n) or original(env_, g, n)
+    )
     stata_global.random_destination_criteria(env, ["R2", "R1", "R3", "R2"])
     assert set(scored) == {"R1", "R2", "R3"} and all(sorted(v) == sorted(env.nodes) for v in scored.values())
 
@@ -424,13 +456,17 @@ def test_beta_schedules_in_closed_form():
     assert [beta_schedule("supervised")(t) for t in rounds] == [1.0] * 7
 
 
-@pytest.mark.parametrize("config, schedule, betas", [("complete", "dagger", [1.0, 0.0, 0.0]),
-                                                     ("complete", "supervised", [1.0, 1.0, 1.0]),
-                                                     ("complete", "dagger-cold", [0.0, 0.0, 0.0]),
-                                                     ("supervised", "dagger", [1.0, 1.0, 1.0]),
-                                                     ("full-map", "dagger", [1.0, 0.0, 0.0])])
-def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office, monkeypatch, config, schedule,
-                                                                          betas):
+@pytest.mark.parametrize(
+    "config, schedule, betas",
+    [
+        ("complete", "dagger", [1.0, 0.0, 0.0]),
+        ("complete", "supervised", [1.0, 1.0, 1.0]),
+        ("complete", "dagger-cold", [0.0, 0.0, 0.0]),
+        ("supervised", "dagger", [1.0, 1.0, 1.0]),
+        ("full-map", "dagger", [1.0, 0.0, 0.0]),
+    ],
+)
+def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office, monkeypatch, config, schedule, betas):
     """Round t's rollouts get beta_t and, from round 2 on, the policy being trained (round 1: w = 0); every pass of
     subgradient steps runs over the whole aggregate so far (all rounds' decisions, duplicates as counts). The
     ``supervised`` row is the expert-driven schedule whatever ``schedule`` says; the other rows are DAgger."""
@@ -447,8 +483,9 @@ def test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d(office
 
     monkeypatch.setattr(dagger, "rollout_many", recording_rollouts)
     monkeypatch.setattr(dagger, "subgradient_step", recording_step)
-    trainer = DaggerTrainer(rounds=3, epochs=2, config=config, schedule=schedule, seed=0).fit({"corridor": office},
-                                                                               _office_training())
+    trainer = DaggerTrainer(rounds=3, epochs=2, config=config, schedule=schedule, seed=0).fit(
+        {"corridor": office}, _office_training()
+    )
     assert [b for _, b, _ in rollouts] == betas and [t for _, _, t in rollouts] == [1, 2, 3]
     assert rollouts[0][0] is None and all(p is trainer.policy_ for p, _, _ in rollouts[1:])
     added = np.cumsum([h["decisions"] for h in trainer.history_])
@@ -466,7 +503,7 @@ def test_with_beta_zero_the_learner_drives_and_with_beta_one_the_expert(office):
     expert = rollout_many({"corridor": office}, episodes, fs, pol, beta=1.0, label=True, round_=2)
     for ep, (_, end, decisions, steps, _) in zip(episodes, learner):
         assert end == ep.start and all(stop for _, stop, _ in steps) and len(steps) == len(ep.sdcs)
-        assert len(decisions) == len(steps)   # every visited state labelled by the expert, whoever chose
+        assert len(decisions) == len(steps)  # every visited state labelled by the expert, whoever chose
     for ep, (_, end, _, steps, _) in zip(episodes, expert):
         assert all(agree for _, _, agree in steps) and end.place == ep.subgoals[-1].place
 
@@ -484,8 +521,9 @@ def test_start_heading_choice_is_the_least_mean_cost_never_the_goal(sail, monkey
         return [(k, ends[e.start.heading], [], [], costs[e.start.heading]) for k, e in enumerate(episodes)]
 
     monkeypatch.setattr(evaluation, "rollout_many", fake)
-    base = Episode("1-1", "plus", Pose("2,0", 0.0), (_sdc("go"),), None, SubGoal("2,-1", NORTH),
-                   group="heading-unknown")
+    base = Episode(
+        "1-1", "plus", Pose("2,0", 0.0), (_sdc("go"),), None, SubGoal("2,-1", NORTH), group="heading-unknown"
+    )
     for goal in (SubGoal("2,-1", NORTH), SubGoal("4,0", EAST), SubGoal("2,1", SOUTH), SubGoal("0,0", WEST)):
         assert follow_all({"plus": sail}, [replace(base, goal=goal)], None, None) == [Pose("0,0", WEST)]
 
@@ -496,12 +534,11 @@ def test_rollout_cost_is_the_mean_cost_of_the_chosen_actions(office):
     trainer = _train(office, "complete")
     pol, fs = trainer.policy_, trainer.features_
     episodes = _tests(_office_training())
-    got = rollout_many({"corridor": office}, episodes, fs, pol, cost=True, round_=10_000,
-                       **trainer._rollout_params())
+    got = rollout_many({"corridor": office}, episodes, fs, pol, cost=True, round_=10_000, **trainer._rollout_params())
     for i, (ep, r) in enumerate(zip(episodes, got)):
         chosen = []
-        rng = np.random.default_rng([0, 10_000, i])   # the rollout's tie-breaking generator, as _rollout_chunk seeds it
-        rng.random()                                   # (its first draw decides whether the expert drives)
+        rng = np.random.default_rng([0, 10_000, i])  # the rollout's tie-breaking generator, as _rollout_chunk seeds it
+        rng.random()  # (its first draw decides whether the expert drives)
 
         def actor(B, active, actions, expert):
             c = pol.costs(B, active)
@@ -561,7 +598,7 @@ def test_every_deliberate_break_still_applies():
     breaks = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(breaks)
     assert len(breaks.BREAKS) >= 7
-    for cls, what, rel, old, new, test in breaks.BREAKS:
+    for _cls, what, rel, old, new, test in breaks.BREAKS:
         assert (root / rel).read_text().count(old) == 1, (rel, what)
         assert old != new
         file, name = test.split("::")

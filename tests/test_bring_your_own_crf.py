@@ -10,6 +10,8 @@ import pytest
 
 sklearn_crfsuite = pytest.importorskip("sklearn_crfsuite")
 
+from conftest import ROOT
+
 from routekit.backend.actions import bind
 from routekit.backend.comparison import compare_front_ends
 from routekit.backend.crf_scores import crf_arrays, sequence_scores, viterbi
@@ -19,14 +21,18 @@ from routekit.segment.crf import CrfChunker, DictFeatureChunker
 from routekit.segment.cross_validation import complement, cross_validate, fold_indices
 from routekit.segment.errors import ModelError
 from routekit.segment.metrics import exact_match, overlap_match
-from conftest import ROOT
 
 
 def word2features(tokens, i):
     """sklearn-crfsuite's tutorial style, with numeric values (weights other than 1) and a nested dict."""
     w = tokens[i]
-    f = {"bias": 1.0, "word.lower()": w.lower(), "word.isdigit()": w.isdigit(), "position": i / len(tokens),
-         "suffix": {"2": w[-2:].lower(), "3": w[-3:].lower()}}
+    f = {
+        "bias": 1.0,
+        "word.lower()": w.lower(),
+        "word.isdigit()": w.isdigit(),
+        "position": i / len(tokens),
+        "suffix": {"2": w[-2:].lower(), "3": w[-3:].lower()},
+    }
     if i > 0:
         f["-1:word.lower()"] = tokens[i - 1].lower()
     else:
@@ -133,15 +139,20 @@ def test_compare_decodes_a_wrapped_crf_on_the_map(office):
     rows = {r["front_end"]: r for r in result["rows"]}
     assert list(rows) == ["baseline", "crf", "crf+paper-viterbi", "crf+constrained"]
     assert rows["crf+constrained"]["follow_through"] >= rows["crf"]["follow_through"]
-    plain = cross_validate(items, DictFeatureChunker(features=sent2features, crf=sklearn_crfsuite.CRF(max_iterations=30)),
-                           folds=3, progress=False)
+    plain = cross_validate(
+        items,
+        DictFeatureChunker(features=sent2features, crf=sklearn_crfsuite.CRF(max_iterations=30)),
+        folds=3,
+        progress=False,
+    )
     assert rows["crf"]["exact"] == plain["exact"]  # compare's plain row is the front end's own predict
 
 
 def test_routekits_crf_through_the_same_entry_points(office):
     instructions, maps = office
-    model = CrfChunker(max_iterations=30).fit([i.sequence() for i in instructions[::4]],
-                                               [list(i.labels) for i in instructions[::4]])
+    model = CrfChunker(max_iterations=30).fit(
+        [i.sequence() for i in instructions[::4]], [list(i.labels) for i in instructions[::4]]
+    )
     inst = instructions[1]
     state, transitions, labels = sequence_scores(model, inst.sequence())
     path, _ = viterbi(state, transitions)
@@ -163,8 +174,8 @@ def test_unfitted_and_foreign_models():
 def test_docs_example_runs():
     """The example of docs/decoding.md's "Bring your own CRF" (it was the README's)."""
     text = (ROOT / "docs" / "decoding.md").read_text(encoding="utf-8")
-    section = text[text.index("## Bring your own CRF"):]
-    block = section[section.index("```python\n") + len("```python\n"):section.index("\n```\n")]
+    section = text[text.index("## Bring your own CRF") :]
+    block = section[section.index("```python\n") + len("```python\n") : section.index("\n```\n")]
     test = doctest.DocTestParser().get_doctest(block, {}, "docs: bring your own CRF", "docs/decoding.md", 0)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     runner.run(test)

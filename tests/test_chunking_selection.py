@@ -54,11 +54,15 @@ def test_candidate_zero_is_the_complete_rows_rollout(office):
     trainer = DaggerTrainer(rounds=1, epochs=1).fit(envs, office_episodes(train, envs))
     crf = _crf(train)
     params = trainer._rollout_params()
-    got = selection.follow_candidates(envs, test, crf, trainer.features_, trainer.policy_, k=3, seed=trainer.seed,
-                                      **params)
+    got = selection.follow_candidates(
+        envs, test, crf, trainer.features_, trainer.policy_, k=3, seed=trainer.seed, **params
+    )
     episodes = office_episodes(test, envs, tagger=crf)
-    ok, err = evaluation.score_rollouts(envs, episodes, evaluation.follow_all(
-        envs, episodes, trainer.features_, trainer.policy_, seed=trainer.seed, **params))
+    ok, err = evaluation.score_rollouts(
+        envs,
+        episodes,
+        evaluation.follow_all(envs, episodes, trainer.features_, trainer.policy_, seed=trainer.seed, **params),
+    )
     assert [bool(g.success[0]) for g in got] == ok
     assert [float(g.error[0]) for g in got] == pytest.approx(err)
     for g in got:
@@ -93,8 +97,11 @@ def test_selection_never_reads_the_test_floor_and_reports_the_chosen_candidate(o
             good = n % 3
             x[good, 1] = 1.0
             x[:, 0] = -np.arange(k)
-            out.append(selection.CandidateRollouts(inst.id, x, np.arange(k) == good, np.where(
-                np.arange(k) == good, 0.0, 10.0 + np.arange(k))))
+            out.append(
+                selection.CandidateRollouts(
+                    inst.id, x, np.arange(k) == good, np.where(np.arange(k) == good, 0.0, 10.0 + np.arange(k))
+                )
+            )
         return out
 
     fitted = []
@@ -116,8 +123,9 @@ def test_selection_never_reads_the_test_floor_and_reports_the_chosen_candidate(o
             return {}
 
     front_end = _RecordingChunker().fit([i.tokens for f in ("floor-a", "floor-b") for i in floors[f]], None)
-    spec = selection.ChunkingSelectionTest(floors["floor-c"], (("floor-a", floors["floor-a"]),
-                                                               ("floor-b", floors["floor-b"])), front_end, k=4)
+    spec = selection.ChunkingSelectionTest(
+        floors["floor-c"], (("floor-a", floors["floor-a"]), ("floor-b", floors["floor-b"])), front_end, k=4
+    )
     ok, err, details = spec.follow(envs, Trainer())
     # selector rows: each training floor chunked by a CRF fitted on the other training floor only; test
     # directions chunked by the fold's front end; no CRF ever sees the test floor
@@ -147,8 +155,9 @@ def test_a_row_test_set_becomes_its_own_row_after_the_oracle(monkeypatch):
         return fold, config, out, [], False
 
     monkeypatch.setattr(evaluation, "fold_config", fake_fold_config)
-    rows, history = evaluation.evaluate_folds({}, [("f1", [], {}), ("f2", [], {})], configs=("complete", "supervised"),
-                                              progress=False)
+    rows, history = evaluation.evaluate_folds(
+        {}, [("f1", [], {}), ("f2", [], {})], configs=("complete", "supervised"), progress=False
+    )
     assert [r["config"] for r in rows] == ["complete", "supervised", "complete+gold-chunks", "complete+x"]
     assert rows[-1]["success"] == 100.0 and rows[-1]["n"] == 2 and rows[-1]["mean_error_m"] == 1.0
     assert history["complete+x"] == {"f1": {"note": "f1"}, "f2": {"note": "f2"}}

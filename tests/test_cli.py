@@ -3,10 +3,10 @@
 import json
 
 import pytest
+from conftest import corridor_doc, write_json
 
 from routekit.segment.cli import main
 from routekit.segment.tokenize import tokenize
-from conftest import corridor_doc, write_json
 
 
 def inst(ident, markup, goal, start=("S", 90), map_="corridor"):
@@ -47,8 +47,12 @@ def test_check_rejects_unknown_map_and_retokenized_text(corpus, capsys):
     assert main(["corpus", "check", str(corpus)]) == 1
     assert "c.jsonl:1: unknown map 'attic'" in capsys.readouterr().err
     text = "Enter the 2nd door."
-    line = {**inst("t", "", "105"), "text": text, "tokens": ["Enter", "the", "2", "nd", "door", "."],
-            "labels": ["B-EDR2"] + ["I-EDR2"] * 5}
+    line = {
+        **inst("t", "", "105"),
+        "text": text,
+        "tokens": ["Enter", "the", "2", "nd", "door", "."],
+        "labels": ["B-EDR2"] + ["I-EDR2"] * 5,
+    }
     del line["markup"]
     (corpus / "c.jsonl").write_text(json.dumps(line) + "\n")
     assert main(["corpus", "check", str(corpus)]) == 1
@@ -66,8 +70,15 @@ def test_malformed_corpus_is_a_one_line_error(corpus, capsys):
 def test_stats_json(corpus, capsys):
     assert main(["corpus", "stats", str(corpus / "c.jsonl"), "--json"]) == 0
     stats = json.loads(capsys.readouterr().out)
-    assert list(stats)[:7] == ["instructions", "maps", "steps", "steps_per_instruction", "label_counts",
-                               "cross_sentence_steps", "distinct_trigram_ratio"]
+    assert list(stats)[:7] == [
+        "instructions",
+        "maps",
+        "steps",
+        "steps_per_instruction",
+        "label_counts",
+        "cross_sentence_steps",
+        "distinct_trigram_ratio",
+    ]
     assert stats["instructions"] == 3 and stats["steps"] == 4
     assert stats["label_counts"] == {"GHR1": 1, "EDSZ": 1, "EDR2": 1, "EDL1": 1}
     assert stats["cross_sentence_steps"] == 1
@@ -84,11 +95,39 @@ def test_convert_round_trip(corpus, capsys):
 
 def test_map_show_writes_a_png_with_a_path(corpus, capsys):
     out = corpus / "pic.png"
-    assert main(["map", "show", str(corpus / "maps" / "corridor.json"), "--corpus", str(corpus),
-                 "--instruction", "ok-2", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "map",
+                "show",
+                str(corpus / "maps" / "corridor.json"),
+                "--corpus",
+                str(corpus),
+                "--instruction",
+                "ok-2",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main(["map", "show", str(corpus / "maps" / "corridor.json"), "--corpus", str(corpus),
-                 "--instruction", "nope", "-o", str(out)]) == 1
+    assert (
+        main(
+            [
+                "map",
+                "show",
+                str(corpus / "maps" / "corridor.json"),
+                "--corpus",
+                str(corpus),
+                "--instruction",
+                "nope",
+                "-o",
+                str(out),
+            ]
+        )
+        == 1
+    )
 
 
 def test_map_moves(corpus, capsys):

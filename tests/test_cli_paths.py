@@ -9,10 +9,10 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import OFFICE
 
 from routekit.segment import cli
 from routekit.segment.cli import build_parser, main
-from conftest import OFFICE
 
 MAP = OFFICE / "maps" / "floor-a.json"
 
@@ -89,8 +89,9 @@ def test_an_unwritable_output_folder_is_refused_before_training(tmp_path, capsys
     locked = tmp_path / "locked"
     locked.mkdir()
     real = os.access
-    monkeypatch.setattr(os, "access", lambda p, mode: False if (os.fspath(p) == str(locked) and mode & os.W_OK)
-                        else real(p, mode))
+    monkeypatch.setattr(
+        os, "access", lambda p, mode: False if (os.fspath(p) == str(locked) and mode & os.W_OK) else real(p, mode)
+    )
     assert main(["segment", "train", str(OFFICE), "-o", str(locked / "m.crf")]) == 1
     assert one_error_line(capsys) == f"routekit: error: {locked}: folder is not writable (permission denied)"
     assert main(["demo", "-o", str(locked / "pictures")]) == 1  # the nearest existing folder decides
@@ -122,8 +123,12 @@ def test_train_into_a_directory_fails_at_once_not_after_training(tmp_path):
     import sys
 
     started = time.monotonic()
-    run = subprocess.run([sys.executable, "-m", "routekit", "segment", "train", str(OFFICE), "-o", str(tmp_path)],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-m", "routekit", "segment", "train", str(OFFICE), "-o", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 1
     assert run.stderr == f"routekit: error: {tmp_path}: is a directory, not a file to write\n"
     assert "crf: iteration" not in run.stderr and time.monotonic() - started < 60  # it never trained
@@ -133,8 +138,21 @@ def test_every_path_option_is_checked():
     """Every option or argument whose name says it is a path is declared with add_path_argument."""
     import argparse
 
-    pathy = {"corpus", "map", "maps", "data", "stata", "model", "output", "input", "train", "test", "predictions",
-             "failures", "history"}
+    pathy = {
+        "corpus",
+        "map",
+        "maps",
+        "data",
+        "stata",
+        "model",
+        "output",
+        "input",
+        "train",
+        "test",
+        "predictions",
+        "failures",
+        "history",
+    }
     unchecked = []
 
     def walk(parser, name):
@@ -154,8 +172,11 @@ def test_help_lists_the_commands_in_a_useful_order(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     out = capsys.readouterr().out
-    listed = [line.split()[0] for line in out.split("COMMAND\n", 2)[-1].splitlines()
-              if line.startswith("    ") and not line.startswith("     ")]
+    listed = [
+        line.split()[0]
+        for line in out.split("COMMAND\n", 2)[-1].splitlines()
+        if line.startswith("    ") and not line.startswith("     ")
+    ]
     assert listed == list(cli.COMMAND_ORDER)
     assert "routekit demo" in out
 
@@ -204,7 +225,9 @@ def test_demo_announces_every_stage_in_order(tmp_path, capsys, monkeypatch, quie
     monkeypatch.setattr(comparison, "format_table4", lambda result: "(table)")
     assert main(["demo", "-o", str(tmp_path)] + (["--quiet"] if quiet else [])) == 0
     err = capsys.readouterr().err.splitlines()
-    announced = [m.groups() for m in (re.match(r"routekit demo \[(\d)/(\d)\] (.*) \(\d+\.\d s\)$", x) for x in err) if m]
+    announced = [
+        m.groups() for m in (re.match(r"routekit demo \[(\d)/(\d)\] (.*) \(\d+\.\d s\)$", x) for x in err) if m
+    ]
     if quiet:
         assert announced == [] and not any("routekit demo" in x for x in err)
         return
@@ -216,14 +239,17 @@ def test_demo_announces_every_stage_in_order(tmp_path, capsys, monkeypatch, quie
 HEAVY = ("numpy", "networkx", "sklearn", "spacy", "matplotlib", "joblib", "scipy", "shapely")
 
 
-@pytest.mark.parametrize("argv, heavy_allowed", [
-    (["--help"], ()),
-    (["segment", "tag", "--model", "{missing}", "go"], ()),
-    (["segment", "train", "{missing}", "-o", "{tmp}/m.crf"], ("numpy",)),  # --template's default is parsed
-    (["policy", "show", "--model", "{missing}", "-o", "{tmp}/x.png"], ()),
-    (["segment", "tag", "--model", str(Path(__file__).parent / "bad_inputs" / "truncated.crf"), "go"], ("numpy",)),
-    (["segment", "cv", str(Path(__file__).parent / "bad_inputs" / "bad_json.jsonl")], ("numpy",)),
-])
+@pytest.mark.parametrize(
+    "argv, heavy_allowed",
+    [
+        (["--help"], ()),
+        (["segment", "tag", "--model", "{missing}", "go"], ()),
+        (["segment", "train", "{missing}", "-o", "{tmp}/m.crf"], ("numpy",)),  # --template's default is parsed
+        (["policy", "show", "--model", "{missing}", "-o", "{tmp}/x.png"], ()),
+        (["segment", "tag", "--model", str(Path(__file__).parent / "bad_inputs" / "truncated.crf"), "go"], ("numpy",)),
+        (["segment", "cv", str(Path(__file__).parent / "bad_inputs" / "bad_json.jsonl")], ("numpy",)),
+    ],
+)
 def test_help_and_bad_inputs_do_not_import_the_heavy_libraries(tmp_path, argv, heavy_allowed):
     """What makes start-up fast (issue 28, item 4; timed by tests/benchmarks/startup.py): building the parser and
     checking paths import none of the heavy libraries, and a bad input is read before scikit-learn or spaCy."""
@@ -232,10 +258,16 @@ def test_help_and_bad_inputs_do_not_import_the_heavy_libraries(tmp_path, argv, h
     import sys
 
     fill = {"missing": str(tmp_path / "missing"), "tmp": str(tmp_path)}
-    script = ("import json, sys\nfrom routekit.segment.cli import main\ntry:\n    main(json.loads(sys.argv[1]))\n"
-              "except SystemExit:\n    pass\n"
-              f"print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))")
-    run = subprocess.run([sys.executable, "-c", script, json.dumps([a.format(**fill) for a in argv])],
-                         capture_output=True, text=True, timeout=120)
+    script = (
+        "import json, sys\nfrom routekit.segment.cli import main\ntry:\n    main(json.loads(sys.argv[1]))\n"
+        "except SystemExit:\n    pass\n"
+        f"print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", script, json.dumps([a.format(**fill) for a in argv])],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     loaded = json.loads(run.stdout.strip().splitlines()[-1])
     assert [m for m in loaded if m not in heavy_allowed] == [], run.stderr

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import OFFICE
 from joblib import delayed
 
 from routekit.backend.actions import execute, forward_walk
@@ -24,7 +25,6 @@ from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.cross_validation import run_parallel
 from routekit.segment.errors import CorpusError, TaskError
 from routekit.segment.sdc import Sdc, Span
-from conftest import OFFICE
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +76,9 @@ def test_results_come_back_in_submission_order_and_progress_per_finished_unit(ba
     with context:
         out = run_parallel([delayed(_late_first)(k, 4) for k in range(4)], jobs=2, name="t: unit")
     assert out == [0, 1, 2, 3]
-    assert [line.strip() for line in capsys.readouterr().err.splitlines()] == [f"t: unit {k}/4 done"
-                                                                            for k in range(1, 5)]
+    assert [line.strip() for line in capsys.readouterr().err.splitlines()] == [
+        f"t: unit {k}/4 done" for k in range(1, 5)
+    ]
 
 
 @pytest.mark.parametrize("backend,jobs", [("local", 1), ("local", 2), ("dask", 2)])
@@ -86,9 +87,11 @@ def test_a_failing_task_is_one_error_naming_its_unit(backend, jobs, request):
     with use_scheduler(scheduler), pytest.raises(TaskError) as info:
         run_parallel([delayed(_fails_at)(k, 2) for k in range(4)], jobs=jobs, progress=False, name="t: unit")
     assert str(info.value) == "t: unit 3/4: ValueError: bad 2 second line"
-    with use_scheduler(scheduler), pytest.raises(CorpusError) as info:  # routekit's own errors keep their class and location
-        run_parallel([delayed(_fails_at)(k, 1, "corpus") for k in range(3)], jobs=jobs, progress=False,
-                     name="t: unit")
+    with (
+        use_scheduler(scheduler),
+        pytest.raises(CorpusError) as info,
+    ):  # routekit's own errors keep their class and location
+        run_parallel([delayed(_fails_at)(k, 1, "corpus") for k in range(3)], jobs=jobs, progress=False, name="t: unit")
     assert str(info.value) == "c.jsonl:1: bad label 'X' (t: unit 2/3)"
 
 
@@ -168,8 +171,18 @@ def test_segment_cv_on_a_local_cluster_matches_the_local_run(small_corpus, capsy
 
 
 def test_compare_on_a_cluster_matches_the_local_run(small_corpus, cluster, capsys):
-    args = ["compare", str(small_corpus), "--maps", str(OFFICE / "maps"), "--folds", "3", "--max-iterations", "20",
-            "--json", "--quiet"]
+    args = [
+        "compare",
+        str(small_corpus),
+        "--maps",
+        str(OFFICE / "maps"),
+        "--folds",
+        "3",
+        "--max-iterations",
+        "20",
+        "--json",
+        "--quiet",
+    ]
     local = _json(args + ["--jobs", "2"], capsys)
     with use_scheduler(cluster):
         assert _json(args, capsys) == local
@@ -177,8 +190,23 @@ def test_compare_on_a_cluster_matches_the_local_run(small_corpus, cluster, capsy
 
 
 def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, capsys):
-    args = ["policy", "eval", "--env", "office", "--rounds", "1", "--train-limit", "5", "--epochs", "2",
-            "--configs", "complete", "--kbest", "2", "--json"]  # 2 chunkings: the selection row, kept small
+    args = [
+        "policy",
+        "eval",
+        "--env",
+        "office",
+        "--rounds",
+        "1",
+        "--train-limit",
+        "5",
+        "--epochs",
+        "2",
+        "--configs",
+        "complete",
+        "--kbest",
+        "2",
+        "--json",
+    ]  # 2 chunkings: the selection row, kept small
     local = _json(args + ["--jobs", "2"], capsys)
     with use_scheduler(cluster):
         first = _json(args, capsys)
@@ -210,8 +238,10 @@ def test_moves_on_a_warm_map_are_the_cold_ones(corridor):
 
 def test_a_rollout_on_a_warm_environment_is_the_cold_one(corridor):
     span = lambda t: Span(None, None, t)  # noqa: E731
-    sdcs = (Sdc(verb=span("go"), spatial_relation=span("right"), landmark=span("hall")),
-            Sdc(verb=span("enter"), spatial_relation=span("left"), landmark=span("door")))
+    sdcs = (
+        Sdc(verb=span("go"), spatial_relation=span("right"), landmark=span("hall")),
+        Sdc(verb=span("enter"), spatial_relation=span("left"), landmark=span("door")),
+    )
     features = FeatureSpace(indicators=("last_sdc",))
 
     def rows(env, heading):
@@ -251,6 +281,14 @@ def test_shortest_known_paths_do_not_depend_on_the_process_string_hashing():
     ties between equally short paths (and so the features and the rollouts) change from one worker to another."""
     import subprocess
 
-    outs = {subprocess.run([sys.executable, "-c", _TIED_PATHS], capture_output=True, text=True, check=True,
-                           env={**os.environ, "PYTHONHASHSEED": str(seed)}).stdout for seed in range(4)}
+    outs = {
+        subprocess.run(
+            [sys.executable, "-c", _TIED_PATHS],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "PYTHONHASHSEED": str(seed)},
+        ).stdout
+        for seed in range(4)
+    }
     assert len(outs) == 1

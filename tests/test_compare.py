@@ -2,22 +2,33 @@
 
 import json
 
+from conftest import OFFICE
+
 from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
-from conftest import OFFICE
 
 
 def test_compare_json_and_table(tmp_path, capsys):
     small = tmp_path / "small.jsonl"
     write_jsonl(read_corpus(OFFICE)[::6], small)
-    args = ["compare", str(small), "--maps", str(OFFICE / "maps"), "--folds", "3", "--jobs", "2",
-            "--max-iterations", "30"]
+    args = [
+        "compare",
+        str(small),
+        "--maps",
+        str(OFFICE / "maps"),
+        "--folds",
+        "3",
+        "--jobs",
+        "2",
+        "--max-iterations",
+        "30",
+    ]
     assert main(args + ["--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     rows = {r["front_end"]: r for r in result["rows"]}
     assert list(rows) == ["baseline", "crf", "crf+paper-viterbi", "crf+constrained"]
     assert rows["baseline"]["exact"] is None
-    for name, row in rows.items():
+    for _name, row in rows.items():
         assert set(row) == {"front_end", "exact", "overlap", "follow_through"}
         assert 0 <= row["follow_through"] <= 100
     # the exact decoder's labellings always execute, so it follows at least as many as plain Viterbi

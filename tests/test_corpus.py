@@ -20,7 +20,10 @@ from routekit.segment.labels import Chunk, bio_problem, chunk_labels, chunks
 from routekit.segment.tokenize import tokenize
 
 GOOD = {
-    "id": "x-1", "map": "corridor", "start": {"place": "S", "heading": 90}, "goal": "102",
+    "id": "x-1",
+    "map": "corridor",
+    "start": {"place": "S", "heading": 90},
+    "goal": "102",
     "text": "Go up and take the first door on the right.",
 }
 
@@ -48,11 +51,16 @@ def test_reads_a_good_line(tmp_path):
     "line, message",
     [
         ('{"id": "x-1", "map": ', r"c\.jsonl:2: bad JSON"),
-        (json.dumps(good_line(labels=["O"] * 3 + ["B-EDR9"] + ["I-EDR1"] * 7)), r"c\.jsonl:2: token 3 \('take'\): unknown label 'EDR9'"),
+        (
+            json.dumps(good_line(labels=["O"] * 3 + ["B-EDR9"] + ["I-EDR1"] * 7)),
+            r"c\.jsonl:2: token 3 \('take'\): unknown label 'EDR9'",
+        ),
         (json.dumps(good_line(labels=["O"] * 3 + ["I-EDR1"] * 8)), r"c\.jsonl:2: token 3 \('take'\): I-EDR1 after O"),
         (json.dumps(good_line(labels=["I-EDR1"] * 11)), r"I-EDR1 at the start"),
-        (json.dumps(good_line(labels=["B-GHR1"] * 1 + ["O"] * 2 + ["B-EDR1", "I-GHR1"] + ["I-EDR1"] * 6)),
-         r"token 4 \('the'\): I-GHR1 after a chunk of EDR1"),
+        (
+            json.dumps(good_line(labels=["B-GHR1"] * 1 + ["O"] * 2 + ["B-EDR1", "I-GHR1"] + ["I-EDR1"] * 6)),
+            r"token 4 \('the'\): I-GHR1 after a chunk of EDR1",
+        ),
         (json.dumps(good_line(labels=["O"] * 3)), r"c\.jsonl:2: 11 tokens but 3 labels"),
         (json.dumps(good_line(text="", tokens=[], labels=[])), r"c\.jsonl:2: field 'text' must be a non-empty string"),
         (json.dumps(good_line(text="  ", tokens=[], labels=[])), r"field 'text' must be a non-empty string"),
@@ -95,9 +103,14 @@ def test_jsonl_round_trip_keeps_extra_fields(tmp_path):
 
 def test_conll_round_trip(tmp_path):
     insts = [
-        Instruction("a", tuple("make left , first door on the right".split()),
-                    ("B-GHL1", "I-GHL1", "I-GHL1", "B-EDR1", "I-EDR1", "I-EDR1", "I-EDR1", "I-EDR1")),
-        Instruction("b", ("hi", "!", "enter", "the", "door", "ahead"), ("O", "O", "B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ")),
+        Instruction(
+            "a",
+            tuple("make left , first door on the right".split()),
+            ("B-GHL1", "I-GHL1", "I-GHL1", "B-EDR1", "I-EDR1", "I-EDR1", "I-EDR1", "I-EDR1"),
+        ),
+        Instruction(
+            "b", ("hi", "!", "enter", "the", "door", "ahead"), ("O", "O", "B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ")
+        ),
     ]
     write_conll(insts, tmp_path / "c.conll")
     text = (tmp_path / "c.conll").read_text()
@@ -178,8 +191,12 @@ def test_chunks_follow_conlleval():
 
 
 def test_stats_counts_steps_cross_sentence_steps_and_trigrams():
-    a = Instruction("a", ("go", "down", ".", "turn", "left", ".", "enter", "it"),
-                    ("B-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "B-EDSZ", "I-EDSZ"), map="m")
+    a = Instruction(
+        "a",
+        ("go", "down", ".", "turn", "left", ".", "enter", "it"),
+        ("B-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "I-GHL1", "B-EDSZ", "I-EDSZ"),
+        map="m",
+    )
     b = Instruction("b", ("go", "down", ".", "enter"), ("O", "O", "O", "B-EDSZ"), map="m")
     s = corpus_stats([a, b])
     assert s["instructions"] == 2 and s["maps"] == 1 and s["steps"] == 3

@@ -135,8 +135,14 @@ def test_foreign_bytes_with_a_valid_checksum_are_rejected(fitted, tmp_path):
     import json
 
     body = b"definitely not a crfsuite model"
-    meta = {"format": "routekit-crf", "format_version": 1, "params": fitted.get_params(), "classes": [],
-            "crfsuite_bytes": len(body), "crfsuite_sha256": hashlib.sha256(body).hexdigest()}
+    meta = {
+        "format": "routekit-crf",
+        "format_version": 1,
+        "params": fitted.get_params(),
+        "classes": [],
+        "crfsuite_bytes": len(body),
+        "crfsuite_sha256": hashlib.sha256(body).hexdigest(),
+    }
     bad = tmp_path / "forged.crf"
     bad.write_bytes(MODEL_MAGIC + json.dumps(meta).encode() + b"\n" + body)
     with pytest.raises(ModelError, match="corrupt model file"):

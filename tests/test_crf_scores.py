@@ -3,12 +3,12 @@
 import numpy as np
 import pycrfsuite
 import pytest
+from conftest import OFFICE, shared_data
 
 from routekit.backend.crf_scores import crf_arrays, viterbi
 from routekit.segment.corpus import read_conll, read_corpus
 from routekit.segment.crf import CrfChunker
 from routekit.segment.errors import ModelError
-from conftest import OFFICE, shared_data
 
 
 def assert_viterbi_matches_crfsuite(model, sequences):
@@ -23,8 +23,9 @@ def assert_viterbi_matches_crfsuite(model, sequences):
 
 def test_office_corpus_every_sequence():
     corpus = read_corpus(OFFICE)
-    model = CrfChunker(max_iterations=100).fit([i.sequence() for i in corpus[::2]],
-                                               [list(i.labels) for i in corpus[::2]])
+    model = CrfChunker(max_iterations=100).fit(
+        [i.sequence() for i in corpus[::2]], [list(i.labels) for i in corpus[::2]]
+    )
     assert_viterbi_matches_crfsuite(model, [i.sequence() for i in corpus])
 
 
@@ -49,7 +50,8 @@ def test_conll2000_slice():
     train = read_conll(folder / "train.txt", inventory=None)[:800]
     test = read_conll(folder / "test.txt", inventory=None)[:400]
     model = CrfChunker(template="conll", c1=0.0, c2=1.0, max_iterations=80).fit(
-        [s.sequence() for s in train], [list(s.labels) for s in train])
+        [s.sequence() for s in train], [list(s.labels) for s in train]
+    )
     assert_viterbi_matches_crfsuite(model, [s.sequence() for s in test])
 
 

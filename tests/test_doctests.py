@@ -17,8 +17,10 @@ import pytest
 import routekit
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = sorted(["routekit"] + [m.name for m in pkgutil.walk_packages(routekit.__path__, "routekit.")
-                                 if not m.name.endswith("__main__")])
+MODULES = sorted(
+    ["routekit"]
+    + [m.name for m in pkgutil.walk_packages(routekit.__path__, "routekit.") if not m.name.endswith("__main__")]
+)
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -35,8 +37,9 @@ def test_doctests_are_collected():
 
 def test_readme_python_section():
     """The README's Python section runs as written (against the installed package and its embedded corpus)."""
-    result = doctest.testfile(str(ROOT / "README.md"), module_relative=False,
-                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    result = doctest.testfile(
+        str(ROOT / "README.md"), module_relative=False, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    )
     assert result.attempted >= 25, "the README lost its Python examples"
     assert result.failed == 0, f"{result.failed} of {result.attempted} README examples failed"
 
@@ -51,7 +54,8 @@ def test_docs_pages_with_examples_are_found():
 
 @pytest.mark.parametrize("page", DOCS_WITH_EXAMPLES, ids=lambda p: p.name)
 def test_docs_examples(page):
-    result = doctest.testfile(str(page), module_relative=False,
-                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    result = doctest.testfile(
+        str(page), module_relative=False, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+    )
     assert result.attempted >= 10, f"{page.name} lost its Python examples"
     assert result.failed == 0, f"{result.failed} of {result.attempted} examples of {page.name} failed"

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import OFFICE
 
 from routekit.backend.actions import execute_sequence
 from routekit.backend.draw import compass, draw_map, map_figure
 from routekit.backend.maps import Pose
 from routekit.segment.cli import main
 from routekit.segment.labels import ACTION_LABELS, describe_label
-from conftest import OFFICE
 
 TEXT = "Walk up,  take the first   right. Then the second door on the right."
 
@@ -29,9 +29,14 @@ def picture(corridor):
 
 def test_legend_names_start_each_step_with_its_meaning_and_goal(picture):
     legend = [t.get_text() for t in picture.axes[0].get_legend().get_texts()]
-    assert legend == ["hallway", "door, with its office number", "start: L1, facing east",
-                      "step 1: GHL1, first hallway on the left", "step 2: EDR2, second door on the right",
-                      "goal: office 110"]
+    assert legend == [
+        "hallway",
+        "door, with its office number",
+        "start: L1, facing east",
+        "step 1: GHL1, first hallway on the left",
+        "step 2: EDR2, second door on the right",
+        "goal: office 110",
+    ]
 
 
 def test_map_axes_in_metres_and_the_goal_office_as_a_box_behind_its_door(picture, corridor):
@@ -55,8 +60,11 @@ def _text_boxes(fig):
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     ax = fig.axes[0]
-    return [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts if t.get_text().strip()
-            and "Walk up" not in t.get_text()]
+    return [
+        (t.get_text(), t.get_window_extent(renderer))
+        for t in ax.texts
+        if t.get_text().strip() and "Walk up" not in t.get_text()
+    ]
 
 
 def test_office_labels_do_not_overlap_on_a_real_floor():
@@ -69,7 +77,7 @@ def test_office_labels_do_not_overlap_on_a_real_floor():
         names = [t for t, _ in boxes]
         assert "219" in names and len(names) >= 0.9 * len(floor.doors())  # nearly every door keeps its number
         for i, (a, box_a) in enumerate(boxes):
-            for b, box_b in boxes[i + 1:]:
+            for b, box_b in boxes[i + 1 :]:
                 assert not box_a.overlaps(box_b), (a, b)
     finally:
         import matplotlib.pyplot as plt
@@ -105,8 +113,22 @@ def _blank_margins(png) -> list[int]:
 
 def test_demo_picture_has_trimmed_margins(tmp_path, capsys):
     out = tmp_path / "a1-004.png"
-    assert main(["map", "show", str(OFFICE / "maps" / "floor-a.json"), "--corpus", str(OFFICE),
-                 "--instruction", "a1-004", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "map",
+                "show",
+                str(OFFICE / "maps" / "floor-a.json"),
+                "--corpus",
+                str(OFFICE),
+                "--instruction",
+                "a1-004",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert max(_blank_margins(out)) <= 20  # pad_inches=0.1 at 110 dpi is 11 pixels
 
 

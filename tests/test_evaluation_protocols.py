@@ -10,6 +10,7 @@ office, in the hallway in front of the goal's door, and on no legal path, and re
 from __future__ import annotations
 
 import pytest
+from conftest import OFFICE
 from sklearn.base import BaseEstimator
 
 from routekit.backend.actions import execute_sequence
@@ -22,7 +23,6 @@ from routekit.segment.labels import chunk_labels
 from routekit.segment.metrics import exact_match, overlap_match
 from routekit.segment.sdc import Sdc, Span, score_sdcs
 from routekit.segment.sdc_tagger import cross_validate_sdcs
-from conftest import OFFICE
 
 
 def _key(sequence) -> tuple:
@@ -74,8 +74,12 @@ def test_the_memoriser_remembers_and_knows_nothing_else(office_unique):
     # without this, equality with the unseen score below would prove nothing
     items = office_unique[:40]
     gold = [list(i.labels) for i in items]
-    assert exact_match(gold, MemorisingChunker().fit([i.sequence() for i in items], gold)
-                       .predict([i.sequence() for i in items])).f1 == 100.0
+    assert (
+        exact_match(
+            gold, MemorisingChunker().fit([i.sequence() for i in items], gold).predict([i.sequence() for i in items])
+        ).f1
+        == 100.0
+    )
     exact, overlap = _unseen_scores(items)
     assert exact["f1"] == 0.0 and overlap["recall"] == 0.0
 
@@ -138,8 +142,9 @@ def test_sdc_cross_validation_never_trains_on_its_test_subjects():
     scores = score_sdcs(sdcs, predicted)
     assert scores == unseen and scores["sdc"]["recall"] == 0.0
     # grouping by direction instead of subject leaks the repeated texts (so the assertion above has teeth)
-    leaky = cross_validate_sdcs(token_lists, sdcs, list(range(len(sdcs))), folds=4, factory=MemorisingSdcTagger,
-                                progress=False)
+    leaky = cross_validate_sdcs(
+        token_lists, sdcs, list(range(len(sdcs))), folds=4, factory=MemorisingSdcTagger, progress=False
+    )
     assert score_sdcs(sdcs, leaky)["sdc"]["recall"] > 0
 
 
@@ -178,8 +183,13 @@ CASES = [
     # a legal labelling that enters another office (102, not 105)
     ("then the second right hand door", "105", [("EDR2", 6)], [("EDR1", 6)], False),
     # a legal labelling that stops in the hallway at X2, beside the goal's door (110), without entering it
-    ("right at the second hall then the third door on the right", "110", [("EDR3", 12)], [("GHR2", 5), ("O", 7)],
-     False),
+    (
+        "right at the second hall then the third door on the right",
+        "110",
+        [("EDR3", 12)],
+        [("GHR2", 5), ("O", 7)],
+        False,
+    ),
     # no legal path: after entering a door nothing executes
     ("go into the first right door and turn left", "102", [("EDR1", 9)], [("EDR1", 6), ("GHL1", 3)], False),
     # other tags than gold, but the same action: it reaches the goal
@@ -222,8 +232,9 @@ def test_hand_made_successes_and_failures(corridor):
 
 def test_compare_counts_only_arrivals_at_the_goal(corridor):
     instructions, script, _ = _scripted_corpus(corridor)
-    result = compare_front_ends(instructions, {"corridor": corridor}, folds=2, front_end=ScriptedChunker(script=script),
-                                progress=False)
+    result = compare_front_ends(
+        instructions, {"corridor": corridor}, folds=2, front_end=ScriptedChunker(script=script), progress=False
+    )
     rows = {r["front_end"]: r for r in result["rows"]}
     assert list(rows) == ["baseline", "crf"]  # the scripted front end has no CRF weights to decode
     successes = [_independent_success(script[_key(i.tokens)], i, corridor) for i in instructions]
@@ -268,18 +279,25 @@ def test_sdc_eval_command_folds_by_subject(tmp_path, monkeypatch, capsys):
     """`routekit sdc eval` (cross-validation) with the memoriser: writers who repeat a direction score nothing."""
     import json
 
-    from routekit.segment import sdc_tagger
-    from routekit.segment.cli import main
     from test_sdc import make_floor, sdc_xml
 
-    texts = {"Walk through the doors.": {"v": (0, 4), "sr": (5, 12), "l": (13, 22)},
-             "Go past the kitchen.": {"v": (0, 2), "sr": (3, 7), "l": (8, 19)},
-             "Turn at the sofa.": {"v": (0, 4), "sr": (5, 7), "l": (8, 16)}}
-    floor = make_floor(tmp_path / "floor", [(f"Subject {k}", [t, t]) for k, t in enumerate(texts)],
-                       {k: sdc_xml([span], [span]) for k, span in enumerate(texts.values())})
+    from routekit.segment import sdc_tagger
+    from routekit.segment.cli import main
+
+    texts = {
+        "Walk through the doors.": {"v": (0, 4), "sr": (5, 12), "l": (13, 22)},
+        "Go past the kitchen.": {"v": (0, 2), "sr": (3, 7), "l": (8, 19)},
+        "Turn at the sofa.": {"v": (0, 4), "sr": (5, 7), "l": (8, 16)},
+    }
+    floor = make_floor(
+        tmp_path / "floor",
+        [(f"Subject {k}", [t, t]) for k, t in enumerate(texts)],
+        {k: sdc_xml([span], [span]) for k, span in enumerate(texts.values())},
+    )
     real = sdc_tagger.cross_validate_sdcs
-    monkeypatch.setattr(sdc_tagger, "cross_validate_sdcs",
-                        lambda *a, **kw: real(*a, **{**kw, "factory": MemorisingSdcTagger}))
+    monkeypatch.setattr(
+        sdc_tagger, "cross_validate_sdcs", lambda *a, **kw: real(*a, **{**kw, "factory": MemorisingSdcTagger})
+    )
     assert main(["sdc", "eval", "--data", str(floor), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["directions"] == 6 and r["sdc"]["recall"] == 0.0 and r["lenient"]["recall"] == 0.0

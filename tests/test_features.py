@@ -21,8 +21,17 @@ def test_paper_template_is_table_2():
     at_door = dict(f.split("=", 1) for f in feats[4])
     # no lexicalization, x[j-4] .. x[j+3], (x[j-1], x[j]), (x[j], x[j+1])
     assert at_door == {
-        "U00": "", "U01": "make", "U02": "left", "U03": ",", "U04": "first", "U05": "door", "U06": "on",
-        "U07": "the", "U08": "right", "U09": "first/door", "U10": "door/on",
+        "U00": "",
+        "U01": "make",
+        "U02": "left",
+        "U03": ",",
+        "U04": "first",
+        "U05": "door",
+        "U06": "on",
+        "U07": "the",
+        "U08": "right",
+        "U09": "first/door",
+        "U10": "door/on",
     }
 
 
@@ -34,8 +43,9 @@ def test_offsets_past_the_ends_read_as_crfpp_boundaries():
 
 
 def test_derived_and_extra_columns():
-    t = compile_template(["U1:%x[0,lower]", "U2:%x[0,shape]", "U3:%x[-1,ordinal]", "U4:%x[0,pos]/%x[1,1]",
-                          "U5:x=%x[0,suffix3]!", "B"])
+    t = compile_template(
+        ["U1:%x[0,lower]", "U2:%x[0,shape]", "U3:%x[-1,ordinal]", "U4:%x[0,pos]/%x[1,1]", "U5:x=%x[0,suffix3]!", "B"]
+    )
     feats = t.extract(["The", "2nd", "Door"], [["DT", "JJ", "NN"]])
     assert feats[2] == ["U1=door", "U2=Xx", "U3=2", "U4=NN/_B+1", "U5=x=oor!"]
     assert t.n_columns == 2
@@ -73,5 +83,12 @@ def test_template_errors(lines, message):
 
 
 def test_ordinals_and_shapes():
-    assert [ordinal_value(w) for w in ["First", "2nd", "third", "last", "END", "door"]] == ["1", "2", "3", "LAST", "END", "-"]
+    assert [ordinal_value(w) for w in ["First", "2nd", "third", "last", "END", "door"]] == [
+        "1",
+        "2",
+        "3",
+        "LAST",
+        "END",
+        "-",
+    ]
     assert word_shape("Hallway") == "Xx" and word_shape("2nd") == "dx" and word_shape("B-12") == "X-d"

@@ -12,16 +12,20 @@ import itertools
 import re
 
 import pytest
+from conftest import OFFICE, shared_data
 
 from routekit.segment.corpus import read_conll, read_corpus
 from routekit.segment.crf import CrfChunker, as_columns
 from routekit.segment.features import DERIVED_COLUMNS, PRESETS, compile_template, ordinal_value, word_shape
-from conftest import OFFICE, shared_data
 
 MACRO = re.compile(r"%x\[(-?\d+),(\w+)\]")
-DERIVED = {"lower": str.lower, "shape": word_shape, "ordinal": ordinal_value,
-           **{f"prefix{n}": (lambda w, n=n: w[:n].lower()) for n in (1, 2, 3, 4)},  # "the first n characters,
-           **{f"suffix{n}": (lambda w, n=n: w[-n:].lower()) for n in (1, 2, 3, 4)}}  # lower-cased": features.py
+DERIVED = {
+    "lower": str.lower,
+    "shape": word_shape,
+    "ordinal": ordinal_value,
+    **{f"prefix{n}": (lambda w, n=n: w[:n].lower()) for n in (1, 2, 3, 4)},  # "the first n characters,
+    **{f"suffix{n}": (lambda w, n=n: w[-n:].lower()) for n in (1, 2, 3, 4)},
+}  # lower-cased": features.py
 NAMED = {"word": 0, "pos": 1}
 
 
@@ -54,8 +58,9 @@ def rows_of(sequence):
     return [(t,) if isinstance(t, str) else tuple(t) for t in sequence]
 
 
-EVERY_DERIVED = tuple(f"U{k}:%x[{off},{col}]" for k, (off, col) in
-                      enumerate(itertools.product((-1, 0, 2), DERIVED_COLUMNS))) + ("U99:%x[0,shape]/%x[1,suffix2]", "B")
+EVERY_DERIVED = tuple(
+    f"U{k}:%x[{off},{col}]" for k, (off, col) in enumerate(itertools.product((-1, 0, 2), DERIVED_COLUMNS))
+) + ("U99:%x[0,shape]/%x[1,suffix2]", "B")
 """Every derived column at three offsets, and one pair."""
 
 

@@ -16,14 +16,20 @@ def test_train_show_and_reject_a_tampered_file(tmp_path, capsys):
     assert doc["params"]["rounds"] == 1 and "canonical" in doc["features"]
     assert "dagger[complete]: round 1/1" in capsys.readouterr().err  # progress on stderr by default
     quiet = tmp_path / "quiet.policy.json"
-    assert main(["policy", "train", "--env", "office", "--rounds", "1", "--train-limit", "20", "--quiet",
-                 "-o", str(quiet)]) == 0
+    assert (
+        main(
+            ["policy", "train", "--env", "office", "--rounds", "1", "--train-limit", "20", "--quiet", "-o", str(quiet)]
+        )
+        == 0
+    )
     assert "dagger[" not in capsys.readouterr().err
     assert json.loads(quiet.read_text())["weights"] == doc["weights"]  # --quiet changes nothing else
 
     picture = tmp_path / "fig6.png"
-    assert main(["policy", "show", "--env", "office", "--model", str(model), "--direction", "c1-002",
-                 "-o", str(picture)]) == 0
+    assert (
+        main(["policy", "show", "--env", "office", "--model", str(model), "--direction", "c1-002", "-o", str(picture)])
+        == 0
+    )
     assert picture.stat().st_size > 10_000
 
     doc["weights"][3] = 123.0

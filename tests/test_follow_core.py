@@ -186,10 +186,8 @@ def test_no_update_when_the_expert_wins_by_the_margin():
 
 
 def _tiny_training(env):
-    ep = Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),),
-                 "103")
-    ep2 = Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),),
-                  "102")
+    ep = Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),), "103")
+    ep2 = Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),), "102")
     return {"corridor": env}, [ep, ep2]
 
 
@@ -246,8 +244,9 @@ def test_unknown_start_headings_face_along_the_starts_edges(env, monkeypatch):
         return [(k, e.start, [], [], float(e.start.heading)) for k, e in enumerate(episodes)]
 
     monkeypatch.setattr(evaluation, "rollout_many", recording)
-    at_s, at_x1 = (replace(_episode([_sdc("go")], None, start=Pose(p, 45.0)), group="heading-unknown")
-                   for p in ("S", "X1"))
+    at_s, at_x1 = (
+        replace(_episode([_sdc("go")], None, start=Pose(p, 45.0)), group="heading-unknown") for p in ("S", "X1")
+    )
     known = _episode([_sdc("go")], None, start=Pose("S", 45.0))
     ends = evaluation.follow_all({"corridor": env}, [at_s, at_x1, known], None, None)
     # each edge heading once (never the recorded 45 degrees, nor a grid heading no edge has); a known heading as given
@@ -269,13 +268,14 @@ def test_shared_expert_demonstrations_train_the_same_policy(env):
     own = DaggerTrainer(rounds=2, seed=1).fit(envs, eps)
     # the canonical path of "enter|left" is the expert's completed path to D103: S up past the first door
     demos = expert_demonstrations(envs, eps, **own._rollout_params())
-    (cls, geo), = demos.of(eps[0])
+    ((cls, geo),) = demos.of(eps[0])
     assert cls == "enter|left"
     np.testing.assert_array_equal(own.features_.canonical["enter|left"], geo)
     np.testing.assert_array_equal(canonical_paths([demos.of(e) for e in eps])["*"], own.features_.canonical["*"])
     # passes made once for a larger set (and an environment with warm caches) give the same training
-    extra = Episode("c", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "first door"),), (SubGoal("D101"),),
-                    "101")
+    extra = Episode(
+        "c", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "first door"),), (SubGoal("D101"),), "101"
+    )
     shared = expert_demonstrations(envs, [extra] + eps, **own._rollout_params())
     again = DaggerTrainer(rounds=2, seed=1).fit(envs, eps, demonstrations=shared)
     np.testing.assert_array_equal(again.policy_.flat(), own.policy_.flat())
@@ -308,8 +308,10 @@ def test_environments_pickle_without_their_caches(env):
     assert env.cache
     copy = pickle.loads(pickle.dumps(env))
     assert copy.cache == {} and env.cache
-    np.testing.assert_array_equal(path_geometry(copy, ["S", "J.D101", "D101"], NORTH, None),
-                                  path_geometry(env, ["S", "J.D101", "D101"], NORTH, None))
+    np.testing.assert_array_equal(
+        path_geometry(copy, ["S", "J.D101", "D101"], NORTH, None),
+        path_geometry(env, ["S", "J.D101", "D101"], NORTH, None),
+    )
 
 
 def test_weights_favouring_stop_stop_at_once(env):

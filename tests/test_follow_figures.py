@@ -9,8 +9,8 @@ import re
 
 import numpy as np
 import pytest
-
 from conftest import shared_data
+
 from routekit.backend.maps import Pose
 from routekit.follow.draw import draw_rollout, goal_region, rollout_figure, sdc_text
 from routekit.follow.environments import Episode, OfficeEnvironment
@@ -55,13 +55,16 @@ def _label_boxes(fig) -> list:
     """The window extents of the labels on the map (step numbers, landmark and office names; not the caption)."""
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    return [(t.get_text(), t.get_window_extent(renderer)) for t in fig.axes[0].texts
-            if t.get_text().strip() and len(t.get_text()) < 40]
+    return [
+        (t.get_text(), t.get_window_extent(renderer))
+        for t in fig.axes[0].texts
+        if t.get_text().strip() and len(t.get_text()) < 40
+    ]
 
 
 def _no_overlap(boxes) -> None:
     for i, (a, box_a) in enumerate(boxes):
-        for b, box_b in boxes[i + 1:]:
+        for b, box_b in boxes[i + 1 :]:
             assert not box_a.overlaps(box_b), (a, b)
 
 
@@ -115,8 +118,9 @@ def test_office_rollout_that_stops_at_once_is_titled_missed_and_lists_no_sdc(flo
     fig = rollout_figure(env, trace)
     try:
         err = env.error(ep, trace.end)
-        assert fig.axes[0].get_title() == (f"c1-002\nmissed goal office 170: end {err:.1f} m from its door; "
-                                           f"0 of {len(ep.sdcs)} SDCs move")
+        assert fig.axes[0].get_title() == (
+            f"c1-002\nmissed goal office 170: end {err:.1f} m from its door; 0 of {len(ep.sdcs)} SDCs move"
+        )
         legend = _legend(fig)
         assert not any(t.startswith("SDC ") or "dashed" in t or "action was about" in t for t in legend)
         assert "goal: office 170" in legend and len(_region_patches(fig)) == 1
@@ -133,8 +137,11 @@ def test_a_move_back_is_dashed_set_aside_and_in_the_legend(corridor):
 
     def actor(B, active, actions, expert):
         step = script.pop(0)
-        return next(k for k, a in enumerate(actions)
-                    if (a.is_stop if step == "stop" else a.kind == "path" and a.end.place == step))
+        return next(
+            k
+            for k, a in enumerate(actions)
+            if (a.is_stop if step == "stop" else a.kind == "path" and a.end.place == step)
+        )
 
     trace = follow_dir(env, ep, FeatureSpace(), actor)
     assert [s.action.end.place for s in trace.steps if s.action.kind == "path"] == ["X1", "S"]
@@ -157,11 +164,17 @@ def test_a_move_back_is_dashed_set_aside_and_in_the_legend(corridor):
 
 
 def test_sdc_text_is_words_in_reading_order():
-    take = Sdc(verb=Span(0, 1, "take"), spatial_relation=Span(None, None, "on left"),
-               landmark=Span(None, None, "first hallway"))
+    take = Sdc(
+        verb=Span(0, 1, "take"),
+        spatial_relation=Span(None, None, "on left"),
+        landmark=Span(None, None, "first hallway"),
+    )
     assert sdc_text(take) == "take first hallway on the left"
-    enter = Sdc(verb=Span(None, None, "enter"), spatial_relation=Span(None, None, "on right"),
-                landmark=Span(None, None, "second door"))
+    enter = Sdc(
+        verb=Span(None, None, "enter"),
+        spatial_relation=Span(None, None, "on right"),
+        landmark=Span(None, None, "second door"),
+    )
     assert sdc_text(enter) == "enter second door on the right"
     assert sdc_text(Sdc()) == "(empty)"
 
@@ -271,8 +284,11 @@ def _region_patches_of(ax) -> list:
 def _label_boxes_of(ax) -> list:
     ax.figure.canvas.draw()
     renderer = ax.figure.canvas.get_renderer()
-    return [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts
-            if t.get_text().strip() and len(t.get_text()) < 40]
+    return [
+        (t.get_text(), t.get_window_extent(renderer))
+        for t in ax.texts
+        if t.get_text().strip() and len(t.get_text()) < 40
+    ]
 
 
 def test_policy_show_panels_option(capsys):

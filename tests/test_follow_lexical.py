@@ -10,8 +10,13 @@ import numpy as np
 import pytest
 
 from routekit.follow import lexical
-from routekit.follow.lexical import (DEFAULT_WORDNET, SIMILARITY_FEATURES, LexicalSimilarity, landmark_similarity,
-                                     wordnet_reader)
+from routekit.follow.lexical import (
+    DEFAULT_WORDNET,
+    SIMILARITY_FEATURES,
+    LexicalSimilarity,
+    landmark_similarity,
+    wordnet_reader,
+)
 from routekit.segment.errors import DataDirError
 
 
@@ -27,8 +32,9 @@ def sim(wn):
 
 def best(wn, a, b, measure):
     """The best similarity over all noun synset pairs, computed here independently of the module."""
-    return max((getattr(s, measure)(t) or 0.0 for s in wn.synsets(a, pos="n") for t in wn.synsets(b, pos="n")),
-               default=0.0)
+    return max(
+        (getattr(s, measure)(t) or 0.0 for s in wn.synsets(a, pos="n") for t in wn.synsets(b, pos="n")), default=0.0
+    )
 
 
 def test_reader_is_wordnet_30_and_sofa_chair_wup_is_09(wn):
@@ -68,8 +74,9 @@ def test_word_wordnet_lacks_scores_zero_without_error(sim, wn):
 
 def test_multi_word_names_take_the_max_over_words(sim):
     both = sim.score(["the", "couch"], "blue sofa")
-    np.testing.assert_array_equal(both, np.maximum(sim.score(["the", "couch"], "blue"),
-                                                   sim.score(["the", "couch"], "sofa")))
+    np.testing.assert_array_equal(
+        both, np.maximum(sim.score(["the", "couch"], "blue"), sim.score(["the", "couch"], "sofa"))
+    )
     assert both[3] == 1  # couch and sofa share sofa.n.01
     office = sim.score(["office", "7", "-", "203"], "office 7-203")  # tokens as the tokenizer splits them
     assert office[0] == 1 and office[1] == 1
@@ -135,8 +142,21 @@ def test_corpus_folder_built_once_and_rebuilt_when_the_database_changes(tmp_path
 def test_synset_similarities_equal_nltks(wn):
     """The cached-ancestor path and Wu-Palmer similarities give exactly NLTK's values on every synset pair."""
     sim = LexicalSimilarity(reader=wn)
-    words = ["sofa", "chair", "door", "elevator", "hall", "room", "window", "fountain", "stairs", "office", "blue",
-             "entity", "dog"]
+    words = [
+        "sofa",
+        "chair",
+        "door",
+        "elevator",
+        "hall",
+        "room",
+        "window",
+        "fountain",
+        "stairs",
+        "office",
+        "blue",
+        "entity",
+        "dog",
+    ]
     synsets = [s for w in words for s in wn.synsets(w, pos="n")]
     for s in synsets:
         for t in synsets:

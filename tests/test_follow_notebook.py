@@ -8,7 +8,6 @@ import re
 import shutil
 
 import pytest
-
 from conftest import ROOT, working_tree_kernel
 
 nbformat = pytest.importorskip("nbformat")
@@ -26,15 +25,20 @@ def test_policy_notebook_prints_the_saved_commands_rows(tmp_path, monkeypatch):
     work.mkdir()
     shutil.copytree(RESULTS, work / "policy_results")
     nb = nbformat.read(ROOT / "notebooks" / "policy.ipynb", as_version=4)
-    nbclient.NotebookClient(nb, timeout=600, kernel_name=working_tree_kernel(tmp_path, monkeypatch),
-                            resources={"metadata": {"path": str(work)}}).execute()
+    nbclient.NotebookClient(
+        nb,
+        timeout=600,
+        kernel_name=working_tree_kernel(tmp_path, monkeypatch),
+        resources={"metadata": {"path": str(work)}},
+    ).execute()
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
     for name in ("office", "sail_single", "sail_paragraph"):
         doc = _saved(name)
         assert doc["command"] in text
         for r in doc["result"]["rows"]:
-            assert re.search(rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b",
-                             text, re.M), (name, r)
+            assert re.search(
+                rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b", text, re.M
+            ), (name, r)
     assert "reached the goal:" in text
     assert (work / "fig6.png").stat().st_size > 10_000
     assert any("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
@@ -44,7 +48,7 @@ def _docs_table(title_start: str) -> dict:
     """Rows ``| config | success | error | n | ...`` of the docs/following.md table whose lead-in starts so."""
     text = (ROOT / "docs" / "following.md").read_text()
     start = text.index(title_start)
-    block = text[start:text.index("\n\n", text.index("|---", start))]
+    block = text[start : text.index("\n\n", text.index("|---", start))]
     rows = {}
     for line in block.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -53,9 +57,14 @@ def _docs_table(title_start: str) -> dict:
     return rows
 
 
-@pytest.mark.parametrize("name, lead", [("office", "**Office floors, held out by map**"),
-                                        ("sail_single", "**SAIL, leave one map out, single sentences"),
-                                        ("sail_paragraph", "**SAIL paragraphs")])
+@pytest.mark.parametrize(
+    "name, lead",
+    [
+        ("office", "**Office floors, held out by map**"),
+        ("sail_single", "**SAIL, leave one map out, single sentences"),
+        ("sail_paragraph", "**SAIL paragraphs"),
+    ],
+)
 def test_docs_follow_tables_are_the_saved_command_output(name, lead):
     rows = _docs_table(lead)
     saved = {r["config"]: (r["success"], r["mean_error_m"], r["n"]) for r in _saved(name)["result"]["rows"]}

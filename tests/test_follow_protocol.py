@@ -5,13 +5,11 @@ on and test on, in seconds."""
 
 from __future__ import annotations
 
-import pytest
+from conftest import shared_data
 
 import routekit.follow.evaluation as evaluation
 import routekit.segment.crf as crf_module
 from routekit.follow.chunking_selection import SELECTION_ROW
-
-from conftest import shared_data
 
 
 class RecordingChunker:
@@ -47,12 +45,14 @@ def _capture_folds(monkeypatch, params: dict | None = None) -> list:
 # made-up inner successes (train map, validation map) -> {passes: success}: on the pairs that avoid floor-a the
 # best is 5 passes, on those that avoid floor-b it is 20, on those that avoid floor-c it is 2; including the test
 # floor's pairs would change every choice (their 10 passes dominate)
-_FAKE_INNER = {("floor-b", "floor-c"): {2: 0.1, 5: 0.9, 10: 0.5, 20: 0.2},
-               ("floor-c", "floor-b"): {2: 0.1, 5: 0.9, 10: 0.5, 20: 0.2},
-               ("floor-a", "floor-c"): {2: 0.2, 5: 0.1, 10: 0.5, 20: 0.9},
-               ("floor-c", "floor-a"): {2: 0.2, 5: 0.1, 10: 0.5, 20: 0.9},
-               ("floor-a", "floor-b"): {2: 0.9, 5: 0.2, 10: 0.5, 20: 0.1},
-               ("floor-b", "floor-a"): {2: 0.9, 5: 0.2, 10: 0.5, 20: 0.1}}
+_FAKE_INNER = {
+    ("floor-b", "floor-c"): {2: 0.1, 5: 0.9, 10: 0.5, 20: 0.2},
+    ("floor-c", "floor-b"): {2: 0.1, 5: 0.9, 10: 0.5, 20: 0.2},
+    ("floor-a", "floor-c"): {2: 0.2, 5: 0.1, 10: 0.5, 20: 0.9},
+    ("floor-c", "floor-a"): {2: 0.2, 5: 0.1, 10: 0.5, 20: 0.9},
+    ("floor-a", "floor-b"): {2: 0.9, 5: 0.2, 10: 0.5, 20: 0.1},
+    ("floor-b", "floor-a"): {2: 0.9, 5: 0.2, 10: 0.5, 20: 0.1},
+}
 
 
 def _fake_inner_pair(calls: list):
@@ -61,12 +61,13 @@ def _fake_inner_pair(calls: list):
         assert g not in validate and all({e.env for e in eps} == {h} for h, eps in validate.items())
         calls.append((g, tuple(sorted(validate)), epochs))
         return g, epochs, {h: _FAKE_INNER[(g, h)][epochs] + 0.6 * (epochs == 10) for h in validate}
+
     return inner
 
 
 def test_inner_epoch_selection_never_reads_the_folds_test_floor(monkeypatch):
-    from routekit.follow.environments import office_environments, office_episodes
     from routekit.backend.cli import default_corpus
+    from routekit.follow.environments import office_environments, office_episodes
     from routekit.segment.corpus import read_corpus
 
     instructions = read_corpus(default_corpus())
@@ -78,16 +79,22 @@ def test_inner_epoch_selection_never_reads_the_folds_test_floor(monkeypatch):
     assert len(calls) == 3 * len(evaluation.EPOCH_CANDIDATES)
     assert {f: sel[f]["chosen"] for f in by_floor} == {"floor-a": 10, "floor-b": 10, "floor-c": 10}
     # without the +0.6 bonus on 10 passes, each fold's own pairs decide
-    monkeypatch.setattr(evaluation, "_inner_pair", lambda envs, train, validate, g, e, r, s: (
-        g, e, {h: _FAKE_INNER[(g, h)][e] for h in validate}))
+    monkeypatch.setattr(
+        evaluation,
+        "_inner_pair",
+        lambda envs, train, validate, g, e, r, s: (g, e, {h: _FAKE_INNER[(g, h)][e] for h in validate}),
+    )
     sel = evaluation.inner_epoch_selection(envs, by_floor, progress=False)
     assert {f: sel[f]["chosen"] for f in by_floor} == {"floor-a": 5, "floor-b": 20, "floor-c": 2}
     assert sel["floor-a"]["inner_success"]["5"] == 90.0
 
 
 def test_office_eval_uses_each_folds_inner_choice(monkeypatch):
-    monkeypatch.setattr(evaluation, "_inner_pair", lambda envs, train, validate, g, e, r, s: (
-        g, e, {h: _FAKE_INNER[(g, h)][e] for h in validate}))
+    monkeypatch.setattr(
+        evaluation,
+        "_inner_pair",
+        lambda envs, train, validate, g, e, r, s: (g, e, {h: _FAKE_INNER[(g, h)][e] for h in validate}),
+    )
     monkeypatch.setattr(crf_module, "CrfChunker", RecordingChunker)
     params: dict = {}
     _capture_folds(monkeypatch, params)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import networkx as nx
 import pytest
+from conftest import shared_data
 
 from routekit.backend.maps import Map, Pose
 from routekit.follow.actions import candidate_moves
@@ -12,19 +13,30 @@ from routekit.follow.environments import Episode, SailEnvironment, SubGoal
 from routekit.follow.features import FeatureSpace
 from routekit.follow.rollout import follow_dir
 
-from conftest import shared_data
-
 
 def _grid() -> Map:
     """A plus-shaped grid: a hallway 0,0 .. 4,0 (SAIL x grows east) crossed at 2,0 by 2,-1 .. 2,1.
 
     SAIL's y grows downward, so place "2,1" lies at y = -1 (south)."""
     g = nx.Graph()
-    for x, y, item in [(0, 0, "sofa"), (1, 0, ""), (2, 0, ""), (3, 0, ""), (4, 0, "easel"), (2, -1, "lamp"),
-                       (2, 1, "")]:
+    for x, y, item in [
+        (0, 0, "sofa"),
+        (1, 0, ""),
+        (2, 0, ""),
+        (3, 0, ""),
+        (4, 0, "easel"),
+        (2, -1, "lamp"),
+        (2, 1, ""),
+    ]:
         g.add_node(f"{x},{y}", kind="place", x=float(x), y=float(-y), objects=(item,) if item else ())
-    for a, b, floor in [("0,0", "1,0", "blue"), ("1,0", "2,0", "blue"), ("2,0", "3,0", "brick"), ("3,0", "4,0", "brick"),
-                        ("2,0", "2,-1", "wood"), ("2,0", "2,1", "grass")]:
+    for a, b, floor in [
+        ("0,0", "1,0", "blue"),
+        ("1,0", "2,0", "blue"),
+        ("2,0", "3,0", "brick"),
+        ("3,0", "4,0", "brick"),
+        ("2,0", "2,-1", "wood"),
+        ("2,0", "2,1", "grass"),
+    ]:
         g.add_edge(a, b, kind="hallway", length=1.0, floor=floor, wall="fish" if b == "4,0" else "")
     return Map("plus", g)
 

@@ -10,39 +10,58 @@ import shutil
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, shared_data, working_tree_kernel
+
 from routekit.backend.maps import Pose
 from routekit.backend.occupancy import write_carmen_map
 from routekit.backend.stata_floor import parse_tags
 from routekit.follow.environments import Episode
 from routekit.follow.rollout import follow_dir
 from routekit.follow.stata_environment import align_sdcs, expert_path, stata_environment, stata_episodes
-from routekit.follow.stata_evaluation import (ORACLE, corpus_profile, evaluate_stata, follower_ceiling,
-                                              predicted_sdcs, route_breakdown, start_split)
+from routekit.follow.stata_evaluation import (
+    ORACLE,
+    corpus_profile,
+    evaluate_stata,
+    follower_ceiling,
+    predicted_sdcs,
+    route_breakdown,
+    start_split,
+)
 from routekit.segment.cli import main
 from routekit.segment.stata import load_stata_floor
 
 RES = 0.1
-CORRIDOR = (5, 295, 10, 20)   # cells [x0, x1) x [y0, y1): a 29 m x 1 m corridor
+CORRIDOR = (5, 295, 10, 20)  # cells [x0, x1) x [y0, y1): a 29 m x 1 m corridor
 DOORWAY = (146, 154, 20, 30)  # 0.8 m wide, through the 1 m wall above the corridor
-ROOM = (140, 160, 30, 55)     # a 2 m x 2.5 m side room
+ROOM = (140, 160, 30, 55)  # a 2 m x 2.5 m side room
 CLOSET = ((76, 84, 20, 30), (70, 90, 30, 45))  # a doorway and a closet further left (a junction at x = 8 m)
-REGIONS = ("tag:R1 polygon:5,10:20,10:20,20:5,20:\n"
-           "tag:R2 polygon:142,40:158,40:158,54:142,54:\n"
-           "tag:R3 polygon:280,10:294,10:294,20:280,20:\n")
-OBJECTS = ("tag:sofa polygon:145,48:155,48:155,54:145,54:\n"
-           "tag:door point:150,25:\n"
-           "tag:trash point:290,15:\n"
-           "tag:whiteboard point:74,20:\n")
+REGIONS = (
+    "tag:R1 polygon:5,10:20,10:20,20:5,20:\n"
+    "tag:R2 polygon:142,40:158,40:158,54:142,54:\n"
+    "tag:R3 polygon:280,10:294,10:294,20:280,20:\n"
+)
+OBJECTS = (
+    "tag:sofa polygon:145,48:155,48:155,54:145,54:\n"
+    "tag:door point:150,25:\n"
+    "tag:trash point:290,15:\n"
+    "tag:whiteboard point:74,20:\n"
+)
 ROUTES = ("R1 to R2", "R3 to R2")
 # per route: the text, and its SDCs as (verb, spatial relation, landmark) substrings ("" = empty field)
 TEXTS = {
-    "R1 to R2": ("{w} down the hall past the whiteboard. Go through the door into the room with the sofa.",
-                 [("{w}", "down", "the hall"), ("", "past", "the whiteboard"), ("Go", "through", "the door"),
-                  ("", "into", "the room with the sofa")]),
-    "R3 to R2": ("{w} past the trash and down the hall. Go into the room with the sofa.",
-                 [("{w}", "past", "the trash"), ("", "down", "the hall"), ("Go", "into", "the room with the sofa")]),
+    "R1 to R2": (
+        "{w} down the hall past the whiteboard. Go through the door into the room with the sofa.",
+        [
+            ("{w}", "down", "the hall"),
+            ("", "past", "the whiteboard"),
+            ("Go", "through", "the door"),
+            ("", "into", "the room with the sofa"),
+        ],
+    ),
+    "R3 to R2": (
+        "{w} past the trash and down the hall. Go into the room with the sofa.",
+        [("{w}", "past", "the trash"), ("", "down", "the hall"), ("Go", "into", "the room with the sofa")],
+    ),
 }
 SUBJECTS = (("Subject 01", "Walk"), ("Subject 02", "Head"), ("Subject 03", "Stroll"))
 
@@ -122,8 +141,14 @@ def test_perception_through_the_doorway_not_through_the_wall(floor_dir):
     assert sofa in obs.objects  # the sofa's near edge is within 5 m, through the doorway
     far = env.perceive(Pose(far_left, 0.0))
     assert not set(room) & far.places and sofa not in far.objects  # the wall hides the room
-    assert max(float(np.hypot(*(env.position(n) - env.position(far_left)))) for n in far.places
-               if n not in env.graph.adj[far_left]) <= env.node_range
+    assert (
+        max(
+            float(np.hypot(*(env.position(n) - env.position(far_left))))
+            for n in far.places
+            if n not in env.graph.adj[far_left]
+        )
+        <= env.node_range
+    )
     short = stata_environment(floor_dir, max_range=1.0)
     assert sofa not in short.perceive(Pose(below_door, 0.0)).objects  # object range is a parameter
 
@@ -133,10 +158,17 @@ def test_success_within_five_metres_of_the_goal_region(floor_dir):
     node = _node_near(env, 10.0, 1.5)
     i, j = env.graph.nodes[node]["cell"]
     # regions whose left edge lies 4.9 m and 5.1 m east of the node (cells are 0.1 m); one around it
-    env.floor.regions.update({t.name: t for t in parse_tags(
-        f"tag:A polygon:{i + 49},{j - 5}:{i + 60},{j - 5}:{i + 60},{j + 5}:{i + 49},{j + 5}:\n"
-        f"tag:B polygon:{i + 51},{j - 5}:{i + 60},{j - 5}:{i + 60},{j + 5}:{i + 51},{j + 5}:\n"
-        f"tag:C polygon:{i - 2},{j - 2}:{i + 2},{j - 2}:{i + 2},{j + 2}:{i - 2},{j + 2}:\n", resolution=RES)})
+    env.floor.regions.update(
+        {
+            t.name: t
+            for t in parse_tags(
+                f"tag:A polygon:{i + 49},{j - 5}:{i + 60},{j - 5}:{i + 60},{j + 5}:{i + 49},{j + 5}:\n"
+                f"tag:B polygon:{i + 51},{j - 5}:{i + 60},{j - 5}:{i + 60},{j + 5}:{i + 51},{j + 5}:\n"
+                f"tag:C polygon:{i - 2},{j - 2}:{i + 2},{j - 2}:{i + 2},{j + 2}:{i - 2},{j + 2}:\n",
+                resolution=RES,
+            )
+        }
+    )
     pose = Pose(node, 0.0)
 
     def ep(goal):
@@ -224,14 +256,38 @@ def test_a_directions_tagger_never_saw_its_subject(floor_dir):
 def test_follower_ceiling_matches_subjects_case_blind(floor_dir):
     floor = load_stata_floor(floor_dir)
     got = follower_ceiling(floor)
-    expect = {("Subject 01", 0): True, ("Subject 01", 1): True, ("Subject 02", 0): True,
-              ("Subject 02", 1): False, ("Subject 03", 0): False, ("Subject 03", 1): True}
+    expect = {
+        ("Subject 01", 0): True,
+        ("Subject 01", 1): True,
+        ("Subject 02", 0): True,
+        ("Subject 02", 1): False,
+        ("Subject 03", 0): False,
+        ("Subject 03", 1): True,
+    }
     assert {(d.subject, d.route): got[d.index] for d in floor.directions} == expect
 
 
 def test_cli_eval_train_and_a_model_on_another_floor(floor_dir, tmp_path, capsys):
-    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "--splits", "2",
-                 "--configs", "complete,random-destination", "--json"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "eval",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--rounds",
+                "1",
+                "--splits",
+                "2",
+                "--configs",
+                "complete,random-destination",
+                "--json",
+            ]
+        )
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     rows = {r["config"]: r for r in doc["rows"]}
     assert set(rows) == {"complete", "random-destination", ORACLE}
@@ -243,8 +299,7 @@ def test_cli_eval_train_and_a_model_on_another_floor(floor_dir, tmp_path, capsys
     for r in rows.values():
         assert r["success"] <= r["within_10m"] <= r["within_15m"]
     model = tmp_path / "stata.policy.json"
-    assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "-o",
-                 str(model)]) == 0
+    assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "-o", str(model)]) == 0
     other = make_floor(tmp_path / "other", follower=False)
     capsys.readouterr()
     assert main(["policy", "eval", "--env", "stata", "--data", str(other), "--model", str(model), "--json"]) == 0
@@ -256,11 +311,15 @@ def test_cli_eval_train_and_a_model_on_another_floor(floor_dir, tmp_path, capsys
     assert "followers_per_route" not in doc and doc["corpus"]["directions"] == 6
     assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "--json"]) == 0
     # follower_check.csv of the hand floor: 1, 1, -1 on route 1 and 1, 0, 1 on route 2
-    assert json.loads(capsys.readouterr().out)["followers_per_route"] == {"R1-R2": {"n": 3, "success": 66.67},
-                                                                           "R3-R2": {"n": 3, "success": 66.67}}
+    assert json.loads(capsys.readouterr().out)["followers_per_route"] == {
+        "R1-R2": {"n": 3, "success": 66.67},
+        "R3-R2": {"n": 3, "success": 66.67},
+    }
     picture = tmp_path / "fig6.png"
-    assert main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model),
-                 "-o", str(picture)]) == 0
+    assert (
+        main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "-o", str(picture)])
+        == 0
+    )
     assert picture.stat().st_size > 5_000
 
 
@@ -269,8 +328,15 @@ def test_short_eval_on_stata8():
     # the shortest-path expert: this test is about the protocol's bookkeeping on the real floor, and the decoder's
     # sub-goals (a decoder per split) would take minutes; they are tested on the hand-made floor and in
     # test_stata_policy.py
-    result = evaluate_stata(data_dir, rounds=1, configs=("complete", "random-destination"), splits=2,
-                            split_rounds=1, progress=False, cuts="goal")
+    result = evaluate_stata(
+        data_dir,
+        rounds=1,
+        configs=("complete", "random-destination"),
+        splits=2,
+        split_rounds=1,
+        progress=False,
+        cuts="goal",
+    )
     split = result["split"]
     assert split["train"] + split["test"] == 150
     assert not set(split["train_starts"]) & set(split["test_starts"])
@@ -280,15 +346,17 @@ def test_short_eval_on_stata8():
     assert result["random_splits"]["n"] == 2 and result["random_splits"]["train"] == split["train"]
     floor = load_stata_floor(data_dir)
     by_route = result["per_route"]["complete"]
-    assert set(by_route) == {f"{d.start_region}-{d.goal_region}" for d in floor.directions
-                             if d.start_region in split["test_starts"]}
+    assert set(by_route) == {
+        f"{d.start_region}-{d.goal_region}" for d in floor.directions if d.start_region in split["test_starts"]
+    }
     assert sum(r["n"] for r in by_route.values()) == split["test"]
     pooled = sum(r["n"] * r["success"] for r in by_route.values()) / split["test"]
     assert pooled == pytest.approx(rows["complete"]["success"], abs=0.01)
     gold = floor.annotations["stefie10"]
     assert result["corpus"]["directions"] == 150
     assert result["corpus"]["sdcs_per_direction"]["mean"] == pytest.approx(
-        float(np.mean([len(gold[i]) for i in range(150)])), abs=0.01)
+        float(np.mean([len(gold[i]) for i in range(150)])), abs=0.01
+    )
 
 
 RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
@@ -303,13 +371,18 @@ def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
     shutil.copy(RESULTS, work / "policy_results" / "stata.json")
     shutil.copy(RESULTS.with_name("stata_fig5.json"), work / "policy_results" / "stata_fig5.json")
     nb = nbformat.read(ROOT / "notebooks" / "stata.ipynb", as_version=4)
-    nbclient.NotebookClient(nb, timeout=900, kernel_name=working_tree_kernel(tmp_path, monkeypatch),
-                            resources={"metadata": {"path": str(work)}}).execute()
+    nbclient.NotebookClient(
+        nb,
+        timeout=900,
+        kernel_name=working_tree_kernel(tmp_path, monkeypatch),
+        resources={"metadata": {"path": str(work)}},
+    ).execute()
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
     saved = json.loads(RESULTS.read_text())
     for r in saved["result"]["rows"]:
-        assert re.search(rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b",
-                         text, re.M), r
+        assert re.search(
+            rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b", text, re.M
+        ), r
     assert "reached the goal:" in text
     assert (work / "fig6_stata.png").stat().st_size > 10_000 and (work / "stata_roadmap.png").stat().st_size > 10_000
     images = sum("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code" for o in c.outputs)
@@ -328,8 +401,13 @@ def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch
         n = len(tests["main"])
         if config == "random-destination":
             return fold, config, {"main": (0.0, 0.0, n)}, [], True
-        return fold, config, {k: ([False] * len(v), [1.0] * len(v), [e.start for e in v]) for k, v in tests.items()}, \
-            [], False
+        return (
+            fold,
+            config,
+            {k: ([False] * len(v), [1.0] * len(v), [e.start for e in v]) for k, v in tests.items()},
+            [],
+            False,
+        )
 
     monkeypatch.setattr(stata_evaluation, "fold_config", recording)
     result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False, configs=stata_evaluation.CONFIGS)
@@ -357,15 +435,19 @@ def test_per_route_breakdown_is_the_test_directions_outcomes(floor_dir, monkeypa
     def stand_in(fold, config, envs, train, tests, params, keep_ends=False):
         if config == "random-destination":
             return fold, config, {"main": (0.0, 0.0, len(tests["main"]))}, [], True
-        out = {"main": ([first(e) for e in tests["main"]], [1.0 if first(e) else 9.0 for e in tests["main"]],
-                        [e.start for e in tests["main"]]),
-               "oracle": ([True] * len(tests["oracle"]), [0.0] * len(tests["oracle"]), [e.start for e in tests["oracle"]]),
-               "task:swapped": ([], [], [])}
+        out = {
+            "main": (
+                [first(e) for e in tests["main"]],
+                [1.0 if first(e) else 9.0 for e in tests["main"]],
+                [e.start for e in tests["main"]],
+            ),
+            "oracle": ([True] * len(tests["oracle"]), [0.0] * len(tests["oracle"]), [e.start for e in tests["oracle"]]),
+            "task:swapped": ([], [], []),
+        }
         return fold, config, out, [], False
 
     monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
-    result = evaluate_stata(floor_dir, rounds=1, configs=("complete", "random-destination"), splits=0,
-                            progress=False)
+    result = evaluate_stata(floor_dir, rounds=1, configs=("complete", "random-destination"), splits=0, progress=False)
     assert result["split"]["test_starts"] == ["R3"]
     assert result["per_route"]["complete"] == {"R3-R2": {"n": 3, "success": 33.33, "mean_error_m": 6.33}}
     assert result["per_route"][ORACLE] == {"R3-R2": {"n": 3, "success": 100.0, "mean_error_m": 0.0}}
@@ -411,7 +493,7 @@ def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monk
 
     def recording(k, envs, train, test, params, demonstrations=None, decoder=None):
         seen.append(({e.id for e in train}, {e.id for e in test}, train, test))
-        if decoder is not None:   # (floor, gold, training indices, params): the split's decoder trains on those
+        if decoder is not None:  # (floor, gold, training indices, params): the split's decoder trains on those
             decoded.append((set(decoder[2]), {int(e.id.split("/")[1]) for e in test}))
         return {"split": k, "success": 0.0, "mean_error_m": 1.0, "within_10m": 0.0, "within_15m": 0.0}
 

@@ -41,12 +41,17 @@ def test_the_sudo_prefix_is_empty_for_root_and_sudo_for_a_user(tmp_path):
 
     (tmp_path / "bin").mkdir()
     fake = tmp_path / "bin" / "sudo"
-    fake.write_text("#!/bin/sh\necho SUDO \"$@\"\n")
+    fake.write_text('#!/bin/sh\necho SUDO "$@"\n')
     fake.chmod(0o755)
     line = "$(command -v sudo) echo apt-get update"
-    without = subprocess.run(["/bin/sh", "-c", line], env={"PATH": str(tmp_path / "none")}, capture_output=True,
-                             text=True)
+    without = subprocess.run(
+        ["/bin/sh", "-c", line], env={"PATH": str(tmp_path / "none")}, capture_output=True, text=True
+    )
     assert without.stdout == "apt-get update\n", without.stderr
-    with_sudo = subprocess.run(["/bin/sh", "-c", line], env={**os.environ, "PATH": f"{tmp_path / 'bin'}:/bin:/usr/bin"},
-                               capture_output=True, text=True)
+    with_sudo = subprocess.run(
+        ["/bin/sh", "-c", line],
+        env={**os.environ, "PATH": f"{tmp_path / 'bin'}:/bin:/usr/bin"},
+        capture_output=True,
+        text=True,
+    )
     assert with_sudo.stdout == "SUDO echo apt-get update\n"

@@ -27,8 +27,14 @@ def test_old_top_level_names_do_not_import(tmp_path, old):
 
 
 def test_routekit_imports_with_its_version_and_sub_packages(tmp_path):
-    done = run(["-c", "import routekit, routekit.segment.crf, routekit.backend.decoding, routekit.follow; "
-                      "print(routekit.__version__)"], tmp_path)
+    done = run(
+        [
+            "-c",
+            "import routekit, routekit.segment.crf, routekit.backend.decoding, routekit.follow; "
+            "print(routekit.__version__)",
+        ],
+        tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() and done.stdout.strip()[0].isdigit()
 

@@ -13,7 +13,6 @@ import time
 
 import psutil
 import pytest
-
 from conftest import OFFICE
 
 GIVE_UP_S = 20  # the commands below run for minutes when not interrupted
@@ -35,8 +34,14 @@ def interrupt(args, *, cwd, signals: int, workers: int) -> tuple[subprocess.Comp
     """Start ``routekit ARGS`` in its own session, wait until it has ``workers`` child processes (and a moment
     more, so they are busy), send ``signals`` SIGINTs 0.3 s apart to its process group; the finished process, the
     seconds from the first SIGINT to its end, and the processes of its session still alive afterwards."""
-    proc = subprocess.Popen([sys.executable, "-m", "routekit", *map(str, args)], cwd=cwd, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "routekit", *map(str, args)],
+        cwd=cwd,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     root = psutil.Process(proc.pid)
 
     def busy_workers():
@@ -82,8 +87,12 @@ def check_interrupted(run, left) -> None:
 
 @pytest.mark.parametrize("signals", [1, 2])
 def test_ctrl_c_stops_parallel_cross_validation_and_its_workers(tmp_path, signals):
-    run, _, left = interrupt(["segment", "cv", OFFICE, "--jobs", "2", "--max-iterations", "0", "--quiet"],
-                             cwd=tmp_path, signals=signals, workers=2)
+    run, _, left = interrupt(
+        ["segment", "cv", OFFICE, "--jobs", "2", "--max-iterations", "0", "--quiet"],
+        cwd=tmp_path,
+        signals=signals,
+        workers=2,
+    )
     check_interrupted(run, left)
 
 
@@ -91,8 +100,12 @@ def test_ctrl_c_stops_parallel_cross_validation_and_its_workers(tmp_path, signal
 def test_ctrl_c_during_training_writes_nothing(tmp_path, signals):
     out = tmp_path / "out"
     out.mkdir()
-    run, _, left = interrupt(["segment", "train", OFFICE, "-o", out / "m.crf", "--max-iterations", "0", "--quiet"],
-                             cwd=tmp_path, signals=signals, workers=0)
+    run, _, left = interrupt(
+        ["segment", "train", OFFICE, "-o", out / "m.crf", "--max-iterations", "0", "--quiet"],
+        cwd=tmp_path,
+        signals=signals,
+        workers=0,
+    )
     check_interrupted(run, left)
     assert list(out.iterdir()) == []
 
@@ -110,7 +123,7 @@ def test_a_clean_up_that_hangs_is_cut_short_and_removes_half_written_files(tmp_p
         from routekit.segment.atomic_write import atomic_output
 
         def stuck(path):
-            with atomic_output({str(tmp_path / 'half.txt')!r}) as fh:
+            with atomic_output({str(tmp_path / "half.txt")!r}) as fh:
                 fh.write("half")
                 fh.flush()
                 print("writing", flush=True)
@@ -121,13 +134,19 @@ def test_a_clean_up_that_hangs_is_cut_short_and_removes_half_written_files(tmp_p
                         pass
 
         model_file.read_model_file = stuck  # segment tag reads its --model through it first
-        sys.exit(cli.main(["segment", "tag", "--model", {str(OFFICE / 'a1.jsonl')!r}, "go"]))
+        sys.exit(cli.main(["segment", "tag", "--model", {str(OFFICE / "a1.jsonl")!r}, "go"]))
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        cwd=tmp_path,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     assert proc.stdout.readline() == "writing\n"
     assert [p.name[:10] for p in tmp_path.iterdir()] == [".half.txt."]  # the write is under way
-    for k in range(signals):
+    for _k in range(signals):
         os.killpg(proc.pid, signal.SIGINT)
         time.sleep(0.3)
     _, err = proc.communicate(timeout=GIVE_UP_S)

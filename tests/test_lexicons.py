@@ -13,23 +13,33 @@ from functools import lru_cache
 from pathlib import Path
 
 import pytest
-
 from conftest import OFFICE
+
 from routekit.segment import baseline, features, sdc
 
 WORDNET = Path("/usr/share/wordnet")
 POS = ("noun", "verb", "adj", "adv")
 # morphy(7WN), "Rules of Detachment"
 DETACHMENT = {
-    "noun": (("s", ""), ("ses", "s"), ("xes", "x"), ("zes", "z"), ("ches", "ch"), ("shes", "sh"), ("men", "man"),
-             ("ies", "y")),
+    "noun": (
+        ("s", ""),
+        ("ses", "s"),
+        ("xes", "x"),
+        ("zes", "z"),
+        ("ches", "ch"),
+        ("shes", "sh"),
+        ("men", "man"),
+        ("ies", "y"),
+    ),
     "verb": (("s", ""), ("ies", "y"), ("es", "e"), ("es", ""), ("ed", "e"), ("ed", ""), ("ing", "e"), ("ing", "")),
     "adj": (("er", ""), ("est", ""), ("er", "e"), ("est", "e")),
     "adv": (),
 }
 # closed-class English words, which WordNet does not list
-FUNCTION_WORDS = frozenset("""to from into onto toward towards until beside the my your his her their you yourself
-""".split())
+FUNCTION_WORDS = frozenset(
+    """to from into onto toward towards until beside the my your his her their you yourself
+""".split()
+)
 
 LEXICONS = {
     "baseline.CONCEPTS": set(baseline.CONCEPTS),
@@ -68,8 +78,9 @@ def is_english(word: str) -> bool:
     for pos in POS:
         if word in lemmas[pos] or exceptions[pos].get(word, set()) & lemmas[pos]:
             return True
-        if any(word.endswith(suf) and word[: len(word) - len(suf)] + rep in lemmas[pos]
-               for suf, rep in DETACHMENT[pos]):
+        if any(
+            word.endswith(suf) and word[: len(word) - len(suf)] + rep in lemmas[pos] for suf, rep in DETACHMENT[pos]
+        ):
             return True
     return False
 

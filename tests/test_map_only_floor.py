@@ -10,9 +10,9 @@ import warnings
 import networkx as nx
 import numpy as np
 import pytest
-
 import test_follow_stata as hand
 from conftest import shared_data
+
 from routekit.backend.maps import Pose
 from routekit.backend.occupancy import write_carmen_map
 from routekit.backend.stata_floor import TagWarning, load_stata_map
@@ -47,8 +47,11 @@ def test_a_map_only_floor_loads_as_a_map_and_as_an_environment(floors):
     assert whole.routes == (("R1", "R2"), ("R3", "R2")) and bare.routes == ()
     assert (whole.roadmap.name, bare.roadmap.name) == ("Test Floor", "maponly")  # no CSV to name it: the folder
     assert nx.utils.graphs_equal(whole.roadmap.graph, bare.roadmap.graph)
-    assert [t.name for t in bare.objects] == [t.name for t in whole.objects] and bare.regions.keys() == {"R1", "R2",
-                                                                                                          "R3"}
+    assert [t.name for t in bare.objects] == [t.name for t in whole.objects] and bare.regions.keys() == {
+        "R1",
+        "R2",
+        "R3",
+    }
     env = stata_environment(maponly)
     assert env.name == "maponly" and env.places.counts() == stata_environment(full).places.counts()
     assert env.region_distance("R2", env.start_node("R2")) == 0.0  # regions, anchors, measures: all from the map
@@ -66,17 +69,23 @@ def test_a_map_file_missing_is_still_one_line_naming_it(floors):
 
 
 def needs_directions(maponly) -> str:
-    return (f"routekit: error: {maponly}/directions.csv: no such file (this command needs the floor's directions; "
-            f"{maponly} has a map only)")
+    return (
+        f"routekit: error: {maponly}/directions.csv: no such file (this command needs the floor's directions; "
+        f"{maponly} has a map only)"
+    )
 
 
-@pytest.mark.parametrize("argv", [
-    ["policy", "eval", "--env", "stata", "--data", "{dir}", "--json"],
-    ["policy", "train", "--env", "stata", "--data", "{dir}", "-o", "{tmp}/policy.json"],
-    ["policy", "decode", "--env", "stata", "--data", "{dir}", "--direction", "0", "-o", "{tmp}/d.png"],
-    ["sdc", "eval", "--data", "{dir}"],
-    ["sdc", "train", "--data", "{dir}", "-o", "{tmp}/sdc.crf"],
-], ids=lambda argv: " ".join(argv[:2]))
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["policy", "eval", "--env", "stata", "--data", "{dir}", "--json"],
+        ["policy", "train", "--env", "stata", "--data", "{dir}", "-o", "{tmp}/policy.json"],
+        ["policy", "decode", "--env", "stata", "--data", "{dir}", "--direction", "0", "-o", "{tmp}/d.png"],
+        ["sdc", "eval", "--data", "{dir}"],
+        ["sdc", "train", "--data", "{dir}", "-o", "{tmp}/sdc.crf"],
+    ],
+    ids=lambda argv: " ".join(argv[:2]),
+)
 def test_a_command_that_needs_directions_says_so_in_one_line(floors, tmp_path, capsys, argv):
     _, maponly = floors
     assert main([a.format(dir=maponly, tmp=tmp_path) for a in argv]) == 1

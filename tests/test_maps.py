@@ -4,16 +4,16 @@ import copy
 
 import networkx as nx
 import pytest
+from conftest import corridor_doc, write_json
 
 from routekit.backend.maps import Map, MapObject, Pose, load_floor, load_maps
 from routekit.segment.errors import MapError
-from conftest import corridor_doc, write_json
 
 
 def test_doors_become_places_off_the_track(corridor):
     g = corridor.graph
     assert len(corridor.doors()) == 10
-    for door, office in corridor.doors().items():
+    for door, _office in corridor.doors().items():
         assert g.nodes[door]["kind"] == "door" and g.degree(door) == 1
         (junction,) = g.adj[door]
         assert g.edges[door, junction]["kind"] == "door"
@@ -59,14 +59,26 @@ def _broken(tmp_path, mutate, name="bad.json"):
     "mutate, message",
     [
         (lambda d: d["hallways"].append(["E", "Q"]), r"bad\.json: hallway E-Q: dangling edge: no place 'Q'"),
-        (lambda d: d["places"].append({"id": "S", "kind": "hall_end", "x": 5, "y": 5}), r"place 'S': duplicate place id"),
-        (lambda d: d["doors"].append({"office": "101", "hallway": ["S", "X1"], "at": 2, "side": "left"}),
-         r"door 'D101': duplicate id"),
-        (lambda d: d["doors"].append({"office": "199", "hallway": ["S", "E"], "at": 2, "side": "left"}),
-         r"door 'D199': door not on a hallway: no hallway S-E"),
-        (lambda d: d["doors"].append({"office": "199", "hallway": ["S", "X1"], "at": 12, "side": "left"}),
-         r"door 'D199': door not on a hallway: at=12 is outside 0\.\.10 m"),
-        (lambda d: d["doors"].append({"office": "199", "end": "Q"}), r"door 'D199': door not on a hallway: no place 'Q'"),
+        (
+            lambda d: d["places"].append({"id": "S", "kind": "hall_end", "x": 5, "y": 5}),
+            r"place 'S': duplicate place id",
+        ),
+        (
+            lambda d: d["doors"].append({"office": "101", "hallway": ["S", "X1"], "at": 2, "side": "left"}),
+            r"door 'D101': duplicate id",
+        ),
+        (
+            lambda d: d["doors"].append({"office": "199", "hallway": ["S", "E"], "at": 2, "side": "left"}),
+            r"door 'D199': door not on a hallway: no hallway S-E",
+        ),
+        (
+            lambda d: d["doors"].append({"office": "199", "hallway": ["S", "X1"], "at": 12, "side": "left"}),
+            r"door 'D199': door not on a hallway: at=12 is outside 0\.\.10 m",
+        ),
+        (
+            lambda d: d["doors"].append({"office": "199", "end": "Q"}),
+            r"door 'D199': door not on a hallway: no place 'Q'",
+        ),
         (lambda d: d["doors"].append({"office": "199", "end": "X1"}), r'"from" must name'),
         (lambda d: d["places"][0].update(x="ten"), r"place 'S': x must be a finite number, got 'ten'"),
         (lambda d: d["places"][0].update(y=True), r"place 'S': y must be a finite number"),
@@ -110,4 +122,3 @@ def test_load_maps_checks_name_against_file(tmp_path):
         load_maps(tmp_path)
     with pytest.raises(MapError, match="no such maps folder"):
         load_maps(tmp_path / "nope")
-

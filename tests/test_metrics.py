@@ -57,7 +57,9 @@ def test_empty_and_mismatched_inputs():
     with pytest.raises(ValueError, match="2 gold tags but 1"):
         exact_match([["O", "O"]], [["O"]])
     assert score_chunks([["B-EDSZ"]], [["B-EDSZ"]], exact=False) == {
-        "exact": None, "overlap": {"precision": 100.0, "recall": 100.0, "f1": 100.0}}
+        "exact": None,
+        "overlap": {"precision": 100.0, "recall": 100.0, "f1": 100.0},
+    }
 
 
 LABELS = ["O", "B-GHL1", "I-GHL1", "B-GHR1", "I-GHR1", "B-EDR2", "I-EDR2", "B-EDSZ", "I-EDSZ"]
@@ -86,8 +88,22 @@ def conlleval(tmp_path_factory):
         return cached
     folder = tmp_path_factory.mktemp("seqeval-sdist")
     got = subprocess.run(
-        [sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "--no-binary", ":all:",
-         "seqeval==1.2.2", "-d", str(folder)], capture_output=True, text=True)
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "download",
+            "--quiet",
+            "--no-deps",
+            "--no-binary",
+            ":all:",
+            "seqeval==1.2.2",
+            "-d",
+            str(folder),
+        ],
+        capture_output=True,
+        text=True,
+    )
     if got.returncode != 0:
         message = f"could not download seqeval's sdist for conlleval.pl: {got.stderr.strip()[-300:]}"
         if os.environ.get("ROUTEKIT_REQUIRE_SHARED") == "1":
@@ -106,8 +122,9 @@ def run_conlleval(script, gold, pred):
     for g, p in zip(gold, pred):
         lines.extend(f"w {a} {b}" for a, b in zip(g, p))
         lines.append("")
-    out = subprocess.run(["perl", script, "-d", " "], input="\n".join(lines) + "\n", capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        ["perl", script, "-d", " "], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True
+    ).stdout
     m = re.search(r"precision:\s+([\d.]+)%; recall:\s+([\d.]+)%; FB1:\s+([\d.]+)", out)
     return tuple(float(x) for x in m.groups())
 

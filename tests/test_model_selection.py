@@ -2,15 +2,14 @@
 
 import json
 
-import numpy as np
 import pytest
+from conftest import OFFICE
 from sklearn.base import BaseEstimator
 
-from conftest import OFFICE
 from routekit.segment.baseline import RuleBaseline
 from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
-from routekit.segment.cross_validation import complement, cross_validate, fold_indices
+from routekit.segment.cross_validation import complement, fold_indices
 from routekit.segment.errors import UsageError
 from routekit.segment.metrics import overlap_match
 from routekit.segment.model_selection import nested_cross_validate
@@ -67,7 +66,7 @@ def test_no_fit_sees_its_outer_test_fold(small_office):
     n = len(small_office)
     outer = fold_indices(n, 5, seed=1)
     seq = [tuple(i.sequence()) for i in small_office]
-    for k, test in enumerate(outer):
+    for _k, test in enumerate(outer):
         test_seqs = {seq[i] for i in test}
         train_seqs = {seq[i] for i in complement(n, test)}
         inside = [trained for _, trained in FITS if trained <= train_seqs]
@@ -80,8 +79,9 @@ def test_no_fit_sees_its_outer_test_fold(small_office):
 
 def test_selection_picks_the_setting_that_scores_best_inside(small_office):
     grid = [{"skill": "memory"}, {"skill": "rules"}]
-    res = nested_cross_validate(small_office, Memoriser(), grid, folds=5, inner_folds=3, select_by="overlap",
-                                progress=False)
+    res = nested_cross_validate(
+        small_office, Memoriser(), grid, folds=5, inner_folds=3, select_by="overlap", progress=False
+    )
     assert [f["chosen"] for f in res["outer_folds"]] == [{"skill": "rules"}] * 5
     for f in res["outer_folds"]:
         memory, rules = f["inner"]
@@ -94,8 +94,9 @@ def test_selection_picks_the_setting_that_scores_best_inside(small_office):
 
 
 def test_ties_go_to_the_earlier_setting(small_office):
-    res = nested_cross_validate(small_office, Memoriser(), [{"skill": "memory"}, {"skill": "memory"}], folds=3,
-                                inner_folds=2, progress=False)
+    res = nested_cross_validate(
+        small_office, Memoriser(), [{"skill": "memory"}, {"skill": "memory"}], folds=3, inner_folds=2, progress=False
+    )
     assert all(f["chosen"] == {"skill": "memory"} for f in res["outer_folds"])
 
 
@@ -111,8 +112,22 @@ def test_bad_grid_is_a_usage_error(small_office):
 def test_cli_tune_default_figure_equals_segment_cv(small_office, tmp_path, capsys):
     path = tmp_path / "small.jsonl"
     write_jsonl(small_office, path)
-    args = ["segment", "tune", str(path), "--folds", "3", "--inner-folds", "2", "--max-iterations", "20",
-            "--grid", "c1=0,c2=1,max_iterations=10", "--grid", "c1=0.1,c2=0.1,max_iterations=20", "--json"]
+    args = [
+        "segment",
+        "tune",
+        str(path),
+        "--folds",
+        "3",
+        "--inner-folds",
+        "2",
+        "--max-iterations",
+        "20",
+        "--grid",
+        "c1=0,c2=1,max_iterations=10",
+        "--grid",
+        "c1=0.1,c2=0.1,max_iterations=20",
+        "--json",
+    ]
     assert main(args) == 0
     out, err = capsys.readouterr()
     tuned = json.loads(out)
@@ -127,8 +142,10 @@ def test_cli_tune_default_figure_equals_segment_cv(small_office, tmp_path, capsy
     # the table prints the same figures and choices
     assert main(args[:-1]) == 0
     table = capsys.readouterr().out
-    assert f"nested (tuned inside each fold): exact F1 {tuned['nested']['exact']['f1']:.2f}  overlap F1 " \
-           f"{tuned['nested']['overlap']['f1']:.2f}" in table
+    assert (
+        f"nested (tuned inside each fold): exact F1 {tuned['nested']['exact']['f1']:.2f}  overlap F1 "
+        f"{tuned['nested']['overlap']['f1']:.2f}" in table
+    )
     assert f"exact F1 {plain['exact']['f1']:.2f}  overlap F1 {plain['overlap']['f1']:.2f}" in table.splitlines()[-1]
     assert table.count("  outer fold ") == 3
     # a fold that chose the default scores as the default does: where all folds chose it, the figures agree

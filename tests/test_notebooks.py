@@ -12,17 +12,21 @@ from contextlib import redirect_stdout
 from pathlib import Path
 
 import pytest
+from conftest import OFFICE, ROOT, working_tree_kernel
 
 from routekit.segment.cli import main
-from conftest import OFFICE, ROOT, working_tree_kernel
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
 # the discussion table's row names
-DISCUSSION_ROWS = {"baseline": "baseline", "crf (plain Viterbi)": "crf", "crf + Algorithm 4.1": "crf+paper-viterbi",
-                   "crf + exact constrained decoding": "crf+constrained"}
+DISCUSSION_ROWS = {
+    "baseline": "baseline",
+    "crf (plain Viterbi)": "crf",
+    "crf + Algorithm 4.1": "crf+paper-viterbi",
+    "crf + exact constrained decoding": "crf+constrained",
+}
 
 
 def _numbers(text: str) -> list[float | None]:
@@ -51,8 +55,9 @@ def test_front_ends_notebook_shows_the_commands_figures(tmp_path, monkeypatch, c
     nb = nbformat.read(ROOT / "notebooks" / "front_ends.ipynb", as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell("import routekit; print(routekit.__file__)"))
     kernel = working_tree_kernel(tmp_path, monkeypatch)
-    nbclient.NotebookClient(nb, timeout=900, kernel_name=kernel,
-                            resources={"metadata": {"path": str(ROOT / "notebooks")}}).execute()
+    nbclient.NotebookClient(
+        nb, timeout=900, kernel_name=kernel, resources={"metadata": {"path": str(ROOT / "notebooks")}}
+    ).execute()
     ran = Path(nb.cells[-1].outputs[0]["text"].strip()).resolve()
     assert ran == (ROOT / "__init__.py").resolve()  # the working tree's routekit ran
     check_figures(nb, command_json)
@@ -65,18 +70,25 @@ def check_figures(nb, command_json) -> None:
 
     # the printed Table 4
     table = next(o["text"] for c in code for o in c.outputs if "Follow-through" in o.get("text", ""))
-    assert (f"{command_json['folds']}-fold cross-validation on {command_json['instructions']} instructions "
-            f"(seed {command_json['seed']})") in table
-    printed = {m.group(1): _numbers(m.group(2)) for m in re.finditer(r"^(\S+)\s+((?:[-\d.]+\s+){6}[\d.]+)$",
-                                                                       table, re.M)}
+    assert (
+        f"{command_json['folds']}-fold cross-validation on {command_json['instructions']} instructions "
+        f"(seed {command_json['seed']})"
+    ) in table
+    printed = {
+        m.group(1): _numbers(m.group(2)) for m in re.finditer(r"^(\S+)\s+((?:[-\d.]+\s+){6}[\d.]+)$", table, re.M)
+    }
     for name, row in expected.items():
         assert printed[name] == _fmt(row), name
 
     # the cell ending in the follow-through dict (after asserting the exact decoder leads)
-    final = next(c for c in code if c.outputs and "data" in c.outputs[0] and "crf+constrained" in
-                 c.outputs[0]["data"].get("text/plain", ""))
+    final = next(
+        c
+        for c in code
+        if c.outputs and "data" in c.outputs[0] and "crf+constrained" in c.outputs[0]["data"].get("text/plain", "")
+    )
     assert ast.literal_eval(final.outputs[0]["data"]["text/plain"]) == {
-        name: row["follow_through"] for name, row in expected.items()}
+        name: row["follow_through"] for name, row in expected.items()
+    }
 
     # the discussion's table of figures
     discussion = next(c.source for c in nb.cells if c.cell_type == "markdown" and "## Discussion" in c.source)
@@ -88,5 +100,8 @@ def check_figures(nb, command_json) -> None:
     assert set(rows) == set(expected)
     for name, figures in rows.items():
         row = expected[name]
-        assert figures == [None if row["exact"] is None else row["exact"]["f1"], row["overlap"]["f1"],
-                           row["follow_through"]], name
+        assert figures == [
+            None if row["exact"] is None else row["exact"]["f1"],
+            row["overlap"]["f1"],
+            row["follow_through"],
+        ], name

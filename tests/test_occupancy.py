@@ -12,10 +12,10 @@ import re
 
 import numpy as np
 import pytest
+from conftest import shared_data
 
 from routekit.backend.occupancy import read_carmen_map
 from routekit.segment.errors import DataDirError
-from conftest import shared_data
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +44,9 @@ def test_size_and_resolution_are_the_headers(floor8):
     assert (grid.size_x, grid.size_y) == (width, height)
     assert grid.cells.shape == (width, height)  # x-major: cells[x, y]
     assert grid.resolution == pytest.approx(float(header["Resolution"]))
-    assert grid.to_metres(width, height) == pytest.approx((width * float(header["Resolution"]),
-                                                           height * float(header["Resolution"])))
+    assert grid.to_metres(width, height) == pytest.approx(
+        (width * float(header["Resolution"]), height * float(header["Resolution"]))
+    )
     assert any("Map size" in c for c in grid.comments)
 
 

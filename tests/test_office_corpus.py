@@ -2,11 +2,11 @@
 
 import networkx as nx
 import pytest
+from conftest import OFFICE
 
 from routekit.backend.gold_paths import check_instructions
 from routekit.backend.maps import load_maps
 from routekit.segment.corpus import corpus_stats
-from conftest import OFFICE
 
 
 @pytest.fixture(scope="module")

@@ -40,8 +40,10 @@ def test_softmax_gradient_matches_finite_differences():
     for j in rng.choice(fs.n_features, size=15, replace=False):
         e = np.zeros_like(x)
         e[j] = 1e-3
-        num = (softmax_objective(x + e, st, weights, 1e-2, fs.n_base)[0]
-               - softmax_objective(x - e, st, weights, 1e-2, fs.n_base)[0]) / 2e-3
+        num = (
+            softmax_objective(x + e, st, weights, 1e-2, fs.n_base)[0]
+            - softmax_objective(x - e, st, weights, 1e-2, fs.n_base)[0]
+        ) / 2e-3
         assert grad[j] == pytest.approx(num, rel=2e-2, abs=2e-4)
 
 
@@ -50,7 +52,7 @@ def test_softmax_objective_is_the_mean_log_loss_of_the_experts():
     rng = np.random.default_rng(1)
     fs, D = _random_decisions(rng, n=5)
     x = rng.normal(scale=0.3, size=fs.n_features)
-    pol = LinearPolicy(fs, x[:fs.n_base], x[fs.n_base:])
+    pol = LinearPolicy(fs, x[: fs.n_base], x[fs.n_base :])
     losses = []
     for B, a, e in zip(D.blocks, D.actives, D.experts):
         c = pol.costs(B.astype(float), a)
@@ -82,12 +84,11 @@ def _sdc(verb=None, rel=None, landmark=None) -> Sdc:
 def test_a_policy_trained_on_three_directions_reaches_them(corridor):
     # issue 34's own-training check on a small fixture: three directions from one start, three goals
     env = OfficeEnvironment(corridor, elevator_places=["S"])
-    eps = [Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),),
-                   "103"),
-           Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),),
-                   "102"),
-           Episode("c", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "first door"),), (SubGoal("D101"),),
-                   "101")]
+    eps = [
+        Episode("a", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "second door"),), (SubGoal("D103"),), "103"),
+        Episode("b", "corridor", Pose("S", NORTH), (_sdc("enter", "right", "first door"),), (SubGoal("D102"),), "102"),
+        Episode("c", "corridor", Pose("S", NORTH), (_sdc("enter", "left", "first door"),), (SubGoal("D101"),), "101"),
+    ]
     envs = {"corridor": env}
     trainer = DaggerTrainer(rounds=3, learner="softmax", seed=0).fit(envs, eps)
     ends = follow_all(envs, eps, trainer.features_, trainer.policy_, **trainer._rollout_params())

@@ -8,12 +8,12 @@ import re
 import sys
 
 import pytest
+from conftest import OFFICE
 from joblib import delayed
 
 from routekit.segment.cli import build_parser, main
 from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.cross_validation import run_parallel
-from conftest import OFFICE
 
 
 class Terminal(io.StringIO):
@@ -49,8 +49,19 @@ def test_no_progress_is_silent(monkeypatch, stream):
     assert out.getvalue() == ""
 
 
-@pytest.mark.parametrize("command", [["segment", "cv"], ["segment", "train"], ["compare"], ["sail", "eval"],
-                                     ["sdc", "eval"], ["demo"], ["policy", "train"], ["policy", "eval"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["segment", "cv"],
+        ["segment", "train"],
+        ["compare"],
+        ["sail", "eval"],
+        ["sdc", "eval"],
+        ["demo"],
+        ["policy", "train"],
+        ["policy", "eval"],
+    ],
+)
 def test_long_commands_take_quiet(command):
     parser = build_parser()
     for word in command:
@@ -62,8 +73,16 @@ def test_long_commands_take_quiet(command):
 def test_quiet_silences_the_fold_lines(tmp_path, capsys, command):
     small = tmp_path / "small.jsonl"
     write_jsonl(read_corpus(OFFICE)[::15], small)
-    argv = [*command[:1 + (command[0] == "segment")], str(small), *command[1 + (command[0] == "segment"):],
-            "--folds", "2", "--max-iterations", "3", "--json"]
+    argv = [
+        *command[: 1 + (command[0] == "segment")],
+        str(small),
+        *command[1 + (command[0] == "segment") :],
+        "--folds",
+        "2",
+        "--max-iterations",
+        "3",
+        "--json",
+    ]
     assert main(argv) == 0
     assert "fold 2/2 done" in capsys.readouterr().err
     assert main(argv + ["--quiet"]) == 0

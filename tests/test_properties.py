@@ -6,18 +6,18 @@ import random
 
 import numpy as np
 import pytest
+from conftest import corridor_doc
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from routekit.backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
 from routekit.backend.crf_scores import viterbi
+from routekit.backend.decoding import constrained_viterbi, end_distribution, execute_tags, paper_viterbi
 from routekit.backend.maps import Pose, load_floor
 from routekit.backend.occupancy import CARMEN_MAGIC, parse_carmen_map
 from routekit.backend.sail import load_sail_map, read_sail_examples
 from routekit.segment.corpus import read_conll, read_jsonl
 from routekit.segment.errors import CorpusError, DataDirError, MapError
 from routekit.segment.stata import load_stata_floor
-from conftest import corridor_doc
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -42,11 +42,20 @@ def mutate(data: bytes, ops) -> bytes:
 
 OPS = st.lists(st.tuples(st.integers(0, 3), st.integers(0, 10**6), st.integers(0, 255)), max_size=6)
 
-GOOD_LINE = json.dumps({
-    "id": "x-1", "map": "corridor", "start": {"place": "S", "heading": 90}, "goal": "102",
-    "text": "Go up and take the first door on the right.",
-    "tokens": ["Go", "up", "and", "take", "the", "first", "door", "on", "the", "right", "."],
-    "labels": ["O", "O", "O", "B-EDR1"] + ["I-EDR1"] * 7}) + "\n"
+GOOD_LINE = (
+    json.dumps(
+        {
+            "id": "x-1",
+            "map": "corridor",
+            "start": {"place": "S", "heading": 90},
+            "goal": "102",
+            "text": "Go up and take the first door on the right.",
+            "tokens": ["Go", "up", "and", "take", "the", "first", "door", "on", "the", "right", "."],
+            "labels": ["O", "O", "O", "B-EDR1"] + ["I-EDR1"] * 7,
+        }
+    )
+    + "\n"
+)
 
 
 @SETTINGS
@@ -71,9 +80,11 @@ def test_conll_reader(tmp_path, text):
         assert exc.path == str(path)
 
 
-JSON_VALUES = st.recursive(st.none() | st.booleans() | st.integers(-5, 40) | st.floats(allow_nan=True) |
-                           st.text(max_size=4), lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=3), c, max_size=3),
-                           max_leaves=5)
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-5, 40) | st.floats(allow_nan=True) | st.text(max_size=4),
+    lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=3), c, max_size=3),
+    max_leaves=5,
+)
 
 
 @SETTINGS
@@ -97,11 +108,15 @@ def test_floor_reader(tmp_path, seed, value, ops):
         assert exc.path == str(path)
 
 
-GRID = (b'<?xml version="1.0"?><map name="Tiny"><nodes><node x="0" y="0" item="sofa"></node>'
-        b'<node x="1" y="0" item=""></node></nodes><edges>'
-        b'<edge node1="0,0" node2="1,0" wall="fish" floor="blue"></edge></edges></map>')
-EXAMPLES = (b'<?xml version="1.0"?><examples><example id="1-1" map="Tiny"><instruction filename="f">go forward'
-            b'</instruction><path>[(0, 0, 90), (1, 0, 90)]</path></example></examples>')
+GRID = (
+    b'<?xml version="1.0"?><map name="Tiny"><nodes><node x="0" y="0" item="sofa"></node>'
+    b'<node x="1" y="0" item=""></node></nodes><edges>'
+    b'<edge node1="0,0" node2="1,0" wall="fish" floor="blue"></edge></edges></map>'
+)
+EXAMPLES = (
+    b'<?xml version="1.0"?><examples><example id="1-1" map="Tiny"><instruction filename="f">go forward'
+    b"</instruction><path>[(0, 0, 90), (1, 0, 90)]</path></example></examples>"
+)
 
 
 @SETTINGS
@@ -127,8 +142,11 @@ def test_stata_reader(tmp_path, ops, target):
         import shutil
 
         shutil.rmtree(root)
-    make_floor(root, [("Subject 01", ["Walk through the doors.", "Turn left."])],
-               {0: sdc_xml([{"v": (0, 4), "sr": (5, 12), "l": (13, 22)}], [{"v": (0, 9)}])})
+    make_floor(
+        root,
+        [("Subject 01", ["Walk through the doors.", "Turn left."])],
+        {0: sdc_xml([{"v": (0, 4), "sr": (5, 12), "l": (13, 22)}], [{"v": (0, 9)}])},
+    )
     f = root / "directions.csv" if target == "csv" else root / "annotations" / "ann" / "subject_row_00.xml"
     f.write_bytes(mutate(f.read_bytes(), ops))
     try:
@@ -168,9 +186,11 @@ def random_go(rng, n_poses):
     for a in ("GHL1", "GHR1", "EDL1"):
         for p in range(n_poses):
             table[a, p] = rng.randrange(n_poses) if rng.random() < 0.6 else None
+
     def go(action, pose):
         q = table[action, int(pose.place)]
         return None if q is None else Pose(str(q), 0)
+
     return go
 
 

@@ -76,7 +76,7 @@ def test_every_relative_link_resolves(page):
 def headline_rows() -> dict[str, tuple[str, str]]:
     text = README.read_text(encoding="utf-8")
     start = text.index("| result | routekit | published |")
-    block = text[start:text.index("\n\n", start)].splitlines()[2:]
+    block = text[start : text.index("\n\n", start)].splitlines()[2:]
     rows = {}
     for line in block:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -91,10 +91,11 @@ def saved(name: str) -> dict:
 def front_ends_table() -> dict[str, list[str]]:
     """The rows of `routekit compare` as notebooks/front_ends.ipynb saved its output (Table 4)."""
     nb = json.loads((ROOT / "notebooks" / "front_ends.ipynb").read_text())
-    text = "".join("".join(o.get("text", "")) for c in nb["cells"] if c["cell_type"] == "code"
-                   for o in c.get("outputs", []))
-    text = text[text.index("6-fold cross-validation on 450 instructions"):]
-    text = text[:text.index("\n", text.index("\nCRFs ") + 1)]
+    text = "".join(
+        "".join(o.get("text", "")) for c in nb["cells"] if c["cell_type"] == "code" for o in c.get("outputs", [])
+    )
+    text = text[text.index("6-fold cross-validation on 450 instructions") :]
+    text = text[: text.index("\n", text.index("\nCRFs ") + 1)]
     return {line.split()[0]: line.split()[1:] for line in text.splitlines() if line.strip()}
 
 
@@ -115,20 +116,32 @@ def expected_headline() -> dict[str, tuple[float, float]]:
     return {
         "office corpus, CRF chunker, overlap F1": (float(t4["crf"][5]), float(t4["CRFs"][5])),
         "office corpus, follow-through %": (float(t4["crf+constrained"][6]), float(t4["CRFs"][6])),
-        "SAIL single sentences, full pose, start heading unknown": (grounded("sail_eval_unknown.json", "single"),
-                                                                    PUBLISHED["Artzi & Zettlemoyer 2013"][0]),
-        "SAIL single sentences, full pose, start heading given": (grounded("sail_eval_given.json", "single"),
-                                                                  PUBLISHED["Mei et al. 2016"][0]),
-        "SAIL paragraphs, final place, start heading unknown": (grounded("sail_eval_unknown.json", "paragraph"),
-                                                                PUBLISHED["Artzi et al. 2014"][1]),
+        "SAIL single sentences, full pose, start heading unknown": (
+            grounded("sail_eval_unknown.json", "single"),
+            PUBLISHED["Artzi & Zettlemoyer 2013"][0],
+        ),
+        "SAIL single sentences, full pose, start heading given": (
+            grounded("sail_eval_given.json", "single"),
+            PUBLISHED["Mei et al. 2016"][0],
+        ),
+        "SAIL paragraphs, final place, start heading unknown": (
+            grounded("sail_eval_unknown.json", "paragraph"),
+            PUBLISHED["Artzi et al. 2014"][1],
+        ),
         "office floors, DAgger policy": (row(saved("office.json"), "complete"), PAPER_TABLE1["complete"][0]),
-        "SAIL single sentences, DAgger policy": (row(saved("sail_single.json"), "complete"),
-                                                 PUBLISHED["Chen & Mooney 2011"][0]),
-        "SAIL paragraphs, DAgger policy": (row(saved("sail_paragraph.json"), "complete"),
-                                           PUBLISHED["Chen & Mooney 2011"][1]),
+        "SAIL single sentences, DAgger policy": (
+            row(saved("sail_single.json"), "complete"),
+            PUBLISHED["Chen & Mooney 2011"][0],
+        ),
+        "SAIL paragraphs, DAgger policy": (
+            row(saved("sail_paragraph.json"), "complete"),
+            PUBLISHED["Chen & Mooney 2011"][1],
+        ),
         "Stata floor 8, DAgger policy": (row(saved("stata.json"), "complete"), PAPER_TABLE1["complete"][0]),
-        "Stata floor 8, known-map decoder": (row(saved("stata_decoder_loro.json"), "global-decoder", "within_15m"),
-                                             KOLLAR_2010_WITHIN_15M),
+        "Stata floor 8, known-map decoder": (
+            row(saved("stata_decoder_loro.json"), "global-decoder", "within_15m"),
+            KOLLAR_2010_WITHIN_15M,
+        ),
     }
 
 
@@ -136,7 +149,7 @@ def test_readme_headline_is_the_saved_output():
     rows = headline_rows()
     checked = set()
     for prefix, (ours, published) in expected_headline().items():
-        (name, cells), = [(k, v) for k, v in rows.items() if k.startswith(prefix)]
+        ((name, cells),) = [(k, v) for k, v in rows.items() if k.startswith(prefix)]
         assert float(cells[0]) == pytest.approx(ours, abs=0.005), name
         assert float(cells[1]) == pytest.approx(published, abs=0.005), name
         checked.add(name)
@@ -153,7 +166,7 @@ def test_readme_headline_is_the_saved_output():
     # the sentence under the table: the Stata floor's random destination and known-map decoder
     stata = {r["config"]: r["success"] for r in saved("stata.json")["result"]["rows"]}
     text = README.read_text(encoding="utf-8")
-    note = text[text.index("On the Stata floor the policy"):]
+    note = text[text.index("On the Stata floor the policy") :]
     assert f"reaches {stata['random-destination']:.2f} % within 5 m" in note
     own = next(r["own_training_success"] for r in saved("stata.json")["result"]["rows"] if r["config"] == "complete")
     assert f"({own:.2f} % of its own training directions)" in note
@@ -190,8 +203,13 @@ def test_readme_command_line_example_runs(tmp_path):
     for command, expected in examples:
         argv = shlex.split(command)
         assert argv[0] == "routekit"
-        done = subprocess.run([sys.executable, "-m", "routekit", *argv[1:]], cwd=tmp_path, capture_output=True,
-                              text=True, env={**os.environ, "ROUTEKIT_CACHE_DIR": str(tmp_path / "cache")})
+        done = subprocess.run(
+            [sys.executable, "-m", "routekit", *argv[1:]],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            env={**os.environ, "ROUTEKIT_CACHE_DIR": str(tmp_path / "cache")},
+        )
         assert done.returncode == 0, (command, done.stderr)
         want = expected + "\n" if expected else ""
         assert checker.check_output(want, done.stdout, doctest.ELLIPSIS), (command, done.stdout)

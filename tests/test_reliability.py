@@ -3,11 +3,11 @@
 import json
 
 import pytest
+from conftest import OFFICE
 
 from routekit.segment.atomic_write import atomic_output
 from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
-from conftest import OFFICE
 
 
 def test_same_inputs_same_model_bytes(tmp_path):
@@ -21,9 +21,24 @@ def test_segment_cv_and_compare_twice_give_identical_json(tmp_path, capsys):
     small = tmp_path / "small.jsonl"
     write_jsonl(read_corpus(OFFICE)[::10], small)
     runs = {}
-    for cmd in (["segment", "cv", str(small), "--folds", "3", "--seed", "5", "--max-iterations", "20", "--json"],
-                ["compare", str(small), "--maps", str(OFFICE / "maps"), "--folds", "3", "--seed", "5",
-                 "--max-iterations", "20", "--jobs", "2", "--json"]):
+    for cmd in (
+        ["segment", "cv", str(small), "--folds", "3", "--seed", "5", "--max-iterations", "20", "--json"],
+        [
+            "compare",
+            str(small),
+            "--maps",
+            str(OFFICE / "maps"),
+            "--folds",
+            "3",
+            "--seed",
+            "5",
+            "--max-iterations",
+            "20",
+            "--jobs",
+            "2",
+            "--json",
+        ],
+    ):
         outs = []
         for _ in range(2):
             assert main(cmd) == 0

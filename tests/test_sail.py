@@ -1,6 +1,7 @@
 """SAIL: map loading, primitive replay of every corpus path, label derivation and alignment, go, evaluation."""
 
 import pytest
+from conftest import shared_data
 
 from routekit.backend.maps import Pose
 from routekit.backend.sail import (
@@ -19,7 +20,6 @@ from routekit.backend.sail import (
     turn,
 )
 from routekit.segment.errors import DataDirError, UnknownLabelError
-from conftest import shared_data
 
 # a 3 x 2 grid: (0,0)-(1,0)-(2,0) along x, and (1,0)-(1,1) down; SAIL's y grows downward
 GRID = """<?xml version="1.0"?>
@@ -118,8 +118,12 @@ def test_bad_map_files(tmp_path):
 def sail():
     folder = shared_data("sail")
     maps = load_sail_maps(folder)
-    return folder, maps, read_sail_examples(folder / "SingleSentence.xml", maps), \
-        read_sail_examples(folder / "Paragraph.xml", maps)
+    return (
+        folder,
+        maps,
+        read_sail_examples(folder / "SingleSentence.xml", maps),
+        read_sail_examples(folder / "Paragraph.xml", maps),
+    )
 
 
 def test_corpus_counts(sail):
@@ -162,8 +166,11 @@ def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
     result = evaluate_sail(folder, task, jobs=2, progress=False)
     rows = {r["front_end"]: r for r in result["rows"]}
     assert result["protocol"] == "leave-one-map-out"
-    assert (result["criterion"], result["segmentation"], result["start_heading"]) == \
-        ("pose" if task == "single" else "place", "data", "unknown")
+    assert (result["criterion"], result["segmentation"], result["start_heading"]) == (
+        "pose" if task == "single" else "place",
+        "data",
+        "unknown",
+    )
     assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"}
     assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
     best = rows["crf+constrained"]

@@ -35,7 +35,7 @@ def table(marker: str) -> list[list[str]]:
     start = text.index(marker)
     first = text.index("\n|", start) + 1
     end = text.find("\n\n", first)
-    lines = text[first:end if end != -1 else len(text)].splitlines()
+    lines = text[first : end if end != -1 else len(text)].splitlines()
     return [[c.strip().replace("**", "") for c in line.strip().strip("|").split("|")] for line in lines[2:]]
 
 
@@ -43,7 +43,9 @@ def f2(v) -> str:
     return f"{v:.2f}"
 
 
-@pytest.mark.parametrize("task,marker", [("single", "**Single sentences** (final pose"), ("paragraph", "**Paragraphs** (final place")])
+@pytest.mark.parametrize(
+    "task,marker", [("single", "**Single sentences** (final pose"), ("paragraph", "**Paragraphs** (final place")]
+)
 def test_docs_main_tables_are_both_conventions_of_the_saved_output(task, marker):
     unknown, given = saved("sail_eval_unknown.json")["result"], saved("sail_eval_given.json")["result"]
     assert (unknown[task]["start_heading"], given[task]["start_heading"]) == ("unknown", "given")
@@ -56,7 +58,8 @@ def test_docs_main_tables_are_both_conventions_of_the_saved_output(task, marker)
         cells = ours[f"routekit {r['front_end']}"]
         s = g[r["front_end"]]
         assert cells == [f2(r["accuracy"])] + [f2(r["per_map"][m]) for m in MAPS] + [f2(s["accuracy"])] + [
-            f2(s["per_map"][m]) for m in MAPS]
+            f2(s["per_map"][m]) for m in MAPS
+        ]
     col = 0 if task == "single" else 1
     published = {r[0].split(" (")[0]: r for r in rows if not r[0].startswith("routekit ")}
     assert set(published) == {n for n, v in PUBLISHED.items() if v[col] is not None}
@@ -93,8 +96,13 @@ def test_docs_start_heading_split_is_the_saved_output():
     for row, split in unknown["single"]["start_heading_split"].items():
         k, u = split["known"], split["unknown"]
         assert k["items"] + u["items"] == sum(unknown["single"]["examples"].values())
-        assert rows[f"routekit {row}"] == [str(k["items"]), f2(k["accuracy"]), str(u["items"]), f2(u["accuracy"]),
-                                           f2(given["single"]["start_heading_split"][row]["unknown"]["accuracy"])]
+        assert rows[f"routekit {row}"] == [
+            str(k["items"]),
+            f2(k["accuracy"]),
+            str(u["items"]),
+            f2(u["accuracy"]),
+            f2(given["single"]["start_heading_split"][row]["unknown"]["accuracy"]),
+        ]
 
 
 def test_docs_inner_selection_table_is_what_each_fold_chose():
@@ -107,23 +115,36 @@ def test_docs_inner_selection_table_is_what_each_fold_chose():
             c = rec["chosen"]
             assert [f["validate"] for f in rec["inner_folds"]] == [x for x in MAPS if x != m]
             assert rec["chosen_inner_accuracy"] == max(rec["inner_accuracy"].values())
-            expected.append([conv, m, c["lexicon"], "-" if c["lexicon"] == "names" else f"{c['min_count']} / "
-                             f"{c['min_lift']:g}", ", ".join(c["dropped"]) or "nothing", str(c["epochs"]),
-                             f2(rec["chosen_inner_accuracy"]), f2(rec["fixed_design_inner_accuracy"])])
+            expected.append(
+                [
+                    conv,
+                    m,
+                    c["lexicon"],
+                    "-" if c["lexicon"] == "names" else f"{c['min_count']} / {c['min_lift']:g}",
+                    ", ".join(c["dropped"]) or "nothing",
+                    str(c["epochs"]),
+                    f2(rec["chosen_inner_accuracy"]),
+                    f2(rec["fixed_design_inner_accuracy"]),
+                ]
+            )
     assert rows == expected
 
 
 def test_docs_sail_headline_figures_are_the_saved_output():
     text = DOCS.read_text()
-    section = text[text.index("## Headline"):text.index("\n## ", text.index("## Headline") + 1)]
+    section = text[text.index("## Headline") : text.index("\n## ", text.index("## Headline") + 1)]
     unknown, given = saved("sail_eval_unknown.json")["result"], saved("sail_eval_given.json")["result"]
     seeds = saved("sail_eval_seeds.json")["seeds"]
 
     def grounded(res, task):
         return next(r["accuracy"] for r in res[task]["rows"] if r["front_end"] == "crf+grounded")
 
-    for figure in (grounded(unknown, "single"), grounded(given, "single"), grounded(unknown, "paragraph"),
-                   grounded(given, "paragraph")):
+    for figure in (
+        grounded(unknown, "single"),
+        grounded(given, "single"),
+        grounded(unknown, "paragraph"),
+        grounded(given, "paragraph"),
+    ):
         assert f"**{figure:.2f} %**" in section
     spread = [grounded(seeds["unknown"][s], "single") for s in seeds["unknown"]]
     assert f"{min(spread):.2f} to {max(spread):.2f}" in section

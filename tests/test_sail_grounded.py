@@ -36,14 +36,20 @@ from routekit.segment.crf import CrfChunker
 from routekit.segment.errors import UnknownLabelError, UsageError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
-EDGES = [((0, 0), (1, 0), "blue", "fish"), ((1, 0), (2, 0), "blue", "fish"), ((2, 0), (3, 0), "wood", "tower"),
-         ((1, 0), (1, 1), "grass", "butterfly"), ((3, 0), (3, 1), "brick", "fish")]
+EDGES = [
+    ((0, 0), (1, 0), "blue", "fish"),
+    ((1, 0), (2, 0), "blue", "fish"),
+    ((2, 0), (3, 0), "wood", "tower"),
+    ((1, 0), (1, 1), "grass", "butterfly"),
+    ((3, 0), (3, 1), "brick", "fish"),
+]
 
 
 def map_xml(name: str) -> str:
     nodes = "".join(f'<node x="{x}" y="{y}" item="{item}"></node>' for (x, y), item in NODES.items())
-    edges = "".join(f'<edge node1="{a[0]},{a[1]}" node2="{b[0]},{b[1]}" wall="{w}" floor="{f}"></edge>'
-                    for a, b, f, w in EDGES)
+    edges = "".join(
+        f'<edge node1="{a[0]},{a[1]}" node2="{b[0]},{b[1]}" wall="{w}" floor="{f}"></edge>' for a, b, f, w in EDGES
+    )
     return f'<?xml version="1.0"?>\n<map name="{name}"><nodes>{nodes}</nodes><edges>{edges}</edges></map>'
 
 
@@ -120,8 +126,10 @@ def write_data(tmp_path, singles, paragraphs=()):
         out = ['<?xml version="1.0"?>\n<examples>']
         for m, ident, text, path in rows:
             extra = f' start="({path[0][0]}, {path[0][1]})" end="({path[-1][0]}, {path[-1][1]})"' if paragraph else ""
-            out.append(f'<example id="{ident}" map="{m}"{extra}><instruction filename="x.txt">{text}</instruction>'
-                       f'<path>{path}</path></example>')
+            out.append(
+                f'<example id="{ident}" map="{m}"{extra}><instruction filename="x.txt">{text}</instruction>'
+                f"<path>{path}</path></example>"
+            )
         return "\n".join(out + ["</examples>"])
 
     (tmp_path / "SingleSentence.xml").write_text(xml(singles, False))
@@ -130,9 +138,11 @@ def write_data(tmp_path, singles, paragraphs=()):
 
 
 def test_labels_json_reports_grounded_coverage_and_ambiguity(tmp_path, capsys):
-    singles = [("Grid", "1-1", "walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)]),  # F2: 3 readings
-               ("Grid", "1-2", "go one", [(2, 0, 90), (3, 0, 90)]),                        # F1: FU:brick, FA:wood
-               ("Grid", "2-1", "turn left", [(1, 0, 90), (1, 0, 0)])]                      # TL: none
+    singles = [
+        ("Grid", "1-1", "walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)]),  # F2: 3 readings
+        ("Grid", "1-2", "go one", [(2, 0, 90), (3, 0, 90)]),  # F1: FU:brick, FA:wood
+        ("Grid", "2-1", "turn left", [(1, 0, 90), (1, 0, 0)]),
+    ]  # TL: none
     data = write_data(tmp_path, singles, [("Grid", "1", "walk", [(0, 0, 90), (1, 0, 90)])])
     assert main(["sail", "labels", "--data", str(data), "--json"]) == 0
     grounded = json.loads(capsys.readouterr().out)["grounded"]["single"]
@@ -170,8 +180,13 @@ def test_lexicon_names_landmarks_by_their_forms_and_learns_content_words_only(fl
 
 def test_name_forms_need_three_letters_left():
     values = {"wood", "fish", "chair", "brick"}
-    assert [name_match(w, values) for w in ("Wooden", "fishy", "chairs", "bricked", "woods")] == \
-        ["wood", "fish", "chair", "brick", "wood"]
+    assert [name_match(w, values) for w in ("Wooden", "fishy", "chairs", "bricked", "woods")] == [
+        "wood",
+        "fish",
+        "chair",
+        "brick",
+        "wood",
+    ]
     assert name_match("ish", {"i"}) is None and name_match("woody", {"w"}) is None
     assert name_match("zzzz", values) is None
 
@@ -217,13 +232,17 @@ def test_start_heading_from_the_text(floor):
     assert [x[h][start_view] for h in (0, 90, 180, 270)] == [0, 0, 1, 0]
     # "back to the wall": at 1,0 only the north side (0) is a wall, so only facing south (180) puts it behind
     back = FEATURES.index("back_word_wall_behind")
-    b = {h: grounding_features(("back", "to", "wall"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[back]
-         for h in (0, 90, 180, 270)}
+    b = {
+        h: grounding_features(("back", "to", "wall"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[back]
+        for h in (0, 90, 180, 270)
+    }
     assert b == {0: 0, 90: 0, 180: 1, 270: 0}
     # "the wall on your left": at 1,0 facing west (270) the north wall is on the right, facing east (90) on the left
     side = FEATURES.index("side_word_wall_on_that_side")
-    left = {h: grounding_features(("wall", "on", "left"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[side]
-            for h in (0, 90, 180, 270)}
+    left = {
+        h: grounding_features(("wall", "on", "left"), ("O",) * 3, 0.0, sail_pose(1, 0, h), floor, lexicon)[side]
+        for h in (0, 90, 180, 270)
+    }
     assert left == {0: 0, 90: 1, 180: 0, 270: 0}
     reranker = GroundedReranker()
     reranker.coef_ = np.eye(len(FEATURES))[start_view] + np.eye(len(FEATURES))[0]
@@ -239,12 +258,20 @@ def test_start_heading_from_the_text(floor):
 def leak_data(tmp_path):
     """Three maps, four sentences each, every text naming its map (so a front end can tell what it was fit on);
     two paragraphs per map that run those sentences."""
-    singles = [(m, f"{b + i}-1", f"on {m} walk to the chair {i}", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
-               for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30)) for i in range(3)]
-    singles += [(m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, -1), (1, 0, 90), (1, 0, 180)])
-                for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
-    paragraphs = [(m, f"{b + i}", f"on {m} walk to the chair {i}", [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90)])
-                  for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30)) for i in range(2)]
+    singles = [
+        (m, f"{b + i}-1", f"on {m} walk to the chair {i}", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
+        for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))
+        for i in range(3)
+    ]
+    singles += [
+        (m, f"{b + 5}-1", f"on {m} turn right", [(1, 0, -1), (1, 0, 90), (1, 0, 180)])
+        for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))
+    ]
+    paragraphs = [
+        (m, f"{b + i}", f"on {m} walk to the chair {i}", [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90)])
+        for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))
+        for i in range(2)
+    ]
     return write_data(tmp_path, singles, paragraphs)
 
 
@@ -283,14 +310,17 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     assert "crf+grounded" in {r["front_end"] for r in result["single"]["rows"]}
     assert fold_of_call == ["grid", "jelly", "l"] and lexicon_maps == [{"jelly", "l"}, {"grid", "l"}, {"grid", "jelly"}]
     # every CRF: the three folds' (two maps each) and the three cross-fitting ones (one map each), no other
-    assert sorted(map(sorted, RecordingCrf.log)) == sorted([["jelly", "l"], ["grid", "l"], ["grid", "jelly"],
-                                                            ["grid"], ["jelly"], ["l"]])
+    assert sorted(map(sorted, RecordingCrf.log)) == sorted(
+        [["jelly", "l"], ["grid", "l"], ["grid", "jelly"], ["grid"], ["jelly"], ["l"]]
+    )
     assert rules == ["names+content"] * 3 and result["single"]["lexicon"] == "names+content"
     assert seeds == [0] * 3 and result["single"]["seed"] == 0
     rules.clear()
     seeds.clear()
-    assert evaluate_sail(data, "single", design="fixed", lexicon="learned", seed=3, progress=False,
-                         jobs=1)["lexicon"] == "learned"
+    assert (
+        evaluate_sail(data, "single", design="fixed", lexicon="learned", seed=3, progress=False, jobs=1)["lexicon"]
+        == "learned"
+    )
     assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
     assert seeds == [3] * 3  # and the re-ranker's seed
     with pytest.raises(UsageError, match="lexicon must be one of"):
@@ -347,14 +377,18 @@ def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
     assert all(not maps & lex for maps, lex in validations)  # validated on a map its lexicon never saw
     assert all({m for m, _ in fit} == maps for maps, _, fit in trainings)  # cross-fitted within that one map
     # the CRFs: three folds, three maps, and each map's two halves
-    assert sorted(map(sorted, RecordingCrf.log)) == sorted([["jelly", "l"], ["grid", "l"], ["grid", "jelly"]]
-                                                           + [[m] for m in ("grid", "jelly", "l")] * 3)
+    assert sorted(map(sorted, RecordingCrf.log)) == sorted(
+        [["jelly", "l"], ["grid", "l"], ["grid", "jelly"]] + [[m] for m in ("grid", "jelly", "l")] * 3
+    )
     record = result["inner_selection"]
     assert set(record) == {"grid", "jelly", "l"}
     for fold, r in record.items():
         assert [f["validate"] for f in r["inner_folds"]] == sorted({"grid", "jelly", "l"} - {fold})
-        assert r["candidates"] == len(r["inner_accuracy"]) == n * len(sail_eval.INNER_DROPPED) * len(
-            sail_eval.INNER_EPOCHS)
+        assert (
+            r["candidates"]
+            == len(r["inner_accuracy"])
+            == n * len(sail_eval.INNER_DROPPED) * len(sail_eval.INNER_EPOCHS)
+        )
         assert r["chosen_inner_accuracy"] == max(r["inner_accuracy"].values())
 
 
@@ -364,13 +398,19 @@ def test_staged_folds_equal_each_fold_run_on_its_own(tmp_path):
     staged = evaluate_sail(data, "both", progress=False, jobs=1)
     maps = sail_eval.load_sail_maps(data)
     sentences = sail_eval.read_sail_examples(data / "SingleSentence.xml", maps)
-    paragraphs, _ = sail_eval.data_segmentation(sail_eval.read_sail_examples(data / "Paragraph.xml", maps),
-                                                sentences)
+    paragraphs, _ = sail_eval.data_segmentation(sail_eval.read_sail_examples(data / "Paragraph.xml", maps), sentences)
     items = {"single": sail_eval.single_items(sentences), "paragraph": paragraphs}
     for fold in ("grid", "jelly", "l"):
-        own = sail_eval._run_fold(fold, [e for e in sentences if e.map != fold and e.tags],
-                                  {t: [i for i in its if i.map == fold] for t, its in items.items()}, maps[fold],
-                                  CrfChunker, "unknown", "grounded", maps)
+        own = sail_eval._run_fold(
+            fold,
+            [e for e in sentences if e.map != fold and e.tags],
+            {t: [i for i in its if i.map == fold] for t, its in items.items()},
+            maps[fold],
+            CrfChunker,
+            "unknown",
+            "grounded",
+            maps,
+        )
         assert own["inner_selection"] == staged["single"]["inner_selection"][fold]
         for task in ("single", "paragraph"):
             mine = [r for r in staged[task]["predictions"] if r["map"] == fold]
@@ -379,8 +419,10 @@ def test_staged_folds_equal_each_fold_run_on_its_own(tmp_path):
 
 
 def test_counts_keeps_the_count_rows_only(tmp_path):
-    singles = [(m, f"{b}-1", f"on {m} walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
-               for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))]
+    singles = [
+        (m, f"{b}-1", f"on {m} walk to the chair", [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
+        for m, b in (("Grid", 10), ("Jelly", 20), ("L", 30))
+    ]
     data = write_data(tmp_path, singles)
     counts = evaluate_sail(data, "single", actions="counts", progress=False)
     assert [r["front_end"] for r in counts["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import Counter
 
 import pytest
+from conftest import shared_data
 
 from routekit.backend.sail import execute_labels, load_sail_maps, read_sail_examples, sail_pose, sail_triple
 from routekit.backend.sail_eval import (
@@ -25,18 +26,24 @@ from routekit.backend.sail_eval import (
 )
 from routekit.segment.cli import main
 from routekit.segment.errors import UsageError
-from conftest import shared_data
 
 MAPS = ("grid", "jelly", "l")
 
 
 def map_xml(name: str) -> str:
-    nodes = "".join(f'<node x="{x}" y="{y}" item="{"sofa" if (x, y) == (1, 1) else ""}"></node>'
-                    for x in range(3) for y in range(3))
-    edges = "".join(f'<edge node1="{x},{y}" node2="{x + 1},{y}" wall="fish" floor="blue"></edge>'
-                    for x in range(2) for y in range(3))
-    edges += "".join(f'<edge node1="{x},{y}" node2="{x},{y + 1}" wall="tower" floor="wood"></edge>'
-                     for x in range(3) for y in range(2))
+    nodes = "".join(
+        f'<node x="{x}" y="{y}" item="{"sofa" if (x, y) == (1, 1) else ""}"></node>' for x in range(3) for y in range(3)
+    )
+    edges = "".join(
+        f'<edge node1="{x},{y}" node2="{x + 1},{y}" wall="fish" floor="blue"></edge>'
+        for x in range(2)
+        for y in range(3)
+    )
+    edges += "".join(
+        f'<edge node1="{x},{y}" node2="{x},{y + 1}" wall="tower" floor="wood"></edge>'
+        for x in range(3)
+        for y in range(2)
+    )
     return f'<?xml version="1.0"?>\n<map name="{name.capitalize()}"><nodes>{nodes}</nodes><edges>{edges}</edges></map>'
 
 
@@ -46,11 +53,11 @@ def sentences_of(m: str) -> list[tuple[str, str, list]]:
     p, q, r = base, base + 1, base + 2
     return [
         (f"{p}-1", f"on {m} go forward two", [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90)]),  # FE
-        (f"{p}-2", f"on {m} turn right", [(2, 0, 90), (2, 0, 180)]),                             # TR
-        (f"{p}-3", f"on {m} walk forward one", [(2, 0, 180), (2, 1, 180)]),                      # F1
-        (f"{q}-1", f"on {m} face the sofa", [(1, 1, -1), (1, 1, 270)]),                          # no action
-        (f"{r}-1", f"on {m} move forward one", [(0, 2, 90), (1, 2, 90)]),                        # F1; r-2 missing
-        (f"{r}-3", f"on {m} turn left", [(1, 2, 90), (1, 2, 0)]),                                # TL
+        (f"{p}-2", f"on {m} turn right", [(2, 0, 90), (2, 0, 180)]),  # TR
+        (f"{p}-3", f"on {m} walk forward one", [(2, 0, 180), (2, 1, 180)]),  # F1
+        (f"{q}-1", f"on {m} face the sofa", [(1, 1, -1), (1, 1, 270)]),  # no action
+        (f"{r}-1", f"on {m} move forward one", [(0, 2, 90), (1, 2, 90)]),  # F1; r-2 missing
+        (f"{r}-3", f"on {m} turn left", [(1, 2, 90), (1, 2, 0)]),  # TL
     ]
 
 
@@ -58,11 +65,17 @@ def paragraphs_of(m: str) -> list[tuple[str, str, list]]:
     base = {"grid": 10, "jelly": 20, "l": 30}[m]
     return [
         # no sentence punctuation: spaCy keeps this one sentence, the data has three
-        (str(base), f"on {m} go forward two and turn right and walk forward one",
-         [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90), (2, 0, 180), (2, 1, 180)]),
+        (
+            str(base),
+            f"on {m} go forward two and turn right and walk forward one",
+            [(0, 0, -1), (0, 0, 90), (1, 0, 90), (2, 0, 90), (2, 0, 180), (2, 1, 180)],
+        ),
         (str(base + 1), f"on {m} face the sofa", [(1, 1, -1), (1, 1, 270)]),
-        (str(base + 2), f"on {m} move forward one and go on and turn left",
-         [(0, 2, -1), (0, 2, 90), (1, 2, 90), (1, 2, 0)]),
+        (
+            str(base + 2),
+            f"on {m} move forward one and go on and turn left",
+            [(0, 2, -1), (0, 2, 90), (1, 2, 90), (1, 2, 0)],
+        ),
         (str(base + 3), f"on {m} you are there", [(2, 2, -1), (2, 2, 0)]),  # no single sentences at all
     ]
 
@@ -71,8 +84,10 @@ def examples_xml(rows, paragraph: bool) -> str:
     out = ['<?xml version="1.0"?>\n<examples>']
     for m, (ident, text, path) in rows:
         extra = f' start="({path[0][0]}, {path[0][1]})" end="({path[-1][0]}, {path[-1][1]})"' if paragraph else ""
-        out.append(f'<example id="{ident}" map="{m.capitalize()}"{extra}><instruction filename="x.txt">{text}'
-                   f'</instruction><path>{path}</path></example>')
+        out.append(
+            f'<example id="{ident}" map="{m.capitalize()}"{extra}><instruction filename="x.txt">{text}'
+            f"</instruction><path>{path}</path></example>"
+        )
     return "\n".join(out + ["</examples>"])
 
 
@@ -82,9 +97,11 @@ def data(tmp_path):
     for m in MAPS:
         (tmp_path / "maps" / f"map-{m}.xml").write_text(map_xml(m))
     (tmp_path / "SingleSentence.xml").write_text(
-        examples_xml([(m, s) for m in MAPS for s in sentences_of(m)], paragraph=False))
+        examples_xml([(m, s) for m in MAPS for s in sentences_of(m)], paragraph=False)
+    )
     (tmp_path / "Paragraph.xml").write_text(
-        examples_xml([(m, p) for m in MAPS for p in paragraphs_of(m)], paragraph=True))
+        examples_xml([(m, p) for m in MAPS for p in paragraphs_of(m)], paragraph=True)
+    )
     return tmp_path
 
 
@@ -173,13 +190,15 @@ def test_start_heading_conventions():
 
 def script_for(m: str, *, wrong_heading: bool = False, wrong_place: bool = False) -> dict:
     """Gold-equivalent tags for every sentence of map m; optionally TL for "turn right", F2 for "walk forward one"."""
-    return dict([
-        tags(f"on {m} go forward two", ("FE", 3)),
-        tags(f"on {m} turn right", ("TL" if wrong_heading else "TR", 2)),
-        tags(f"on {m} walk forward one", ("F2" if wrong_place else "F1", 3)),
-        tags(f"on {m} move forward one", ("F1", 3)),
-        tags(f"on {m} turn left", ("TL", 2)),
-    ])
+    return dict(
+        [
+            tags(f"on {m} go forward two", ("FE", 3)),
+            tags(f"on {m} turn right", ("TL" if wrong_heading else "TR", 2)),
+            tags(f"on {m} walk forward one", ("F2" if wrong_place else "F1", 3)),
+            tags(f"on {m} move forward one", ("F1", 3)),
+            tags(f"on {m} turn left", ("TL", 2)),
+        ]
+    )
 
 
 def scripted(**kw):
@@ -278,8 +297,9 @@ def test_paragraphs_with_gaps_or_no_sentences_stay_in_the_denominator(data):
     # 12's missing sentence made no move, so the gap loses nothing; 13 runs nothing and its path only turns in
     # place, so the place is right
     assert rows_of(result)["scripted"]["per_map"] == {m: 100.0 for m in MAPS}
-    elsewhere = evaluate_sail(data, "paragraph", start_heading="given", front_end=scripted(wrong_place=True),
-                              progress=False)
+    elsewhere = evaluate_sail(
+        data, "paragraph", start_heading="given", front_end=scripted(wrong_place=True), progress=False
+    )
     assert rows_of(elsewhere)["scripted"]["accuracy"] == 75.0
     assert {r["id"] for r in elsewhere["failures"]["scripted"]} == {"10", "20", "30"}
     # unknown start heading: the first heading of the drawn order from which every sentence executes
@@ -321,11 +341,17 @@ def test_cli_json_states_the_protocol(data, capsys):
     out = json.loads(capsys.readouterr().out)
     assert (out["criterion"], out["segmentation"], out["start_heading"]) == ("place", "data", "unknown")
     assert out["actions"] == "grounded"
-    assert [r["front_end"] for r in out["rows"]] == ["stand-still", "crf", "crf+paper-viterbi", "crf+constrained",
-                                                     "crf+grounded"]
+    assert [r["front_end"] for r in out["rows"]] == [
+        "stand-still",
+        "crf",
+        "crf+paper-viterbi",
+        "crf+constrained",
+        "crf+grounded",
+    ]
     assert all(set(r) == {"front_end", "accuracy", "per_map"} for r in out["rows"])
-    assert main(["sail", "eval", "--data", str(data), "--criterion", "place", "--start-heading", "given",
-                 "--json"]) == 0
+    assert (
+        main(["sail", "eval", "--data", str(data), "--criterion", "place", "--start-heading", "given", "--json"]) == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert (out["task"], out["criterion"], out["start_heading"]) == ("single", "place", "given")
     assert main(["sail", "eval", "--data", str(data), "--markdown"]) == 0
@@ -346,7 +372,8 @@ def test_a_map_without_examples_is_an_error_not_a_zero(data):
     from routekit.segment.errors import DataDirError
 
     (data / "SingleSentence.xml").write_text(
-        examples_xml([(m, s) for m in ("grid", "jelly") for s in sentences_of(m)], paragraph=False))
+        examples_xml([(m, s) for m in ("grid", "jelly") for s in sentences_of(m)], paragraph=False)
+    )
     with pytest.raises(DataDirError, match="no single examples on map 'l'"):
         evaluate_sail(data, front_end=Memoriser, progress=False)
 
@@ -394,8 +421,11 @@ def test_corpus_stand_still_matches_a_direct_count():
         assert rows["all-o"]["per_map"][m] == rows["stand-still"]["per_map"][m]
     assert result["gold_heading_unknown"] == 3
     assert 12 < rows["stand-still"]["accuracy"] < 14
-    draws = Counter(r["start_heading"] for r in result["predictions"]
-                    if r["front_end"] == "stand-still" and not r["start_heading_known"])
+    draws = Counter(
+        r["start_heading"]
+        for r in result["predictions"]
+        if r["front_end"] == "stand-still" and not r["start_heading_known"]
+    )
     assert sum(draws.values()) == 701 and set(draws) == {0, 90, 180, 270} and max(draws.values()) < 701 / 4 + 40
 
 
@@ -405,7 +435,6 @@ def test_corpus_paragraph_segmentation_report():
     report = result["data_segmentation"]
     assert (report["paragraphs"], report["with_gaps"], report["without_sentences"]) == (706, 15, 4)
     assert sum(result["examples"].values()) == 706
-
 
 
 def rescore(data, lines: list[dict]) -> dict:
@@ -426,8 +455,10 @@ def rescore(data, lines: list[dict]) -> dict:
         place = end is not None and (end[0], end[1]) == (last[0], last[1])
         ok = place if line["task"] == "paragraph" else place and (last[2] == -1 or end[2] == last[2])
         hits.setdefault((line["task"], line["front_end"]), {}).setdefault(line["map"], []).append(ok)
-    return {key: round(sum(round(100 * sum(v) / len(v), 2) for v in per_map.values()) / len(per_map), 2)
-            for key, per_map in hits.items()}
+    return {
+        key: round(sum(round(100 * sum(v) / len(v), 2) for v in per_map.values()) / len(per_map), 2)
+        for key, per_map in hits.items()
+    }
 
 
 @pytest.mark.parametrize("heading", ["unknown", "given"])
@@ -437,8 +468,25 @@ def test_predictions_file_rescored_independently_gives_the_json_figures(data, tm
     import xml.etree.ElementTree as ET
 
     out = tmp_path / "predictions.jsonl"
-    assert main(["sail", "eval", "--data", str(data), "--task", "both", "--start-heading", heading,
-                 "--predictions", str(out), "--json", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sail",
+                "eval",
+                "--data",
+                str(data),
+                "--task",
+                "both",
+                "--start-heading",
+                heading,
+                "--predictions",
+                str(out),
+                "--json",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     result = json.loads(capsys.readouterr().out)
     lines = [json.loads(x) for x in out.read_text().splitlines()]
     fields = {"front_end", "task", "map", "id", "start_heading", "start_heading_known", "end", "labels", "goal", "ok"}
@@ -446,12 +494,16 @@ def test_predictions_file_rescored_independently_gives_the_json_figures(data, tm
     rows = {(t, r["front_end"]): r["accuracy"] for t in ("single", "paragraph") for r in result[t]["rows"]}
     assert "crf+grounded" in {f for _, f in rows}
     # one line per task, front end and item
-    assert len(lines) == sum(len(result[t]["rows"]) * sum(result[t]["examples"].values())
-                             for t in ("single", "paragraph"))
+    assert len(lines) == sum(
+        len(result[t]["rows"]) * sum(result[t]["examples"].values()) for t in ("single", "paragraph")
+    )
     assert len({(x["task"], x["front_end"], x["map"], x["id"]) for x in lines}) == len(lines)
     assert rescore(data, lines) == rows
-    starts = {ex.get("id"): ast.literal_eval(ex.find("path").text.strip())
-              for name in ("SingleSentence.xml", "Paragraph.xml") for ex in ET.parse(data / name).getroot().iter("example")}
+    starts = {
+        ex.get("id"): ast.literal_eval(ex.find("path").text.strip())
+        for name in ("SingleSentence.xml", "Paragraph.xml")
+        for ex in ET.parse(data / name).getroot().iter("example")
+    }
     for line in lines:
         path = starts[line["id"]]
         assert line["start_heading_known"] == (path[0][2] != -1)

@@ -4,6 +4,7 @@ import json
 import shutil
 
 import pytest
+from conftest import shared_data
 
 from routekit.segment.errors import DataDirError
 from routekit.segment.labels import Chunk
@@ -18,7 +19,6 @@ from routekit.segment.sdc import (
     to_sdcs,
 )
 from routekit.segment.stata import load_stata_floor
-from conftest import shared_data
 
 
 def sp(tokens, a, b):
@@ -29,17 +29,34 @@ T = "you go out the doors toward the elevators then turn left and walk down the 
 
 
 def test_grouping_shares_a_verb_across_spatial_relations():
-    fields = [("figure", sp(T, 0, 1)), ("verb", sp(T, 1, 2)), ("spatial_relation", sp(T, 2, 3)),
-              ("landmark", sp(T, 3, 5)), ("spatial_relation", sp(T, 5, 6)), ("landmark", sp(T, 6, 8))]
+    fields = [
+        ("figure", sp(T, 0, 1)),
+        ("verb", sp(T, 1, 2)),
+        ("spatial_relation", sp(T, 2, 3)),
+        ("landmark", sp(T, 3, 5)),
+        ("spatial_relation", sp(T, 5, 6)),
+        ("landmark", sp(T, 6, 8)),
+    ]
     a, b = group_fields(fields)
     assert (a.figure.text, a.verb.text, a.spatial_relation.text, a.landmark.text) == ("you", "go", "out", "the doors")
-    assert (b.figure.text, b.verb.text, b.spatial_relation.text, b.landmark.text) == ("you", "go", "toward", "the elevators")
+    assert (b.figure.text, b.verb.text, b.spatial_relation.text, b.landmark.text) == (
+        "you",
+        "go",
+        "toward",
+        "the elevators",
+    )
     assert a.verb is b.verb  # one verb, two SDCs
 
 
 def test_grouping_new_verb_new_sdc_and_lone_verbs():
-    fields = [("verb", sp(T, 9, 11)), ("verb", sp(T, 12, 13)), ("spatial_relation", sp(T, 13, 14)),
-              ("landmark", sp(T, 14, 16)), ("spatial_relation", sp(T, 16, 17)), ("landmark", sp(T, 17, 19))]
+    fields = [
+        ("verb", sp(T, 9, 11)),
+        ("verb", sp(T, 12, 13)),
+        ("spatial_relation", sp(T, 13, 14)),
+        ("landmark", sp(T, 14, 16)),
+        ("spatial_relation", sp(T, 16, 17)),
+        ("landmark", sp(T, 17, 19)),
+    ]
     sdcs = group_fields(fields)
     assert [str(s) for s in sdcs] == [
         "SDC(verb='turn left')",
@@ -50,8 +67,15 @@ def test_grouping_new_verb_new_sdc_and_lone_verbs():
 
 def test_grouping_figure_joins_verb_and_landmarks_split():
     t = "you come to the lobby the stairs".split()
-    (a, b) = group_fields([("figure", sp(t, 0, 1)), ("verb", sp(t, 1, 2)), ("spatial_relation", sp(t, 2, 3)),
-                           ("landmark", sp(t, 3, 5)), ("landmark", sp(t, 5, 7))])
+    (a, b) = group_fields(
+        [
+            ("figure", sp(t, 0, 1)),
+            ("verb", sp(t, 1, 2)),
+            ("spatial_relation", sp(t, 2, 3)),
+            ("landmark", sp(t, 3, 5)),
+            ("landmark", sp(t, 5, 7)),
+        ]
+    )
     assert a.figure.text == "you" and a.verb.text == "come" and a.landmark.text == "the lobby"
     assert b == Sdc(landmark=sp(t, 5, 7))
     with pytest.raises(ValueError):
@@ -64,8 +88,14 @@ def test_training_tags_take_the_innermost_field():
     inner = Sdc(figure=sp(t, 2, 3), verb=sp(t, 3, 4), spatial_relation=sp(t, 4, 5), landmark=sp(t, 5, 7))
     tags = sdc_tags(len(t), [outer, inner])
     assert tags == ["B-V", "B-SR", "B-F", "B-V", "B-SR", "B-L", "I-L"]
-    assert [f for f, _ in spans_from_tags(t, tags)] == ["verb", "spatial_relation", "figure", "verb",
-                                                         "spatial_relation", "landmark"]
+    assert [f for f, _ in spans_from_tags(t, tags)] == [
+        "verb",
+        "spatial_relation",
+        "figure",
+        "verb",
+        "spatial_relation",
+        "landmark",
+    ]
 
 
 def test_scores_strict_lenient_and_per_field():
@@ -146,17 +176,28 @@ def make_floor(root, directions, annotations):
 
 def sdc_xml(*instructions):
     def a(v=(0, 0), sr=(0, 0), l=(0, 0), f=(0, 0)):
-        return (f'<annotation><verb start="{v[0]}" end="{v[1]}"/><spatialRelation start="{sr[0]}" end="{sr[1]}"/>'
-                f'<landmark start="{l[0]}" end="{l[1]}"/><figure start="{f[0]}" end="{f[1]}"/></annotation>')
-    return "<session>" + "".join("<instruction>" + "".join(a(**x) for x in ins) + "</instruction>"
-                                 for ins in instructions) + "</session>"
+        return (
+            f'<annotation><verb start="{v[0]}" end="{v[1]}"/><spatialRelation start="{sr[0]}" end="{sr[1]}"/>'
+            f'<landmark start="{l[0]}" end="{l[1]}"/><figure start="{f[0]}" end="{f[1]}"/></annotation>'
+        )
+
+    return (
+        "<session>"
+        + "".join("<instruction>" + "".join(a(**x) for x in ins) + "</instruction>" for ins in instructions)
+        + "</session>"
+    )
 
 
 def test_loader_on_a_hand_made_floor(tmp_path):
     text = "Walk through the doors."
-    floor = make_floor(tmp_path / "f", [("Subject 01", [text, "Turn left."]), ("Subject 02", ["Go.", "Stop."])],
-                       {0: sdc_xml([{"v": (0, 4), "sr": (5, 12), "l": (13, 22)}], [{"v": (0, 9)}]),
-                        1: sdc_xml([{"v": (0, 2)}], [{"v": (1, 4)}])})
+    floor = make_floor(
+        tmp_path / "f",
+        [("Subject 01", [text, "Turn left."]), ("Subject 02", ["Go.", "Stop."])],
+        {
+            0: sdc_xml([{"v": (0, 4), "sr": (5, 12), "l": (13, 22)}], [{"v": (0, 9)}]),
+            1: sdc_xml([{"v": (0, 2)}], [{"v": (1, 4)}]),
+        },
+    )
     fl = load_stata_floor(floor)
     assert len(fl.directions) == 4 and fl.floor == "Test Floor"
     d = fl.directions[0]
@@ -220,8 +261,10 @@ def _floor_of_rows(folder, dest, rows):
     with open(dest / "directions.csv", "w", newline="", encoding="utf-8") as fh:
         csv.writer(fh).writerows([table[0]] + [table[1 + k] for k in rows])
     for new, k in enumerate(rows):
-        shutil.copy(folder / "annotations" / "stefie10" / f"subject_row_{k:02d}.xml",
-                    dest / "annotations" / "stefie10" / f"subject_row_{new:02d}.xml")
+        shutil.copy(
+            folder / "annotations" / "stefie10" / f"subject_row_{k:02d}.xml",
+            dest / "annotations" / "stefie10" / f"subject_row_{new:02d}.xml",
+        )
     return dest
 
 

@@ -3,9 +3,9 @@
 import json
 
 import pytest
+from conftest import OFFICE, shared_data
 
 from routekit.segment.cli import main
-from conftest import OFFICE, shared_data
 
 
 @pytest.fixture(scope="module")
@@ -23,13 +23,35 @@ def test_train_writes_a_loadable_model(model):
 
 
 def test_tag_prints_tokens_labels_and_chunks(model, capsys):
-    assert main(["segment", "tag", "--model", str(model), "--json",
-                 "Take the first right, then enter the second door on the left."]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                "tag",
+                "--model",
+                str(model),
+                "--json",
+                "Take the first right, then enter the second door on the left.",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["tokens"][:3] == ["Take", "the", "first"] and len(out["labels"]) == len(out["tokens"])
     assert [c["label"] for c in out["chunks"]] == ["GHR1", "EDL2"]
-    assert main(["segment", "tag", "--model", str(model), "Take the first right, then enter the second door",
-                 "on the left."]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                "tag",
+                "--model",
+                str(model),
+                "Take the first right, then enter the second door",
+                "on the left.",
+            ]
+        )
+        == 0
+    )
     rows, chunk_lines = capsys.readouterr().out.rstrip().split("\n\n")
     header, *rows = rows.splitlines()
     assert header.split() == ["token", "tag"]
@@ -50,8 +72,22 @@ def test_template_file_option(tmp_path, capsys):
     tpl = tmp_path / "t.txt"
     tpl.write_text("# words and lower case\nU00:%x[0,0]\nU01:%x[0,lower]\nB\n")
     out = tmp_path / "m.crf"
-    assert main(["segment", "train", str(OFFICE / "c2.jsonl"), "-o", str(out), "--template", str(tpl),
-                 "--max-iterations", "5"]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                "train",
+                str(OFFICE / "c2.jsonl"),
+                "-o",
+                str(out),
+                "--template",
+                str(tpl),
+                "--max-iterations",
+                "5",
+            ]
+        )
+        == 0
+    )
     from routekit.segment.crf import CrfChunker
 
     loaded = CrfChunker.load(out)
@@ -62,8 +98,24 @@ def test_template_file_option(tmp_path, capsys):
 def test_conll2000_slice(tmp_path, capsys):
     folder = shared_data("conll2000")
     pred = tmp_path / "pred.txt"
-    assert main(["segment", "conll", str(folder / "train.txt"), str(folder / "test.txt"), "--limit", "1500",
-                 "--max-iterations", "60", "--predictions", str(pred), "--json"]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                "conll",
+                str(folder / "train.txt"),
+                str(folder / "test.txt"),
+                "--limit",
+                "1500",
+                "--max-iterations",
+                "60",
+                "--predictions",
+                str(pred),
+                "--json",
+            ]
+        )
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
     assert set(res) >= {"precision", "recall", "f1", "train_s", "tag_tokens_per_s"}
     assert res["f1"] > 85  # a sixth of the training data still chunks well

@@ -1,8 +1,9 @@
 """The corpus readers on the public corpora in ../shared/data (skipped without them, unless required)."""
 
+from conftest import shared_data
+
 from routekit.segment.corpus import read_conll
 from routekit.segment.labels import chunks
-from conftest import shared_data
 
 
 def test_conll2000_reads_with_its_own_chunk_types():

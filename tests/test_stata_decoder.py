@@ -9,22 +9,36 @@ import re
 
 import numpy as np
 import pytest
-
 import test_follow_stata as hand
+
 from routekit.backend.stata_places import place_graph
-from routekit.follow.stata_decoder import (FEATURES, GlobalDecoder, decoder_space, grounding, kbest,
-                                           learn_lexicon, sdc_inputs, transition_features, transition_scores,
-                                           viterbi)
+from routekit.follow.stata_decoder import (
+    FEATURES,
+    GlobalDecoder,
+    decoder_space,
+    grounding,
+    kbest,
+    learn_lexicon,
+    sdc_inputs,
+    transition_features,
+    transition_scores,
+    viterbi,
+)
 from routekit.follow.stata_environment import route_name, stata_environment
-from routekit.follow.stata_global import (criteria, evaluate_global, protocol_folds, score_ends, swapped_pairs)
 from routekit.follow.stata_evaluation import stata_folds
+from routekit.follow.stata_global import criteria, evaluate_global, protocol_folds, score_ends, swapped_pairs
 from routekit.segment.cli import main
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
 
 ROUTES = ("R1 to R2", "R3 to R2", "R1 to R3")
-TEXTS = {**hand.TEXTS, "R1 to R3": ("{w} down the hall past the door to the trash.",
-                                    [("{w}", "down", "the hall"), ("", "past", "the door"), ("", "to", "the trash")])}
+TEXTS = {
+    **hand.TEXTS,
+    "R1 to R3": (
+        "{w} down the hall past the door to the trash.",
+        [("{w}", "down", "the hall"), ("", "past", "the door"), ("", "to", "the trash")],
+    ),
+}
 
 
 @pytest.fixture
@@ -95,8 +109,9 @@ def test_viterbi_and_kbest_equal_brute_force(space):
     ok = [j for j, p in enumerate(paths) if final[space.dst[p[-1]]]]
     constrained = viterbi(space, scores, starts, final=final)
     assert constrained.transitions == paths[ok[int(np.argmax(totals[ok]))]]
-    assert [round(d.score, 9) for d in kbest(space, scores, starts, 3, final=final)] == \
-        [round(x, 9) for x in np.sort(totals[ok])[::-1][:3]]
+    assert [round(d.score, 9) for d in kbest(space, scores, starts, 3, final=final)] == [
+        round(x, 9) for x in np.sort(totals[ok])[::-1][:3]
+    ]
 
 
 def test_fast_scores_equal_phi_times_weights(space, floor_dir):
@@ -120,7 +135,8 @@ def test_segments_chain_and_start_at_the_start_region(space, floor_dir):
     d = dec.decode(space, gold[0], dirs[0].start_region)
     assert len(d.segments) == len(gold[0])
     assert space.env.floor.regions[dirs[0].start_region].shape.covers(
-        __import__("shapely").geometry.Point(*space.env.position(d.start)))
+        __import__("shapely").geometry.Point(*space.env.position(d.start))
+    )
     here = d.start
     for seg in d.segments:
         assert seg[0] == here  # each SDC's segment starts where the last ended
@@ -206,22 +222,30 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
     folds = protocol_folds(data, "leave-one-route-out")
     assert sorted(name for name, _, _ in folds) == sorted({route_name(d) for d in data["floor"].directions})
-    out = evaluate_global(data, protocol="leave-one-route-out", progress=False, tagger_factory=_RecordingTagger,
-                          decoder_params={"epoch_candidates": (0, 1)})
+    out = evaluate_global(
+        data,
+        protocol="leave-one-route-out",
+        progress=False,
+        tagger_factory=_RecordingTagger,
+        decoder_params={"epoch_candidates": (0, 1)},
+    )
     from routekit.follow.stata_global import L2_CANDIDATES
 
     # passes and L2 strength chosen together (the marginal learner): every pair scored inside, the choice recorded
-    assert all(set(f["inner_selection"]["inner_success"]) == {f"{e}@{l2:g}" for e in (0, 1) for l2 in L2_CANDIDATES}
-               and f["inner_selection"]["l2"] in L2_CANDIDATES for f in out["folds"])
+    assert all(
+        set(f["inner_selection"]["inner_success"]) == {f"{e}@{l2:g}" for e in (0, 1) for l2 in L2_CANDIDATES}
+        and f["inner_selection"]["l2"] in L2_CANDIDATES
+        for f in out["folds"]
+    )
     dirs = data["floor"].directions
     # per fold (run in order here): the inner selection's fits (one per group of training routes) and the final one
-    per_fold = len(fits) // len(folds)   # two groups per L2 strength, then the final fit
+    per_fold = len(fits) // len(folds)  # two groups per L2 strength, then the final fit
     assert per_fold == 2 * len(L2_CANDIDATES) + 1 and len(fits) == per_fold * len(folds)
     assert len(_RecordingTagger.seen) == len(folds)
     for k, ((name, tr, te), texts) in enumerate(zip(folds, _RecordingTagger.seen)):
         held = {(dirs[i].start_region, dirs[i].goal_region) for i in te}
         allowed = {(dirs[i].start_region, dirs[i].goal_region) for i in tr}
-        for routes in fits[k * per_fold:(k + 1) * per_fold]:
+        for routes in fits[k * per_fold : (k + 1) * per_fold]:
             assert not held & set(routes) and set(routes) <= allowed, name
         assert len(fits[(k + 1) * per_fold - 1]) == len(tr)  # the final fit reads the whole training part
         assert not {dirs[i].text for i in te} & set(texts) and not {" ".join(dirs[i].tokens) for i in te} & set(texts)
@@ -238,8 +262,25 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
 
 def test_policy_eval_leave_one_route_out_and_decode_cli(floor_dir, tmp_path, capsys):
     preds = tmp_path / "pred.jsonl"
-    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--protocol", "leave-one-route-out",
-                 "--predictions", str(preds), "--json", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "eval",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--protocol",
+                "leave-one-route-out",
+                "--predictions",
+                str(preds),
+                "--json",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     result = json.loads(capsys.readouterr().out)
     assert result["protocol_name"] == "leave-one-route-out"
     configs = [r["config"] for r in result["rows"]]
@@ -252,8 +293,24 @@ def test_policy_eval_leave_one_route_out_and_decode_cli(floor_dir, tmp_path, cap
     ok = [env.region_distance(floor.directions[p["id"]].goal_region, p["global-decoder"]) <= 5.0 for p in lines]
     assert round(100 * np.mean(ok), 2) == result["rows"][configs.index("global-decoder")]["success"]
     png = tmp_path / "decoded.png"
-    assert main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--direction", "0", "-o", str(png),
-                 "--json"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "decode",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--direction",
+                "0",
+                "-o",
+                str(png),
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert png.stat().st_size > 10_000 and out["route"] == "R1-R2" and len(out["segments"]) == 4
 
@@ -261,15 +318,23 @@ def test_policy_eval_leave_one_route_out_and_decode_cli(floor_dir, tmp_path, cap
 DOCS = hand.ROOT / "docs" / "stata-decoder.md"
 LORO = hand.ROOT / "notebooks" / "policy_results" / "stata_loro.json"
 START = hand.ROOT / "notebooks" / "policy_results" / "stata.json"
-_KEYS = ("success", "within_10m", "within_15m", "success_centroid", "inside_region", "mean_error_m", "n",
-         "swapped_words_success")
+_KEYS = (
+    "success",
+    "within_10m",
+    "within_15m",
+    "success_centroid",
+    "inside_region",
+    "mean_error_m",
+    "n",
+    "swapped_words_success",
+)
 
 
 def _table(path, marker: str) -> dict:
     """Rows of the first markdown table after ``marker``: first cell (up to " (") -> the other cells."""
     text = path.read_text()
     start = text.index(marker)
-    block = text[start:text.index("\n\n", text.index("|---", start))]
+    block = text[start : text.index("\n\n", text.index("|---", start))]
     rows = {}
     for line in block.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -294,7 +359,7 @@ def test_docs_decoder_tables_are_the_saved_command_output(marker, path):
     saved = _saved_rows(path)
     assert docs and set(docs) <= set(saved)
     for config, cells in docs.items():
-        assert cells[:len(_KEYS)] == _cells(saved[config]), config
+        assert cells[: len(_KEYS)] == _cells(saved[config]), config
 
 
 def test_docs_blind_and_design_route_figures_are_the_saved_per_route_output():
@@ -303,11 +368,15 @@ def test_docs_blind_and_design_route_figures_are_the_saved_per_route_output():
     saved = json.loads(LORO.read_text())["result"]
     design = set(json.loads(START.read_text())["result"]["split"]["train_starts"])
     text = DOCS.read_text()
-    for row, blind_text, design_text in (("global-decoder", "**21.33 %**", "28.00 %"),
-                                         ("global-decoder+gold-sdcs", "16.00 %", "25.34 %")):
+    for row, blind_text, design_text in (
+        ("global-decoder", "**21.33 %**", "28.00 %"),
+        ("global-decoder+gold-sdcs", "16.00 %", "25.34 %"),
+    ):
         per = saved["per_route"][row]
+
         def pooled(keep):
             rs = [r for r in per if keep(r.split("-")[0] in design)]
             return round(sum(per[r]["success"] * per[r]["n"] for r in rs) / sum(per[r]["n"] for r in rs), 2)
+
         assert f"{pooled(lambda d: not d):.2f}" in blind_text and f"{pooled(lambda d: d):.2f}" in design_text
         assert blind_text in text and design_text in text

@@ -7,13 +7,13 @@ import importlib.util
 import json
 
 import pytest
-
 from conftest import ROOT, shared_data
 
 
 def _tables():
-    spec = importlib.util.spec_from_file_location("stata_decoder_tables",
-                                                  ROOT / "tests" / "benchmarks" / "stata_decoder_tables.py")
+    spec = importlib.util.spec_from_file_location(
+        "stata_decoder_tables", ROOT / "tests" / "benchmarks" / "stata_decoder_tables.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -23,8 +23,12 @@ def test_every_results_block_of_the_page_is_its_saved_json():
     mod = _tables()
     text = mod.DOCS.read_text()
     blocks = list(mod._blocks(text))
-    assert {m.group(1) for m in blocks} >= {"stata_decoder_loro", "stata_decoder_unseen",
-                                            "stata_decoder_factors_before", "stata_decoder_design_33"}
+    assert {m.group(1) for m in blocks} >= {
+        "stata_decoder_loro",
+        "stata_decoder_unseen",
+        "stata_decoder_factors_before",
+        "stata_decoder_design_33",
+    }
     for m in blocks:
         assert m.group(2) == mod.render_block(m.group(1)) + "\n", m.group(1)
 

@@ -10,9 +10,9 @@ import warnings
 import networkx as nx
 import numpy as np
 import pytest
+from conftest import shared_data
 from shapely.geometry import LineString, box
 
-from conftest import shared_data
 from routekit.backend import stata_floor
 from routekit.backend.occupancy import read_carmen_map, write_carmen_map
 from routekit.backend.roadmap import free_space, skeleton_roadmap, visible_points
@@ -22,9 +22,9 @@ from routekit.segment.cli import main
 from routekit.segment.errors import DataDirError, MapError
 
 RES = 0.1
-CORRIDOR = (5, 95, 10, 20)   # cells [x0, x1) x [y0, y1): 9 m x 1 m
-DOORWAY = (46, 54, 20, 30)   # 0.8 m wide through the 1 m wall above the corridor
-ROOM = (42, 58, 30, 55)      # 1.6 m x 2.5 m
+CORRIDOR = (5, 95, 10, 20)  # cells [x0, x1) x [y0, y1): 9 m x 1 m
+DOORWAY = (46, 54, 20, 30)  # 0.8 m wide through the 1 m wall above the corridor
+ROOM = (42, 58, 30, 55)  # 1.6 m x 2.5 m
 
 
 def side_room_cells(*, door: bool = True) -> np.ndarray:
@@ -84,8 +84,9 @@ def test_no_edge_through_a_wall():
     assert nx.number_connected_components(closed) == 2  # no doorway: the room is not reachable
     assert not any(LineString([xy(closed, u), xy(closed, v)]).intersects(wall) for u, v in closed.edges)
     open_ = skeleton_roadmap(free_space(side_room_cells()), RES)
-    crossing = [(u, v) for u, v in open_.edges
-                if LineString([xy(open_, u), xy(open_, v)]).intersects(box(0, 2.0, 10, 2.9))]
+    crossing = [
+        (u, v) for u, v in open_.edges if LineString([xy(open_, u), xy(open_, v)]).intersects(box(0, 2.0, 10, 2.9))
+    ]
     assert crossing  # the doorway is used ...
     assert not any(LineString([xy(open_, u), xy(open_, v)]).intersects(wall) for u, v in crossing)  # ... only it
 
@@ -119,9 +120,7 @@ def test_visibility_through_a_doorway_not_through_a_wall():
 # a hand-made floor directory
 
 REGIONS = "tag:R1 polygon:5,10:20,10:20,20:5,20:\ntag:R2 polygon:42,40:58,40:58,55:42,55:\n"
-OBJECTS = ("tag:sofa polygon:45,48:55,48:55,54:45,54:\n"
-           "tag:door point:50,25:\n"
-           "tag:trash point:90,15:\n")
+OBJECTS = "tag:sofa polygon:45,48:55,48:55,54:45,54:\ntag:door point:50,25:\ntag:trash point:90,15:\n"
 
 
 def make_floor_dir(root, cells=None, regions=REGIONS, objects=OBJECTS, routes=("R1 to R2",)):
@@ -162,19 +161,31 @@ def test_floor_directory_objects_regions_and_perception(tmp_path, cache):
     assert floor.distance_to_region("R2", 5.0, 5.0) == 0 and floor.distance_to_region("R2", 5.0, 1.5) > 2
 
 
-@pytest.mark.parametrize("file, text, line, problem", [
-    ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\nR2 polygon:1,1:2,2:3,1:\n", 2, "expected 'tag:NAME"),
-    ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\n\ntag:R1 polygon:1,1:2,2:3,1:\n", 3, "duplicate region 'R1'"),
-    ("regions.tag", "tag:R1 polygon:5,10:20,10:\n", 1, "at least 3 distinct vertices"),
-    ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\ntag:R2 polygon:42,40:42,40:42,40:42,40:\n", 2,
-     "at least 3 distinct vertices, got 1"),
-    ("regions.tag", "tag:R1 polygon:1,1:2,2:3,3:\n", 1, "zero area"),
-    ("regions.tag", "tag:R1 point:5,10:\n", 1, "must be a polygon"),
-    ("objects.tag", "tag:sofa point:1,1:\n# comment\ntag:door point:50,x25:\n", 3, "bad coordinate '50,x25'"),
-    ("objects.tag", "tag:door point:1,1:2,2:\n", 1, "a point needs one x,y"),
-    ("objects.tag", "tag:wall polygon:\n", 1, "a polygon with no vertices"),
-    ("objects.tag", "tag:sofa point:1,1:\ntag:lamp circle:1,1:\n", 2, "expected 'tag:NAME"),
-])
+@pytest.mark.parametrize(
+    "file, text, line, problem",
+    [
+        ("regions.tag", "tag:R1 polygon:5,10:20,10:20,20:\nR2 polygon:1,1:2,2:3,1:\n", 2, "expected 'tag:NAME"),
+        (
+            "regions.tag",
+            "tag:R1 polygon:5,10:20,10:20,20:\n\ntag:R1 polygon:1,1:2,2:3,1:\n",
+            3,
+            "duplicate region 'R1'",
+        ),
+        ("regions.tag", "tag:R1 polygon:5,10:20,10:\n", 1, "at least 3 distinct vertices"),
+        (
+            "regions.tag",
+            "tag:R1 polygon:5,10:20,10:20,20:\ntag:R2 polygon:42,40:42,40:42,40:42,40:\n",
+            2,
+            "at least 3 distinct vertices, got 1",
+        ),
+        ("regions.tag", "tag:R1 polygon:1,1:2,2:3,3:\n", 1, "zero area"),
+        ("regions.tag", "tag:R1 point:5,10:\n", 1, "must be a polygon"),
+        ("objects.tag", "tag:sofa point:1,1:\n# comment\ntag:door point:50,x25:\n", 3, "bad coordinate '50,x25'"),
+        ("objects.tag", "tag:door point:1,1:2,2:\n", 1, "a point needs one x,y"),
+        ("objects.tag", "tag:wall polygon:\n", 1, "a polygon with no vertices"),
+        ("objects.tag", "tag:sofa point:1,1:\ntag:lamp circle:1,1:\n", 2, "expected 'tag:NAME"),
+    ],
+)
 def test_tag_errors_name_file_and_line(tmp_path, cache, capsys, file, text, line, problem):
     root = make_floor_dir(tmp_path / "f")
     (root / "map" / file).write_text(text)
@@ -205,10 +216,13 @@ def test_degenerate_polygon_read_as_a_point_object(tmp_path):
     assert lamp.cells.shape == (1, 2) and lamp.cells.tolist() == [[40.0, 20.0]]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        pillar, rail = parse_tags("tag:pillar polygon:1,1:3,3:1,1:\ntag:rail polygon:0,0:10,0:20,0:",
-                                  resolution=0.1)  # no file: the message says so
-    assert tag_warnings(caught) == ["<string>:1: polygon of 2 distinct vertices read as a point object",
-                                    "<string>:2: polygon of 3 distinct vertices read as a point object (zero area)"]
+        pillar, rail = parse_tags(
+            "tag:pillar polygon:1,1:3,3:1,1:\ntag:rail polygon:0,0:10,0:20,0:", resolution=0.1
+        )  # no file: the message says so
+    assert tag_warnings(caught) == [
+        "<string>:1: polygon of 2 distinct vertices read as a point object",
+        "<string>:2: polygon of 3 distinct vertices read as a point object (zero area)",
+    ]
     assert pillar.cells.tolist() == [[2.0, 2.0]]
     assert rail.kind == "point" and rail.centroid == pytest.approx((1.0, 0.0))  # the mean of the distinct vertices
     with pytest.raises(MapError, match="at least 3 distinct vertices") as info:
@@ -231,7 +245,8 @@ def test_floor_with_a_degenerate_object_polygon_loads_with_one_warning(tmp_path,
     assert main(["map", "show", "--stata", str(root), "--no-cache", "-o", str(tmp_path / "x.png")]) == 0
     err = capsys.readouterr().err.splitlines()
     assert [e for e in err if "warning" in e.lower()] == [
-        f"routekit: warning: {objects_tag}:4: polygon of 1 distinct vertices read as a point object"]
+        f"routekit: warning: {objects_tag}:4: polygon of 1 distinct vertices read as a point object"
+    ]
 
 
 def test_route_naming_a_missing_region(tmp_path, cache):
@@ -354,7 +369,7 @@ def test_real_floor_roadmap(tmp_path, cache):
     # the counts below come from the files, read here independently of the loaders
     tag_lines = lambda f: [s for s in (data / "map" / f).read_text().splitlines() if s.strip()]  # noqa: E731
     assert len(floor.objects) == len(tag_lines("objects.tag"))
-    assert sorted(floor.regions) == sorted(s.split()[0][len("tag:"):] for s in tag_lines("regions.tag"))
+    assert sorted(floor.regions) == sorted(s.split()[0][len("tag:") :] for s in tag_lines("regions.tag"))
     with open(data / "directions.csv", newline="") as fh:
         header = next(csv.reader(fh))
     routes = [tuple(h.replace(" to ", " ").split()) for h in header if " to " in h]
@@ -371,7 +386,7 @@ def test_real_floor_roadmap(tmp_path, cache):
         inside = floor.region_nodes(name)
         gap = min(floor.distance_to_region(name, *xy(g, n)) for n in g)
         assert inside or gap < 1.0, name
-    for start, goal in floor.routes:
+    for start, _goal in floor.routes:
         assert floor.region_nodes(start), start  # every route starts on the roadmap
 
 
@@ -405,12 +420,12 @@ def test_stata_map_picture_has_a_legend_and_legible_labels_that_do_not_overlap(t
         for text, size, _ in labels:
             assert size * stata_floor.SAVE_DPI / 72 >= 15, text
         for i, (a, _, box_a) in enumerate(labels):
-            for b, _, box_b in labels[i + 1:]:
+            for b, _, box_b in labels[i + 1 :]:
                 assert not box_a.overlaps(box_b), (a, b)
         markers = point_boxes(ax, [(p.x, p.y) for p in places.places.values()], 6)
-        for text, _, box in labels:
+        for text, _, label_box in labels:
             if text not in floor.regions:
-                assert not any(box.overlaps(m) for m in markers), text
+                assert not any(label_box.overlaps(m) for m in markers), text
     finally:
         plt.close(fig)
 
@@ -424,7 +439,7 @@ def test_real_floor_picture_labels_do_not_overlap(tmp_path, cache):
         labels = _stata_labels(fig)
         assert len(labels) >= 100  # most objects keep a name
         for i, (a, _, box_a) in enumerate(labels):
-            for b, _, box_b in labels[i + 1:]:
+            for b, _, box_b in labels[i + 1 :]:
                 assert not box_a.overlaps(box_b), (a, b)
     finally:
         plt.close(fig)

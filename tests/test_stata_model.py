@@ -12,19 +12,24 @@ from types import SimpleNamespace
 
 import pytest
 from shapely.geometry import Point
+from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3, R3 to R2)
 
 from routekit.follow import stata_model
 from routekit.follow.stata_environment import route_name, stata_environment
 from routekit.follow.stata_evaluation import gold_annotator
 from routekit.follow.stata_global import space_of, swapped_pairs
-from routekit.follow.stata_model import (DecoderModel, evaluate_model, load_model, read_model_document,
-                                         save_model, train_model)
+from routekit.follow.stata_model import (
+    DecoderModel,
+    evaluate_model,
+    load_model,
+    read_model_document,
+    save_model,
+    train_model,
+)
 from routekit.segment.cli import main
 from routekit.segment.errors import ModelError
 from routekit.segment.stata import load_stata_floor
 from routekit.segment.tokenize import tokenize
-
-from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3, R3 to R2)
 
 TEXT = "Walk down the hall past the whiteboard. Go through the door into the room with the sofa."
 
@@ -41,7 +46,7 @@ def trained(floor_dir, tmp_path):  # noqa: F811
 def _rewrite(path, edit, *, rehash: bool) -> None:
     """Edit the model file's JSON document in place; with ``rehash`` its checksum is made to fit again."""
     raw = path.read_bytes()
-    doc = json.loads(raw[len(stata_model.MODEL_MAGIC):])
+    doc = json.loads(raw[len(stata_model.MODEL_MAGIC) :])
     edit(doc)
     if rehash:
         doc.pop("sha256")
@@ -66,17 +71,25 @@ def test_round_trip_decodes_as_the_trained_decoder(floor_dir, trained):  # noqa:
             for heading in (None, 90.0):
                 a = model.decoder.decode(space, sdcs, start, heading=heading)
                 b = back.decoder.decode(space, sdcs, start, heading=heading)
-                assert (b.end, b.segments, b.start_heading, b.transitions) == \
-                    (a.end, a.segments, a.start_heading, a.transitions), (k, start, heading)
+                assert (b.end, b.segments, b.start_heading, b.transitions) == (
+                    a.end,
+                    a.segments,
+                    a.start_heading,
+                    a.transitions,
+                ), (k, start, heading)
                 assert b.score == a.score
 
 
 def test_training_data_records_every_file_read(floor_dir, trained):  # noqa: F811
     model, _ = trained
     files = {f["path"]: f["sha256"] for f in model.training_data}
-    expected = ["directions.csv", *sorted(str(p.relative_to(floor_dir)) for p in
-                                          (floor_dir / "annotations").glob("*/subject_row_*.xml")),
-                "map/occupancy.cmf.gz", "map/objects.tag", "map/regions.tag"]
+    expected = [
+        "directions.csv",
+        *sorted(str(p.relative_to(floor_dir)) for p in (floor_dir / "annotations").glob("*/subject_row_*.xml")),
+        "map/occupancy.cmf.gz",
+        "map/objects.tag",
+        "map/regions.tag",
+    ]
     assert list(files) == expected
     for rel, digest in files.items():
         assert digest == hashlib.sha256((floor_dir / rel).read_bytes()).hexdigest()
@@ -94,8 +107,9 @@ def _one_line_error(capsys, argv) -> str:
 def test_a_tampered_file_or_another_version_is_refused_in_one_line(floor_dir, trained, change, capsys):  # noqa: F811
     _, path = trained
     if change == "weight":  # one weight edited, the checksum left as it was
-        _rewrite(path, lambda d: d["decoder"]["weights"][0].__setitem__(0, d["decoder"]["weights"][0][0] + 0.5),
-                 rehash=False)
+        _rewrite(
+            path, lambda d: d["decoder"]["weights"][0].__setitem__(0, d["decoder"]["weights"][0][0] + 0.5), rehash=False
+        )
         problem = "decoder model checksum mismatch: the file was edited or truncated"
     else:  # a consistent file of another version
         _rewrite(path, lambda d: d.__setitem__("version", 2), rehash=True)
@@ -103,8 +117,24 @@ def test_a_tampered_file_or_another_version_is_refused_in_one_line(floor_dir, tr
     with pytest.raises(ModelError) as exc:
         load_model(path)
     assert str(exc.value) == f"{path}: {problem}"
-    line = _one_line_error(capsys, ["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model",
-                                    str(path), "--text", TEXT, "--start", "R1", "--json"])
+    line = _one_line_error(
+        capsys,
+        [
+            "policy",
+            "decode",
+            "--env",
+            "stata",
+            "--data",
+            str(floor_dir),
+            "--model",
+            str(path),
+            "--text",
+            TEXT,
+            "--start",
+            "R1",
+            "--json",
+        ],
+    )
     assert line == f"routekit: error: {path}: {problem}"
 
 
@@ -120,19 +150,47 @@ def test_a_policy_file_a_crf_model_and_a_truncated_file_are_refused(trained, tmp
     model.tagger.save(crf)
     cut = tmp_path / "cut.decoder"
     cut.write_bytes(path.read_bytes()[:-4000])
-    for bad, words in ((policy, "is a routekit policy file"), (crf, "is a routekit CRF model file"),
-                       (cut, "not readable JSON"), (tmp_path / "missing", "no such model file")):
+    for bad, words in (
+        (policy, "is a routekit policy file"),
+        (crf, "is a routekit CRF model file"),
+        (cut, "not readable JSON"),
+        (tmp_path / "missing", "no such model file"),
+    ):
         with pytest.raises(ModelError) as exc:
             read_model_document(bad)
         assert words in str(exc.value) and str(bad) in str(exc.value) and "\n" not in str(exc.value)
 
 
-def test_decode_text_path_starts_in_the_start_region_with_the_taggers_sdcs(floor_dir, trained, tmp_path,  # noqa: F811
-                                                                           capsys):
+def test_decode_text_path_starts_in_the_start_region_with_the_taggers_sdcs(
+    floor_dir,
+    trained,
+    tmp_path,  # noqa: F811
+    capsys,
+):
     model, path = trained
     png = tmp_path / "typed.png"
-    assert main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--text",
-                 TEXT, "--start", "R3", "--json", "-o", str(png)]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "decode",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--model",
+                str(path),
+                "--text",
+                TEXT,
+                "--start",
+                "R3",
+                "--json",
+                "-o",
+                str(png),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     env = stata_environment(floor_dir)
     assert env.floor.regions["R3"].shape.covers(Point(*out["path"][0]))
@@ -144,7 +202,7 @@ def test_decode_text_path_starts_in_the_start_region_with_the_taggers_sdcs(floor
     for s in out["sdcs"]:
         assert s["end"] in out["path"][at:]
         at = out["path"].index(s["end"], at)
-        assert s["span_text"] == " ".join(out["tokens"][s["span"][0]:s["span"][1]])
+        assert s["span_text"] == " ".join(out["tokens"][s["span"][0] : s["span"][1]])
         for g in s["grounded"]:
             assert env.floor.objects[g["object"]].name == g["name"]
     assert out["sdcs"][-1]["end"] == out["path"][-1] == out["end_xy"]
@@ -155,8 +213,28 @@ def test_decode_text_heading_picks_the_nearest_start_facing(floor_dir, trained, 
     _, path = trained
     headings = set()
     for given in (0.0, 180.0):
-        assert main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--text",
-                     TEXT, "--start", "R1", "--heading", str(given), "--json"]) == 0
+        assert (
+            main(
+                [
+                    "policy",
+                    "decode",
+                    "--env",
+                    "stata",
+                    "--data",
+                    str(floor_dir),
+                    "--model",
+                    str(path),
+                    "--text",
+                    TEXT,
+                    "--start",
+                    "R1",
+                    "--heading",
+                    str(given),
+                    "--json",
+                ]
+            )
+            == 0
+        )
         out = json.loads(capsys.readouterr().out)
         assert abs((out["start_heading"] - given + 180) % 360 - 180) <= 45  # R1's corridor runs east-west
         headings.add(out["start_heading"])
@@ -165,11 +243,27 @@ def test_decode_text_heading_picks_the_nearest_start_facing(floor_dir, trained, 
 
 def test_decode_text_unknown_region_lists_the_valid_ones(floor_dir, trained, capsys):  # noqa: F811
     _, path = trained
-    status = main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--text",
-                   TEXT, "--start", "R99", "--json"])
+    status = main(
+        [
+            "policy",
+            "decode",
+            "--env",
+            "stata",
+            "--data",
+            str(floor_dir),
+            "--model",
+            str(path),
+            "--text",
+            TEXT,
+            "--start",
+            "R99",
+            "--json",
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
-    assert status == 2 and err == [f"routekit: error: no region 'R99' in {floor_dir / 'map' / 'regions.tag'} "
-                                   f"(valid: R1, R2, R3)"]
+    assert status == 2 and err == [
+        f"routekit: error: no region 'R99' in {floor_dir / 'map' / 'regions.tag'} (valid: R1, R2, R3)"
+    ]
 
 
 def test_decode_text_reads_the_map_not_the_directions(floor_dir, trained, monkeypatch, capsys):  # noqa: F811
@@ -186,8 +280,26 @@ def test_decode_text_reads_the_map_not_the_directions(floor_dir, trained, monkey
         raise AssertionError("--text read the floor's directions")
 
     monkeypatch.setattr(st, "load_stata_floor", no_directions)
-    assert main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--text",
-                 TEXT, "--start", "R1", "--json"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "decode",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--model",
+                str(path),
+                "--text",
+                TEXT,
+                "--start",
+                "R1",
+                "--json",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["sdcs"]
 
 
@@ -227,8 +339,9 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
         assert dirs[j].goal_region != dirs[i].goal_region and dirs[j].start_region == dirs[i].start_region
     # every decode, own words or the partner's, starts from the test direction's own start region
     starts = [s for _, s in grounder.calls]
-    assert sorted(starts) == sorted(dirs[i].start_region for i in gold for _ in range(2 if i in pairs else 1)
-                                    for _ in range(3))
+    assert sorted(starts) == sorted(
+        dirs[i].start_region for i in gold for _ in range(2 if i in pairs else 1) for _ in range(3)
+    )
     for row in stata_model.MODEL_ROWS:
         r = rows[row]
         assert r["success"] == 100.0 and r["n"] == len(dirs)
@@ -249,8 +362,25 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
 def test_policy_eval_model_rows_rescored_from_the_predictions(floor_dir, trained, tmp_path, capsys):  # noqa: F811
     _, path = trained
     preds = tmp_path / "pred.jsonl"
-    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--json",
-                 "--quiet", "--predictions", str(preds)]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "eval",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--model",
+                str(path),
+                "--json",
+                "--quiet",
+                "--predictions",
+                str(preds),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert [r["config"] for r in out["rows"]] == [*stata_model.MODEL_ROWS, "random-destination"]
     assert out["trained_on_this_floor"] is True
@@ -274,17 +404,50 @@ def test_train_on_two_floors_tags_with_both_and_decodes_with_the_first(floor_dir
     second = tmp_path / "second"
     shutil.copytree(floor_dir, second)
     out = tmp_path / "two.decoder"
-    assert main(["policy", "train", "--env", "stata", "--config", "global-decoder", "--data", str(floor_dir),
-                 "--data", str(second), "-o", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "train",
+                "--env",
+                "stata",
+                "--config",
+                "global-decoder",
+                "--data",
+                str(floor_dir),
+                "--data",
+                str(second),
+                "-o",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     model = load_model(out)
     assert model.settings["tagger_directions"] == 18 and model.settings["decoder_directions"] == 9
     assert model.settings["tagger_floors"] == [floor_dir.name, second.name]
     assert model.settings["decoder_floor"] == floor_dir.name
-    assert not hasattr(model.decoder, "fitted_on_") or not model.decoder.fitted_on_   # no region names stored
+    assert not hasattr(model.decoder, "fitted_on_") or not model.decoder.fitted_on_  # no region names stored
     assert {f["floor"] for f in model.training_data} == {floor_dir.name, second.name}
     capsys.readouterr()
-    assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--data", str(second), "-o",
-                 str(tmp_path / "p.json")]) == 2
+    assert (
+        main(
+            [
+                "policy",
+                "train",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--data",
+                str(second),
+                "-o",
+                str(tmp_path / "p.json"),
+            ]
+        )
+        == 2
+    )
     assert "--data is given once" in capsys.readouterr().err
 
 
@@ -294,8 +457,24 @@ def test_decode_direction_with_a_model_uses_its_decoder(floor_dir, trained, caps
 
     model, path = trained
     monkeypatch.setattr(stata_global, "train_decoder", lambda *a, **k: pytest.fail("trained a decoder"))
-    assert main(["policy", "decode", "--env", "stata", "--data", str(floor_dir), "--model", str(path),
-                 "--direction", "2", "--json"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "decode",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--model",
+                str(path),
+                "--direction",
+                "2",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     floor = load_stata_floor(floor_dir)
     d = floor.directions[2]
@@ -305,8 +484,11 @@ def test_decode_direction_with_a_model_uses_its_decoder(floor_dir, trained, caps
     assert out["segments"] == [list(s) for s in expected.segments]
 
 
-def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(floor_dir, trained,  # noqa: F811
-                                                                        monkeypatch):
+def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(
+    floor_dir,
+    trained,  # noqa: F811
+    monkeypatch,
+):
     """A space loaded from the disk cache has every field of a fresh build and decodes the same; a map file
     changed gives another cache entry."""
     from dataclasses import fields
@@ -347,7 +529,8 @@ def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(floor_dir
 
 
 def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start_region(  # noqa: F811
-        floor_dir, trained, tmp_path, monkeypatch):
+    floor_dir, trained, tmp_path, monkeypatch
+):
     import matplotlib.pyplot as plt
 
     from routekit.follow.draw import draw_decoded
@@ -360,8 +543,9 @@ def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start
     assert any(grounded)
     figures, close = [], plt.close
     monkeypatch.setattr(plt, "close", figures.append)
-    out = draw_decoded(env, decoded, sdcs, None, tmp_path / "t.png", title="typed", caption=TEXT,
-                       grounded=grounded, start_region="R1")
+    out = draw_decoded(
+        env, decoded, sdcs, None, tmp_path / "t.png", title="typed", caption=TEXT, grounded=grounded, start_region="R1"
+    )
     assert out.stat().st_size > 10_000
     ax = figures[0].axes[0]
     texts = [t.get_text() for t in ax.texts]
@@ -376,7 +560,8 @@ def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start
 
 
 def test_eval_on_a_floor_without_annotations_tests_every_direction_without_the_gold_row(  # noqa: F811
-        floor_dir, trained, tmp_path):
+    floor_dir, trained, tmp_path
+):
     model, _ = trained
     bare = tmp_path / "bare"
     shutil.copytree(floor_dir, bare)
@@ -398,8 +583,26 @@ def test_a_typed_sentence_decodes_on_the_map_only_first_floor(trained, capsys): 
 
     _, path = trained
     floor1 = shared_data("stata1-map")
-    assert main(["policy", "decode", "--env", "stata", "--data", str(floor1), "--model", str(path), "--text",
-                 "Go past the elevators and walk to the tables near the windows.", "--start", "R5", "--json"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "decode",
+                "--env",
+                "stata",
+                "--data",
+                str(floor1),
+                "--model",
+                str(path),
+                "--text",
+                "Go past the elevators and walk to the tables near the windows.",
+                "--start",
+                "R5",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     env = stata_environment(floor1)
     start = env.position(region_anchor(env.floor, "R5"))

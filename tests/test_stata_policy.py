@@ -9,10 +9,10 @@ import re
 from dataclasses import replace
 
 import numpy as np
-import pytest
-
 import test_follow_stata as hand
 from conftest import shared_data
+from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor with a third route)
+
 from routekit.backend.maps import Pose
 from routekit.follow import stata_decoder, stata_global, stata_receding
 from routekit.follow.features import FeatureSpace
@@ -25,8 +25,6 @@ from routekit.follow.stata_receding import follow_receding, learned_unknown_cost
 from routekit.segment.cli import main
 from routekit.segment.stata import load_stata_floor
 
-from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor with a third route)
-
 
 def _fitted(floor_dir, train=None):
     env = stata_environment(floor_dir)
@@ -34,8 +32,9 @@ def _fitted(floor_dir, train=None):
     gold = floor.annotations[gold_annotator(floor)]
     space = decoder_space(env)
     train = sorted(gold) if train is None else train
-    dec = GlobalDecoder(epochs=1).fit(space, [(gold[i], floor.directions[i].start_region,
-                                               floor.directions[i].goal_region) for i in train])
+    dec = GlobalDecoder(epochs=1).fit(
+        space, [(gold[i], floor.directions[i].start_region, floor.directions[i].goal_region) for i in train]
+    )
     return env, floor, gold, space, dec
 
 
@@ -76,13 +75,20 @@ def test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions(floo
 
     monkeypatch.setattr(stata_global, "decoder_episodes", recording)
     data = stata_folds(floor_dir, sdc_folds=3, progress=False, cuts="decoder")
-    result = evaluate_stata(floor_dir, prepared=data, rounds=1, configs=["complete", "random-destination"],
-                            protocol="leave-one-route-out", splits=0, progress=False,
-                            decoder_params={"epoch_candidates": (0,)})
+    result = evaluate_stata(
+        floor_dir,
+        prepared=data,
+        rounds=1,
+        configs=["complete", "random-destination"],
+        protocol="leave-one-route-out",
+        splits=0,
+        progress=False,
+        decoder_params={"epoch_candidates": (0,)},
+    )
     dirs = data["floor"].directions
     folds = stata_global.protocol_folds(data, "leave-one-route-out")
     assert len(calls) == len(folds)
-    for (name, tr, te), (indices, fitted_on) in zip(folds, calls):
+    for (_name, tr, te), (indices, fitted_on) in zip(folds, calls):
         held = {(dirs[i].start_region, dirs[i].goal_region) for i in te}
         assert sorted(indices) == sorted(tr) and set(indices).isdisjoint(te)
         assert len(fitted_on) == len(tr) and not held & set(fitted_on)
@@ -95,19 +101,30 @@ def test_start_split_decoder_rows_beside_the_policies_are_the_decoders_own(floor
     """On one fold the decoder rows run as one more task of the policy batch (longest task first): the rows are
     those of :func:`evaluate_global` run on its own, and one worker or two print the same table."""
     data = stata_folds(floor_dir, sdc_folds=3, progress=False, cuts="decoder")
-    params = {"prepared": data, "rounds": 1, "configs": ["random-destination", "supervised", "global-decoder"],
-              "splits": 0, "progress": False, "decoder_params": {"epoch_candidates": (0,)}}
+    params = {
+        "prepared": data,
+        "rounds": 1,
+        "configs": ["random-destination", "supervised", "global-decoder"],
+        "splits": 0,
+        "progress": False,
+        "decoder_params": {"epoch_candidates": (0,)},
+    }
     one = evaluate_stata(floor_dir, jobs=1, **params)
     two = evaluate_stata(floor_dir, jobs=2, **params)
     assert one["rows"] == two["rows"]
-    assert [r["config"] for r in one["rows"]] == ["random-destination", "supervised", "global-decoder",
-                                                  "global-decoder+gold-sdcs", "global-decoder+prior"]
-    alone = stata_global.evaluate_global(data, progress=False, decoder_params={"epoch_candidates": (0,)},
-                                         receding=False)
+    assert [r["config"] for r in one["rows"]] == [
+        "random-destination",
+        "supervised",
+        "global-decoder",
+        "global-decoder+gold-sdcs",
+        "global-decoder+prior",
+    ]
+    alone = stata_global.evaluate_global(
+        data, progress=False, decoder_params={"epoch_candidates": (0,)}, receding=False
+    )
     expected = {r["config"]: r for r in alone["rows"]}["global-decoder"]
     got = {r["config"]: r for r in one["rows"]}["global-decoder"]
-    assert {k: got[k] for k in expected if k != "per_route"} == {k: v for k, v in expected.items()
-                                                                 if k != "per_route"}
+    assert {k: got[k] for k in expected if k != "per_route"} == {k: v for k, v in expected.items() if k != "per_route"}
 
 
 class _Recording:
@@ -170,15 +187,15 @@ def test_receding_horizon_ignores_renamed_unseen_objects():
     space = stata_global.space_of(env)
     train = [i for i in sorted(gold) if route_name(floor.directions[i]) != route_name(floor.directions[0])][:40]
     dec = GlobalDecoder(epochs=0, lexicon=False).fit(
-        space, [(gold[i], floor.directions[i].start_region, floor.directions[i].goal_region) for i in train])
+        space, [(gold[i], floor.directions[i].start_region, floor.directions[i].goal_region) for i in train]
+    )
     for i in (0, 20):
         d = floor.directions[i]
         before = follow_receding(env, space, dec, gold[i], d.start_region, unknown_cost=1.0)
         words = [w for s in gold[i] if s.landmark is not None for w in s.landmark.text.split()] or ["door"]
         names = tuple(" ".join(words) if k not in before.objects else n for k, n in enumerate(space.object_names))
         assert names != space.object_names
-        after = follow_receding(env, replace(space, object_names=names), dec, gold[i], d.start_region,
-                                unknown_cost=1.0)
+        after = follow_receding(env, replace(space, object_names=names), dec, gold[i], d.start_region, unknown_cost=1.0)
         assert after.route == before.route and after.sdc_ends == before.sdc_ends
 
 
@@ -232,8 +249,26 @@ def test_policy_file_keeps_its_planner(floor_dir, tmp_path, capsys):
     from routekit.follow.policy import LinearPolicy
 
     model = tmp_path / "stata.policy.json"
-    assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "-o", str(model),
-                 "--stata-expert", "decoder", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "train",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--rounds",
+                "1",
+                "-o",
+                str(model),
+                "--stata-expert",
+                "decoder",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     policy, _ = LinearPolicy.load(model)
     assert policy.planner and "decoder" in policy.planner and policy.params["stata_expert"] == "decoder"
     back = GlobalDecoder.from_json(policy.planner["decoder"])
@@ -242,13 +277,16 @@ def test_policy_file_keeps_its_planner(floor_dir, tmp_path, capsys):
     space = decoder_space(env)
     gold = floor.annotations[gold_annotator(floor)]
     assert back.decode(space, gold[0], floor.directions[0].start_region).segments
-    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "--json",
-                 "--quiet"]) == 0
+    assert (
+        main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "--json", "--quiet"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["rows"][0]["n"] == len(floor.directions)
     png = tmp_path / "fig6.png"
-    assert main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model),
-                 "-o", str(png)]) == 0
+    assert (
+        main(["policy", "show", "--env", "stata", "--data", str(floor_dir), "--model", str(model), "-o", str(png)]) == 0
+    )
     assert png.stat().st_size > 10_000
 
 
@@ -258,7 +296,7 @@ def test_goal_alignment_ends_in_the_goal_whatever_the_weights(floor_dir):
     env, floor, gold, space, dec = _fitted(floor_dir)
     rng = np.random.default_rng(0)
     missed = 0
-    for trial in range(5):
+    for _trial in range(5):
         dec.weights_ = rng.normal(size=dec.weights_.shape)
         for i in sorted(gold):
             d = floor.directions[i]
@@ -271,8 +309,9 @@ def test_goal_alignment_ends_in_the_goal_whatever_the_weights(floor_dir):
 def _tables():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("stata_policy_tables",
-                                                  hand.ROOT / "tests" / "benchmarks" / "stata_policy_tables.py")
+    spec = importlib.util.spec_from_file_location(
+        "stata_policy_tables", hand.ROOT / "tests" / "benchmarks" / "stata_policy_tables.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -325,11 +364,12 @@ def test_policy_swapped_words_are_scored_against_the_original_goal(floor_dir, mo
         return fold, config, out, [], False
 
     monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
-    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False, configs=["complete"],
-                            protocol="leave-one-route-out")
+    result = evaluate_stata(
+        floor_dir, rounds=1, splits=0, progress=False, configs=["complete"], protocol="leave-one-route-out"
+    )
     row = {r["config"]: r for r in result["rows"]}["complete"]
     assert seen and row["swapped_words_partner_goal"] == 100.0
-    for e in seen:   # the originals' goals are far from the partners'
+    for e in seen:  # the originals' goals are far from the partners'
         i = int(e.id.split("/")[1])
         far = floor.directions[partner[i]].goal_region
         assert env.region_distance(floor.directions[i].goal_region, env.start_node(far)) > env.success_radius

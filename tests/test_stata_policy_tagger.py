@@ -10,8 +10,9 @@ import json
 import shutil
 
 import pytest
-
 import test_follow_stata as hand
+from test_map_only_floor import needs_directions
+
 from routekit.follow import evaluation
 from routekit.follow import policy as policy_module
 from routekit.follow.policy import LinearPolicy
@@ -20,7 +21,6 @@ from routekit.segment.errors import ModelError
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
 from routekit.segment.tokenize import tokenize
-from test_map_only_floor import needs_directions
 
 TEXT = "Walk down the hall past the whiteboard and stop at the sofa."
 
@@ -33,8 +33,26 @@ def trained(tmp_path_factory):
         mp.setenv("ROUTEKIT_CACHE_DIR", str(root / "cache"))
         floor_dir = hand.make_floor(root / "floor")
         path = root / "stata.policy.json"
-        assert main(["policy", "train", "--env", "stata", "--data", str(floor_dir), "--rounds", "1", "--jobs", "1",
-                     "-o", str(path), "--quiet"]) == 0
+        assert (
+            main(
+                [
+                    "policy",
+                    "train",
+                    "--env",
+                    "stata",
+                    "--data",
+                    str(floor_dir),
+                    "--rounds",
+                    "1",
+                    "--jobs",
+                    "1",
+                    "-o",
+                    str(path),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
         yield floor_dir, path
 
 
@@ -61,12 +79,16 @@ def test_the_file_round_trips_with_its_tagger(trained, tmp_path):
     policy, env = LinearPolicy.load(path)
     floor = load_stata_floor(floor_dir)
     gold = floor.annotations["gold"]
-    assert env == "stata" and policy.params["stata_expert"] == "goal" and policy.planner is None   # the default
+    assert env == "stata" and policy.params["stata_expert"] == "goal" and policy.planner is None  # the default
     assert {k: v for k, v in policy.tagger.items() if k != "crf"} == {
-        "floor": floor_dir.name, "directions": len(gold), "gold_annotator": "gold"}
+        "floor": floor_dir.name,
+        "directions": len(gold),
+        "gold_annotator": "gold",
+    }
     # the tagger trained on all the floor's gold SDCs, here independently of the command
-    expected = SdcTagger().fit([list(floor.directions[i].tokens) for i in sorted(gold)],
-                               [gold[i] for i in sorted(gold)])
+    expected = SdcTagger().fit(
+        [list(floor.directions[i].tokens) for i in sorted(gold)], [gold[i] for i in sorted(gold)]
+    )
     texts = [list(d.tokens) for d in floor.directions] + [tokenize(TEXT)]
     tagged = expected.predict(texts)
     assert policy.sdc_tagger(path).predict(texts) == tagged == _file_tagger(path, tmp_path).predict(texts)
@@ -93,13 +115,31 @@ def recorded(monkeypatch):
 
 def _eval(floor_dir, path, capsys) -> dict:
     capsys.readouterr()
-    assert main(["policy", "eval", "--env", "stata", "--data", str(floor_dir), "--model", str(path), "--jobs", "1",
-                 "--json", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "policy",
+                "eval",
+                "--env",
+                "stata",
+                "--data",
+                str(floor_dir),
+                "--model",
+                str(path),
+                "--jobs",
+                "1",
+                "--json",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     return json.loads(capsys.readouterr().out)
 
 
-def test_eval_takes_the_sdcs_from_the_files_tagger_and_reads_no_annotations(trained, tmp_path, monkeypatch,
-                                                                            recorded, capsys):
+def test_eval_takes_the_sdcs_from_the_files_tagger_and_reads_no_annotations(
+    trained, tmp_path, monkeypatch, recorded, capsys
+):
     floor_dir, path = trained
     monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
     bare = tmp_path / "no-annotations"
@@ -134,8 +174,9 @@ def test_a_missing_or_tampered_tagger_is_refused_in_one_line(trained, tmp_path, 
     floor_dir, path = trained
     bad = tmp_path / f"{change}.policy.json"
     if change == "edited":  # the tagger's text edited, the checksum left as it was
-        _rewrite(path, bad, lambda d: d["tagger"].__setitem__("crf", d["tagger"]["crf"][:-8] + "AAAAAAA="),
-                 rehash=False)
+        _rewrite(
+            path, bad, lambda d: d["tagger"].__setitem__("crf", d["tagger"]["crf"][:-8] + "AAAAAAA="), rehash=False
+        )
         problem = "policy file checksum mismatch: the file was edited or truncated"
     elif change == "corrupt":  # one byte of the CRF model inside changed, the policy file's checksum made to fit
 
@@ -148,8 +189,10 @@ def test_a_missing_or_tampered_tagger_is_refused_in_one_line(trained, tmp_path, 
         problem = "malformed policy file (its SDC tagger: model file checksum mismatch (modified or damaged))"
     elif change == "missing":  # a consistent Stata policy file without a tagger (as files written before)
         _rewrite(path, bad, lambda d: d.pop("tagger"), rehash=True)
-        problem = ("policy file carries no SDC tagger (written before policy files kept one, or edited): train it "
-                   "again with `routekit policy train --env stata`")
+        problem = (
+            "policy file carries no SDC tagger (written before policy files kept one, or edited): train it "
+            "again with `routekit policy train --env stata`"
+        )
     else:
         _rewrite(path, bad, lambda d: d.__setitem__("tagger", "AAAA"), rehash=True)
         problem = "malformed policy file (tagger is not an object)"

@@ -11,17 +11,16 @@ import math
 
 import numpy as np
 import pytest
-
 import test_follow_stata as hand
+from test_stata_decoder import _paths, floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3)
+
 from routekit.backend.occupancy import write_carmen_map
 from routekit.follow.stata_decoder import GlobalDecoder, decoder_space, landmark_columns, sdc_inputs
 from routekit.follow.stata_environment import route_name, stata_environment
+from routekit.follow.stata_evaluation import stata_folds
 from routekit.follow.stata_global import evaluate_global, protocol_folds
 from routekit.follow.stata_marginal import expected_features, forward_backward, goal_gradient
-from routekit.follow.stata_evaluation import stata_folds
 from routekit.segment.stata import load_stata_floor
-
-from test_stata_decoder import _paths, floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3)
 
 
 def _fitted(floor_dir, **params):
@@ -146,7 +145,7 @@ def _transformed(src, dst, *, shift=(37, 11)):
     W, H = cells.shape
     dx, dy = shift
     rot = np.ones((H + dx, W + dy), dtype=np.float32)
-    rot[dx:, dy:] = np.rot90(cells)   # new[i, j] = old[j, H - 1 - i]: (x, y) -> (H - 1 - y, x)
+    rot[dx:, dy:] = np.rot90(cells)  # new[i, j] = old[j, H - 1 - i]: (x, y) -> (H - 1 - y, x)
     write_carmen_map(dst / "map" / "occupancy.cmf.gz", rot, hand.RES)
 
     def cell(x, y):
@@ -187,7 +186,7 @@ def test_translating_rotating_and_renaming_a_floor_gives_the_same_decode(floor_d
         assert len(a.segments) == len(b.segments)
         ax, ay = point(*env.position(a.end))
         bx, by = env2.position(b.end)
-        assert math.hypot(ax - bx, ay - by) <= 1.6, (i, a.end, b.end)   # one roadmap spacing
+        assert math.hypot(ax - bx, ay - by) <= 1.6, (i, a.end, b.end)  # one roadmap spacing
         assert [len(s) == 1 for s in a.segments] == [len(s) == 1 for s in b.segments]
 
 
@@ -199,7 +198,7 @@ def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_di
     for key in itertools.chain(dec.vocabulary_, (w for w, _ in dec.lexicon_)):
         assert key not in env.floor.regions
     labels = {t.name.lower() for t in env.floor.objects}
-    assert dec.lexicon_ and all(t in labels for _, t in dec.lexicon_)   # words against labels, not instances
+    assert dec.lexicon_ and all(t in labels for _, t in dec.lexicon_)  # words against labels, not instances
     assert "fitted_on" not in dec.to_json()
 
 
@@ -213,22 +212,28 @@ def test_unseen_regions_folds_never_train_on_a_route_sharing_a_region(floor_dir)
         regions = {dirs[i].start_region for i in te} | {dirs[i].goal_region for i in te}
         assert {route_name(dirs[i]) for i in te} == {name}
         assert all(not ({dirs[i].start_region, dirs[i].goal_region} & regions) for i in tr)
-        assert set(tr) <= set(loro[name])   # never more than leave-one-route-out trains on
+        assert set(tr) <= set(loro[name])  # never more than leave-one-route-out trains on
     # on this floor every route shares a region with another: R1-R2 and R1-R3 share R1, R3-R2 and R1-R2 share R2
     assert all(len(tr) < len(loro[n]) for n, tr, _ in folds)
 
 
 def test_each_half_of_the_swapped_control_is_scored_against_its_own_goal(floor_dir):  # noqa: F811
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
-    out = evaluate_global(data, protocol="leave-one-route-out", progress=False, predictions=True, receding=False,
-                          decoder_params={"epoch_candidates": (0,)})
+    out = evaluate_global(
+        data,
+        protocol="leave-one-route-out",
+        progress=False,
+        predictions=True,
+        receding=False,
+        decoder_params={"epoch_candidates": (0,)},
+    )
     env, floor = data["env"], data["floor"]
     preds = out["predictions"]
     rows = {r["config"]: r for r in out["rows"]}
     for row in ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior"):
         sw = [p for p in preds if p["swapped:" + row] is not None]
         assert sw
-        for p in sw:   # the pair shares the start and differs in the goal
+        for p in sw:  # the pair shares the start and differs in the goal
             a, b = floor.directions[p["id"]], floor.directions[p["partner"]]
             assert a.start_region == b.start_region and a.goal_region != b.goal_region
             assert p["partner_goal"] == b.goal_region

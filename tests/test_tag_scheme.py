@@ -5,7 +5,8 @@ import json
 
 import pycrfsuite
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from routekit.backend.crf_scores import crf_arrays
 from routekit.segment.cli import main
@@ -38,7 +39,7 @@ def test_bioes_keeps_the_chunks(seq):
             assert bioes[c.start] == f"S-{c.label}"
         else:
             assert (bioes[c.start], bioes[c.end - 1]) == (f"B-{c.label}", f"E-{c.label}")
-            assert all(t == f"I-{c.label}" for t in bioes[c.start + 1:c.end - 1])
+            assert all(t == f"I-{c.label}" for t in bioes[c.start + 1 : c.end - 1])
     assert [t == "O" for t in bioes] == [t == "O" for t in seq]
 
 
@@ -112,7 +113,22 @@ def test_conll_command_trains_on_bioes(tmp_path, capsys, monkeypatch):
             return super().fit(X, y, **kw)
 
     monkeypatch.setattr(conll2000, "CrfChunker", Recording)
-    assert main(["segment", "conll", str(train), "--holdout", "0.2", "--tag-scheme", "bioes",
-                 "--max-iterations", "20", "--json"]) == 0
+    assert (
+        main(
+            [
+                "segment",
+                "conll",
+                str(train),
+                "--holdout",
+                "0.2",
+                "--tag-scheme",
+                "bioes",
+                "--max-iterations",
+                "20",
+                "--json",
+            ]
+        )
+        == 0
+    )
     res = json.loads(capsys.readouterr().out)
     assert seen == ["bioes"] and res["tag_scheme"] == "bioes" and res["f1"] == 100.0

@@ -11,13 +11,12 @@ import itertools
 
 import numpy as np
 import pycrfsuite
-import pytest
+from conftest import OFFICE, shared_data
 
 from routekit.segment.corpus import read_conll, read_corpus
 from routekit.segment.crf import CrfChunker, as_columns
 from routekit.segment.crfsuite_model import read_crfsuite_model
 from routekit.segment.tagging import TemplateTagger, batch_viterbi
-from conftest import OFFICE, shared_data
 
 
 def crfsuite_tags(model, X):
@@ -73,7 +72,7 @@ def test_batch_viterbi_matches_crfsuite_loops_with_ties():
         pos = 0
         for n in lengths:
             if n:
-                assert got[pos:pos + n].tolist() == crf1dc_viterbi(state[pos:pos + n], trans)
+                assert got[pos : pos + n].tolist() == crf1dc_viterbi(state[pos : pos + n], trans)
             pos += n
 
 
@@ -81,8 +80,9 @@ def test_office_corpus_tags_equal_crfsuite():
     corpus = read_corpus(OFFICE)
     train = corpus[0::2]
     for template in ("paper", "rich"):
-        model = CrfChunker(template=template, max_iterations=40).fit([i.sequence() for i in train],
-                                                                    [list(i.labels) for i in train])
+        model = CrfChunker(template=template, max_iterations=40).fit(
+            [i.sequence() for i in train], [list(i.labels) for i in train]
+        )
         held = [i.sequence() for i in corpus[1::2]] + [[]]
         want = both_paths(model, held)
         assert model.predict(held) == want  # a call of over COMPILE_AFTER_TOKENS tokens: the compiled path
@@ -92,21 +92,31 @@ def test_office_corpus_tags_equal_crfsuite():
 def test_conll_slice_tags_equal_crfsuite():
     train = read_conll(shared_data("conll2000") / "train.txt", inventory=None)[:400]
     test = read_conll(shared_data("conll2000") / "test.txt", inventory=None)[:300]
-    model = CrfChunker(template="conll", c1=0, c2=1, max_iterations=30).fit([s.sequence() for s in train],
-                                                                           [list(s.labels) for s in train])
+    model = CrfChunker(template="conll", c1=0, c2=1, max_iterations=30).fit(
+        [s.sequence() for s in train], [list(s.labels) for s in train]
+    )
     both_paths(model, [s.sequence() for s in test])
 
 
 def test_values_holding_the_separators_parse_every_way():
     """Tokens with ``/``, ``//`` and ``!`` in them, lines joining values with those, with nothing, and ending in a
     literal: an attribute string several value tuples make is found from each of them."""
-    template = ["U00:", "U01:%x[0,0]", "U02:%x[-1,0]/%x[0,0]", "U03:%x[0,0]%x[1,0]", "U04:%x[0,0]//%x[1,0]!",
-                "U05:%x[0,lower]/%x[0,pos]/%x[1,suffix2]", "B"]
+    template = [
+        "U00:",
+        "U01:%x[0,0]",
+        "U02:%x[-1,0]/%x[0,0]",
+        "U03:%x[0,0]%x[1,0]",
+        "U04:%x[0,0]//%x[1,0]!",
+        "U05:%x[0,lower]/%x[0,pos]/%x[1,suffix2]",
+        "B",
+    ]
     words = ["a", "a/", "/b", "a//", "b!", "//", "c", "a/b"]
     rng = np.random.default_rng(1)
-    X = [[(str(w), str(p)) for w, p in zip(rng.choice(words, n), rng.choice(["N/N", "V", "/"], n))]
-         for n in rng.integers(1, 6, size=60)]
-    y = [[("B-" if k == 0 else "I-") + "GHR1" if rng.random() < .5 else "B-EDSZ" for k in range(len(x))] for x in X]
+    X = [
+        [(str(w), str(p)) for w, p in zip(rng.choice(words, n), rng.choice(["N/N", "V", "/"], n))]
+        for n in rng.integers(1, 6, size=60)
+    ]
+    y = [[("B-" if k == 0 else "I-") + "GHR1" if rng.random() < 0.5 else "B-EDSZ" for k in range(len(x))] for x in X]
     y = [["B-EDSZ" if t == "I-GHR1" and (k == 0 or s[k - 1] == "B-EDSZ") else t for k, t in enumerate(s)] for s in y]
     model = CrfChunker(template=template, max_iterations=30).fit(X, y)
     unseen = [list(itertools.islice(itertools.cycle(X[k] + X[k + 1]), 7)) for k in range(0, 50, 5)]
@@ -118,7 +128,8 @@ def test_exact_ties_go_to_crfsuites_label():
     tie as CRFsuite does (its lowest label id). Ties inside the recursion: the transcription test above."""
     corpus = read_corpus(OFFICE)
     model = CrfChunker(template=["U1:%x[0,0]", "U2:%x[-1,0]/%x[0,0]", "B"], max_iterations=30).fit(
-        [i.sequence() for i in corpus[:30]], [list(i.labels) for i in corpus[:30]])
+        [i.sequence() for i in corpus[:30]], [list(i.labels) for i in corpus[:30]]
+    )
     X = [i.sequence() for i in corpus[30:130]] + [["qqq"], ["qqq", "zzz"]]
     tagging = model.tagging_
     ids, _ = tagging.attribute_ids([as_columns(x) for x in X])
@@ -129,8 +140,10 @@ def test_exact_ties_go_to_crfsuites_label():
 
 def test_small_calls_use_crfsuite_until_compiled():
     corpus = read_corpus(OFFICE)
-    model = CrfChunker(max_iterations=20).fit([i.sequence() for i in corpus[:60]], [list(i.labels) for i in corpus[:60]])
+    model = CrfChunker(max_iterations=20).fit(
+        [i.sequence() for i in corpus[:60]], [list(i.labels) for i in corpus[:60]]
+    )
     one = [corpus[70].sequence()]
     assert model.predict(one) == crfsuite_tags(model, one) and model._tagging is None
-    model.tagging_
+    _ = model.tagging_
     assert model.predict(one) == crfsuite_tags(model, one)

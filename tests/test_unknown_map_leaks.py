@@ -8,6 +8,7 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
+from test_follow_stata import OBJECTS, REGIONS, make_floor
 
 from routekit.backend.maps import Pose
 from routekit.follow.actions import candidate_moves, with_landmarks
@@ -17,10 +18,10 @@ from routekit.follow.rollout import follow_dir
 from routekit.follow.semantic_map import Observation
 from routekit.follow.stata_environment import stata_environment
 from routekit.segment.sdc import Sdc, Span
-from test_follow_stata import OBJECTS, REGIONS, make_floor
 
-SDC = Sdc(verb=Span(None, None, "walk"), spatial_relation=Span(None, None, "down"),
-          landmark=Span(None, None, "the door"))
+SDC = Sdc(
+    verb=Span(None, None, "walk"), spatial_relation=Span(None, None, "down"), landmark=Span(None, None, "the door")
+)
 
 
 def _node_near(env, x, y):
@@ -50,28 +51,28 @@ def floors(tmp_path, monkeypatch):
 def test_a_door_object_beyond_sight_range_changes_no_feature_or_action(floors):
     plain = stata_environment(make_floor(floors / "plain"))
     extra = make_floor(floors / "extra")
-    (extra / "map" / "objects.tag").write_text(OBJECTS + "tag:door point:65,20:\n")   # 5 m along the corridor
+    (extra / "map" / "objects.tag").write_text(OBJECTS + "tag:door point:65,20:\n")  # 5 m along the corridor
     extra = stata_environment(extra)
     pose = Pose(_node_near(plain, 1.0, 1.5), 0.0)
     door_place = _node_near(extra, 6.5, 1.5)
-    assert door_place in extra.door_objects                  # the new door makes a door place ...
+    assert door_place in extra.door_objects  # the new door makes a door place ...
     view = _view(extra, pose)
-    assert door_place in view[2].places                       # ... whose node is seen (10 m) ...
-    assert len(extra.landmarks) - 1 not in view[2].objects    # ... but not its door (5 m)
+    assert door_place in view[2].places  # ... whose node is seen (10 m) ...
+    assert len(extra.landmarks) - 1 not in view[2].objects  # ... but not its door (5 m)
     _same_view(_view(plain, pose), view)
 
 
 def test_regions_other_than_the_start_shape_no_feature_or_action(floors):
     plain = stata_environment(make_floor(floors / "plain"))
-    more = make_floor(floors / "more")   # one more region, in the middle of the corridor (its anchor no other place)
+    more = make_floor(floors / "more")  # one more region, in the middle of the corridor (its anchor no other place)
     (more / "map" / "regions.tag").write_text(REGIONS + "tag:R4 polygon:100,10:120,10:120,20:100,20:\n")
     more = stata_environment(more)
-    assert set(more.places.places) == set(plain.places.places)   # a region makes no place ...
+    assert set(more.places.places) == set(plain.places.places)  # a region makes no place ...
     for x in (4.0, 15.0, 22.0):
         pose = Pose(_node_near(plain, x, 1.5), 0.0)
-        _same_view(_view(plain, pose), _view(more, pose))   # ... and no feature or action
+        _same_view(_view(plain, pose), _view(more, pose))  # ... and no feature or action
     anchor = _node_near(more, 11.0, 1.5)
-    assert anchor in _view(more, Pose(_node_near(more, 4.0, 1.5), 0.0))[2].places   # the anchor was in sight
+    assert anchor in _view(more, Pose(_node_near(more, 4.0, 1.5), 0.0))[2].places  # the anchor was in sight
 
 
 class _Toy(Environment):
@@ -108,12 +109,12 @@ def test_a_corridor_beyond_the_frontier_changes_no_feature():
     turning = _toy([("F", "U")], {"U": (-10, 20)})
     a, b = _row_to(ahead, "F"), _row_to(turning, "F")
     np.testing.assert_array_equal(a, b)
-    assert a[BASE_NAMES.index("dead_end")] == 0.0   # a frontier place: the corridor may go on
+    assert a[BASE_NAMES.index("dead_end")] == 0.0  # a frontier place: the corridor may go on
 
 
 def test_a_side_branch_out_of_sight_is_not_counted():
     plain = _toy([], {})
-    branch = _toy([("X", "B")], {"B": (10, 10)})   # a hallway off X to the right, its far end unseen
+    branch = _toy([("X", "B")], {"B": (10, 10)})  # a hallway off X to the right, its far end unseen
     a, b = _row_to(plain, "F"), _row_to(branch, "F")
     np.testing.assert_array_equal(a, b)
     assert a[BASE_NAMES.index("halls_right")] == 0.0
@@ -128,7 +129,7 @@ def test_a_junction_whose_third_arm_is_unseen_is_no_intersection(floors):
     assert len(arms) >= 3
     smap = env.new_map(Pose(j, 0.0))
     known = set().union(*arms) | {j}
-    smap.observe(Observation(frozenset(known), frozenset(arms[:2]), frozenset()))   # two arms seen, one not
+    smap.observe(Observation(frozenset(known), frozenset(arms[:2]), frozenset()))  # two arms seen, one not
     assert j not in env.observed_crossings(smap)
     assert not env.places.places[j].doors and not env.places.places[j].open_area
     assert not env.is_target(j, smap)
@@ -146,6 +147,7 @@ def test_a_policy_rollout_computes_no_distance_on_the_full_graph(floors, monkeyp
 
     monkeypatch.setattr(type(env), "distance", refuse)
     rng = np.random.default_rng(0)
-    trace = follow_dir(env, ep, FeatureSpace(), lambda B, active, actions, expert: int(rng.integers(len(actions))),
-                       max_steps=12)
+    trace = follow_dir(
+        env, ep, FeatureSpace(), lambda B, active, actions, expert: int(rng.integers(len(actions))), max_steps=12
+    )
     assert len(trace.steps) > 2

@@ -16,21 +16,28 @@ import textwrap
 
 import pycrfsuite
 import pytest
+from conftest import OFFICE
 
 from routekit.segment.cli import main
 from routekit.segment.crf import MODEL_MAGIC, CrfChunker
-from conftest import OFFICE
 
 
 def routekit(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "routekit", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "routekit", *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
 
 
 def wrap(crfsuite_bytes: bytes, params: dict) -> bytes:
     """A routekit model file around any CRFsuite bytes, with a checksum that matches them."""
-    meta = {"format": "routekit-crf", "format_version": 1, "params": params, "classes": [],
-            "crfsuite_bytes": len(crfsuite_bytes), "crfsuite_sha256": hashlib.sha256(crfsuite_bytes).hexdigest()}
+    meta = {
+        "format": "routekit-crf",
+        "format_version": 1,
+        "params": params,
+        "classes": [],
+        "crfsuite_bytes": len(crfsuite_bytes),
+        "crfsuite_sha256": hashlib.sha256(crfsuite_bytes).hexdigest(),
+    }
     return MODEL_MAGIC + json.dumps(meta).encode() + b"\n" + crfsuite_bytes
 
 
@@ -62,8 +69,10 @@ def test_a_zero_label_model_is_an_error_not_a_segfault(tmp_path, debug):
     assert run.returncode == 1, run.stderr
     assert "the model has no labels" in run.stderr
     if not debug:
-        assert run.stderr.splitlines() == [f"routekit: error: {model}: corrupt model file: the model has no labels "
-                                           "(was it trained on an empty corpus?)"]
+        assert run.stderr.splitlines() == [
+            f"routekit: error: {model}: corrupt model file: the model has no labels "
+            "(was it trained on an empty corpus?)"
+        ]
 
 
 def _mutations(raw: bytes, n: int, seed: int):
@@ -78,8 +87,8 @@ def _mutations(raw: bytes, n: int, seed: int):
         else:
             words = 12 if kind > 0.7 else len(b) // 4
             i = 4 * rng.randrange(words)
-            value = rng.choice([0, 1, 2, 255, 2 ** 31, 2 ** 32 - 1, rng.randrange(2 ** 32), rng.randrange(len(raw))])
-            b[i:i + 4] = struct.pack("<I", value)
+            value = rng.choice([0, 1, 2, 255, 2**31, 2**32 - 1, rng.randrange(2**32), rng.randrange(len(raw))])
+            b[i : i + 4] = struct.pack("<I", value)
         yield bytes(b)
 
 
@@ -87,14 +96,17 @@ def test_no_model_file_however_made_crashes_the_process(tmp_path):
     """Truncated, foreign, tampered (checksum fixed up) and 0-label models: each is rejected with a ModelError or
     tags; the process that loads them all survives. Without the structural check CRFsuite dies on some of them."""
     X = [["take", "the", "first", "right"], ["enter", "the", "door", "ahead"], ["go", "left", "now"]]
-    y = [["B-GHR1", "I-GHR1", "I-GHR1", "I-GHR1"], ["B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ"],
-         ["B-GHL1", "I-GHL1", "O"]]
+    y = [["B-GHR1", "I-GHR1", "I-GHR1", "I-GHR1"], ["B-EDSZ", "I-EDSZ", "I-EDSZ", "I-EDSZ"], ["B-GHL1", "I-GHL1", "O"]]
     crf = CrfChunker(max_iterations=30).fit(X, y)
     good = tmp_path / "good.crf"
     crf.save(good)
-    params = json.loads(good.read_bytes()[len(MODEL_MAGIC):].split(b"\n", 1)[0])["params"]
-    files = {"good": good.read_bytes(), "zero-labels": wrap(zero_label_crfsuite_model(tmp_path), params),
-             "truncated": good.read_bytes()[:-7], "foreign": b"lCRF" + os.urandom(200)}
+    params = json.loads(good.read_bytes()[len(MODEL_MAGIC) :].split(b"\n", 1)[0])["params"]
+    files = {
+        "good": good.read_bytes(),
+        "zero-labels": wrap(zero_label_crfsuite_model(tmp_path), params),
+        "truncated": good.read_bytes()[:-7],
+        "foreign": b"lCRF" + os.urandom(200),
+    }
     files.update({f"m{k}": wrap(body, params) for k, body in enumerate(_mutations(crf.model_bytes_, 400, seed=11))})
     for name, data in files.items():
         (tmp_path / f"{name}.crf").write_bytes(data)
@@ -114,8 +126,12 @@ def test_no_model_file_however_made_crashes_the_process(tmp_path):
             except ValueError as exc:  # a string CRFsuite hands back that is not UTF-8: an exception, not a crash
                 print(path, "exception", flush=True)
     """)
-    run = subprocess.run([sys.executable, "-c", script, *sorted(str(p) for p in tmp_path.glob("*.crf"))],
-                         capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [sys.executable, "-c", script, *sorted(str(p) for p in tmp_path.glob("*.crf"))],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, f"the process died ({run.returncode}) after: {run.stdout.splitlines()[-1:]}"
     outcome = {os.path.basename(line.split()[0])[:-4]: line.split()[1] for line in run.stdout.splitlines()}
     assert set(outcome) == set(files)

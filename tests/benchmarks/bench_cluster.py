@@ -64,11 +64,17 @@ def main() -> None:
             splits[label], outputs[label] = secs, out
             print(f"  {args.splits} Stata splits, {label}: {secs} s", file=sys.stderr)
         first = outputs[runners[0][0]]
-        result["stata_splits"] = {"n": args.splits, "wall_s": splits, "shared_env_bytes": env_bytes,
-                                  "identical": len({json.dumps(o) for o in outputs.values()}) == 1,
-                                  "splits_differing_from_jobs_1": {
-                                      label: [a["split"] for a, b in zip(first["per_split"], o["per_split"]) if a != b]
-                                      for label, o in outputs.items() if o != first}}
+        result["stata_splits"] = {
+            "n": args.splits,
+            "wall_s": splits,
+            "shared_env_bytes": env_bytes,
+            "identical": len({json.dumps(o) for o in outputs.values()}) == 1,
+            "splits_differing_from_jobs_1": {
+                label: [a["split"] for a, b in zip(first["per_split"], o["per_split"]) if a != b]
+                for label, o in outputs.items()
+                if o != first
+            },
+        }
         if not args.skip_dagger:
             tagger = sail_tagger(args.stata)
             envs = sail_environments(args.sail)
@@ -79,23 +85,33 @@ def main() -> None:
                     fitted = DaggerTrainer(rounds=2, jobs=jobs).fit(envs, train)
                 rounds[label] = fitted.history_[1]["seconds"]
                 policies[label] = fitted.policy_.flat().tobytes()
-                print(f"  one DAgger round over {len(train)} SAIL sentences, {label}: {rounds[label]} s",
-                      file=sys.stderr)
-            result["dagger_round"] = {"training_sentences": len(train), "wall_s": rounds,
-                                      "shared_envs_bytes": len(pickle.dumps(envs)),
-                                      "identical": len(set(policies.values())) == 1}
+                print(
+                    f"  one DAgger round over {len(train)} SAIL sentences, {label}: {rounds[label]} s", file=sys.stderr
+                )
+            result["dagger_round"] = {
+                "training_sentences": len(train),
+                "wall_s": rounds,
+                "shared_envs_bytes": len(pickle.dumps(envs)),
+                "identical": len(set(policies.values())) == 1,
+            }
     finally:
         cluster.close()
     if args.json:
         print(json.dumps(result, indent=2))
         return
     s = result["stata_splits"]
-    print(f"{s['n']} Stata splits: " + ", ".join(f"{k} {v} s" for k, v in s["wall_s"].items())
-          + f" (identical results: {s['identical']})")
+    print(
+        f"{s['n']} Stata splits: "
+        + ", ".join(f"{k} {v} s" for k, v in s["wall_s"].items())
+        + f" (identical results: {s['identical']})"
+    )
     if "dagger_round" in result:
         d = result["dagger_round"]
-        print(f"one DAgger round ({d['training_sentences']} sentences): "
-              + ", ".join(f"{k} {v} s" for k, v in d["wall_s"].items()) + f" (identical policies: {d['identical']})")
+        print(
+            f"one DAgger round ({d['training_sentences']} sentences): "
+            + ", ".join(f"{k} {v} s" for k, v in d["wall_s"].items())
+            + f" (identical policies: {d['identical']})"
+        )
     print(f"cluster start-up {result['cluster_startup_s']} s")
 
 

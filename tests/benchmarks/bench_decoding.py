@@ -71,14 +71,18 @@ def main() -> None:
 
         rows["constrained_viterbi"].append(best_of(exact, args.repeat))
         rows["paper_viterbi"].append(best_of(greedy, args.repeat))
-    result = {"instructions": len(held_out), "mean_tokens": round(float(np.mean([len(i.tokens) for i in held_out])), 1),
-              "plain_viterbi_illegal_share": round(illegal / len(held_out), 4)}
+    result = {
+        "instructions": len(held_out),
+        "mean_tokens": round(float(np.mean([len(i.tokens) for i in held_out])), 1),
+        "plain_viterbi_illegal_share": round(illegal / len(held_out), 4),
+    }
     for name, times in rows.items():
         t = np.array(times) * 1e3
         result[name] = {"median_ms": round(float(np.median(t)), 4), "p95_ms": round(float(np.percentile(t, 95)), 4)}
     for q in ("median_ms", "p95_ms"):
         result[f"constrained_over_crfsuite_{q[:-3]}"] = round(
-            result["constrained_viterbi"][q] / result["crfsuite_tag"][q], 2)
+            result["constrained_viterbi"][q] / result["crfsuite_tag"][q], 2
+        )
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -73,17 +73,22 @@ def main() -> None:
         trainer.train(tmp)
         b = time.perf_counter() - t0
         os.unlink(tmp)
-        result.update(routekit_fit_s=round(a, 2), crfsuite_alone_s=round(b, 2), feature_extraction_s=round(extract_s, 2),
-                      python_overhead_share=round((a - b) / a, 4))
+        result.update(
+            routekit_fit_s=round(a, 2),
+            crfsuite_alone_s=round(b, 2),
+            feature_extraction_s=round(extract_s, 2),
+            python_overhead_share=round((a - b) / a, 4),
+        )
 
-    print("tagging test: routekit (extraction + Viterbi) against CRFsuite on pre-built ItemSequences ...",
-          file=sys.stderr)
+    print(
+        "tagging test: routekit (extraction + Viterbi) against CRFsuite on pre-built ItemSequences ...", file=sys.stderr
+    )
     Xt = [s.sequence() for s in test]
     n_tokens = sum(len(s.tokens) for s in test)
     items = [pycrfsuite.ItemSequence(model.features(x)) for x in Xt]
     tagger = model.tagger_
     t0 = time.perf_counter()
-    model.tagging_
+    _ = model.tagging_
     compile_s = time.perf_counter() - t0
     assert [tagger.tag(i) for i in items] == model.predict(Xt)  # same attributes, same tags
     best_routekit = best_crfsuite = best_extract = float("inf")
@@ -98,15 +103,17 @@ def main() -> None:
         t0 = time.perf_counter()
         list(model.compiled_template().extract_many((as_columns(x) for x in Xt), encoded=True))  # what predict runs
         best_extract = min(best_extract, time.perf_counter() - t0)
-    result.update({
-        "tag_tokens_per_s": round(n_tokens / best_routekit, 1),
-        "crfsuite_tag_tokens_per_s": round(n_tokens / best_crfsuite, 1),
-        "tag_speed_over_crfsuite": round(best_crfsuite / best_routekit, 3),
-        "feature_extraction_tokens_per_s": round(n_tokens / best_extract, 1),
-        "tagging_compile_s": round(compile_s, 2),
-        "model_attributes": len(model.tagging_.model.attributes),
-        "test_tokens": n_tokens,
-    })
+    result.update(
+        {
+            "tag_tokens_per_s": round(n_tokens / best_routekit, 1),
+            "crfsuite_tag_tokens_per_s": round(n_tokens / best_crfsuite, 1),
+            "tag_speed_over_crfsuite": round(best_crfsuite / best_routekit, 3),
+            "feature_extraction_tokens_per_s": round(n_tokens / best_extract, 1),
+            "tagging_compile_s": round(compile_s, 2),
+            "model_attributes": len(model.tagging_.model.attributes),
+            "test_tokens": n_tokens,
+        }
+    )
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -33,8 +33,11 @@ def grid_floor(n: int) -> dict:
     places = [{"id": f"P{i}_{j}", "kind": "intersection", "x": 5 * i, "y": 5 * j} for i in range(n) for j in range(n)]
     halls = [[f"P{i}_{j}", f"P{i + 1}_{j}"] for i in range(n - 1) for j in range(n)]
     halls += [[f"P{i}_{j}", f"P{i}_{j + 1}"] for i in range(n) for j in range(n - 1)]
-    doors = [{"office": f"{i}-{j}", "hallway": [f"P{i}_{j}", f"P{i + 1}_{j}"], "at": 2.5, "side": "left"}
-             for i in range(n - 1) for j in range(0, n, 10)]
+    doors = [
+        {"office": f"{i}-{j}", "hallway": [f"P{i}_{j}", f"P{i + 1}_{j}"], "at": 2.5, "side": "left"}
+        for i in range(n - 1)
+        for j in range(0, n, 10)
+    ]
     return {"schema": "routekit-floor/1", "name": "grid", "places": places, "hallways": halls, "doors": doors}
 
 
@@ -75,14 +78,24 @@ def main() -> None:
         _, t_tag = timed(lambda: model.predict_one(tokens))
         state, t_state = timed(lambda: arrays.state_scores(feats))
         start = start_pose(first)
-        best, t_exact = timed(lambda: constrained_viterbi(state, arrays.transitions, arrays.labels, start, g, table=table))
+        best, t_exact = timed(
+            lambda: constrained_viterbi(state, arrays.transitions, arrays.labels, start, g, table=table)
+        )
         _, t_paper = timed(lambda: paper_viterbi(state, arrays.transitions, arrays.labels, start, g, table=table))
         _, t_dist = timed(lambda: end_distribution(state, arrays.transitions, arrays.labels, start, g, table=table))
-        rows.append({"tokens": len(tokens), "tokenize_s": round(t_tok, 3), "features_s": round(t_feat, 3),
-                     "crf_tag_s": round(t_tag, 3), "constrained_s": round(t_state + t_exact, 3),
-                     "paper_viterbi_s": round(t_state + t_paper, 3), "end_distribution_s": round(t_state + t_dist, 3),
-                     "constrained_us_per_token": round(1e6 * (t_state + t_exact) / len(tokens), 1),
-                     "end_distribution_us_per_token": round(1e6 * (t_state + t_dist) / len(tokens), 1)})
+        rows.append(
+            {
+                "tokens": len(tokens),
+                "tokenize_s": round(t_tok, 3),
+                "features_s": round(t_feat, 3),
+                "crf_tag_s": round(t_tag, 3),
+                "constrained_s": round(t_state + t_exact, 3),
+                "paper_viterbi_s": round(t_state + t_paper, 3),
+                "end_distribution_s": round(t_state + t_dist, 3),
+                "constrained_us_per_token": round(1e6 * (t_state + t_exact) / len(tokens), 1),
+                "end_distribution_us_per_token": round(1e6 * (t_state + t_dist) / len(tokens), 1),
+            }
+        )
         print(f"  {len(tokens)} tokens done", file=sys.stderr)
     tracemalloc.start()
     constrained_viterbi(state, arrays.transitions, arrays.labels, start, g, table=table)
@@ -99,15 +112,21 @@ def main() -> None:
     _, t_go_cached = timed(lambda: go("EDL3", walk_start, big))
     big_table = PoseTable(bind(big), actions)
     short = state[:200]
-    _, t_big = timed(lambda: constrained_viterbi(short, arrays.transitions, arrays.labels, walk_start, bind(big),
-                                                 table=big_table))
+    _, t_big = timed(
+        lambda: constrained_viterbi(short, arrays.transitions, arrays.labels, walk_start, bind(big), table=big_table)
+    )
     result = {
         "instruction_lengths": rows,
         "peak_memory_mb_10000_tokens": round(peak / 2**20, 1),
-        "big_map": {"places": n_places, "graph_nodes": big.graph.number_of_nodes(), "load_s": round(t_load, 2),
-                    "go_first_call_s": round(t_go, 4), "go_cached_s": round(t_go_cached, 6),
-                    "poses_reachable_from_corner": len(big_table.poses),
-                    "constrained_200_tokens_s": round(t_big, 2)},
+        "big_map": {
+            "places": n_places,
+            "graph_nodes": big.graph.number_of_nodes(),
+            "load_s": round(t_load, 2),
+            "go_first_call_s": round(t_go, 4),
+            "go_cached_s": round(t_go_cached, 6),
+            "poses_reachable_from_corner": len(big_table.poses),
+            "constrained_200_tokens_s": round(t_big, 2),
+        },
     }
     print(json.dumps(result, indent=2) if args.json else json.dumps(result))
 

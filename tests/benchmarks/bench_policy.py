@@ -53,13 +53,21 @@ def main() -> None:
         trace = follow_dir(envs[ep.env], ep, two.features_, actor)
         if trace.steps:
             times.append((time.perf_counter() - s) / len(trace.steps))
-    result = {"training_sentences": len(train), "fit_s": round(total, 2), "round_1_s": two.history_[0]["seconds"],
-              "dagger_round_s": round_2,
-              "median_decision_ms": round(1000 * float(np.median(times)), 2), "jobs": args.jobs,
-              "targets": {"dagger_round_s": 30, "median_decision_ms": 20}}
-    print(json.dumps(result, indent=2) if args.json else
-          f"one DAgger round over {len(train)} sentences: {result['dagger_round_s']} s (target <= 30 s); "
-          f"median decision {result['median_decision_ms']} ms (target <= 20 ms)")
+    result = {
+        "training_sentences": len(train),
+        "fit_s": round(total, 2),
+        "round_1_s": two.history_[0]["seconds"],
+        "dagger_round_s": round_2,
+        "median_decision_ms": round(1000 * float(np.median(times)), 2),
+        "jobs": args.jobs,
+        "targets": {"dagger_round_s": 30, "median_decision_ms": 20},
+    }
+    print(
+        json.dumps(result, indent=2)
+        if args.json
+        else f"one DAgger round over {len(train)} sentences: {result['dagger_round_s']} s (target <= 30 s); "
+        f"median decision {result['median_decision_ms']} ms (target <= 20 ms)"
+    )
 
 
 if __name__ == "__main__":

@@ -41,8 +41,9 @@ def main() -> None:
     ap.add_argument("--holdout", type=float, default=0.1, help="share of train.txt's last sentences to score on")
     ap.add_argument("--c2", type=float, nargs="+", default=[1.0, 0.3], help="L2 settings to try (default 1 0.3)")
     ap.add_argument("--only", nargs="+", choices=sorted(CANDIDATES), help="run only these candidates")
-    ap.add_argument("--tag-scheme", nargs="+", choices=("bio", "bioes"), default=["bio"],
-                    help="training tags to try (default bio)")
+    ap.add_argument(
+        "--tag-scheme", nargs="+", choices=("bio", "bioes"), default=["bio"], help="training tags to try (default bio)"
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows = []
@@ -50,17 +51,25 @@ def main() -> None:
         for scheme in args.tag_scheme:
             for c2 in args.c2:
                 print(f"{name}, {scheme}, c2 {c2:g} ...", file=sys.stderr)
-                r = run_conll2000(args.train, holdout=args.holdout, template=CANDIDATES[name], tag_scheme=scheme,
-                                  c1=0.0, c2=c2)
-                rows.append({"template": name, "tag_scheme": scheme, "c2": c2,
-                             **{k: r[k] for k in ("precision", "recall", "f1", "train_s", "n_features",
-                                                  "scored_sentences")}})
+                r = run_conll2000(
+                    args.train, holdout=args.holdout, template=CANDIDATES[name], tag_scheme=scheme, c1=0.0, c2=c2
+                )
+                rows.append(
+                    {
+                        "template": name,
+                        "tag_scheme": scheme,
+                        "c2": c2,
+                        **{k: r[k] for k in ("precision", "recall", "f1", "train_s", "n_features", "scored_sentences")},
+                    }
+                )
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
         for r in rows:
-            print(f"{r['template']:18} {r['tag_scheme']:5} c2 {r['c2']:<5g} F1 {r['f1']:.2f}  {r['n_features']:,} features  "
-                  f"{r['train_s']:.0f} s")
+            print(
+                f"{r['template']:18} {r['tag_scheme']:5} c2 {r['c2']:<5g} F1 {r['f1']:.2f}  {r['n_features']:,} features  "
+                f"{r['train_s']:.0f} s"
+            )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,13 @@ def run_demo() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         load_before = os.getloadavg()
         started = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "routekit", "demo", "-o", tmp], cwd=tmp,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "routekit", "demo", "-o", tmp],
+            cwd=tmp,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         cpu: dict[int, float] = {}
         done = threading.Event()
 
@@ -55,8 +60,14 @@ def run_demo() -> dict:
         for line in proc.stderr:
             m = STAGE.match(line.strip())
             if m:
-                stages.append({"stage": int(m[1]), "of": int(m[2]), "name": m[3],
-                               "started_s": round(time.perf_counter() - started, 2)})
+                stages.append(
+                    {
+                        "stage": int(m[1]),
+                        "of": int(m[2]),
+                        "name": m[3],
+                        "started_s": round(time.perf_counter() - started, 2),
+                    }
+                )
         out = proc.stdout.read()
         proc.wait()
         wall = time.perf_counter() - started
@@ -65,10 +76,18 @@ def run_demo() -> dict:
         pictures = sorted(os.listdir(tmp))
     for a, b in zip(stages, stages[1:] + [{"started_s": round(wall, 2)}]):
         a["wall_s"] = round(b["started_s"] - a["started_s"], 2)
-    return {"returncode": proc.returncode, "wall_s": round(wall, 2), "cpu_s": round(sum(cpu.values()), 1),
-            "processes": len(cpu), "cores": os.cpu_count(), "load_before": [round(x, 2) for x in load_before],
-            "load_after": [round(x, 2) for x in os.getloadavg()], "stages": stages, "pictures": pictures,
-            "stdout_lines": len(out.splitlines())}
+    return {
+        "returncode": proc.returncode,
+        "wall_s": round(wall, 2),
+        "cpu_s": round(sum(cpu.values()), 1),
+        "processes": len(cpu),
+        "cores": os.cpu_count(),
+        "load_before": [round(x, 2) for x in load_before],
+        "load_after": [round(x, 2) for x in os.getloadavg()],
+        "stages": stages,
+        "pictures": pictures,
+        "stdout_lines": len(out.splitlines()),
+    }
 
 
 def main() -> int:
@@ -81,9 +100,11 @@ def main() -> int:
         return 0 if r["returncode"] == 0 else 1
     for s in r["stages"]:
         print(f"[{s['stage']}/{s['of']}] {s['wall_s']:6.1f} s  {s['name']}")
-    print(f"routekit demo: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} CPU-s in {r['processes']} processes on "
-          f"{r['cores']} cores (target <= 60 s wall); load average {r['load_before'][0]} before, "
-          f"{r['load_after'][0]} after; exit {r['returncode']}; pictures {', '.join(r['pictures'])}")
+    print(
+        f"routekit demo: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} CPU-s in {r['processes']} processes on "
+        f"{r['cores']} cores (target <= 60 s wall); load average {r['load_before'][0]} before, "
+        f"{r['load_after'][0]} after; exit {r['returncode']}; pictures {', '.join(r['pictures'])}"
+    )
     return 0 if r["returncode"] == 0 else 1
 
 

@@ -60,8 +60,14 @@ def session_left(sid: int) -> int:
 
 
 def measure(argv: list[str], need: int, signals: int, cwd: Path) -> dict:
-    proc = subprocess.Popen([sys.executable, "-m", "routekit", *argv], cwd=cwd, start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "routekit", *argv],
+        cwd=cwd,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     root = psutil.Process(proc.pid)
     deadline = time.monotonic() + 120
     while workers(root) < need and time.monotonic() < deadline and proc.poll() is None:
@@ -80,9 +86,15 @@ def measure(argv: list[str], need: int, signals: int, cwd: Path) -> dict:
     took = time.monotonic() - sent
     time.sleep(0.5)
     lines = err.strip().splitlines()
-    return {"command": argv[0] if argv[0] in ("compare", "demo") else " ".join(argv[:2]), "signals": signals, "seconds": round(took, 2), "exit": proc.returncode,
-            "clean": bool(lines) and lines[-1] == "routekit: interrupted" and "Traceback" not in err,
-            "stdout_lines": len(out.splitlines()), "left": session_left(proc.pid)}
+    return {
+        "command": argv[0] if argv[0] in ("compare", "demo") else " ".join(argv[:2]),
+        "signals": signals,
+        "seconds": round(took, 2),
+        "exit": proc.returncode,
+        "clean": bool(lines) and lines[-1] == "routekit: interrupted" and "Traceback" not in err,
+        "stdout_lines": len(out.splitlines()),
+        "left": session_left(proc.pid),
+    }
 
 
 def main() -> int:
@@ -97,20 +109,29 @@ def main() -> int:
                 rows.append(measure(argv, need, signals, tmp))
                 if not args.json:
                     r = rows[-1]
-                    print(f"{r['seconds']:5.2f} s  exit {r['exit']}  {'clean' if r['clean'] else 'NOT CLEAN'}  "
-                          f"{r['stdout_lines']:3d} stdout lines  {r['left']} left  {r['signals']} x Ctrl-C  {r['command']}",
-                          flush=True)
+                    print(
+                        f"{r['seconds']:5.2f} s  exit {r['exit']}  {'clean' if r['clean'] else 'NOT CLEAN'}  "
+                        f"{r['stdout_lines']:3d} stdout lines  {r['left']} left  {r['signals']} x Ctrl-C  {r['command']}",
+                        flush=True,
+                    )
         written = sorted(p.name for p in tmp.rglob("*") if p.is_file())
     half = [n for n in written if n.endswith(".tmp")]
-    summary = {"rows": rows, "max_seconds": max(r["seconds"] for r in rows), "target_s": 2.0, "written": written,
-               "half_written": half,
-               "load_average": [round(x, 2) for x in os.getloadavg()]}
+    summary = {
+        "rows": rows,
+        "max_seconds": max(r["seconds"] for r in rows),
+        "target_s": 2.0,
+        "written": written,
+        "half_written": half,
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"slowest {summary['max_seconds']:.2f} s (target <= 2 s); files written: {written or 'none'} "
-              f"(half-written: {half or 'none'}); "
-              f"load average {summary['load_average']}")
+        print(
+            f"slowest {summary['max_seconds']:.2f} s (target <= 2 s); files written: {written or 'none'} "
+            f"(half-written: {half or 'none'}); "
+            f"load average {summary['load_average']}"
+        )
     return 0
 
 

@@ -38,10 +38,13 @@ def main_table(task: str, unknown: dict, given: dict) -> str:
     g = {r["front_end"]: r for r in given[task]["rows"]}
     for r in unknown[task]["rows"]:
         s = g[r["front_end"]]
-        lines.append(f"| routekit {r['front_end']} | **{r['accuracy']:.2f}** | "
-                     + " | ".join(f"{r['per_map'][m]:.2f}" for m in ("grid", "jelly", "l"))
-                     + f" | **{s['accuracy']:.2f}** | " + " | ".join(f"{s['per_map'][m]:.2f}" for m in ("grid", "jelly", "l"))
-                     + " |")
+        lines.append(
+            f"| routekit {r['front_end']} | **{r['accuracy']:.2f}** | "
+            + " | ".join(f"{r['per_map'][m]:.2f}" for m in ("grid", "jelly", "l"))
+            + f" | **{s['accuracy']:.2f}** | "
+            + " | ".join(f"{s['per_map'][m]:.2f}" for m in ("grid", "jelly", "l"))
+            + " |"
+        )
     for name, figures in PUBLISHED.items():
         v = figures[col]
         if v is None:
@@ -54,8 +57,11 @@ def main_table(task: str, unknown: dict, given: dict) -> str:
 
 def seeds_table(seeds: dict) -> str:
     cols = [("single", "unknown"), ("single", "given"), ("paragraph", "unknown"), ("paragraph", "given")]
-    lines = ["| seed | single, heading unknown | single, heading given | paragraph, heading unknown | "
-             "paragraph, heading given |", "|---|---|---|---|---|"]
+    lines = [
+        "| seed | single, heading unknown | single, heading given | paragraph, heading unknown | "
+        "paragraph, heading given |",
+        "|---|---|---|---|---|",
+    ]
     values = {c: [] for c in cols}
     for seed in sorted(seeds["unknown"], key=int):
         row = []
@@ -71,26 +77,36 @@ def seeds_table(seeds: dict) -> str:
 
 
 def split_table(unknown: dict, given: dict) -> str:
-    lines = ["| single: final pose | known start: items | accuracy | unknown start: items | accuracy, heading "
-             "unknown | accuracy, heading given |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| single: final pose | known start: items | accuracy | unknown start: items | accuracy, heading "
+        "unknown | accuracy, heading given |",
+        "|---|---|---|---|---|---|",
+    ]
     g = given["single"]["start_heading_split"]
     for row, split in unknown["single"]["start_heading_split"].items():
         k, u = split["known"], split["unknown"]
-        lines.append(f"| routekit {row} | {k['items']} | {k['accuracy']:.2f} | {u['items']} | {u['accuracy']:.2f} "
-                     f"| {g[row]['unknown']['accuracy']:.2f} |")
+        lines.append(
+            f"| routekit {row} | {k['items']} | {k['accuracy']:.2f} | {u['items']} | {u['accuracy']:.2f} "
+            f"| {g[row]['unknown']['accuracy']:.2f} |"
+        )
     return "\n".join(lines)
 
 
 def inner_table(unknown: dict, given: dict) -> str:
-    lines = ["| convention | test map | lexicon | min count / lift | left out | epochs | inner accuracy, chosen | "
-             "inner accuracy, fixed design |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| convention | test map | lexicon | min count / lift | left out | epochs | inner accuracy, chosen | "
+        "inner accuracy, fixed design |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for conv, res in (("unknown", unknown), ("given", given)):
         for m, rec in res["single"]["inner_selection"].items():
             c = rec["chosen"]
             thresholds = "-" if c["lexicon"] == "names" else f"{c['min_count']} / {c['min_lift']:g}"
-            lines.append(f"| {conv} | {m} | {c['lexicon']} | {thresholds} | {', '.join(c['dropped']) or 'nothing'} "
-                         f"| {c['epochs']} | {rec['chosen_inner_accuracy']:.2f} | "
-                         f"{rec['fixed_design_inner_accuracy']:.2f} |")
+            lines.append(
+                f"| {conv} | {m} | {c['lexicon']} | {thresholds} | {', '.join(c['dropped']) or 'nothing'} "
+                f"| {c['epochs']} | {rec['chosen_inner_accuracy']:.2f} | "
+                f"{rec['fixed_design_inner_accuracy']:.2f} |"
+            )
     return "\n".join(lines)
 
 
@@ -115,8 +131,12 @@ def choice_counts(seeds: dict) -> str:
 if __name__ == "__main__":
     unknown, given = load("sail_eval_unknown.json")["result"], load("sail_eval_given.json")["result"]
     seeds = load("sail_eval_seeds.json")["seeds"]
-    for title, table in (("single", main_table("single", unknown, given)),
-                         ("paragraph", main_table("paragraph", unknown, given)),
-                         ("seeds", seeds_table(seeds)), ("split", split_table(unknown, given)),
-                         ("inner", inner_table(unknown, given)), ("choices", choice_counts(seeds))):
+    for title, table in (
+        ("single", main_table("single", unknown, given)),
+        ("paragraph", main_table("paragraph", unknown, given)),
+        ("seeds", seeds_table(seeds)),
+        ("split", split_table(unknown, given)),
+        ("inner", inner_table(unknown, given)),
+        ("choices", choice_counts(seeds)),
+    ):
         print(f"<!-- {title} -->\n{table}\n")

@@ -57,15 +57,24 @@ def _git(*args: str) -> str:
 def provenance(command: list[str], started: float, ended: float) -> dict:
     """The provenance block of a saved result (module docstring)."""
     jobs = next((command[k + 1] for k, a in enumerate(command[:-1]) if a == "--jobs"), None)
-    return {"routekit": _version("routekit"), "commit": _git("rev-parse", "HEAD"),
-            "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
-            "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
-            "ended": datetime.fromtimestamp(ended, timezone.utc).isoformat(timespec="seconds"),
-            "cores": os.cpu_count(), "jobs": None if jobs is None else int(jobs),
-            "versions": {"python": platform.python_version(), "numpy": _version("numpy"),
-                         "python-crfsuite": _version("python-crfsuite"), "scikit-learn": _version("scikit-learn"),
-                         "networkx": _version("networkx"), "spacy": _version("spacy")},
-            "data_sha256": _data_files(command)}
+    return {
+        "routekit": _version("routekit"),
+        "commit": _git("rev-parse", "HEAD"),
+        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
+        "ended": datetime.fromtimestamp(ended, timezone.utc).isoformat(timespec="seconds"),
+        "cores": os.cpu_count(),
+        "jobs": None if jobs is None else int(jobs),
+        "versions": {
+            "python": platform.python_version(),
+            "numpy": _version("numpy"),
+            "python-crfsuite": _version("python-crfsuite"),
+            "scikit-learn": _version("scikit-learn"),
+            "networkx": _version("networkx"),
+            "spacy": _version("spacy"),
+        },
+        "data_sha256": _data_files(command),
+    }
 
 
 def main() -> int:
@@ -77,17 +86,22 @@ def main() -> int:
     if not command or command[0] not in ("routekit", "python"):
         ap.error("give the command after --, starting with routekit (or python, for a benchmark script)")
     started = time.time()
-    argv = [sys.executable, "-m", "routekit", *command[1:]] if command[0] == "routekit" else [sys.executable,
-                                                                                            *command[1:]]
+    argv = (
+        [sys.executable, "-m", "routekit", *command[1:]] if command[0] == "routekit" else [sys.executable, *command[1:]]
+    )
     proc = subprocess.run(argv, stdout=subprocess.PIPE, text=True)
     ended = time.time()
     if proc.returncode:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
         return proc.returncode
     result = json.loads(proc.stdout)
-    doc = {"command": " ".join(command), "wall_seconds": round(ended - started, 2),
-           "peak_rss_kb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
-           "provenance": provenance(command, started, ended), "result": result}
+    doc = {
+        "command": " ".join(command),
+        "wall_seconds": round(ended - started, 2),
+        "peak_rss_kb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
+        "provenance": provenance(command, started, ended),
+        "result": result,
+    }
     tmp = args.output.with_suffix(args.output.suffix + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1) + "\n")
     os.replace(tmp, args.output)

@@ -35,8 +35,10 @@ def main() -> None:
         print(json.dumps(result, indent=2))
     else:
         for fold, v in result.items():
-            print(f"{'all pairs' if fold == '*' else 'test ' + fold}: inner success {v['inner_success']} -> "
-                  f"{v['chosen']} passes")
+            print(
+                f"{'all pairs' if fold == '*' else 'test ' + fold}: inner success {v['inner_success']} -> "
+                f"{v['chosen']} passes"
+            )
 
 
 if __name__ == "__main__":

@@ -76,8 +76,9 @@ def timed(argv: list[str], repeat: int) -> tuple[float, subprocess.CompletedProc
     runs = []
     for k in range(repeat + 1):
         started = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "routekit", *argv], capture_output=True, text=True, env=env,
-                              timeout=600)
+        done = subprocess.run(
+            [sys.executable, "-m", "routekit", *argv], capture_output=True, text=True, env=env, timeout=600
+        )
         if k:  # the first run warms the caches
             runs.append(time.perf_counter() - started)
     return statistics.median(runs), done
@@ -85,8 +86,9 @@ def timed(argv: list[str], repeat: int) -> tuple[float, subprocess.CompletedProc
 
 def import_profile() -> dict:
     """``python -X importtime -m routekit --help``: total import time and the five heaviest modules it loads."""
-    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "routekit", "--help"], capture_output=True,
-                          text=True)
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "routekit", "--help"], capture_output=True, text=True
+    )
     rows = []
     for line in done.stderr.splitlines():
         if not line.startswith("import time:") or "self [us]" in line:
@@ -96,9 +98,12 @@ def import_profile() -> dict:
     top_level = [r for r in rows if not r[2].startswith(" ")]
     heavy = sorted(top_level, reverse=True)[:5]
     loaded = {name.strip() for _, _, name in rows}
-    return {"import_s": round(sum(r[0] for r in top_level) / 1e6, 3), "modules": len(rows),
-            "heaviest": [{"module": n.strip(), "cumulative_s": round(c / 1e6, 3)} for c, _, n in heavy],
-            "loads": {m: m in loaded for m in ("numpy", "networkx", "sklearn", "spacy", "matplotlib", "joblib")}}
+    return {
+        "import_s": round(sum(r[0] for r in top_level) / 1e6, 3),
+        "modules": len(rows),
+        "heaviest": [{"module": n.strip(), "cumulative_s": round(c / 1e6, 3)} for c, _, n in heavy],
+        "loads": {m: m in loaded for m in ("numpy", "networkx", "sklearn", "spacy", "matplotlib", "joblib")},
+    }
 
 
 def main() -> int:
@@ -115,27 +120,46 @@ def main() -> int:
             seconds, done = timed(argv, args.repeat)
             lines = done.stderr.strip().splitlines()
             name = argv[0] if argv[0] in ("compare", "demo") else " ".join(argv[:2])
-            rows.append({"command": name, "input": what, "seconds": round(seconds, 3),
-                         "exit": done.returncode, "one_line": bool(lines) and lines[-1].startswith("routekit: error: ")
-                         and "Traceback" not in done.stderr and sum("error" in x for x in lines) == 1,
-                         "message": lines[-1] if lines else ""})
+            rows.append(
+                {
+                    "command": name,
+                    "input": what,
+                    "seconds": round(seconds, 3),
+                    "exit": done.returncode,
+                    "one_line": bool(lines)
+                    and lines[-1].startswith("routekit: error: ")
+                    and "Traceback" not in done.stderr
+                    and sum("error" in x for x in lines) == 1,
+                    "message": lines[-1] if lines else "",
+                }
+            )
         left = sorted(p.name for p in tmp.iterdir())
-    result = {"help_s": round(help_s, 3), "help_target_s": 0.5, "importtime": import_profile(),
-              "bad_input_target_s": 1.5, "bad_input_max_s": max(r["seconds"] for r in rows), "bad_inputs": rows,
-              "written": [n for n in left if n not in ("empty-dir", "policy.json", "bad.conll")],
-              "load_average": [round(x, 2) for x in os.getloadavg()]}
+    result = {
+        "help_s": round(help_s, 3),
+        "help_target_s": 0.5,
+        "importtime": import_profile(),
+        "bad_input_target_s": 1.5,
+        "bad_input_max_s": max(r["seconds"] for r in rows),
+        "bad_inputs": rows,
+        "written": [n for n in left if n not in ("empty-dir", "policy.json", "bad.conll")],
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         imp = result["importtime"]
-        print(f"routekit --help: {result['help_s']:.3f} s (target <= 0.5 s); -X importtime: {imp['import_s']:.3f} s "
-              f"in {imp['modules']} modules; heaviest: "
-              + ", ".join(f"{h['module']} {h['cumulative_s']:.3f} s" for h in imp["heaviest"]))
+        print(
+            f"routekit --help: {result['help_s']:.3f} s (target <= 0.5 s); -X importtime: {imp['import_s']:.3f} s "
+            f"in {imp['modules']} modules; heaviest: "
+            + ", ".join(f"{h['module']} {h['cumulative_s']:.3f} s" for h in imp["heaviest"])
+        )
         print("  --help imports " + ", ".join(f"{m} {'yes' if v else 'no'}" for m, v in imp["loads"].items()))
         print(f"bad inputs (target <= 1.5 s each; slowest {result['bad_input_max_s']:.3f} s):")
         for r in rows:
             flag = "" if r["one_line"] and r["exit"] in (1, 2) and r["seconds"] <= 1.5 else "   <-- check"
-            print(f"  {r['seconds']:6.3f} s  exit {r['exit']}  {r['command']:<16} {r['input']:<24} {r['message'][:90]}{flag}")
+            print(
+                f"  {r['seconds']:6.3f} s  exit {r['exit']}  {r['command']:<16} {r['input']:<24} {r['message'][:90]}{flag}"
+            )
         print(f"files written: {result['written'] or 'none'}; load average {result['load_average']}")
     return 0
 

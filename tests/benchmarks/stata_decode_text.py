@@ -57,8 +57,13 @@ print(json.dumps({b[0]: [round(b[1] - a[1], 3), round(b[2] - a[2], 3)] for a, b 
 
 def run(argv: list[str]) -> tuple[float, subprocess.CompletedProcess]:
     started = time.perf_counter()
-    done = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=900,
-                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    done = subprocess.run(
+        [sys.executable, *argv],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env={**os.environ, "PYTHONWARNINGS": "ignore"},
+    )
     return time.perf_counter() - started, done
 
 
@@ -75,13 +80,43 @@ def main() -> int:
         model = args.model
         if model is None:
             model = str(Path(tmp) / "bench.decoder")
-            seconds, done = run(["-m", "routekit", "policy", "train", "--env", "stata", "--config", "global-decoder",
-                                 "--data", args.data, "-o", model, "--quiet"])
+            seconds, done = run(
+                [
+                    "-m",
+                    "routekit",
+                    "policy",
+                    "train",
+                    "--env",
+                    "stata",
+                    "--config",
+                    "global-decoder",
+                    "--data",
+                    args.data,
+                    "-o",
+                    model,
+                    "--quiet",
+                ]
+            )
             if done.returncode:
                 sys.exit(done.stderr)
             print(f"trained {model} in {seconds:.1f} s", file=sys.stderr)
-        argv = ["-m", "routekit", "policy", "decode", "--env", "stata", "--data", args.data, "--model", model,
-                "--text", args.text, "--start", args.start, "--json"]
+        argv = [
+            "-m",
+            "routekit",
+            "policy",
+            "decode",
+            "--env",
+            "stata",
+            "--data",
+            args.data,
+            "--model",
+            model,
+            "--text",
+            args.text,
+            "--start",
+            args.start,
+            "--json",
+        ]
         times = []
         for k in range(args.repeat + 1):
             seconds, done = run(argv)
@@ -93,15 +128,24 @@ def main() -> int:
         _, stages = run(["-c", STAGES, args.data, model, args.start, args.text])
         if stages.returncode:
             sys.exit(stages.stderr)
-        result = {"command": "routekit " + " ".join(argv[2:]), "runs": len(times),
-                  "median_s": round(statistics.median(times), 3), "min_s": round(min(times), 3),
-                  "max_s": round(max(times), 3), "sdcs": sdcs, "target_s": 2.0,
-                  "stages_s": json.loads(stages.stdout), "load_average": list(os.getloadavg())}
+        result = {
+            "command": "routekit " + " ".join(argv[2:]),
+            "runs": len(times),
+            "median_s": round(statistics.median(times), 3),
+            "min_s": round(min(times), 3),
+            "max_s": round(max(times), 3),
+            "sdcs": sdcs,
+            "target_s": 2.0,
+            "stages_s": json.loads(stages.stdout),
+            "load_average": list(os.getloadavg()),
+        }
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"policy decode --text: median {result['median_s']:.2f} s, fastest {result['min_s']:.2f} s, slowest "
-              f"{result['max_s']:.2f} s over {result['runs']} runs after a warm-up ({sdcs} SDCs; target 2 s)")
+        print(
+            f"policy decode --text: median {result['median_s']:.2f} s, fastest {result['min_s']:.2f} s, slowest "
+            f"{result['max_s']:.2f} s over {result['runs']} runs after a warm-up ({sdcs} SDCs; target 2 s)"
+        )
         print(f"  {'stage (one more process)':36} {'wall s':>7} {'CPU s':>7}")
         for name, (wall, cpu) in result["stages_s"].items():
             print(f"  {name:36} {wall:7.3f} {cpu:7.3f}")

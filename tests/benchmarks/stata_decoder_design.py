@@ -26,8 +26,11 @@ def _fold(space, floor, gold, train, held_route, params):
     dirs = floor.directions
     fit_on = [i for i in train if route_name(dirs[i]) != held_route]
     dec = GlobalDecoder(**params).fit(space, [(gold[i], dirs[i].start_region, dirs[i].goal_region) for i in fit_on])
-    return [space.env.region_distance(dirs[i].goal_region, dec.decode(space, gold[i], dirs[i].start_region).end)
-            for i in train if route_name(dirs[i]) == held_route]
+    return [
+        space.env.region_distance(dirs[i].goal_region, dec.decode(space, gold[i], dirs[i].start_region).end)
+        for i in train
+        if route_name(dirs[i]) == held_route
+    ]
 
 
 def main() -> None:
@@ -56,14 +59,23 @@ def main() -> None:
     space = decoder_space(env, **space_params)
     errors = Parallel(n_jobs=args.jobs)(delayed(_fold)(space, floor, gold, train, r, params) for r in routes)
     e = np.concatenate(errors)
-    out = {"params": params, "space": space_params, "directions": len(e),
-           "within_5m": round(100.0 * float((e <= 5).mean()), 1), "within_10m": round(100.0 * float((e <= 10).mean()), 1),
-           "within_15m": round(100.0 * float((e <= 15).mean()), 1), "mean_error_m": round(float(e.mean()), 1),
-           "per_route_within_5m": {r: round(100.0 * float((np.array(x) <= 5).mean()), 1) for r, x in zip(routes, errors)},
-           "seconds": round(time.perf_counter() - t0, 1)}
-    print(json.dumps(out, indent=1) if args.json else
-          f"{params} {space_params}: within 5 m {out['within_5m']} %, 10 m {out['within_10m']} %, 15 m "
-          f"{out['within_15m']} % over {len(e)} training directions ({out['seconds']} s)")
+    out = {
+        "params": params,
+        "space": space_params,
+        "directions": len(e),
+        "within_5m": round(100.0 * float((e <= 5).mean()), 1),
+        "within_10m": round(100.0 * float((e <= 10).mean()), 1),
+        "within_15m": round(100.0 * float((e <= 15).mean()), 1),
+        "mean_error_m": round(float(e.mean()), 1),
+        "per_route_within_5m": {r: round(100.0 * float((np.array(x) <= 5).mean()), 1) for r, x in zip(routes, errors)},
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+    print(
+        json.dumps(out, indent=1)
+        if args.json
+        else f"{params} {space_params}: within 5 m {out['within_5m']} %, 10 m {out['within_10m']} %, 15 m "
+        f"{out['within_15m']} % over {len(e)} training directions ({out['seconds']} s)"
+    )
 
 
 if __name__ == "__main__":

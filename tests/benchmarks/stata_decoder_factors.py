@@ -25,8 +25,6 @@ import json
 import sys
 import time
 
-import numpy as np
-
 KEEP = ("bias", "length", "len_lt5", "len_5_15", "len_15_30", "len_ge30")
 
 
@@ -49,12 +47,18 @@ def _variants(decoder):
     import copy
 
     prior = copy.copy(decoder.prior_decoder())
-    prior.lexicon_ = decoder.lexicon_            # the prior weights with the learned lexicon
-    out = {"learned": decoder, "prior": prior, "prior-no-lexicon": zero(prior, lex),
-           "learned-no-lexicon": zero(decoder, lex),
-           "geometry-only": zero(prior, lex + wn), "wordnet-only": zero(prior, lex + geo),
-           "lexicon-only": zero(prior, wn + geo), "learned-geometry-only": zero(decoder, lex + wn)}
-    if "to_region" in col:                       # the feature issue 33 removed
+    prior.lexicon_ = decoder.lexicon_  # the prior weights with the learned lexicon
+    out = {
+        "learned": decoder,
+        "prior": prior,
+        "prior-no-lexicon": zero(prior, lex),
+        "learned-no-lexicon": zero(decoder, lex),
+        "geometry-only": zero(prior, lex + wn),
+        "wordnet-only": zero(prior, lex + geo),
+        "lexicon-only": zero(prior, wn + geo),
+        "learned-geometry-only": zero(decoder, lex + wn),
+    }
+    if "to_region" in col:  # the feature issue 33 removed
         out["learned-no-to-region"] = zero(decoder, [col["to_region"]])
     return out
 
@@ -67,8 +71,10 @@ def _fold(name, env, floor, gold, train, test, sdcs, params):
     dirs = floor.directions
     ends = {}
     for v, dec in _variants(decoder).items():
-        ends[v] = {"tagger": {i: dec.decode(space, sdcs[i], dirs[i].start_region).end for i in test},
-                   "gold": {i: dec.decode(space, gold[i], dirs[i].start_region).end for i in test}}
+        ends[v] = {
+            "tagger": {i: dec.decode(space, sdcs[i], dirs[i].start_region).end for i in test},
+            "gold": {i: dec.decode(space, gold[i], dirs[i].start_region).end for i in test},
+        }
     return name, chosen, ends
 
 
@@ -98,8 +104,12 @@ def main() -> None:
     folds = protocol_folds(data, args.protocol)
     sdcs = fold_predictions(floor, gold, folds, {}, jobs=args.jobs)
     params = json.loads(args.decoder)
-    results = run_parallel([delayed(_fold)(n, env, floor, gold, tr, te, sdcs[n], params) for n, tr, te in folds],
-                           jobs=args.jobs, name="decoder factors: fold", describe=lambda r: r[0])
+    results = run_parallel(
+        [delayed(_fold)(n, env, floor, gold, tr, te, sdcs[n], params) for n, tr, te in folds],
+        jobs=args.jobs,
+        name="decoder factors: fold",
+        describe=lambda r: r[0],
+    )
     test = [i for _, _, te in folds for i in te]
     goals = [floor.directions[i].goal_region for i in test]
     rows = {}
@@ -108,8 +118,13 @@ def main() -> None:
             ends = {i: e for _, _, r in results for i, e in r[v][kind].items()}
             s = score_ends(env, goals, [ends[i] for i in test])
             rows[f"{v}/{kind}"] = {k: s[k] for k in ("success", "within_10m", "within_15m", "mean_error_m", "n")}
-    out = {"protocol": args.protocol, "decoder": params, "chosen_passes": {n: c for n, c, _ in results},
-           "rows": rows, "seconds": round(time.perf_counter() - t0, 1)}
+    out = {
+        "protocol": args.protocol,
+        "decoder": params,
+        "chosen_passes": {n: c for n, c, _ in results},
+        "rows": rows,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
     if args.json:
         print(json.dumps(out, indent=1))
     else:

@@ -26,8 +26,12 @@ RESULTS = ROOT / "notebooks" / "policy_results"
 DOCS = ROOT / "docs" / "stata-decoder.md"
 DECODER_RESULTS = ("stata_decoder_loro", "stata_decoder_unseen")
 ROWS = ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior", "random-destination")
-NAMES = {"global-decoder": "global-decoder (learned, tagger SDCs)", "global-decoder+gold-sdcs": "global-decoder+gold-sdcs",
-         "global-decoder+prior": "global-decoder+prior (nothing learned)", "random-destination": "random-destination"}
+NAMES = {
+    "global-decoder": "global-decoder (learned, tagger SDCs)",
+    "global-decoder+gold-sdcs": "global-decoder+gold-sdcs",
+    "global-decoder+prior": "global-decoder+prior (nothing learned)",
+    "random-destination": "random-destination",
+}
 RADIUS = 5.0
 
 
@@ -87,22 +91,31 @@ def rescore(predictions: list[dict], floor_dir: Path) -> dict:
             continue
         e = [err(dirs[p["id"]].goal_region, p[row]) for p in predictions]
         per[row] = [x <= RADIUS for x in e]
-        rec = {"success": 100.0 * sum(per[row]) / len(e), "within_10m": 100.0 * sum(x <= 10 for x in e) / len(e),
-               "within_15m": 100.0 * sum(x <= 15 for x in e) / len(e), "n": len(e)}
+        rec = {
+            "success": 100.0 * sum(per[row]) / len(e),
+            "within_10m": 100.0 * sum(x <= 10 for x in e) / len(e),
+            "within_15m": 100.0 * sum(x <= 15 for x in e) / len(e),
+            "n": len(e),
+        }
         sw = [p for p in predictions if p.get("swapped:" + row) is not None]
         if sw:
-            rec["swapped_words_success"] = 100.0 * sum(err(dirs[p["id"]].goal_region, p["swapped:" + row]) <= RADIUS
-                                                       for p in sw) / len(sw)
-            rec["swapped_words_partner_goal"] = 100.0 * sum(err(p["partner_goal"], p["swapped:" + row]) <= RADIUS
-                                                            for p in sw) / len(sw)
+            rec["swapped_words_success"] = (
+                100.0 * sum(err(dirs[p["id"]].goal_region, p["swapped:" + row]) <= RADIUS for p in sw) / len(sw)
+            )
+            rec["swapped_words_partner_goal"] = (
+                100.0 * sum(err(p["partner_goal"], p["swapped:" + row]) <= RADIUS for p in sw) / len(sw)
+            )
         out[row] = {k: round(v, 2) if isinstance(v, float) else v for k, v in rec.items()}
     if "global-decoder" in per and "global-decoder+prior" in per:
         d = [int(a) - int(b) for a, b in zip(per["global-decoder"], per["global-decoder+prior"])]
         n = len(d)
         mean = sum(d) / n
         sd = math.sqrt(sum((x - mean) ** 2 for x in d) / (n - 1)) if n > 1 else 0.0
-        out["learned_minus_prior"] = {"points": round(100.0 * mean, 2), "standard_error": round(100.0 * sd / math.sqrt(n), 2),
-                                      "n": n}
+        out["learned_minus_prior"] = {
+            "points": round(100.0 * mean, 2),
+            "standard_error": round(100.0 * sd / math.sqrt(n), 2),
+            "n": n,
+        }
     return out
 
 
@@ -114,17 +127,21 @@ def _f(v) -> str:
 def table(doc: dict) -> str:
     """The rows of a saved decoder result as a markdown table."""
     rows = {r["config"]: r for r in doc["result"]["rows"]}
-    head = ("| row | within 5 m % | within 10 m % | within 15 m % | 5 m of centroid % | inside region % | "
-            "mean error (m) | n | swapped words, original goal % | swapped words, partner's goal % |\n"
-            "|---|---|---|---|---|---|---|---|---|---|")
+    head = (
+        "| row | within 5 m % | within 10 m % | within 15 m % | 5 m of centroid % | inside region % | "
+        "mean error (m) | n | swapped words, original goal % | swapped words, partner's goal % |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
+    )
     lines = [head]
     for name in ROWS:
         r = rows.get(name)
         if r is None:
             continue
-        lines.append(f"| {NAMES[name]} | {_f(r['success'])} | {_f(r['within_10m'])} | {_f(r['within_15m'])} | "
-                     f"{_f(r['success_centroid'])} | {_f(r['inside_region'])} | {_f(r['mean_error_m'])} | {r['n']} | "
-                     f"{_f(r.get('swapped_words_success'))} | {_f(r.get('swapped_words_partner_goal'))} |")
+        lines.append(
+            f"| {NAMES[name]} | {_f(r['success'])} | {_f(r['within_10m'])} | {_f(r['within_15m'])} | "
+            f"{_f(r['success_centroid'])} | {_f(r['inside_region'])} | {_f(r['mean_error_m'])} | {r['n']} | "
+            f"{_f(r.get('swapped_words_success'))} | {_f(r.get('swapped_words_partner_goal'))} |"
+        )
     return "\n".join(lines)
 
 
@@ -139,36 +156,52 @@ def summary(doc: dict) -> str:
         choices[key] = choices.get(key, 0) + 1
     chosen = "; ".join(f"{k} in {v} fold{'s' if v > 1 else ''}" for k, v in sorted(choices.items()))
     paired = doc.get("rescored", {}).get("learned_minus_prior")
-    diff = (f" Learned minus prior, within 5 m: {paired['points']:+.2f} points (paired standard error "
-            f"{paired['standard_error']:.2f}, n {paired['n']})." if paired else "")
-    return (f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on {doc['provenance']['cores']} cores, "
-            f"{doc['peak_rss_kb'] / 1024:.0f} MB; chosen inside the folds: {chosen}; decoding "
-            f"{1000 * res['decode_seconds']['median']:.0f} ms median per direction.{diff}")
+    diff = (
+        f" Learned minus prior, within 5 m: {paired['points']:+.2f} points (paired standard error "
+        f"{paired['standard_error']:.2f}, n {paired['n']})."
+        if paired
+        else ""
+    )
+    return (
+        f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on {doc['provenance']['cores']} cores, "
+        f"{doc['peak_rss_kb'] / 1024:.0f} MB; chosen inside the folds: {chosen}; decoding "
+        f"{1000 * res['decode_seconds']['median']:.0f} ms median per direction.{diff}"
+    )
 
 
-FACTOR_NAMES = {"learned": "learned (the decoder)", "prior": "prior weights, learned lexicon",
-                "prior-no-lexicon": "prior weights, no lexicon", "learned-no-lexicon": "learned, lexicon zeroed",
-                "learned-no-to-region": "learned, `to_region` zeroed",
-                "geometry-only": "prior, geometry only (landmark columns zeroed)",
-                "wordnet-only": "prior, WordNet landmark columns only", "lexicon-only": "prior, lexicon columns only",
-                "learned-geometry-only": "learned, geometry only"}
+FACTOR_NAMES = {
+    "learned": "learned (the decoder)",
+    "prior": "prior weights, learned lexicon",
+    "prior-no-lexicon": "prior weights, no lexicon",
+    "learned-no-lexicon": "learned, lexicon zeroed",
+    "learned-no-to-region": "learned, `to_region` zeroed",
+    "geometry-only": "prior, geometry only (landmark columns zeroed)",
+    "wordnet-only": "prior, WordNet landmark columns only",
+    "lexicon-only": "prior, lexicon columns only",
+    "learned-geometry-only": "learned, geometry only",
+}
 
 
 def factor_table(doc: dict) -> str:
     """The variants of ``stata_decoder_factors.py`` (tagger SDCs within 5 / 10 / 15 m, gold SDCs within 5 m)."""
     rows = doc["rows"]
-    lines = ["| variant | tagger SDCs, within 5 m % | within 10 m % | within 15 m % | gold SDCs, within 5 m % |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "| variant | tagger SDCs, within 5 m % | within 10 m % | within 15 m % | gold SDCs, within 5 m % |",
+        "|---|---|---|---|---|",
+    ]
     for v in dict.fromkeys(k.split("/")[0] for k in rows):
         t, g = rows[f"{v}/tagger"], rows[f"{v}/gold"]
-        lines.append(f"| {FACTOR_NAMES.get(v, v)} | {_f(t['success'])} | {_f(t['within_10m'])} | "
-                     f"{_f(t['within_15m'])} | {_f(g['success'])} |")
+        lines.append(
+            f"| {FACTOR_NAMES.get(v, v)} | {_f(t['success'])} | {_f(t['within_10m'])} | "
+            f"{_f(t['within_15m'])} | {_f(g['success'])} |"
+        )
     passes: dict = {}
     for c in doc["chosen_passes"].values():
         passes[c] = passes.get(c, 0) + 1
     chosen = ", ".join(f"{c} in {n}" for c, n in sorted(passes.items()))
-    return "\n".join(lines) + (f"\n\n{doc['protocol']}, {rows['learned/tagger']['n']} directions; passes chosen "
-                                f"inside the folds: {chosen}.")
+    return "\n".join(lines) + (
+        f"\n\n{doc['protocol']}, {rows['learned/tagger']['n']} directions; passes chosen inside the folds: {chosen}."
+    )
 
 
 def design_table(doc: dict) -> str:
@@ -212,8 +245,9 @@ def main() -> int:
     new = text
     for m in _blocks(text):
         if not (RESULTS / f"{m.group(1)}.json").exists():
-            print(f"{DOCS}: results:{m.group(1)} has no saved source {RESULTS / (m.group(1) + '.json')}",
-                  file=sys.stderr)
+            print(
+                f"{DOCS}: results:{m.group(1)} has no saved source {RESULTS / (m.group(1) + '.json')}", file=sys.stderr
+            )
             bad += 1
             continue
         want = render_block(m.group(1)) + "\n"

@@ -36,16 +36,22 @@ def main() -> None:
     envs = {env.name: env}
     out = {"n": args.n, "rounds": args.rounds, "training_success": {}}
     for cuts in EXPERTS:
-        episodes = [e for e in stata_episodes(env, floor, floor.annotations[gold_annotator(floor)], cuts=cuts)
-                    if e.subgoals][:args.n]
-        trainer = DaggerTrainer(rounds=args.rounds, schedule="supervised", max_steps=STATA_MAX_STEPS,
-                                jobs=args.jobs).fit(envs, episodes)
-        ends = follow_all(envs, episodes, trainer.features_, trainer.policy_, jobs=args.jobs,
-                          **trainer._rollout_params())
+        episodes = [
+            e for e in stata_episodes(env, floor, floor.annotations[gold_annotator(floor)], cuts=cuts) if e.subgoals
+        ][: args.n]
+        trainer = DaggerTrainer(
+            rounds=args.rounds, schedule="supervised", max_steps=STATA_MAX_STEPS, jobs=args.jobs
+        ).fit(envs, episodes)
+        ends = follow_all(
+            envs, episodes, trainer.features_, trainer.policy_, jobs=args.jobs, **trainer._rollout_params()
+        )
         ok, _ = score_rollouts(envs, episodes, ends)
         out["training_success"][cuts] = round(100.0 * float(np.mean(ok)), 2)
-    print(json.dumps(out, indent=2) if args.json else
-          "\n".join(f"{k}: {v:.2f} % of its own training directions" for k, v in out["training_success"].items()))
+    print(
+        json.dumps(out, indent=2)
+        if args.json
+        else "\n".join(f"{k}: {v:.2f} % of its own training directions" for k, v in out["training_success"].items())
+    )
 
 
 if __name__ == "__main__":

@@ -42,25 +42,43 @@ def main() -> None:
         for d, ep in zip(floor.directions, episodes):
             if not ep.subgoals:
                 continue
-            trace = follow_dir(env, ep, FeatureSpace(), lambda B, active, actions, expert: expert, label=True,
-                               max_steps=STATA_MAX_STEPS, max_sdc_steps=args.max_sdc_steps)
+            trace = follow_dir(
+                env,
+                ep,
+                FeatureSpace(),
+                lambda B, active, actions, expert: expert,
+                label=True,
+                max_steps=STATA_MAX_STEPS,
+                max_sdc_steps=args.max_sdc_steps,
+            )
             reached.setdefault(route_name(d), []).append(bool(env.success(ep, trace.end)))
-            advance += [sum(env.graph.edges[u, v]["length"] for u, v in zip(s.action.move, s.action.move[1:]))
-                        for s in trace.steps if len(s.action.move) > 1]
-        runs.append({"node_range_m": node_range, "max_sdc_steps": args.max_sdc_steps,
-                     "floor": round(100.0 * float(np.mean([x for v in reached.values() for x in v])), 2),
-                     "metres_per_move": {q: round(float(np.percentile(advance, p)), 2)
-                                         for q, p in (("p10", 10), ("median", 50), ("p90", 90))},
-                     "routes": {r: round(100.0 * float(np.mean(v)), 2) for r, v in sorted(reached.items())}})
+            advance += [
+                sum(env.graph.edges[u, v]["length"] for u, v in zip(s.action.move, s.action.move[1:]))
+                for s in trace.steps
+                if len(s.action.move) > 1
+            ]
+        runs.append(
+            {
+                "node_range_m": node_range,
+                "max_sdc_steps": args.max_sdc_steps,
+                "floor": round(100.0 * float(np.mean([x for v in reached.values() for x in v])), 2),
+                "metres_per_move": {
+                    q: round(float(np.percentile(advance, p)), 2) for q, p in (("p10", 10), ("median", 50), ("p90", 90))
+                },
+                "routes": {r: round(100.0 * float(np.mean(v)), 2) for r, v in sorted(reached.items())},
+            }
+        )
     if args.json:
         print(json.dumps(runs, indent=2))
     else:
         for r in runs:
             missed = [k for k, v in r["routes"].items() if v < 100]
             m = r["metres_per_move"]
-            print(f"node range {r['node_range_m']:g} m: expert ends within 5 m on {r['floor']:.2f} % of the floor's "
-                  f"directions; routes not always finished: {', '.join(missed) or 'none'}; metres per move "
-                  f"{m['p10']:.1f} / {m['median']:.1f} / {m['p90']:.1f} (10th percentile / median / 90th)")
+            print(
+                f"node range {r['node_range_m']:g} m: expert ends within 5 m on {r['floor']:.2f} % of the floor's "
+                f"directions; routes not always finished: {', '.join(missed) or 'none'}; metres per move "
+                f"{m['p10']:.1f} / {m['median']:.1f} / {m['p90']:.1f} (10th percentile / median / 90th)"
+            )
 
 
 if __name__ == "__main__":

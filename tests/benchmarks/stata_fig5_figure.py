@@ -34,9 +34,10 @@ def main(argv=None) -> int:
     succ = np.array([p["success"] for p in per])
     err = np.array([p["mean_error_m"] for p in per])
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), dpi=110)
-    for ax, x, label, base in ((axes[0], err, "mean ending distance error (m)", rand and rand["mean_error_m"]),
-                               (axes[1], succ, "success rate (% within 5 m of the goal region)",
-                                rand and rand["success"])):
+    for ax, x, label, base in (
+        (axes[0], err, "mean ending distance error (m)", rand and rand["mean_error_m"]),
+        (axes[1], succ, "success rate (% within 5 m of the goal region)", rand and rand["success"]),
+    ):
         ax.hist(x, bins=15, color="#4878a8", edgecolor="white")
         ax.axvline(x.mean(), color="black", lw=1.5, label=f"mean {x.mean():.1f} (sd {x.std():.1f})")
         if base is not None:
@@ -44,8 +45,11 @@ def main(argv=None) -> int:
         ax.set_xlabel(label)
         ax.set_ylabel("splits")
         ax.legend(fontsize=8, frameon=False)
-    fig.suptitle(f"Stata floor 8: {rs['n']} random splits ({rs['train']} train / {rs['test']} test directions), "
-                 f"complete policy, {rs['rounds']} DAgger rounds", fontsize=9)
+    fig.suptitle(
+        f"Stata floor 8: {rs['n']} random splits ({rs['train']} train / {rs['test']} test directions), "
+        f"complete policy, {rs['rounds']} DAgger rounds",
+        fontsize=9,
+    )
     fig.tight_layout()
     args.output.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.output)

@@ -54,10 +54,17 @@ def diagnose(planned, train, features, policy, **rollout_params) -> dict:
             rank = int(np.flatnonzero(order == expert)[0])
             same = np.flatnonzero(np.all(np.abs(B - B[expert]) < 1e-9, axis=1))
             em = _movement(actions[expert])
-            log.append({"rank": rank, "n": len(actions), "row_ok": k == expert,
-                        "move_ok": _movement(actions[k]) == em,
-                        "kind": actions[expert].kind, "ends": {a.end.place for a in actions},
-                        "indistinct": any(_movement(actions[j]) != em for j in same)})
+            log.append(
+                {
+                    "rank": rank,
+                    "n": len(actions),
+                    "row_ok": k == expert,
+                    "move_ok": _movement(actions[k]) == em,
+                    "kind": actions[expert].kind,
+                    "ends": {a.end.place for a in actions},
+                    "indistinct": any(_movement(actions[j]) != em for j in same),
+                }
+            )
             return k
 
         trace = follow_dir(planned, ep, features, actor, label=True, **rollout_params)
@@ -67,8 +74,11 @@ def diagnose(planned, train, features, policy, **rollout_params) -> dict:
             entry["pos"] = pos
             entry["subgoal_is_candidate"] = goal in entry.pop("ends")
             d_here = planned.distance(s.pose.place, goal)
-            entry["progress"] = (s.action.is_stop or planned.distance(s.action.end.place, goal) < d_here - 1e-9
-                                 or s.action.kind == "turn")
+            entry["progress"] = (
+                s.action.is_stop
+                or planned.distance(s.action.end.place, goal) < d_here - 1e-9
+                or s.action.kind == "turn"
+            )
             rows.append(entry)
         rows[-1]["success"] = bool(planned.success(ep, trace.end))
     return _summarise(rows, len(train))
@@ -79,23 +89,36 @@ def _summarise(rows, n_episodes) -> dict:
         xs = list(xs)
         return round(100.0 * float(np.mean(xs)), 2) if xs else None
 
-    out = {"decisions": len(rows), "agreement_row": share(r["row_ok"] for r in rows),
-           "agreement_movement": share(r["move_ok"] for r in rows),
-           "by_position": {p: {"n": sum(r["pos"] == p for r in rows),
-                               "agreement_movement": share(r["move_ok"] for r in rows if r["pos"] == p)}
-                           for p in ("first", "middle", "last")},
-           "by_expert_kind": {k: {"n": sum(r["kind"] == k for r in rows),
-                                  "agreement_movement": share(r["move_ok"] for r in rows if r["kind"] == k)}
-                              for k in ("stop", "turn", "path")},
-           "expert_rank": {"median": float(np.median([r["rank"] for r in rows])),
-                           "top1": share(r["rank"] == 0 for r in rows),
-                           "top5": share(r["rank"] < 5 for r in rows)},
-           "subgoal_is_candidate": share(r["subgoal_is_candidate"] for r in rows),
-           "expert_progress": share(r["progress"] for r in rows),
-           "indistinguishable": share(r["indistinct"] for r in rows),
-           "candidates": {"median": float(np.median([r["n"] for r in rows])), "max": int(max(r["n"] for r in rows))},
-           "own_training_success": share(r["success"] for r in rows if "success" in r),
-           "directions": n_episodes}
+    out = {
+        "decisions": len(rows),
+        "agreement_row": share(r["row_ok"] for r in rows),
+        "agreement_movement": share(r["move_ok"] for r in rows),
+        "by_position": {
+            p: {
+                "n": sum(r["pos"] == p for r in rows),
+                "agreement_movement": share(r["move_ok"] for r in rows if r["pos"] == p),
+            }
+            for p in ("first", "middle", "last")
+        },
+        "by_expert_kind": {
+            k: {
+                "n": sum(r["kind"] == k for r in rows),
+                "agreement_movement": share(r["move_ok"] for r in rows if r["kind"] == k),
+            }
+            for k in ("stop", "turn", "path")
+        },
+        "expert_rank": {
+            "median": float(np.median([r["rank"] for r in rows])),
+            "top1": share(r["rank"] == 0 for r in rows),
+            "top5": share(r["rank"] < 5 for r in rows),
+        },
+        "subgoal_is_candidate": share(r["subgoal_is_candidate"] for r in rows),
+        "expert_progress": share(r["progress"] for r in rows),
+        "indistinguishable": share(r["indistinct"] for r in rows),
+        "candidates": {"median": float(np.median([r["n"] for r in rows])), "max": int(max(r["n"] for r in rows))},
+        "own_training_success": share(r["success"] for r in rows if "success" in r),
+        "directions": n_episodes,
+    }
     return out
 
 
@@ -107,13 +130,17 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("-o", "--output")
     ap.add_argument("--trainer", default="{}", help="extra DaggerTrainer parameters, as JSON")
-    ap.add_argument("--expert", default="decoder", choices=("decoder", "goal", "aligned"),
-                    help="the expert's sub-goals (routekit.follow.stata_environment.EXPERTS)")
+    ap.add_argument(
+        "--expert",
+        default="decoder",
+        choices=("decoder", "goal", "aligned"),
+        help="the expert's sub-goals (routekit.follow.stata_environment.EXPERTS)",
+    )
     args = ap.parse_args(argv)
 
     from routekit.follow.dagger import DaggerTrainer
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, floor_start_split, gold_annotator
     from routekit.follow.stata_environment import stata_environment
+    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, floor_start_split, gold_annotator
     from routekit.follow.stata_global import decoder_episodes, space_of, train_decoder
     from routekit.follow.stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
     from routekit.segment.stata import load_stata_floor
@@ -124,29 +151,37 @@ def main(argv=None) -> int:
     gold = floor.annotations[gold_annotator(floor)]
     tr, _, _ = floor_start_split(env, floor, sorted(gold))
     space = space_of(env)
-    if args.expert == "decoder":   # the decoder's sub-goals and its planner features, as policy eval trains them
+    if args.expert == "decoder":  # the decoder's sub-goals and its planner features, as policy eval trains them
         decoder, passes, _ = train_decoder(space, floor, gold, tr)
-        planned = with_planner(env, DecoderPlanner(space, decoder,
-                                                   learned_unknown_cost(decoder, space, floor, gold, tr)))
+        planned = with_planner(
+            env, DecoderPlanner(space, decoder, learned_unknown_cost(decoder, space, floor, gold, tr))
+        )
         train = decoder_episodes(planned, floor, gold, tr, decoder, space)
         print(f"decoder trained ({passes} passes)", file=sys.stderr)
-    else:   # no decoder: policy eval attaches the planner with the decoder's sub-goals only
+    else:  # no decoder: policy eval attaches the planner with the decoder's sub-goals only
         from routekit.follow.stata_environment import stata_episodes
 
         planned = env
         train = [e for e in stata_episodes(env, floor, gold, indices=tr, cuts=args.expert) if e.subgoals]
     print(f"{len(train)} training episodes in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    trainer = DaggerTrainer(rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True,
-                            **json.loads(args.trainer))
+    trainer = DaggerTrainer(
+        rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True, **json.loads(args.trainer)
+    )
     from routekit.follow.stata_evaluation import expert_reach
 
     reach = expert_reach(planned, train, **{k: v for k, v in trainer._rollout_params().items() if k != "full_map"})
     trainer.fit({env.name: planned}, train)
-    out = {"data": args.data, "training_directions": len(train), "rounds": args.rounds, "expert": args.expert,
-           "trainer": trainer.get_params(), "history": trainer.history_,
-           "expert_alone": reach,
-           "final": diagnose(planned, train, trainer.features_, trainer.policy_, **trainer._rollout_params()),
-           "wall_seconds": round(time.perf_counter() - t0, 1)}
+    out = {
+        "data": args.data,
+        "training_directions": len(train),
+        "rounds": args.rounds,
+        "expert": args.expert,
+        "trainer": trainer.get_params(),
+        "history": trainer.history_,
+        "expert_alone": reach,
+        "final": diagnose(planned, train, trainer.features_, trainer.policy_, **trainer._rollout_params()),
+        "wall_seconds": round(time.perf_counter() - t0, 1),
+    }
     text = json.dumps(out, indent=2)
     if args.output:
         Path(args.output).write_text(text + "\n")

@@ -45,13 +45,20 @@ def main(argv=None) -> int:
     if args.stata_expert == "decoder":
         space = space_of(env)
         decoder = train_decoder(space, floor, gold, tr, {"epoch_candidates": (0,)})[0]
-        planned = with_planner(env, DecoderPlanner(space, decoder,
-                                                   learned_unknown_cost(decoder, space, floor, gold, tr)))
+        planned = with_planner(
+            env, DecoderPlanner(space, decoder, learned_unknown_cost(decoder, space, floor, gold, tr))
+        )
         train = decoder_episodes(planned, floor, gold, tr, decoder, space)
     else:
         train = [data["train"][i] for i in tr]
-    trainer = DaggerTrainer(rounds=args.rounds, max_steps=STATA_MAX_STEPS, max_sdc_steps=STATA_MAX_SDC_STEPS,
-                            learner="softmax", jobs=args.jobs, progress=True)
+    trainer = DaggerTrainer(
+        rounds=args.rounds,
+        max_steps=STATA_MAX_STEPS,
+        max_sdc_steps=STATA_MAX_SDC_STEPS,
+        learner="softmax",
+        jobs=args.jobs,
+        progress=True,
+    )
     started = time.perf_counter()
     trainer.fit({env.name: planned}, train)
     fit_seconds = time.perf_counter() - started
@@ -64,18 +71,27 @@ def main(argv=None) -> int:
     for i in te:
         ep = data["main"][i]
         t0 = time.perf_counter()
-        trace = follow_dir(planned, ep, trainer.features_, actor, max_steps=STATA_MAX_STEPS,
-                           max_sdc_steps=STATA_MAX_SDC_STEPS)
+        trace = follow_dir(
+            planned, ep, trainer.features_, actor, max_steps=STATA_MAX_STEPS, max_sdc_steps=STATA_MAX_SDC_STEPS
+        )
         times.append((time.perf_counter() - t0) / max(len(trace.steps), 1))
-    out = {"expert": args.stata_expert, "fit_seconds": round(fit_seconds, 2),
-           "round_seconds": [h["seconds"] for h in trainer.history_],
-           "round_seconds_max": max(h["seconds"] for h in trainer.history_),
-           "decision_ms_median": round(1000 * float(np.median(times)), 2),
-           "decision_ms_p90": round(1000 * float(np.percentile(times, 90)), 2),
-           "directions": len(te), "training_directions": len(train), "jobs": args.jobs}
-    print(json.dumps(out, indent=2) if args.json else
-          f"DAgger rounds: {out['round_seconds']} s (max {out['round_seconds_max']} s); one decision: median "
-          f"{out['decision_ms_median']} ms, 90th percentile {out['decision_ms_p90']} ms")
+    out = {
+        "expert": args.stata_expert,
+        "fit_seconds": round(fit_seconds, 2),
+        "round_seconds": [h["seconds"] for h in trainer.history_],
+        "round_seconds_max": max(h["seconds"] for h in trainer.history_),
+        "decision_ms_median": round(1000 * float(np.median(times)), 2),
+        "decision_ms_p90": round(1000 * float(np.percentile(times, 90)), 2),
+        "directions": len(te),
+        "training_directions": len(train),
+        "jobs": args.jobs,
+    }
+    print(
+        json.dumps(out, indent=2)
+        if args.json
+        else f"DAgger rounds: {out['round_seconds']} s (max {out['round_seconds_max']} s); one decision: median "
+        f"{out['decision_ms_median']} ms, 90th percentile {out['decision_ms_p90']} ms"
+    )
     return 0
 
 

@@ -22,13 +22,29 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "notebooks" / "policy_results"
 DOCS = (ROOT / "docs" / "stata-policy.md", ROOT / "docs" / "following.md")
-KEYS = ("success", "within_10m", "within_15m", "success_centroid", "inside_region", "mean_error_m", "n",
-        "swapped_words_success", "own_training_success")
-HEADER = ("| row | within 5 m % | within 10 m % | within 15 m % | 5 m of centroid % | inside region % | mean error (m) "
-          "| n | swapped words % | own training directions % |")
-NAMES = {"complete": "complete (DAgger, unknown map)", "supervised": "supervised (unknown map)",
-         "receding-horizon": "receding-horizon (unknown map)", "global-decoder": "global-decoder (known map)",
-         "complete+gold-sdcs": "complete+gold-sdcs", "random-destination": "random-destination"}
+KEYS = (
+    "success",
+    "within_10m",
+    "within_15m",
+    "success_centroid",
+    "inside_region",
+    "mean_error_m",
+    "n",
+    "swapped_words_success",
+    "own_training_success",
+)
+HEADER = (
+    "| row | within 5 m % | within 10 m % | within 15 m % | 5 m of centroid % | inside region % | mean error (m) "
+    "| n | swapped words % | own training directions % |"
+)
+NAMES = {
+    "complete": "complete (DAgger, unknown map)",
+    "supervised": "supervised (unknown map)",
+    "receding-horizon": "receding-horizon (unknown map)",
+    "global-decoder": "global-decoder (known map)",
+    "complete+gold-sdcs": "complete+gold-sdcs",
+    "random-destination": "random-destination",
+}
 
 
 def load(name: str) -> dict:
@@ -48,8 +64,10 @@ def table(rows: list[dict]) -> str:
 
 def _command(doc: dict) -> str:
     p = doc.get("provenance", {})
-    return (f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} minutes, {doc['peak_rss_kb'] / 1e6:.1f} GB peak, "
-            f"commit {p.get('commit', '?')[:7]}{' (dirty)' if p.get('dirty') else ''}")
+    return (
+        f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} minutes, {doc['peak_rss_kb'] / 1e6:.1f} GB peak, "
+        f"commit {p.get('commit', '?')[:7]}{' (dirty)' if p.get('dirty') else ''}"
+    )
 
 
 def rows_table(name: str) -> str:
@@ -58,40 +76,57 @@ def rows_table(name: str) -> str:
     out = [_command(doc), "", table(res["rows"])]
     ex = res.get("expert_alone")
     if ex:
-        out += ["", f"The expert alone, under the policy's limits, reaches every sub-goal on {ex['subgoals']:.2f} % "
-                    f"and the goal region on {ex['goal']:.2f} % of its {ex['n']} (fold, training direction) pairs."]
+        out += [
+            "",
+            f"The expert alone, under the policy's limits, reaches every sub-goal on {ex['subgoals']:.2f} % "
+            f"and the goal region on {ex['goal']:.2f} % of its {ex['n']} (fold, training direction) pairs.",
+        ]
     return "\n".join(out)
 
 
 def seeds() -> str:
     """Start split, complete and supervised, seeds 0-2 (seed 0 from the start-split run), mean and spread."""
     docs = [load("stata"), load("stata_seed1"), load("stata_seed2")]
-    out = ["| seed | complete within 5 m % | within 10 m % | supervised within 5 m % | within 10 m % | complete, own "
-           "training directions % |", "|---|---|---|---|---|---|"]
+    out = [
+        "| seed | complete within 5 m % | within 10 m % | supervised within 5 m % | within 10 m % | complete, own "
+        "training directions % |",
+        "|---|---|---|---|---|---|",
+    ]
     got = {"complete": [], "supervised": []}
     for s, doc in enumerate(docs):
         rows = {r["config"]: r for r in doc["result"]["rows"]}
         c, u = rows["complete"], rows["supervised"]
         got["complete"].append(c["success"])
         got["supervised"].append(u["success"])
-        out.append(f"| {s} | {c['success']:.2f} | {c['within_10m']:.2f} | {u['success']:.2f} | {u['within_10m']:.2f} "
-                   f"| {c['own_training_success']:.2f} |")
+        out.append(
+            f"| {s} | {c['success']:.2f} | {c['within_10m']:.2f} | {u['success']:.2f} | {u['within_10m']:.2f} "
+            f"| {c['own_training_success']:.2f} |"
+        )
     m = {k: (float(np.mean(v)), float(np.std(v))) for k, v in got.items()}
-    out += ["", f"Over the three seeds (mean +- standard deviation): complete {m['complete'][0]:.2f} +- "
-                f"{m['complete'][1]:.2f} %, supervised {m['supervised'][0]:.2f} +- {m['supervised'][1]:.2f} % "
-                "within 5 m."]
+    out += [
+        "",
+        f"Over the three seeds (mean +- standard deviation): complete {m['complete'][0]:.2f} +- "
+        f"{m['complete'][1]:.2f} %, supervised {m['supervised'][0]:.2f} +- {m['supervised'][1]:.2f} % "
+        "within 5 m.",
+    ]
     return "\n".join(out)
 
 
 def fig5() -> str:
     doc = load("stata_fig5")
     rs = doc["result"]["random_splits"]
-    return "\n".join([_command(doc), "",
-                      "| splits | train / test | DAgger rounds | expert | within 5 m %, mean +- sd | mean error (m), "
-                      "mean +- sd |", "|---|---|---|---|---|---|",
-                      f"| {rs['n']} | {rs['train']} / {rs['test']} | {rs['rounds']} | {rs['expert']} | "
-                      f"{rs['success_mean']:.2f} +- {rs['success_std']:.2f} | {rs['mean_error_mean']:.2f} +- "
-                      f"{rs['mean_error_std']:.2f} |"])
+    return "\n".join(
+        [
+            _command(doc),
+            "",
+            "| splits | train / test | DAgger rounds | expert | within 5 m %, mean +- sd | mean error (m), "
+            "mean +- sd |",
+            "|---|---|---|---|---|---|",
+            f"| {rs['n']} | {rs['train']} / {rs['test']} | {rs['rounds']} | {rs['expert']} | "
+            f"{rs['success_mean']:.2f} +- {rs['success_std']:.2f} | {rs['mean_error_mean']:.2f} +- "
+            f"{rs['mean_error_std']:.2f} |",
+        ]
+    )
 
 
 def diagnosis(before: str = "stata_policy_diagnosis_before", after: str = "stata_policy_diagnosis_after") -> str:
@@ -108,39 +143,59 @@ def diagnosis(before: str = "stata_policy_diagnosis_before", after: str = "stata
     def losses(h):
         return " / ".join(f"{r['epoch_losses'][-1]:.2f}" for r in h)
 
-    out.append(f"| expert, learner | {b.get('expert', 'decoder')}, {b['trainer'].get('learner', 'subgradient')} "
-               f"| {a.get('expert', 'decoder')}, {a['trainer'].get('learner', 'subgradient')} |")
+    out.append(
+        f"| expert, learner | {b.get('expert', 'decoder')}, {b['trainer'].get('learner', 'subgradient')} "
+        f"| {a.get('expert', 'decoder')}, {a['trainer'].get('learner', 'subgradient')} |"
+    )
     out.append(f"| agreement with the expert per DAgger round, % | {agreement(hb)} | {agreement(ha)} |")
     out.append(f"| loss at the end of each round | {losses(hb)} | {losses(ha)} |")
     out.append(f"| aggregate after the last round, states | {hb[-1]['aggregate']} | {ha[-1]['aggregate']} |")
-    for label, key in (("final policy: agreement, same row %", "agreement_row"),
-                       ("final policy: agreement, same movement %", "agreement_movement")):
+    for label, key in (
+        ("final policy: agreement, same row %", "agreement_row"),
+        ("final policy: agreement, same movement %", "agreement_movement"),
+    ):
         out.append(f"| {label} | {fb[key]:.2f} | {fa[key]:.2f} |")
     for pos in ("first", "middle", "last"):
-        out.append(f"| agreement at the {pos} SDC % (decisions) | {fb['by_position'][pos]['agreement_movement']} "
-                   f"({fb['by_position'][pos]['n']}) | {fa['by_position'][pos]['agreement_movement']} "
-                   f"({fa['by_position'][pos]['n']}) |")
+        out.append(
+            f"| agreement at the {pos} SDC % (decisions) | {fb['by_position'][pos]['agreement_movement']} "
+            f"({fb['by_position'][pos]['n']}) | {fa['by_position'][pos]['agreement_movement']} "
+            f"({fa['by_position'][pos]['n']}) |"
+        )
     for kind in ("stop", "path"):
-        out.append(f"| agreement when the expert's action is {kind.upper() if kind == 'stop' else 'a path'} % "
-                   f"(decisions) | {fb['by_expert_kind'][kind]['agreement_movement']} ({fb['by_expert_kind'][kind]['n']})"
-                   f" | {fa['by_expert_kind'][kind]['agreement_movement']} ({fa['by_expert_kind'][kind]['n']}) |")
-    out.append(f"| expert's row: median rank / top 1 % / top 5 % | {fb['expert_rank']['median']:g} / "
-               f"{fb['expert_rank']['top1']:.2f} / {fb['expert_rank']['top5']:.2f} | {fa['expert_rank']['median']:g} / "
-               f"{fa['expert_rank']['top1']:.2f} / {fa['expert_rank']['top5']:.2f} |")
-    out.append(f"| the sub-goal itself among the candidates % | {fb['subgoal_is_candidate']:.2f} | "
-               f"{fa['subgoal_is_candidate']:.2f} |")
-    out.append(f"| the expert's row gets closer to the sub-goal (or STOPs, turns) % | {fb['expert_progress']:.2f} | "
-               f"{fa['expert_progress']:.2f} |")
-    out.append(f"| another row with the expert's features but another movement % | {fb['indistinguishable']:.2f} | "
-               f"{fa['indistinguishable']:.2f} |")
-    out.append(f"| candidates per decision, median / max | {fb['candidates']['median']:g} / {fb['candidates']['max']} | "
-               f"{fa['candidates']['median']:g} / {fa['candidates']['max']} |")
-    out.append(f"| own training directions reached % | {fb['own_training_success']:.2f} | "
-               f"{fa['own_training_success']:.2f} |")
+        out.append(
+            f"| agreement when the expert's action is {kind.upper() if kind == 'stop' else 'a path'} % "
+            f"(decisions) | {fb['by_expert_kind'][kind]['agreement_movement']} ({fb['by_expert_kind'][kind]['n']})"
+            f" | {fa['by_expert_kind'][kind]['agreement_movement']} ({fa['by_expert_kind'][kind]['n']}) |"
+        )
+    out.append(
+        f"| expert's row: median rank / top 1 % / top 5 % | {fb['expert_rank']['median']:g} / "
+        f"{fb['expert_rank']['top1']:.2f} / {fb['expert_rank']['top5']:.2f} | {fa['expert_rank']['median']:g} / "
+        f"{fa['expert_rank']['top1']:.2f} / {fa['expert_rank']['top5']:.2f} |"
+    )
+    out.append(
+        f"| the sub-goal itself among the candidates % | {fb['subgoal_is_candidate']:.2f} | "
+        f"{fa['subgoal_is_candidate']:.2f} |"
+    )
+    out.append(
+        f"| the expert's row gets closer to the sub-goal (or STOPs, turns) % | {fb['expert_progress']:.2f} | "
+        f"{fa['expert_progress']:.2f} |"
+    )
+    out.append(
+        f"| another row with the expert's features but another movement % | {fb['indistinguishable']:.2f} | "
+        f"{fa['indistinguishable']:.2f} |"
+    )
+    out.append(
+        f"| candidates per decision, median / max | {fb['candidates']['median']:g} / {fb['candidates']['max']} | "
+        f"{fa['candidates']['median']:g} / {fa['candidates']['max']} |"
+    )
+    out.append(
+        f"| own training directions reached % | {fb['own_training_success']:.2f} | {fa['own_training_success']:.2f} |"
+    )
     eb, ea = b.get("expert_alone"), a.get("expert_alone")
 
     def reach(e):
         return "-" if e is None else f"{e['subgoals']:.2f} / {e['goal']:.2f}"
+
     out.append(f"| the expert alone: every sub-goal % / the goal region % | {reach(eb)} | {reach(ea)} |")
     out += ["", f"Before: {_command(before)}. After: {_command(after)}."]
     return "\n".join(out)
@@ -149,13 +204,19 @@ def diagnosis(before: str = "stata_policy_diagnosis_before", after: str = "stata
 def speed() -> str:
     doc = load("stata_policy_speed")
     r = doc["result"]
-    return "\n".join([_command(doc), "", "| measure | value |", "|---|---|",
-                      f"| DAgger rounds, s | {' / '.join(f'{x:.1f}' for x in r['round_seconds'])} |",
-                      f"| slowest round, s | {r['round_seconds_max']:.1f} |",
-                      f"| one decision, median / 90th percentile, ms | {r['decision_ms_median']:.2f} / "
-                      f"{r['decision_ms_p90']:.2f} |",
-                      f"| training directions / followed test directions | {r['training_directions']} / "
-                      f"{r['directions']} |"])
+    return "\n".join(
+        [
+            _command(doc),
+            "",
+            "| measure | value |",
+            "|---|---|",
+            f"| DAgger rounds, s | {' / '.join(f'{x:.1f}' for x in r['round_seconds'])} |",
+            f"| slowest round, s | {r['round_seconds_max']:.1f} |",
+            f"| one decision, median / 90th percentile, ms | {r['decision_ms_median']:.2f} / "
+            f"{r['decision_ms_p90']:.2f} |",
+            f"| training directions / followed test directions | {r['training_directions']} / {r['directions']} |",
+        ]
+    )
 
 
 def _office_sail_rows(doc: dict, env: str) -> dict:
@@ -167,14 +228,20 @@ def _office_sail_rows(doc: dict, env: str) -> dict:
 
 def other_envs() -> str:
     """Office and SAIL (single sentences) before (commit d7eab3c) and after the leaks were closed."""
-    out = ["| environment | row | before: success % | after: success % | before: mean error | after: mean error |",
-           "|---|---|---|---|---|---|"]
-    for env, before, after in (("office", "office_before34", "office_after34"),
-                               ("sail", "sail_before34", "sail_after34")):
+    out = [
+        "| environment | row | before: success % | after: success % | before: mean error | after: mean error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for env, before, after in (
+        ("office", "office_before34", "office_after34"),
+        ("sail", "sail_before34", "sail_after34"),
+    ):
         b, a = _office_sail_rows(load(before), env), _office_sail_rows(load(after), env)
         for c in [c for c in b if c in a]:
-                out.append(f"| {env} | {c} | {b[c]['success']:.2f} | {a[c]['success']:.2f} | "
-                           f"{b[c]['mean_error_m']:.2f} | {a[c]['mean_error_m']:.2f} |")
+            out.append(
+                f"| {env} | {c} | {b[c]['success']:.2f} | {a[c]['success']:.2f} | "
+                f"{b[c]['mean_error_m']:.2f} | {a[c]['mean_error_m']:.2f} |"
+            )
     return "\n".join(out)
 
 
@@ -196,43 +263,82 @@ def targets() -> str:
     def add(measure, target, value, ok):
         status = ok if isinstance(ok, str) else ("met" if ok else "missed")
         out.append(f"| {measure} | {target} | {value} | {status} |")
-    add("own training directions reached (start split, complete)", ">= 80 %",
-        f"{s['complete']['own_training_success']:.2f} %", s["complete"]["own_training_success"] >= 80)
-    add("agreement with the expert, last DAgger round (start split, complete; the diagnosis's run)", ">= 90 %",
-        f"{100 * hist[-1]['agreement']:.2f} %", hist[-1]["agreement"] >= 0.9)
-    add("leave-one-route-out, best unknown-map row, within 5 / 10 m", ">= 25 / >= 45",
+
+    add(
+        "own training directions reached (start split, complete)",
+        ">= 80 %",
+        f"{s['complete']['own_training_success']:.2f} %",
+        s["complete"]["own_training_success"] >= 80,
+    )
+    add(
+        "agreement with the expert, last DAgger round (start split, complete; the diagnosis's run)",
+        ">= 90 %",
+        f"{100 * hist[-1]['agreement']:.2f} %",
+        hist[-1]["agreement"] >= 0.9,
+    )
+    add(
+        "leave-one-route-out, best unknown-map row, within 5 / 10 m",
+        ">= 25 / >= 45",
         f"{lo[best]['success']:.2f} / {lo[best]['within_10m']:.2f} ({best})",
-        lo[best]["success"] >= 25 and lo[best]["within_10m"] >= 45)
+        lo[best]["success"] >= 25 and lo[best]["within_10m"] >= 45,
+    )
     add("start split `complete` within 5 m", ">= 25", f"{s['complete']['success']:.2f}", s["complete"]["success"] >= 25)
     spread = max(float(np.std(comp)), float(np.std(sup)))
     margin = float(np.mean(comp)) - float(np.mean(sup))
-    add("DAgger above supervised by more than the spread over 3 seeds (start split, within 5 m)",
-        "margin > spread", f"{np.mean(comp):.2f} +- {np.std(comp):.2f} vs {np.mean(sup):.2f} +- {np.std(sup):.2f}",
-        margin > spread)
-    add("DAgger vs supervised, leave-one-route-out (seed 0)", "above", f"{lo['complete']['success']:.2f} vs "
-        f"{lo['supervised']['success']:.2f}", lo["complete"]["success"] > lo["supervised"]["success"])
+    add(
+        "DAgger above supervised by more than the spread over 3 seeds (start split, within 5 m)",
+        "margin > spread",
+        f"{np.mean(comp):.2f} +- {np.std(comp):.2f} vs {np.mean(sup):.2f} +- {np.std(sup):.2f}",
+        margin > spread,
+    )
+    add(
+        "DAgger vs supervised, leave-one-route-out (seed 0)",
+        "above",
+        f"{lo['complete']['success']:.2f} vs {lo['supervised']['success']:.2f}",
+        lo["complete"]["success"] > lo["supervised"]["success"],
+    )
     for name, rows in (("start split", s), ("leave-one-route-out", lo)):
         sw, rnd = rows["complete"]["swapped_words_success"], rows["random-destination"]["success"]
-        add(f"swapped words vs the original goal, complete ({name})", "<= random + 5",
-            f"{sw:.2f} (random {rnd:.2f})", sw <= rnd + 5)
-    add("a floor-8 policy on a floor it never saw, within 5 m", ">= 15",
+        add(
+            f"swapped words vs the original goal, complete ({name})",
+            "<= random + 5",
+            f"{sw:.2f} (random {rnd:.2f})",
+            sw <= rnd + 5,
+        )
+    add(
+        "a floor-8 policy on a floor it never saw, within 5 m",
+        ">= 15",
         f"floor 1's directions are not in `../shared/data`; the unseen-regions proxy: {un['complete']['success']:.2f} "
-        f"(random {un['random-destination']['success']:.2f})", "not measured")
-    add("leave-one-route-out, all DAgger rows, 2 cores", "<= 12 min", f"{loro['wall_seconds'] / 60:.1f} min",
-        loro["wall_seconds"] <= 720)
+        f"(random {un['random-destination']['success']:.2f})",
+        "not measured",
+    )
+    add(
+        "leave-one-route-out, all DAgger rows, 2 cores",
+        "<= 12 min",
+        f"{loro['wall_seconds'] / 60:.1f} min",
+        loro["wall_seconds"] <= 720,
+    )
     try:
         fig = load("stata_fig5")
-        add("Fig. 5, 150 splits, 2 cores", "<= 60 min", f"{fig['wall_seconds'] / 60:.1f} min",
-            fig["wall_seconds"] <= 3600)
+        add(
+            "Fig. 5, 150 splits, 2 cores",
+            "<= 60 min",
+            f"{fig['wall_seconds'] / 60:.1f} min",
+            fig["wall_seconds"] <= 3600,
+        )
     except FileNotFoundError:
         add("Fig. 5, 150 splits, 2 cores", "<= 60 min", "not run", False)
     sp = load("stata_policy_speed")["result"]
     later = sp["round_seconds"][1:]
-    add("one DAgger round / one decision (median)", "<= 5 s / <= 5 ms",
+    add(
+        "one DAgger round / one decision (median)",
+        "<= 5 s / <= 5 ms",
         f"{sp['round_seconds_max']:.1f} s (round 1, with the expert's pass; later rounds {min(later):.1f} to "
         f"{max(later):.1f} s) / {sp['decision_ms_median']:.2f} ms",
-        "decision met, round missed" if sp["decision_ms_median"] <= 5 and sp["round_seconds_max"] > 5 else
-        sp["round_seconds_max"] <= 5 and sp["decision_ms_median"] <= 5)
+        "decision met, round missed"
+        if sp["decision_ms_median"] <= 5 and sp["round_seconds_max"] > 5
+        else sp["round_seconds_max"] <= 5 and sp["decision_ms_median"] <= 5,
+    )
     return "\n".join(out)
 
 
@@ -247,17 +353,23 @@ def headline() -> str:
     s = {r["config"]: r for r in load("stata")["result"]["rows"]}
     lo = {r["config"]: r for r in load("stata_decoder_loro")["result"]["rows"]}
     lo.update({r["config"]: r for r in load("stata_loro_dagger")["result"]["rows"]})
-    out = ["| row | start split: within 5 m % | within 10 m % | swapped words % | leave-one-route-out: within 5 m % "
-           "| within 10 m % | swapped words % | paper (its corpus) % |", "|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| row | start split: within 5 m % | within 10 m % | swapped words % | leave-one-route-out: within 5 m % "
+        "| within 10 m % | swapped words % | paper (its corpus) % |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
 
     def f(r, k):
         return "-" if r is None or r.get(k) is None else f"{r[k]:.2f}"
+
     for c in HEADLINE:
         a, b = s.get(c), lo.get(c)
         paper = PAPER_TABLE1.get(c, (None,))[0]
-        out.append(f"| {NAMES.get(c, c)} | {f(a, 'success')} | {f(a, 'within_10m')} | {f(a, 'swapped_words_success')} "
-                   f"| {f(b, 'success')} | {f(b, 'within_10m')} | {f(b, 'swapped_words_success')} | "
-                   f"{'-' if paper is None else f'{paper:g}'} |")
+        out.append(
+            f"| {NAMES.get(c, c)} | {f(a, 'success')} | {f(a, 'within_10m')} | {f(a, 'swapped_words_success')} "
+            f"| {f(b, 'success')} | {f(b, 'within_10m')} | {f(b, 'swapped_words_success')} | "
+            f"{'-' if paper is None else f'{paper:g}'} |"
+        )
     return "\n".join(out)
 
 
@@ -292,6 +404,7 @@ def render(text: str, *, missing: list | None = None) -> str:
                 missing.append(f"{name}: {exc.filename}")
             return m.group(0)
         return m.group(1) + body + "\n" + m.group(4)
+
     return _BLOCK.sub(sub, text)
 
 

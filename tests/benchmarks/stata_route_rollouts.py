@@ -61,12 +61,14 @@ def main() -> None:
     wanted = args.route or sorted(set(route_of.values()))
     unknown = set(wanted) - set(route_of.values())
     if unknown:
-        sys.exit(f"error: not a test route of the start split: {', '.join(sorted(unknown))} "
-                 f"(test routes: {', '.join(sorted(set(route_of.values())))})")
-    print(f"training the complete policy ({args.rounds} DAgger rounds) on {len(train_idx)} directions",
-          file=sys.stderr)
-    trainer = DaggerTrainer(config="complete", rounds=args.rounds, seed=args.seed, max_steps=STATA_MAX_STEPS,
-                            progress=True).fit({env.name: env}, [data["train"][i] for i in train_idx])
+        sys.exit(
+            f"error: not a test route of the start split: {', '.join(sorted(unknown))} "
+            f"(test routes: {', '.join(sorted(set(route_of.values())))})"
+        )
+    print(f"training the complete policy ({args.rounds} DAgger rounds) on {len(train_idx)} directions", file=sys.stderr)
+    trainer = DaggerTrainer(
+        config="complete", rounds=args.rounds, seed=args.seed, max_steps=STATA_MAX_STEPS, progress=True
+    ).fit({env.name: env}, [data["train"][i] for i in train_idx])
     actor = lambda B, active, actions, expert: choose(trainer.policy_.costs(B, active))  # noqa: E731
     out = {}
     for route in wanted:
@@ -93,20 +95,24 @@ def main() -> None:
             a, b = trace.route[leave - 1], trace.route[leave]
             x, y = env.position(a)
             departures[f"at ({x:.1f}, {y:.1f}) m going {compass(env.heading_to(a, b))}"] += 1
-        out[route] = {**dict(stats), "mean_error_m": round(float(np.mean(errors)), 2),
-                      "never_left_share_covered_median": round(float(np.median(covered)), 2)
-                      if covered else None,
-                      "left_the_path": dict(departures.most_common())}
+        out[route] = {
+            **dict(stats),
+            "mean_error_m": round(float(np.mean(errors)), 2),
+            "never_left_share_covered_median": round(float(np.median(covered)), 2) if covered else None,
+            "left_the_path": dict(departures.most_common()),
+        }
     if args.json:
         print(json.dumps({"rounds": args.rounds, "seed": args.seed, "off_m": args.off, "routes": out}, indent=2))
     else:
         for route, r in out.items():
             share = r["never_left_share_covered_median"]
-            print(f"{route}: {r['within_5m']} of {r['n']} within 5 m (mean error {r['mean_error_m']:.2f} m); "
-                  f"{r.get('never_left_the_path', 0)} never left the expert's path ("
-                  f"{r.get('never_left_declared_goal', 0)} declared the goal, "
-                  f"{r.get('never_left_out_of_decisions', 0)} ran out of decisions"
-                  + (f", median {100 * share:.0f} % of the path covered)" if share is not None else ")"))
+            print(
+                f"{route}: {r['within_5m']} of {r['n']} within 5 m (mean error {r['mean_error_m']:.2f} m); "
+                f"{r.get('never_left_the_path', 0)} never left the expert's path ("
+                f"{r.get('never_left_declared_goal', 0)} declared the goal, "
+                f"{r.get('never_left_out_of_decisions', 0)} ran out of decisions"
+                + (f", median {100 * share:.0f} % of the path covered)" if share is not None else ")")
+            )
             for where, k in r["left_the_path"].items():
                 print(f"  {k:3d} left it {where}")
 
