@@ -33,15 +33,7 @@ import numpy as np
 
 from routekit.segment.errors import MapError, UsageError
 
-__all__ = [
-    "Pose",
-    "MapObject",
-    "Map",
-    "load_floor",
-    "load_maps",
-    "FLOOR_SCHEMA",
-    "PLACE_KINDS",
-]
+__all__ = ["Pose", "MapObject", "Map", "load_floor", "load_maps", "FLOOR_SCHEMA", "PLACE_KINDS"]
 
 FLOOR_SCHEMA = "routekit-floor/1"
 PLACE_KINDS = ("intersection", "hall_end", "corner")

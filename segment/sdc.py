@@ -269,10 +269,7 @@ class RuleSdcExtractor:
         return [self.predict_one([t if isinstance(t, str) else t[0] for t in x]) for x in X]
 
 
-_LABEL_FIELDS = {
-    "GH": ("turn", "hallway"),
-    "ED": ("enter", "door"),
-}
+_LABEL_FIELDS = {"GH": ("turn", "hallway"), "ED": ("enter", "door")}
 _SIDES = {"L": "left", "R": "right", "S": "straight ahead"}
 _SIDE_WORDS = frozenset({"left", "right", "straight", "ahead"})
 _LABEL_ORDINALS = {"1": "first", "2": "second", "3": "third", "Z": "last"}
