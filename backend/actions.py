@@ -36,8 +36,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from routekit.segment.errors import UnknownLabelError
 from routekit.segment.labels import ACTION_LABELS, check_action_label
+from routekit.segment.plumbing.errors import UnknownLabelError
 
 from .maps import Map, Pose
 

@@ -14,7 +14,7 @@ from routekit.segment.cli import (
     crf_params_from_args,
     print_json,
 )
-from routekit.segment.errors import CorpusError, MapError, UsageError
+from routekit.segment.plumbing.errors import CorpusError, MapError, UsageError
 
 # Every command imports the modules it needs when it runs (numpy, networkx, scikit-learn, matplotlib): building
 # the parser for ``routekit --help`` or for a path check must not.
@@ -332,7 +332,7 @@ def _cmd_sail_labels(args) -> int:
 def _cmd_sail_eval(args) -> int:
     import json
 
-    from routekit.segment.atomic_write import atomic_output
+    from routekit.segment.plumbing.atomic_write import atomic_output
 
     from .sail import load_sail_maps
 

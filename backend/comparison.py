@@ -32,9 +32,10 @@ from joblib import delayed
 from routekit.segment.baseline import RuleBaseline
 from routekit.segment.corpus import Instruction
 from routekit.segment.crf import CrfChunker
-from routekit.segment.cross_validation import complement, fold_indices, front_end_factory, run_parallel
-from routekit.segment.errors import CorpusError, ModelError, UsageError
+from routekit.segment.cross_validation import complement, fold_indices, front_end_factory
 from routekit.segment.metrics import exact_match, overlap_match
+from routekit.segment.plumbing.errors import CorpusError, ModelError, UsageError
+from routekit.segment.plumbing.parallel import run_parallel
 
 from .actions import GoFunction, bind
 from .crf_scores import crf_arrays

@@ -31,7 +31,7 @@ import numpy as np
 import pycrfsuite
 
 from routekit.segment.crfsuite_model import read_crfsuite_model
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 
 __all__ = ["CrfArrays", "crf_arrays", "sequence_scores", "viterbi"]
 

@@ -8,8 +8,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from routekit.segment.atomic_write import atomic_output
 from routekit.segment.labels import describe_label
+from routekit.segment.plumbing.atomic_write import atomic_output
 
 from .actions import Move
 from .maps import Map, Pose

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from routekit.segment.corpus import Instruction
-from routekit.segment.errors import CorpusError
 from routekit.segment.labels import chunk_labels
+from routekit.segment.plumbing.errors import CorpusError
 from routekit.segment.tokenize import tokenize
 
 from .actions import Move, execute_sequence

@@ -31,7 +31,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from routekit.segment.errors import MapError, UsageError
+from routekit.segment.plumbing.errors import MapError, UsageError
 
 __all__ = ["Pose", "MapObject", "Map", "load_floor", "load_maps", "FLOOR_SCHEMA", "PLACE_KINDS"]
 
@@ -138,7 +138,7 @@ class Map:
         >>> Map("tiny", g).check_heading(Pose("A", 45))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        routekit.segment.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 ...
+        routekit.segment.plumbing.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 ...
         """
         h = round(pose.heading, 6) % 360.0
         if self.is_grid():

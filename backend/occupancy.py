@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from routekit.segment.atomic_write import atomic_write_bytes
-from routekit.segment.errors import DataDirError
+from routekit.segment.plumbing.atomic_write import atomic_write_bytes
+from routekit.segment.plumbing.errors import DataDirError
 
 __all__ = [
     "OccupancyGrid",

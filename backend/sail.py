@@ -32,7 +32,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from routekit.segment.errors import DataDirError, UnknownLabelError
+from routekit.segment.plumbing.errors import DataDirError, UnknownLabelError
 from routekit.segment.tokenize import tokenize
 
 from .maps import Map, Pose

@@ -57,9 +57,9 @@ import pycrfsuite
 from joblib import delayed
 
 from routekit.segment.crf import CrfChunker
-from routekit.segment.cross_validation import run_parallel
-from routekit.segment.errors import DataDirError, UsageError
 from routekit.segment.labels import chunk_labels, chunks
+from routekit.segment.plumbing.errors import DataDirError, UsageError
+from routekit.segment.plumbing.parallel import run_parallel
 from routekit.segment.tokenize import sentence_index
 
 from .crf_scores import crf_arrays

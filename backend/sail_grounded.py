@@ -71,8 +71,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from routekit.segment.errors import UnknownLabelError
 from routekit.segment.labels import chunks
+from routekit.segment.plumbing.errors import UnknownLabelError
 
 from .maps import Map, Pose
 from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn

@@ -14,7 +14,7 @@ crosses no blocking cell (unknown, or occupancy >= :data:`~routekit.backend.road
 cell may be occupied, since objects sit on walls), within ``max_range`` metres (default 5 m, the original's range).
 
 The roadmap is built once per map and parameters and cached on disk (``<cache>/stata-roadmaps/``, see
-:func:`routekit.backend.disk_cache.cache_root`), keyed by content only: the occupancy map's bytes (SHA-256), the
+:func:`routekit.segment.plumbing.disk_cache.cache_root`), keyed by content only: the occupancy map's bytes (SHA-256), the
 roadmap parameters and the source of the code that builds it (:mod:`routekit.backend.roadmap`). Where the floor
 directory lies does not enter the key, so two copies of a floor share one entry, and a checkout whose roadmap code
 differs never reads another's roadmap. ``info["cached"]`` is true only when this call read the roadmap from the
@@ -37,10 +37,10 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from routekit.segment.atomic_write import atomic_write_text
-from routekit.segment.errors import DataDirError, MapError, RoutekitWarning
+from routekit.segment.plumbing.atomic_write import atomic_write_text
+from routekit.segment.plumbing.disk_cache import cache_root
+from routekit.segment.plumbing.errors import DataDirError, MapError, RoutekitWarning
 
-from .disk_cache import cache_root
 from .maps import Map, MapObject
 from .occupancy import OccupancyGrid, read_carmen_map
 from .roadmap import FREE_BELOW, free_space, skeleton_roadmap, visible_points
@@ -684,7 +684,7 @@ def draw_stata_map(floor: StataMap, output, *, title: str | None = None, labels:
     save it at 200 dpi, as PNG or by the suffix of ``output`` (``.png``, ``.svg``, ``.pdf``)."""
     import matplotlib.pyplot as plt
 
-    from routekit.segment.atomic_write import atomic_output
+    from routekit.segment.plumbing.atomic_write import atomic_output
 
     fig = stata_map_figure(floor, title=title, labels=labels, places=places)
     try:

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from routekit.segment.cli import add_jobs_options, add_path_argument, add_quiet_option, available_cores, print_json
-from routekit.segment.errors import UsageError
+from routekit.segment.plumbing.errors import UsageError
 
 __all__ = ["register", "demo"]
 
@@ -59,7 +59,7 @@ def _planned_envs(envs: dict, policy) -> dict:
     """Stata environments with the planner a saved policy's ``decoder`` features read (from its file)."""
     if not policy.planner:
         return envs
-    from routekit.segment.errors import ModelError
+    from routekit.segment.plumbing.errors import ModelError
 
     from .stata_decoder import GlobalDecoder
     from .stata_global import space_of
@@ -159,7 +159,7 @@ def _sail_dir(args):
 def _stata_dir(args):
     from pathlib import Path
 
-    from routekit.segment.errors import DataDirError
+    from routekit.segment.plumbing.errors import DataDirError
 
     if args.stata:
         return args.stata
@@ -427,7 +427,7 @@ def _cmd_eval(args) -> int:
         if args.history:
             import json
 
-            from routekit.segment.atomic_write import atomic_write_text
+            from routekit.segment.plumbing.atomic_write import atomic_write_text
 
             atomic_write_text(args.history, json.dumps(history, indent=1) + "\n")
     if args.json:
@@ -444,7 +444,7 @@ def _write_predictions(path, predictions) -> None:
     end, the decoded start heading and segments."""
     import json
 
-    from routekit.segment.atomic_write import atomic_write_text
+    from routekit.segment.plumbing.atomic_write import atomic_write_text
 
     atomic_write_text(path, "".join(json.dumps(p, sort_keys=True) + "\n" for p in predictions))
     print(f"wrote {path} ({len(predictions)} directions)", file=sys.stderr)
@@ -461,7 +461,7 @@ def _cmd_decode(args) -> int:
         return _decode_text(args)
     if args.start is not None:
         raise UsageError("--start is for --text: a corpus direction starts from its own start region")
-    from routekit.segment.errors import CorpusError
+    from routekit.segment.plumbing.errors import CorpusError
     from routekit.segment.stata import load_stata_floor
 
     doc = None
@@ -597,7 +597,7 @@ def _decode_text(args) -> int:
 
 def _cmd_show(args) -> int:
     _check_inputs(args)
-    from routekit.segment.errors import CorpusError
+    from routekit.segment.plumbing.errors import CorpusError
 
     from .policy import LinearPolicy
     from .stata_model import model_kind

@@ -13,7 +13,7 @@ current policy drives every later round. ``"dagger-cold"`` is beta_t = 0 from ro
 Before round 1 the canonical paths of :mod:`routekit.follow.features` are learned from one expert-driven pass: the
 mean path features of each verb class's completed SDC paths (where the expert STOPs).
 
-Rollouts run in parallel with joblib (``jobs``) through :func:`routekit.segment.cross_validation.run_parallel`;
+Rollouts run in parallel with joblib (``jobs``) through :func:`routekit.segment.plumbing.parallel.run_parallel`;
 each direction's tie-breaking generator is seeded from (seed, round, direction index), so the result does not
 depend on ``jobs``.
 """
@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from joblib import delayed
 
-from routekit.segment.cross_validation import run_parallel
-from routekit.segment.errors import UsageError
+from routekit.segment.plumbing.errors import UsageError
+from routekit.segment.plumbing.parallel import run_parallel
 
 from .environments import Environment, Episode
 from .features import _NPATH, ABLATIONS, FeatureSpace, build_vocabulary, verb_class

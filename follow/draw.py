@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from routekit.backend.draw import compass, office_outline, place_labels, point_boxes
-from routekit.segment.atomic_write import atomic_output
+from routekit.segment.plumbing.atomic_write import atomic_output
 
 __all__ = ["draw_rollout", "rollout_figure", "panel_cuts", "draw_decoded", "goal_region", "sdc_text"]
 

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 from joblib import delayed
 
-from routekit.segment.cross_validation import run_parallel
+from routekit.segment.plumbing.parallel import run_parallel
 
 from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
 from .environments import Environment, Episode

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from routekit.backend.disk_cache import cache_root
-from routekit.segment.atomic_write import atomic_output, atomic_write_text
-from routekit.segment.errors import DataDirError
+from routekit.segment.plumbing.atomic_write import atomic_output, atomic_write_text
+from routekit.segment.plumbing.disk_cache import cache_root
+from routekit.segment.plumbing.errors import DataDirError
 
 __all__ = ["SIMILARITY_FEATURES", "LexicalSimilarity", "landmark_similarity", "wordnet_reader", "DEFAULT_WORDNET"]
 

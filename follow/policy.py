@@ -20,7 +20,7 @@ read, :meth:`routekit.follow.stata_decoder.GlobalDecoder.to_json`, and its unkno
 SDC tagger that gives the test directions' SDCs, ``{"crf": base64 of its CRF model file
 (:meth:`routekit.segment.sdc_tagger.SdcTagger.to_base64`), "floor", "directions", "gold_annotator"}``, what it was
 trained on), the hash over the canonical JSON of everything else, the tagger included; a missing, truncated,
-foreign or edited file raises :class:`routekit.segment.errors.ModelError`. Never pickle. ``"tagger"`` came after
+foreign or edited file raises :class:`routekit.segment.plumbing.errors.ModelError`. Never pickle. ``"tagger"`` came after
 version 1 without changing it: an older routekit reads such a file (and ignores the tagger), and a file without
 one still loads (:meth:`LinearPolicy.sdc_tagger` refuses it where the tagger is needed).
 """
@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from routekit.segment.atomic_write import atomic_output
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.atomic_write import atomic_output
+from routekit.segment.plumbing.errors import ModelError
 
 from .features import FeatureSpace
 

@@ -21,7 +21,7 @@ goal region (for Kollar et al. 2010's curve). ``followers`` is the human ceiling
 **(2) Random splits** (:func:`random_splits`, Fig. 5): ``n`` random splits with the start split's training and test
 sizes, each training the complete policy (``rounds`` DAgger rounds, configurable separately, since 150 trainings
 must fit the machine) and following its test directions with the predicted SDCs; the splits run in parallel
-through :func:`routekit.segment.cross_validation.run_parallel`.
+through :func:`routekit.segment.plumbing.parallel.run_parallel`.
 
 Measures (:class:`~routekit.follow.stata_environment.StataEnvironment`): error = metres from the final node to the
 goal region (0 inside); success = error <= 5 m.
@@ -41,7 +41,7 @@ import networkx as nx
 import numpy as np
 from joblib import delayed
 
-from routekit.segment.cross_validation import run_parallel
+from routekit.segment.plumbing.parallel import run_parallel
 
 from .evaluation import CONFIGS, PAPER_TABLE1, fold_config
 from .stata_environment import (
@@ -94,7 +94,7 @@ def gold_annotator(floor) -> str:
     """The annotator whose SDCs are gold: ``stefie10`` if present, else the first human one by name."""
     humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
     if not humans:
-        from routekit.segment.errors import DataDirError
+        from routekit.segment.plumbing.errors import DataDirError
 
         raise DataDirError("no human annotations (annotations/<annotator>/subject_row_KK.xml)", path=floor.path)
     return "stefie10" if "stefie10" in humans else humans[0]
@@ -117,7 +117,7 @@ def start_split(
     x = np.asarray(start_x, dtype=float)
     values = np.unique(x)
     if len(values) < 2:
-        from routekit.segment.errors import UsageError
+        from routekit.segment.plumbing.errors import UsageError
 
         raise UsageError("the start split needs directions from at least two start x positions")
     target = ratio[0] / sum(ratio)

@@ -45,7 +45,7 @@ import numpy as np
 from joblib import delayed
 from shapely.geometry import Point
 
-from routekit.segment.cross_validation import run_parallel
+from routekit.segment.plumbing.parallel import run_parallel
 
 from .stata_decoder import goal_alignment  # noqa: F401  (re-exported: the expert's alignment)
 from .stata_environment import route_name

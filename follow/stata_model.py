@@ -19,7 +19,7 @@ tagger's own CRF model file (:meth:`routekit.segment.sdc_tagger.SdcTagger.to_bas
 tagger the same way, :mod:`routekit.follow.policy`), ``settings`` the passes chosen inside and their inner figures, ``training_data`` the SHA-256 of every file
 training read (``directions.csv``, the annotation files, the map files), and ``sha256`` is over the canonical JSON
 (sorted keys, no spaces) of everything else. Nothing is pickled. A foreign file, a policy file, a CRF model file,
-another version, an edited or a truncated file each raise one :class:`~routekit.segment.errors.ModelError` line
+another version, an edited or a truncated file each raise one :class:`~routekit.segment.plumbing.errors.ModelError` line
 naming the file.
 
 **Evaluation** (:func:`evaluate_model`, ``policy eval --env stata --model FILE``): every annotated direction of the
@@ -50,8 +50,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from routekit.segment.atomic_write import atomic_output
-from routekit.segment.errors import ModelError, UsageError
+from routekit.segment.plumbing.atomic_write import atomic_output
+from routekit.segment.plumbing.errors import ModelError, UsageError
 
 __all__ = [
     "MODEL_MAGIC",
@@ -303,7 +303,7 @@ def read_model_document(path) -> dict:
     >>> read_model_document(bad)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    routekit.segment.errors.ModelError: .../m.decoder: not a routekit decoder model (no "format": ...)
+    routekit.segment.plumbing.errors.ModelError: .../m.decoder: not a routekit decoder model (no "format": ...)
     """
     path = Path(path)
     try:
@@ -433,7 +433,7 @@ def _tuples(value):
 def cached_space(env, *, use_cache: bool = True):
     """:func:`routekit.follow.stata_global.space_of` of an environment, from the disk cache when it is current.
 
-    The cache (``$ROUTEKIT_CACHE_DIR/stata-decoder-spaces/KEY.npz``, :func:`routekit.backend.disk_cache.cache_root`)
+    The cache (``$ROUTEKIT_CACHE_DIR/stata-decoder-spaces/KEY.npz``, :func:`routekit.segment.plumbing.disk_cache.cache_root`)
     is keyed by the content of the floor's map files, the environment's parameters and the sources that build the
     space (:data:`_SPACE_CODE`); every field of the space but the environment and its place graph is stored --
     arrays as NumPy arrays, tuples as JSON, never a pickle -- and a loaded space takes ``env`` and the decoder's
@@ -451,7 +451,7 @@ def cached_space(env, *, use_cache: bool = True):
 
     if not use_cache:
         return space_of(env)
-    from routekit.backend.disk_cache import cache_root
+    from routekit.segment.plumbing.disk_cache import cache_root
 
     key, meta = _space_key(env)
     path = cache_root() / "stata-decoder-spaces" / f"{key}.npz"
@@ -507,7 +507,7 @@ def check_region(env, region: str) -> None:
     >>> check_region(env, "R99")
     Traceback (most recent call last):
     ...
-    routekit.segment.errors.UsageError: no region 'R99' in floor/map/regions.tag (valid: R1, R2, R10)
+    routekit.segment.plumbing.errors.UsageError: no region 'R99' in floor/map/regions.tag (valid: R1, R2, R10)
     """
     regions = env.floor.regions
     if region not in regions:
@@ -627,7 +627,7 @@ def evaluate_model(model: DecoderModel, env, floor, *, progress: bool = True, pr
         a test item and the gold-SDC row is left out) and ``trained_on_this_floor`` (the floor's
         ``directions.csv`` is among the model's training files: the figures are not held out).
     """
-    from routekit.segment.errors import DataDirError
+    from routekit.segment.plumbing.errors import DataDirError
 
     from .stata_environment import route_breakdown, route_name
     from .stata_evaluation import gold_annotator

@@ -5,10 +5,10 @@ commands through the ``routekit.commands`` entry-point group (see
 ``pyproject.toml``), each a ``register(subparsers)`` function, so this module
 never imports ``backend`` or ``follow``.
 
-Errors in the user's input (:class:`routekit.segment.errors.RoutekitError`) print one
+Errors in the user's input (:class:`routekit.segment.plumbing.errors.RoutekitError`) print one
 line, ``routekit: error: FILE:LINE: problem``, and exit with status 1; usage
 errors exit with 2; ``--debug`` shows the traceback instead. Warnings about odd but readable input
-(:class:`routekit.segment.errors.RoutekitWarning`) print one line each, ``routekit: warning: MESSAGE``.
+(:class:`routekit.segment.plumbing.errors.RoutekitWarning`) print one line each, ``routekit: warning: MESSAGE``.
 
 Every path argument is declared with :func:`add_path_argument` and checked by :func:`check_paths` before the
 command imports anything heavy or starts any work: a missing input, a directory where a file is expected (or the
@@ -33,8 +33,8 @@ import threading
 import warnings
 from pathlib import Path
 
-from .cluster import SCHEDULER_ENV
-from .errors import RoutekitError, RoutekitWarning, UsageError
+from .plumbing.errors import RoutekitError, RoutekitWarning, UsageError
+from .plumbing.parallel import SCHEDULER_ENV
 
 __all__ = [
     "main",
@@ -133,14 +133,14 @@ def _writable_folder(folder: Path) -> None:
 
 
 def check_path(path, kind: str, what: str | None = None) -> None:
-    """Raise :class:`~routekit.segment.errors.RoutekitError` naming ``path`` if it cannot be what ``kind`` says.
+    """Raise :class:`~routekit.segment.plumbing.errors.RoutekitError` naming ``path`` if it cannot be what ``kind`` says.
 
     Examples
     --------
     >>> check_path(".", "file", "model file")
     Traceback (most recent call last):
     ...
-    routekit.segment.errors.RoutekitError: .: is a directory, not a model file
+    routekit.segment.plumbing.errors.RoutekitError: .: is a directory, not a model file
     """
     path = Path(path)
     if kind == "out-file":
@@ -223,7 +223,7 @@ def _say_interrupted() -> None:
 
 def _hard_stop(*_) -> None:
     """End the process now: kill the workers, remove half-written files, say so (once), exit 130."""
-    from .atomic_write import remove_pending
+    from .plumbing.atomic_write import remove_pending
 
     try:
         _kill_workers()
@@ -326,13 +326,13 @@ def run() -> None:
 
 
 def _scheduler_context(args):
-    """:func:`routekit.segment.cluster.use_scheduler` for a command with ``--jobs`` (``--scheduler``, else
+    """:func:`routekit.segment.plumbing.parallel.use_scheduler` for a command with ``--jobs`` (``--scheduler``, else
     ``$ROUTEKIT_SCHEDULER``); nothing for the others, which then never import the cluster module."""
     import contextlib
 
     if not hasattr(args, "scheduler"):
         return contextlib.nullcontext()
-    from .cluster import scheduler_from_env, use_scheduler
+    from .plumbing.parallel import scheduler_from_env, use_scheduler
 
     return use_scheduler(args.scheduler or scheduler_from_env())
 
@@ -367,8 +367,8 @@ def _template_arg(value: str):
 
     if value in PRESETS:
         return value
-    from .errors import TemplateError
     from .features import compile_template
+    from .plumbing.errors import TemplateError
 
     path = Path(value)
     if not path.is_file():
@@ -455,9 +455,9 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_tag(args) -> int:
-    from .errors import CorpusError
     from .labels import chunks
     from .model_file import read_model_file
+    from .plumbing.errors import CorpusError
 
     read_model_file(args.model)  # a bad model file is reported before scikit-learn and spaCy are imported
     from .crf import CrfChunker
@@ -617,7 +617,7 @@ def _cmd_conll(args) -> int:
 
 
 def _gold_annotator(floor, name: str | None) -> str:
-    from .errors import DataDirError
+    from .plumbing.errors import DataDirError
 
     humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
     if name is None:
@@ -724,7 +724,7 @@ def _sdc_table(result: dict) -> str:
 
 
 def _cmd_sdc_extract(args) -> int:
-    from .errors import CorpusError
+    from .plumbing.errors import CorpusError
     from .sdc import RuleSdcExtractor, group_fields, spans_from_tags
 
     if args.model:

@@ -16,10 +16,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .atomic_write import atomic_output
 from .corpus import read_conll
-from .errors import UsageError
 from .metrics import exact_match
+from .plumbing.atomic_write import atomic_output
+from .plumbing.errors import UsageError
 
 __all__ = ["holdout_split", "run_conll2000", "write_conlleval_predictions"]
 

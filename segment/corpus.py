@@ -34,9 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic_write import atomic_output
-from .errors import CorpusError
 from .labels import ACTION_LABELS, bio_problem, chunks
+from .plumbing.atomic_write import atomic_output
+from .plumbing.errors import CorpusError
 from .tokenize import sentence_index, tokenize_with_offsets
 
 __all__ = [

@@ -31,12 +31,12 @@ from pathlib import Path
 import pycrfsuite
 from sklearn.base import BaseEstimator, clone
 
-from .atomic_write import atomic_output
 from .crfsuite_model import _CRF_HEADER, check_crfsuite_model, read_crfsuite_model
-from .errors import ModelError, UsageError
 from .features import PRESETS, Template, compile_template
 from .labels import from_bioes, to_bioes
 from .model_file import MODEL_FORMAT_VERSION, MODEL_MAGIC, read_model_file
+from .plumbing.atomic_write import atomic_output
+from .plumbing.errors import ModelError, UsageError
 from .tagging import TemplateTagger
 
 __all__ = [

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ModelError
+from .plumbing.errors import ModelError
 
 __all__ = ["CrfsuiteModel", "check_crfsuite_model", "read_crfsuite_model"]
 
@@ -120,7 +120,7 @@ def check_crfsuite_model(data: bytes) -> None:
     >>> check_crfsuite_model(b"lCRF")
     Traceback (most recent call last):
     ...
-    routekit.segment.errors.ModelError: not a CRFsuite model: 4 bytes, shorter than its 48-byte header
+    routekit.segment.plumbing.errors.ModelError: not a CRFsuite model: 4 bytes, shorter than its 48-byte header
     """
     raw = np.frombuffer(data, dtype=np.uint8)
     if raw.size < _CRF_HEADER.size:

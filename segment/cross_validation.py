@@ -16,24 +16,22 @@ of tokens, ``y``: lists of BIO tags), such as
 
 from __future__ import annotations
 
-import sys
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from joblib import Parallel, delayed
+from joblib import delayed
 from sklearn.base import clone
 
 from .corpus import Instruction
-from .errors import RoutekitError, TaskError, UsageError
 from .metrics import exact_match, overlap_match
+from .plumbing.errors import UsageError
+from .plumbing.parallel import run_parallel
 
 __all__ = [
     "fold_indices",
     "fold_groups",
     "complement",
-    "run_parallel",
     "FoldPrediction",
     "cross_val_predict",
     "cross_validate",
@@ -99,118 +97,6 @@ def complement(n: int, test: np.ndarray) -> np.ndarray:
     mask = np.ones(n, dtype=bool)
     mask[test] = False
     return np.flatnonzero(mask)
-
-
-class _Unit:
-    """One task of :func:`run_parallel`, tagged with its place in submission order; returns ``(index, result)``,
-    or ``(index, _Failure)`` when the task raises, so that a failure reaches the caller the same way from every
-    backend and names its unit."""
-
-    def __init__(self, func, index: int):
-        self.func, self.index = func, index
-        self.__name__ = getattr(func, "__name__", "task")  # names the Dask task: batch_of__run_fold_1_calls
-
-    def __call__(self, *args, **kwargs):
-        try:
-            return self.index, self.func(*args, **kwargs)
-        except Exception as exc:  # noqa: BLE001 -- reported to the caller as one TaskError line
-            return self.index, _Failure.of(exc)
-
-
-@dataclass(frozen=True)
-class _Failure:
-    """A task's exception as plain, picklable data: its class (for routekit's own errors), message and traceback."""
-
-    kind: type | None
-    problem: str
-    path: str | None
-    line: int | None
-    element: str | None
-    trace: str
-
-    @classmethod
-    def of(cls, exc: Exception) -> _Failure:
-        import traceback
-
-        trace = "".join(traceback.format_exception(exc))
-        if isinstance(exc, RoutekitError):
-            return cls(type(exc), exc.problem, exc.path, exc.line, exc.element, trace)
-        return cls(None, f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "), None, None, None, trace)
-
-    def error(self, unit: str) -> RoutekitError:
-        """The error to raise in the caller: routekit's own error class with ``(unit)`` after its problem, else a
-        :class:`TaskError` ``unit: ExceptionType: message``; the task's traceback is a note (``--debug`` shows it)."""
-        if self.kind is not None:
-            try:
-                err = self.kind(f"{self.problem} ({unit})", path=self.path, line=self.line, element=self.element)
-            except TypeError:  # a subclass with another constructor
-                err = TaskError(self.problem, path=self.path, line=self.line, element=unit)
-        else:
-            err = TaskError(self.problem, element=unit)
-        if hasattr(err, "add_note"):
-            err.add_note("the task's traceback:\n" + self.trace)
-        return err
-
-
-def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "task", describe=None) -> list:
-    """Run joblib ``delayed`` tasks; their results in submission order, however many workers ran them and whichever
-    finished first.
-
-    The tasks run on ``jobs`` local processes (joblib's default backend), or, inside
-    :func:`routekit.segment.cluster.use_scheduler` (``--scheduler``), on joblib's Dask backend, where arguments that
-    several tasks share (the same object: a corpus, the maps, an environment) are sent to each worker once
-    (``scatter``) instead of once per task. A task that raises stops the job with one error naming its unit
-    (``name k/n``): :class:`~routekit.segment.errors.TaskError`, or the task's own RoutekitError class.
-
-    With ``progress``, a tqdm bar on stderr (done / total, elapsed, ETA, and ``describe(result)`` of the last
-    finished task) when stderr is a terminal, else one line ``name k/n done (describe(result))`` per finished task.
-    """
-    from .cluster import joblib_backend
-
-    tasks = list(tasks)
-    units = [(_Unit(func, k), args, kwargs) for k, (func, args, kwargs) in enumerate(tasks)]
-    bar = None
-    if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(tasks), desc=name, unit=name.split()[-1], file=sys.stderr, dynamic_ncols=True)
-    results: dict[int, object] = {}
-    try:
-        with joblib_backend(units, jobs=jobs) as (n_jobs, units), warnings.catch_warnings():
-            # after a failure the tasks still running are cancelled: the failure's one line says enough
-            warnings.filterwarnings("ignore", message=r".*tasks which were still being processed")
-            outputs = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(units)
-            try:
-                for done, (k, res) in enumerate(outputs, start=1):
-                    if isinstance(res, _Failure):
-                        raise res.error(f"{name} {k + 1}/{len(tasks)}")
-                    extra = describe(res) if (progress and describe) else ""
-                    if bar is not None:
-                        if extra:
-                            bar.set_postfix_str(extra, refresh=False)
-                        bar.update(1)
-                    elif progress:
-                        print(
-                            f"  {name} {done}/{len(tasks)} done" + (f" ({extra})" if extra else ""),
-                            file=sys.stderr,
-                            flush=True,
-                        )
-                    results[k] = res
-            except RoutekitError:
-                raise
-            except Exception as exc:  # the runner itself failed: a worker died, the cluster went away
-                pending = [k + 1 for k in range(len(tasks)) if k not in results]
-                shown = ", ".join(map(str, pending[:5])) + (", ..." if len(pending) > 5 else "")
-                raise TaskError(
-                    f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "),
-                    element=f"{name} {shown} of {len(tasks)} (a worker failed)",
-                ) from exc
-            finally:
-                outputs.close()  # cancels the tasks still running after a failure
-    finally:
-        if bar is not None:
-            bar.close()
-    return [results[k] for k in range(len(tasks))]
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from operator import add, itemgetter
 
 import numpy as np
 
-from .errors import TemplateError
+from .plumbing.errors import TemplateError
 
 __all__ = [
     "Template",

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .errors import UnknownLabelError
+from .plumbing.errors import UnknownLabelError
 
 __all__ = [
     "ACTION_LABELS",

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from .crfsuite_model import check_crfsuite_model
-from .errors import ModelError
+from .plumbing.errors import ModelError
 
 __all__ = ["MODEL_MAGIC", "MODEL_FORMAT_VERSION", "read_model_file"]
 
@@ -38,7 +38,7 @@ def read_model_file(path) -> tuple[dict, bytes]:
     >>> read_model_file(bad)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    routekit.segment.errors.ModelError: .../m.crf: not a routekit CRF model file (wrong header; made by another tool?)
+    routekit.segment.plumbing.errors.ModelError: .../m.crf: not a routekit CRF model file (wrong header; made by another tool?)
     """
     path = Path(path)
     try:

@@ -10,7 +10,7 @@ outer fold picked shows how stable the choice is.
 The outer folds are :func:`routekit.segment.cross_validation.fold_indices` of the whole corpus (the same folds as
 ``routekit segment cv`` with the same seed), the inner folds are ``fold_indices`` of each outer training part; every
 fit is a :func:`sklearn.base.clone` of the given estimator with one grid point's parameters, and all fits run through
-:func:`routekit.segment.cross_validation.run_parallel`. The untuned estimator is scored on the same outer folds, so the
+:func:`routekit.segment.plumbing.parallel.run_parallel`. The untuned estimator is scored on the same outer folds, so the
 two figures differ only by the choice of setting.
 """
 
@@ -23,9 +23,10 @@ from joblib import delayed
 from sklearn.base import clone
 
 from .corpus import Instruction
-from .cross_validation import complement, fold_indices, run_parallel
-from .errors import UsageError
+from .cross_validation import complement, fold_indices
 from .metrics import exact_match, overlap_match
+from .plumbing.errors import UsageError
+from .plumbing.parallel import run_parallel
 
 __all__ = ["nested_cross_validate", "SELECTION_MEASURES", "CRF_SWEEP"]
 

@@ -19,9 +19,10 @@ from pathlib import Path
 from joblib import delayed
 
 from .crf import CrfChunker
-from .cross_validation import complement, fold_indices, run_parallel
-from .errors import ModelError
+from .cross_validation import complement, fold_indices
 from .features import RICH_TEMPLATE
+from .plumbing.errors import ModelError
+from .plumbing.parallel import run_parallel
 from .sdc import MOTION_VERBS, SPATIAL_RELATIONS, Sdc, group_fields, sdc_tags, spans_from_tags
 
 __all__ = ["SDC_TEMPLATE", "SdcTagger", "sdc_columns", "cross_validate_sdcs"]

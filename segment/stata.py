@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataDirError
+from .plumbing.errors import DataDirError
 from .sdc import FIELDS, Sdc, Span
 from .tokenize import tokenize_with_offsets
 

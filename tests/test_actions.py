@@ -4,8 +4,8 @@ import pytest
 
 from routekit.backend.actions import execute, execute_sequence, forward_walk, go, relative_side
 from routekit.backend.maps import Pose
-from routekit.segment.errors import UnknownLabelError
 from routekit.segment.labels import ACTION_LABELS
+from routekit.segment.plumbing.errors import UnknownLabelError
 
 FROM_SOUTH = {
     "GHL1": Pose("X1", 180),

@@ -35,7 +35,7 @@ def test_every_broken_file_is_listed():
 
 
 def test_debug_shows_the_traceback():
-    from routekit.segment.errors import CorpusError
+    from routekit.segment.plumbing.errors import CorpusError
 
     with pytest.raises(CorpusError):
         main(["--debug", "corpus", "stats", str(HERE / "bad_json.jsonl")])

@@ -19,8 +19,8 @@ from routekit.backend.decoding import constrained_viterbi, end_distribution, exe
 from routekit.backend.gold_paths import start_pose
 from routekit.segment.crf import CrfChunker, DictFeatureChunker
 from routekit.segment.cross_validation import complement, cross_validate, fold_indices
-from routekit.segment.errors import ModelError
 from routekit.segment.metrics import exact_match, overlap_match
+from routekit.segment.plumbing.errors import ModelError
 
 
 def word2features(tokens, i):

@@ -162,7 +162,7 @@ def test_a_heading_the_map_does_not_have_is_a_usage_error():
     import networkx as nx
 
     from routekit.backend.maps import Map, Pose
-    from routekit.segment.errors import UsageError
+    from routekit.segment.plumbing.errors import UsageError
 
     g = nx.Graph()
     for name, x, y in (("A", 0, 0), ("B", 3, 4), ("C", -5, 0)):

@@ -20,10 +20,9 @@ from routekit.follow.environments import Episode, OfficeEnvironment
 from routekit.follow.features import FeatureSpace, path_geometry
 from routekit.follow.rollout import follow_dir
 from routekit.segment.cli import main
-from routekit.segment.cluster import Scheduler, current_scheduler, use_scheduler
 from routekit.segment.corpus import read_corpus, write_jsonl
-from routekit.segment.cross_validation import run_parallel
-from routekit.segment.errors import CorpusError, TaskError
+from routekit.segment.plumbing.errors import CorpusError, TaskError
+from routekit.segment.plumbing.parallel import Scheduler, current_scheduler, run_parallel, use_scheduler
 from routekit.segment.sdc import Sdc, Span
 
 

@@ -15,8 +15,8 @@ from routekit.segment.corpus import (
     write_conll,
     write_jsonl,
 )
-from routekit.segment.errors import CorpusError
 from routekit.segment.labels import Chunk, bio_problem, chunk_labels, chunks
+from routekit.segment.plumbing.errors import CorpusError
 from routekit.segment.tokenize import tokenize
 
 GOOD = {

@@ -7,7 +7,7 @@ import pytest
 from sklearn.base import clone
 
 from routekit.segment.crf import MODEL_MAGIC, CrfChunker
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 
 X = [
     ["take", "the", "first", "right"],

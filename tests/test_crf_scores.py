@@ -8,7 +8,7 @@ from conftest import OFFICE, shared_data
 from routekit.backend.crf_scores import crf_arrays, viterbi
 from routekit.segment.corpus import read_conll, read_corpus
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 
 
 def assert_viterbi_matches_crfsuite(model, sequences):

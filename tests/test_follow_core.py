@@ -17,7 +17,7 @@ from routekit.follow.evaluation import random_destination, score_rollouts
 from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows, landmark_geometry, path_geometry
 from routekit.follow.policy import Decisions, LinearPolicy, hinge_subgradient, subgradient_step
 from routekit.follow.rollout import expert_choice, follow_dir
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.sdc import Sdc, Span
 
 NORTH = 90.0

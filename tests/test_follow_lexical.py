@@ -17,7 +17,7 @@ from routekit.follow.lexical import (
     landmark_similarity,
     wordnet_reader,
 )
-from routekit.segment.errors import DataDirError
+from routekit.segment.plumbing.errors import DataDirError
 
 
 @pytest.fixture(scope="module")

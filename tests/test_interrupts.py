@@ -120,7 +120,7 @@ def test_a_clean_up_that_hangs_is_cut_short_and_removes_half_written_files(tmp_p
     script = textwrap.dedent(f"""
         import sys, time
         from routekit.segment import cli, model_file
-        from routekit.segment.atomic_write import atomic_output
+        from routekit.segment.plumbing.atomic_write import atomic_output
 
         def stuck(path):
             with atomic_output({str(tmp_path / "half.txt")!r}) as fh:

@@ -7,7 +7,7 @@ import pytest
 from conftest import corridor_doc, write_json
 
 from routekit.backend.maps import Map, MapObject, Pose, load_floor, load_maps
-from routekit.segment.errors import MapError
+from routekit.segment.plumbing.errors import MapError
 
 
 def test_doors_become_places_off_the_track(corridor):

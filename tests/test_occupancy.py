@@ -15,7 +15,7 @@ import pytest
 from conftest import shared_data
 
 from routekit.backend.occupancy import read_carmen_map
-from routekit.segment.errors import DataDirError
+from routekit.segment.plumbing.errors import DataDirError
 
 
 @pytest.fixture(scope="module")

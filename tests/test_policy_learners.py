@@ -98,7 +98,7 @@ def test_a_policy_trained_on_three_directions_reaches_them(corridor):
 
 
 def test_an_unknown_learner_is_refused_before_any_work(corridor):
-    from routekit.segment.errors import UsageError
+    from routekit.segment.plumbing.errors import UsageError
 
     env = OfficeEnvironment(corridor, elevator_places=["S"])
     with pytest.raises(UsageError, match="unknown learner 'adam'"):

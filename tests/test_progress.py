@@ -13,7 +13,7 @@ from joblib import delayed
 
 from routekit.segment.cli import build_parser, main
 from routekit.segment.corpus import read_corpus, write_jsonl
-from routekit.segment.cross_validation import run_parallel
+from routekit.segment.plumbing.parallel import run_parallel
 
 
 class Terminal(io.StringIO):

@@ -16,7 +16,7 @@ from routekit.backend.maps import Pose, load_floor
 from routekit.backend.occupancy import CARMEN_MAGIC, parse_carmen_map
 from routekit.backend.sail import load_sail_map, read_sail_examples
 from routekit.segment.corpus import read_conll, read_jsonl
-from routekit.segment.errors import CorpusError, DataDirError, MapError
+from routekit.segment.plumbing.errors import CorpusError, DataDirError, MapError
 from routekit.segment.stata import load_stata_floor
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

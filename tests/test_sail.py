@@ -19,7 +19,7 @@ from routekit.backend.sail import (
     sail_pose,
     turn,
 )
-from routekit.segment.errors import DataDirError, UnknownLabelError
+from routekit.segment.plumbing.errors import DataDirError, UnknownLabelError
 
 # a 3 x 2 grid: (0,0)-(1,0)-(2,0) along x, and (1,0)-(1,1) down; SAIL's y grows downward
 GRID = """<?xml version="1.0"?>

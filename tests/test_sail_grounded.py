@@ -33,7 +33,7 @@ from routekit.backend.sail_grounded import (
 )
 from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import UnknownLabelError, UsageError
+from routekit.segment.plumbing.errors import UnknownLabelError, UsageError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
 EDGES = [

@@ -25,7 +25,7 @@ from routekit.backend.sail_eval import (
     succeeds,
 )
 from routekit.segment.cli import main
-from routekit.segment.errors import UsageError
+from routekit.segment.plumbing.errors import UsageError
 
 MAPS = ("grid", "jelly", "l")
 
@@ -369,7 +369,7 @@ def test_front_end_and_crf_options_do_not_mix(data):
 
 
 def test_a_map_without_examples_is_an_error_not_a_zero(data):
-    from routekit.segment.errors import DataDirError
+    from routekit.segment.plumbing.errors import DataDirError
 
     (data / "SingleSentence.xml").write_text(
         examples_xml([(m, s) for m in ("grid", "jelly") for s in sentences_of(m)], paragraph=False)

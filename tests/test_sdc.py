@@ -6,8 +6,8 @@ import shutil
 import pytest
 from conftest import shared_data
 
-from routekit.segment.errors import DataDirError
 from routekit.segment.labels import Chunk
+from routekit.segment.plumbing.errors import DataDirError
 from routekit.segment.sdc import (
     RuleSdcExtractor,
     Sdc,

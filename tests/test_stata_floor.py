@@ -19,7 +19,7 @@ from routekit.backend.roadmap import free_space, skeleton_roadmap, visible_point
 from routekit.backend.stata_floor import TagWarning, load_stata_map, parse_tags, read_tags
 from routekit.backend.stata_places import place_graph
 from routekit.segment.cli import main
-from routekit.segment.errors import DataDirError, MapError
+from routekit.segment.plumbing.errors import DataDirError, MapError
 
 RES = 0.1
 CORRIDOR = (5, 95, 10, 20)  # cells [x0, x1) x [y0, y1): 9 m x 1 m

@@ -27,7 +27,7 @@ from routekit.follow.stata_model import (
     train_model,
 )
 from routekit.segment.cli import main
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.stata import load_stata_floor
 from routekit.segment.tokenize import tokenize
 
@@ -495,10 +495,10 @@ def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(
 
     import numpy as np
 
-    from routekit.backend.disk_cache import cache_root
     from routekit.follow import stata_global
     from routekit.follow.stata_decoder import DecoderSpace, decoder_space
     from routekit.follow.stata_global import MAX_MOVE
+    from routekit.segment.plumbing.disk_cache import cache_root
 
     model, _ = trained
     shutil.rmtree(cache_root() / "stata-decoder-spaces", ignore_errors=True)

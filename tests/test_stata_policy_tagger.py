@@ -17,7 +17,7 @@ from routekit.follow import evaluation
 from routekit.follow import policy as policy_module
 from routekit.follow.policy import LinearPolicy
 from routekit.segment.cli import main
-from routekit.segment.errors import ModelError
+from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
 from routekit.segment.tokenize import tokenize

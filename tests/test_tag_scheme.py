@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from routekit.backend.crf_scores import crf_arrays
 from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
-from routekit.segment.errors import ModelError, UnknownLabelError, UsageError
 from routekit.segment.labels import chunks, from_bioes, to_bioes
+from routekit.segment.plumbing.errors import ModelError, UnknownLabelError, UsageError
 
 X = [
     ["take", "the", "first", "right"],

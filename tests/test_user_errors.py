@@ -113,7 +113,7 @@ def test_no_model_file_however_made_crashes_the_process(tmp_path):
     script = textwrap.dedent("""
         import sys
         from routekit.segment.crf import CrfChunker
-        from routekit.segment.errors import ModelError
+        from routekit.segment.plumbing.errors import ModelError
         for path in sys.argv[1:]:
             try:
                 model = CrfChunker.load(path)

@@ -46,7 +46,7 @@ def main() -> None:
     from routekit.follow.environments import sail_environments, sail_episodes
     from routekit.follow.evaluation import sail_tagger
     from routekit.follow.stata_evaluation import random_splits, stata_folds
-    from routekit.segment.cluster import Scheduler, use_scheduler
+    from routekit.segment.plumbing.parallel import Scheduler, use_scheduler
 
     runners = [("jobs 1", 1, None), ("jobs 2", 2, None), ("dask local:2", 2, "dask")]
     cluster = Scheduler(local_workers=2)

@@ -92,7 +92,7 @@ def main() -> None:
     from routekit.follow.stata_environment import stata_environment
     from routekit.follow.stata_evaluation import gold_annotator
     from routekit.follow.stata_global import fold_predictions, protocol_folds, score_ends
-    from routekit.segment.cross_validation import run_parallel
+    from routekit.segment.plumbing.parallel import run_parallel
     from routekit.segment.stata import load_stata_floor
 
     t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Where :func:`routekit.segment.cross_validation.run_parallel` runs its tasks: local joblib processes or a Dask cluster.
+"""Where :func:`routekit.segment.plumbing.parallel.run_parallel` runs its tasks: local joblib processes or a Dask cluster.
 
 Without a scheduler, ``run_parallel`` runs on joblib's local processes (``jobs`` of them). Inside
 ``with use_scheduler(ADDRESS):`` (what ``--scheduler ADDRESS`` and ``ROUTEKIT_SCHEDULER`` do on the command line) it
@@ -18,10 +18,14 @@ from __future__ import annotations
 import contextvars
 import logging
 import os
+import sys
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-from .errors import UsageError
+from joblib import Parallel
+
+from .errors import RoutekitError, TaskError, UsageError
 
 __all__ = [
     "SCHEDULER_ENV",
@@ -141,7 +145,7 @@ def scheduler_from_env() -> str | None:
 
 @contextmanager
 def use_scheduler(address: str | Scheduler | None):
-    """Run every :func:`~routekit.segment.cross_validation.run_parallel` call inside the block on ``address``.
+    """Run every :func:`~routekit.segment.plumbing.parallel.run_parallel` call inside the block on ``address``.
 
     ``address`` is a scheduler address, ``local:N``, a :class:`Scheduler`, or None (local processes, a no-op). A
     scheduler made here from a string is closed when the block ends. Yields the :class:`Scheduler` (or None).
@@ -246,3 +250,113 @@ def joblib_backend(tasks: list, *, jobs: int):
     tasks = [(func, [sent(a) for a in args], {k: sent(a) for k, a in kwargs.items()}) for func, args, kwargs in tasks]
     with parallel_config(backend="dask", client=client, wait_for_workers_timeout=60):
         yield -1, tasks
+
+
+class _Unit:
+    """One task of :func:`run_parallel`, tagged with its place in submission order; returns ``(index, result)``,
+    or ``(index, _Failure)`` when the task raises, so that a failure reaches the caller the same way from every
+    backend and names its unit."""
+
+    def __init__(self, func, index: int):
+        self.func, self.index = func, index
+        self.__name__ = getattr(func, "__name__", "task")  # names the Dask task: batch_of__run_fold_1_calls
+
+    def __call__(self, *args, **kwargs):
+        try:
+            return self.index, self.func(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 -- reported to the caller as one TaskError line
+            return self.index, _Failure.of(exc)
+
+
+@dataclass(frozen=True)
+class _Failure:
+    """A task's exception as plain, picklable data: its class (for routekit's own errors), message and traceback."""
+
+    kind: type | None
+    problem: str
+    path: str | None
+    line: int | None
+    element: str | None
+    trace: str
+
+    @classmethod
+    def of(cls, exc: Exception) -> _Failure:
+        import traceback
+
+        trace = "".join(traceback.format_exception(exc))
+        if isinstance(exc, RoutekitError):
+            return cls(type(exc), exc.problem, exc.path, exc.line, exc.element, trace)
+        return cls(None, f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "), None, None, None, trace)
+
+    def error(self, unit: str) -> RoutekitError:
+        """The error to raise in the caller: routekit's own error class with ``(unit)`` after its problem, else a
+        :class:`TaskError` ``unit: ExceptionType: message``; the task's traceback is a note (``--debug`` shows it)."""
+        if self.kind is not None:
+            try:
+                err = self.kind(f"{self.problem} ({unit})", path=self.path, line=self.line, element=self.element)
+            except TypeError:  # a subclass with another constructor
+                err = TaskError(self.problem, path=self.path, line=self.line, element=unit)
+        else:
+            err = TaskError(self.problem, element=unit)
+        if hasattr(err, "add_note"):
+            err.add_note("the task's traceback:\n" + self.trace)
+        return err
+
+
+def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "task", describe=None) -> list:
+    """Run joblib ``delayed`` tasks; their results in submission order, however many workers ran them and whichever
+    finished first.
+
+    The tasks run on ``jobs`` local processes (joblib's default backend), or, inside
+    :func:`routekit.segment.plumbing.parallel.use_scheduler` (``--scheduler``), on joblib's Dask backend, where arguments that
+    several tasks share (the same object: a corpus, the maps, an environment) are sent to each worker once
+    (``scatter``) instead of once per task. A task that raises stops the job with one error naming its unit
+    (``name k/n``): :class:`~routekit.segment.plumbing.errors.TaskError`, or the task's own RoutekitError class.
+
+    With ``progress``, a tqdm bar on stderr (done / total, elapsed, ETA, and ``describe(result)`` of the last
+    finished task) when stderr is a terminal, else one line ``name k/n done (describe(result))`` per finished task.
+    """
+    tasks = list(tasks)
+    units = [(_Unit(func, k), args, kwargs) for k, (func, args, kwargs) in enumerate(tasks)]
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), desc=name, unit=name.split()[-1], file=sys.stderr, dynamic_ncols=True)
+    results: dict[int, object] = {}
+    try:
+        with joblib_backend(units, jobs=jobs) as (n_jobs, units), warnings.catch_warnings():
+            # after a failure the tasks still running are cancelled: the failure's one line says enough
+            warnings.filterwarnings("ignore", message=r".*tasks which were still being processed")
+            outputs = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(units)
+            try:
+                for done, (k, res) in enumerate(outputs, start=1):
+                    if isinstance(res, _Failure):
+                        raise res.error(f"{name} {k + 1}/{len(tasks)}")
+                    extra = describe(res) if (progress and describe) else ""
+                    if bar is not None:
+                        if extra:
+                            bar.set_postfix_str(extra, refresh=False)
+                        bar.update(1)
+                    elif progress:
+                        print(
+                            f"  {name} {done}/{len(tasks)} done" + (f" ({extra})" if extra else ""),
+                            file=sys.stderr,
+                            flush=True,
+                        )
+                    results[k] = res
+            except RoutekitError:
+                raise
+            except Exception as exc:  # the runner itself failed: a worker died, the cluster went away
+                pending = [k + 1 for k in range(len(tasks)) if k not in results]
+                shown = ", ".join(map(str, pending[:5])) + (", ..." if len(pending) > 5 else "")
+                raise TaskError(
+                    f"{type(exc).__name__}: {' '.join(str(exc).split())}".rstrip(": "),
+                    element=f"{name} {shown} of {len(tasks)} (a worker failed)",
+                ) from exc
+            finally:
+                outputs.close()  # cancels the tasks still running after a failure
+    finally:
+        if bar is not None:
+            bar.close()
+    return [results[k] for k in range(len(tasks))]
