@@ -150,9 +150,9 @@ BREAKS = [
         "floor-specific decoder",
         "the model's JSON stores the training routes' region names",
         "follow/stata_decoder.py",
-        '"lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())]}',
-        '"lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n'
-        '                "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())]}',
+        '            "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n        }',
+        '            "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n'
+        '            "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())],\n        }',
         "tests/test_stata_transfer.py::test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate",
     ),
     (
@@ -175,9 +175,8 @@ BREAKS = [
         "swapped control",
         "the swapped-words control scored against the partner's goal, not the original",
         "follow/stata_global.py",
-        '        rec["swapped_words_success"] = (score_ends(env, [floor.directions[i].goal_region for i in sw_test],',
-        '        rec["swapped_words_success"] = (score_ends(env, [floor.directions[swapped[i]].goal_region '
-        "for i in sw_test],",
+        "            score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])",
+        "            score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])",
         "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal",
     ),
     (
@@ -240,8 +239,8 @@ BREAKS = [
         "swapped words",
         "the policy rows' partner-goal control scored against the original goal",
         "follow/stata_evaluation.py",
-        "            hits = [env.region_distance(floor.directions[partner[i]].goal_region",
-        "            hits = [env.region_distance(floor.directions[i].goal_region",
+        "                env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius",
+        "                env.region_distance(floor.directions[i].goal_region, p.place) <= env.success_radius",
         "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal",
     ),
     (
