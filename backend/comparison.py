@@ -34,7 +34,7 @@ from routekit.segment.corpus import Instruction
 from routekit.segment.crf import CrfChunker
 from routekit.segment.cross_validation import complement, fold_indices, front_end_factory
 from routekit.segment.metrics import exact_match, overlap_match
-from routekit.segment.plumbing.errors import CorpusError, ModelError, UsageError
+from routekit.segment.plumbing.errors import CorpusError, ModelError, ParameterError
 from routekit.segment.plumbing.parallel import run_parallel
 
 from .actions import GoFunction, bind
@@ -144,7 +144,7 @@ def compare_front_ends(
             f"follow-through needs a map, start and goal; {len(missing)} instructions lack them (first: {missing[0]})"
         )
     if front_end is not None and crf_params:
-        raise UsageError(f"parameters {', '.join(sorted(crf_params))} apply to routekit's CRF, not to front_end=")
+        raise ParameterError(f"parameters {', '.join(sorted(crf_params))} apply to routekit's CRF, not to front_end=")
     factory = front_end_factory(front_end) if front_end is not None else None
     parts = fold_indices(len(instructions), folds, seed=seed)
     tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params, factory) for k, test in enumerate(parts))

@@ -31,7 +31,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from routekit.segment.plumbing.errors import MapError, UsageError
+from routekit.segment.plumbing.errors import MapError, ParameterError
 
 __all__ = ["Pose", "MapObject", "Map", "load_floor", "load_maps", "FLOOR_SCHEMA", "PLACE_KINDS"]
 
@@ -126,7 +126,7 @@ class Map:
 
         Raises
         ------
-        UsageError
+        ParameterError
             Naming the heading and the headings allowed.
 
         Examples
@@ -138,12 +138,12 @@ class Map:
         >>> Map("tiny", g).check_heading(Pose("A", 45))  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        routekit.segment.plumbing.errors.UsageError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 ...
+        routekit.segment.plumbing.errors.ParameterError: heading 45 at A: tiny is a grid floor, so a heading is a multiple of 90 ...
         """
         h = round(pose.heading, 6) % 360.0
         if self.is_grid():
             if h % 90.0:
-                raise UsageError(
+                raise ParameterError(
                     f"heading {pose.heading:g} at {pose.place}: {self.name} is a grid floor, so a heading "
                     "is a multiple of 90 (0, 90, 180 or 270)"
                 )
@@ -151,7 +151,7 @@ class Map:
         allowed = self.headings_at(pose.place)
         if not any(math.isclose(h, a, abs_tol=1e-6) for a in allowed):
             shown = ", ".join(f"{a:g}" for a in allowed) or "none (no edge leaves it)"
-            raise UsageError(f"heading {pose.heading:g} at {pose.place}: the map's headings there are {shown}")
+            raise ParameterError(f"heading {pose.heading:g} at {pose.place}: the map's headings there are {shown}")
 
     def places_of_kind(self, *kinds: str) -> list[str]:
         """Ids of the places whose ``kind`` is one of ``kinds``, in insertion order."""

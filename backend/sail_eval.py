@@ -58,7 +58,7 @@ from joblib import delayed
 
 from routekit.segment.crf import CrfChunker
 from routekit.segment.labels import chunk_labels, chunks
-from routekit.segment.plumbing.errors import DataDirError, UsageError
+from routekit.segment.plumbing.errors import DataDirError, ParameterError
 from routekit.segment.plumbing.parallel import run_parallel
 from routekit.segment.tokenize import sentence_index
 
@@ -180,7 +180,7 @@ def succeeds(end: Pose | None, path: Sequence[tuple[int, int, int]], criterion: 
     (False, False)
     """
     if criterion not in CRITERIA:
-        raise UsageError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
+        raise ParameterError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
     if end is None:
         return False
     x, y, h = path[-1]
@@ -200,7 +200,7 @@ def start_poses(path: Sequence[tuple[int, int, int]], start_heading: str = "unkn
     [(3, 5, 90)]
     """
     if start_heading not in START_HEADINGS:
-        raise UsageError(f"start heading must be one of {', '.join(START_HEADINGS)}, got {start_heading!r}")
+        raise ParameterError(f"start heading must be one of {', '.join(START_HEADINGS)}, got {start_heading!r}")
     x, y, h = path[0]
     if h == -1 and start_heading == "given":
         h = next((hh for _, _, hh in path if hh != -1), -1)
@@ -937,9 +937,9 @@ def evaluate_sail(
         ``predictions`` (every row's record of every item) for the command line to pop.
     """
     if task not in TASKS:
-        raise UsageError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
+        raise ParameterError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
     if task == "both" and criterion is not None:
-        raise UsageError("--criterion applies to one task; with --task both each task uses its published criterion")
+        raise ParameterError("--criterion applies to one task; with --task both each task uses its published criterion")
     for value, allowed, what in (
         (criterion or "pose", CRITERIA, "criterion"),
         (segmentation, SEGMENTATIONS, "segmentation"),
@@ -949,12 +949,12 @@ def evaluate_sail(
         (design, DESIGNS, "design"),
     ):
         if value not in allowed:
-            raise UsageError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
+            raise ParameterError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
     if lexicon is not None and design == "inner":
-        raise UsageError("the lexicon is chosen inside each fold (design inner); name one with design fixed only")
+        raise ParameterError("the lexicon is chosen inside each fold (design inner); name one with design fixed only")
     lexicon = lexicon or LEXICON_RULES[0]
     if front_end is not None and crf_params:
-        raise UsageError("CRF parameters apply to the default front end only")
+        raise ParameterError("CRF parameters apply to the default front end only")
     data_dir = Path(data_dir)
     maps = load_sail_maps(data_dir)
     sentences = read_sail_examples(data_dir / "SingleSentence.xml", maps)

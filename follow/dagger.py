@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from joblib import delayed
 
-from routekit.segment.plumbing.errors import UsageError
+from routekit.segment.plumbing.errors import ParameterError
 from routekit.segment.plumbing.parallel import run_parallel
 
 from .environments import Environment, Episode
@@ -73,7 +73,7 @@ def beta_schedule(name: str):
         return lambda t: 0.0
     if name == "supervised":
         return lambda t: 1.0
-    raise UsageError(f"unknown schedule {name!r} (expected dagger, dagger-cold or supervised)")
+    raise ParameterError(f"unknown schedule {name!r} (expected dagger, dagger-cold or supervised)")
 
 
 def _env_token(env: Environment) -> str:
@@ -251,14 +251,14 @@ class DaggerTrainer:
         of ``episodes`` are read, and passes made under other step limits or map mode are not used. The canonical paths are the same
         either way (tested)."""
         if self.rounds < 1:
-            raise UsageError(f"rounds must be at least 1, got {self.rounds}")
+            raise ParameterError(f"rounds must be at least 1, got {self.rounds}")
         if self.learner not in LEARNERS:
-            raise UsageError(f"unknown learner {self.learner!r} (expected one of {', '.join(LEARNERS)})")
+            raise ParameterError(f"unknown learner {self.learner!r} (expected one of {', '.join(LEARNERS)})")
         if self.config not in ABLATIONS:
-            raise UsageError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
+            raise ParameterError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
         episodes = [e for e in episodes if e.subgoals is not None and e.sdcs]
         if not episodes:
-            raise UsageError("no training directions with expert sub-goals")
+            raise ParameterError("no training directions with expert sub-goals")
         schedule = beta_schedule("supervised" if self.config == "supervised" else self.schedule)
         spec = ABLATIONS[self.config]
         vocab = build_vocabulary([s for e in episodes for s in e.sdcs])

@@ -117,9 +117,9 @@ def start_split(
     x = np.asarray(start_x, dtype=float)
     values = np.unique(x)
     if len(values) < 2:
-        from routekit.segment.plumbing.errors import UsageError
+        from routekit.segment.plumbing.errors import ParameterError
 
-        raise UsageError("the start split needs directions from at least two start x positions")
+        raise ParameterError("the start split needs directions from at least two start x positions")
     target = ratio[0] / sum(ratio)
     cuts = (values[:-1] + values[1:]) / 2
     shares = np.array([(x < c).mean() for c in cuts])

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from routekit.segment.plumbing.atomic_write import atomic_output
-from routekit.segment.plumbing.errors import ModelError, UsageError
+from routekit.segment.plumbing.errors import ModelError, ParameterError
 
 __all__ = [
     "MODEL_MAGIC",
@@ -162,7 +162,7 @@ def train_model(floor_dirs: Sequence, *, decoder_params: dict | None = None, pro
 
     Raises
     ------
-    UsageError
+    ParameterError
         With no floor directory.
     DataDirError
         For a floor without directions or without human annotations.
@@ -171,7 +171,7 @@ def train_model(floor_dirs: Sequence, *, decoder_params: dict | None = None, pro
 
     dirs = [Path(d) for d in floor_dirs]
     if not dirs:
-        raise UsageError("no floor directory to train on")
+        raise ParameterError("no floor directory to train on")
     loaded = [load_stata_floor(d) for d in dirs]  # a bad floor directory is reported before the heavy imports
     import routekit
     from routekit.segment.sdc_tagger import SdcTagger
@@ -496,7 +496,7 @@ def _region_order(name: str):
 
 
 def check_region(env, region: str) -> None:
-    """Raise :class:`UsageError` (one line listing the valid regions, in number order) when the floor has no such
+    """Raise :class:`ParameterError` (one line listing the valid regions, in number order) when the floor has no such
     region.
 
     Examples
@@ -507,13 +507,13 @@ def check_region(env, region: str) -> None:
     >>> check_region(env, "R99")
     Traceback (most recent call last):
     ...
-    routekit.segment.plumbing.errors.UsageError: no region 'R99' in floor/map/regions.tag (valid: R1, R2, R10)
+    routekit.segment.plumbing.errors.ParameterError: no region 'R99' in floor/map/regions.tag (valid: R1, R2, R10)
     """
     regions = env.floor.regions
     if region not in regions:
         where = Path(env.floor.path) / "map" / "regions.tag"
         valid = ", ".join(sorted(regions, key=_region_order))
-        raise UsageError(f"no region {region!r} in {where} (valid: {valid})")
+        raise ParameterError(f"no region {region!r} in {where} (valid: {valid})")
 
 
 def text_sdcs(model: DecoderModel, text: str) -> tuple[list[str], list]:
@@ -536,7 +536,7 @@ def decode_text(model: DecoderModel, space, text: str, start_region: str, *, hea
         :func:`routekit.follow.stata_global.space_of` of the floor's environment.
     text : str
     start_region : str
-        A region of the floor's ``map/regions.tag`` (else :class:`UsageError`, :func:`check_region`).
+        A region of the floor's ``map/regions.tag`` (else :class:`ParameterError`, :func:`check_region`).
     heading : float, optional
         Start heading, degrees counter-clockwise from +x (map east): the start place's facing nearest it; decoded
         with the rest when not given.

@@ -33,7 +33,7 @@ import threading
 import warnings
 from pathlib import Path
 
-from .plumbing.errors import RoutekitError, RoutekitWarning, UsageError
+from .plumbing.errors import ParameterError, RoutekitError, RoutekitWarning
 from .plumbing.parallel import SCHEDULER_ENV
 
 __all__ = [
@@ -308,7 +308,7 @@ def main(argv: list[str] | None = None, *, process: bool = False) -> int:
             if args.debug:
                 raise
             print(f"routekit: error: {exc.location_message()}", file=sys.stderr)
-            return 2 if isinstance(exc, UsageError) else 1
+            return 2 if isinstance(exc, ParameterError) else 1
         except KeyboardInterrupt:
             interrupts.finish()
             return 130

@@ -19,7 +19,7 @@ from pathlib import Path
 from .corpus import read_conll
 from .metrics import exact_match
 from .plumbing.atomic_write import atomic_output
-from .plumbing.errors import UsageError
+from .plumbing.errors import ParameterError
 
 __all__ = ["holdout_split", "run_conll2000", "write_conlleval_predictions"]
 
@@ -52,10 +52,10 @@ def holdout_split(sentences: Sequence, share: float) -> tuple[list, list]:
     ([0, 1, 2, 3, 4, 5, 6, 7, 8], [9])
     """
     if not 0 < share < 1:
-        raise UsageError(f"--holdout must lie strictly between 0 and 1, got {share:g}")
+        raise ParameterError(f"--holdout must lie strictly between 0 and 1, got {share:g}")
     n_held = min(max(1, math.ceil(share * len(sentences))), len(sentences) - 1)
     if n_held < 1:
-        raise UsageError(f"--holdout needs at least two training sentences, got {len(sentences)}")
+        raise ParameterError(f"--holdout needs at least two training sentences, got {len(sentences)}")
     return list(sentences[:-n_held]), list(sentences[-n_held:])
 
 
@@ -85,7 +85,7 @@ def run_conll2000(
     scored as always.
     """
     if (test is None) == (holdout is None):
-        raise UsageError("give either a test file or --holdout (a share of the training file), not both")
+        raise ParameterError("give either a test file or --holdout (a share of the training file), not both")
     train_sents = read_conll(Path(train), inventory=None)
     if limit is not None:
         train_sents = train_sents[:limit]

@@ -36,7 +36,7 @@ from .features import PRESETS, Template, compile_template
 from .labels import from_bioes, to_bioes
 from .model_file import MODEL_FORMAT_VERSION, MODEL_MAGIC, read_model_file
 from .plumbing.atomic_write import atomic_output
-from .plumbing.errors import ModelError, UsageError
+from .plumbing.errors import ModelError, ParameterError
 from .tagging import TemplateTagger
 
 __all__ = [
@@ -179,7 +179,7 @@ class CrfChunker(BaseEstimator):
         if lines is None:
             lines = self.template  # a template given as one multi-line string
             if "\n" not in lines and ":" not in lines:
-                raise UsageError(f"unknown template preset {self.template!r} (presets: {', '.join(PRESETS)})")
+                raise ParameterError(f"unknown template preset {self.template!r} (presets: {', '.join(PRESETS)})")
         compiled = compile_template(lines)
         self._compiled = (key, compiled)
         return compiled
@@ -195,7 +195,7 @@ class CrfChunker(BaseEstimator):
 
     def _trainer_params(self) -> dict:
         if self.algorithm not in ALGORITHMS:
-            raise UsageError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
+            raise ParameterError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
         params = {
             "feature.minfreq": self.min_freq,
             "feature.possible_transitions": self.all_possible_transitions,
@@ -221,7 +221,7 @@ class CrfChunker(BaseEstimator):
         if not any(len(labels) for labels in y):
             raise ValueError("nothing to train on: no labelled tokens")
         if self.tag_scheme not in TAG_SCHEMES:
-            raise UsageError(f"tag_scheme must be one of {', '.join(TAG_SCHEMES)}, got {self.tag_scheme!r}")
+            raise ParameterError(f"tag_scheme must be one of {', '.join(TAG_SCHEMES)}, got {self.tag_scheme!r}")
         if self.tag_scheme == "bioes":
             y = [to_bioes(labels) for labels in y]
         trainer = _ProgressTrainer(verbose=False) if self.progress else pycrfsuite.Trainer(verbose=False)
@@ -426,7 +426,9 @@ class DictFeatureChunker(BaseEstimator):
 
     def _features(self, X: Sequence) -> list:
         if not callable(self.features):
-            raise UsageError("DictFeatureChunker needs features=: a function from a token sequence to feature dicts")
+            raise ParameterError(
+                "DictFeatureChunker needs features=: a function from a token sequence to feature dicts"
+            )
         return [self.features(x) for x in X]
 
     def fit(self, X: Sequence, y: Sequence[Sequence[str]]) -> DictFeatureChunker:

@@ -25,7 +25,7 @@ from sklearn.base import clone
 
 from .corpus import Instruction
 from .metrics import exact_match, overlap_match
-from .plumbing.errors import UsageError
+from .plumbing.errors import ParameterError
 from .plumbing.parallel import run_parallel
 
 __all__ = [
@@ -56,13 +56,13 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     [[2, 3], [4, 5], [0, 1]]
     """
     if n < 2:
-        raise UsageError(f"cross-validation needs at least 2 instructions, got {n}")
+        raise ParameterError(f"cross-validation needs at least 2 instructions, got {n}")
     if folds < 2:
-        raise UsageError(f"folds must be at least 2, got {folds}")
+        raise ParameterError(f"folds must be at least 2, got {folds}")
     rng = np.random.default_rng(seed)
     if groups is None:
         if folds > n:
-            raise UsageError(f"{folds} folds for {n} instructions")
+            raise ParameterError(f"{folds} folds for {n} instructions")
         order = rng.permutation(n)
         return [np.sort(part) for part in np.array_split(order, folds)]
     groups = list(groups)
@@ -72,7 +72,7 @@ def fold_indices(n: int, folds: int = 6, *, seed: int = 0, groups: Sequence | No
     keys = [keys[i] for i in rng.permutation(len(keys))]
     folds = min(folds, len(keys))
     if folds < 2:
-        raise UsageError("grouped cross-validation needs at least 2 groups")
+        raise ParameterError("grouped cross-validation needs at least 2 groups")
     members = {k: [] for k in keys}
     for i, g in enumerate(groups):
         members[g].append(i)
@@ -88,7 +88,7 @@ def fold_groups(instructions: Sequence[Instruction], group_by: str | None) -> li
         return None
     groups = [getattr(i, group_by, None) if group_by != "subject" else i.extra.get("subject") for i in instructions]
     if any(g is None for g in groups):
-        raise UsageError(f"--group-by {group_by}: some instructions have no {group_by}")
+        raise ParameterError(f"--group-by {group_by}: some instructions have no {group_by}")
     return groups
 
 
@@ -119,7 +119,7 @@ def make_front_end(name: str, **params):
         from .baseline import RuleBaseline
 
         return RuleBaseline()
-    raise UsageError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
+    raise ParameterError(f"unknown front end {name!r} (expected one of {', '.join(FRONT_ENDS)})")
 
 
 def front_end_factory(front_end) -> Callable[[], object]:
@@ -132,7 +132,7 @@ def front_end_factory(front_end) -> Callable[[], object]:
         return lambda: clone(front_end)
     if callable(front_end):
         return front_end
-    raise UsageError(f"a front end needs fit() and predict(); got {type(front_end).__name__}")
+    raise ParameterError(f"a front end needs fit() and predict(); got {type(front_end).__name__}")
 
 
 def _run_fold(k: int, test: np.ndarray, instructions: Sequence[Instruction], factory: Callable, keep_model: bool):
@@ -191,7 +191,7 @@ def cross_validate(
     if isinstance(front_end, str):
         name, factory = front_end, (lambda: make_front_end(front_end, **params))
     elif params:
-        raise UsageError(f"parameters {', '.join(sorted(params))} apply to a named front end, not to an estimator")
+        raise ParameterError(f"parameters {', '.join(sorted(params))} apply to a named front end, not to an estimator")
     else:
         name, factory = type(front_end).__name__, front_end
     results = cross_val_predict(

@@ -25,7 +25,7 @@ from sklearn.base import clone
 from .corpus import Instruction
 from .cross_validation import complement, fold_indices
 from .metrics import exact_match, overlap_match
-from .plumbing.errors import UsageError
+from .plumbing.errors import ParameterError
 from .plumbing.parallel import run_parallel
 
 __all__ = ["nested_cross_validate", "SELECTION_MEASURES", "CRF_SWEEP"]
@@ -94,14 +94,16 @@ def nested_cross_validate(
     """
     grid = [dict(point) for point in grid]
     if not grid:
-        raise UsageError("the parameter grid is empty")
+        raise ParameterError("the parameter grid is empty")
     if select_by not in SELECTION_MEASURES:
-        raise UsageError(f"unknown selection measure {select_by!r} (expected one of {', '.join(SELECTION_MEASURES)})")
+        raise ParameterError(
+            f"unknown selection measure {select_by!r} (expected one of {', '.join(SELECTION_MEASURES)})"
+        )
     known = estimator.get_params()
     for point in grid:
         unknown = sorted(set(point) - set(known))
         if unknown:
-            raise UsageError(f"grid parameter(s) {', '.join(unknown)} not among {', '.join(sorted(known))}")
+            raise ParameterError(f"grid parameter(s) {', '.join(unknown)} not among {', '.join(sorted(known))}")
     n = len(instructions)
     outer = fold_indices(n, folds, seed=seed)
     outer_train = [complement(n, test) for test in outer]

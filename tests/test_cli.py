@@ -162,7 +162,7 @@ def test_a_heading_the_map_does_not_have_is_a_usage_error():
     import networkx as nx
 
     from routekit.backend.maps import Map, Pose
-    from routekit.segment.plumbing.errors import UsageError
+    from routekit.segment.plumbing.errors import ParameterError
 
     g = nx.Graph()
     for name, x, y in (("A", 0, 0), ("B", 3, 4), ("C", -5, 0)):
@@ -173,7 +173,7 @@ def test_a_heading_the_map_does_not_have_is_a_usage_error():
     assert not floor.is_grid()
     floor.check_heading(Pose("A", 180))
     floor.check_heading(Pose("A", floor.heading_to("A", "B")))
-    with pytest.raises(UsageError, match=r"heading 90 at A: the map's headings there are 53.1301, 180"):
+    with pytest.raises(ParameterError, match=r"heading 90 at A: the map's headings there are 53.1301, 180"):
         floor.check_heading(Pose("A", 90))
 
 

@@ -12,7 +12,7 @@ from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.cross_validation import complement, fold_indices
 from routekit.segment.metrics import overlap_match
 from routekit.segment.model_selection import nested_cross_validate
-from routekit.segment.plumbing.errors import UsageError
+from routekit.segment.plumbing.errors import ParameterError
 
 FITS: list[tuple[str, frozenset]] = []  # (skill, training sequences) of every fit, in order (jobs=1 runs in-process)
 
@@ -101,11 +101,11 @@ def test_ties_go_to_the_earlier_setting(small_office):
 
 
 def test_bad_grid_is_a_usage_error(small_office):
-    with pytest.raises(UsageError, match="not among"):
+    with pytest.raises(ParameterError, match="not among"):
         nested_cross_validate(small_office, Memoriser(), [{"c3": 1}], folds=3, progress=False)
-    with pytest.raises(UsageError, match="empty"):
+    with pytest.raises(ParameterError, match="empty"):
         nested_cross_validate(small_office, Memoriser(), [], folds=3, progress=False)
-    with pytest.raises(UsageError, match="selection measure"):
+    with pytest.raises(ParameterError, match="selection measure"):
         nested_cross_validate(small_office, Memoriser(), [{}], folds=3, select_by="f2", progress=False)
 
 

@@ -98,8 +98,8 @@ def test_a_policy_trained_on_three_directions_reaches_them(corridor):
 
 
 def test_an_unknown_learner_is_refused_before_any_work(corridor):
-    from routekit.segment.plumbing.errors import UsageError
+    from routekit.segment.plumbing.errors import ParameterError
 
     env = OfficeEnvironment(corridor, elevator_places=["S"])
-    with pytest.raises(UsageError, match="unknown learner 'adam'"):
+    with pytest.raises(ParameterError, match="unknown learner 'adam'"):
         DaggerTrainer(learner="adam").fit({"corridor": env}, [])

@@ -33,7 +33,7 @@ from routekit.backend.sail_grounded import (
 )
 from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
-from routekit.segment.plumbing.errors import UnknownLabelError, UsageError
+from routekit.segment.plumbing.errors import ParameterError, UnknownLabelError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}
 EDGES = [
@@ -323,9 +323,9 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
     )
     assert rules == ["learned"] * 3  # the rule asked for is the one each fold learns with
     assert seeds == [3] * 3  # and the re-ranker's seed
-    with pytest.raises(UsageError, match="lexicon must be one of"):
+    with pytest.raises(ParameterError, match="lexicon must be one of"):
         evaluate_sail(data, "single", design="fixed", lexicon="wordnet", progress=False)
-    with pytest.raises(UsageError, match="chosen inside each fold"):
+    with pytest.raises(ParameterError, match="chosen inside each fold"):
         evaluate_sail(data, "single", lexicon="names", progress=False)
 
 

@@ -25,7 +25,7 @@ from routekit.backend.sail_eval import (
     succeeds,
 )
 from routekit.segment.cli import main
-from routekit.segment.plumbing.errors import UsageError
+from routekit.segment.plumbing.errors import ParameterError
 
 MAPS = ("grid", "jelly", "l")
 
@@ -173,7 +173,7 @@ def test_success_needs_the_goal_place_and_under_pose_the_heading():
     assert not succeeds(sail_pose(1, 0, 180), path, "pose") and succeeds(sail_pose(1, 0, 180), path, "place")
     # the gold heading is not recorded (-1): the place decides
     assert succeeds(sail_pose(1, 9, 270), [(1, 9, -1)], "pose") and not succeeds(sail_pose(1, 8, 270), [(1, 9, -1)])
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         succeeds(sail_pose(1, 0, 90), path, "position")
 
 
@@ -362,9 +362,9 @@ def test_cli_json_states_the_protocol(data, capsys):
 
 
 def test_front_end_and_crf_options_do_not_mix(data):
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         evaluate_sail(data, front_end=Memoriser, c1=0.5, progress=False)
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         evaluate_sail(data, segmentation="commas", progress=False)
 
 

@@ -12,7 +12,7 @@ from routekit.backend.crf_scores import crf_arrays
 from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
 from routekit.segment.labels import chunks, from_bioes, to_bioes
-from routekit.segment.plumbing.errors import ModelError, UnknownLabelError, UsageError
+from routekit.segment.plumbing.errors import ModelError, ParameterError, UnknownLabelError
 
 X = [
     ["take", "the", "first", "right"],
@@ -94,7 +94,7 @@ def test_save_load_keeps_the_scheme(bioes_model, tmp_path):
 
 
 def test_unknown_scheme_and_decoders_refuse_bioes(bioes_model):
-    with pytest.raises(UsageError, match="tag_scheme"):
+    with pytest.raises(ParameterError, match="tag_scheme"):
         CrfChunker(tag_scheme="iob1").fit(X, Y)
     with pytest.raises(ModelError, match="BIOES"):
         crf_arrays(bioes_model)

@@ -14,6 +14,7 @@ __all__ = [
     "ModelError",
     "DataDirError",
     "UnknownLabelError",
+    "ParameterError",
     "UsageError",
     "TemplateError",
     "TaskError",
@@ -72,8 +73,17 @@ class UnknownLabelError(RoutekitError, ValueError):
     """An action label outside the inventory was given to ``go`` or found in a corpus."""
 
 
-class UsageError(RoutekitError, ValueError):
-    """An option value that cannot work (too few folds, an unknown algorithm...); the CLI exits with status 2."""
+class ParameterError(RoutekitError, ValueError):
+    """A parameter value that cannot work (too few folds, an unknown algorithm, configuration or protocol...).
+
+    The message names the bad value and the valid ones; raised by the library before any work starts. The command
+    line prints it as one line and exits with status 2, as for its own :class:`UsageError`.
+    """
+
+
+class UsageError(ParameterError):
+    """A command line that cannot work (an option combination, a missing argument); raised by the CLI modules only,
+    which exit with status 2."""
 
 
 class TemplateError(RoutekitError, ValueError):

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 from joblib import Parallel
 
-from .errors import RoutekitError, TaskError, UsageError
+from .errors import ParameterError, RoutekitError, TaskError
 
 __all__ = [
     "SCHEDULER_ENV",
@@ -77,7 +77,7 @@ class Scheduler:
                 try:
                     self.client = Client(self.address, set_as_default=False)
                 except (OSError, TimeoutError, ValueError) as exc:
-                    raise UsageError(
+                    raise ParameterError(
                         f"--scheduler {self.address}: cannot connect to the Dask scheduler "
                         f"({type(exc).__name__}: {exc})"
                     ) from None
@@ -101,14 +101,14 @@ def _require_dask() -> None:
         import dask  # noqa: F401
         import distributed  # noqa: F401
     except ImportError as exc:
-        raise UsageError(
+        raise ParameterError(
             f"--scheduler needs Dask, which is not installed ({exc.name} is missing): in routekit's "
             f"checkout, pip install '.[{EXTRA}]' (dask and distributed)"
         ) from None
 
 
 def parse_scheduler(value: str) -> Scheduler:
-    """A :class:`Scheduler` from ``--scheduler``'s value; a :class:`UsageError` if Dask is missing or it is malformed.
+    """A :class:`Scheduler` from ``--scheduler``'s value; a :class:`ParameterError` if Dask is missing or it is malformed.
 
     Examples
     --------
@@ -119,11 +119,11 @@ def parse_scheduler(value: str) -> Scheduler:
     """
     value = value.strip()
     if not value:
-        raise UsageError("--scheduler: empty address (expected HOST:PORT, tcp://HOST:PORT or local:N)")
+        raise ParameterError("--scheduler: empty address (expected HOST:PORT, tcp://HOST:PORT or local:N)")
     if value.startswith("local:"):
         n = value[len("local:") :]
         if not n.isdigit() or int(n) < 1:
-            raise UsageError(f"--scheduler {value}: expected local:N with N >= 1 workers")
+            raise ParameterError(f"--scheduler {value}: expected local:N with N >= 1 workers")
         _require_dask()
         return Scheduler(local_workers=int(n))
     _require_dask()
