@@ -61,6 +61,7 @@ class SdcTagger:
 
     Examples
     --------
+    >>> from routekit.segment.sdc import Sdc, Span
     >>> toks = "walk through the door".split()
     >>> sdc = [Sdc(verb=Span(0, 1), spatial_relation=Span(1, 2), landmark=Span(2, 4))]
     >>> tagger = SdcTagger(max_iterations=20).fit([toks] * 3, [sdc] * 3)
