@@ -1,6 +1,6 @@
 """``python -m routekit``: the command line, as the ``routekit`` script runs it."""
 
-from routekit.segment.cli import run
+from routekit.segment.plumbing.cli import run
 
 if __name__ == "__main__":
     run()

@@ -6,14 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import (
-    add_crf_options,
-    add_jobs_options,
-    add_path_argument,
-    add_quiet_option,
-    crf_params_from_args,
-    print_json,
-)
+from routekit.segment.cli import add_crf_options, crf_params_from_args
+from routekit.segment.plumbing.cli import add_jobs_options, add_path_argument, add_quiet_option, print_json
 from routekit.segment.plumbing.errors import CorpusError, MapError, UsageError
 
 # Every command imports the modules it needs when it runs (numpy, networkx, scikit-learn, matplotlib): building

@@ -6,7 +6,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from routekit.segment.cli import add_jobs_options, add_path_argument, add_quiet_option, available_cores, print_json
+from routekit.segment.plumbing.cli import (
+    add_jobs_options,
+    add_path_argument,
+    add_quiet_option,
+    available_cores,
+    print_json,
+)
 from routekit.segment.plumbing.errors import UsageError
 
 __all__ = ["register", "demo"]

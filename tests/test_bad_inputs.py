@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 
 HERE = Path(__file__).parent / "bad_inputs"
 EXPECTED = json.loads((HERE / "expected.json").read_text())

@@ -11,8 +11,8 @@ import routekit.follow.chunking_selection as selection
 import routekit.follow.evaluation as evaluation
 import routekit.segment.crf as crf_module
 from routekit.backend.cli import default_corpus
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus
+from routekit.segment.plumbing.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import json
 import pytest
 from conftest import corridor_doc, write_json
 
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.tokenize import tokenize
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from conftest import OFFICE
 
-from routekit.segment import cli
-from routekit.segment.cli import build_parser, main
+from routekit.segment.plumbing import cli
+from routekit.segment.plumbing.cli import build_parser, main
 
 MAP = OFFICE / "maps" / "floor-a.json"
 
@@ -259,7 +259,7 @@ def test_help_and_bad_inputs_do_not_import_the_heavy_libraries(tmp_path, argv, h
 
     fill = {"missing": str(tmp_path / "missing"), "tmp": str(tmp_path)}
     script = (
-        "import json, sys\nfrom routekit.segment.cli import main\ntry:\n    main(json.loads(sys.argv[1]))\n"
+        "import json, sys\nfrom routekit.segment.plumbing.cli import main\ntry:\n    main(json.loads(sys.argv[1]))\n"
         "except SystemExit:\n    pass\n"
         f"print(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))"
     )

@@ -8,8 +8,9 @@ import re
 import pytest
 from conftest import OFFICE
 
-from routekit.segment.cli import _sdc_table, build_parser, main
+from routekit.segment.cli import _sdc_table
 from routekit.segment.corpus import read_corpus, write_jsonl
+from routekit.segment.plumbing.cli import build_parser, main
 
 
 def test_a_sub_command_usage_error_prints_that_sub_command_usage(capsys):

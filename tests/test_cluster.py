@@ -19,8 +19,8 @@ from routekit.backend.maps import Pose
 from routekit.follow.environments import Episode, OfficeEnvironment
 from routekit.follow.features import FeatureSpace, path_geometry
 from routekit.follow.rollout import follow_dir
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import CorpusError, TaskError
 from routekit.segment.plumbing.parallel import Scheduler, current_scheduler, run_parallel, use_scheduler
 from routekit.segment.sdc import Sdc, Span

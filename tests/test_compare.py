@@ -4,8 +4,8 @@ import json
 
 from conftest import OFFICE
 
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
+from routekit.segment.plumbing.cli import main
 
 
 def test_compare_json_and_table(tmp_path, capsys):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from conftest import OFFICE
 
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus
 from routekit.segment.cross_validation import cross_val_predict, cross_validate, fold_indices, make_front_end
+from routekit.segment.plumbing.cli import main
 
 
 def test_folds_partition_and_are_deterministic():

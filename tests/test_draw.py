@@ -10,8 +10,8 @@ from conftest import OFFICE
 from routekit.backend.actions import execute_sequence
 from routekit.backend.draw import compass, draw_map, map_figure
 from routekit.backend.maps import Pose
-from routekit.segment.cli import main
 from routekit.segment.labels import ACTION_LABELS, describe_label
+from routekit.segment.plumbing.cli import main
 
 TEXT = "Walk up,  take the first   right. Then the second door on the right."
 

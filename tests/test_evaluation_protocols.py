@@ -282,7 +282,7 @@ def test_sdc_eval_command_folds_by_subject(tmp_path, monkeypatch, capsys):
     from test_sdc import make_floor, sdc_xml
 
     from routekit.segment import sdc_tagger
-    from routekit.segment.cli import main
+    from routekit.segment.plumbing.cli import main
 
     texts = {
         "Walk through the doors.": {"v": (0, 4), "sr": (5, 12), "l": (13, 22)},

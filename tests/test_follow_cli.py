@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 
 
 def test_train_show_and_reject_a_tampered_file(tmp_path, capsys):

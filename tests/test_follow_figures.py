@@ -292,7 +292,7 @@ def _label_boxes_of(ax) -> list:
 
 
 def test_policy_show_panels_option(capsys):
-    from routekit.segment.cli import main
+    from routekit.segment.plumbing.cli import main
 
     with pytest.raises(SystemExit) as exit_:
         main(["policy", "show", "--env", "office", "--model", "x.json", "--panels", "9", "-o", "x.png"])

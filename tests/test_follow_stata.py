@@ -27,7 +27,7 @@ from routekit.follow.stata_evaluation import (
     route_breakdown,
     start_split,
 )
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.stata import load_stata_floor
 
 RES = 0.1

@@ -119,7 +119,8 @@ def test_a_clean_up_that_hangs_is_cut_short_and_removes_half_written_files(tmp_p
 
     script = textwrap.dedent(f"""
         import sys, time
-        from routekit.segment import cli, model_file
+        from routekit.segment import model_file
+        from routekit.segment.plumbing import cli
         from routekit.segment.plumbing.atomic_write import atomic_output
 
         def stuck(path):

@@ -7,11 +7,11 @@ from conftest import OFFICE
 from sklearn.base import BaseEstimator
 
 from routekit.segment.baseline import RuleBaseline
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.cross_validation import complement, fold_indices
 from routekit.segment.metrics import overlap_match
 from routekit.segment.model_selection import nested_cross_validate
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError
 
 FITS: list[tuple[str, frozenset]] = []  # (skill, training sequences) of every fit, in order (jobs=1 runs in-process)

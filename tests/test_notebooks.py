@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from conftest import OFFICE, ROOT, working_tree_kernel
 
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")

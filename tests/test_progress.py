@@ -11,8 +11,8 @@ import pytest
 from conftest import OFFICE
 from joblib import delayed
 
-from routekit.segment.cli import build_parser, main
 from routekit.segment.corpus import read_corpus, write_jsonl
+from routekit.segment.plumbing.cli import build_parser, main
 from routekit.segment.plumbing.parallel import run_parallel
 
 

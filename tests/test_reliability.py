@@ -5,9 +5,9 @@ import json
 import pytest
 from conftest import OFFICE
 
-from routekit.segment.cli import main
 from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.plumbing.atomic_write import atomic_output
+from routekit.segment.plumbing.cli import main
 
 
 def test_same_inputs_same_model_bytes(tmp_path):

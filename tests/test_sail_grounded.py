@@ -31,8 +31,8 @@ from routekit.backend.sail_grounded import (
     name_match,
     view,
 )
-from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError, UnknownLabelError
 
 NODES = {(0, 0): "", (1, 0): "", (2, 0): "chair", (3, 0): "", (1, 1): "easel", (3, 1): "lamp"}

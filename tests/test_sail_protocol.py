@@ -24,7 +24,7 @@ from routekit.backend.sail_eval import (
     start_poses,
     succeeds,
 )
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError
 
 MAPS = ("grid", "jelly", "l")

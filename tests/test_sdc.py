@@ -237,7 +237,7 @@ def test_stata8_loads(stata):
 
 
 def test_sdc_eval_beats_the_peer_and_nears_agreement(capsys):
-    from routekit.segment.cli import main
+    from routekit.segment.plumbing.cli import main
 
     folder = shared_data("stata8")
     assert main(["sdc", "eval", "--data", str(folder), "--jobs", "2", "--json"]) == 0
@@ -269,7 +269,7 @@ def _floor_of_rows(folder, dest, rows):
 
 
 def test_model_trained_on_one_floor_scores_another(tmp_path, capsys):
-    from routekit.segment.cli import main
+    from routekit.segment.plumbing.cli import main
 
     folder = shared_data("stata8")
     # train on twelve subjects, score the other three: no direction, and no writer, on both sides

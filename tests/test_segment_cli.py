@@ -5,7 +5,7 @@ import json
 import pytest
 from conftest import OFFICE, shared_data
 
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 
 
 @pytest.fixture(scope="module")

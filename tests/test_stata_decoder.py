@@ -27,7 +27,7 @@ from routekit.follow.stata_decoder import (
 from routekit.follow.stata_environment import route_name, stata_environment
 from routekit.follow.stata_evaluation import stata_folds
 from routekit.follow.stata_global import criteria, evaluate_global, protocol_folds, score_ends, swapped_pairs
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
 

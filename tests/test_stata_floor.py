@@ -18,7 +18,7 @@ from routekit.backend.occupancy import read_carmen_map, write_carmen_map
 from routekit.backend.roadmap import free_space, skeleton_roadmap, visible_points
 from routekit.backend.stata_floor import TagWarning, load_stata_map, parse_tags, read_tags
 from routekit.backend.stata_places import place_graph
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import DataDirError, MapError
 
 RES = 0.1

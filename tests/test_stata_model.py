@@ -26,7 +26,7 @@ from routekit.follow.stata_model import (
     save_model,
     train_model,
 )
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.stata import load_stata_floor
 from routekit.segment.tokenize import tokenize

@@ -22,7 +22,7 @@ from routekit.follow.stata_environment import route_name, stata_environment
 from routekit.follow.stata_evaluation import evaluate_stata, expert_reach, gold_annotator, stata_folds
 from routekit.follow.stata_global import decoder_episodes, goal_alignment
 from routekit.follow.stata_receding import follow_receding, learned_unknown_cost
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.stata import load_stata_floor
 
 

@@ -16,7 +16,7 @@ from test_map_only_floor import needs_directions
 from routekit.follow import evaluation
 from routekit.follow import policy as policy_module
 from routekit.follow.policy import LinearPolicy
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor

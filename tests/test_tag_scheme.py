@@ -9,9 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from routekit.backend.crf_scores import crf_arrays
-from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
 from routekit.segment.labels import chunks, from_bioes, to_bioes
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ModelError, ParameterError, UnknownLabelError
 
 X = [

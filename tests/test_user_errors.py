@@ -18,8 +18,8 @@ import pycrfsuite
 import pytest
 from conftest import OFFICE
 
-from routekit.segment.cli import main
 from routekit.segment.crf import MODEL_MAGIC, CrfChunker
+from routekit.segment.plumbing.cli import main
 
 
 def routekit(*args, cwd):

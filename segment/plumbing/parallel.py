@@ -23,8 +23,6 @@ import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-from joblib import Parallel
-
 from .errors import ParameterError, RoutekitError, TaskError
 
 __all__ = [
@@ -191,7 +189,8 @@ def shared_inputs(tasks) -> list:
 def workers_ignore_ctrl_c() -> None:
     """Start joblib's local worker processes with SIGINT blocked, so that Ctrl-C, which a terminal sends to the
     whole process group, reaches only routekit (its command line then stops the workers: see
-    :mod:`routekit.segment.cli`) and no worker prints a KeyboardInterrupt traceback, not even one still importing.
+    :mod:`routekit.segment.plumbing.cli`) and no worker prints a KeyboardInterrupt traceback, not even one still
+    importing.
 
     The standard library spawns its resource tracker the same way (bpo-33613): the mask is blocked in the spawning
     thread around the spawn and inherited by the child. loky starts its workers through
@@ -316,6 +315,8 @@ def run_parallel(tasks, *, jobs: int = 1, progress: bool = True, name: str = "ta
     With ``progress``, a tqdm bar on stderr (done / total, elapsed, ETA, and ``describe(result)`` of the last
     finished task) when stderr is a terminal, else one line ``name k/n done (describe(result))`` per finished task.
     """
+    from joblib import Parallel  # here, not at the top: the command line's parser reads this module (SCHEDULER_ENV)
+
     tasks = list(tasks)
     units = [(_Unit(func, k), args, kwargs) for k, (func, args, kwargs) in enumerate(tasks)]
     bar = None
