@@ -744,7 +744,8 @@ demo.stages = (
 )
 
 
-def _common(p, *, several_data: bool = False) -> None:
+def _where_options(p, *, several_data: bool = False) -> None:
+    """--env and --data: the environment and its data or floor directory (every ``policy`` sub-command)."""
     p.add_argument("--env", choices=("office", "sail", "stata"), default="office", help="environment (default office)")
     if several_data:
         add_path_argument(
@@ -758,6 +759,11 @@ def _common(p, *, several_data: bool = False) -> None:
         )
     else:
         add_path_argument(p, "--data", kind="dir", help="data directory (SAIL) or floor directory (stata)")
+
+
+def _sail_options(p) -> None:
+    """--stata and --task: the floor the SAIL SDC tagger trains on and the SAIL task (the sub-commands that build
+    SAIL episodes: train, eval, show)."""
     add_path_argument(
         p,
         "--stata",
@@ -771,6 +777,11 @@ def _common(p, *, several_data: bool = False) -> None:
         default="single",
         help="SAIL task (default single; eval's 'both' follows both with the same trained policies)",
     )
+
+
+def _training_options(p) -> None:
+    """How DAgger trains: --train-limit, --rounds, --stata-expert, --epochs, --learner, --seed and --jobs /
+    --scheduler (the sub-commands that train a policy: train, eval)."""
     p.add_argument("--train-limit", type=int, help="use at most this many training directions (per fold)")
     p.add_argument(
         "--rounds",
@@ -823,7 +834,9 @@ def register(sub) -> None:
         help="train a policy on all directions of an environment (or, with --env stata "
         "--config global-decoder, the known-map decoder and its SDC tagger)",
     )
-    _common(p, several_data=True)
+    _where_options(p, several_data=True)
+    _sail_options(p)
+    _training_options(p)
     p.add_argument(
         "--config",
         default="complete",
@@ -843,7 +856,9 @@ def register(sub) -> None:
     add_quiet_option(p)
     p.set_defaults(func=_cmd_train)
     p = psub.add_parser("eval", help="Table I: held-out success and mean error of each configuration")
-    _common(p)
+    _where_options(p)
+    _sail_options(p)
+    _training_options(p)
     add_path_argument(
         p,
         "--model",
@@ -896,7 +911,7 @@ def register(sub) -> None:
         help="stata: decode a typed sentence (--text, with --model) or one corpus direction "
         "over the known map with the global decoder and draw or print it",
     )
-    _common(p)
+    _where_options(p)
     add_path_argument(
         p,
         "--model",
@@ -939,7 +954,8 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the decoded path as JSON")
     p.set_defaults(func=_cmd_decode)
     p = psub.add_parser("show", help="draw one direction followed by a policy (the paper's Fig. 6)")
-    _common(p)
+    _where_options(p)
+    _sail_options(p)
     add_path_argument(p, "--model", kind="file", what="policy file", required=True, help="policy file")
     p.add_argument("--direction", help="id of the direction (default: the first)")
     p.add_argument(
