@@ -55,3 +55,19 @@ def test_stats_of_the_default_corpus_equal_those_of_the_checkout_copy(tmp_path):
     checkout = run(["-m", "routekit", "corpus", "stats", str(ROOT / "annotations" / "office"), "--json"], tmp_path)
     assert default.returncode == checkout.returncode == 0
     assert json.loads(default.stdout) == json.loads(checkout.stdout)
+
+
+def test_the_script_and_every_entry_point_resolve():
+    """pyproject.toml's ``routekit`` script is the command-line framework's ``run`` (which ``python -m routekit``
+    calls too), and every entry point it declares names a function of the checkout. (An installed copy reads the
+    entry points from its metadata: after a change here, ``pip install`` again.)"""
+    import importlib
+
+    tomllib = pytest.importorskip("tomllib")
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert project["scripts"] == {"routekit": "routekit.segment.plumbing.cli:run"}
+    assert "from routekit.segment.plumbing.cli import run" in (ROOT / "__main__.py").read_text(encoding="utf-8")
+    targets = [*project["scripts"].values(), *(v for group in project["entry-points"].values() for v in group.values())]
+    for target in targets:
+        module, _, name = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), name)), target
