@@ -193,9 +193,22 @@ class CrfChunker(BaseEstimator):
         """:meth:`features` of each sequence as UTF-8 bytes, what CRFsuite's trainer and tagger take as they are."""
         return self.compiled_template().extract_many((as_columns(x) for x in X), encoded=True)
 
-    def _trainer_params(self) -> dict:
+    def _check_params(self) -> None:
+        """Refuse an unknown ``algorithm``, ``tag_scheme`` or ``template`` preset before any work.
+
+        Raises
+        ------
+        ParameterError
+            Naming the bad value and the valid ones.
+        """
         if self.algorithm not in ALGORITHMS:
             raise ParameterError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {self.algorithm!r}")
+        if self.tag_scheme not in TAG_SCHEMES:
+            raise ParameterError(f"tag_scheme must be one of {', '.join(TAG_SCHEMES)}, got {self.tag_scheme!r}")
+        self.compiled_template()
+
+    def _trainer_params(self) -> dict:
+        """CRFsuite's trainer parameters (the parameters checked by :meth:`_check_params`)."""
         params = {
             "feature.minfreq": self.min_freq,
             "feature.possible_transitions": self.all_possible_transitions,
@@ -216,12 +229,11 @@ class CrfChunker(BaseEstimator):
         ``X_features``, if given, are pre-extracted attribute lists (from
         :meth:`features`) used instead of extracting them again.
         """
+        self._check_params()
         if len(X) != len(y):
             raise ValueError(f"{len(X)} sequences but {len(y)} label sequences")
         if not any(len(labels) for labels in y):
             raise ValueError("nothing to train on: no labelled tokens")
-        if self.tag_scheme not in TAG_SCHEMES:
-            raise ParameterError(f"tag_scheme must be one of {', '.join(TAG_SCHEMES)}, got {self.tag_scheme!r}")
         if self.tag_scheme == "bioes":
             y = [to_bioes(labels) for labels in y]
         trainer = _ProgressTrainer(verbose=False) if self.progress else pycrfsuite.Trainer(verbose=False)

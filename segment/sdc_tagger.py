@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from joblib import delayed
+from sklearn.base import BaseEstimator
 
 from .crf import CrfChunker
 from .cross_validation import complement, fold_indices
@@ -51,16 +52,25 @@ def sdc_columns(tokens: Sequence[str]) -> list[tuple[str, str, str]]:
     ]
 
 
-class SdcTagger:
+class SdcTagger(BaseEstimator):
     """Tag SDC fields with a CRF and group them into SDCs.
+
+    A scikit-learn estimator: the constructor only stores its parameters (so ``sklearn.base.clone`` and
+    ``GridSearchCV`` work), :meth:`fit` returns ``self``.
 
     Parameters
     ----------
     c1, c2, max_iterations
         As :class:`routekit.segment.crf.CrfChunker` (same defaults).
 
+    Attributes
+    ----------
+    crf_ : CrfChunker
+        The fitted CRF over :data:`SDC_TEMPLATE`.
+
     Examples
     --------
+    >>> from routekit.segment.sdc import Span
     >>> toks = "walk through the door".split()
     >>> sdc = [Sdc(verb=Span(0, 1), spatial_relation=Span(1, 2), landmark=Span(2, 4))]
     >>> tagger = SdcTagger(max_iterations=20).fit([toks] * 3, [sdc] * 3)
@@ -73,12 +83,9 @@ class SdcTagger:
         self.c2 = c2
         self.max_iterations = max_iterations
 
-    def get_params(self, deep: bool = True) -> dict:
-        return {"c1": self.c1, "c2": self.c2, "max_iterations": self.max_iterations}
-
     def fit(self, token_lists: Sequence[Sequence[str]], sdcs: Sequence[Sequence[Sdc]]) -> SdcTagger:
         """Train on tokenised directions and their gold SDCs; returns ``self``."""
-        self.crf_ = CrfChunker(template=SDC_TEMPLATE, **self.get_params())
+        self.crf_ = CrfChunker(template=SDC_TEMPLATE, c1=self.c1, c2=self.c2, max_iterations=self.max_iterations)
         self.crf_.fit([sdc_columns(t) for t in token_lists], [sdc_tags(len(t), s) for t, s in zip(token_lists, sdcs)])
         return self
 
