@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from joblib import delayed
+from sklearn.base import BaseEstimator
 
 from routekit.segment.plumbing.errors import ParameterError
 from routekit.segment.plumbing.parallel import run_parallel
@@ -41,6 +42,7 @@ from .rollout import follow_dir
 __all__ = [
     "DEFAULT_EPOCHS",
     "DaggerTrainer",
+    "POLICY_PARAMS",
     "beta_schedule",
     "rollout_many",
     "ExpertDemonstrations",
@@ -56,6 +58,23 @@ environment it was ever sent."""
 
 LEARNERS = ("subgradient", "softmax")
 """How :class:`DaggerTrainer` fits the aggregate each round."""
+
+POLICY_PARAMS = (
+    "rounds",
+    "schedule",
+    "config",
+    "epochs",
+    "alpha0",
+    "gamma",
+    "lam",
+    "max_steps",
+    "max_sdc_steps",
+    "seed",
+    "learner",
+    "max_iter",
+)
+"""The :class:`DaggerTrainer` parameters a policy file records, in its order (:meth:`DaggerTrainer.policy_params`):
+all but ``jobs`` and ``progress``."""
 
 DEFAULT_EPOCHS = 2
 """Passes per round by default: the best mean success over all six ordered pairs of office floors (train on
@@ -164,8 +183,11 @@ def rollout_many(
     return flat
 
 
-class DaggerTrainer:
+class DaggerTrainer(BaseEstimator):
     """Train the linear policy by DAgger (Fig. 4) or, with ``schedule="supervised"``, on expert states only.
+
+    A scikit-learn estimator: the constructor only stores its parameters (``sklearn.base.clone`` makes an unfitted
+    copy with the same ones), :meth:`fit` checks them and returns ``self``, fitted attributes end in ``_``.
 
     Parameters
     ----------
@@ -242,6 +264,28 @@ class DaggerTrainer:
     def _rollout_params(self) -> dict:
         return {"full_map": self.config == "full-map", "max_steps": self.max_steps, "max_sdc_steps": self.max_sdc_steps}
 
+    def policy_params(self) -> dict:
+        """The parameters the policy records (:attr:`LinearPolicy.params <routekit.follow.policy.LinearPolicy>`,
+        saved in its policy file): every constructor parameter but ``jobs`` and ``progress``, which do not change
+        what is learnt, in :data:`POLICY_PARAMS` order."""
+        return {k: getattr(self, k) for k in POLICY_PARAMS}
+
+    def _checked_schedule(self):
+        """Refuse an unknown parameter value before any work; ``t -> beta_t`` of the schedule in use.
+
+        Raises
+        ------
+        ParameterError
+            Naming the bad value and the valid ones.
+        """
+        if self.rounds < 1:
+            raise ParameterError(f"rounds must be at least 1, got {self.rounds}")
+        if self.learner not in LEARNERS:
+            raise ParameterError(f"unknown learner {self.learner!r} (expected one of {', '.join(LEARNERS)})")
+        if self.config not in ABLATIONS:
+            raise ParameterError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
+        return beta_schedule("supervised" if self.config == "supervised" else self.schedule)
+
     def fit(
         self, envs: dict, episodes: Sequence[Episode], *, demonstrations: ExpertDemonstrations | None = None
     ) -> DaggerTrainer:
@@ -250,28 +294,12 @@ class DaggerTrainer:
         Stata random splits) roll the expert out once per direction instead of once per training; only the passes
         of ``episodes`` are read, and passes made under other step limits or map mode are not used. The canonical paths are the same
         either way (tested)."""
-        if self.rounds < 1:
-            raise ParameterError(f"rounds must be at least 1, got {self.rounds}")
-        if self.learner not in LEARNERS:
-            raise ParameterError(f"unknown learner {self.learner!r} (expected one of {', '.join(LEARNERS)})")
-        if self.config not in ABLATIONS:
-            raise ParameterError(f"unknown configuration {self.config!r} (expected one of {', '.join(ABLATIONS)})")
+        schedule = self._checked_schedule()
         episodes = [e for e in episodes if e.subgoals is not None and e.sdcs]
         if not episodes:
             raise ParameterError("no training directions with expert sub-goals")
-        schedule = beta_schedule("supervised" if self.config == "supervised" else self.schedule)
-        spec = ABLATIONS[self.config]
-        vocab = build_vocabulary([s for e in episodes for s in e.sdcs])
-        if demonstrations is None or demonstrations.rollout_params != self._rollout_params():
-            demonstrations = expert_demonstrations(envs, episodes, **self._rollout_params())
-        canonical = canonical_paths([demonstrations.of(ep) for ep in episodes])
-        self.features_ = FeatureSpace(
-            indicators=vocab,
-            canonical=canonical,
-            drop=tuple(spec.get("drop", ())),
-            use_indicators=spec.get("indicators", True),
-        )
-        self.policy_ = LinearPolicy(self.features_, params=self.get_params())
+        self.features_ = self._feature_space(envs, episodes, demonstrations)
+        self.policy_ = LinearPolicy(self.features_, params=self.policy_params())
         self.data_ = Decisions()
         self.history_ = []
         for t in range(1, self.rounds + 1):
@@ -289,67 +317,79 @@ class DaggerTrainer:
                 label=True,
                 **self._rollout_params(),
             )
-            added = 0
-            agree = total = 0
-            for _, _, decisions, steps, _ in results:
-                for key, B, active, expert in decisions:
-                    self.data_.add(key, B, active, expert)
-                    added += 1
-                agree += sum(ok for _, _, ok in steps)
-                total += len(steps)
-            if added == 0:
-                raise RuntimeError(f"DAgger round {t} produced no decisions")
+            added, agree, total = self._aggregate(t, results)
             fit_started = time.perf_counter()
-            rng = np.random.default_rng([self.seed, t])
-            lam = self.lam if self.lam is not None else (1e-5 if self.learner == "softmax" else 1e-4)
-            if self.learner == "softmax":
-                losses = [softmax_fit(self.policy_, self.data_, lam=lam, max_iter=self.max_iter)]
-            else:
-                losses = [
-                    subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=lam, rng=rng)
-                    for _ in range(self.epochs)
-                ]
-            self.history_.append(
-                {
-                    "round": t,
-                    "decisions": added,
-                    "aggregate": len(self.data_),
-                    "visits": self.data_.visits(),
-                    "loss": round(losses[-1], 4),
-                    "epoch_losses": [round(x, 4) for x in losses],
-                    "agreement": round(agree / max(total, 1), 4),
-                    "seconds": round(time.perf_counter() - started, 2),
-                    "fit_seconds": round(time.perf_counter() - fit_started, 2),
-                }
-            )
-            if self.progress:
-                h = self.history_[-1]
-                print(
-                    f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "
-                    f"{h['aggregate']} states, loss {h['loss']:.3f}, agreement {100 * h['agreement']:.1f} %",
-                    file=sys.stderr,
-                    flush=True,
-                )
+            losses = self._fit_round(t)
+            self._record(t, added, agree, total, losses, started=started, fit_started=fit_started)
         return self
 
-    def get_params(self) -> dict:
-        return {
-            k: getattr(self, k)
-            for k in (
-                "rounds",
-                "schedule",
-                "config",
-                "epochs",
-                "alpha0",
-                "gamma",
-                "lam",
-                "max_steps",
-                "max_sdc_steps",
-                "seed",
-                "learner",
-                "max_iter",
+    def _feature_space(
+        self, envs: dict, episodes: list[Episode], demonstrations: ExpertDemonstrations | None
+    ) -> FeatureSpace:
+        """The configuration's features: the training SDCs' indicator vocabulary and the expert's canonical paths."""
+        spec = ABLATIONS[self.config]
+        vocab = build_vocabulary([s for e in episodes for s in e.sdcs])
+        if demonstrations is None or demonstrations.rollout_params != self._rollout_params():
+            demonstrations = expert_demonstrations(envs, episodes, **self._rollout_params())
+        canonical = canonical_paths([demonstrations.of(ep) for ep in episodes])
+        return FeatureSpace(
+            indicators=vocab,
+            canonical=canonical,
+            drop=tuple(spec.get("drop", ())),
+            use_indicators=spec.get("indicators", True),
+        )
+
+    def _aggregate(self, t: int, results: list) -> tuple[int, int, int]:
+        """Add round ``t``'s labelled decisions to the aggregate D; ``(decisions added, expert-agreeing steps,
+        steps)``."""
+        added = 0
+        agree = total = 0
+        for _, _, decisions, steps, _ in results:
+            for key, B, active, expert in decisions:
+                self.data_.add(key, B, active, expert)
+                added += 1
+            agree += sum(ok for _, _, ok in steps)
+            total += len(steps)
+        if added == 0:
+            raise RuntimeError(f"DAgger round {t} produced no decisions")
+        return added, agree, total
+
+    def _fit_round(self, t: int) -> list[float]:
+        """Round ``t``'s fit of the policy to the aggregate; the loss after each pass (one for softmax)."""
+        rng = np.random.default_rng([self.seed, t])
+        lam = self.lam if self.lam is not None else (1e-5 if self.learner == "softmax" else 1e-4)
+        if self.learner == "softmax":
+            return [softmax_fit(self.policy_, self.data_, lam=lam, max_iter=self.max_iter)]
+        return [
+            subgradient_step(self.policy_, self.data_, alpha0=self.alpha0, gamma=self.gamma, lam=lam, rng=rng)
+            for _ in range(self.epochs)
+        ]
+
+    def _record(
+        self, t: int, added: int, agree: int, total: int, losses: list[float], *, started: float, fit_started: float
+    ) -> None:
+        """Append round ``t`` to :attr:`history_` (and report it on stderr with ``progress``)."""
+        self.history_.append(
+            {
+                "round": t,
+                "decisions": added,
+                "aggregate": len(self.data_),
+                "visits": self.data_.visits(),
+                "loss": round(losses[-1], 4),
+                "epoch_losses": [round(x, 4) for x in losses],
+                "agreement": round(agree / max(total, 1), 4),
+                "seconds": round(time.perf_counter() - started, 2),
+                "fit_seconds": round(time.perf_counter() - fit_started, 2),
+            }
+        )
+        if self.progress:
+            h = self.history_[-1]
+            print(
+                f"  dagger[{self.config}]: round {t}/{self.rounds}: {added} decisions, aggregate "
+                f"{h['aggregate']} states, loss {h['loss']:.3f}, agreement {100 * h['agreement']:.1f} %",
+                file=sys.stderr,
+                flush=True,
             )
-        }
 
 
 @dataclass(frozen=True)

@@ -93,8 +93,8 @@ BREAKS = [
         "DAgger",
         "each round forgets the earlier rounds' decisions",
         "follow/dagger.py",
-        "            added = 0\n",
-        "            added = 0\n            self.data_ = Decisions()\n",
+        "        added = 0\n",
+        "        added = 0\n        self.data_ = Decisions()\n",
         "tests/test_blind_spots.py::test_each_round_rolls_out_the_current_policy_and_learns_from_all_of_d",
     ),
     (

@@ -176,7 +176,7 @@ def main(argv=None) -> int:
         "training_directions": len(train),
         "rounds": args.rounds,
         "expert": args.expert,
-        "trainer": trainer.get_params(),
+        "trainer": trainer.policy_params(),
         "history": trainer.history_,
         "expert_alone": reach,
         "final": diagnose(planned, train, trainer.features_, trainer.policy_, **trainer._rollout_params()),
