@@ -303,7 +303,7 @@ def _cmd_compare(args) -> int:
 
 def _cmd_sail_labels(args) -> int:
     from .sail import label_report
-    from .sail_grounded import grounded_label_report
+    from .sail_perception import grounded_label_report
 
     report = label_report(args.data)
     report["grounded"] = grounded_label_report(args.data)
@@ -338,7 +338,7 @@ def _cmd_sail_eval(args) -> int:
 
     load_sail_maps(args.data)  # a bad data directory is reported before scikit-learn and spaCy are imported
     from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
-    from .sail_grounded import LEXICON_RULES
+    from .sail_lexicon import LEXICON_RULES
 
     if args.lexicon is not None and args.lexicon not in LEXICON_RULES:
         raise UsageError(f"--lexicon {args.lexicon!r}: expected one of {', '.join(LEXICON_RULES)}")

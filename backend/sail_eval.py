@@ -69,16 +69,14 @@ from .sail import SAIL_MAPS, SailExample, execute_labels, go, load_sail_maps, re
 from .sail_grounded import (
     FEATURE_GROUPS,
     FEATURES,
-    LEXICON_RULES,
     GroundedReranker,
-    Lexicon,
     candidate_steps,
     feature_mask,
-    learn_lexicon,
     lexicon_features,
     perceptron_snapshots,
     static_features,
 )
+from .sail_lexicon import LEXICON_RULES, Lexicon, learn_lexicon
 
 __all__ = [
     "CRITERIA",

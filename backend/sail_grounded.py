@@ -1,42 +1,6 @@
-"""SAIL actions grounded in what the follower sees: perception, grounded actions, a learned landmark lexicon, and
-the grounding score that re-ranks the map-constrained decoder's legal labellings.
-
-**Perception** at a pose (:func:`view`): the object of the place, the floor pattern and wall painting of the hall
-ahead, the objects of the places down that hall (line of sight, until the hall ends), and the floors of every
-hall meeting the place.
-
-**Grounded actions** (:func:`go_grounded`; each deterministic, None where it cannot execute):
-
-* ``FO:X`` -- forward to the first place ahead with object X (at least one step);
-* ``FU:Y`` -- forward to the first place ahead where a hall with floor Y meets (other than the one walked in);
-* ``FA:Y`` -- forward along floor Y while the hall ahead has floor Y (at least one step);
-* ``FI`` -- forward to the next intersection (the first place ahead where three or more halls meet);
-* ``TO:X`` / ``TF:Y`` -- turn (left, else right, else around: the first that works) to face a hall with object X
-  in sight / with floor Y.
-
-**Gold derivation** (:func:`derive_grounded`): the path is cut into the count labels of
-:func:`routekit.backend.sail.derive_labels` (that rule is unchanged); each count label's run is then read by
-every grounded action that makes the same move from the same pose, instantiated with the map's own objects and
-floors. A run with several readings is *ambiguous*; :func:`grounded_report` counts coverage and ambiguity
-(``routekit sail labels --json``, key ``grounded``).
-
-**Lexicon** (:func:`learn_lexicon`), learned inside each leave-one-map-out fold from the two training maps only;
-nothing from a test sentence or test path reaches it. Two layers (``rule="names+content"``, the default):
-
-* *names*: a word of the training sentences whose form -- the word itself, or the word without a suffix ``s``,
-  ``es``, ``ed``, ``en``, ``y`` or ``ing`` that leaves at least three letters -- is the name of a landmark value of
-  the training maps (an object, a floor, a wall painting) names that value ("chairs" the chair, "wooden" the wood
-  floor, "fishy" the fish painting). It is the exact and lemma match the direction-following policy uses.
-* *content*: any other word names a landmark value when, on the training sentences, the value is in the
-  perception of the sentence's gold path (at any pose it passes) much more often when the word is in the sentence
-  than otherwise: at least ``min_count`` co-occurrences, a lift ``P(v | w) / P(v)`` of at least ``min_lift``, and
-  the value of highest lift wins ("pink" the flower floor, "bench" the sofa). Only content words are learned:
-  spaCy's English stop words and tokens with a character other than a letter name nothing, since in two maps a
-  word like "three", "in" or "then" co-occurs with whatever those maps' long paths happen to pass.
-
-``rule="learned"`` is the earlier lexicon (the lift rule over every word, no name layer; kept to reproduce its
-figures), ``"content"`` and ``"names"`` the two layers alone. A word the training maps never saw names nothing,
-and every grounding feature of its chunk is zero, so the decoder falls back to the CRF's own choice.
+"""The grounding score that re-ranks the map-constrained decoder's legal SAIL labellings: what a sentence's words
+name (:mod:`routekit.backend.sail_lexicon`) against what the follower sees and the grounded actions that explain
+its moves (:mod:`routekit.backend.sail_perception`).
 
 **Model** (:class:`GroundedReranker`): for one sentence ``x`` and each start pose ``s`` the follower may have, the
 candidates ``y`` are the exact map-constrained decoder's best legal labelling
@@ -65,29 +29,18 @@ its candidates are the legal labellings it proves best, and the re-ranker only c
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from routekit.segment.labels import chunks
-from routekit.segment.plumbing.errors import UnknownLabelError
 
 from .maps import Map, Pose
-from .sail import derive_labels, forward, go, known_start, load_sail_maps, read_sail_examples, turn
+from .sail import forward, go, turn
+from .sail_lexicon import Lexicon
+from .sail_perception import floors_at, go_grounded, objects_at, sight, view
 
 __all__ = [
-    "view",
-    "go_grounded",
-    "grounded_actions",
-    "derive_grounded",
-    "grounded_report",
-    "grounded_label_report",
-    "learn_lexicon",
-    "LEXICON_RULES",
-    "name_match",
-    "Lexicon",
     "FEATURES",
     "FEATURE_GROUPS",
     "grounding_features",
@@ -99,7 +52,6 @@ __all__ = [
     "GroundedReranker",
 ]
 
-_TURNS = (90, -90, 180)
 FEATURES = (
     "crf",
     "chunk_forward_landmark",
@@ -136,320 +88,6 @@ score only the start heading."""
 _END_WORDS = frozenset({"end", "dead"})
 _BACK_WORDS = frozenset({"back", "behind"})
 _INTERSECTION_WORDS = frozenset({"intersection", "intersections", "corner", "crossing"})
-_MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _memo(floor: Map) -> dict:
-    """A per-map cache of pure perception results (keyed weakly on the map's graph)."""
-    got = _MEMO.get(floor.graph)
-    if got is None:
-        got = _MEMO[floor.graph] = {}
-    return got
-
-
-def _sight(floor: Map, pose: Pose) -> tuple[str, ...]:
-    """Places down the hall ahead, nearest first, until it ends."""
-    memo = _memo(floor)
-    key = ("sight", pose)
-    if key in memo:
-        return memo[key]
-    out = []
-    seen = {pose.place}
-    while (nxt := forward(floor, pose)) is not None and nxt.place not in seen:
-        out.append(nxt.place)
-        seen.add(nxt.place)
-        pose = nxt
-    memo[key] = tuple(out)
-    return memo[key]
-
-
-def _ahead_edge(floor: Map, pose: Pose) -> dict | None:
-    nxt = forward(floor, pose)
-    return None if nxt is None else floor.graph.edges[pose.place, nxt.place]
-
-
-def _objects(floor: Map, place: str) -> tuple[str, ...]:
-    return floor.graph.nodes[place].get("objects", ())
-
-
-def view(floor: Map, pose: Pose) -> frozenset[str]:
-    """Landmark values in view at ``pose``: the hall ahead's floor and wall, the objects down that hall and here.
-
-    >>> from routekit.backend.sail import sail_pose
-    >>> m = _toy()
-    >>> sorted(view(m, sail_pose(0, 0, 90)))          # facing x+ along the blue hall to the sofa
-    ['blue', 'fish', 'sofa']
-    """
-    memo = _memo(floor)
-    key = ("view", pose)
-    if key in memo:
-        return memo[key]
-    seen = set(_objects(floor, pose.place))
-    edge = _ahead_edge(floor, pose)
-    if edge is not None:
-        seen.update(v for v in (edge.get("floor"), edge.get("wall")) if v)
-        for place in _sight(floor, pose):
-            seen.update(_objects(floor, place))
-    memo[key] = frozenset(seen)
-    return memo[key]
-
-
-def _floors_at(floor: Map, place: str, but: str | None = None) -> set[str]:
-    return {d.get("floor") for _, other, d in floor.graph.edges(place, data=True) if other != but and d.get("floor")}
-
-
-def go_grounded(label: str, pose: Pose, floor: Map) -> Pose | None:
-    """Execute a grounded action (see the module docstring); count labels go to :func:`routekit.backend.sail.go`.
-
-    >>> from routekit.backend.sail import sail_pose, sail_triple
-    >>> m = _toy()
-    >>> sail_triple(go_grounded("FO:sofa", sail_pose(0, 0, 90), m)), go_grounded("FO:lamp", sail_pose(0, 0, 90), m)
-    ((2, 0, 90), None)
-    """
-    memo = _memo(floor)
-    key = ("go", label, pose)
-    if key not in memo:
-        memo[key] = _go_grounded(label, pose, floor)
-    return memo[key]
-
-
-def _go_grounded(label: str, pose: Pose, floor: Map) -> Pose | None:
-    kind, _, value = label.partition(":")
-    if kind in ("FO", "FU", "FA", "FI"):
-        previous = None
-        for _ in range(len(floor.graph)):
-            edge = _ahead_edge(floor, pose)
-            if kind == "FA" and (edge is None or edge.get("floor") != value):
-                return pose if previous is not None else None
-            nxt = forward(floor, pose)
-            if nxt is None:
-                return None
-            previous, pose = pose, nxt
-            if kind == "FO" and value in _objects(floor, pose.place):
-                return pose
-            if kind == "FU" and value in _floors_at(floor, pose.place, but=previous.place):
-                return pose
-            if kind == "FI" and floor.graph.degree(pose.place) >= 3:
-                return pose
-        return None
-    if kind in ("TO", "TF"):
-        for degrees in _TURNS:
-            q = turn(pose, degrees)
-            if kind == "TF":
-                edge = _ahead_edge(floor, q)
-                if edge is not None and edge.get("floor") == value:
-                    return q
-            elif any(value in _objects(floor, p) for p in _sight(floor, q)):
-                return q
-        return None
-    if ":" in label:
-        raise UnknownLabelError(f"unknown grounded SAIL action {label!r}")
-    return go(label, pose, floor)
-
-
-def grounded_actions(floor: Map) -> tuple[str, ...]:
-    """Every grounded action instantiated with the map's own objects and floors."""
-    objects = sorted({o for _, d in floor.graph.nodes(data=True) for o in d.get("objects", ())})
-    floors = sorted({d["floor"] for _, _, d in floor.graph.edges(data=True) if d.get("floor")})
-    return (
-        tuple(f"FO:{o}" for o in objects)
-        + tuple(f"FU:{f}" for f in floors)
-        + tuple(f"FA:{f}" for f in floors)
-        + ("FI",)
-        + tuple(f"TO:{o}" for o in objects)
-        + tuple(f"TF:{f}" for f in floors)
-    )
-
-
-def derive_grounded(floor: Map, path: Sequence[tuple[int, int, int]]) -> list[tuple[str, tuple[str, ...]]]:
-    """Each gold count label of a path with the grounded actions that make the same move (the derivation rule).
-
-    >>> m = _toy()
-    >>> derive_grounded(m, [(0, 0, 90), (1, 0, 90), (2, 0, 90)])
-    [('FE', ('FO:sofa', 'FA:blue'))]
-    """
-    labels = derive_labels(floor, path)
-    try:
-        pose = known_start(path)
-    except ValueError:
-        return []
-    out = []
-    actions = grounded_actions(floor)
-    for label in labels:
-        end = go(label, pose, floor)
-        if end is None:
-            break
-        is_turn = label.startswith("T")
-        readings = tuple(a for a in actions if a.startswith("T") == is_turn and go_grounded(a, pose, floor) == end)
-        out.append((label, readings))
-        pose = end
-    return out
-
-
-def grounded_report(floor_of: dict[str, Map], examples) -> dict:
-    """Coverage and ambiguity of the grounded readings of the gold count labels over ``examples``."""
-    runs = explained = readings = forward_runs = forward_explained = whole = 0
-    for e in examples:
-        derived = derive_grounded(floor_of[e.map], e.path)
-        runs += len(derived)
-        explained += sum(bool(r) for _, r in derived)
-        readings += sum(len(r) for _, r in derived)
-        forward_runs += sum(not lab.startswith("T") for lab, _ in derived)
-        forward_explained += sum(bool(r) and not lab.startswith("T") for lab, r in derived)
-        whole += bool(derived) and all(r for _, r in derived)
-    return {
-        "labels": runs,
-        "with_a_grounded_reading": explained,
-        "with_a_grounded_reading_share": round(explained / max(runs, 1), 4),
-        "forward_labels": forward_runs,
-        "forward_with_a_grounded_reading": forward_explained,
-        "ambiguity_readings_per_explained_label": round(readings / max(explained, 1), 3),
-        "examples_every_label_grounded": whole,
-    }
-
-
-def grounded_label_report(data_dir) -> dict:
-    """:func:`grounded_report` of the single sentences and the paragraphs of a SAIL data directory."""
-    from pathlib import Path
-
-    data_dir = Path(data_dir)
-    maps = load_sail_maps(data_dir)
-    return {
-        name: grounded_report(maps, read_sail_examples(data_dir / file, maps))
-        for name, file in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml"))
-    }
-
-
-@dataclass(frozen=True)
-class Lexicon:
-    """Word -> landmark value, learned from training sentences and their paths (:func:`learn_lexicon`)."""
-
-    names: dict
-
-    def landmarks(self, tokens: Sequence[str]) -> tuple[str, ...]:
-        """The landmark values the tokens name, in order, without repeats (unknown words name nothing)."""
-        out: list[str] = []
-        for t in tokens:
-            v = self.names.get(t.lower())
-            if v is not None and v not in out:
-                out.append(v)
-        return tuple(out)
-
-
-def _path_perception(floor: Map, path: Sequence[tuple[int, int, int]]) -> frozenset[str]:
-    """Every landmark value in view at some pose of a path (poses with unknown heading see their place only)."""
-    from .sail import sail_pose
-
-    seen: set[str] = set()
-    for x, y, h in path:
-        place = f"{x},{y}"
-        seen.update(_objects(floor, place))
-        if h != -1:
-            seen |= view(floor, sail_pose(x, y, h))
-    return frozenset(seen)
-
-
-LEXICON_RULES = ("names+content", "content", "names", "learned")
-"""The lexicon rules of :func:`learn_lexicon`: the default first."""
-
-_SUFFIXES = ("s", "es", "ed", "en", "y", "ing")
-
-
-def _landmark_values(floors) -> frozenset[str]:
-    """Every object, floor and wall painting of the maps."""
-    values: set[str] = set()
-    for floor in floors:
-        for _, d in floor.graph.nodes(data=True):
-            values.update(d.get("objects", ()))
-        for _, _, d in floor.graph.edges(data=True):
-            values.update(v for v in (d.get("floor"), d.get("wall")) if v)
-    return frozenset(values)
-
-
-def name_match(word: str, values) -> str | None:
-    """The landmark value a word's form names: itself or itself without one suffix, at least 3 letters left.
-
-    >>> name_match("wooden", {"wood", "wall"}), name_match("chairs", {"chair"}), name_match("go", {"go"})
-    ('wood', 'chair', 'go')
-    >>> name_match("is", {"i"}) is None     # "is" minus "s" leaves one letter: not a form of "i"
-    True
-    """
-    word = word.lower()
-    forms = [word] + [word[: -len(x)] for x in _SUFFIXES if word.endswith(x) and len(word) - len(x) >= 3]
-    hits = sorted(set(forms) & set(values))
-    return hits[0] if hits else None
-
-
-def _lift_names(examples, floor_of: dict[str, Map], min_count: int, min_lift: float, keep) -> dict[str, str]:
-    """The content layer: word -> the landmark value of highest lift, over the words ``keep`` accepts."""
-    n = len(examples)
-    word_count: dict[str, int] = {}
-    value_count: dict[str, int] = {}
-    joint: dict[tuple[str, str], int] = {}
-    for e in examples:
-        seen = _path_perception(floor_of[e.map], e.path)
-        words = {w for w in (t.lower() for t in e.tokens) if keep(w)}
-        for v in seen:
-            value_count[v] = value_count.get(v, 0) + 1
-        for w in words:
-            word_count[w] = word_count.get(w, 0) + 1
-            for v in seen:
-                joint[w, v] = joint.get((w, v), 0) + 1
-    best: dict[str, tuple[float, str]] = {}
-    for (w, v), c in sorted(joint.items()):  # sorted: ties go to the first value alphabetically
-        if c < min_count:
-            continue
-        lift = (c / word_count[w]) / (value_count[v] / n)
-        if lift >= min_lift and (w not in best or lift > best[w][0]):
-            best[w] = (lift, v)
-    return {w: v for w, (_, v) in best.items()}
-
-
-def learn_lexicon(
-    examples, floor_of: dict[str, Map], *, min_count: int = 3, min_lift: float = 2.0, rule: str = "names+content"
-) -> Lexicon:
-    """The landmark lexicon of training sentences (see the module docstring): only their words and gold paths.
-
-    Parameters
-    ----------
-    examples : sequence
-        Training sentences with ``tokens``, ``path`` and ``map``.
-    floor_of : dict
-        Map name -> :class:`~routekit.backend.maps.Map` of the examples' maps.
-    min_count, min_lift
-        The content layer's thresholds.
-    rule : {"names+content", "content", "names", "learned"}
-        Which layers (:data:`LEXICON_RULES`); ``learned`` is the lift rule over every word.
-
-    Examples
-    --------
-    >>> m = _toy()
-    >>> class E:  # a sentence at the sofa whose path sees only it, and one that sees only the wood hall
-    ...     def __init__(s, tokens, path): s.tokens, s.path, s.map = tokens, path, "toy"
-    >>> ex = [E(("to", "the", "couch"), [(2, 0, 0), (2, 0, 90)])] * 3 + [E(("go", "the", "sofas"), [(0, 0, 180)])] * 3
-    >>> learn_lexicon(ex, {"toy": m}).names   # "to" and "go" are stop words; "sofas" is a form of "sofa"
-    {'couch': 'sofa', 'sofas': 'sofa'}
-    >>> learn_lexicon(ex, {"toy": m}, rule="learned").names   # every word by lift ("the" is everywhere: no lift)
-    {'couch': 'sofa', 'go': 'wood', 'sofas': 'wood', 'to': 'sofa'}
-    """
-    if rule not in LEXICON_RULES:
-        raise ValueError(f"lexicon rule must be one of {', '.join(LEXICON_RULES)}, got {rule!r}")
-    if rule == "learned":
-        return Lexicon(dict(sorted(_lift_names(examples, floor_of, min_count, min_lift, lambda w: True).items())))
-    from spacy.lang.en.stop_words import STOP_WORDS
-
-    names: dict[str, str] = {}
-    if "content" in rule:
-        names.update(
-            _lift_names(examples, floor_of, min_count, min_lift, lambda w: w.isalpha() and w not in STOP_WORDS)
-        )
-    if "names" in rule:
-        values = _landmark_values(floor_of[m] for m in sorted({e.map for e in examples}))
-        for w in sorted({t.lower() for e in examples for t in e.tokens}):
-            v = name_match(w, values)
-            if v is not None:
-                names[w] = v
-    return Lexicon(dict(sorted(names.items())))
 
 
 def candidate_steps(tags: Sequence[str], start: Pose, floor: Map) -> tuple | None:
@@ -480,7 +118,7 @@ def static_features(tokens: Sequence[str], steps: tuple, crf_score: float, start
             for side, degrees in (("left", 90), ("right", -90))
         )
     f[11] = forward(floor, start) is not None
-    f[12] = len(_sight(floor, start))
+    f[12] = len(sight(floor, start))
     return f
 
 
@@ -499,14 +137,14 @@ def lexicon_features(
             f[3] += sum(v in seen for v in named)
         else:
             f[1] += sum(any(go_grounded(f"{k}:{v}", before, floor) == end for k in ("FO", "FU", "FA")) for v in named)
-            here = set(_objects(floor, end.place)) | _floors_at(floor, end.place)
+            here = set(objects_at(floor, end.place)) | floors_at(floor, end.place)
             f[2] += sum(v in here for v in named)
     named = lexicon.landmarks(tokens)
     if named:
         at_start, at_end = view(floor, start), view(floor, pose)
         f[4] = sum(v in at_start for v in named)
         f[5] = sum(v in at_end for v in named)
-        f[6] = sum(v in _objects(floor, pose.place) for v in named)
+        f[6] = sum(v in objects_at(floor, pose.place) for v in named)
     return f
 
 
@@ -598,19 +236,3 @@ class GroundedReranker:
 
     def score(self, x: np.ndarray) -> np.ndarray:
         return x @ self.coef_
-
-
-def _toy() -> Map:
-    """A 3 x 2 SAIL-style map for the doctests: a blue hall (fish wall) along y = 0 from 0,0 to the sofa at 2,0;
-    wood halls down from each place of it."""
-    import networkx as nx
-
-    g = nx.Graph(name="toy")
-    for x in range(3):
-        for y in range(2):
-            g.add_node(f"{x},{y}", kind="place", x=float(x), y=float(-y), objects=("sofa",) if (x, y) == (2, 0) else ())
-    for x in range(2):
-        g.add_edge(f"{x},0", f"{x + 1},0", kind="hallway", length=1.0, floor="blue", wall="fish")
-    for x in range(3):
-        g.add_edge(f"{x},0", f"{x},1", kind="hallway", length=1.0, floor="wood", wall="")
-    return Map(name="toy", graph=g, source="toy")

@@ -20,17 +20,9 @@ import pytest
 from routekit.backend import sail_eval
 from routekit.backend.sail import load_sail_map, sail_pose, sail_triple
 from routekit.backend.sail_eval import SailItem, _candidates, _follow_grounded, evaluate_sail
-from routekit.backend.sail_grounded import (
-    FEATURES,
-    GroundedReranker,
-    Lexicon,
-    derive_grounded,
-    go_grounded,
-    grounding_features,
-    learn_lexicon,
-    name_match,
-    view,
-)
+from routekit.backend.sail_grounded import FEATURES, GroundedReranker, grounding_features
+from routekit.backend.sail_lexicon import Lexicon, learn_lexicon, name_match
+from routekit.backend.sail_perception import derive_grounded, go_grounded, view
 from routekit.segment.cli import main
 from routekit.segment.crf import CrfChunker
 from routekit.segment.plumbing.errors import ParameterError, UnknownLabelError

@@ -17,7 +17,7 @@ from routekit.backend import sail_eval as se
 from routekit.backend.crf_scores import crf_arrays
 from routekit.backend.decoding import LabelStructure, PoseTable
 from routekit.backend.sail import SAIL_MAPS, go, load_sail_maps, read_sail_examples
-from routekit.backend.sail_grounded import learn_lexicon
+from routekit.backend.sail_lexicon import learn_lexicon
 from routekit.segment.crf import CrfChunker
 from routekit.segment.labels import chunk_labels
 
