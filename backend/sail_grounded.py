@@ -32,8 +32,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from routekit.segment.labels import chunks
+from routekit.segment.plumbing.errors import ParameterError
 
 from .maps import Map, Pose
 from .sail import forward, go, turn
@@ -206,8 +208,11 @@ def perceptron_snapshots(
     return out, len(useful)
 
 
-class GroundedReranker:
+class GroundedReranker(BaseEstimator):
     """Averaged-perceptron weights over :data:`FEATURES` (Collins 2002), choosing one candidate per sentence.
+
+    A scikit-learn estimator: the constructor only stores its parameters (``sklearn.base.clone`` makes an unfitted
+    copy with the same ones), :meth:`fit` checks them and returns ``self``.
 
     Parameters
     ----------
@@ -216,6 +221,13 @@ class GroundedReranker:
     seed : int
     dropped : tuple of str
         Groups of :data:`FEATURE_GROUPS` left out (their weights stay 0).
+
+    Attributes
+    ----------
+    coef_ : ndarray of shape (len(FEATURES),)
+        The averaged weights.
+    n_sentences_ : int
+        The training sentences it learned from (those with both a succeeding and a failing candidate).
     """
 
     def __init__(self, *, epochs: int = 10, seed: int = 0, dropped: tuple[str, ...] = ()):
@@ -223,11 +235,28 @@ class GroundedReranker:
         self.seed = seed
         self.dropped = dropped
 
+    def _check_params(self) -> None:
+        """Refuse passes below one and unknown feature groups before any work.
+
+        Raises
+        ------
+        ParameterError
+            Naming the bad value and the valid ones.
+        """
+        if self.epochs < 1:
+            raise ParameterError(f"epochs must be at least 1, got {self.epochs!r}")
+        for group in self.dropped:
+            if group not in FEATURE_GROUPS:
+                raise ParameterError(
+                    f"unknown feature group {group!r} in dropped (expected some of {', '.join(FEATURE_GROUPS)})"
+                )
+
     def fit(self, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> GroundedReranker:
         """``groups``: per sentence, candidate features (C x F) and which candidates succeed (C booleans).
 
         The weights start at the CRF alone (``w_0 = 1``), so with no evidence the re-ranker is the exact decoder.
         """
+        self._check_params()
         coefs, self.n_sentences_ = perceptron_snapshots(
             groups, (self.epochs,), seed=self.seed, mask=feature_mask(self.dropped)
         )
