@@ -476,7 +476,7 @@ def _cmd_decode(args) -> int:
 
         doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
     floor = load_stata_floor(_floor_dir(args))  # a bad floor directory is reported before the decoder is imported
-    from .draw import draw_decoded
+    from .decoded_figure import draw_decoded
     from .stata_environment import route_name, stata_environment
     from .stata_evaluation import gold_annotator
     from .stata_global import fold_tagger, space_of, train_decoder
@@ -570,7 +570,7 @@ def _decode_text(args) -> int:
 
     _similarity_scorer().save()  # the next sentence with these words on this map opens no WordNet
     if args.output:
-        from .draw import draw_decoded
+        from .decoded_figure import draw_decoded
 
         heading = "start heading decoded" if args.heading is None else f"start heading {args.heading:g} deg given"
         draw_decoded(

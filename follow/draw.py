@@ -14,7 +14,6 @@ have no room outlines), the goal cell of a SAIL grid. The legend lists only what
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,7 @@ import numpy as np
 from routekit.backend.draw import compass, office_outline, place_labels, point_boxes
 from routekit.segment.plumbing.atomic_write import atomic_output
 
-__all__ = ["draw_rollout", "rollout_figure", "panel_cuts", "draw_decoded", "goal_region", "sdc_text"]
+__all__ = ["draw_rollout", "rollout_figure", "panel_cuts", "goal_region", "sdc_colours", "sdc_text"]
 
 KNOWN = "#e3d49c"  # the known map M: a pale sand band under the route
 UNSEEN = "#d4d4d4"  # the rest of the floor
@@ -204,7 +203,7 @@ def _frame(env, trace):
     region = goal_region(env, trace.episode)
     used = {s.action.landmark: s.sdc for s in reversed(trace.steps) if s.action.landmark >= 0}
     moved = {s.sdc for s in trace.steps if len(s.action.move) > 1}
-    colours = _colours(sorted(moved | set(used.values())))
+    colours = sdc_colours(sorted(moved | set(used.values())))
     background = hasattr(env, "draw_background")
     pts = [env.position(trace.episode.start.place), env.position(trace.end.place)]
     pts += [xy[p] for s in trace.steps for p in s.action.move]
@@ -222,18 +221,41 @@ def _frame(env, trace):
 def _draw_trace(
     fig, ax, env, trace, lo, hi, colours, *, legend: bool, known_label: str = "known map M at the end (places, edges)"
 ) -> None:
-    """Draw one rollout (or its first decisions) on ``ax``, labels last (see :func:`rollout_figure`)."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-    from matplotlib.patches import Polygon as PolygonPatch
-    from matplotlib.transforms import offset_copy
-
-    smap = trace.semantic_map
+    """Draw one rollout (or its first decisions) on ``ax``, labels last (see :func:`rollout_figure`): the map
+    layer, the goal region, the route, the landmarks, the start and the end, the goal places when there is no
+    region, the legend entries of the SDCs, the axes, then the labels."""
     unit = _unit(env)
     xy = {n: env.position(n) for n in env.graph.nodes}
     start = env.position(trace.episode.start.place)
     end = env.position(trace.end.place)
     region = goal_region(env, trace.episode)
+    moves, moved, used = _route(trace, xy)
+    handles = _draw_map_layer(ax, env, trace.semantic_map, xy, known_label)
+    if region is not None:
+        handles += _draw_goal_region(ax, region)
+    _draw_moves(fig, ax, moves, colours)
+    handles += _draw_landmarks(ax, env, trace.semantic_map, used, colours)
+    tips, marks = _draw_start_and_end(ax, trace, start, end, unit)
+    handles += marks
+    if region is None:  # no region known: the goal places, above the end marker
+        handles += _draw_goal_places(ax, env, trace.episode)
+    handles += _route_entries(trace.episode, moves, moved, used, colours)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    if legend:
+        ax.legend(
+            handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, borderaxespad=0
+        )
+    ax.apply_aspect()
+    _label_trace(ax, env, [start, end], tips, region, moves, used, colours)
+
+
+def _route(trace, xy: dict) -> tuple[list, set, dict]:
+    """The rollout's moves in order, ``(sdc, k x 2 array of places, back?)`` (``back``: every place after the
+    first was travelled before), the SDCs that moved, and ``{landmark: the first SDC an action was about it}``."""
     travelled: set = {trace.episode.start.place}
     moves, moved, used = [], set(), {}
     for s in trace.steps:
@@ -245,9 +267,16 @@ def _draw_trace(
         moves.append((s.sdc, np.array([xy[p] for p in s.action.move]), back))
         travelled.update(s.action.move)
         moved.add(s.sdc)
-    background = hasattr(env, "draw_background")
+    return moves, moved, used
+
+
+def _draw_map_layer(ax, env, smap, xy: dict, known_label: str) -> list:
+    """The environment's background (a Stata floor's occupancy grid), the rest of the floor faintly and the known
+    map M as a sand-coloured band with its places; returns their legend entries."""
+    from matplotlib.lines import Line2D
+
     handles = []
-    if background:  # e.g. a Stata floor's occupancy grid
+    if hasattr(env, "draw_background"):  # e.g. a Stata floor's occupancy grid
         env.draw_background(ax)
     for u, v in env.graph.edges:
         ax.plot(*np.array([xy[u], xy[v]]).T, color=UNSEEN, lw=1, zorder=1)
@@ -260,12 +289,25 @@ def _draw_trace(
     if len(known):
         ax.scatter(*known.T, s=6, color="#8c7a3c", zorder=3)
         handles.append(Line2D([], [], color=KNOWN, lw=7, marker=".", mfc="#8c7a3c", mec="#8c7a3c", label=known_label))
-    if region is not None:
-        for ring in region[0]:
-            ax.add_patch(
-                PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000", lw=1.6, zorder=4)
-            )
-        handles.append(Patch(facecolor="#e8474b", alpha=0.55, edgecolor="#8b0000", lw=1.6, label=region[1]))
+    return handles
+
+
+def _draw_goal_region(ax, region) -> list:
+    """The goal region's polygons (:func:`goal_region`); returns its legend entry."""
+    from matplotlib.patches import Patch
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    for ring in region[0]:
+        ax.add_patch(
+            PolygonPatch(ring, closed=True, facecolor="#e8474b", alpha=0.45, edgecolor="#8b0000", lw=1.6, zorder=4)
+        )
+    return [Patch(facecolor="#e8474b", alpha=0.55, edgecolor="#8b0000", lw=1.6, label=region[1])]
+
+
+def _draw_moves(fig, ax, moves: list, colours: dict) -> None:
+    """The route: each move in its SDC's colour, a move back dashed and set aside (2.5 points right and down)."""
+    from matplotlib.transforms import offset_copy
+
     aside = offset_copy(ax.transData, fig=fig, x=2.5, y=-2.5, units="points")
     for sdc, m, back in moves:
         ax.plot(
@@ -278,6 +320,14 @@ def _draw_trace(
             solid_capstyle="round",
             transform=aside if back else ax.transData,
         )
+
+
+def _draw_landmarks(ax, env, smap, used: dict, colours: dict) -> list:
+    """The landmarks seen but not used, small, and those an action was about, in their SDC's colour; returns
+    their legend entries."""
+    from matplotlib.lines import Line2D
+
+    handles = []
     seen = sorted(i for i in smap.objects if i not in used)
     if seen:
         L = np.array([[env.landmarks[i].x, env.landmarks[i].y] for i in seen])
@@ -299,6 +349,14 @@ def _draw_trace(
                 label="landmark an action was about (named, in its SDC's colour)",
             )
         )
+    return handles
+
+
+def _draw_start_and_end(ax, trace, start, end, unit: str) -> tuple[list, list]:
+    """The start and end markers with their heading arrows; returns the arrows' tip points (kept free of labels)
+    and the two legend entries."""
+    from matplotlib.lines import Line2D
+
     arrow = 0.45 if unit == "steps" else 2.5  # heading arrows, in the environment's unit
     tips = []
     for (x, y), heading, colour in ((start, trace.episode.start.heading, "#444444"), (end, trace.end.heading, "black")):
@@ -314,7 +372,7 @@ def _draw_trace(
             )
     ax.scatter(*start, marker="o", s=150, color="white", edgecolor="black", lw=2, zorder=10)
     start_word = compass(trace.episode.start.heading)
-    handles.append(
+    handles = [
         Line2D(
             [],
             [],
@@ -326,7 +384,7 @@ def _draw_trace(
             ls="none",
             label=f"start, facing {start_word} (arrow)",
         )
-    )
+    ]
     ax.scatter(*end, marker="X", s=70, color="black", edgecolor="white", lw=0.8, zorder=10.5)
     handles.append(
         Line2D(
@@ -340,14 +398,28 @@ def _draw_trace(
             label=f"end, facing {compass(trace.end.heading)} (arrow)",
         )
     )
-    if region is None:  # no region known: the goal places, above the end marker
-        goals = env.goal_places(trace.episode)
-        if goals:
-            g = np.array([env.position(p) for p in goals])
-            ax.scatter(*g.T, marker="*", s=160, facecolor="none", edgecolor="red", lw=1.5, zorder=11)
-            handles.append(Line2D([], [], marker="*", ms=10, mfc="none", mec="red", ls="none", label="goal"))
+    return tips, handles
+
+
+def _draw_goal_places(ax, env, episode) -> list:
+    """The goal places as open red stars (when the goal has no region); returns their legend entry, if any."""
+    from matplotlib.lines import Line2D
+
+    goals = env.goal_places(episode)
+    if not goals:
+        return []
+    g = np.array([env.position(p) for p in goals])
+    ax.scatter(*g.T, marker="*", s=160, facecolor="none", edgecolor="red", lw=1.5, zorder=11)
+    return [Line2D([], [], marker="*", ms=10, mfc="none", mec="red", ls="none", label="goal")]
+
+
+def _route_entries(episode, moves: list, moved: set, used: dict, colours: dict) -> list:
+    """The legend entries of the route: each SDC whose colour is drawn, as words, and the dashed move back."""
+    from matplotlib.lines import Line2D
+
+    handles = []
     coloured = set(used.values())
-    for k, sdc in enumerate(trace.episode.sdcs):
+    for k, sdc in enumerate(episode.sdcs):
         if k in moved or k in coloured:  # every SDC whose colour is drawn, no other
             text = textwrap.shorten(sdc_text(sdc), 80, placeholder=" ...") + ("" if k in moved else " (no move)")
             text = textwrap.fill(text, 46, subsequent_indent="    ")
@@ -363,19 +435,16 @@ def _draw_trace(
                 label="dashed, set aside: a move back over travelled places",
             )
         )
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel(f"x ({unit})")
-    ax.set_ylabel(f"y ({unit})")
-    if legend:
-        ax.legend(
-            handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, borderaxespad=0
-        )
-    ax.apply_aspect()
-    # labels last, where they overlap nothing drawn before: step numbers first, then the used landmarks' names
-    taken = point_boxes(ax, [start, end], 10) + point_boxes(ax, tips, 7)
-    if region is not None and not background:  # a small region (an office, a cell): keep labels off it
+    return handles
+
+
+def _label_trace(ax, env, ends: list, tips: list, region, moves: list, used: dict, colours: dict) -> None:
+    """The labels, placed last where they overlap nothing drawn before (the start and end markers, the heading
+    arrows, a small goal region, the used landmarks): the step numbers first, then the used landmarks' names."""
+    taken = point_boxes(ax, ends, 10) + point_boxes(ax, tips, 7)
+    if region is not None and not hasattr(
+        env, "draw_background"
+    ):  # a small region (an office, a cell): keep labels off it
         from matplotlib.transforms import Bbox
 
         taken += [Bbox(ax.transData.transform(np.array([r.min(0), r.max(0)]))) for r in region[0]]
@@ -390,7 +459,7 @@ def _draw_trace(
         place_labels(ax, [(o.x, o.y, o.name)], taken=taken, fontsize=8, color=colours[sdc])
 
 
-def _colours(sdcs) -> dict:
+def sdc_colours(sdcs) -> dict:
     """A colour for each SDC drawn, distinct for up to 15 of them: tab10 without its red (the goal's) and grey (the
     floor's), then seven darker or brighter ones unlike those."""
     import matplotlib.pyplot as plt
@@ -453,172 +522,3 @@ def sdc_text(sdc) -> str:
     if side:
         parts.append("straight ahead" if side == "straight ahead" else f"on the {side}")
     return " ".join(" ".join(p for p in parts if p).split()) or "(empty)"
-
-
-_sdc_text = sdc_text  # the name draw_decoded and older callers use
-
-
-def draw_decoded(
-    env,
-    decoded,
-    sdcs,
-    goal: str | None,
-    output,
-    *,
-    title: str | None = None,
-    caption: str | None = None,
-    grounded: Sequence[Sequence[int]] | None = None,
-    start_region: str | None = None,
-) -> Path:
-    """Draw a direction decoded over the known map (:class:`routekit.follow.stata_decoder.Decoded`) on a Stata
-    floor: the occupancy grid in metres, the start region (``start_region``) and the goal region (``goal``; None
-    for a typed sentence, which has none) as their polygons, each SDC's segment in its own colour, every SDC's end
-    marked and numbered (SDCs that stay are listed with "(stays)"; ends at one place share a label, "2, 3"), the
-    objects each SDC's landmark grounds on (``grounded``: per SDC, indices into ``env.floor.objects``, as
-    :meth:`~routekit.follow.stata_decoder.GlobalDecoder.grounded_objects` gives them) as squares in the SDC's colour
-    with their names, and the start with its heading. With a goal the title says whether the end is within the
-    success radius of the goal region, and how far it is. Labels are placed where they overlap nothing drawn
-    (:func:`routekit.backend.draw.place_labels`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-    from matplotlib.patches import Polygon as PolygonPatch
-
-    output = Path(output)
-    fig, ax = plt.subplots(figsize=(10, 8))
-    env.draw_background(ax)
-    xy = {n: env.position(n) for n in env.graph.nodes}
-    for u, v in env.graph.edges:
-        ax.plot(*np.array([xy[u], xy[v]]).T, color="#c8c8ff", lw=0.8, zorder=1)
-    handles = [Line2D([], [], color="#c8c8ff", lw=0.8, label="roadmap")]
-
-    def region(name, face, edge, label):
-        """Draw a region's polygon; returns its ring (metres)."""
-        shape = env.floor.regions[name].shape
-        ring = np.column_stack((shape.exterior if shape.geom_type == "Polygon" else shape.convex_hull.exterior).xy)
-        ax.add_patch(PolygonPatch(ring, closed=True, facecolor=face, alpha=0.35, edgecolor=edge, lw=1.5, zorder=2))
-        handles.append(Patch(facecolor=face, alpha=0.5, edgecolor=edge, lw=1.5, label=label))
-        return ring
-
-    extent = [np.array(xy[decoded.start])]
-    if start_region is not None:
-        extent += list(region(start_region, "#66c2a5", "#1a7a4c", f"start region {start_region}"))
-    if goal is not None:
-        region(goal, "#ff4d4d", "#b00000", f"goal region {goal}")
-        extent.append(np.array(env.floor.regions[goal].shape.centroid.coords[0]))
-    colours = _colours(range(len(sdcs)))
-    ends: dict[str, list[int]] = {}
-    for k, (seg, sdc) in enumerate(zip(decoded.segments, sdcs)):
-        c = colours[k]
-        text = textwrap.fill(textwrap.shorten(sdc_text(sdc), 80, placeholder=" ..."), 48, subsequent_indent="    ")
-        end = seg[-1] if seg else decoded.start
-        ends.setdefault(end, []).append(k)
-        if len(seg) < 2:
-            handles.append(Line2D([], [], color=c, lw=0, marker="o", mec="black", label=f"SDC {k + 1}: {text} (stays)"))
-            continue
-        pts = np.array([xy[p] for p in seg])
-        extent += list(pts)
-        ax.plot(*pts.T, color=c, lw=3.2, zorder=4, alpha=0.95, solid_capstyle="round")
-        handles.append(Line2D([], [], color=c, lw=3.2, label=f"SDC {k + 1}: {text}"))
-    for place, ks in ends.items():
-        ax.scatter(*xy[place], s=46, color=colours[ks[-1]], edgecolor="black", lw=0.8, zorder=6)
-    marked = {}
-    for k, objs in enumerate(grounded or ()):
-        for o in objs:
-            marked.setdefault(int(o), k)
-    for o, k in marked.items():
-        x, y = env.floor.objects[o].centroid
-        ax.scatter([x], [y], marker="s", s=44, color=colours[k], edgecolor="black", lw=0.7, zorder=6)
-        extent.append(np.array([x, y]))
-    if marked:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                marker="s",
-                ms=6,
-                color="#888888",
-                mec="black",
-                ls="none",
-                label="object a landmark grounds on (named, in its SDC's colour)",
-            )
-        )
-    if ends:
-        handles.append(
-            Line2D([], [], marker="o", ms=6, color="#888888", mec="black", ls="none", label="end of SDC k (numbered)")
-        )
-    s = xy[decoded.start]
-    ax.scatter(*s, marker="o", s=110, color="#1a9641", edgecolor="black", zorder=7)
-    h = np.radians(decoded.start_heading)
-    tip = (s[0] + 2.5 * np.cos(h), s[1] + 2.5 * np.sin(h))
-    ax.annotate("", xy=tip, xytext=tuple(s), arrowprops={"arrowstyle": "->", "color": "#1a9641", "lw": 2}, zorder=7)
-    handles.append(
-        Line2D(
-            [],
-            [],
-            marker="o",
-            ms=9,
-            color="#1a9641",
-            mec="black",
-            ls="none",
-            label=f"start, facing {compass(decoded.start_heading)} (arrow)",
-        )
-    )
-    e = xy[decoded.end]
-    ax.scatter(*e, marker="X", s=120, color="black", zorder=8)
-    handles.append(Line2D([], [], marker="X", ms=9, color="black", ls="none", label="end"))
-    extent = np.array(extent)
-    lo, hi = extent.min(0) - 8, extent.max(0) + 8
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    lines = [title] if title else []
-    if goal is not None:
-        err = env.region_distance(goal, decoded.end)
-        lines.append(
-            f"reached: end {err:.1f} m from the goal region"
-            if err <= env.success_radius
-            else f"missed: end {err:.1f} m from the goal region (success within {env.success_radius:g} m)"
-        )
-    if lines:
-        ax.set_title("\n".join(lines), fontsize=10)
-    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    fig.tight_layout()
-    ax.apply_aspect()
-    if caption:  # under the axes' label, wherever the equal aspect left the axes
-        ax.annotate(
-            textwrap.fill(" ".join(caption.split()), 130),
-            (0, 0),
-            xycoords="axes fraction",
-            xytext=(0, -36),
-            textcoords="offset points",
-            ha="left",
-            va="top",
-            fontsize=7,
-        )
-    # labels last, where they overlap nothing drawn: the SDC end numbers first, then the grounded objects' names
-    taken = point_boxes(ax, [s, e], 11) + point_boxes(ax, [tip], 7) + point_boxes(ax, [xy[p] for p in ends], 7)
-    taken += point_boxes(ax, [env.floor.objects[o].centroid for o in marked], 7)
-    for place, ks in ends.items():
-        place_labels(
-            ax,
-            [(*xy[place], ", ".join(str(k + 1) for k in ks))],
-            taken=taken,
-            fontsize=10,
-            fontweight="bold",
-            color=colours[ks[0]] if len(ks) == 1 else "black",
-            keep_all=True,
-        )
-    for o, k in marked.items():
-        x, y = env.floor.objects[o].centroid
-        place_labels(ax, [(x, y, env.floor.objects[o].name)], taken=taken, fontsize=8, color=colours[k])
-    fmt = output.suffix.lstrip(".") or "png"
-    with atomic_output(output, "wb", encoding=None) as fh:
-        fig.savefig(fh, format=fmt, dpi=120, bbox_inches="tight", pad_inches=0.1)
-    plt.close(fig)
-    return output

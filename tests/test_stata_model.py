@@ -533,7 +533,7 @@ def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start
 ):
     import matplotlib.pyplot as plt
 
-    from routekit.follow.draw import draw_decoded
+    from routekit.follow.decoded_figure import draw_decoded
 
     model, _ = trained
     env = stata_environment(floor_dir)
