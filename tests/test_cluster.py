@@ -17,7 +17,8 @@ from joblib import delayed
 from routekit.backend.actions import execute, forward_walk
 from routekit.backend.maps import Pose
 from routekit.follow.environments import Episode, OfficeEnvironment
-from routekit.follow.features import FeatureSpace, path_geometry
+from routekit.follow.features import FeatureSpace
+from routekit.follow.geometry import path_geometry
 from routekit.follow.rollout import follow_dir
 from routekit.segment.corpus import read_corpus, write_jsonl
 from routekit.segment.plumbing.cli import main

@@ -14,7 +14,8 @@ from routekit.follow.actions import candidate_moves, with_landmarks
 from routekit.follow.dagger import DaggerTrainer, canonical_paths, expert_demonstrations
 from routekit.follow.environments import Episode, OfficeEnvironment, SubGoal
 from routekit.follow.evaluation import random_destination, score_rollouts
-from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows, landmark_geometry, path_geometry
+from routekit.follow.features import BASE_NAMES, GROUPS, FeatureSpace, full_rows
+from routekit.follow.geometry import landmark_geometry, path_geometry
 from routekit.follow.policy import Decisions, LinearPolicy, hinge_subgradient, subgradient_step
 from routekit.follow.rollout import expert_choice, follow_dir
 from routekit.segment.plumbing.errors import ModelError

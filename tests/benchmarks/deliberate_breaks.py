@@ -198,7 +198,7 @@ BREAKS = [
     (
         "unknown map",
         "dead_end read on the full graph at a frontier place",
-        "follow/features.py",
+        "follow/geometry.py",
         "    ahead = path[-1] in frontier or any(",
         "    adj = env.graph.adj\n    ahead = path[-1] in frontier and False or any(",
         "tests/test_unknown_map_leaks.py::test_a_corridor_beyond_the_frontier_changes_no_feature",
@@ -206,7 +206,7 @@ BREAKS = [
     (
         "unknown map",
         "side branches counted on the full graph",
-        "follow/features.py",
+        "follow/geometry.py",
         "        for m, data in adj[here].items():",
         "        for m, data in env.graph.adj[here].items():",
         "tests/test_unknown_map_leaks.py::test_a_side_branch_out_of_sight_is_not_counted",
