@@ -34,6 +34,7 @@ import networkx as nx
 import numpy as np
 
 from routekit.backend.maps import Map, Pose
+from routekit.segment.plumbing.errors import ParameterError
 from routekit.segment.sdc import Sdc
 
 from .semantic_map import Observation, SemanticMap
@@ -48,6 +49,7 @@ __all__ = [
     "office_episodes",
     "SailEnvironment",
     "sail_environments",
+    "SAIL_TASKS",
     "sail_episodes",
     "office_sdc_sequence",
 ]
@@ -494,6 +496,10 @@ def _sail_goal(path, *, heading: bool) -> Pose:
     return SubGoal(f"{x},{y}")
 
 
+SAIL_TASKS = ("single", "paragraph")
+"""The SAIL tasks :func:`sail_episodes` builds: single sentences, or paragraphs."""
+
+
 def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=None) -> list[Episode]:
     """SAIL episodes with SDCs from ``tagger`` (an :class:`routekit.segment.sdc_tagger.SdcTagger`).
 
@@ -505,78 +511,89 @@ def sail_episodes(data_dir, envs: dict, tagger, *, task: str = "single", maps=No
     order, one unit per sentence with that sentence's end as sub-goal; success on the place only. A paragraph
     with no sentences is kept with no SDCs (it scores as standing still). Each sentence's
     last SDC is marked ``last_sdc`` as in the single sentences the policy was trained on (``last_per_unit``).
+    A task not in :data:`SAIL_TASKS` raises :class:`~routekit.segment.plumbing.errors.ParameterError` before
+    anything is read.
     """
     from pathlib import Path
 
-    from routekit.backend.sail import known_start, read_sail_examples, sail_pose
+    from routekit.backend.sail import read_sail_examples
 
+    if task not in SAIL_TASKS:
+        raise ParameterError(f"unknown SAIL task {task!r} (expected one of {', '.join(SAIL_TASKS)})")
     data_dir = Path(data_dir)
     floors = {n: e.floor for n, e in envs.items()}
     singles = read_sail_examples(data_dir / "SingleSentence.xml", floors)
     if maps is not None:
         singles = [s for s in singles if s.map in maps]
     sdcs_of = dict(zip((s.id for s in singles), tagger.predict([list(s.tokens) for s in singles])))
-
-    def start_of(path):
-        x, y, h = path[0]
-        if h != -1:
-            return sail_pose(x, y, h), ""
-        try:
-            return known_start(path), "heading-unknown"
-        except ValueError:
-            return sail_pose(x, y, 0), "heading-unknown"
-
-    out = []
     if task == "single":
-        for s in singles:
-            sdcs = tuple(sdcs_of[s.id])
-            start, flag = start_of(s.path)
-            goal = _sail_goal(s.path, heading=True)
-            out.append(
-                Episode(
-                    s.id,
-                    s.map,
-                    start,
-                    sdcs,
-                    tuple(goal for _ in sdcs) and tuple([SubGoal(start.place)] * (len(sdcs) - 1) + [goal]),
-                    goal,
-                    s.text,
-                    flag,
-                    tuple([0] * len(sdcs)),
-                )
-            )
-        return out
+        return [_sentence_episode(s, tuple(sdcs_of[s.id])) for s in singles]
     by_par: dict[str, list] = {}
     for s in singles:
         p, _, k = s.id.rpartition("-")
         by_par.setdefault(p, []).append((int(k), s))
     paragraphs = read_sail_examples(data_dir / "Paragraph.xml", floors)
-    for par in paragraphs:
-        if maps is not None and par.map not in maps:
-            continue
-        # a paragraph without single sentences (4 in the corpus) stays, with no SDCs: the follower stays at its
-        # start, as `routekit sail eval` counts it (never dropped from the denominator)
-        sents = [s for _, s in sorted(by_par.get(par.id, []), key=lambda kv: kv[0])]
-        sdcs, subgoals, units = [], [], []
-        for u, s in enumerate(sents):
-            part = list(sdcs_of[s.id])
-            st, _ = start_of(s.path)
-            sdcs += part
-            subgoals += [SubGoal(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][: len(part)]
-            units += [u] * len(part)
-        start, flag = start_of(par.path)
-        out.append(
-            Episode(
-                par.id,
-                par.map,
-                start,
-                tuple(sdcs),
-                tuple(subgoals),
-                _sail_goal(par.path, heading=False),
-                par.text,
-                flag,
-                tuple(units),
-                last_per_unit=True,
-            )
-        )
-    return out
+    # a paragraph without single sentences (4 in the corpus) stays, with no SDCs: the follower stays at its
+    # start, as `routekit sail eval` counts it (never dropped from the denominator)
+    return [
+        _paragraph_episode(par, [s for _, s in sorted(by_par.get(par.id, []), key=lambda kv: kv[0])], sdcs_of)
+        for par in paragraphs
+        if maps is None or par.map in maps
+    ]
+
+
+def _sail_start(path) -> tuple[Pose, str]:
+    """A SAIL path's start pose and its ``group`` flag: the first pose, or where its heading is -1 (unknown), the
+    first known heading (:func:`routekit.backend.sail.known_start`; heading 0 when none is), flagged
+    ``"heading-unknown"``."""
+    from routekit.backend.sail import known_start, sail_pose
+
+    x, y, h = path[0]
+    if h != -1:
+        return sail_pose(x, y, h), ""
+    try:
+        return known_start(path), "heading-unknown"
+    except ValueError:
+        return sail_pose(x, y, 0), "heading-unknown"
+
+
+def _sentence_episode(s, sdcs: tuple) -> Episode:
+    """The episode of one single sentence with its SDCs (:func:`sail_episodes`, ``single``)."""
+    start, flag = _sail_start(s.path)
+    goal = _sail_goal(s.path, heading=True)
+    return Episode(
+        s.id,
+        s.map,
+        start,
+        sdcs,
+        tuple(goal for _ in sdcs) and tuple([SubGoal(start.place)] * (len(sdcs) - 1) + [goal]),
+        goal,
+        s.text,
+        flag,
+        tuple([0] * len(sdcs)),
+    )
+
+
+def _paragraph_episode(par, sents: Sequence, sdcs_of: dict) -> Episode:
+    """The episode of one paragraph from its sentences in order (:func:`sail_episodes`, ``paragraph``): one unit
+    per sentence, the sentence's end its last SDC's sub-goal."""
+    sdcs, subgoals, units = [], [], []
+    for u, s in enumerate(sents):
+        part = list(sdcs_of[s.id])
+        st, _ = _sail_start(s.path)
+        sdcs += part
+        subgoals += [SubGoal(st.place)] * (len(part) - 1) + [_sail_goal(s.path, heading=True)][: len(part)]
+        units += [u] * len(part)
+    start, flag = _sail_start(par.path)
+    return Episode(
+        par.id,
+        par.map,
+        start,
+        tuple(sdcs),
+        tuple(subgoals),
+        _sail_goal(par.path, heading=False),
+        par.text,
+        flag,
+        tuple(units),
+        last_per_unit=True,
+    )

@@ -25,13 +25,16 @@ from collections.abc import Sequence
 import numpy as np
 from joblib import delayed
 
+from routekit.segment.plumbing.errors import ParameterError
 from routekit.segment.plumbing.parallel import run_parallel
 
-from .dagger import DEFAULT_EPOCHS, DaggerTrainer, rollout_many
+from .dagger import DEFAULT_EPOCHS, LEARNERS, DaggerTrainer, beta_schedule, rollout_many
 from .environments import Environment, Episode
+from .features import ABLATIONS
 
 __all__ = [
     "CONFIGS",
+    "EVALUATED_CONFIGS",
     "PAPER_TABLE1",
     "EPOCH_CANDIDATES",
     "inner_epoch_selection",
@@ -54,6 +57,10 @@ PAPER_TABLE1 = {
     "random-destination": (5.0, 32.79),
 }
 """The paper's Table I: (success within 5 m in %, mean error in m), Stata floor, 14 test directions."""
+
+EVALUATED_CONFIGS = CONFIGS + tuple(a for a in ABLATIONS if a not in CONFIGS)
+"""The configurations the office and SAIL evaluations accept: Table I's seven (:data:`CONFIGS`) and the other
+ablations of :data:`routekit.follow.features.ABLATIONS` (``no-decoder``)."""
 
 
 def score_rollouts(envs: dict, episodes: Sequence[Episode], ends) -> tuple[list[bool], list[float]]:
@@ -258,7 +265,9 @@ def evaluate_folds(
     ``"row:NAME"`` gives the row NAME after the configurations and the oracle; its diagnostics, if any, go to the
     history under ``NAME`` by fold.
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
-    (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``."""
+    (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``; an unknown configuration, learner
+    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before any training."""
+    _check_configurations(configs, trainer_params)
     fold_params = fold_params or {}
     tasks = [
         delayed(fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
@@ -315,29 +324,22 @@ def evaluate_office(
     ``epochs="inner"`` chooses each fold's passes per round by :func:`inner_epoch_selection` on that fold's two
     training floors (the JSON's ``epoch_selection``); an int fixes them for every fold. ``kbest`` > 0 adds the
     ``complete+chunking-selection`` row over the CRF's ``kbest`` best chunkings (with ``complete`` among the
-    configurations; the JSON's ``chunking_selection`` has each fold's diagnostics); 0 leaves it out."""
+    configurations; the JSON's ``chunking_selection`` has each fold's diagnostics); 0 leaves it out. An unknown
+    configuration, learner, schedule or ``epochs`` raises :class:`~routekit.segment.plumbing.errors.ParameterError`
+    before the corpus is read."""
     from routekit.backend.cli import default_corpus
     from routekit.segment.corpus import read_corpus
-    from routekit.segment.crf import CrfChunker
 
-    from .chunking_selection import SELECTION_ROW, ChunkingSelectionTest
+    from .chunking_selection import SELECTION_ROW
     from .environments import office_environments, office_episodes
 
+    _check_configurations(configs, trainer_params)
+    if epochs != "inner":
+        _check_passes(epochs)
     instructions = read_corpus(default_corpus())
     envs = office_environments(instructions=instructions)
     selecting = kbest > 0 and "complete" in configs
-    folds = []
-    for fold in sorted(envs):
-        train_inst = [i for i in instructions if i.map != fold]
-        test_inst = [i for i in instructions if i.map == fold]
-        if train_limit:
-            train_inst = train_inst[:: max(1, len(train_inst) // train_limit)][:train_limit]
-        crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
-        tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
-        if selecting:
-            by_floor = tuple((f, tuple(i for i in train_inst if i.map == f)) for f in sorted(envs) if f != fold)
-            tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, crf, k=kbest)
-        folds.append((fold, office_episodes(train_inst, envs), tests))
+    folds = _office_folds(instructions, envs, train_limit=train_limit, kbest=kbest if selecting else 0)
     selection, fold_params = None, {}
     if epochs == "inner":
         by_floor = {f: office_episodes([i for i in instructions if i.map == f], envs) for f in sorted(envs)}
@@ -356,27 +358,15 @@ def evaluate_office(
         fold_params=fold_params,
         **trainer_params,
     )
-    passes = (
-        (
-            ", ".join(f"{f} {p['epochs']}" for f, p in fold_params.items()) + " (inner selection on each fold's "
-            "training floors)"
-        )
-        if fold_params
-        else str(trainer_params["epochs"])
-    )
     return {
         "env": "office",
-        "protocol": "held out by map: leave one floor out (train on two floors' directions, test on the third; "
-        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
-        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
-        f"to it; DAgger rounds = {rounds}, training directions per fold = "
-        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
-        + (
-            f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
-            "selector trained on the fold's policy following each training floor chunked by a CRF "
-            "trained on the other training floor"
-            if selecting
-            else ""
+        "protocol": _office_protocol(
+            rounds=rounds,
+            train_limit=train_limit,
+            seed=seed,
+            fold_params=fold_params,
+            epochs=trainer_params.get("epochs"),
+            kbest=kbest if selecting else 0,
         ),
         "rows": rows,
         "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
@@ -384,6 +374,83 @@ def evaluate_office(
         **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
         "history": history,
     }
+
+
+def _office_folds(instructions, envs: dict, *, train_limit: int | None, kbest: int) -> list[tuple]:
+    """The three leave-one-floor-out folds ``(test floor, training episodes, test sets)``: each fold's CRF trained
+    on its training floors' instructions (the first ``train_limit``, spread evenly, when given) chunks the
+    ``"main"`` test set; ``"oracle"`` has the gold chunks; with ``kbest`` > 0 the chunking-selection row's test."""
+    from routekit.segment.crf import CrfChunker
+
+    from .chunking_selection import SELECTION_ROW, ChunkingSelectionTest
+    from .environments import office_episodes
+
+    folds = []
+    for fold in sorted(envs):
+        train_inst = [i for i in instructions if i.map != fold]
+        test_inst = [i for i in instructions if i.map == fold]
+        if train_limit:
+            train_inst = train_inst[:: max(1, len(train_inst) // train_limit)][:train_limit]
+        crf = CrfChunker().fit([i.sequence() for i in train_inst], [list(i.labels) for i in train_inst])
+        tests = {"main": office_episodes(test_inst, envs, tagger=crf), "oracle": office_episodes(test_inst, envs)}
+        if kbest:
+            by_floor = tuple((f, tuple(i for i in train_inst if i.map == f)) for f in sorted(envs) if f != fold)
+            tests[f"row:{SELECTION_ROW}"] = ChunkingSelectionTest(tuple(test_inst), by_floor, crf, k=kbest)
+        folds.append((fold, office_episodes(train_inst, envs), tests))
+    return folds
+
+
+def _office_protocol(*, rounds: int, train_limit: int | None, seed: int, fold_params: dict, epochs, kbest: int) -> str:
+    """The office JSON's ``protocol``: the folds, the SDCs, the measures, the settings and the passes per round
+    (each fold's inner choice, ``fold_params``, or the fixed ``epochs``); with ``kbest`` > 0 the
+    chunking-selection row's."""
+    from .chunking_selection import SELECTION_ROW
+
+    if fold_params:
+        passes = ", ".join(f"{f} {p['epochs']}" for f, p in fold_params.items()) + (
+            " (inner selection on each fold's training floors)"
+        )
+    else:
+        passes = str(epochs)
+    return (
+        "held out by map: leave one floor out (train on two floors' directions, test on the third; "
+        "pooled); test SDCs = to_sdcs over the chunks of a CRF trained on the training floors; "
+        "training SDCs from gold chunks; success = ends at the goal office's door; error = metres "
+        f"to it; DAgger rounds = {rounds}, training directions per fold = "
+        f"{train_limit or 'all'}, seed = {seed}; passes per round: {passes}"
+    ) + (
+        f"; {SELECTION_ROW}: the CRF's {kbest} best chunkings followed, one chosen by a logistic "
+        "selector trained on the fold's policy following each training floor chunked by a CRF "
+        "trained on the other training floor"
+        if kbest
+        else ""
+    )
+
+
+def _check_configurations(configs: Sequence[str], trainer_params: dict) -> None:
+    """Raise :class:`~routekit.segment.plumbing.errors.ParameterError`, naming the bad value and the valid ones,
+    for a configuration outside :data:`EVALUATED_CONFIGS`, a learner outside
+    :data:`routekit.follow.dagger.LEARNERS` or an unknown schedule (:func:`routekit.follow.dagger.beta_schedule`):
+    before any corpus is read or policy trained."""
+    bad = [c for c in configs if c not in EVALUATED_CONFIGS]
+    if bad:
+        raise ParameterError(
+            f"unknown configuration{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))} "
+            f"(expected one of {', '.join(EVALUATED_CONFIGS)})"
+        )
+    learner = trainer_params.get("learner", "subgradient")
+    if learner not in LEARNERS:
+        raise ParameterError(f"unknown learner {learner!r} (expected one of {', '.join(LEARNERS)})")
+    if "schedule" in trainer_params:
+        beta_schedule(trainer_params["schedule"])  # raises on an unknown one, naming the valid ones
+
+
+def _check_passes(epochs) -> None:
+    """``epochs`` is ``"inner"`` or a number of passes (an int, or a string of one)."""
+    try:
+        int(epochs)
+    except (TypeError, ValueError):
+        raise ParameterError(f"epochs {epochs!r} is neither 'inner' nor a number of passes") from None
 
 
 def sail_tagger(stata_dir):
@@ -416,13 +483,16 @@ def evaluate_sail(
     of the three maps' figures, as the published protocol averages them (``per_fold`` has each map's).
     SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps. ``task="both"`` follows the single
     sentences and the paragraphs with the same trained policies and returns ``{"single": ..., "paragraph": ...}``
-    (each as one task's result; the trainings do not depend on the task)."""
+    (each as one task's result; the trainings do not depend on the task). An unknown task, configuration, learner
+    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before the tagger is trained."""
     from routekit.backend.sail import SAIL_MAPS
 
-    from .environments import sail_environments, sail_episodes
+    from .environments import SAIL_TASKS, sail_environments, sail_episodes
 
-    if task not in ("single", "paragraph", "both"):
-        raise ValueError(f"unknown SAIL task {task!r}")
+    tasks = SAIL_TASKS + ("both",)
+    if task not in tasks:
+        raise ParameterError(f"unknown SAIL task {task!r} (expected one of {', '.join(tasks)})")
+    _check_configurations(configs, trainer_params)
     tagger = sail_tagger(stata_dir)
     envs = sail_environments(data_dir)
     singles = sail_episodes(data_dir, envs, tagger, task="single")

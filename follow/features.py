@@ -24,8 +24,9 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`;
     :func:`routekit.backend.actions.relative_side`); ``intersections`` (interior places with a hallway branching
     off, / 3); ``halls_left``, ``halls_right``, ``doors_left``, ``doors_right`` (branches passed at interior places
     on each side, relative to the heading of travel, / 3; counted on the semantic map: the known edges and the
-    perceived door objects, :func:`routekit.follow.geometry.path_geometry`); ``ends_door`` with the side the door is entered from (``door_left`` / ``door_right`` / ``door_ahead``) and
-    ``door_nth_0`` .. ``door_nth_3`` (how many doors on that side were passed first: the office's ordinals);
+    perceived door objects, :func:`routekit.follow.geometry.path_geometry`); ``ends_door`` with the side the
+    door is entered from (``door_left`` / ``door_right`` / ``door_ahead``) and ``door_nth_0`` .. ``door_nth_3``
+    (how many doors on that side were passed first: the office's ordinals);
     ``hall_nth_0`` .. ``hall_nth_2`` (hallways passed on the side of the final turn before it); ``dead_end`` (no
     edge ahead of the final pose); ``empty`` (the path has not moved); one-hot ``edges_1`` .. ``edges_4_or_more``
     (edges on the path: SAIL's "two segments", "walk forward once") and ``inter_1`` .. ``inter_3_or_more``

@@ -5,6 +5,7 @@ on and test on, in seconds."""
 
 from __future__ import annotations
 
+import pytest
 from conftest import shared_data
 
 import routekit.follow.evaluation as evaluation
@@ -144,3 +145,112 @@ def test_sail_folds_leave_one_map_out(monkeypatch):
         assert train and all(e.env != name for e in train)
         assert tests["main"] and all(e.env == name for e in tests["main"])
     assert sum(len(t["main"]) for _, _, t in folds) == 706  # every paragraph tested once, none dropped
+
+
+# -- configurations validated up front (issue 35, item 2): an unknown name fails before any corpus is read or any
+# policy trained, with one line naming the bad value and the valid ones
+
+
+def _no_work(monkeypatch):
+    """Make every first expensive step of the office and SAIL evaluations fail the test if it is reached."""
+    import routekit.backend.sail as sail
+    import routekit.segment.corpus as corpus
+
+    def reached(*args, **kwargs):
+        raise AssertionError("the evaluation started work before validating its configuration")
+
+    monkeypatch.setattr(corpus, "read_corpus", reached)  # the office corpus
+    monkeypatch.setattr(sail, "read_sail_examples", reached)  # the SAIL corpus
+    monkeypatch.setattr(evaluation, "sail_tagger", reached)  # the SAIL SDC tagger's training
+    monkeypatch.setattr(evaluation, "fold_config", reached)  # any fold's training
+    monkeypatch.setattr(evaluation, "inner_epoch_selection", reached)
+
+
+def _one_line_naming(error, bad: str, valid) -> None:
+    message = str(error.value)
+    assert "\n" not in message and repr(bad) in message
+    assert all(v in message for v in valid), message
+
+
+_BAD_SETTINGS = [
+    ({"configs": ["complete", "no-landmarks"]}, "no-landmarks", "EVALUATED_CONFIGS"),
+    ({"configs": ["supervised", ""]}, "", "EVALUATED_CONFIGS"),
+    ({"learner": "adam"}, "adam", ("subgradient", "softmax")),
+    ({"schedule": "warm"}, "warm", ("dagger", "dagger-cold", "supervised")),
+]
+
+
+@pytest.mark.parametrize(("settings", "bad", "valid"), _BAD_SETTINGS)
+def test_office_eval_refuses_an_unknown_setting_before_any_work(monkeypatch, settings, bad, valid):
+    from routekit.segment.plumbing.errors import ParameterError
+
+    _no_work(monkeypatch)
+    with pytest.raises(ParameterError) as error:
+        evaluation.evaluate_office(rounds=1, progress=False, **settings)
+    _one_line_naming(error, bad, evaluation.EVALUATED_CONFIGS if valid == "EVALUATED_CONFIGS" else valid)
+
+
+def test_office_eval_refuses_passes_that_are_not_a_number_before_any_work(monkeypatch):
+    from routekit.segment.plumbing.errors import ParameterError
+
+    _no_work(monkeypatch)
+    with pytest.raises(ParameterError) as error:
+        evaluation.evaluate_office(rounds=1, progress=False, epochs="many")
+    _one_line_naming(error, "many", ("inner",))
+
+
+@pytest.mark.parametrize(
+    ("settings", "bad", "valid"),
+    [({"task": "sentences"}, "sentences", ("single", "paragraph", "both")), *_BAD_SETTINGS],
+)
+def test_sail_eval_refuses_an_unknown_setting_before_any_work(monkeypatch, tmp_path, settings, bad, valid):
+    from routekit.segment.plumbing.errors import ParameterError
+
+    _no_work(monkeypatch)
+    with pytest.raises(ParameterError) as error:
+        evaluation.evaluate_sail(tmp_path, stata_dir=tmp_path, rounds=1, progress=False, **settings)
+    _one_line_naming(error, bad, evaluation.EVALUATED_CONFIGS if valid == "EVALUATED_CONFIGS" else valid)
+
+
+def test_sail_episodes_refuse_an_unknown_task_before_reading_or_tagging(monkeypatch, tmp_path):
+    from routekit.follow.environments import SAIL_TASKS, sail_episodes
+    from routekit.segment.plumbing.errors import ParameterError
+
+    _no_work(monkeypatch)
+
+    class Untouched:
+        def predict(self, token_lists):
+            raise AssertionError("tagged before the task was validated")
+
+    with pytest.raises(ParameterError) as error:
+        sail_episodes(tmp_path, {}, Untouched(), task="both")
+    _one_line_naming(error, "both", SAIL_TASKS)
+
+
+def test_fold_evaluation_refuses_an_unknown_configuration_before_training(monkeypatch):
+    from routekit.segment.plumbing.errors import ParameterError
+
+    _no_work(monkeypatch)
+    with pytest.raises(ParameterError) as error:
+        evaluation.evaluate_folds({}, [("f", [], {"main": []})], configs=("complete", "random"), progress=False)
+    _one_line_naming(error, "random", evaluation.EVALUATED_CONFIGS)
+
+
+def test_every_accepted_configuration_is_one_the_folds_can_run():
+    from routekit.follow.features import ABLATIONS
+
+    assert set(evaluation.EVALUATED_CONFIGS) == set(ABLATIONS) | {"random-destination"}
+    assert evaluation.EVALUATED_CONFIGS[: len(evaluation.CONFIGS)] == evaluation.CONFIGS
+
+
+@pytest.mark.parametrize("env", ["office", "sail"])
+def test_policy_eval_reports_an_unknown_configuration_in_one_line_before_any_work(monkeypatch, tmp_path, capsys, env):
+    from routekit.segment.plumbing.cli import main
+
+    _no_work(monkeypatch)
+    # the SAIL data directories' layout is checked first (cheap), then the configurations, before any work
+    data = ["--data", str(shared_data("sail")), "--stata", str(shared_data("stata8"))] if env == "sail" else []
+    assert main(["policy", "eval", "--env", env, *data, "--configs", "complete,no-landmarks", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "'no-landmarks'" in err
+    assert all(c in err for c in evaluation.EVALUATED_CONFIGS)
