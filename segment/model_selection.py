@@ -93,17 +93,8 @@ def nested_cross_validate(
         scores are ``{"precision", "recall", "f1"}`` percentages.
     """
     grid = [dict(point) for point in grid]
-    if not grid:
-        raise ParameterError("the parameter grid is empty")
-    if select_by not in SELECTION_MEASURES:
-        raise ParameterError(
-            f"unknown selection measure {select_by!r} (expected one of {', '.join(SELECTION_MEASURES)})"
-        )
     known = estimator.get_params()
-    for point in grid:
-        unknown = sorted(set(point) - set(known))
-        if unknown:
-            raise ParameterError(f"grid parameter(s) {', '.join(unknown)} not among {', '.join(sorted(known))}")
+    _check_grid(grid, known, select_by)
     n = len(instructions)
     outer = fold_indices(n, folds, seed=seed)
     outer_train = [complement(n, test) for test in outer]
@@ -111,18 +102,7 @@ def nested_cross_validate(
     for train in outer_train:
         parts = fold_indices(len(train), inner_folds, seed=seed)
         inner.append([(train[complement(len(train), part)], train[part]) for part in parts])
-
-    inner_keys = [(k, g, j) for k in range(len(outer)) for g in range(len(grid)) for j in range(len(inner[k]))]
-    tasks = (delayed(_fit_predict)(estimator, grid[g], instructions, *inner[k][j]) for k, g, j in inner_keys)
-    inner_tags = dict(zip(inner_keys, run_parallel(tasks, jobs=jobs, progress=progress, name="tune: inner fit")))
-
-    inner_scores = [
-        [
-            _pooled(instructions, [test for _, test in inner[k]], [inner_tags[k, g, j] for j in range(len(inner[k]))])
-            for g in range(len(grid))
-        ]
-        for k in range(len(outer))
-    ]
+    inner_scores = _inner_scores(instructions, estimator, grid, inner, jobs=jobs, progress=progress)
     chosen = [max(range(len(grid)), key=lambda g: (scores[g][select_by].f1, -g)) for scores in inner_scores]
 
     # final fits on each outer training part: the chosen point and the untuned default (one fit when they agree)
@@ -149,15 +129,45 @@ def nested_cross_validate(
             **{m: s.to_json() for m, s in untuned.items()},
         },
         "outer_folds": [
-            {
-                "fold": k,
-                "test_size": len(outer[k]),
-                "chosen": grid[best],
-                "inner": [
-                    {"params": grid[g], "exact_f1": round(s["exact"].f1, 2), "overlap_f1": round(s["overlap"].f1, 2)}
-                    for g, s in enumerate(scores)
-                ],
-            }
+            {"fold": k, "test_size": len(outer[k]), "chosen": grid[best], "inner": _inner_table(grid, scores)}
             for k, (scores, best) in enumerate(zip(inner_scores, chosen))
         ],
     }
+
+
+def _check_grid(grid: Sequence[dict], known: Mapping, select_by: str) -> None:
+    """Raise :class:`~routekit.segment.plumbing.errors.ParameterError` for an empty grid, an unknown selection
+    measure or a grid parameter the estimator does not have (``known``: its parameters), before any fit."""
+    if not grid:
+        raise ParameterError("the parameter grid is empty")
+    if select_by not in SELECTION_MEASURES:
+        raise ParameterError(
+            f"unknown selection measure {select_by!r} (expected one of {', '.join(SELECTION_MEASURES)})"
+        )
+    for point in grid:
+        unknown = sorted(set(point) - set(known))
+        if unknown:
+            raise ParameterError(f"grid parameter(s) {', '.join(unknown)} not among {', '.join(sorted(known))}")
+
+
+def _inner_scores(instructions, estimator, grid: Sequence[dict], inner: Sequence, *, jobs: int, progress: bool):
+    """``scores[k][g]``: grid point g's pooled ``{"exact", "overlap"}`` scores over outer fold k's inner test
+    folds (``inner[k]``: its ``(train, test)`` splits), every inner fit run through ``run_parallel``."""
+    inner_keys = [(k, g, j) for k in range(len(inner)) for g in range(len(grid)) for j in range(len(inner[k]))]
+    tasks = (delayed(_fit_predict)(estimator, grid[g], instructions, *inner[k][j]) for k, g, j in inner_keys)
+    inner_tags = dict(zip(inner_keys, run_parallel(tasks, jobs=jobs, progress=progress, name="tune: inner fit")))
+    return [
+        [
+            _pooled(instructions, [test for _, test in inner[k]], [inner_tags[k, g, j] for j in range(len(inner[k]))])
+            for g in range(len(grid))
+        ]
+        for k in range(len(inner))
+    ]
+
+
+def _inner_table(grid: Sequence[dict], scores: Sequence[dict]) -> list[dict]:
+    """One outer fold's inner scores as the JSON lists them: each grid point with its exact and overlap F1."""
+    return [
+        {"params": grid[g], "exact_f1": round(s["exact"].f1, 2), "overlap_f1": round(s["overlap"].f1, 2)}
+        for g, s in enumerate(scores)
+    ]
