@@ -331,8 +331,9 @@ def _cmd_sail_eval(args) -> int:
     from .sail import load_sail_maps
 
     load_sail_maps(args.data)  # a bad data directory is reported before scikit-learn and spaCy are imported
-    from .sail_eval import evaluate_sail, format_sail_table, sail_markdown
+    from .sail_eval import evaluate_sail
     from .sail_lexicon import LEXICON_RULES
+    from .sail_tables import format_sail_table, sail_markdown
 
     if args.lexicon is not None and args.lexicon not in LEXICON_RULES:
         raise UsageError(f"--lexicon {args.lexicon!r}: expected one of {', '.join(LEXICON_RULES)}")

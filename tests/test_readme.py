@@ -100,7 +100,7 @@ def front_ends_table() -> dict[str, list[str]]:
 
 
 def expected_headline() -> dict[str, tuple[float, float]]:
-    from routekit.backend.sail_eval import PUBLISHED
+    from routekit.backend.sail_tables import PUBLISHED
     from routekit.follow.evaluation import PAPER_TABLE1
     from routekit.follow.stata_global import KOLLAR_2010_WITHIN_15M
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from routekit.backend.sail_eval import PUBLISHED, PUBLISHED_START_HEADING
+from routekit.backend.sail_tables import PUBLISHED, PUBLISHED_START_HEADING
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "sail.md"

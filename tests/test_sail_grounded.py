@@ -17,13 +17,18 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from routekit.backend import sail_eval
-from routekit.backend.sail import load_sail_map, sail_pose, sail_triple
-from routekit.backend.sail_eval import SailItem, _candidates, _follow_grounded, evaluate_sail
+from routekit.backend import sail_folds, sail_following, sail_reranker_training
+from routekit.backend.decoding import PoseTable
+from routekit.backend.sail import go, load_sail_map, load_sail_maps, read_sail_examples, sail_pose, sail_triple
+from routekit.backend.sail_candidates import candidates
+from routekit.backend.sail_eval import evaluate_sail
+from routekit.backend.sail_following import follow_grounded
 from routekit.backend.sail_grounded import FEATURES, GroundedReranker, grounding_features
 from routekit.backend.sail_lexicon import Lexicon, learn_lexicon, name_match
 from routekit.backend.sail_perception import derive_grounded, go_grounded, view
+from routekit.backend.sail_protocol import SailItem, data_segmentation, single_items
 from routekit.segment.crf import CrfChunker
+from routekit.segment.labels import chunk_labels
 from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError, UnknownLabelError
 
@@ -201,18 +206,18 @@ def test_unseen_word_falls_back_to_the_crfs_choice(floor):
     state[0, 1], state[1:, 2] = 2.0, 1.0
     state[0, 3], state[1:, 4] = 1.5, 1.0
     start = sail_pose(0, 0, 90)
-    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    table = PoseTable(lambda a, p: go(a, p, floor), ("F1", "F2", "TR"))
     eager = GroundedReranker()
     eager.coef_ = np.ones(len(FEATURES)) * 50.0  # grounding weighs far more than the CRF
     eager.coef_[0] = 1.0
     item = SailItem("1-1", "grid", " ".join(tokens), ((0, 0, 90), (2, 0, 90)), (tokens,))
     # "zzzz" is not in the lexicon: every grounding feature of every candidate is zero, the CRF decides
-    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"chair": "chair"}), eager)
+    labels, end, _ = follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"chair": "chair"}), eager)
     assert labels == ["F1"] and sail_triple(end) == (1, 0, 90)
     # the same sentence with a word the lexicon knows: the grounded reading wins
-    cands = _candidates(tokens, state, Arrays, floor, table, start, Lexicon({"zzzz": "chair"}))
+    cands = candidates(tokens, state, Arrays, floor, table, start, Lexicon({"zzzz": "chair"}))
     assert {c[0][0] for c in cands} == {"B-F1", "B-F2"} and all(c[2][0] != 0 for c in cands)
-    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"zzzz": "chair"}), eager)
+    labels, end, _ = follow_grounded(item, [state], Arrays, floor, table, [start], Lexicon({"zzzz": "chair"}), eager)
     assert labels == ["F2"] and sail_triple(end) == (2, 0, 90)
 
 
@@ -241,9 +246,9 @@ def test_start_heading_from_the_text(floor):
     item = SailItem("1-1", "grid", "face the easel", ((1, 0, -1), (1, 0, 180)), (tokens,))
     state = np.zeros((3, 7))
     state[:, 0] = 1.0  # the CRF says: no action
-    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    table = PoseTable(lambda a, p: go(a, p, floor), ("F1", "F2", "TR"))
     starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
-    labels, end, _ = _follow_grounded(item, [state], Arrays, floor, table, starts, lexicon, reranker)
+    labels, end, _ = follow_grounded(item, [state], Arrays, floor, table, starts, lexicon, reranker)
     assert labels == [] and end == sail_pose(1, 0, 180)
 
 
@@ -280,7 +285,7 @@ class RecordingCrf(CrfChunker):
 def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_path, monkeypatch):
     data = leak_data(tmp_path)
     fold_of_call, lexicon_maps, rules, seeds = [], [], [], []
-    real_learn, real_train = sail_eval.learn_lexicon, sail_eval._grounded_training
+    real_learn, real_train = sail_reranker_training.learn_lexicon, sail_folds.grounded_training
 
     def learn(train, maps, **kw):
         lexicon_maps.append({e.map for e in train})
@@ -295,8 +300,8 @@ def test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker(tmp_pa
             assert {e.map for e in decoded.sentences} == {v} and fold not in {m for m, _ in decoded.fit_ids}
         return real_train(train, maps, front_end, start_heading, lexicon_rule, seed, design, cross, halves)
 
-    monkeypatch.setattr(sail_eval, "learn_lexicon", learn)
-    monkeypatch.setattr(sail_eval, "_grounded_training", train_reranker)
+    monkeypatch.setattr(sail_reranker_training, "learn_lexicon", learn)
+    monkeypatch.setattr(sail_folds, "grounded_training", train_reranker)
     RecordingCrf.log = []
     result = evaluate_sail(data, "both", design="fixed", front_end=RecordingCrf, progress=False, jobs=1)
     assert "crf+grounded" in {r["front_end"] for r in result["single"]["rows"]}
@@ -327,7 +332,7 @@ def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
     data = leak_data(tmp_path)
     state = {"fold": None}
     lexicon_of, groups_log, inner_lexicons = {}, [], []
-    real = {name: getattr(sail_eval, name) for name in ("_inner_selection", "learn_lexicon", "_groups")}
+    real = {name: getattr(sail_reranker_training, name) for name in ("inner_selection", "learn_lexicon", "_groups")}
 
     def inner(train, floor_of, front_end, start_heading, cross, seed, halves=None):
         fold = ({"grid", "jelly", "l"} - {e.map for e in train}).pop()
@@ -338,7 +343,7 @@ def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
             assert fold not in {e.map for e in d.sentences} | {m for m, _ in d.fit_ids}
             assert not {(e.map, e.id) for e in d.sentences} & d.fit_ids
         try:
-            return real["_inner_selection"](train, floor_of, front_end, start_heading, cross, seed, halves)
+            return real["inner_selection"](train, floor_of, front_end, start_heading, cross, seed, halves)
         finally:
             state["fold"] = None
 
@@ -356,12 +361,12 @@ def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
             groups_log.append(({e.map for e in decoded.sentences}, lexicon_of[id(lexicon)], decoded.fit_ids))
         return real["_groups"](decoded, floor_of, lexicon)
 
-    monkeypatch.setattr(sail_eval, "_inner_selection", inner)
-    monkeypatch.setattr(sail_eval, "learn_lexicon", learn)
-    monkeypatch.setattr(sail_eval, "_groups", groups)
+    monkeypatch.setattr(sail_reranker_training, "inner_selection", inner)
+    monkeypatch.setattr(sail_reranker_training, "learn_lexicon", learn)
+    monkeypatch.setattr(sail_reranker_training, "_groups", groups)
     RecordingCrf.log = []
     result = evaluate_sail(data, "single", front_end=RecordingCrf, progress=False, jobs=1)
-    n = len(sail_eval.INNER_LEXICONS)
+    n = len(sail_reranker_training.INNER_LEXICONS)
     assert len(inner_lexicons) == 3 * 2 * n and all(len(m) == 1 for m in inner_lexicons)  # one training map each
     validations = [(maps, lex) for maps, lex, _ in groups_log if not maps <= lex]
     trainings = [(maps, lex, fit) for maps, lex, fit in groups_log if maps <= lex]
@@ -379,7 +384,7 @@ def test_inner_selection_never_sees_the_held_out_map(tmp_path, monkeypatch):
         assert (
             r["candidates"]
             == len(r["inner_accuracy"])
-            == n * len(sail_eval.INNER_DROPPED) * len(sail_eval.INNER_EPOCHS)
+            == n * len(sail_reranker_training.INNER_DROPPED) * len(sail_reranker_training.INNER_EPOCHS)
         )
         assert r["chosen_inner_accuracy"] == max(r["inner_accuracy"].values())
 
@@ -388,12 +393,12 @@ def test_staged_folds_equal_each_fold_run_on_its_own(tmp_path):
     """The shared stages (each map's CRF and halves trained once for the folds that use them) change nothing."""
     data = leak_data(tmp_path)
     staged = evaluate_sail(data, "both", progress=False, jobs=1)
-    maps = sail_eval.load_sail_maps(data)
-    sentences = sail_eval.read_sail_examples(data / "SingleSentence.xml", maps)
-    paragraphs, _ = sail_eval.data_segmentation(sail_eval.read_sail_examples(data / "Paragraph.xml", maps), sentences)
-    items = {"single": sail_eval.single_items(sentences), "paragraph": paragraphs}
+    maps = load_sail_maps(data)
+    sentences = read_sail_examples(data / "SingleSentence.xml", maps)
+    paragraphs, _ = data_segmentation(read_sail_examples(data / "Paragraph.xml", maps), sentences)
+    items = {"single": single_items(sentences), "paragraph": paragraphs}
     for fold in ("grid", "jelly", "l"):
-        own = sail_eval._run_fold(
+        own = sail_folds.run_fold(
             fold,
             [e for e in sentences if e.map != fold and e.tags],
             {t: [i for i in its if i.map == fold] for t, its in items.items()},
@@ -437,30 +442,30 @@ def forced(n, begin, inside):
 def test_beam_recovers_a_start_heading_that_only_a_later_sentence_decides(floor):
     # "look around" (no action) scores the same from every heading at 1,0: alone, the first start (0) wins it;
     # "go forward two" is legal only facing 90 there (2,0 then 3,0), so only the paragraph's total decides
-    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    table = PoseTable(lambda a, p: go(a, p, floor), ("F1", "F2", "TR"))
     starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
     first, second = ("look", "around"), ("go", "forward", "two")
     s1, s2 = forced(2, 0, 0), forced(3, 3, 4)
     alone = SailItem("1", "grid", "look around", ((1, 0, -1),), (first,))
-    _, end, _ = _follow_grounded(alone, [s1], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    _, end, _ = follow_grounded(alone, [s1], Arrays, floor, table, starts, Lexicon({}), crf_only())
     assert sail_triple(end) == (1, 0, 0)  # greedy on the first sentence: start 0, the wrong heading
     both = SailItem("1", "grid", "look around. go forward two", ((1, 0, -1),), (first, second))
-    labels, end, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+    labels, end, _ = follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
     assert labels == ["F2"] and sail_triple(end) == (3, 0, 90)
     # a beam of one pose (greedy) makes the first sentence's heading final: the second needs an invented turn
-    monkey_beam = sail_eval.BEAM
+    monkey_beam = sail_following.BEAM
     try:
-        sail_eval.BEAM = 1
-        labels, _, _ = _follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
+        sail_following.BEAM = 1
+        labels, _, _ = follow_grounded(both, [s1, s2], Arrays, floor, table, starts, Lexicon({}), crf_only())
     finally:
-        sail_eval.BEAM = monkey_beam
+        sail_following.BEAM = monkey_beam
     assert labels != ["F2"]
 
 
 def test_the_paragraph_search_is_exact_over_the_candidates(floor):
     # brute force on random CRF scores and weights: every start, every candidate of sentence 1 from it, every
     # candidate of sentence 2 from its end; the search must find the best total (a narrow beam does not)
-    table = sail_eval.PoseTable(lambda a, p: sail_eval.go(a, p, floor), ("F1", "F2", "TR"))
+    table = PoseTable(lambda a, p: go(a, p, floor), ("F1", "F2", "TR"))
     starts = [sail_pose(1, 0, h) for h in (0, 90, 180, 270)]
     first, second = ("go", "forward", "one"), ("turn", "right", "then", "go")
     lexicon = Lexicon({"one": "chair", "right": "lamp", "go": "blue"})
@@ -471,11 +476,11 @@ def test_the_paragraph_search_is_exact_over_the_candidates(floor):
         reranker.coef_ = rng.normal(size=len(FEATURES))
         best = None
         for start in starts:
-            for tags1, end1, x1 in _candidates(first, s1, Arrays, floor, table, start, lexicon):
-                for tags2, end2, x2 in _candidates(second, s2, Arrays, floor, table, end1, lexicon):
+            for tags1, end1, x1 in candidates(first, s1, Arrays, floor, table, start, lexicon):
+                for tags2, end2, x2 in candidates(second, s2, Arrays, floor, table, end1, lexicon):
                     total = float(reranker.score(x1[None])[0] + reranker.score(x2[None])[0])
                     if best is None or total > best[0] + 1e-9:
-                        best = (total, sail_eval.chunk_labels(tags1) + sail_eval.chunk_labels(tags2), end2)
+                        best = (total, chunk_labels(tags1) + chunk_labels(tags2), end2)
         item = SailItem("1", "grid", "go forward one. turn right then go", ((1, 0, -1),), (first, second))
-        labels, end, _ = _follow_grounded(item, [s1, s2], Arrays, floor, table, starts, lexicon, reranker)
+        labels, end, _ = follow_grounded(item, [s1, s2], Arrays, floor, table, starts, lexicon, reranker)
         assert (labels, end) == (best[1], best[2])

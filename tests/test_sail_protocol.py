@@ -15,15 +15,9 @@ import pytest
 from conftest import shared_data
 
 from routekit.backend.sail import execute_labels, load_sail_maps, read_sail_examples, sail_pose, sail_triple
-from routekit.backend.sail_eval import (
-    _run_map,
-    data_segmentation,
-    evaluate_sail,
-    single_items,
-    start_order,
-    start_poses,
-    succeeds,
-)
+from routekit.backend.sail_eval import evaluate_sail
+from routekit.backend.sail_folds import run_map
+from routekit.backend.sail_protocol import data_segmentation, single_items, start_order, start_poses, succeeds
 from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError
 
@@ -327,7 +321,7 @@ def test_the_memoriser_would_show_a_leak(data):
     sentences = read_sail_examples(data / "SingleSentence.xml", maps)
     items = [i for i in single_items(sentences) if i.map == "grid"]
     for heading in ("unknown", "given"):
-        leaky = _run_map("grid", [e for e in sentences if e.tags], items, maps["grid"], Memoriser, heading)
+        leaky = run_map("grid", [e for e in sentences if e.tags], items, maps["grid"], Memoriser, heading)
         ok = {row: sum(r["ok"]["pose"] for r in rs) for row, rs in leaky["results"].items()}
         assert ok["memoriser"] >= ok["stand-still"] + 4
         fair = evaluate_sail(data, "single", start_heading=heading, front_end=Memoriser, progress=False)

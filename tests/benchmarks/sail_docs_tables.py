@@ -14,7 +14,7 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
-from routekit.backend.sail_eval import PUBLISHED, PUBLISHED_START_HEADING
+from routekit.backend.sail_tables import PUBLISHED, PUBLISHED_START_HEADING
 
 ROOT = Path(__file__).resolve().parents[2]
 SAVED = ROOT / "notebooks" / "policy_results"

@@ -13,11 +13,14 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from routekit.backend import sail_eval as se
+from routekit.backend import sail_following
 from routekit.backend.crf_scores import crf_arrays
 from routekit.backend.decoding import LabelStructure, PoseTable
 from routekit.backend.sail import SAIL_MAPS, go, load_sail_maps, read_sail_examples
+from routekit.backend.sail_candidates import candidates
 from routekit.backend.sail_lexicon import learn_lexicon
+from routekit.backend.sail_protocol import data_segmentation, start_poses, succeeds
+from routekit.backend.sail_reranker_training import grounded_training
 from routekit.segment.crf import CrfChunker
 from routekit.segment.labels import chunk_labels
 
@@ -29,7 +32,7 @@ def traced(item, feats, arrays, floor, table, starts, lexicon, reranker):
     for tokens, f in zip(item.sentences, feats):
         grown = []
         for total, labels, pose, ends in beam:
-            cands = se._candidates(tokens, f, arrays, floor, table, pose, lexicon)
+            cands = candidates(tokens, f, arrays, floor, table, pose, lexicon)
             if not cands:
                 continue
             scores = reranker.score(np.array([x for _, _, x in cands]))
@@ -42,14 +45,14 @@ def traced(item, feats, arrays, floor, table, starts, lexicon, reranker):
         grown.sort(key=lambda e: -e[0])
         beam, seen = [], set()
         for e in grown:
-            if e[2] not in seen and (se.BEAM is None or len(beam) < se.BEAM):
+            if e[2] not in seen and (sail_following.BEAM is None or len(beam) < sail_following.BEAM):
                 seen.add(e[2])
                 beam.append(e)
     return beam[0][1], beam[0][2], beam[0][3]
 
 
 def alone(tokens, f, arrays, floor, table, start, lexicon, reranker):
-    cands = se._candidates(tokens, f, arrays, floor, table, start, lexicon)
+    cands = candidates(tokens, f, arrays, floor, table, start, lexicon)
     if not cands:
         return None, None
     scores = reranker.score(np.array([x for _, _, x in cands]))
@@ -64,18 +67,18 @@ def run(m, sentences, paragraphs, maps):
     floor = maps[m]
     table = PoseTable(lambda l, p: go(l, p, floor), LabelStructure.of(arrays.labels).actions)
     lexicon = learn_lexicon(train, maps)
-    rr = se._grounded_training(train, maps, CrfChunker, "unknown", lexicon)
-    items, _ = se.data_segmentation([p for p in paragraphs if p.map == m], [s for s in sentences if s.map == m])
+    rr = grounded_training(train, maps, CrfChunker, "unknown", lexicon)
+    items, _ = data_segmentation([p for p in paragraphs if p.map == m], [s for s in sentences if s.map == m])
     own = {}
     for s in sentences:
         p, _, k = s.id.partition("-")
         own.setdefault(p, []).append((int(k), s))
     out = []
     for it in items:
-        starts = se.start_poses(it.path, "unknown")
+        starts = start_poses(it.path, "unknown")
         feats = [model.features(list(s)) for s in it.sentences]
         labels, end, ends = traced(it, feats, arrays, floor, table, starts, lexicon, rr)
-        if se.succeeds(end, it.path, "place"):
+        if succeeds(end, it.path, "place"):
             continue
         sents = [s for _, s in sorted(own.get(it.id, []), key=lambda t: t[0])]
         rec = {"id": it.id, "map": m, "n": len(sents)}
@@ -94,9 +97,9 @@ def run(m, sentences, paragraphs, maps):
             continue
         s = sents[k]
         rec.update(k=k + 1, sid=s.id, text=s.text, gold=list(s.labels), got=labels[k])
-        true_start = se.start_poses(s.path, "given")
+        true_start = start_poses(s.path, "given")
         a_end, a_lab = alone(s.tokens, feats[k], arrays, floor, table, true_start[0], lexicon, rr)
-        rec["alone_from_true_pose_ok_place"] = se.succeeds(a_end, s.path, "place")
+        rec["alone_from_true_pose_ok_place"] = succeeds(a_end, s.path, "place")
         rec["alone_labels"] = a_lab
         moves = len({(x, y) for x, y, _ in s.path}) > 1
         rec["gold_moves"] = moves
