@@ -361,12 +361,10 @@ def constrained_viterbi(
     s = LabelStructure.of(labels)
     table = _table(go, s, table)
     p0 = table.add(start)
-    n, n_labels = state.shape
+    n = state.shape[0]
     if n == 0:
         return [DecodedPath((), 0.0, start)]
-    act0 = np.maximum(s.action, 0)
-    lower = _NEG
-    bound = None
+    bound, pointer, lower, check_at = None, None, _NEG, -1
     if k == 1 and prune:
         bound, free, pointer = _backward_bound(state, transitions)
         end, failed_at = _run(free, s, table, p0)
@@ -378,84 +376,154 @@ def constrained_viterbi(
         # a legal labelling to prune against: the free path with every tag from its first failing chunk on set to O
         known = _repaired_score(free, failed_at, state, transitions, s, table, p0)
         if known is not None:
-            lower = known - 1e-7 * max(1.0, abs(known))
+            lower, check_at = known - 1e-7 * max(1.0, abs(known)), failed_at  # first token to try the early exit
         else:
             bound = None
+    lattice = _lattice(state, transitions, s, table, bound, lower)
+    kept, early = _forward(lattice, p0, k, pointer, check_at)
+    if early is not None:
+        r, tail, q = early
+        path = _backtrack(kept, r) + tail
+        return [
+            DecodedPath(
+                tuple(labels[y] for y in path),
+                _path_score(state, transitions, np.array(path, dtype=np.int64)),
+                table.poses[q],
+            )
+        ]
+    if len(kept) < n or kept[-1][0].size == 0:
+        return []
+    return _best_labellings(kept, labels, table, k)
 
+
+@dataclass(frozen=True, eq=False)
+class _Lattice:
+    """The product space (pose, tag) :func:`constrained_viterbi` searches, and what a step in it adds to a score.
+
+    ``ahead[t, y]`` is token t's state score plus, when pruning, the best map-free completion of tag y at t (the
+    backward bound); a kept state's score includes its tag's completion, so step t adds ``transitions[a, b] +
+    ahead[t, b]`` and swaps the completion of a for that of b (``behind``): :meth:`step`, precomputed for all
+    steps at once (``steps``) unless that is too large. Without pruning ``lower`` is -inf and nothing is dropped.
+    """
+
+    structure: LabelStructure
+    table: PoseTable
+    act0: np.ndarray
+    transitions: np.ndarray
+    ahead: np.ndarray
+    behind: np.ndarray
+    steps: np.ndarray | None
+    starts_list: list
+    lower: float
+    pruned: bool
+
+    def step(self, t: int) -> np.ndarray:
+        """``step[a, b]``: what tag b at token t after tag a at t-1 adds to a kept score."""
+        return self.steps[t - 1] if self.steps is not None else self.transitions - self.behind[t - 1] + self.ahead[t]
+
+
+def _lattice(
+    state, transitions, s: LabelStructure, table: PoseTable, bound: np.ndarray | None, lower: float
+) -> _Lattice:
+    """Build the lattice of :func:`constrained_viterbi` (``bound``: the backward bound, or None: no pruning)."""
+    n, n_labels = state.shape
+    act0 = np.maximum(s.action, 0)
     ahead = state + bound if bound is not None else state  # score plus best free completion
-    # kept scores include the best free completion of their tag; step t adds transitions[a, b] + ahead[t, b] and
-    # swaps the completion of a for that of b: step[t - 1][a, b] (all steps at once unless that is too large)
     behind = bound[:-1, :, None] if bound is not None else np.zeros((n - 1, 1, 1))
     steps = transitions - behind + ahead[1:, None, :] if n * n_labels * n_labels <= 1 << 22 else None
-    # token 0 -- kept states as parallel arrays: pose, tag, score, predecessor row (-1 at t=0)
-    pose = np.where(s.starts_first, table.rows(p0)[act0], p0)
-    ok = pose >= 0
-    if bound is not None:
-        ok &= ahead[0] >= lower
-    tag = np.flatnonzero(ok)
-    kept = [(pose[tag], tag, ahead[0][tag], np.full(tag.size, -1, dtype=np.int64))]
-    starts, rows_of = s.starts, table.rows
-    check_at = failed_at if bound is not None else -1  # first token at which to try the early exit
-    starts_list = starts.tolist()
+    starts_list = s.starts.tolist()
+    return _Lattice(s, table, act0, transitions, ahead, behind, steps, starts_list, lower, bound is not None)
+
+
+def _forward(lattice: _Lattice, p0: int, k: int, pointer: list | None, check_at: int) -> tuple[list, tuple | None]:
+    """The forward pass: per token, the kept product states as parallel arrays ``(pose, tag, score, predecessor
+    row)`` (-1 at t=0), each state keeping its k best prefixes; returns them and, if the exact early exit fired,
+    ``(row in the last kept step, tags of the free completion, end pose)``."""
+    n = lattice.ahead.shape[0]
+    kept = [_first_states(lattice, p0)]
     for t in range(1, n):
-        ppose, ptag, pscore, _ = kept[-1]
-        if ppose.size == 0:
+        if kept[-1][0].size == 0:
             break
-        # candidate c = (kept state c // L, tag c % L): its pose, and its score plus the best free completion
-        dst = np.where(starts[ptag], rows_of(ppose)[:, act0], ppose[:, None]).ravel()
-        step = steps[t - 1] if steps is not None else transitions - behind[t - 1] + ahead[t]
-        total = (pscore[:, None] + step[ptag]).ravel()
-        ok = dst >= 0
-        if bound is not None:
-            ok &= total >= lower
-        idx = ok.nonzero()[0]
-        src, tags = np.divmod(idx, n_labels)
-        dst = dst[idx]
-        total = total[idx]
-        if idx.size > 1 and ptag.size > 1:  # keep the k best candidates of each product state (pose, tag);
-            # from a single kept state every candidate has its own tag, so each product state has one
-            key = dst * n_labels + tags
-            order = np.lexsort((-total, key))
-            key_sorted = key[order]
-            first = np.empty(key_sorted.size, dtype=bool)
-            first[0] = True
-            np.not_equal(key_sorted[1:], key_sorted[:-1], out=first[1:])
-            if k == 1:
-                keep = order[first]
-            else:
-                group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
-                keep = order[(np.arange(key_sorted.size) - group_start) < k]
-            src, tags, dst, total = src[keep], tags[keep], dst[keep], total[keep]
+        dst, tags, total, src = _extend(lattice, kept[-1], t, k)
         kept.append((dst, tags, total, src))
         if t == check_at and tags.size:
             # the best kept state's score plus its free completion bounds every legal labelling: if that
             # completion executes, the state's prefix and it are the best legal labelling (exact early exit)
             r = int(total.argmax())
-            q, y, tail = int(dst[r]), int(tags[r]), []
-            for j in range(t + 1, n):
-                nxt = pointer[j - 1][y]
-                if starts_list[y][nxt]:
-                    q = int(rows_of(q)[act0[nxt]])
-                    if q < 0:
-                        break
-                y = nxt
-                tail.append(y)
-            else:
-                path = _backtrack(kept, r) + tail
-                return [
-                    DecodedPath(
-                        tuple(labels[y] for y in path),
-                        _path_score(state, transitions, np.array(path, dtype=np.int64)),
-                        table.poses[q],
-                    )
-                ]
-            check_at = j
-    if len(kept) < n or kept[-1][0].size == 0:
-        return []
-    fpose, ftag, fscore, _ = kept[-1]
-    best = np.argsort(-fscore, kind="stable")[:k]
+            tail, q, failed_at = _free_completion(lattice, pointer, int(dst[r]), int(tags[r]), t)
+            if failed_at is None:
+                return kept, (r, tail, q)
+            check_at = failed_at
+    return kept, None
+
+
+def _first_states(lattice: _Lattice, p0: int) -> tuple:
+    """Token 0's kept states: every tag whose chunk (if it starts one) executes from the start pose."""
+    s = lattice.structure
+    pose = np.where(s.starts_first, lattice.table.rows(p0)[lattice.act0], p0)
+    ok = pose >= 0
+    if lattice.pruned:
+        ok &= lattice.ahead[0] >= lattice.lower
+    tag = np.flatnonzero(ok)
+    return pose[tag], tag, lattice.ahead[0][tag], np.full(tag.size, -1, dtype=np.int64)
+
+
+def _extend(lattice: _Lattice, last: tuple, t: int, k: int) -> tuple:
+    """Token t's kept states from token t-1's (``last``): every legal successor that can still beat the known
+    legal labelling, then the k best of each product state (pose, tag)."""
+    ppose, ptag, pscore, _ = last
+    n_labels = lattice.ahead.shape[1]
+    # candidate c = (kept state c // L, tag c % L): its pose, and its score plus the best free completion
+    dst = np.where(lattice.structure.starts[ptag], lattice.table.rows(ppose)[:, lattice.act0], ppose[:, None]).ravel()
+    total = (pscore[:, None] + lattice.step(t)[ptag]).ravel()
+    ok = dst >= 0
+    if lattice.pruned:
+        ok &= total >= lattice.lower
+    idx = ok.nonzero()[0]
+    src, tags = np.divmod(idx, n_labels)
+    dst = dst[idx]
+    total = total[idx]
+    if idx.size > 1 and ptag.size > 1:  # keep the k best candidates of each product state (pose, tag);
+        # from a single kept state every candidate has its own tag, so each product state has one
+        keep = _k_best_per_state(dst * n_labels + tags, total, k)
+        src, tags, dst, total = src[keep], tags[keep], dst[keep], total[keep]
+    return dst, tags, total, src
+
+
+def _k_best_per_state(key: np.ndarray, total: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the k highest ``total`` of each ``key`` (a product state), ties to the earlier candidate."""
+    order = np.lexsort((-total, key))
+    key_sorted = key[order]
+    first = np.empty(key_sorted.size, dtype=bool)
+    first[0] = True
+    np.not_equal(key_sorted[1:], key_sorted[:-1], out=first[1:])
+    if k == 1:
+        return order[first]
+    group_start = np.maximum.accumulate(np.where(first, np.arange(key_sorted.size), 0))
+    return order[(np.arange(key_sorted.size) - group_start) < k]
+
+
+def _free_completion(lattice: _Lattice, pointer: list, q: int, y: int, t: int) -> tuple[list[int], int, int | None]:
+    """The map-free best completion of tag ``y`` at token ``t`` (read off the backward pointers), executed from
+    pose ``q``: ``(its tags, end pose, None)``, or ``(tags up to there, -1, token of the first chunk that cannot
+    execute)``."""
+    tail = []
+    for j in range(t + 1, lattice.ahead.shape[0]):
+        nxt = pointer[j - 1][y]
+        if lattice.starts_list[y][nxt]:
+            q = int(lattice.table.rows(q)[lattice.act0[nxt]])
+            if q < 0:
+                return tail, q, j
+        y = nxt
+        tail.append(y)
+    return tail, q, None
+
+
+def _best_labellings(kept: list, labels: Sequence[str], table: PoseTable, k: int) -> list[DecodedPath]:
+    """The k best-scoring prefixes kept at the last token, best first (ties: the earlier kept row), read back."""
+    fpose, _, fscore, _ = kept[-1]
     out = []
-    for row in best:
+    for row in np.argsort(-fscore, kind="stable")[:k]:
         path = _backtrack(kept, int(row))
         out.append(DecodedPath(tuple(labels[y] for y in path), float(fscore[row]), table.poses[int(fpose[row])]))
     return out
