@@ -145,8 +145,6 @@ def map_figure(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Polygon as PolygonPatch
 
     g = floor.graph
     xs = [d["x"] for _, d in g.nodes(data=True)]
@@ -155,7 +153,37 @@ def map_figure(
     height = max(ys) - min(ys) + 8
     scale = min(12 / width, 9 / height)
     fig, ax = plt.subplots(figsize=(max(6, width * scale) + 3.5, max(4, height * scale)))
-    handles = []
+    handles = _draw_hallways(ax, floor)
+    doors = {n: d for n, d in g.nodes(data=True) if d["kind"] == "door"}
+    handles += _draw_doors(ax, doors)
+    goal_doors = [n for n, d in doors.items() if d["office"] == goal]
+    goal_handle = _draw_goal_office(ax, floor, goal_doors)
+    if start is not None:
+        handles.append(_draw_start(ax, floor, start))
+    move_handles, ends = _draw_moves(ax, floor, moves)
+    handles += move_handles
+    if goal_handle is not None:
+        goal_handle.set_label(f"goal: office {goal}")
+        handles.append(goal_handle)
+    if handles:
+        ax.legend(
+            handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False, borderaxespad=0
+        )
+    _frame(fig, ax, xs, ys, title or floor.name, caption)
+    ax.apply_aspect()
+    taken = point_boxes(ax, [d_xy for d_xy in ([d["x"], d["y"]] for d in doors.values())], 5)
+    if start is not None:
+        taken += point_boxes(ax, [floor.position(start.place)], 8)
+    taken += point_boxes(ax, ends, 6)
+    _label_places(fig, ax, floor, doors, goal_doors, taken, place_ids)
+    return fig
+
+
+def _draw_hallways(ax, floor: Map) -> list:
+    """Hallway edges (a wide pale band under a thin line) and door edges (a thin line); the legend's handles."""
+    from matplotlib.lines import Line2D
+
+    g = floor.graph
     for u, v, kind in g.edges(data="kind"):
         (x0, y0), (x1, y1) = floor.position(u), floor.position(v)
         if kind == "door":
@@ -163,16 +191,24 @@ def map_figure(
         else:
             ax.plot([x0, x1], [y0, y1], color="#cfcfcf", lw=9, solid_capstyle="round", zorder=0)
             ax.plot([x0, x1], [y0, y1], color="#8a8a8a", lw=1, zorder=1)
-    if g.number_of_edges():
-        handles.append(Line2D([], [], color="#8a8a8a", lw=1, label="hallway"))
-    doors = {n: d for n, d in g.nodes(data=True) if d["kind"] == "door"}
-    if doors:
-        xy = np.array([[d["x"], d["y"]] for d in doors.values()])
-        (mark,) = ax.plot(
-            xy[:, 0], xy[:, 1], "s", ms=5, color="#b5651d", zorder=3, ls="none", label="door, with its office number"
-        )
-        handles.append(mark)
-    goal_doors = [n for n, d in doors.items() if d["office"] == goal]
+    return [Line2D([], [], color="#8a8a8a", lw=1, label="hallway")] if g.number_of_edges() else []
+
+
+def _draw_doors(ax, doors: dict) -> list:
+    """A square marker at every door (``doors``: place id -> node data); the legend's handles."""
+    if not doors:
+        return []
+    xy = np.array([[d["x"], d["y"]] for d in doors.values()])
+    (mark,) = ax.plot(
+        xy[:, 0], xy[:, 1], "s", ms=5, color="#b5651d", zorder=3, ls="none", label="door, with its office number"
+    )
+    return [mark]
+
+
+def _draw_goal_office(ax, floor: Map, goal_doors: Sequence[str]):
+    """The goal office's box behind each of its doors (:func:`office_outline`); the last box drawn, or None."""
+    from matplotlib.patches import Polygon as PolygonPatch
+
     goal_handle = None
     for n in goal_doors:
         goal_handle = ax.add_patch(
@@ -186,22 +222,32 @@ def map_figure(
                 zorder=2,
             )
         )
-    if start is not None:
-        x, y = floor.position(start.place)
-        dx, dy = math.cos(math.radians(start.heading)), math.sin(math.radians(start.heading))
-        ax.annotate(
-            "",
-            xy=(x + 2.5 * dx, y + 2.5 * dy),
-            xytext=(x, y),
-            arrowprops=dict(arrowstyle="-|>", color="black", lw=2),
-            zorder=7,
-        )
-        (dot,) = ax.plot(
-            x, y, "o", color="black", ms=6, zorder=7, label=f"start: {start.place}, facing {compass(start.heading)}"
-        )
-        handles.append(dot)
+    return goal_handle
+
+
+def _draw_start(ax, floor: Map, start: Pose):
+    """The start: a dot with an arrow along its heading; the legend's handle."""
+    x, y = floor.position(start.place)
+    dx, dy = math.cos(math.radians(start.heading)), math.sin(math.radians(start.heading))
+    ax.annotate(
+        "",
+        xy=(x + 2.5 * dx, y + 2.5 * dy),
+        xytext=(x, y),
+        arrowprops=dict(arrowstyle="-|>", color="black", lw=2),
+        zorder=7,
+    )
+    (dot,) = ax.plot(
+        x, y, "o", color="black", ms=6, zorder=7, label=f"start: {start.place}, facing {compass(start.heading)}"
+    )
+    return dot
+
+
+def _draw_moves(ax, floor: Map, moves: Sequence[Move]) -> tuple[list, list]:
+    """Each step's path in its own colour, ending in a dot; the legend's handles and the steps' end points."""
+    import matplotlib.pyplot as plt
+
     colours = plt.get_cmap("tab10")
-    ends = []
+    handles, ends = [], []
     for k, move in enumerate(moves):
         pts = [floor.position(p) for p in move.path]
         c = colours(k % 10)
@@ -216,19 +262,17 @@ def map_figure(
         ax.plot(pts[-1][0], pts[-1][1], "o", color=c, ms=6, zorder=6)
         ends.append(pts[-1])
         handles.append(line)
-    if goal_handle is not None:
-        goal_handle.set_label(f"goal: office {goal}")
-        handles.append(goal_handle)
-    if handles:
-        ax.legend(
-            handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False, borderaxespad=0
-        )
+    return handles, ends
+
+
+def _frame(fig, ax, xs: Sequence[float], ys: Sequence[float], title: str, caption: str | None) -> None:
+    """Axes in metres round the places, equal aspect, the title and the caption wrapped under the map."""
     ax.set_aspect("equal")
     ax.set_xlim(min(xs) - 2.5, max(xs) + 2.5)
     ax.set_ylim(min(ys) - 2.5, max(ys) + 2.5)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title or floor.name, fontsize=10)
+    ax.set_title(title, fontsize=10)
     if caption:
         columns = int(fig.get_figwidth() * 14)  # about 14 characters of 8-point text per inch
         ax.text(
@@ -240,11 +284,11 @@ def map_figure(
             va="top",
             ha="left",
         )
-    ax.apply_aspect()
-    taken = point_boxes(ax, [d_xy for d_xy in ([d["x"], d["y"]] for d in doors.values())], 5)
-    if start is not None:
-        taken += point_boxes(ax, [floor.position(start.place)], 8)
-    taken += point_boxes(ax, ends, 6)
+
+
+def _label_places(fig, ax, floor: Map, doors: dict, goal_doors: Sequence[str], taken: list, place_ids: bool) -> None:
+    """The goal office's number inside its box, the other doors' office numbers where they have room
+    (:func:`place_labels`, avoiding ``taken``) and, with ``place_ids``, the ids of the hallway places."""
     renderer = fig.canvas.get_renderer()
     for n in goal_doors:  # the goal office's number inside its box
         cx, cy = office_outline(floor, n)[:4].mean(axis=0)
@@ -265,11 +309,10 @@ def map_figure(
         ax, [(d["x"], d["y"], d["office"]) for n, d in doors.items() if n not in goal_doors], taken=taken, fontsize=7
     )
     if place_ids:
-        ids = [(d["x"], d["y"], n) for n, d in g.nodes(data=True) if d["kind"] not in ("junction", "door")]
+        ids = [(d["x"], d["y"], n) for n, d in floor.graph.nodes(data=True) if d["kind"] not in ("junction", "door")]
         if ids:
             ax.plot([p[0] for p in ids], [p[1] for p in ids], "o", ms=3, color="#1f3b99", zorder=3, ls="none")
             place_labels(ax, ids, taken=taken, fontsize=7, color="#1f3b99")
-    return fig
 
 
 def draw_map(floor: Map, path, **kwargs) -> None:
