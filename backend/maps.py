@@ -192,7 +192,26 @@ def _string(value: Any, what: str, where: dict) -> str:
 
 
 def _floor_from_json(doc: Any, path: Path | None) -> Map:
+    """The map of a parsed ``routekit-floor/1`` document: its places, the hallway track between them (split at the
+    junctions where doors branch off) and the doors; a :class:`~routekit.segment.plumbing.errors.MapError` names
+    the file and the element that is wrong."""
     src = None if path is None else str(path)
+    name = _check_top(doc, src)
+    g = nx.Graph(name=name)
+    _add_places(g, doc["places"], src)
+    # Hallway segments, then doors along them; junctions subdivide the segments.
+    segments = _hallway_segments(g, doc["hallways"], src)
+    cuts: dict[frozenset, list[tuple[float, str]]] = {k: [] for k in segments}
+    doors = _parse_doors(g, doc["doors"], segments, cuts, src)
+    _add_track(g, segments, cuts)
+    for did, office, x, y, junction in doors:
+        g.add_node(did, kind="door", office=office, x=float(x), y=float(y))
+        g.add_edge(junction, did, kind="door", length=DOOR_OFFSET_M)
+    return Map(name=name, graph=g, objects=_parse_objects(doc.get("objects", []), src), source=src)
+
+
+def _check_top(doc: Any, src: str | None) -> str:
+    """The floor's name, once the top level is an object of this schema with lists of places, hallways, doors."""
     top = {"path": src}
     if not isinstance(doc, dict):
         raise MapError("expected a JSON object at the top level", **top)
@@ -202,9 +221,12 @@ def _floor_from_json(doc: Any, path: Path | None) -> Map:
     for key in ("places", "hallways", "doors"):
         if not isinstance(doc.get(key), list):
             raise MapError(f'"{key}" must be a list', **top)
+    return name
 
-    g = nx.Graph(name=name)
-    for i, p in enumerate(doc["places"]):
+
+def _add_places(g: nx.Graph, places: list, src: str | None) -> None:
+    """Add each place (id, kind of :data:`PLACE_KINDS`, x, y) to ``g``."""
+    for i, p in enumerate(places):
         where = {"path": src, "element": f"places[{i}]"}
         if not isinstance(p, dict):
             raise MapError("expected an object", **where)
@@ -217,9 +239,11 @@ def _floor_from_json(doc: Any, path: Path | None) -> Map:
             raise MapError(f"kind must be one of {', '.join(PLACE_KINDS)}, got {kind!r}", **where)
         g.add_node(pid, kind=kind, x=_number(p.get("x"), "x", where), y=_number(p.get("y"), "y", where))
 
-    # Hallway segments, then doors along them; junctions subdivide the segments.
+
+def _hallway_segments(g: nx.Graph, hallways: list, src: str | None) -> dict[frozenset, tuple[str, str]]:
+    """The hallway segments, ``{frozenset of ends: (first end, second end)}`` as written."""
     segments: dict[frozenset, tuple[str, str]] = {}
-    for i, h in enumerate(doc["hallways"]):
+    for i, h in enumerate(hallways):
         where = {"path": src, "element": f"hallways[{i}]"}
         if not (isinstance(h, list) and len(h) == 2 and all(isinstance(e, str) for e in h)):
             raise MapError('expected ["PLACE", "PLACE"]', **where)
@@ -236,11 +260,15 @@ def _floor_from_json(doc: Any, path: Path | None) -> Map:
         if np.allclose(_xy(g, u), _xy(g, v)):
             raise MapError("hallway of zero length", **where)
         segments[key] = (u, v)
+    return segments
 
-    cuts: dict[frozenset, list[tuple[float, str]]] = {k: [] for k in segments}
-    doors: list[tuple[str, str, float, float, str]] = []  # (door id, office, x, y, junction)
+
+def _parse_doors(g: nx.Graph, doors: list, segments: dict, cuts: dict, src: str | None) -> list[tuple]:
+    """Each door as ``(door id, office, x, y, junction)``; the junctions doors need along a segment are added to
+    ``cuts`` (segment -> ``(distance from its first end, junction id)``)."""
+    out: list[tuple[str, str, float, float, str]] = []
     door_ids: set[str] = set()
-    for i, d in enumerate(doc["doors"]):
+    for i, d in enumerate(doors):
         where = {"path": src, "element": f"doors[{i}]"}
         if not isinstance(d, dict):
             raise MapError("expected an object", **where)
@@ -251,50 +279,65 @@ def _floor_from_json(doc: Any, path: Path | None) -> Map:
             raise MapError("duplicate id (doors and places share one id space)", **where)
         door_ids.add(did)
         if "end" in d:
-            end = _string(d["end"], "end", where)
-            if end not in g:
-                raise MapError(f"door not on a hallway: no place {end!r}", **where)
-            nbrs = [n for k, (a, b) in segments.items() for n in (a, b) if end in k and n != end]
-            came = d.get("from", nbrs[0] if len(nbrs) == 1 else None)
-            if came is None or came not in nbrs:
-                raise MapError(
-                    f'door at the end of a hallway: "from" must name the hallway neighbour of {end!r} '
-                    "one walks from (needed where the place has several)",
-                    **where,
-                )
-            direction = _unit(_xy(g, end) - _xy(g, came))
-            xy = _xy(g, end) + DOOR_OFFSET_M * direction
-            doors.append((did, office, xy[0], xy[1], end))
-            continue
-        h = d.get("hallway")
-        if not (isinstance(h, list) and len(h) == 2 and all(isinstance(e, str) for e in h)):
-            raise MapError('door needs "hallway": ["PLACE", "PLACE"] and "at", or "end": "PLACE"', **where)
-        key = frozenset(h)
-        if key not in segments:
-            raise MapError(f"door not on a hallway: no hallway {h[0]}-{h[1]}", **where)
-        a, b = h
-        at = _number(d.get("at"), "at", where)
-        length = float(np.linalg.norm(_xy(g, b) - _xy(g, a)))
-        if not -1e-9 <= at <= length + 1e-9:
-            raise MapError(f"door not on a hallway: at={at:g} is outside 0..{length:g} m", **where)
-        side = d.get("side")
-        if side not in ("left", "right"):
-            raise MapError(f'side must be "left" or "right", got {side!r}', **where)
-        direction = _unit(_xy(g, b) - _xy(g, a))
-        normal = np.array([-direction[1], direction[0]]) * (1 if side == "left" else -1)
-        track = _xy(g, a) + at * direction
-        if at <= 1e-9:
-            junction = a
-        elif at >= length - 1e-9:
-            junction = b
+            xy, junction = _door_at_end(g, d, segments, where)
         else:
-            # distance measured from the segment's canonical first end, so "a"/"b" order does not matter
-            u, _ = segments[key]
-            t = float(np.linalg.norm(track - _xy(g, u)))
-            junction = _junction_for(cuts[key], t, f"J.{did}")
-        xy = track + DOOR_OFFSET_M * normal
-        doors.append((did, office, xy[0], xy[1], junction))
+            xy, junction = _door_on_hallway(g, d, segments, cuts, did, where)
+        out.append((did, office, xy[0], xy[1], junction))
+    return out
 
+
+def _door_at_end(g: nx.Graph, d: dict, segments: dict, where: dict) -> tuple[np.ndarray, str]:
+    """A door at the end of a hallway (``"end"``, and ``"from"`` where the place has several hallway neighbours):
+    its position, straight on from the end, and the end place it branches off."""
+    end = _string(d["end"], "end", where)
+    if end not in g:
+        raise MapError(f"door not on a hallway: no place {end!r}", **where)
+    nbrs = [n for k, (a, b) in segments.items() for n in (a, b) if end in k and n != end]
+    came = d.get("from", nbrs[0] if len(nbrs) == 1 else None)
+    if came is None or came not in nbrs:
+        raise MapError(
+            f'door at the end of a hallway: "from" must name the hallway neighbour of {end!r} '
+            "one walks from (needed where the place has several)",
+            **where,
+        )
+    direction = _unit(_xy(g, end) - _xy(g, came))
+    return _xy(g, end) + DOOR_OFFSET_M * direction, end
+
+
+def _door_on_hallway(g: nx.Graph, d: dict, segments: dict, cuts: dict, did: str, where: dict) -> tuple[np.ndarray, str]:
+    """A door along a hallway (``"hallway"``, ``"at"`` metres from its first place, ``"side"``): its position,
+    beside the track, and the junction it branches off (an end of the segment, or one added to ``cuts``)."""
+    h = d.get("hallway")
+    if not (isinstance(h, list) and len(h) == 2 and all(isinstance(e, str) for e in h)):
+        raise MapError('door needs "hallway": ["PLACE", "PLACE"] and "at", or "end": "PLACE"', **where)
+    key = frozenset(h)
+    if key not in segments:
+        raise MapError(f"door not on a hallway: no hallway {h[0]}-{h[1]}", **where)
+    a, b = h
+    at = _number(d.get("at"), "at", where)
+    length = float(np.linalg.norm(_xy(g, b) - _xy(g, a)))
+    if not -1e-9 <= at <= length + 1e-9:
+        raise MapError(f"door not on a hallway: at={at:g} is outside 0..{length:g} m", **where)
+    side = d.get("side")
+    if side not in ("left", "right"):
+        raise MapError(f'side must be "left" or "right", got {side!r}', **where)
+    direction = _unit(_xy(g, b) - _xy(g, a))
+    normal = np.array([-direction[1], direction[0]]) * (1 if side == "left" else -1)
+    track = _xy(g, a) + at * direction
+    if at <= 1e-9:
+        junction = a
+    elif at >= length - 1e-9:
+        junction = b
+    else:
+        # distance measured from the segment's canonical first end, so "a"/"b" order does not matter
+        u, _ = segments[key]
+        t = float(np.linalg.norm(track - _xy(g, u)))
+        junction = _junction_for(cuts[key], t, f"J.{did}")
+    return track + DOOR_OFFSET_M * normal, junction
+
+
+def _add_track(g: nx.Graph, segments: dict, cuts: dict) -> None:
+    """The hallway edges: each segment split at its junctions (added as places of kind ``junction``), in order."""
     for key, (u, v) in segments.items():
         chain = [u]
         start = _xy(g, u)
@@ -308,23 +351,22 @@ def _floor_from_json(doc: Any, path: Path | None) -> Map:
         for p, q in zip(chain, chain[1:]):
             g.add_edge(p, q, kind="hallway", length=float(np.linalg.norm(_xy(g, q) - _xy(g, p))))
 
-    for did, office, x, y, junction in doors:
-        g.add_node(did, kind="door", office=office, x=float(x), y=float(y))
-        g.add_edge(junction, did, kind="door", length=DOOR_OFFSET_M)
 
-    objects = []
-    for i, o in enumerate(doc.get("objects", [])):
+def _parse_objects(objects: list, src: str | None) -> tuple[MapObject, ...]:
+    """The optional ``"objects"``: each a :class:`MapObject` (label, x, y)."""
+    out = []
+    for i, o in enumerate(objects):
         where = {"path": src, "element": f"objects[{i}]"}
         if not isinstance(o, dict):
             raise MapError("expected an object", **where)
-        objects.append(
+        out.append(
             MapObject(
                 label=_string(o.get("label"), "label", where),
                 x=_number(o.get("x"), "x", where),
                 y=_number(o.get("y"), "y", where),
             )
         )
-    return Map(name=name, graph=g, objects=tuple(objects), source=src)
+    return tuple(out)
 
 
 def _xy(g: nx.Graph, n: str) -> np.ndarray:
