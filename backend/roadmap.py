@@ -220,25 +220,42 @@ def skeleton_roadmap(
     pixels = sk.graph["pixels"]
     node_of, chains = _trace_branches(sk)
     degree = dict(sk.degree())
-    # prune spurs: branches from an end pixel to a junction, shorter than min_spur
     if min_spur > 0:
-        kept = []
-        for chain in chains:
-            ends = degree[chain[0]], degree[chain[-1]]
-            length = _chain_lengths(pixels[chain])[-1] * resolution
-            if length < min_spur and min(ends) <= 1 and max(ends) >= 3:
-                continue
-            kept.append(chain)
-        chains = kept
-
+        chains = _prune_spurs(chains, degree, pixels, resolution, min_spur)
     road = nx.Graph()
+    group_node = _key_nodes(road, node_of, chains, degree, pixels)
+    for chain in chains:
+        _add_branch(road, free, chain, group_node, node_of, pixels, resolution, spacing)
+    if min_edge > 0:
+        road = _merge_close_nodes(road, free, min_edge / resolution)
+    _finish(road, resolution)
+    return road
 
-    def add_node(cell) -> int:
-        n = len(road)
-        road.add_node(n, cell=(int(cell[0]), int(cell[1])))
-        return n
 
-    # one node per key-pixel group, at the group's pixel nearest its mean
+def _prune_spurs(
+    chains: list[list[int]], degree: dict, pixels: np.ndarray, resolution: float, min_spur: float
+) -> list[list[int]]:
+    """The chains without the spurs: branches from an end pixel to a junction, shorter than ``min_spur`` metres."""
+    kept = []
+    for chain in chains:
+        ends = degree[chain[0]], degree[chain[-1]]
+        length = _chain_lengths(pixels[chain])[-1] * resolution
+        if length < min_spur and min(ends) <= 1 and max(ends) >= 3:
+            continue
+        kept.append(chain)
+    return kept
+
+
+def _add_node(road: nx.Graph, cell) -> int:
+    """Add a node at ``cell`` (numbered in order of addition); its id."""
+    n = len(road)
+    road.add_node(n, cell=(int(cell[0]), int(cell[1])))
+    return n
+
+
+def _key_nodes(road: nx.Graph, node_of: dict, chains: list[list[int]], degree: dict, pixels: np.ndarray) -> dict:
+    """One node per key-pixel group that a chain ends in (and per isolated pixel), at the group's pixel nearest its
+    mean: ``{group: node}``."""
     used = {node_of[c[0]] for c in chains} | {node_of[c[-1]] for c in chains}
     used |= {node_of[p] for p, d in degree.items() if d == 0}  # isolated pixels: a node each
     members_of: dict[int, list[int]] = {}
@@ -249,36 +266,51 @@ def skeleton_roadmap(
         members = sorted(members_of[group])
         pts = pixels[members]
         best = members[int(np.argmin(np.hypot(*(pts - pts.mean(axis=0)).T)))]
-        group_node[group] = add_node(pixels[best])
+        group_node[group] = _add_node(road, pixels[best])
+    return group_node
 
-    def link(a: int, b: int, chain_pixels: np.ndarray) -> None:
-        """Join nodes a and b, whose chain is ``chain_pixels``; split the chain until each segment is free."""
-        ca, cb = road.nodes[a]["cell"], road.nodes[b]["cell"]
-        if len(chain_pixels) <= 2 or segment_free(free, ca, cb):
-            if a != b:
-                road.add_edge(a, b)
-            return
-        mid = len(chain_pixels) // 2
-        m = add_node(chain_pixels[mid])
-        link(a, m, chain_pixels[: mid + 1])
-        link(m, b, chain_pixels[mid:])
 
-    for chain in chains:
-        a, b = group_node[node_of[chain[0]]], group_node[node_of[chain[-1]]]
-        pts = np.vstack([[road.nodes[a]["cell"]], pixels[chain[1:-1]], [road.nodes[b]["cell"]]])
-        arc = _chain_lengths(pts) * resolution
-        parts = max(1, int(round(arc[-1] / spacing)))
-        if a == b:
-            parts = max(parts, 3)  # a loop needs intermediate nodes to be a cycle
-        cuts = [int(np.argmin(np.abs(arc - arc[-1] * k / parts))) for k in range(1, parts)]
-        cuts = sorted(set(c for c in cuts if 0 < c < len(pts) - 1))
-        nodes = [a] + [add_node(pts[c]) for c in cuts] + [b]
-        bounds = [0] + cuts + [len(pts) - 1]
-        for (u, v), (i, j) in zip(zip(nodes, nodes[1:]), zip(bounds, bounds[1:])):
-            link(u, v, pts[i : j + 1])
+def _link(road: nx.Graph, free: np.ndarray, a: int, b: int, chain_pixels: np.ndarray) -> None:
+    """Join nodes a and b, whose chain is ``chain_pixels``; split the chain until each segment is free."""
+    ca, cb = road.nodes[a]["cell"], road.nodes[b]["cell"]
+    if len(chain_pixels) <= 2 or segment_free(free, ca, cb):
+        if a != b:
+            road.add_edge(a, b)
+        return
+    mid = len(chain_pixels) // 2
+    m = _add_node(road, chain_pixels[mid])
+    _link(road, free, a, m, chain_pixels[: mid + 1])
+    _link(road, free, m, b, chain_pixels[mid:])
 
-    if min_edge > 0:
-        road = _merge_close_nodes(road, free, min_edge / resolution)
+
+def _add_branch(
+    road: nx.Graph,
+    free: np.ndarray,
+    chain: list[int],
+    group_node: dict,
+    node_of: dict,
+    pixels: np.ndarray,
+    resolution: float,
+    spacing: float,
+) -> None:
+    """One branch: nodes about every ``spacing`` metres along its chain (at least two inside a loop), each pair of
+    consecutive nodes linked (:func:`_link`)."""
+    a, b = group_node[node_of[chain[0]]], group_node[node_of[chain[-1]]]
+    pts = np.vstack([[road.nodes[a]["cell"]], pixels[chain[1:-1]], [road.nodes[b]["cell"]]])
+    arc = _chain_lengths(pts) * resolution
+    parts = max(1, int(round(arc[-1] / spacing)))
+    if a == b:
+        parts = max(parts, 3)  # a loop needs intermediate nodes to be a cycle
+    cuts = [int(np.argmin(np.abs(arc - arc[-1] * k / parts))) for k in range(1, parts)]
+    cuts = sorted(set(c for c in cuts if 0 < c < len(pts) - 1))
+    nodes = [a] + [_add_node(road, pts[c]) for c in cuts] + [b]
+    bounds = [0] + cuts + [len(pts) - 1]
+    for (u, v), (i, j) in zip(zip(nodes, nodes[1:]), zip(bounds, bounds[1:])):
+        _link(road, free, u, v, pts[i : j + 1])
+
+
+def _finish(road: nx.Graph, resolution: float) -> None:
+    """Positions in metres, edge lengths and kinds, and node kinds by final degree."""
     for n, cell in road.nodes(data="cell"):
         road.nodes[n]["x"] = cell[0] * resolution
         road.nodes[n]["y"] = cell[1] * resolution
@@ -289,4 +321,3 @@ def skeleton_roadmap(
         )
     for n, d in road.degree():
         road.nodes[n]["kind"] = "junction" if d >= 3 else "end" if d <= 1 else "waypoint"
-    return road
