@@ -64,8 +64,8 @@ def run_fold(
 
     With ``actions="grounded"`` (a CRF front end and the training ``maps``) the lexicon and the re-ranker are
     learned from ``train`` too (their design chosen on it, ``design="inner"``), and the ``crf+grounded`` row is
-    added. Start poses are tried in :func:`~routekit.backend.sail_protocol.start_order`. ``prepared`` (``model``, ``lexicon``, ``reranker``,
-    ``record``) is that training done already on ``train`` (:func:`_grounded_folds`).
+    added. Start poses are tried in :func:`~routekit.backend.sail_protocol.start_order`. ``prepared`` (``model``,
+    ``lexicon``, ``reranker``, ``record``) is that training done already on ``train`` (:func:`_grounded_folds`).
     """
     if prepared is not None:
         model = prepared["model"]

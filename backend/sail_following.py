@@ -48,7 +48,8 @@ def follow_item(
 
     Each sentence is tagged on its own (the chunker was trained on single sentences) and decoded from the pose
     the previous sentence ended in; with several start poses each decoder keeps its best, ties and the rows that
-    have no score (standing still, plain labels) taking the first in ``starts`` (:func:`~routekit.backend.sail_protocol.start_order`).
+    have no score (standing still, plain labels) taking the first in ``starts``
+    (:func:`~routekit.backend.sail_protocol.start_order`).
     """
     tag_lists, feats = _tag(model, item.sentences)
     labels = [lab for tags in tag_lists for lab in chunk_labels(tags)]

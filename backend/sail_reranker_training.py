@@ -154,9 +154,10 @@ def inner_selection(
     Inner folds: each training map V is validated on by a model learned from the other training map(s) R alone --
     its lexicon from R, its CRF trained on R (``cross[V]``, the same decoding the outer re-ranker trains on), its
     re-ranker trained on R's sentences decoded cross-fitted within R (two halves by paragraph, each decoded by a
-    CRF trained on the other; ``halves[R]`` when given, as :func:`half_decode` makes it). The score of a design is the mean over the inner folds of V's single-sentence
-    full-pose accuracy; the best wins, ties going to the earlier candidate (:data:`INNER_LEXICONS`,
-    :data:`INNER_DROPPED`, :data:`INNER_EPOCHS`, each listing the fixed design first).
+    CRF trained on the other; ``halves[R]`` when given, as :func:`half_decode` makes it). The score of a design is
+    the mean over the inner folds of V's single-sentence full-pose accuracy; the best wins, ties going to the
+    earlier candidate (:data:`INNER_LEXICONS`, :data:`INNER_DROPPED`, :data:`INNER_EPOCHS`, each listing the fixed
+    design first).
     """
     train_maps = sorted({e.map for e in train})
     scores: dict[tuple, list[float]] = {}
