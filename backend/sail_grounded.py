@@ -23,7 +23,7 @@ scores it sees are those of unseen sentences; the grounding uses the fold's lexi
 maps); the test map is never seen. The weights start at the CRF alone
 (``w_0 = 1``, the rest 0), so without evidence the choice is the exact decoder's. A paragraph sums the scores of
 its sentences, each decoded from where the previous one ended, and follows the path of highest total (an exact
-search over poses in :func:`routekit.backend.sail_eval._follow_grounded`). The exact decoder itself is unchanged:
+search over poses in :func:`routekit.backend.sail_following.follow_grounded`). The exact decoder itself is unchanged:
 its candidates are the legal labellings it proves best, and the re-ranker only chooses among legal labellings.
 """
 
