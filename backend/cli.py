@@ -139,8 +139,9 @@ def _cmd_show_stata(args) -> int:
     import networkx as nx
     import numpy as np
 
-    from .stata_floor import draw_stata_map, load_stata_map
-    from .stata_places import place_graph
+    from .stata.floor_map import load_stata_map
+    from .stata.map_figure import draw_stata_map
+    from .stata.places import place_graph
 
     if args.map or args.instruction or args.corpus:
         raise UsageError("--stata draws a floor directory: give no map file, --corpus or --instruction with it")

@@ -5,7 +5,7 @@ From the robot's pose, with the semantic map M:
 * **path actions**: the shortest known path (by length) from the current place to each *target*: every frontier
   place and every other known place the environment allows as a target, judged on M (office: not the junctions
   where a door branches off; SAIL: every place; Stata: a place of the place graph once M shows what makes it one,
-  :meth:`routekit.follow.stata_environment.StataEnvironment.is_target`) -- the frontier targets explore, the others backtrack. The robot ends facing
+  :meth:`routekit.follow.stata.environment.StataEnvironment.is_target`) -- the frontier targets explore, the others backtrack. The robot ends facing
   along the path's last edge.
 * **turn actions** (the robot has a heading): turning in place to each other heading the environment allows
   (office: towards each neighbour; SAIL: the three other grid headings). Their move is empty; they enter A_s like

@@ -1,5 +1,5 @@
 """``routekit policy train|eval|show``: the imitation-learning paper's DAgger policy on the office floors, SAIL and
-Stata-style floor directories (``--env stata --data DIR``, :mod:`routekit.follow.stata_evaluation`)."""
+Stata-style floor directories (``--env stata --data DIR``, :mod:`routekit.follow.stata.evaluation`)."""
 
 from __future__ import annotations
 
@@ -36,17 +36,17 @@ def _training(args):
 
 def _stata_training(args):
     """A floor's environment and all its directions with gold SDCs and expert sub-goals."""
-    from routekit.segment.stata import load_stata_floor
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
-    from .stata_environment import stata_environment, stata_episodes
-    from .stata_evaluation import gold_annotator
+    from .stata.environment import stata_environment, stata_episodes
 
     floor = load_stata_floor(_floor_dir(args))  # first: a map-only floor is refused before the map is built
     env = stata_environment(_floor_dir(args))
     gold = floor.annotations[gold_annotator(floor)]
     if args.stata_expert == "decoder":
-        from .stata_global import decoder_episodes, space_of, train_decoder
-        from .stata_receding import DecoderPlanner, with_planner
+        from .stata.planner import DecoderPlanner, decoder_episodes, with_planner
+        from .stata.space_cache import space_of
+        from .stata.training import train_decoder
 
         space = space_of(env)
         decoder, _, inner = train_decoder(space, floor, gold, sorted(gold), receding=True)
@@ -61,9 +61,9 @@ def _planned_envs(envs: dict, policy) -> dict:
         return envs
     from routekit.segment.plumbing.errors import ModelError
 
-    from .stata_decoder import GlobalDecoder
-    from .stata_global import space_of
-    from .stata_receding import DecoderPlanner, with_planner
+    from .stata.decoder import GlobalDecoder
+    from .stata.planner import DecoderPlanner, with_planner
+    from .stata.space_cache import space_of
 
     try:
         decoder = GlobalDecoder.from_json(policy.planner["decoder"])
@@ -84,11 +84,10 @@ def _planner_doc(envs: dict):
 def _tagger_doc(args) -> dict:
     """The SDC tagger a Stata policy file carries (:attr:`routekit.follow.policy.LinearPolicy.tagger`): trained on
     the gold SDCs of every annotated direction of the training floor, as the decoder model file's
-    (:func:`routekit.follow.stata_model.train_model`)."""
-    from routekit.segment.stata import load_stata_floor
+    (:func:`routekit.follow.stata.model_training.train_model`)."""
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
-    from .stata_evaluation import gold_annotator
-    from .stata_global import fold_tagger
+    from .stata.training import fold_tagger
 
     floor = load_stata_floor(_floor_dir(args))
     annotator = gold_annotator(floor)
@@ -118,7 +117,7 @@ def _stata_model_episodes(args, tagger, cuts: str = "goal"):
     annotations."""
     from routekit.segment.stata import load_stata_floor
 
-    from .stata_environment import stata_environment, stata_episodes
+    from .stata.environment import stata_environment, stata_episodes
 
     floor = load_stata_floor(_floor_dir(args), annotations=False)
     env = stata_environment(_floor_dir(args))
@@ -182,7 +181,7 @@ def _trainer_params(args, *, inner: bool = False) -> dict:
     learner = getattr(args, "learner", None)
     params["learner"] = learner or ("softmax" if args.env == "stata" else "subgradient")
     if args.env == "stata":
-        from .stata_evaluation import STATA_MAX_SDC_STEPS, STATA_MAX_STEPS
+        from .stata.expert_reach import STATA_MAX_SDC_STEPS, STATA_MAX_STEPS
 
         params["max_steps"] = STATA_MAX_STEPS
         params["max_sdc_steps"] = STATA_MAX_SDC_STEPS
@@ -245,12 +244,12 @@ def _cmd_train(args) -> int:
 
 
 GLOBAL_DECODER = "global-decoder"
-"""``policy train --config``'s value for the known-map decoder (:mod:`routekit.follow.stata_model`)."""
+"""``policy train --config``'s value for the known-map decoder (:mod:`routekit.follow.stata.model_file`)."""
 
 
 def _train_decoder_model(args) -> int:
     """``policy train --env stata --config global-decoder``: the decoder model file (:func:`routekit.follow
-    .stata_model.train_model`; the tagger on every ``--data`` floor, the decoder on the first)."""
+    .stata.model_training.train_model`; the tagger on every ``--data`` floor, the decoder on the first)."""
     if args.env != "stata":
         raise UsageError(
             "--config global-decoder trains the known-map decoder of Stata-style floors: give --env stata --data DIR"
@@ -259,7 +258,8 @@ def _train_decoder_model(args) -> int:
         raise UsageError(
             "--config global-decoder needs --data DIR (a Stata-style floor directory; give it again for more floors)"
         )
-    from .stata_model import save_model, train_model
+    from .stata.model_file import save_model
+    from .stata.model_training import train_model
 
     model = train_model(args.data, progress=not args.quiet)
     save_model(model, args.output)
@@ -277,17 +277,18 @@ def _train_decoder_model(args) -> int:
 
 def _eval_decoder_model(args) -> int:
     """``policy eval --env stata --model DECODER-MODEL``: the model's rows on every annotated direction of the
-    floor (:func:`routekit.follow.stata_model.evaluate_model`; nothing trained)."""
+    floor (:func:`routekit.follow.stata.model_evaluation.evaluate_model`; nothing trained)."""
     from routekit.segment.stata import load_stata_floor
 
-    from .stata_model import format_model_table, model_from_document, read_model_document
+    from .stata.model_evaluation import format_model_table
+    from .stata.model_file import model_from_document, read_model_document
 
     if args.env != "stata":
         raise UsageError(f"--model is a Stata decoder model: give --env stata, not --env {args.env}")
     doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
     floor = load_stata_floor(_floor_dir(args))
-    from .stata_environment import stata_environment
-    from .stata_model import evaluate_model
+    from .stata.environment import stata_environment
+    from .stata.model_evaluation import evaluate_model
 
     model = model_from_document(doc, args.model)
     env = stata_environment(_floor_dir(args))
@@ -314,7 +315,7 @@ def _eval_decoder_model(args) -> int:
 
 def _cmd_eval(args) -> int:
     if args.model:
-        from .stata_model import model_kind
+        from .stata.model_file import model_kind
 
         if model_kind(args.model) == "decoder":
             return _eval_decoder_model(args)
@@ -371,7 +372,9 @@ def _cmd_eval(args) -> int:
             ],
         }
         if stata is not None:
-            from .stata_evaluation import corpus_profile, follower_ceiling, route_breakdown, within_fractions
+            from .stata.corpus_profile import corpus_profile
+            from .stata.criteria import within_fractions
+            from .stata.environment import follower_ceiling, route_breakdown
 
             floor, indices = stata["floor"], stata["indices"]
             result["data"] = str(args.data)
@@ -387,7 +390,8 @@ def _cmd_eval(args) -> int:
         configs = args.configs.split(",") if args.configs else None
         kwargs = {"configs": configs} if configs else {}
         if args.env == "stata":
-            from .stata_evaluation import evaluate_stata
+            from .stata.evaluation import evaluate_stata
+            from .stata.protocol import StataProtocol
 
             result = evaluate_stata(
                 _floor_dir(args),
@@ -396,7 +400,7 @@ def _cmd_eval(args) -> int:
                 progress=not args.quiet,
                 split_rounds=args.split_rounds,
                 cuts=args.stata_expert,
-                protocol=args.protocol,
+                protocol=StataProtocol(args.protocol),
                 predictions=bool(args.predictions),
                 **_trainer_params(args),
                 **kwargs,
@@ -466,15 +470,17 @@ def _cmd_decode(args) -> int:
 
     doc = None
     if args.model:
-        from .stata_model import read_model_document
+        from .stata.model_file import read_model_document
 
         doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
     floor = load_stata_floor(_floor_dir(args))  # a bad floor directory is reported before the decoder is imported
+    from routekit.segment.stata import gold_annotator
+
     from .draw import draw_decoded
-    from .stata_environment import route_name, stata_environment
-    from .stata_evaluation import gold_annotator
-    from .stata_global import fold_tagger, space_of, train_decoder
-    from .stata_model import cached_space, decoded_json
+    from .stata.environment import route_name, stata_environment
+    from .stata.space_cache import cached_space, space_of
+    from .stata.training import fold_tagger, train_decoder
+    from .stata.typed_sentence import decoded_json
 
     env = stata_environment(_floor_dir(args))
     gold = floor.annotations[gold_annotator(floor)]
@@ -489,7 +495,7 @@ def _cmd_decode(args) -> int:
     d = floor.directions[number]
     space = space_of(env) if doc is None else cached_space(env)
     if doc is not None:
-        from .stata_model import model_from_document
+        from .stata.model_file import model_from_document
 
         model = model_from_document(doc, args.model)
         decoder, chosen, tagger = model.decoder, model.settings.get("epochs"), model.tagger
@@ -548,11 +554,13 @@ def _decode_text(args) -> int:
         raise UsageError("--text needs --model FILE (`policy train --env stata --config global-decoder` writes one)")
     if args.start is None:
         raise UsageError("--text needs --start REGION (the region of the floor's map/regions.tag it starts from)")
-    from .stata_model import read_model_document
+    from .stata.model_file import read_model_document
 
     doc = read_model_document(args.model)  # a bad model file is reported before the decoder is imported
-    from .stata_environment import stata_environment
-    from .stata_model import cached_space, check_region, decode_text, decoded_json, model_from_document
+    from .stata.environment import stata_environment
+    from .stata.model_file import model_from_document
+    from .stata.space_cache import cached_space
+    from .stata.typed_sentence import check_region, decode_text, decoded_json
 
     env = stata_environment(_floor_dir(args))
     check_region(env, args.start)
@@ -600,7 +608,7 @@ def _cmd_show(args) -> int:
     from routekit.segment.plumbing.errors import CorpusError
 
     from .policy import LinearPolicy
-    from .stata_model import model_kind
+    from .stata.model_file import model_kind
 
     if model_kind(args.model) == "decoder":
         raise UsageError(f"{args.model} is a decoder model file: `policy decode --model FILE` draws its decodes")
@@ -610,10 +618,9 @@ def _cmd_show(args) -> int:
     from .draw import draw_rollout
 
     if args.env == "stata":  # no training: the saved planner (if any), the directions' gold SDCs
-        from routekit.segment.stata import load_stata_floor
+        from routekit.segment.stata import gold_annotator, load_stata_floor
 
-        from .stata_environment import stata_environment, stata_episodes
-        from .stata_evaluation import gold_annotator
+        from .stata.environment import stata_environment, stata_episodes
 
         env = stata_environment(_floor_dir(args))
         floor = load_stata_floor(_floor_dir(args))
@@ -809,6 +816,8 @@ def _common(p, *, several_data: bool = False) -> None:
 
 def register(sub) -> None:
     """Add the ``policy`` command group."""
+    from .stata.protocol import StataProtocol
+
     pp = sub.add_parser("policy", help="direction following in unknown maps (DAgger policy, imitation-learning paper)")
     psub = pp.add_subparsers(dest="policy_command", metavar="SUBCOMMAND")
     psub.required = True
@@ -870,8 +879,8 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--protocol",
-        choices=("start-split", "leave-one-route-out", "unseen-regions"),
-        default="start-split",
+        choices=[p.value for p in StataProtocol],
+        default=StataProtocol.START_SPLIT.value,
         help="stata: the paper's start split (default), each route held out in turn, or each route held "
         "out with every route that shares a region with it (the transfer proxy)",
     )

@@ -470,12 +470,12 @@ def draw_decoded(
     grounded: Sequence[Sequence[int]] | None = None,
     start_region: str | None = None,
 ) -> Path:
-    """Draw a direction decoded over the known map (:class:`routekit.follow.stata_decoder.Decoded`) on a Stata
+    """Draw a direction decoded over the known map (:class:`routekit.follow.stata.viterbi.Decoded`) on a Stata
     floor: the occupancy grid in metres, the start region (``start_region``) and the goal region (``goal``; None
     for a typed sentence, which has none) as their polygons, each SDC's segment in its own colour, every SDC's end
     marked and numbered (SDCs that stay are listed with "(stays)"; ends at one place share a label, "2, 3"), the
     objects each SDC's landmark grounds on (``grounded``: per SDC, indices into ``env.floor.objects``, as
-    :meth:`~routekit.follow.stata_decoder.GlobalDecoder.grounded_objects` gives them) as squares in the SDC's colour
+    :meth:`~routekit.follow.stata.decoder.GlobalDecoder.grounded_objects` gives them) as squares in the SDC's colour
     with their names, and the start with its heading. With a goal the title says whether the end is within the
     success radius of the goal region, and how far it is. Labels are placed where they overlap nothing drawn
     (:func:`routekit.backend.draw.place_labels`)."""

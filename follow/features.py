@@ -44,7 +44,7 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`)
 ``similarity_x_landmark`` -- exact and Wu-Palmer similarity times ``lm_at_end``, ``lm_past``, ``lm_through``,
     ``lm_towards`` and ``lm_d_end``: "turning right *and* seeing the elevator".
 ``decoder`` -- a known-map planner's advice, where the environment has one (``env.planner``, a Stata floor's
-    :class:`routekit.follow.stata_receding.DecoderPlanner`; 0 elsewhere): ``dec_end`` (the action ends -- STOP
+    :class:`routekit.follow.stata.planner.DecoderPlanner`; 0 elsewhere): ``dec_end`` (the action ends -- STOP
     and turns: stays -- at the place where the receding-horizon decode of the remaining SDCs over the perceived
     map ends the current SDC) and ``dec_toward`` (metres along the known graph the action gains towards that
     place, / unit, clipped at 3). Filled by :func:`routekit.follow.rollout.follow_dir`.
@@ -249,8 +249,8 @@ _side = relative_side  # ahead / left / right / behind, the side rule of the off
 
 def _door_sides(env, node: str, heading: float, door_xy: dict) -> list[str]:
     """Side (``left`` / ``right`` / ``ahead``) of each door object at a door place for a walker facing
-    ``heading`` there (:func:`routekit.backend.stata_places.side_of`); empty when the place has no door."""
-    from routekit.backend.stata_places import side_of
+    ``heading`` there (:func:`routekit.backend.stata.places.side_of`); empty when the place has no door."""
+    from routekit.backend.stata.places import side_of
 
     x, y = env.position(node)
     return [side_of(heading, dx - x, dy - y) for dx, dy in door_xy.get(node, ())]

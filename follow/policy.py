@@ -16,7 +16,7 @@ Fig. 4's iteration index), so the step keeps decaying across rounds. Blocks are 
 
 Policy files are JSON: ``{"format": "routekit-policy", "version": 1, "env", "feature_names", "features",
 "weights", "params", "sha256"}`` (Stata policies also ``"planner"``: the global decoder their ``decoder`` features
-read, :meth:`routekit.follow.stata_decoder.GlobalDecoder.to_json`, and its unknown-SDC cost; and ``"tagger"``: the
+read, :meth:`routekit.follow.stata.decoder.GlobalDecoder.to_json`, and its unknown-SDC cost; and ``"tagger"``: the
 SDC tagger that gives the test directions' SDCs, ``{"crf": base64 of its CRF model file
 (:meth:`routekit.segment.sdc_tagger.SdcTagger.to_base64`), "floor", "directions", "gold_annotator"}``, what it was
 trained on), the hash over the canonical JSON of everything else, the tagger included; a missing, truncated,

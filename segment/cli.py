@@ -616,27 +616,13 @@ def _cmd_conll(args) -> int:
     return 0
 
 
-def _gold_annotator(floor, name: str | None) -> str:
-    from .plumbing.errors import DataDirError
-
-    humans = [a for a in sorted(floor.annotations) if a != "crf_chunker"]
-    if name is None:
-        name = "stefie10" if "stefie10" in humans else (humans[0] if humans else None)
-    if name not in floor.annotations:
-        raise DataDirError(
-            f"no annotations by {name!r} (found: {', '.join(sorted(floor.annotations)) or 'none'})",
-            path=floor.path / "annotations",
-        )
-    return name
-
-
 def _cmd_sdc_train(args) -> int:
-    from .stata import load_stata_floor
+    from .stata import gold_annotator, load_stata_floor
 
     floor = load_stata_floor(args.data)  # a bad floor directory is reported before scikit-learn is imported
     from .sdc_tagger import SdcTagger
 
-    gold = _gold_annotator(floor, args.annotator)
+    gold = gold_annotator(floor, args.annotator)
     idx = floor.annotated_by(gold)
     print(f"training the SDC tagger on {len(idx)} directions annotated by {gold}", file=sys.stderr)
     tagger = SdcTagger().fit([list(floor.directions[i].tokens) for i in idx], [floor.annotations[gold][i] for i in idx])
@@ -646,7 +632,7 @@ def _cmd_sdc_train(args) -> int:
 
 
 def _cmd_sdc_eval(args) -> int:
-    from .stata import load_stata_floor
+    from .stata import gold_annotator, load_stata_floor
 
     floor = load_stata_floor(args.data)  # a bad floor directory is reported before scikit-learn is imported
     if args.model:
@@ -656,7 +642,7 @@ def _cmd_sdc_eval(args) -> int:
     from .sdc import RuleSdcExtractor, group_fields, score_sdcs, spans_from_tags
     from .sdc_tagger import SdcTagger, cross_validate_sdcs
 
-    gold_name = _gold_annotator(floor, args.annotator)
+    gold_name = gold_annotator(floor, args.annotator)
     gold = floor.annotations[gold_name]
     idx = floor.annotated_by(gold_name)
     toks = [list(floor.directions[i].tokens) for i in idx]

@@ -1,13 +1,20 @@
 """A Stata-style floor directory (Kollar, Tellex, Roy & Roy 2010): directions and annotators' SDCs.
 
-Layout (any floor laid out the same way): ``directions.csv`` with header ``Timestamp, Which Subject?, Which
-Floor?`` then route columns ``R<start> to R<goal>`` and one row per subject; ``annotations/<annotator>/
-subject_row_KK.xml`` with the SDCs of data row KK (0-based), one ``<instruction>`` per route column, each
-``<annotation>`` holding ``<verb>``, ``<spatialRelation>``, ``<landmark>``, ``<figure>`` as character spans
-(``start == end``, usually both 0: empty); and ``map/occupancy.cmf.gz``, ``map/objects.tag``, ``map/regions.tag`` (required
-to be present; the SDC work does not read them). A *map-only* floor has ``map/`` and no ``directions.csv``: what
-needs only the map (:func:`routekit.backend.stata_floor.load_stata_map`) reads it, and :func:`load_stata_floor`
-refuses it in one line naming the missing ``directions.csv`` (:func:`check_floor_dir`).
+Layout (any floor laid out the same way): ``directions.csv`` with header ``Timestamp, Which Subject?, Which Floor?``
+then route columns ``R<start> to R<goal>`` and one row per subject; ``annotations/<annotator>/subject_row_KK.xml`` with
+the SDCs of data row KK (0-based), one ``<instruction>`` per route column, each ``<annotation>`` holding ``<verb>``,
+``<spatialRelation>``, ``<landmark>``, ``<figure>`` as character spans (``start == end``, usually both 0: empty); and
+``map/occupancy.cmf.gz``, ``map/objects.tag``, ``map/regions.tag`` (required to be present; the SDC work does not read
+them). A *map-only* floor has ``map/`` and no ``directions.csv``: what needs only the map
+(:func:`routekit.backend.stata.floor_map.load_stata_map`) reads it, and :func:`load_stata_floor` refuses it in one line
+naming the missing ``directions.csv`` (:func:`check_floor_dir`).
+
+This module is the floor's *text* side and stays in ``routekit.segment``: ``routekit sdc train|eval``
+(:mod:`routekit.segment.cli`) read the directions and SDC annotations, and segment imports neither backend nor follow
+(the layering ``segment <- backend <- follow``). The *map* side -- occupancy grid, roadmap, objects, regions, places --
+is :mod:`routekit.backend.stata`, which reads this module (the directions' routes); here the map files are only
+required to be present (:data:`MAP_FILES`, :func:`check_floor_dir`). :func:`gold_annotator` is the one rule for
+whose SDCs are gold, read by segment's commands and the follower's evaluations alike.
 
 Character spans become token spans of routekit's tokenizer: a span covers every token it overlaps, after its
 own leading and trailing white space is dropped; a span that starts or ends inside a token is *snapped* outward
@@ -28,11 +35,25 @@ from .plumbing.errors import DataDirError
 from .sdc import FIELDS, Sdc, Span
 from .tokenize import tokenize_with_offsets
 
-__all__ = ["Direction", "StataFloor", "load_stata_floor", "check_floor_dir", "REQUIRED_FILES", "MAP_FILES"]
+__all__ = [
+    "Direction",
+    "StataFloor",
+    "load_stata_floor",
+    "check_floor_dir",
+    "gold_annotator",
+    "REQUIRED_FILES",
+    "MAP_FILES",
+    "GOLD_ANNOTATOR",
+    "MACHINE_ANNOTATOR",
+]
 
 MAP_FILES = ("map/occupancy.cmf.gz", "map/objects.tag", "map/regions.tag")
 """What a floor directory needs for its map alone (a map-only floor has these and no ``directions.csv``)."""
 REQUIRED_FILES = ("directions.csv", *MAP_FILES)
+GOLD_ANNOTATOR = "stefie10"
+"""The human annotator whose SDCs are gold when a floor has them (:func:`gold_annotator`)."""
+MACHINE_ANNOTATOR = "crf_chunker"
+"""The annotations a chunker wrote, never gold."""
 _ROUTE = re.compile(r"^\s*R(\d+)\s+to\s+R(\d+)\s*$")
 _XML_FIELDS = {"verb": "verb", "spatialRelation": "spatial_relation", "landmark": "landmark", "figure": "figure"}
 
@@ -127,6 +148,26 @@ def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
         malformed or has spans outside its direction; the error names the file and element.
     """
     path = check_floor_dir(path, directions=True)
+    floor, directions = _read_directions(path)
+    by_cell = {(d.row, d.route): d for d in directions}
+    sdcs_of: dict[str, dict[int, list[Sdc]]] = {}
+    snapped: dict[str, int] = {}
+    counted: dict[str, int] = {}
+    folder = path / "annotations"
+    for ann_dir in sorted(p for p in folder.iterdir() if p.is_dir()) if annotations and folder.is_dir() else []:
+        name = ann_dir.name
+        sdcs_of[name], snapped[name], counted[name] = {}, 0, 0
+        for file in sorted(ann_dir.glob("subject_row_*.xml")):
+            row = int(re.search(r"subject_row_(\d+)\.xml$", file.name).group(1))
+            for d, sdcs, n, moved in _read_session(file, row, by_cell):
+                sdcs_of[name][d.index] = sdcs
+                counted[name] += n
+                snapped[name] += moved
+    return StataFloor(path, floor, directions, sdcs_of, snapped, counted)
+
+
+def _read_directions(path: Path) -> tuple[str, list[Direction]]:
+    """``(floor name, directions)`` of ``directions.csv``: one direction per subject row and route column."""
     csv_path = path / "directions.csv"
     try:
         with open(csv_path, newline="", encoding="utf-8") as fh:
@@ -162,56 +203,77 @@ def load_stata_floor(path, *, annotations: bool = True) -> StataFloor:
                     tuple(o for _, o in toks),
                 )
             )
-    by_cell = {(d.row, d.route): d for d in directions}
-    sdcs_of: dict[str, dict[int, list[Sdc]]] = {}
-    snapped: dict[str, int] = {}
-    counted: dict[str, int] = {}
-    folder = path / "annotations"
-    for ann_dir in sorted(p for p in folder.iterdir() if p.is_dir()) if annotations and folder.is_dir() else []:
-        name = ann_dir.name
-        sdcs_of[name], snapped[name], counted[name] = {}, 0, 0
-        for file in sorted(ann_dir.glob("subject_row_*.xml")):
-            m = re.search(r"subject_row_(\d+)\.xml$", file.name)
-            row = int(m.group(1))
-            try:
-                session = ET.parse(file).getroot()
-            except ET.ParseError as exc:
-                raise DataDirError(f"bad XML: {exc}", path=file, line=exc.position[0]) from None
-            for j, instr in enumerate(session.findall("instruction")):
-                d = by_cell.get((row, j))
-                if d is None:
-                    raise DataDirError(
-                        f"no direction for data row {row}, route column {j + 1}", path=file, element=f"instruction[{j}]"
-                    )
-                sdcs = []
-                for i, ann in enumerate(instr.findall("annotation")):
-                    spans = {}
-                    for tag, fname in _XML_FIELDS.items():
-                        el = ann.find(tag)
-                        if el is None:
-                            spans[fname] = None
-                            continue
-                        try:
-                            s, e = int(el.get("start")), int(el.get("end"))
-                        except (TypeError, ValueError):
-                            raise DataDirError(
-                                f"{tag} start/end must be integers",
-                                path=file,
-                                element=f"instruction[{j}]/annotation[{i}]",
-                            ) from None
-                        if s == e:  # (0, 0) and any other zero-length span: the field is empty
-                            spans[fname] = None
-                            continue
-                        if not 0 <= s < e <= len(d.text):
-                            raise DataDirError(
-                                f"{tag} span {s}-{e} lies outside the direction's {len(d.text)} characters",
-                                path=file,
-                                element=f"instruction[{j}]/annotation[{i}]",
-                            )
-                        span, moved = _token_span(d, s, e)
-                        spans[fname] = span
-                        counted[name] += 1
-                        snapped[name] += moved
-                    sdcs.append(Sdc(**{f: spans[f] for f in FIELDS}))
-                sdcs_of[name][d.index] = sdcs
-    return StataFloor(path, floor, directions, sdcs_of, snapped, counted)
+    return floor, directions
+
+
+def _read_session(file: Path, row: int, by_cell: dict) -> list[tuple[Direction, list[Sdc], int, int]]:
+    """One annotation file's directions: ``(direction, SDCs, spans counted, spans snapped)`` per ``<instruction>``."""
+    try:
+        session = ET.parse(file).getroot()
+    except ET.ParseError as exc:
+        raise DataDirError(f"bad XML: {exc}", path=file, line=exc.position[0]) from None
+    out = []
+    for j, instr in enumerate(session.findall("instruction")):
+        d = by_cell.get((row, j))
+        if d is None:
+            raise DataDirError(
+                f"no direction for data row {row}, route column {j + 1}", path=file, element=f"instruction[{j}]"
+            )
+        sdcs, counted, snapped = [], 0, 0
+        for i, ann in enumerate(instr.findall("annotation")):
+            spans, n, moved = _read_annotation(ann, d, file, f"instruction[{j}]/annotation[{i}]")
+            sdcs.append(Sdc(**{f: spans[f] for f in FIELDS}))
+            counted += n
+            snapped += moved
+        out.append((d, sdcs, counted, snapped))
+    return out
+
+
+def _read_annotation(ann, d: Direction, file: Path, element: str) -> tuple[dict, int, int]:
+    """One ``<annotation>``'s fields as token spans: ``(spans by field, spans counted, spans snapped)``."""
+    spans, counted, snapped = {}, 0, 0
+    for tag, fname in _XML_FIELDS.items():
+        el = ann.find(tag)
+        if el is None:
+            spans[fname] = None
+            continue
+        try:
+            s, e = int(el.get("start")), int(el.get("end"))
+        except (TypeError, ValueError):
+            raise DataDirError(f"{tag} start/end must be integers", path=file, element=element) from None
+        if s == e:  # (0, 0) and any other zero-length span: the field is empty
+            spans[fname] = None
+            continue
+        if not 0 <= s < e <= len(d.text):
+            raise DataDirError(
+                f"{tag} span {s}-{e} lies outside the direction's {len(d.text)} characters", path=file, element=element
+            )
+        span, moved = _token_span(d, s, e)
+        spans[fname] = span
+        counted += 1
+        snapped += moved
+    return spans, counted, snapped
+
+
+def gold_annotator(floor: StataFloor, name: str | None = None) -> str:
+    """The annotator whose SDCs are gold on ``floor``: ``name`` when given, else :data:`GOLD_ANNOTATOR` if present,
+    else the first human annotator by name (:data:`MACHINE_ANNOTATOR` never is). The one rule that ``routekit sdc
+    train|eval`` (``--annotator``) and the Stata follower's evaluations read.
+
+    Raises
+    ------
+    DataDirError
+        In one line: ``name`` annotated nothing on the floor (naming the annotators found), or without ``name``,
+        the floor has no human annotations.
+    """
+    if name is not None:
+        if name not in floor.annotations:
+            raise DataDirError(
+                f"no annotations by {name!r} (found: {', '.join(sorted(floor.annotations)) or 'none'})",
+                path=floor.path / "annotations",
+            )
+        return name
+    humans = [a for a in sorted(floor.annotations) if a != MACHINE_ANNOTATOR]
+    if not humans:
+        raise DataDirError("no human annotations (annotations/<annotator>/subject_row_KK.xml)", path=floor.path)
+    return GOLD_ANNOTATOR if GOLD_ANNOTATOR in humans else humans[0]

@@ -27,7 +27,7 @@ from routekit.follow.evaluation import fold_config, follow_all, random_destinati
 from routekit.follow.features import ABLATIONS, BASE_NAMES, GROUPS, FeatureSpace
 from routekit.follow.policy import LinearPolicy, choose
 from routekit.follow.rollout import follow_dir
-from routekit.follow.stata_receding import DecoderPlanner
+from routekit.follow.stata.planner import DecoderPlanner
 from routekit.segment.sdc import Sdc, Span
 
 NORTH, EAST, WEST, SOUTH = 90.0, 0.0, 180.0, 270.0
@@ -140,7 +140,7 @@ def _unknown_map_checks(watch: _Watch, env) -> None:
 def stata_world(tmp_path, monkeypatch):
     """The hand-made Stata floor of test_follow_stata.py: its directions with the goal as sub-goal for training,
     and as Table I's test directions (start heading unknown)."""
-    from routekit.follow.stata_environment import stata_environment, stata_episodes
+    from routekit.follow.stata.environment import stata_environment, stata_episodes
     from routekit.segment.stata import load_stata_floor
 
     monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
@@ -319,7 +319,7 @@ def test_sail_error_is_straight_line_grid_steps_and_success_the_full_pose(sail):
 
 
 def test_stata_within_fractions_are_closed_at_10_and_15_metres():
-    from routekit.follow.stata_evaluation import within_fractions
+    from routekit.follow.stata.criteria import within_fractions
 
     assert within_fractions([9.9, 10.0, 10.1, 15.0, 15.1]) == {"within_10m": 40.0, "within_15m": 80.0}
 
@@ -327,8 +327,8 @@ def test_stata_within_fractions_are_closed_at_10_and_15_metres():
 def test_stata_policy_and_table_criteria_agree_at_five_metres(tmp_path, monkeypatch):
     """The policy rows' success (``env.success``, used for the own-training and swapped figures) and the table's
     (``criteria``) are one criterion: 5 m from the goal region's polygon, on every node of a hand-made floor."""
-    from routekit.follow.stata_environment import stata_environment
-    from routekit.follow.stata_global import criteria
+    from routekit.follow.stata.criteria import criteria
+    from routekit.follow.stata.environment import stata_environment
 
     monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
     env = stata_environment(hand.make_floor(tmp_path / "floor"))
@@ -401,8 +401,8 @@ def test_sail_random_destination_is_uniform_over_places_and_headings(sail, monke
 def test_stata_random_destination_is_uniform_over_nodes(tmp_path, monkeypatch):
     """By hand on the hand-made floor: the share of roadmap nodes within 5 m of the goal region and their mean
     distance to it; the nodes it scores do not depend on the goal."""
-    from routekit.follow import stata_global
-    from routekit.follow.stata_environment import stata_environment
+    from routekit.follow.stata import criteria as stata_criteria
+    from routekit.follow.stata.environment import stata_environment
 
     monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))
     env = stata_environment(hand.make_floor(tmp_path / "floor"))
@@ -419,15 +419,15 @@ def test_stata_random_destination_is_uniform_over_nodes(tmp_path, monkeypatch):
         return 100.0 * float((d <= 5.0).mean()), float(d.mean())
 
     for goal in ("R1", "R2", "R3"):
-        got = stata_global.random_destination_criteria(env, [goal])
+        got = stata_criteria.random_destination_criteria(env, [goal])
         s, e = by_hand(goal)
         assert (got["success"], got["mean_error_m"], got["n"]) == pytest.approx((s, e, 1), abs=0.006)
     scored: dict = {}
-    original = stata_global.criteria
+    original = stata_criteria.criteria
     monkeypatch.setattr(
-        stata_global, "criteria", lambda env_, g, n: scored.setdefault(g, []).append(n) or original(env_, g, n)
+        stata_criteria, "criteria", lambda env_, g, n: scored.setdefault(g, []).append(n) or original(env_, g, n)
     )
-    stata_global.random_destination_criteria(env, ["R2", "R1", "R3", "R2"])
+    stata_criteria.random_destination_criteria(env, ["R2", "R1", "R3", "R2"])
     assert set(scored) == {"R1", "R2", "R3"} and all(sorted(v) == sorted(env.nodes) for v in scored.values())
 
 
@@ -557,7 +557,7 @@ def test_rollout_cost_is_the_mean_cost_of_the_chosen_actions(office):
 def test_predicted_sdcs_come_from_taggers_that_never_saw_the_subject(tmp_path):
     """Each direction's predicted SDCs come from a tagger fitted on other subjects' directions only (a recording
     factory sees what each fold is fitted on)."""
-    from routekit.follow.stata_evaluation import predicted_sdcs
+    from routekit.follow.stata.prepared import predicted_sdcs
     from routekit.segment.stata import load_stata_floor
 
     floor = load_stata_floor(hand.make_floor(tmp_path / "floor"))

@@ -222,7 +222,7 @@ def test_draw_rollout_writes_the_picture_and_closes_it(floor_c, tmp_path):
 def test_stata_rollout_with_the_goal_region_polygon(tmp_path, monkeypatch):
     from test_follow_stata import _bare_features, make_floor
 
-    from routekit.follow.stata_environment import stata_environment, stata_episodes
+    from routekit.follow.stata.environment import stata_environment, stata_episodes
     from routekit.segment.stata import load_stata_floor
 
     monkeypatch.setenv("ROUTEKIT_CACHE_DIR", str(tmp_path / "cache"))

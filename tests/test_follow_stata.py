@@ -14,19 +14,21 @@ from conftest import ROOT, shared_data, working_tree_kernel
 
 from routekit.backend.maps import Pose
 from routekit.backend.occupancy import write_carmen_map
-from routekit.backend.stata_floor import parse_tags
+from routekit.backend.stata.tags import parse_tags
 from routekit.follow.environments import Episode
 from routekit.follow.rollout import follow_dir
-from routekit.follow.stata_environment import align_sdcs, expert_path, stata_environment, stata_episodes
-from routekit.follow.stata_evaluation import (
-    ORACLE,
-    corpus_profile,
-    evaluate_stata,
+from routekit.follow.stata.corpus_profile import corpus_profile
+from routekit.follow.stata.environment import (
+    align_sdcs,
+    expert_path,
     follower_ceiling,
-    predicted_sdcs,
     route_breakdown,
-    start_split,
+    stata_environment,
+    stata_episodes,
 )
+from routekit.follow.stata.evaluation import ORACLE, evaluate_stata
+from routekit.follow.stata.prepared import predicted_sdcs
+from routekit.follow.stata.protocol import start_split
 from routekit.segment.cli import main
 from routekit.segment.stata import load_stata_floor
 
@@ -392,7 +394,7 @@ def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
 def test_table1_trains_on_the_split_and_tests_on_the_rest(floor_dir, monkeypatch):
     """Every configuration of the start split trains on the training directions only and is followed on the
     others (a recording stand-in replaces the training): a fold that saw its test items fails here."""
-    import routekit.follow.stata_evaluation as stata_evaluation
+    import routekit.follow.stata.evaluation as stata_evaluation
 
     seen = []
 
@@ -427,7 +429,7 @@ def test_per_route_breakdown_is_the_test_directions_outcomes(floor_dir, monkeypa
     """``per_route`` groups each row's test outcomes by the direction's own route: a stand-in that succeeds only
     for the first subject's directions (and everywhere with gold SDCs) must show 1 of 3 on the one test route,
     3 of 3 for the oracle row, and no training route."""
-    import routekit.follow.stata_evaluation as stata_evaluation
+    import routekit.follow.stata.evaluation as stata_evaluation
 
     floor = load_stata_floor(floor_dir)
     first = lambda e: floor.directions[int(e.id.split("/")[1])].subject == "Subject 01"  # noqa: E731
@@ -484,8 +486,9 @@ def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monk
     """Fig. 5's splits: each training sees its split's training directions only (a recording stand-in replaces
     the training), the test set is the rest, and the shared expert passes hold training episodes only."""
     import routekit.follow.dagger as dagger
-    import routekit.follow.stata_evaluation as stata_evaluation
-    from routekit.follow.stata_evaluation import random_splits, stata_folds
+    import routekit.follow.stata.random_splits as stata_random_splits
+    from routekit.follow.stata.prepared import stata_folds
+    from routekit.follow.stata.random_splits import random_splits
 
     seen, demonstrated = [], []
 
@@ -501,19 +504,19 @@ def test_random_splits_train_on_their_split_and_test_on_the_rest(floor_dir, monk
         demonstrated.extend(episodes)
         return None
 
-    monkeypatch.setattr(stata_evaluation, "_one_split", recording)
+    monkeypatch.setattr(stata_random_splits, "_one_split", recording)
     monkeypatch.setattr(dagger, "expert_demonstrations", passes)
     data = stata_folds(floor_dir, progress=False)
     result = random_splits(data, n=4, rounds=1, progress=False)
-    everything = {data["train"][i].id for i in data["indices"]}
-    n_train = len(data["split"][0])
+    everything = {data.train[i].id for i in data.indices}
+    n_train = len(data.split[0])
     assert result["n"] == 4 and len(seen) == 4
     for train_ids, test_ids, train, test in seen:
         assert not train_ids & test_ids and train_ids | test_ids == everything and len(train_ids) == n_train
         assert all(e.subgoals is not None for e in train)  # gold SDCs with the expert's sub-goals ...
-        assert all(any(e is data["main"][i] for i in data["indices"]) for e in test)  # ... tested on predicted ones
+        assert all(any(e is data.main[i] for i in data.indices) for e in test)  # ... tested on predicted ones
     assert len({frozenset(s[0]) for s in seen}) > 1  # the splits differ
-    assert all(any(e is data["train"][i] for i in data["indices"]) for e in demonstrated)
+    assert all(any(e is data.train[i] for i in data.indices) for e in demonstrated)
     assert not decoded
     # with the decoder's sub-goals each split trains its own decoder on its training directions alone
     seen.clear()

@@ -15,9 +15,10 @@ from conftest import shared_data
 
 from routekit.backend.maps import Pose
 from routekit.backend.occupancy import write_carmen_map
-from routekit.backend.stata_floor import TagWarning, load_stata_map
-from routekit.backend.stata_places import place_graph
-from routekit.follow.stata_environment import stata_environment
+from routekit.backend.stata.floor_map import load_stata_map
+from routekit.backend.stata.places import place_graph
+from routekit.backend.stata.tags import TagWarning
+from routekit.follow.stata.environment import stata_environment
 from routekit.segment.cli import main
 from routekit.segment.plumbing.errors import DataDirError
 from routekit.segment.stata import load_stata_floor

@@ -102,7 +102,7 @@ def front_ends_table() -> dict[str, list[str]]:
 def expected_headline() -> dict[str, tuple[float, float]]:
     from routekit.backend.sail_eval import PUBLISHED
     from routekit.follow.evaluation import PAPER_TABLE1
-    from routekit.follow.stata_global import KOLLAR_2010_WITHIN_15M
+    from routekit.follow.stata.criteria import KOLLAR_2010_WITHIN_15M
 
     t4 = front_ends_table()
 

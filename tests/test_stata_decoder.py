@@ -11,22 +11,19 @@ import numpy as np
 import pytest
 import test_follow_stata as hand
 
-from routekit.backend.stata_places import place_graph
-from routekit.follow.stata_decoder import (
-    FEATURES,
-    GlobalDecoder,
-    decoder_space,
-    grounding,
-    kbest,
-    learn_lexicon,
-    sdc_inputs,
-    transition_features,
-    transition_scores,
-    viterbi,
-)
-from routekit.follow.stata_environment import route_name, stata_environment
-from routekit.follow.stata_evaluation import stata_folds
-from routekit.follow.stata_global import criteria, evaluate_global, protocol_folds, score_ends, swapped_pairs
+from routekit.backend.stata.places import place_graph
+from routekit.follow.stata.criteria import criteria, score_ends
+from routekit.follow.stata.decoder import GlobalDecoder
+from routekit.follow.stata.decoder_evaluation import evaluate_global
+from routekit.follow.stata.environment import route_name, stata_environment
+from routekit.follow.stata.feature_names import FEATURES
+from routekit.follow.stata.grounding import grounding, sdc_inputs, transition_features, transition_scores
+from routekit.follow.stata.lexicon import learn_lexicon
+from routekit.follow.stata.prepared import stata_folds
+from routekit.follow.stata.protocol import StataProtocol
+from routekit.follow.stata.space import decoder_space
+from routekit.follow.stata.swapped_words import swapped_pairs
+from routekit.follow.stata.viterbi import kbest, viterbi
 from routekit.segment.cli import main
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
@@ -220,8 +217,8 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
     monkeypatch.setattr(GlobalDecoder, "fit", recording_fit)
     _RecordingTagger.seen = []
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
-    folds = protocol_folds(data, "leave-one-route-out")
-    assert sorted(name for name, _, _ in folds) == sorted({route_name(d) for d in data["floor"].directions})
+    folds = data.folds(StataProtocol.LEAVE_ONE_ROUTE_OUT)
+    assert sorted(name for name, _, _ in folds) == sorted({route_name(d) for d in data.floor.directions})
     out = evaluate_global(
         data,
         protocol="leave-one-route-out",
@@ -229,7 +226,7 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
         tagger_factory=_RecordingTagger,
         decoder_params={"epoch_candidates": (0, 1)},
     )
-    from routekit.follow.stata_global import L2_CANDIDATES
+    from routekit.follow.stata.training import L2_CANDIDATES
 
     # passes and L2 strength chosen together (the marginal learner): every pair scored inside, the choice recorded
     assert all(
@@ -237,7 +234,7 @@ def test_leave_one_route_out_never_trains_on_the_held_out_route(floor_dir, monke
         and f["inner_selection"]["l2"] in L2_CANDIDATES
         for f in out["folds"]
     )
-    dirs = data["floor"].directions
+    dirs = data.floor.directions
     # per fold (run in order here): the inner selection's fits (one per group of training routes) and the final one
     per_fold = len(fits) // len(folds)  # two groups per L2 strength, then the final fit
     assert per_fold == 2 * len(L2_CANDIDATES) + 1 and len(fits) == per_fold * len(folds)

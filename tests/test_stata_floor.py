@@ -13,11 +13,12 @@ import pytest
 from conftest import shared_data
 from shapely.geometry import LineString, box
 
-from routekit.backend import stata_floor
 from routekit.backend.occupancy import read_carmen_map, write_carmen_map
 from routekit.backend.roadmap import free_space, skeleton_roadmap, visible_points
-from routekit.backend.stata_floor import TagWarning, load_stata_map, parse_tags, read_tags
-from routekit.backend.stata_places import place_graph
+from routekit.backend.stata import map_figure, roadmap_cache
+from routekit.backend.stata.floor_map import load_stata_map
+from routekit.backend.stata.places import place_graph
+from routekit.backend.stata.tags import TagWarning, parse_tags, read_tags
 from routekit.segment.cli import main
 from routekit.segment.plumbing.errors import DataDirError, MapError
 
@@ -271,8 +272,8 @@ def test_parse_tags_reads_metres(tmp_path):
 
 def test_roadmap_cached_once_and_rebuilt_when_the_map_changes(tmp_path, cache, monkeypatch):
     builds = []
-    real = stata_floor.skeleton_roadmap
-    monkeypatch.setattr(stata_floor, "skeleton_roadmap", lambda *a, **k: builds.append(1) or real(*a, **k))
+    real = roadmap_cache.skeleton_roadmap
+    monkeypatch.setattr(roadmap_cache, "skeleton_roadmap", lambda *a, **k: builds.append(1) or real(*a, **k))
     root = make_floor_dir(tmp_path / "f")
     first = load_stata_map(root)
     assert len(builds) == 1 and not first.info["cached"]
@@ -297,7 +298,7 @@ def test_a_fresh_roadmap_is_the_graph_a_cached_load_gives(tmp_path, cache, monke
     order breaks ties downstream (shortest paths, alignments), and the first Stata run on a fresh machine once
     gave other figures than every later run. The skeleton's own insertion order is scrambled here so that it
     differs from the cache's sorted one."""
-    real = stata_floor.skeleton_roadmap
+    real = roadmap_cache.skeleton_roadmap
 
     def scrambled(*args, **kwargs):
         g = real(*args, **kwargs)
@@ -306,7 +307,7 @@ def test_a_fresh_roadmap_is_the_graph_a_cached_load_gives(tmp_path, cache, monke
         out.add_edges_from(reversed(list(g.edges(data=True))))
         return out
 
-    monkeypatch.setattr(stata_floor, "skeleton_roadmap", scrambled)
+    monkeypatch.setattr(roadmap_cache, "skeleton_roadmap", scrambled)
     root = make_floor_dir(tmp_path / "f")
     first, again = load_stata_map(root), load_stata_map(root)
     assert not first.info["cached"] and again.info["cached"]
@@ -323,13 +324,13 @@ def test_roadmap_cache_is_keyed_by_content_not_by_where_the_floor_lies(tmp_path,
     import shutil
 
     builds = []
-    real = stata_floor.skeleton_roadmap
-    monkeypatch.setattr(stata_floor, "skeleton_roadmap", lambda *a, **k: builds.append(1) or real(*a, **k))
+    real = roadmap_cache.skeleton_roadmap
+    monkeypatch.setattr(roadmap_cache, "skeleton_roadmap", lambda *a, **k: builds.append(1) or real(*a, **k))
     root = make_floor_dir(tmp_path / "f")
     assert not load_stata_map(root).info["cached"] and len(builds) == 1
     copy = shutil.copytree(root, tmp_path / "elsewhere" / "f")
     assert load_stata_map(copy).info["cached"] and len(builds) == 1  # same content, another path: one entry
-    monkeypatch.setattr(stata_floor, "_builder_digest", lambda: "0" * 64)  # another checkout's roadmap code
+    monkeypatch.setattr(roadmap_cache, "_builder_digest", lambda: "0" * 64)  # another checkout's roadmap code
     other = load_stata_map(copy)
     assert not other.info["cached"] and len(builds) == 2
     assert load_stata_map(root).info["cached"] and len(builds) == 2
@@ -350,7 +351,7 @@ def test_map_show_draws_a_stata_floor(tmp_path, cache, capsys):
     assert places["segments"] >= 1
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     plain = tmp_path / "plain.svg"  # without a place graph, in another format
-    stata_floor.draw_stata_map(load_stata_map(root), plain)
+    map_figure.draw_stata_map(load_stata_map(root), plain)
     assert plain.read_text().lstrip().startswith("<?xml")
     assert main(["map", "show", str(plain), "--stata", str(root), "-o", str(out)]) == 2  # a map file and --stata
     assert main(["map", "show", "somefloor.json", "--stata", str(root), "-o", str(out)]) == 1  # no such map file
@@ -402,11 +403,11 @@ def test_stata_map_picture_has_a_legend_and_legible_labels_that_do_not_overlap(t
     import matplotlib.pyplot as plt
 
     from routekit.backend.draw import point_boxes
-    from routekit.backend.stata_places import is_door_name
+    from routekit.backend.stata.places import is_door_name
 
     floor = load_stata_map(make_floor_dir(tmp_path / "f"))
     places = place_graph(floor)
-    fig = stata_floor.stata_map_figure(floor, places=places)
+    fig = map_figure.stata_map_figure(floor, places=places)
     try:
         ax = fig.axes[0]
         assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
@@ -418,7 +419,7 @@ def test_stata_map_picture_has_a_legend_and_legible_labels_that_do_not_overlap(t
         assert set(floor.regions) <= set(names)
         assert any(t == o.name for o in floor.objects if not is_door_name(o.name) for t in names)
         for text, size, _ in labels:
-            assert size * stata_floor.SAVE_DPI / 72 >= 15, text
+            assert size * map_figure.SAVE_DPI / 72 >= 15, text
         for i, (a, _, box_a) in enumerate(labels):
             for b, _, box_b in labels[i + 1 :]:
                 assert not box_a.overlaps(box_b), (a, b)
@@ -434,7 +435,7 @@ def test_real_floor_picture_labels_do_not_overlap(tmp_path, cache):
     import matplotlib.pyplot as plt
 
     floor = load_stata_map(shared_data("stata8"))
-    fig = stata_floor.stata_map_figure(floor, places=place_graph(floor))
+    fig = map_figure.stata_map_figure(floor, places=place_graph(floor))
     try:
         labels = _stata_labels(fig)
         assert len(labels) >= 100  # most objects keep a name

@@ -14,21 +14,16 @@ import pytest
 from shapely.geometry import Point
 from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3, R3 to R2)
 
-from routekit.follow import stata_model
-from routekit.follow.stata_environment import route_name, stata_environment
-from routekit.follow.stata_evaluation import gold_annotator
-from routekit.follow.stata_global import space_of, swapped_pairs
-from routekit.follow.stata_model import (
-    DecoderModel,
-    evaluate_model,
-    load_model,
-    read_model_document,
-    save_model,
-    train_model,
-)
+from routekit.follow.stata import model_evaluation, model_file, space_cache, typed_sentence
+from routekit.follow.stata.environment import route_name, stata_environment
+from routekit.follow.stata.model_evaluation import evaluate_model
+from routekit.follow.stata.model_file import DecoderModel, load_model, read_model_document, save_model
+from routekit.follow.stata.model_training import train_model
+from routekit.follow.stata.space_cache import space_of
+from routekit.follow.stata.swapped_words import swapped_pairs
 from routekit.segment.cli import main
 from routekit.segment.plumbing.errors import ModelError
-from routekit.segment.stata import load_stata_floor
+from routekit.segment.stata import gold_annotator, load_stata_floor
 from routekit.segment.tokenize import tokenize
 
 TEXT = "Walk down the hall past the whiteboard. Go through the door into the room with the sofa."
@@ -46,12 +41,12 @@ def trained(floor_dir, tmp_path):  # noqa: F811
 def _rewrite(path, edit, *, rehash: bool) -> None:
     """Edit the model file's JSON document in place; with ``rehash`` its checksum is made to fit again."""
     raw = path.read_bytes()
-    doc = json.loads(raw[len(stata_model.MODEL_MAGIC) :])
+    doc = json.loads(raw[len(model_file.MODEL_MAGIC) :])
     edit(doc)
     if rehash:
         doc.pop("sha256")
-        doc["sha256"] = stata_model._digest(doc)
-    path.write_bytes(stata_model.MODEL_MAGIC + json.dumps(doc).encode() + b"\n")
+        doc["sha256"] = model_file._digest(doc)
+    path.write_bytes(model_file.MODEL_MAGIC + json.dumps(doc).encode() + b"\n")
 
 
 def test_round_trip_decodes_as_the_trained_decoder(floor_dir, trained):  # noqa: F811
@@ -143,7 +138,7 @@ def test_a_policy_file_a_crf_model_and_a_truncated_file_are_refused(trained, tmp
     from routekit.follow.policy import POLICY_FORMAT, LinearPolicy
 
     model, path = trained
-    assert stata_model._POLICY_FORMAT == POLICY_FORMAT
+    assert model_file._POLICY_FORMAT == POLICY_FORMAT
     policy = tmp_path / "a.policy.json"
     LinearPolicy(FeatureSpace()).save(policy, "stata")
     crf = tmp_path / "sdc.crf"
@@ -269,7 +264,7 @@ def test_decode_text_unknown_region_lists_the_valid_ones(floor_dir, trained, cap
 def test_decode_text_reads_the_map_not_the_directions(floor_dir, trained, monkeypatch, capsys):  # noqa: F811
     """A map-only floor needs only its environment: with the environment given and the directions' reader
     broken, --text still decodes."""
-    import routekit.follow.stata_environment as se
+    import routekit.follow.stata.environment as se
     import routekit.segment.stata as st
 
     _, path = trained
@@ -342,7 +337,7 @@ def test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal(flo
     assert sorted(starts) == sorted(
         dirs[i].start_region for i in gold for _ in range(2 if i in pairs else 1) for _ in range(3)
     )
-    for row in stata_model.MODEL_ROWS:
+    for row in model_evaluation.MODEL_ROWS:
         r = rows[row]
         assert r["success"] == 100.0 and r["n"] == len(dirs)
         # the partner's words lead to the partner's goal, 13 m or more from the direction's own
@@ -382,7 +377,7 @@ def test_policy_eval_model_rows_rescored_from_the_predictions(floor_dir, trained
         == 0
     )
     out = json.loads(capsys.readouterr().out)
-    assert [r["config"] for r in out["rows"]] == [*stata_model.MODEL_ROWS, "random-destination"]
+    assert [r["config"] for r in out["rows"]] == [*model_evaluation.MODEL_ROWS, "random-destination"]
     assert out["trained_on_this_floor"] is True
     env = stata_environment(floor_dir)
     lines = [json.loads(x) for x in preds.read_text().splitlines()]
@@ -453,10 +448,10 @@ def test_train_on_two_floors_tags_with_both_and_decodes_with_the_first(floor_dir
 
 def test_decode_direction_with_a_model_uses_its_decoder(floor_dir, trained, capsys, monkeypatch):  # noqa: F811
     """``--direction N --model FILE`` decodes with the file's decoder: nothing is trained."""
-    from routekit.follow import stata_global
+    from routekit.follow.stata import training
 
     model, path = trained
-    monkeypatch.setattr(stata_global, "train_decoder", lambda *a, **k: pytest.fail("trained a decoder"))
+    monkeypatch.setattr(training, "train_decoder", lambda *a, **k: pytest.fail("trained a decoder"))
     assert (
         main(
             [
@@ -495,20 +490,19 @@ def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(
 
     import numpy as np
 
-    from routekit.follow import stata_global
-    from routekit.follow.stata_decoder import DecoderSpace, decoder_space
-    from routekit.follow.stata_global import MAX_MOVE
+    from routekit.follow.stata.space import DecoderSpace, decoder_space
+    from routekit.follow.stata.space_cache import MAX_MOVE
     from routekit.segment.plumbing.disk_cache import cache_root
 
     model, _ = trained
     shutil.rmtree(cache_root() / "stata-decoder-spaces", ignore_errors=True)
-    monkeypatch.setattr(stata_global, "_SPACES", {})  # space_of's in-process memo: keyed by path, not content
+    monkeypatch.setattr(space_cache, "_SPACES", {})  # space_of's in-process memo: keyed by path, not content
     env = stata_environment(floor_dir)
     built = decoder_space(env, max_move=MAX_MOVE)
-    stata_model.cached_space(env)  # written (or found) ...
+    space_cache.cached_space(env)  # written (or found) ...
     folder = cache_root() / "stata-decoder-spaces"
     assert len(list(folder.glob("*.npz"))) == 1
-    loaded = stata_model.cached_space(stata_environment(floor_dir))  # ... and read back in a new environment
+    loaded = space_cache.cached_space(stata_environment(floor_dir))  # ... and read back in a new environment
     for f in fields(DecoderSpace):
         if f.name in ("env", "places"):
             continue
@@ -517,14 +511,14 @@ def test_cached_decoder_space_equals_the_built_one_and_follows_the_map(
             assert a.dtype == b.dtype and np.array_equal(a, b), f.name
         else:
             assert a == b and type(a) is type(b), f.name
-    tokens, sdcs = stata_model.text_sdcs(model, TEXT)
+    tokens, sdcs = typed_sentence.text_sdcs(model, TEXT)
     a = model.decoder.decode(built, sdcs, "R1")
     b = model.decoder.decode(loaded, sdcs, "R1")
     assert (a.segments, a.score) == (b.segments, b.score)
     objects = floor_dir / "map" / "objects.tag"
     objects.write_text(objects.read_text().replace("tag:trash", "tag:bin"))
-    stata_global._SPACES.clear()
-    renamed = stata_model.cached_space(stata_environment(floor_dir))
+    space_cache._SPACES.clear()
+    renamed = space_cache.cached_space(stata_environment(floor_dir))
     assert len(list(folder.glob("*.npz"))) == 2 and "bin" in renamed.object_names
 
 
@@ -538,7 +532,7 @@ def test_picture_numbers_the_ends_names_the_grounded_objects_and_draws_the_start
     model, _ = trained
     env = stata_environment(floor_dir)
     space = space_of(env)
-    tokens, sdcs, decoded = stata_model.decode_text(model, space, TEXT, "R1")
+    tokens, sdcs, decoded = typed_sentence.decode_text(model, space, TEXT, "R1")
     grounded = model.decoder.grounded_objects(space, sdcs, decoded)
     assert any(grounded)
     figures, close = [], plt.close
@@ -579,7 +573,7 @@ def test_a_typed_sentence_decodes_on_the_map_only_first_floor(trained, capsys): 
     floor's objects, under its own label."""
     from conftest import shared_data
 
-    from routekit.backend.stata_places import region_anchor
+    from routekit.backend.stata.places import region_anchor
 
     _, path = trained
     floor1 = shared_data("stata1-map")

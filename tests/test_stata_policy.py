@@ -14,16 +14,20 @@ from conftest import shared_data
 from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor with a third route)
 
 from routekit.backend.maps import Pose
-from routekit.follow import stata_decoder, stata_global, stata_receding
 from routekit.follow.features import FeatureSpace
 from routekit.follow.rollout import follow_dir
-from routekit.follow.stata_decoder import GlobalDecoder, decoder_space
-from routekit.follow.stata_environment import route_name, stata_environment
-from routekit.follow.stata_evaluation import evaluate_stata, expert_reach, gold_annotator, stata_folds
-from routekit.follow.stata_global import decoder_episodes, goal_alignment
-from routekit.follow.stata_receding import follow_receding, learned_unknown_cost
+from routekit.follow.stata import decoder as stata_decoder
+from routekit.follow.stata import decoder_evaluation, planner, protocol, receding, space_cache, swapped_words
+from routekit.follow.stata.decoder import GlobalDecoder, goal_alignment
+from routekit.follow.stata.environment import route_name, stata_environment
+from routekit.follow.stata.evaluation import evaluate_stata
+from routekit.follow.stata.expert_reach import expert_reach
+from routekit.follow.stata.planner import decoder_episodes
+from routekit.follow.stata.prepared import stata_folds
+from routekit.follow.stata.receding import follow_receding, learned_unknown_cost
+from routekit.follow.stata.space import decoder_space
 from routekit.segment.cli import main
-from routekit.segment.stata import load_stata_floor
+from routekit.segment.stata import gold_annotator, load_stata_floor
 
 
 def _fitted(floor_dir, train=None):
@@ -67,13 +71,13 @@ def test_expert_rollout_moves_sdc_by_sdc(floor_dir):
 
 def test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions(floor_dir, monkeypatch):
     calls = []
-    original = stata_global.decoder_episodes
+    original = planner.decoder_episodes
 
     def recording(env, floor, gold, indices, decoder, space, **kw):
         calls.append((list(indices), decoder.fitted_on_))
         return original(env, floor, gold, indices, decoder, space, **kw)
 
-    monkeypatch.setattr(stata_global, "decoder_episodes", recording)
+    monkeypatch.setattr(planner, "decoder_episodes", recording)
     data = stata_folds(floor_dir, sdc_folds=3, progress=False, cuts="decoder")
     result = evaluate_stata(
         floor_dir,
@@ -85,8 +89,8 @@ def test_fold_subgoals_come_from_a_decoder_of_the_folds_training_directions(floo
         progress=False,
         decoder_params={"epoch_candidates": (0,)},
     )
-    dirs = data["floor"].directions
-    folds = stata_global.protocol_folds(data, "leave-one-route-out")
+    dirs = data.floor.directions
+    folds = data.folds(protocol.StataProtocol.LEAVE_ONE_ROUTE_OUT)
     assert len(calls) == len(folds)
     for (_name, tr, te), (indices, fitted_on) in zip(folds, calls):
         held = {(dirs[i].start_region, dirs[i].goal_region) for i in te}
@@ -119,7 +123,7 @@ def test_start_split_decoder_rows_beside_the_policies_are_the_decoders_own(floor
         "global-decoder+gold-sdcs",
         "global-decoder+prior",
     ]
-    alone = stata_global.evaluate_global(
+    alone = decoder_evaluation.evaluate_global(
         data, progress=False, decoder_params={"epoch_candidates": (0,)}, receding=False
     )
     expected = {r["config"]: r for r in alone["rows"]}["global-decoder"]
@@ -149,7 +153,7 @@ def test_receding_horizon_reads_only_what_it_has_perceived(floor_dir, monkeypatc
     rec = _Recording(env)
     index = list(env.graph)
     masks, grounded = [], []
-    original_mask, original_grounding = stata_receding.perceived_transitions, stata_receding.grounding
+    original_mask, original_grounding = receding.perceived_transitions, receding.grounding
 
     def mask(space_, known):
         out = original_mask(space_, known)
@@ -165,8 +169,8 @@ def test_receding_horizon_reads_only_what_it_has_perceived(floor_dir, monkeypatc
         grounded.append(inp.landmark)
         return original_grounding(space_, inp, objects=objects, **kw)
 
-    monkeypatch.setattr(stata_receding, "perceived_transitions", mask)
-    monkeypatch.setattr(stata_receding, "grounding", ground)
+    monkeypatch.setattr(receding, "perceived_transitions", mask)
+    monkeypatch.setattr(receding, "grounding", ground)
     for i in sorted(gold):
         d = floor.directions[i]
         trace = follow_receding(rec, space, dec, gold[i], d.start_region, unknown_cost=1.0)
@@ -184,7 +188,7 @@ def test_receding_horizon_ignores_renamed_unseen_objects():
     env = stata_environment(data_dir)
     floor = load_stata_floor(data_dir)
     gold = floor.annotations[gold_annotator(floor)]
-    space = stata_global.space_of(env)
+    space = space_cache.space_of(env)
     train = [i for i in sorted(gold) if route_name(floor.directions[i]) != route_name(floor.directions[0])][:40]
     dec = GlobalDecoder(epochs=0, lexicon=False).fit(
         space, [(gold[i], floor.directions[i].start_region, floor.directions[i].goal_region) for i in train]
@@ -218,11 +222,11 @@ def test_planner_features_read_only_the_policys_map(floor_dir, monkeypatch):
     """The policy's decoder features come from a plan over its semantic map: every transition the planner may use
     lies on places the rollout perceived; the advice marks the actions ending at one place."""
     from routekit.follow.features import BASE_NAMES
-    from routekit.follow.stata_receding import DecoderPlanner, with_planner
+    from routekit.follow.stata.planner import DecoderPlanner, with_planner
 
     env, floor, gold, space, dec = _fitted(floor_dir)
     rec = _Recording(with_planner(env, DecoderPlanner(space, dec, 1.0)))
-    original = stata_receding.perceived_transitions
+    original = planner.perceived_transitions
 
     def mask(space_, known):
         out = original(space_, known)
@@ -230,7 +234,7 @@ def test_planner_features_read_only_the_policys_map(floor_dir, monkeypatch):
             assert set(space_.path_of(int(t))) <= rec.places
         return out
 
-    monkeypatch.setattr(stata_receding, "perceived_transitions", mask)
+    monkeypatch.setattr(planner, "perceived_transitions", mask)
     seen = []
 
     def actor(B, active, actions, expert):
@@ -346,11 +350,11 @@ def test_policy_swapped_words_are_scored_against_the_original_goal(floor_dir, mo
     words lead (the anchor of the partner's goal region) scores 100 % against the partner's goal and, since the
     partners' goals lie far from the originals', 0 % against the original goal; scoring the control against the
     partner's goal would print 100 for both."""
-    import routekit.follow.stata_evaluation as stata_evaluation
+    import routekit.follow.stata.evaluation as stata_evaluation
 
     env = stata_environment(floor_dir)
     floor = load_stata_floor(floor_dir)
-    partner = stata_global.swapped_pairs(floor, range(len(floor.directions)))
+    partner = swapped_words.swapped_pairs(floor, range(len(floor.directions)))
     assert partner
     seen = []
 

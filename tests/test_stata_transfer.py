@@ -15,11 +15,14 @@ import test_follow_stata as hand
 from test_stata_decoder import _paths, floor_dir  # noqa: F401  (the hand-made floor: R1 leads to R2 and R3)
 
 from routekit.backend.occupancy import write_carmen_map
-from routekit.follow.stata_decoder import GlobalDecoder, decoder_space, landmark_columns, sdc_inputs
-from routekit.follow.stata_environment import route_name, stata_environment
-from routekit.follow.stata_evaluation import stata_folds
-from routekit.follow.stata_global import evaluate_global, protocol_folds
-from routekit.follow.stata_marginal import expected_features, forward_backward, goal_gradient
+from routekit.follow.stata.decoder import GlobalDecoder
+from routekit.follow.stata.decoder_evaluation import evaluate_global
+from routekit.follow.stata.environment import route_name, stata_environment
+from routekit.follow.stata.grounding import landmark_columns, sdc_inputs
+from routekit.follow.stata.marginal import expected_features, forward_backward, goal_gradient
+from routekit.follow.stata.prepared import stata_folds
+from routekit.follow.stata.protocol import StataProtocol
+from routekit.follow.stata.space import decoder_space
 from routekit.segment.stata import load_stata_floor
 
 
@@ -204,9 +207,9 @@ def test_no_stored_parameter_names_a_region_an_instance_or_a_coordinate(floor_di
 
 def test_unseen_regions_folds_never_train_on_a_route_sharing_a_region(floor_dir):  # noqa: F811
     data = stata_folds(floor_dir, sdc_folds=3, progress=False)
-    dirs = data["floor"].directions
-    folds = protocol_folds(data, "unseen-regions")
-    loro = {n: tr for n, tr, _ in protocol_folds(data, "leave-one-route-out")}
+    dirs = data.floor.directions
+    folds = data.folds(StataProtocol.UNSEEN_REGIONS)
+    loro = {n: tr for n, tr, _ in data.folds(StataProtocol.LEAVE_ONE_ROUTE_OUT)}
     assert sorted(n for n, _, _ in folds) == sorted({route_name(d) for d in dirs})
     for name, tr, te in folds:
         regions = {dirs[i].start_region for i in te} | {dirs[i].goal_region for i in te}
@@ -227,7 +230,7 @@ def test_each_half_of_the_swapped_control_is_scored_against_its_own_goal(floor_d
         receding=False,
         decoder_params={"epoch_candidates": (0,)},
     )
-    env, floor = data["env"], data["floor"]
+    env, floor = data.env, data.floor
     preds = out["predictions"]
     rows = {r["config"]: r for r in out["rows"]}
     for row in ("global-decoder", "global-decoder+gold-sdcs", "global-decoder+prior"):

@@ -16,7 +16,7 @@ from routekit.follow.environments import Environment, Episode, SubGoal
 from routekit.follow.features import BASE_NAMES, FeatureSpace
 from routekit.follow.rollout import follow_dir
 from routekit.follow.semantic_map import Observation
-from routekit.follow.stata_environment import stata_environment
+from routekit.follow.stata.environment import stata_environment
 from routekit.segment.sdc import Sdc, Span
 
 SDC = Sdc(

@@ -45,7 +45,8 @@ def main() -> None:
     from routekit.follow.dagger import DaggerTrainer
     from routekit.follow.environments import sail_environments, sail_episodes
     from routekit.follow.evaluation import sail_tagger
-    from routekit.follow.stata_evaluation import random_splits, stata_folds
+    from routekit.follow.stata.prepared import stata_folds
+    from routekit.follow.stata.random_splits import random_splits
     from routekit.segment.plumbing.parallel import Scheduler, use_scheduler
 
     runners = [("jobs 1", 1, None), ("jobs 2", 2, None), ("dask local:2", 2, "dask")]
@@ -56,7 +57,7 @@ def main() -> None:
     try:
         print("preparing the Stata floor's episodes", file=sys.stderr)
         data = stata_folds(args.stata, jobs=2, progress=False)
-        env_bytes = len(pickle.dumps({data["env"].name: data["env"]}))
+        env_bytes = len(pickle.dumps({data.env.name: data.env}))
         splits, outputs = {}, {}
         for label, jobs, backend in runners:
             with use_scheduler(cluster if backend else None):

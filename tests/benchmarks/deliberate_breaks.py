@@ -35,7 +35,7 @@ BREAKS = [
     (
         "unknown map",
         "Stata receding-horizon decoder plans over unperceived roadmap nodes",
-        "follow/stata_receding.py",
+        "follow/stata/receding.py",
         "    ptr, idx = _pair_all(space)\n    pair_ok",
         "    known = np.ones_like(known, dtype=bool)\n    ptr, idx = _pair_all(space)\n    pair_ok",
         "tests/test_stata_policy.py::test_receding_horizon_reads_only_what_it_has_perceived",
@@ -51,7 +51,7 @@ BREAKS = [
     (
         "success radius",
         "Stata success within 6 m instead of 5 m",
-        "follow/stata_environment.py",
+        "follow/stata/environment.py",
         "        return self.error(episode, pose) <= self.success_radius\n",
         "        return self.error(episode, pose) <= self.success_radius + 1.0\n",
         "tests/test_blind_spots.py::test_stata_policy_and_table_criteria_agree_at_five_metres",
@@ -108,17 +108,17 @@ BREAKS = [
     (
         "overlap",
         "leave-one-route-out trains each fold on its held-out route too",
-        "follow/stata_global.py",
-        '            if protocol == "leave-one-route-out":\n                return route_name(dirs[i]) != r\n',
-        '            if protocol == "leave-one-route-out":\n                return True\n',
+        "follow/stata/protocol.py",
+        "            if self is StataProtocol.LEAVE_ONE_ROUTE_OUT:\n                return route_name(dirs[i]) != r\n",
+        "            if self is StataProtocol.LEAVE_ONE_ROUTE_OUT:\n                return True\n",
         "tests/test_stata_decoder.py::test_leave_one_route_out_never_trains_on_the_held_out_route",
     ),
     (
         "overlap",
         "the start split trains on its test directions too",
-        "follow/stata_global.py",
-        '        return [("start-split", list(tr), list(te))]',
-        '        return [("start-split", list(tr) + list(te), list(te))]',
+        "follow/stata/protocol.py",
+        "            return (Fold(self.value, list(split.train), list(split.test)),)",
+        "            return (Fold(self.value, list(split.train) + list(split.test), list(split.test)),)",
         "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest",
     ),
     (
@@ -132,7 +132,7 @@ BREAKS = [
     (
         "overlap",
         "the Stata expert's sub-goals come from a decoder trained on every direction",
-        "follow/stata_evaluation.py",
+        "follow/stata/evaluation.py",
         "    return name, train_decoder(space_of(env), floor, gold, train, decoder_params, receding=receding)",
         "    return name, train_decoder(space_of(env), floor, gold, list(range(len(floor.directions))), "
         "decoder_params, receding=receding)",
@@ -141,7 +141,7 @@ BREAKS = [
     (
         "floor-specific decoder",
         "the global decoder's places anchor every region again (issue 33)",
-        "follow/stata_decoder.py",
+        "follow/stata/space.py",
         "place_graph(floor, regions=False)",
         "place_graph(floor, regions=True)",
         "tests/test_stata_transfer.py::test_removing_every_region_but_the_start_leaves_every_decode_unchanged",
@@ -149,7 +149,7 @@ BREAKS = [
     (
         "floor-specific decoder",
         "the model's JSON stores the training routes' region names",
-        "follow/stata_decoder.py",
+        "follow/stata/decoder.py",
         '            "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n        }',
         '            "lexicon": [[w, t, float(v)] for (w, t), v in sorted(self.lexicon_.items())],\n'
         '            "fitted_on": [list(p) for p in getattr(self, "fitted_on_", ())],\n        }',
@@ -158,15 +158,15 @@ BREAKS = [
     (
         "floor-specific decoder",
         "a path feature reads the map's x coordinate",
-        "follow/stata_decoder.py",
-        '        out["length"][p] = min(length, 60.0) / 10.0\n',
-        '        out["length"][p] = min(length, 60.0) / 10.0 - g.nodes[path[-1]]["x"] / 3.0\n',
+        "follow/stata/space.py",
+        '    out["length"][p] = min(length, 60.0) / 10.0\n',
+        '    out["length"][p] = min(length, 60.0) / 10.0 - g.nodes[path[-1]]["x"] / 3.0\n',
         "tests/test_stata_transfer.py::test_translating_rotating_and_renaming_a_floor_gives_the_same_decode",
     ),
     (
         "transfer proxy",
         "unseen-regions trains on the routes that share a region with the test route",
-        "follow/stata_global.py",
+        "follow/stata/protocol.py",
         "            return not ({dirs[i].start_region, dirs[i].goal_region} & regions[r])",
         "            return route_name(dirs[i]) != r",
         "tests/test_stata_transfer.py::test_unseen_regions_folds_never_train_on_a_route_sharing_a_region",
@@ -174,15 +174,15 @@ BREAKS = [
     (
         "swapped control",
         "the swapped-words control scored against the partner's goal, not the original",
-        "follow/stata_global.py",
-        "            score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])",
-        "            score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])",
+        "follow/stata/decoder_evaluation.py",
+        "        score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])",
+        "        score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])",
         "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal",
     ),
     (
         "unknown map",
         "a door place is a target whether or not its door object was perceived",
-        "follow/stata_environment.py",
+        "follow/stata/environment.py",
         "        if p.doors and any(k in smap.objects for k in p.doors):\n",
         "        if p.doors:\n",
         "tests/test_unknown_map_leaks.py::test_a_door_object_beyond_sight_range_changes_no_feature_or_action",
@@ -190,7 +190,7 @@ BREAKS = [
     (
         "unknown map",
         "every region of regions.tag becomes a place the policy may walk to",
-        "follow/stata_environment.py",
+        "follow/stata/environment.py",
         "        self.places = place_graph(floor, regions=False)\n",
         "        self.places = place_graph(floor)\n",
         "tests/test_unknown_map_leaks.py::test_regions_other_than_the_start_shape_no_feature_or_action",
@@ -214,7 +214,7 @@ BREAKS = [
     (
         "unknown map",
         "a junction counts as an intersection with an arm out of sight",
-        "follow/stata_environment.py",
+        "follow/stata/environment.py",
         "        return bool(arms) and sum(e in smap.edges for e in arms) >= 3\n",
         "        return bool(arms)\n",
         "tests/test_unknown_map_leaks.py::test_a_junction_whose_third_arm_is_unseen_is_no_intersection",
@@ -238,17 +238,17 @@ BREAKS = [
     (
         "swapped words",
         "the policy rows' partner-goal control scored against the original goal",
-        "follow/stata_evaluation.py",
-        "                env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius",
-        "                env.region_distance(floor.directions[i].goal_region, p.place) <= env.success_radius",
+        "follow/stata/evaluation.py",
+        "            env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius",
+        "            env.region_distance(floor.directions[i].goal_region, p.place) <= env.success_radius",
         "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal",
     ),
     (
         "fold leak",
         "a Stata fold's policy trains on its test directions too (goal expert)",
-        "follow/stata_evaluation.py",
-        '            fold_train[name] = [data["train"][i] for i in tr]\n',
-        '            fold_train[name] = [data["train"][i] for i in list(tr) + list(te)]\n',
+        "follow/stata/evaluation.py",
+        "            fold_train[name] = [data.train[i] for i in tr]\n",
+        "            fold_train[name] = [data.train[i] for i in list(tr) + list(_te)]\n",
         "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest",
     ),
 ]

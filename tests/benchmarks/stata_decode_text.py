@@ -33,23 +33,23 @@ import json, sys, time
 t = [("start", time.perf_counter(), time.process_time())]
 def mark(name):
     t.append((name, time.perf_counter(), time.process_time()))
-from routekit.follow import stata_model
-from routekit.follow.stata_environment import stata_environment
+from routekit.follow.stata import model_file, space_cache, typed_sentence
+from routekit.follow.stata.environment import stata_environment
 
 mark("imports")
-doc = stata_model.read_model_document(sys.argv[2])
+doc = model_file.read_model_document(sys.argv[2])
 mark("model file read and checked")
 env = stata_environment(sys.argv[1])
 mark("environment (roadmap, place graph)")
-model = stata_model.model_from_document(doc, sys.argv[2])
+model = model_file.model_from_document(doc, sys.argv[2])
 mark("decoder and tagger built")
-space = stata_model.cached_space(env)
+space = space_cache.cached_space(env)
 mark("decoder space (disk cache)")
-tokens, sdcs = stata_model.text_sdcs(model, sys.argv[4])
+tokens, sdcs = typed_sentence.text_sdcs(model, sys.argv[4])
 mark("tokenised and tagged")
 decoded = model.decoder.decode(space, sdcs, sys.argv[3])
 mark("decoded")
-stata_model.decoded_json(model.decoder, space, tokens, sdcs, decoded)
+typed_sentence.decoded_json(model.decoder, space, tokens, sdcs, decoded)
 mark("grounded objects and JSON")
 print(json.dumps({b[0]: [round(b[1] - a[1], 3), round(b[2] - a[2], 3)] for a, b in zip(t, t[1:])}))
 """

@@ -1,10 +1,10 @@
 """The design record of the Stata global decoder (docs/stata-decoder.md, "What was tried"), as a command.
 
 Only the start split's *training* routes are read: each of them in turn is held out, a
-:class:`~routekit.follow.stata_decoder.GlobalDecoder` trained on the other training routes' directions (gold SDCs)
+:class:`~routekit.follow.stata.decoder.GlobalDecoder` trained on the other training routes' directions (gold SDCs)
 decodes its directions (gold SDCs), and the share ending within 5 m of the goal region is printed, overall and per
 held-out route. The start split's test directions are never decoded. ``--params`` are the decoder's keyword
-arguments, ``--space`` those of :func:`~routekit.follow.stata_decoder.decoder_space`, both as JSON:
+arguments, ``--space`` those of :func:`~routekit.follow.stata.space.decoder_space`, both as JSON:
 
     python tests/benchmarks/stata_decoder_design.py --params '{"epochs": 0, "lexicon": false}'   # the prior alone
     python tests/benchmarks/stata_decoder_design.py --params '{"epochs": 3}' --space '{"max_move": 30}'
@@ -20,8 +20,8 @@ import numpy as np
 
 
 def _fold(space, floor, gold, train, held_route, params):
-    from routekit.follow.stata_decoder import GlobalDecoder
-    from routekit.follow.stata_environment import route_name
+    from routekit.follow.stata.decoder import GlobalDecoder
+    from routekit.follow.stata.environment import route_name
 
     dirs = floor.directions
     fit_on = [i for i in train if route_name(dirs[i]) != held_route]
@@ -44,10 +44,10 @@ def main() -> None:
 
     from joblib import Parallel, delayed
 
-    from routekit.follow.stata_decoder import decoder_space
-    from routekit.follow.stata_environment import route_name, stata_environment
-    from routekit.follow.stata_evaluation import floor_start_split, gold_annotator
-    from routekit.segment.stata import load_stata_floor
+    from routekit.follow.stata.environment import route_name, stata_environment
+    from routekit.follow.stata.protocol import floor_start_split
+    from routekit.follow.stata.space import decoder_space
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
     t0 = time.perf_counter()
     params, space_params = json.loads(args.params), json.loads(args.space)

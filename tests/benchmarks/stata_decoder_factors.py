@@ -13,7 +13,7 @@ tagger SDCs and with gold SDCs under variants of the *same* fitted weights:
   weights.
 
 No variant is chosen from these figures: they describe the decoder. ``--decoder JSON`` passes
-:class:`~routekit.follow.stata_decoder.GlobalDecoder` keyword arguments (the design under test)::
+:class:`~routekit.follow.stata.decoder.GlobalDecoder` keyword arguments (the design under test)::
 
     python tests/benchmarks/stata_decoder_factors.py --json > factors.json
 """
@@ -29,7 +29,7 @@ KEEP = ("bias", "length", "len_lt5", "len_5_15", "len_15_30", "len_ge30")
 
 
 def _variants(decoder):
-    from routekit.follow.stata_decoder import FEATURES, GEOMETRY, LANDMARK
+    from routekit.follow.stata.feature_names import FEATURES, GEOMETRY, LANDMARK
 
     col = {n: k for k, n in enumerate(FEATURES)}
     lex = [col[c] for c in LANDMARK if c.startswith("lex_")]
@@ -64,7 +64,8 @@ def _variants(decoder):
 
 
 def _fold(name, env, floor, gold, train, test, sdcs, params):
-    from routekit.follow.stata_global import space_of, train_decoder
+    from routekit.follow.stata.space_cache import space_of
+    from routekit.follow.stata.training import train_decoder
 
     space = space_of(env)
     decoder, chosen, _ = train_decoder(space, floor, gold, train, params)
@@ -89,19 +90,19 @@ def main() -> None:
 
     from joblib import delayed
 
-    from routekit.follow.stata_environment import stata_environment
-    from routekit.follow.stata_evaluation import gold_annotator
-    from routekit.follow.stata_global import fold_predictions, protocol_folds, score_ends
+    from routekit.follow.stata.criteria import score_ends
+    from routekit.follow.stata.decoder_evaluation import fold_predictions
+    from routekit.follow.stata.environment import stata_environment
+    from routekit.follow.stata.protocol import StataProtocol
     from routekit.segment.plumbing.parallel import run_parallel
-    from routekit.segment.stata import load_stata_floor
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
     t0 = time.perf_counter()
     env = stata_environment(args.data)
     floor = load_stata_floor(args.data)
     gold = floor.annotations[gold_annotator(floor)]
     idx = sorted(gold)
-    data = {"env": env, "floor": floor, "indices": idx}
-    folds = protocol_folds(data, args.protocol)
+    folds = StataProtocol(args.protocol).folds(floor, idx)
     sdcs = fold_predictions(floor, gold, folds, {}, jobs=args.jobs)
     params = json.loads(args.decoder)
     results = run_parallel(

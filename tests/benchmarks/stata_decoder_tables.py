@@ -73,7 +73,7 @@ def rescore(predictions: list[dict], floor_dir: Path) -> dict:
     """Per decoder row, recomputed from the predictions: success, within 10 / 15 m, swapped words against the
     original and the partner's goal; and the learned-minus-prior difference in success with its paired standard
     error over directions (module docstring)."""
-    from routekit.backend.stata_floor import load_stata_map
+    from routekit.backend.stata.floor_map import load_stata_map
     from routekit.segment.stata import load_stata_floor
 
     floor_map = load_stata_map(floor_dir)

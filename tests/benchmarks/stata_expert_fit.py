@@ -2,7 +2,7 @@
 test; it chose ``--stata-expert``'s default on training directions only).
 
 Takes the first ``--n`` directions with gold SDCs, trains a supervised policy for ``--rounds`` rounds on them with
-each expert's sub-goals (:data:`routekit.follow.stata_environment.EXPERTS`), and prints the share of those same
+each expert's sub-goals (:data:`routekit.follow.stata.environment.EXPERTS`), and prints the share of those same
 directions it ends within 5 m of the goal region (start heading known).
 
     python tests/benchmarks/stata_expert_fit.py [--data ../shared/data/stata8] [--n 40] [--rounds 2] [--jobs 2] [--json]
@@ -27,9 +27,9 @@ def main() -> None:
 
     from routekit.follow.dagger import DaggerTrainer
     from routekit.follow.evaluation import follow_all, score_rollouts
-    from routekit.follow.stata_environment import EXPERTS, stata_environment, stata_episodes
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, gold_annotator
-    from routekit.segment.stata import load_stata_floor
+    from routekit.follow.stata.environment import EXPERTS, stata_environment, stata_episodes
+    from routekit.follow.stata.expert_reach import STATA_MAX_STEPS
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
     env = stata_environment(args.data)
     floor = load_stata_floor(args.data)

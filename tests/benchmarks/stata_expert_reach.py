@@ -28,9 +28,9 @@ def main() -> None:
 
     from routekit.follow.features import FeatureSpace
     from routekit.follow.rollout import follow_dir
-    from routekit.follow.stata_environment import route_name, stata_environment, stata_episodes
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, gold_annotator
-    from routekit.segment.stata import load_stata_floor
+    from routekit.follow.stata.environment import route_name, stata_environment, stata_episodes
+    from routekit.follow.stata.expert_reach import STATA_MAX_STEPS
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
     floor = load_stata_floor(args.data)
     runs = []

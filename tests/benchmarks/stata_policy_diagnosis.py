@@ -134,16 +134,19 @@ def main(argv=None) -> int:
         "--expert",
         default="decoder",
         choices=("decoder", "goal", "aligned"),
-        help="the expert's sub-goals (routekit.follow.stata_environment.EXPERTS)",
+        help="the expert's sub-goals (routekit.follow.stata.environment.EXPERTS)",
     )
     args = ap.parse_args(argv)
 
     from routekit.follow.dagger import DaggerTrainer
-    from routekit.follow.stata_environment import stata_environment
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, floor_start_split, gold_annotator
-    from routekit.follow.stata_global import decoder_episodes, space_of, train_decoder
-    from routekit.follow.stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
-    from routekit.segment.stata import load_stata_floor
+    from routekit.follow.stata.environment import stata_environment
+    from routekit.follow.stata.expert_reach import STATA_MAX_STEPS
+    from routekit.follow.stata.planner import DecoderPlanner, decoder_episodes, with_planner
+    from routekit.follow.stata.protocol import floor_start_split
+    from routekit.follow.stata.receding import learned_unknown_cost
+    from routekit.follow.stata.space_cache import space_of
+    from routekit.follow.stata.training import train_decoder
+    from routekit.segment.stata import gold_annotator, load_stata_floor
 
     t0 = time.perf_counter()
     floor = load_stata_floor(args.data)
@@ -159,7 +162,7 @@ def main(argv=None) -> int:
         train = decoder_episodes(planned, floor, gold, tr, decoder, space)
         print(f"decoder trained ({passes} passes)", file=sys.stderr)
     else:  # no decoder: policy eval attaches the planner with the decoder's sub-goals only
-        from routekit.follow.stata_environment import stata_episodes
+        from routekit.follow.stata.environment import stata_episodes
 
         planned = env
         train = [e for e in stata_episodes(env, floor, gold, indices=tr, cuts=args.expert) if e.subgoals]
@@ -167,7 +170,7 @@ def main(argv=None) -> int:
     trainer = DaggerTrainer(
         rounds=args.rounds, max_steps=STATA_MAX_STEPS, jobs=args.jobs, progress=True, **json.loads(args.trainer)
     )
-    from routekit.follow.stata_evaluation import expert_reach
+    from routekit.follow.stata.expert_reach import expert_reach
 
     reach = expert_reach(planned, train, **{k: v for k, v in trainer._rollout_params().items() if k != "full_map"})
     trainer.fit({env.name: planned}, train)

@@ -33,14 +33,17 @@ def main(argv=None) -> int:
 
     from routekit.follow.dagger import DaggerTrainer
     from routekit.follow.rollout import follow_dir
-    from routekit.follow.stata_evaluation import STATA_MAX_SDC_STEPS, STATA_MAX_STEPS, stata_folds
-    from routekit.follow.stata_global import decoder_episodes, space_of, train_decoder
-    from routekit.follow.stata_receding import DecoderPlanner, learned_unknown_cost, with_planner
+    from routekit.follow.stata.expert_reach import STATA_MAX_SDC_STEPS, STATA_MAX_STEPS
+    from routekit.follow.stata.planner import DecoderPlanner, decoder_episodes, with_planner
+    from routekit.follow.stata.prepared import stata_folds
+    from routekit.follow.stata.receding import learned_unknown_cost
+    from routekit.follow.stata.space_cache import space_of
+    from routekit.follow.stata.training import train_decoder
 
     data = stata_folds(args.data, jobs=args.jobs, cuts=args.stata_expert, progress=False)
-    env, floor = data["env"], data["floor"]
-    gold = floor.annotations[data["gold"]]
-    tr, te, _ = data["split"]
+    env, floor = data.env, data.floor
+    gold = data.gold_sdcs
+    tr, te, _ = data.split
     planned = env
     if args.stata_expert == "decoder":
         space = space_of(env)
@@ -50,7 +53,7 @@ def main(argv=None) -> int:
         )
         train = decoder_episodes(planned, floor, gold, tr, decoder, space)
     else:
-        train = [data["train"][i] for i in tr]
+        train = [data.train[i] for i in tr]
     trainer = DaggerTrainer(
         rounds=args.rounds,
         max_steps=STATA_MAX_STEPS,
@@ -69,7 +72,7 @@ def main(argv=None) -> int:
         return int(np.argmin(policy.costs(B, active)))
 
     for i in te:
-        ep = data["main"][i]
+        ep = data.main[i]
         t0 = time.perf_counter()
         trace = follow_dir(
             planned, ep, trainer.features_, actor, max_steps=STATA_MAX_STEPS, max_sdc_steps=STATA_MAX_SDC_STEPS

@@ -51,12 +51,13 @@ def main() -> None:
     from routekit.follow.dagger import DaggerTrainer
     from routekit.follow.policy import choose
     from routekit.follow.rollout import follow_dir
-    from routekit.follow.stata_environment import expert_path, route_name
-    from routekit.follow.stata_evaluation import STATA_MAX_STEPS, stata_folds
+    from routekit.follow.stata.environment import expert_path, route_name
+    from routekit.follow.stata.expert_reach import STATA_MAX_STEPS
+    from routekit.follow.stata.prepared import stata_folds
 
     data = stata_folds(args.data, jobs=args.jobs, progress=False)
-    env, floor = data["env"], data["floor"]
-    train_idx, test_idx, _ = data["split"]
+    env, floor = data.env, data.floor
+    train_idx, test_idx, _ = data.split
     route_of = {i: route_name(floor.directions[i]) for i in test_idx}
     wanted = args.route or sorted(set(route_of.values()))
     unknown = set(wanted) - set(route_of.values())
@@ -68,14 +69,14 @@ def main() -> None:
     print(f"training the complete policy ({args.rounds} DAgger rounds) on {len(train_idx)} directions", file=sys.stderr)
     trainer = DaggerTrainer(
         config="complete", rounds=args.rounds, seed=args.seed, max_steps=STATA_MAX_STEPS, progress=True
-    ).fit({env.name: env}, [data["train"][i] for i in train_idx])
+    ).fit({env.name: env}, [data.train[i] for i in train_idx])
     actor = lambda B, active, actions, expert: choose(trainer.policy_.costs(B, active))  # noqa: E731
     out = {}
     for route in wanted:
         stats = Counter()
         errors, departures, covered = [], Counter(), []
         for i in (i for i in test_idx if route_of[i] == route):
-            ep = data["train"][i]  # gold SDCs, the expert's start heading
+            ep = data.train[i]  # gold SDCs, the expert's start heading
             path = expert_path(env, ep.start.place, ep.subgoals[-1].place)
             trace = follow_dir(env, ep, trainer.features_, actor, **trainer._rollout_params())
             errors.append(env.error(ep, trace.end))

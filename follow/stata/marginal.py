@@ -1,7 +1,7 @@
 """The global decoder's chain summed over alignments: forward-backward and expected features.
 
-The decoder scores a path through its :class:`~routekit.follow.stata_decoder.DecoderSpace` as the sum over SDCs of
-``phi(t_k, k) . u_k`` (:mod:`routekit.follow.stata_decoder`). Read as a conditional random field over the chain of
+The decoder scores a path through its :class:`~routekit.follow.stata.space.DecoderSpace` as the sum over SDCs of
+``phi(t_k, k) . u_k`` (:mod:`routekit.follow.stata.decoder`). Read as a conditional random field over the chain of
 (SDC, state), with the alignment of SDCs to segments latent (Kollar, Tellex & Roy 2010's discriminative model; the
 standard latent-variable CRF), the probability that a direction ends in its goal region sums over every path::
 
@@ -18,11 +18,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["forward_backward", "expected_features", "goal_gradient", "log_normalise_by_source", "LANDMARK_ORDER"]
+from .feature_names import LANDMARK
 
-LANDMARK_ORDER = ("lm_end", "lm_near", "lm_along", "lm_ahead", "lm_behind", "lm_towards", "lex_end", "lex_along")
-"""The landmark block's columns in the order :func:`expected_features` fills them: the decoder's ``LANDMARK``
-(:mod:`routekit.follow.stata_decoder` imports this module and checks the two agree; this module never imports it)."""
+__all__ = ["forward_backward", "expected_features", "goal_gradient", "log_normalise_by_source"]
 
 
 def _group_lse(
@@ -103,11 +101,11 @@ def _lse(v: np.ndarray) -> float:
 
 def expected_features(space, gr, mu: np.ndarray) -> np.ndarray:
     """``sum_t mu[t] phi(t)`` over the features of one SDC (the geometry block ``space.G``, then
-    :data:`LANDMARK_ORDER`) whose landmark
-    grounds as ``gr`` (:class:`~routekit.follow.stata_decoder.Grounding` or None), without building phi: the
+    :data:`LANDMARK`) whose landmark
+    grounds as ``gr`` (:class:`~routekit.follow.stata.grounding.Grounding` or None), without building phi: the
     geometry block as ``G^T mu``, the landmark block from the marginals gathered per arrival state and per path."""
     n_geometry = space.G.shape[1]
-    out = np.zeros(n_geometry + len(LANDMARK_ORDER))
+    out = np.zeros(n_geometry + len(LANDMARK))
     gt = getattr(space, "_G_T", None)
     if gt is None:
         gt = np.ascontiguousarray(space.G.T)
@@ -137,7 +135,7 @@ def goal_gradient(space, scores, groundings, start_states, final) -> tuple[float
     log-probability ``-inf`` when no path reaches the goal."""
     logz, logz_goal, mu, mu_goal = forward_backward(space, scores, start_states, final)
     if not np.isfinite(logz_goal):
-        return -np.inf, [np.zeros(space.G.shape[1] + len(LANDMARK_ORDER)) for _ in scores]
+        return -np.inf, [np.zeros(space.G.shape[1] + len(LANDMARK)) for _ in scores]
     # expected features are linear in the marginals: one pass over their difference
     grads = [expected_features(space, gr, mg - m) for gr, m, mg in zip(groundings, mu, mu_goal)]
     return logz_goal - logz, grads

@@ -1,15 +1,15 @@
 """A Stata-style floor directory (occupancy grid, tagged objects, regions, directions) as a policy environment.
 
-**Graph**: the floor's skeleton roadmap (:func:`routekit.backend.stata_floor.load_stata_map`, nodes ``n0, n1, ...``,
+**Graph**: the floor's skeleton roadmap (:func:`routekit.backend.stata.floor_map.load_stata_map`, nodes ``n0, n1, ...``,
 metres). **Landmarks**: the tagged objects of ``map/objects.tag``, in file order, each at its shape's centroid and
 attached to its nearest roadmap node. **Perception** (:meth:`StataEnvironment.perceive`) from a node: the roadmap
 nodes within ``node_range`` metres (default 10 m) that a ray on the grid reaches without crossing a blocking cell
 (:func:`routekit.backend.roadmap.visible_points`; unknown or occupied cells block) and the robot's neighbours,
-the roadmap edges at those nodes, and the objects :meth:`~routekit.backend.stata_floor.StataMap.visible_objects`
+the roadmap edges at those nodes, and the objects :meth:`~routekit.backend.stata.floor_map.StataMap.visible_objects`
 returns within ``max_range`` metres (default 5 m, the original system's object range). The semantic map keeps
 an edge once both its ends are known (even from different views). The frontier is the
 semantic map's (known nodes with an unknown neighbour). Path actions may end at frontier nodes and at the
-*places* of the floor's place graph without its regions (:func:`routekit.backend.stata_places.place_graph`:
+*places* of the floor's place graph without its regions (:func:`routekit.backend.stata.places.place_graph`:
 intersections, doors, dead ends, open areas -- what the language names), not at the plain waypoints every 1.5 m
 along a corridor -- each only once the robot has perceived what makes it a place (:meth:`StataEnvironment.is_target`:
 a door place once its door object is seen, an intersection once three of its arms are known, an end once no edge
@@ -43,13 +43,14 @@ import numpy as np
 
 from routekit.backend.maps import Pose
 from routekit.backend.roadmap import visible_points
-from routekit.backend.stata_floor import DEFAULT_MAX_RANGE, StataMap, load_stata_map
+from routekit.backend.stata.floor_map import DEFAULT_MAX_RANGE, StataMap, load_stata_map
 
-from .environments import Environment, Episode, Landmark, SubGoal
-from .semantic_map import Observation
+from ..environments import Environment, Episode, Landmark, SubGoal
+from ..semantic_map import Observation
 
 __all__ = [
     "EXPERTS",
+    "check_expert",
     "StataEnvironment",
     "stata_environment",
     "stata_episodes",
@@ -67,7 +68,7 @@ reaches this (a property of WordNet, not of a floor)."""
 
 
 class StataEnvironment(Environment):
-    """One floor's :class:`~routekit.backend.stata_floor.StataMap` as an environment (see the module docstring).
+    """One floor's :class:`~routekit.backend.stata.floor_map.StataMap` as an environment (see the module docstring).
 
     Parameters
     ----------
@@ -100,7 +101,7 @@ class StataEnvironment(Environment):
         self.landmarks = tuple(
             Landmark(t.name, *t.centroid, o.place, "object") for t, o in zip(floor.objects, floor.roadmap.objects)
         )
-        from routekit.backend.stata_places import place_graph
+        from routekit.backend.stata.places import place_graph
 
         # the places the language names (intersections, doors, ends, open areas; not the regions of
         # regions.tag, which a user's map does not have) are the targets a path action may end at besides the
@@ -204,8 +205,8 @@ class StataEnvironment(Environment):
     # -- start and goal nodes -----------------------------------------------------------------------------------
     def start_node(self, region: str) -> str:
         """The region's node nearest its centroid (the node nearest the region when none lies inside): its anchor,
-        :func:`routekit.backend.stata_places.region_anchor`."""
-        from routekit.backend.stata_places import region_anchor
+        :func:`routekit.backend.stata.places.region_anchor`."""
+        from routekit.backend.stata.places import region_anchor
 
         return region_anchor(self.floor, region)
 
@@ -281,7 +282,7 @@ def align_sdcs(
         Weight of the proportional prior against the grounding score.
     """
     if similarity is None:
-        from routekit.follow.features import _similarity_scorer
+        from ..features import _similarity_scorer
 
         similarity = _similarity_scorer().score
     K, L = len(landmark_words), len(path)
@@ -328,8 +329,17 @@ def route_name(direction) -> str:
 
 EXPERTS = ("decoder", "goal", "aligned")
 """How the expert's path is cut into SDC sub-goals: ``decoder`` (the default of ``policy eval --env stata``) by the
-global decoder's goal alignment (:func:`routekit.follow.stata_global.decoder_episodes`, per fold), ``goal`` and
+global decoder's goal alignment (:func:`routekit.follow.stata.planner.decoder_episodes`, per fold), ``goal`` and
 ``aligned`` by :func:`stata_episodes`."""
+
+
+def check_expert(cuts: str) -> None:
+    """Raise a one-line :class:`~routekit.segment.plumbing.errors.ParameterError` naming ``cuts`` and the valid ones
+    when it is not one of :data:`EXPERTS`."""
+    if cuts not in EXPERTS:
+        from routekit.segment.plumbing.errors import ParameterError
+
+        raise ParameterError(f"unknown expert cuts {cuts!r} (valid: {', '.join(EXPERTS)})")
 
 
 def stata_episodes(
@@ -367,14 +377,13 @@ def stata_episodes(
     prefix : str
         Prepended to the episode ids (ids are ``<floor>/<direction index>/<subject>/R<a>-R<b>``).
     """
-    from .features import sdc_words
-    from .lexical import content_words
+    from ..features import sdc_words
+    from ..lexical import content_words
 
-    if cuts not in EXPERTS:
-        raise ValueError(f"unknown expert cuts {cuts!r} (expected one of {', '.join(EXPERTS)})")
+    check_expert(cuts)
     if cuts == "decoder" and expert:
         raise ValueError(
-            "the decoder's sub-goals come from a fitted decoder: routekit.follow.stata_global.decoder_episodes"
+            "the decoder's sub-goals come from a fitted decoder: routekit.follow.stata.planner.decoder_episodes"
         )
     out = []
     for i in range(len(floor.directions)) if indices is None else indices:

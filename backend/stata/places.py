@@ -1,7 +1,7 @@
 """A place graph of a Stata-style floor that route directions can talk about: intersections, doors, dead ends and
 regions, with the corridor runs between them.
 
-The skeleton roadmap (:func:`routekit.backend.stata_floor.load_stata_map`) has a node every 1.5 m and a junction
+The skeleton roadmap (:func:`routekit.backend.stata.floor_map.load_stata_map`) has a node every 1.5 m and a junction
 wherever the medial axis forks -- at short spurs into door recesses and all over the mesh of an open area. People
 name fewer, coarser things. :func:`place_graph` marks, on the roadmap's own nodes:
 
@@ -130,7 +130,7 @@ class PlaceGraph:
     arms : dict
         Intersection place to the first roadmap edge (a frozenset of two nodes) of each of its cluster's arms that
         are not spurs: an unknown-map follower counts the place as an intersection only once three of them are
-        known (:meth:`routekit.follow.stata_environment.StataEnvironment.is_target`).
+        known (:meth:`routekit.follow.stata.environment.StataEnvironment.is_target`).
     params : dict
         The thresholds it was built with.
     """
@@ -234,7 +234,7 @@ def place_graph(
     open_spacing: float = 4.0,
     regions: bool = True,
 ) -> PlaceGraph:
-    """The place graph of a :class:`~routekit.backend.stata_floor.StataMap` (module docstring).
+    """The place graph of a :class:`~routekit.backend.stata.floor_map.StataMap` (module docstring).
 
     Parameters
     ----------
@@ -272,9 +272,42 @@ def place_graph(
     >>> sorted((n, p.kind) for n, p in pg.places.items())   # e is a 0.5 m spur: b is a T-junction of 3 arms
     [('a', 'end'), ('b', 'intersection'), ('c', 'end'), ('d', 'end')]
     """
+    g = floor.roadmap.graph
+    clearance = _clearance(floor, g)
+    flags = _Flags()
+    flag = flags.flag
+    cluster_of, arm_edges = _junction_places(
+        g, clearance, flag, merge=merge, min_arm=min_arm, open_clearance=open_clearance
+    )
+    for n in g:  # the dead ends whose arm is no spur
+        if g.degree(n) <= 1 and (not (arm := _arms(g, {n}, lambda m: g.degree(m) != 2)) or arm[0][0] >= min_arm):
+            flag(n, end=True)
+    ids = list(g)
+    door_node = _door_places(floor, g, flag, door_snap=door_snap)
+    for name in floor.regions if regions else ():
+        flag(region_anchor(floor, name), regions=(name,))
+    for n in open_area_places(g, clearance, open_clearance=open_clearance, spacing=open_spacing, taken=list(flags)):
+        flag(n, open_area=True)
+    places = {n: Place(n, float(g.nodes[n]["x"]), float(g.nodes[n]["y"]), **f) for n, f in flags.items()}
+    places = {n: places[n] for n in ids if n in places}
+    params = {"merge": merge, "min_arm": min_arm, "open_clearance": open_clearance, "door_snap": door_snap}
+    params.update(open_spacing=open_spacing, regions=regions)
+    return PlaceGraph(places, cluster_of, door_node, clearance, _segments(g, places), params, arm_edges)
+
+
+class _Flags(dict):
+    """What marks each node a place: ``{node: {flag: value}}``; a tuple value (doors, regions) accumulates."""
+
+    def flag(self, n, **kw) -> None:
+        f = self.setdefault(n, {})
+        for k, v in kw.items():
+            f[k] = f.get(k, ()) + v if isinstance(v, tuple) else v
+
+
+def _clearance(floor, g: nx.Graph) -> dict:
+    """Per roadmap node, the metres of free space around it (to the nearest cell that is not free)."""
     from scipy import ndimage
 
-    g = floor.roadmap.graph
     res = floor.grid.resolution
     dist = ndimage.distance_transform_edt(floor.free) * res
     clearance = {}
@@ -283,19 +316,19 @@ def place_graph(
         i = min(max(i, 0), dist.shape[0] - 1)
         j = min(max(j, 0), dist.shape[1] - 1)
         clearance[n] = float(dist[i, j])
+    return clearance
+
+
+def _junction_places(g: nx.Graph, clearance: dict, flag, *, merge: float, min_arm: float, open_clearance: float):
+    """Flag each cluster of junctions (joined by edges of at most ``merge`` metres) at its node nearest the
+    cluster's mean: an open area when wider than ``open_clearance``, else an intersection when three real arms
+    leave it. ``(cluster of each intersection node, the arms' edges of each intersection place)``."""
     junctions = [n for n in g if g.degree(n) >= 3]
     jg = nx.Graph()
     jg.add_nodes_from(junctions)
     jg.add_edges_from(
         (u, v) for u, v, d in g.edges(data=True) if g.degree(u) >= 3 and g.degree(v) >= 3 and d["length"] <= merge
     )
-    flags: dict[str, dict] = {}
-
-    def flag(n, **kw):
-        f = flags.setdefault(n, {})
-        for k, v in kw.items():
-            f[k] = f.get(k, ()) + v if isinstance(v, tuple) else v
-
     cluster_of: dict[str, int] = {}
     arm_edges: dict[str, tuple] = {}
     for cid, comp in enumerate(sorted(nx.connected_components(jg), key=lambda c: min(c, key=str))):
@@ -311,11 +344,11 @@ def place_graph(
             arm_edges[rep] = tuple(frozenset(a[2]) for a in real)
             for n in comp:
                 cluster_of[n] = cid
-    for n in g:
-        if g.degree(n) <= 1:
-            arm = _arms(g, {n}, lambda m: g.degree(m) != 2)
-            if not arm or arm[0][0] >= min_arm:
-                flag(n, end=True)
+    return cluster_of, arm_edges
+
+
+def _door_places(floor, g: nx.Graph, flag, *, door_snap: float) -> dict:
+    """Flag every door object's nearest roadmap node (within ``door_snap`` metres); ``{object index: node}``."""
     ids = list(g)
     xy = np.array([[g.nodes[n]["x"], g.nodes[n]["y"]] for n in ids]).reshape(-1, 2)
     door_node = {}
@@ -328,28 +361,7 @@ def place_graph(
         if d[j] <= door_snap:
             door_node[k] = ids[j]
             flag(ids[j], doors=(k,))
-    for name in floor.regions if regions else ():
-        flag(region_anchor(floor, name), regions=(name,))
-    for n in open_area_places(g, clearance, open_clearance=open_clearance, spacing=open_spacing, taken=list(flags)):
-        flag(n, open_area=True)
-    places = {n: Place(n, float(g.nodes[n]["x"]), float(g.nodes[n]["y"]), **f) for n, f in flags.items()}
-    places = {n: places[n] for n in ids if n in places}
-    return PlaceGraph(
-        places,
-        cluster_of,
-        door_node,
-        clearance,
-        _segments(g, places),
-        {
-            "merge": merge,
-            "min_arm": min_arm,
-            "open_clearance": open_clearance,
-            "door_snap": door_snap,
-            "open_spacing": open_spacing,
-            "regions": regions,
-        },
-        arm_edges,
-    )
+    return door_node
 
 
 def _segments(g: nx.Graph, places: dict) -> nx.Graph:

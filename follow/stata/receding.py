@@ -1,7 +1,7 @@
 """Receding-horizon decoding in an unknown map: the global decoder over what the robot has perceived.
 
-The known-map decoder (:mod:`routekit.follow.stata_decoder`) aligns a whole direction with the floor. Here the
-robot knows only what it has perceived (:meth:`~routekit.follow.stata_environment.StataEnvironment.perceive`:
+The known-map decoder (:mod:`routekit.follow.stata.decoder`) aligns a whole direction with the floor. Here the
+robot knows only what it has perceived (:meth:`~routekit.follow.stata.environment.StataEnvironment.perceive`:
 roadmap nodes in line of sight, the objects in view) and, for the SDC ``k`` it is on:
 
 1. decodes SDCs ``k .. K-1`` by Viterbi over the *perceived* part of the decoder space
@@ -33,21 +33,24 @@ import numpy as np
 
 from routekit.backend.maps import Pose
 
-from .stata_decoder import DecoderSpace, grounding, object_scores, sdc_inputs, transition_scores, viterbi_step
+from .grounding import grounding, object_scores, sdc_inputs, transition_scores
+from .space import DecoderSpace
+from .viterbi import viterbi_step
 
 __all__ = [
-    "DecoderPlanner",
-    "with_planner",
+    "MAX_CONTINUE",
     "RecedingTrace",
     "perceived_transitions",
     "exit_states",
     "alignment_scores",
     "learned_unknown_cost",
-    "select_unknown_cost",
-    "follow_receding",
-    "MAX_CONTINUE",
     "COST_QUANTILES",
+    "INNER_LIMIT",
+    "select_unknown_cost",
+    "decode_remaining",
+    "follow_receding",
 ]
+
 
 MAX_CONTINUE = 3
 """How many times one SDC may be continued past the frontier before it ends where its last decode put it."""
@@ -109,15 +112,15 @@ def exit_states(space: DecoderSpace, smap) -> np.ndarray:
 
 def alignment_scores(decoder, space: DecoderSpace, floor, gold: dict, directions: Sequence[int]) -> np.ndarray:
     """Per SDC of the given (training) directions, the score its transition has on the decoder's goal alignment
-    (:func:`routekit.follow.stata_global.goal_alignment`) -- what an SDC that the map will explain is worth."""
-    from . import stata_decoder
+    (:func:`routekit.follow.stata.decoder.goal_alignment`) -- what an SDC that the map will explain is worth."""
+    from . import decoder as decoder_module
 
     per = []
     for i in directions:
         d = floor.directions[i]
         if not gold.get(i):
             continue
-        al = stata_decoder.goal_alignment(decoder, space, gold[i], d.start_region, d.goal_region)
+        al = decoder_module.goal_alignment(decoder, space, gold[i], d.start_region, d.goal_region)
         sc = decoder.scores(space, sdc_inputs(gold[i]))
         per += [float(s[t]) for s, t in zip(sc, al.transitions)]
     return np.array(per)
@@ -135,6 +138,8 @@ def learned_unknown_cost(
 COST_QUANTILES = (0.25, 0.5, 0.75)
 """The unknown-SDC prices :func:`select_unknown_cost` chooses among: these quantiles of the per-SDC alignment
 scores (a lower quantile prefers the known map, a higher one the frontier)."""
+
+
 INNER_LIMIT = 30
 """Held-out directions per inner group :func:`select_unknown_cost` follows (every k-th, to bound its time)."""
 
@@ -150,7 +155,7 @@ def select_unknown_cost(
     quantiles=COST_QUANTILES,
 ) -> dict:
     """Choose the unknown-SDC price on the training directions alone: each inner group's decoder
-    (``(decoder, fitted-on, held)``, from :func:`routekit.follow.stata_global.select_epochs`) prices with each
+    (``(decoder, fitted-on, held)``, from :func:`routekit.follow.stata.training.select_epochs`) prices with each
     quantile of its own fitted-on directions' alignment scores and follows (receding-horizon, gold SDCs) up to
     :data:`INNER_LIMIT` of its held directions; the quantile with the most successes wins (ties: the median, then
     the lower). The price is then that quantile of ``decoder``'s scores over all of ``train``. Returns
@@ -179,7 +184,7 @@ def select_unknown_cost(
     }
 
 
-def _decode_remaining(space, scores, mask, starts, exits, unknown_cost, tail: int = 0):
+def decode_remaining(space, scores, mask, starts, exits, unknown_cost, tail: int = 0):
     """Viterbi over the remaining SDCs with the transitions outside ``mask`` forbidden and an exit after any SDC
     but the last; ``tail`` more SDCs beyond the decoded ones are priced at ``unknown_cost`` each. Returns
     ``(transitions, exit_after)`` of the best plan (``exit_after`` None: no exit)."""
@@ -240,243 +245,117 @@ def follow_receding(
     """
     inputs = sdc_inputs(sdcs)
     starts = decoder.start_states(space, start_region)
-    start = space.place_of_state(int(starts[0]))
-    smap = env.new_map(Pose(start, 0.0))
-    node_index = {n: i for i, n in enumerate(env.graph)}
-    known = np.zeros(len(node_index), dtype=bool)
-    objects = np.zeros(len(space.object_names), dtype=bool)
-    here = start
-    route, sdc_ends, segments = [start], [], []
-    decodes = 0
+    walker = _Walker(env, space, space.place_of_state(int(starts[0])))
     sim = decoder._similarity()
     memo = [object_scores(space, x, similarity=sim, lexicon=decoder.lexicon_) if x.landmark else None for x in inputs]
-
-    def look(node):
-        obs = env.perceive(Pose(node, 0.0))
-        smap.observe(obs)
-        known[[node_index[n] for n in obs.places]] = True
-        objects[list(obs.objects)] = True
-
-    def walk(target):
-        nonlocal here
-        if target == here:
-            return [here]
-        path = nx.shortest_path(smap.known_graph(), here, target, weight="length")
-        for n in path[1:]:
-            route.append(n)
-            look(n)
-        here = target
-        return path
-
-    look(here)
+    plan = _Planning(space, decoder, inputs, memo, sim, unknown_cost)
+    sdc_ends, segments = [], []
+    decodes = 0
+    walker.look(walker.here)
     state_starts = np.asarray(starts)
     start_heading = None
     for k in range(len(inputs)):
-        seg = [here]
-        last_end = None
-        for attempt in range(max_continue + 1):
-            mask = perceived_transitions(space, known)
-            grs = [
-                grounding(space, x, similarity=sim, lexicon=decoder.lexicon_, objects=objects, scores=memo[j])
-                for j, x in enumerate(inputs[k:], start=k)
-            ]
-            W = decoder.weights_
-            scores = [transition_scores(space, gr, W[decoder._rows(x)].sum(axis=0)) for x, gr in zip(inputs[k:], grs)]
-            exits = exit_states(space, smap)
-            plan, exit_after = _decode_remaining(space, scores, mask, state_starts, exits, unknown_cost)
-            decodes += 1
-            if plan is None:  # nothing known to plan with: stay
-                t_end = here
-                end_state = int(state_starts[0])
-                break
-            t = plan[0]
-            end_state = int(space.dst[t])
-            if start_heading is None and k == 0:
-                first_heading = float(space.state_heading[int(space.src[t])])
-            t_end = space.place_of_state(end_state)
-            seg += walk(t_end)[1:]
-            if exit_after != 0 or t_end == last_end or attempt == max_continue:
-                break
-            last_end = t_end  # continued: SDC k decoded again from where it started, with more perceived
+        seg, end_state, heading, n = _follow_sdc(plan, k, walker, state_starts, max_continue)
+        decodes += n
         if k == 0:
-            start_heading = first_heading if plan is not None else float(space.state_heading[int(state_starts[0])])
-        sdc_ends.append(here)
+            start_heading = heading
+        sdc_ends.append(walker.here)
         segments.append(tuple(seg))
+        here = walker.here
         state_starts = np.array([end_state]) if space.place_of_state(end_state) == here else space.states_at(here)
     return RecedingTrace(
-        here,
-        tuple(route),
+        walker.here,
+        tuple(walker.route),
         tuple(sdc_ends),
         tuple(segments),
         float(start_heading if start_heading is not None else 0.0),
         decodes,
-        frozenset(smap.places),
-        frozenset(np.flatnonzero(objects).tolist()),
+        frozenset(walker.smap.places),
+        frozenset(np.flatnonzero(walker.objects).tolist()),
     )
 
 
-PLAN_HORIZON = 5
-"""SDCs :class:`DecoderPlanner` decodes ahead (the rest priced at the unknown-SDC cost)."""
+class _Walker:
+    """The robot's side of a receding-horizon rollout: where it is, the route walked, the semantic map, and the
+    roadmap nodes and objects perceived so far."""
+
+    def __init__(self, env, space: DecoderSpace, start: str):
+        self.env = env
+        self.smap = env.new_map(Pose(start, 0.0))
+        self.node_index = {n: i for i, n in enumerate(env.graph)}
+        self.known = np.zeros(len(self.node_index), dtype=bool)
+        self.objects = np.zeros(len(space.object_names), dtype=bool)
+        self.here = start
+        self.route = [start]
+
+    def look(self, node) -> None:
+        obs = self.env.perceive(Pose(node, 0.0))
+        self.smap.observe(obs)
+        self.known[[self.node_index[n] for n in obs.places]] = True
+        self.objects[list(obs.objects)] = True
+
+    def walk(self, target) -> list:
+        """Walk the known graph's shortest path to ``target``, looking at every node; the path walked."""
+        if target == self.here:
+            return [self.here]
+        path = nx.shortest_path(self.smap.known_graph(), self.here, target, weight="length")
+        for n in path[1:]:
+            self.route.append(n)
+            self.look(n)
+        self.here = target
+        return path
 
 
-class DecoderPlanner:
-    """The receding-horizon plan as features of the DAgger policy (the ``decoder`` group of
-    :mod:`routekit.follow.features`): at each decision, the remaining SDCs (up to ``horizon``; the rest priced at
-    ``unknown_cost`` each) are decoded over the policy's semantic map M from the current SDC's start, exactly as
-    :func:`follow_receding` decodes (perceived transitions, perceived objects, exits at the frontier); the place
-    where that plan ends the current SDC is the policy's advice.
+@dataclass(frozen=True)
+class _Planning:
+    """What every decode of one rollout shares: the space, the decoder, the SDC inputs and their object scores."""
 
-    Parameters
-    ----------
-    space : DecoderSpace
-    decoder : GlobalDecoder
-        Fitted on training directions only.
-    unknown_cost : float
-    horizon : int, default PLAN_HORIZON
-    """
+    space: DecoderSpace
+    decoder: object
+    inputs: list
+    memo: list
+    similarity: object
+    unknown_cost: float
 
-    def __init__(self, space: DecoderSpace, decoder, unknown_cost: float, *, horizon: int = PLAN_HORIZON):
-        self.space = space
-        self.decoder = decoder
-        self.unknown_cost = float(unknown_cost)
-        self.horizon = horizon
-        self._index = {n: i for i, n in enumerate(space.env.graph)}
-        self._pidx = {p: k for k, p in enumerate(space.place_nodes)}
-        self._inputs: dict = {}
-        self._objects: dict = {}
-        self._plans: dict = {}
-        self._scored: dict = {}
-        self._sim = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_plans"], state["_inputs"], state["_objects"], state["_sim"] = {}, {}, {}, None
-        state["_scored"] = {}
-        return state
-
-    def _scores(self, x):
-        """:func:`~routekit.follow.stata_decoder.object_scores` of one SDC input, once per landmark."""
-        hit = self._objects.get(x.landmark)
-        if hit is None:
-            hit = self._objects[x.landmark] = object_scores(
-                self.space, x, similarity=self._sim, lexicon=self.decoder.lexicon_
-            )
-        return hit
-
-    def _transition_scores(self, x, objects: np.ndarray) -> np.ndarray:
-        """One SDC's transition scores grounded on the perceived objects ``objects`` (a mask), memoised: a plan
-        scores the same SDCs over the same objects at every SDC start that sees nothing new."""
-        key = (x, objects.tobytes())
-        hit = self._scored.get(key)
-        if hit is None:
-            if len(self._scored) > 500:
-                self._scored.clear()
-            dec = self.decoder
-            hit = self._scored[key] = transition_scores(
-                self.space,
-                grounding(
-                    self.space, x, similarity=self._sim, lexicon=dec.lexicon_, objects=objects, scores=self._scores(x)
-                ),
-                dec.weights_[dec._rows(x)].sum(axis=0),
-            )
-        return hit
-
-    def _start_states(self, smap, place: str, heading: float) -> np.ndarray:
-        space = self.space
-        if place not in self._pidx:  # a frontier node: the nearest perceived place along M
-            g = smap.known_graph()
-            places = [p for p in space.place_nodes if p in g]
-            if not places:
-                return np.zeros(0, dtype=np.int64)
-            dist = nx.single_source_dijkstra_path_length(g, place, weight="length")
-            near = [p for p in places if p in dist]
-            if not near:
-                return np.zeros(0, dtype=np.int64)
-            return space.states_at(min(near, key=lambda p: (dist[p], self._pidx[p])))
-        states = space.states_at(place)
-        off = np.abs((space.state_heading[states] - heading + 180.0) % 360.0 - 180.0)
-        return states[[int(np.argmin(off))]]
-
-    def plan_end(self, episode, k: int, sdc_start: Pose, smap) -> str | None:
-        """Where the plan over M ends SDC ``k`` of ``episode`` (None when nothing perceived can be planned).
-
-        The plan is made at the SDC's first decision, over what is perceived then, and kept for the SDC's
-        later decisions (one decode per SDC, as :func:`follow_receding` decodes once per executed SDC)."""
-        key = (id(episode), episode.sdcs, k, sdc_start.place, round(float(sdc_start.heading), 3))
-        if self._plans.get("key") == key:
-            return self._plans["end"]
-        space, dec = self.space, self.decoder
-        inputs = self._inputs.get(episode.sdcs)
-        if inputs is None:
-            inputs = self._inputs[episode.sdcs] = sdc_inputs(episode.sdcs)
-        if self._sim is None:
-            self._sim = dec._similarity()
-        if len(self._inputs) > 5000:
-            self._inputs.clear()
-        known = np.zeros(len(self._index), dtype=bool)
-        known[[self._index[n] for n in smap.places]] = True
-        objects = np.zeros(len(space.object_names), dtype=bool)
-        objects[list(smap.objects)] = True
-        ahead = inputs[k : k + self.horizon]
-        starts = self._start_states(smap, sdc_start.place, sdc_start.heading)
-        end = None
-        if len(starts) and ahead:
-            scores = [self._transition_scores(x, objects) for x in ahead]
-            plan, _ = _decode_remaining(
+    def plan(self, k: int, walker: _Walker, state_starts) -> tuple:
+        """:func:`decode_remaining` of SDCs ``k ..`` over what ``walker`` has perceived."""
+        space, decoder = self.space, self.decoder
+        mask = perceived_transitions(space, walker.known)
+        grs = [
+            grounding(
                 space,
-                scores,
-                perceived_transitions(space, known),
-                starts,
-                exit_states(space, smap),
-                self.unknown_cost,
-                tail=len(inputs) - k - len(ahead),
+                x,
+                similarity=self.similarity,
+                lexicon=decoder.lexicon_,
+                objects=walker.objects,
+                scores=self.memo[j],
             )
-            if plan is not None:
-                end = space.place_of_state(int(space.dst[plan[0]]))
-        self._plans = {"key": key, "end": end}
-        return end
-
-    def fill(
-        self,
-        B: np.ndarray,
-        env,
-        episode,
-        k: int,
-        sdc_start: Pose,
-        pose: Pose,
-        smap,
-        actions,
-        mask: np.ndarray | None = None,
-    ) -> None:
-        """Write the ``decoder`` columns of the base block ``B`` (rows = ``actions``) in place."""
-        from .features import BASE_NAMES
-
-        end = self.plan_end(episode, k, sdc_start, smap)
-        if end is None or not len(actions):
-            return
-        c_end, c_toward = BASE_NAMES.index("dec_end"), BASE_NAMES.index("dec_toward")
-        dist = (
-            nx.single_source_dijkstra_path_length(smap.known_graph(), end, weight="length")
-            if end in smap.places
-            else {}
-        )
-        here = dist.get(pose.place)
-        for r, a in enumerate(actions):  # scalars: Python's min/max, not np.clip (a call per action)
-            B[r, c_end] = float(a.end.place == end)
-            if here is not None and a.end.place in dist:
-                B[r, c_toward] = min(max((here - dist[a.end.place]) / env.scale, -3.0), 3.0)
-        if mask is not None:
-            B[:, c_end] *= mask[c_end]
-            B[:, c_toward] *= mask[c_toward]
+            for j, x in enumerate(self.inputs[k:], start=k)
+        ]
+        W = decoder.weights_
+        scores = [transition_scores(space, gr, W[decoder._rows(x)].sum(axis=0)) for x, gr in zip(self.inputs[k:], grs)]
+        exits = exit_states(space, walker.smap)
+        return decode_remaining(space, scores, mask, state_starts, exits, self.unknown_cost)
 
 
-def with_planner(env, planner: DecoderPlanner | None):
-    """A shallow copy of a Stata environment whose policy features include ``planner``'s advice (its own token,
-    so parallel workers keep it apart from the original)."""
-    import copy
-    import uuid
-
-    out = copy.copy(env)
-    out.planner = planner
-    out.token = uuid.uuid4().hex
-    return out
+def _follow_sdc(plan: _Planning, k: int, walker: _Walker, state_starts, max_continue: int):
+    """Decode and walk SDC ``k`` (continued at most ``max_continue`` times): ``(segment walked, end state, start
+    heading of its last plan, decodes)``."""
+    space = plan.space
+    seg = [walker.here]
+    last_end = None
+    decodes = 0
+    for attempt in range(max_continue + 1):
+        steps, exit_after = plan.plan(k, walker, state_starts)
+        decodes += 1
+        if steps is None:  # nothing known to plan with: stay
+            return seg, int(state_starts[0]), float(space.state_heading[int(state_starts[0])]), decodes
+        t = steps[0]
+        end_state = int(space.dst[t])
+        heading = float(space.state_heading[int(space.src[t])])
+        t_end = space.place_of_state(end_state)
+        seg += walker.walk(t_end)[1:]
+        if exit_after != 0 or t_end == last_end or attempt == max_continue:
+            break
+        last_end = t_end  # continued: SDC k decoded again from where it started, with more perceived
+    return seg, end_state, heading, decodes
