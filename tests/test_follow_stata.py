@@ -29,7 +29,7 @@ from routekit.follow.stata.environment import (
 from routekit.follow.stata.evaluation import ORACLE, evaluate_stata
 from routekit.follow.stata.prepared import predicted_sdcs
 from routekit.follow.stata.protocol import start_split
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.stata import load_stata_floor
 
 RES = 0.1

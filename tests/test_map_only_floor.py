@@ -19,7 +19,7 @@ from routekit.backend.stata.floor_map import load_stata_map
 from routekit.backend.stata.places import place_graph
 from routekit.backend.stata.tags import TagWarning
 from routekit.follow.stata.environment import stata_environment
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import DataDirError
 from routekit.segment.stata import load_stata_floor
 

@@ -24,7 +24,7 @@ from routekit.follow.stata.protocol import StataProtocol
 from routekit.follow.stata.space import decoder_space
 from routekit.follow.stata.swapped_words import swapped_pairs
 from routekit.follow.stata.viterbi import kbest, viterbi
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.sdc_tagger import SdcTagger
 from routekit.segment.stata import load_stata_floor
 

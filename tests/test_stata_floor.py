@@ -19,7 +19,7 @@ from routekit.backend.stata import map_figure, roadmap_cache
 from routekit.backend.stata.floor_map import load_stata_map
 from routekit.backend.stata.places import place_graph
 from routekit.backend.stata.tags import TagWarning, parse_tags, read_tags
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import DataDirError, MapError
 
 RES = 0.1

@@ -21,7 +21,7 @@ from routekit.follow.stata.model_file import DecoderModel, load_model, read_mode
 from routekit.follow.stata.model_training import train_model
 from routekit.follow.stata.space_cache import space_of
 from routekit.follow.stata.swapped_words import swapped_pairs
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ModelError
 from routekit.segment.stata import gold_annotator, load_stata_floor
 from routekit.segment.tokenize import tokenize

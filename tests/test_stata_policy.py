@@ -26,7 +26,7 @@ from routekit.follow.stata.planner import decoder_episodes
 from routekit.follow.stata.prepared import stata_folds
 from routekit.follow.stata.receding import follow_receding, learned_unknown_cost
 from routekit.follow.stata.space import decoder_space
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.stata import gold_annotator, load_stata_floor
 
 

@@ -13,7 +13,7 @@ from routekit.follow.stata.decoder import GlobalDecoder
 from routekit.follow.stata.prepared import stata_folds
 from routekit.follow.stata.protocol import StataProtocol
 from routekit.segment import stata as segment_stata
-from routekit.segment.cli import main
+from routekit.segment.plumbing.cli import main
 from routekit.segment.plumbing.errors import ParameterError
 
 
