@@ -51,6 +51,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from .feature_names import FEATURES, GEOMETRY
 from .grounding import SdcInput, grounding, landmark_columns, object_scores, sdc_inputs, transition_scores
@@ -104,8 +105,10 @@ class _Direction:
     bonus: np.ndarray
 
 
-class GlobalDecoder:
-    """The learned global decoder (module docstring). ``fit`` returns self; fitted attributes end in ``_``.
+class GlobalDecoder(BaseEstimator):
+    """The learned global decoder (module docstring), a scikit-learn estimator: the constructor only stores its
+    parameters, :meth:`fit` checks them before any work and returns self, fitted attributes end in ``_``, and
+    :func:`sklearn.base.clone` gives an unfitted copy with equal parameters.
 
     Parameters
     ----------
@@ -196,7 +199,8 @@ class GlobalDecoder:
         return [p.name for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"]
 
     def get_params(self, deep: bool = True) -> dict:
-        """The constructor's parameters as set (scikit-learn's contract: :func:`sklearn.base.clone` reads them)."""
+        """The constructor's parameters as set, in the constructor's order (scikit-learn's contract:
+        :func:`sklearn.base.clone` reads them; the order is the one :meth:`to_json` writes)."""
         return {name: getattr(self, name) for name in self._param_names()}
 
     def set_params(self, **params) -> GlobalDecoder:
