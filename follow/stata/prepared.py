@@ -65,8 +65,9 @@ class PreparedFloor:
         return self.floor.annotations[self.gold]
 
     def folds(self, protocol: StataProtocol) -> tuple[Fold, ...]:
-        """``protocol``'s folds over :attr:`indices` (:meth:`StataProtocol.folds`)."""
-        return protocol.folds(self.floor, self.indices, split=self.split)
+        """``protocol``'s folds (a :class:`StataProtocol` or its value) over :attr:`indices`
+        (:meth:`StataProtocol.folds`)."""
+        return StataProtocol(protocol).folds(self.floor, self.indices, split=self.split)
 
 
 def predicted_sdcs(
