@@ -101,9 +101,9 @@ def _lse(v: np.ndarray) -> float:
 
 def expected_features(space, gr, mu: np.ndarray) -> np.ndarray:
     """``sum_t mu[t] phi(t)`` over the features of one SDC (the geometry block ``space.G``, then
-    :data:`LANDMARK`) whose landmark
-    grounds as ``gr`` (:class:`~routekit.follow.stata.grounding.Grounding` or None), without building phi: the
-    geometry block as ``G^T mu``, the landmark block from the marginals gathered per arrival state and per path."""
+    :data:`~routekit.follow.stata.feature_names.LANDMARK`, in its order) whose landmark grounds as ``gr``
+    (:class:`~routekit.follow.stata.grounding.Grounding` or None), without building phi: the geometry block as
+    ``G^T mu``, the landmark block from the marginals gathered per arrival state and per path."""
     n_geometry = space.G.shape[1]
     out = np.zeros(n_geometry + len(LANDMARK))
     gt = getattr(space, "_G_T", None)
