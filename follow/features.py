@@ -46,7 +46,7 @@ Base groups (``GROUPS``; each Table I ablation zeroes groups, :data:`ABLATIONS`;
 ``similarity_x_landmark`` -- exact and Wu-Palmer similarity times ``lm_at_end``, ``lm_past``, ``lm_through``,
     ``lm_towards`` and ``lm_d_end``: "turning right *and* seeing the elevator".
 ``decoder`` -- a known-map planner's advice, where the environment has one (``env.planner``, a Stata floor's
-    :class:`routekit.follow.stata_receding.DecoderPlanner`; 0 elsewhere): ``dec_end`` (the action ends -- STOP
+    :class:`routekit.follow.stata.planner.DecoderPlanner`; 0 elsewhere): ``dec_end`` (the action ends -- STOP
     and turns: stays -- at the place where the receding-horizon decode of the remaining SDCs over the perceived
     map ends the current SDC) and ``dec_toward`` (metres along the known graph the action gains towards that
     place, / unit, clipped at 3). Filled by :func:`routekit.follow.rollout.follow_dir`.

@@ -87,8 +87,8 @@ _side = relative_side  # ahead / left / right / behind, the side rule of the off
 
 def _door_sides(env, node: str, heading: float, door_xy: dict) -> list[str]:
     """Side (``left`` / ``right`` / ``ahead``) of each door object at a door place for a walker facing
-    ``heading`` there (:func:`routekit.backend.stata_places.side_of`); empty when the place has no door."""
-    from routekit.backend.stata_places import side_of
+    ``heading`` there (:func:`routekit.backend.stata.places.side_of`); empty when the place has no door."""
+    from routekit.backend.stata.places import side_of
 
     x, y = env.position(node)
     return [side_of(heading, dx - x, dy - y) for dx, dy in door_xy.get(node, ())]
