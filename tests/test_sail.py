@@ -158,12 +158,72 @@ def test_tags_agree_with_labels(sail):
     assert all(chunk_labels(e.tags) == list(e.labels) and len(e.tags) == len(e.tokens) for e in aligned)
 
 
-@pytest.mark.parametrize("task, published", [("single", 54.40), ("paragraph", 16.18)])
-def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
-    from routekit.backend.sail_eval import evaluate_sail
+@pytest.fixture(scope="module")
+def sail_subset(sail, tmp_path_factory):
+    """Every 8th paragraph of Paragraph.xml (document order, so all three maps) and exactly the single sentences it
+    was split into (``N-k`` belongs to paragraph ``N``), written at test time beside a link to the corpus's maps.
+
+    The subset keeps what the protocol's bookkeeping depends on: every map has test items and training sentences,
+    the paragraphs' data segmentation joins each to its own sentences, and unknown start headings occur."""
+    import xml.etree.ElementTree as ET
 
     folder = sail[0]
-    result = evaluate_sail(folder, task, jobs=2, progress=False)
+    dest = tmp_path_factory.mktemp("sail-subset")
+    (dest / "maps").symlink_to(folder / "maps", target_is_directory=True)
+    paragraphs = ET.parse(folder / "Paragraph.xml")
+    kept = {e.get("id") for e in paragraphs.getroot().findall("example")[::8]}
+    sentences = ET.parse(folder / "SingleSentence.xml")
+    for tree, own in ((paragraphs, lambda e: e.get("id")), (sentences, lambda e: e.get("id").rpartition("-")[0])):
+        root = tree.getroot()
+        for e in root.findall("example"):
+            if own(e) not in kept:
+                root.remove(e)
+    paragraphs.write(dest / "Paragraph.xml", encoding="unicode", xml_declaration=True)
+    sentences.write(dest / "SingleSentence.xml", encoding="unicode", xml_declaration=True)
+    return dest
+
+
+def _rescored(data, task: str, predictions: list[dict]) -> dict:
+    """Per row, each map's accuracy (%) and their mean, scored here from the raw XML's paths (ElementTree, ast)
+    against each prediction's end pose: paragraphs on the place, single sentences on the full pose (the place alone
+    where the last heading is -1)."""
+    import ast
+    import xml.etree.ElementTree as ET
+
+    name = "SingleSentence.xml" if task == "single" else "Paragraph.xml"
+    paths = {
+        (e.get("map").lower(), e.get("id")): ast.literal_eval(e.find("path").text.strip())
+        for e in ET.parse(data / name).getroot().iter("example")
+    }
+    hits: dict = {}
+    for p in predictions:
+        last, end = paths[p["map"], p["id"]][-1], p["end"]
+        ok = end is not None and (end[0], end[1]) == (last[0], last[1])
+        if task == "single":
+            ok = ok and (last[2] == -1 or end[2] == last[2])
+        hits.setdefault(p["front_end"], {}).setdefault(p["map"], []).append(ok)
+    out = {}
+    for row, per_map in hits.items():
+        maps = {m: round(100 * sum(v) / len(v), 2) for m, v in per_map.items()}
+        out[row] = (round(sum(maps.values()) / len(maps), 2), maps)
+    return out
+
+
+@pytest.mark.parametrize("task", ["single", "paragraph"])
+def test_leave_one_map_out_on_a_subset_scores_each_map_as_published(sail_subset, task):
+    """The default ``evaluate_sail`` run (the published protocol: leave one map out, single sentences on the full
+    pose, paragraphs on the place executing the data's own sentences, start heading unknown) on every 8th
+    paragraph and its sentences: its rows, each map's figure and their mean are what its own predictions rescore
+    to, and the exact decoder beats standing still.
+
+    Nothing here depends on the corpus's size: the folds, the criteria, the segmentation and the averaging are
+    the same code on the subset (the folds' training sets are checked on the whole corpus by
+    test_sail_protocol.py). How the full corpus's figures compare with Chen and Mooney's is a result, not a
+    behaviour: test_saved_result_beats_chen_and_mooney checks the saved full run, and
+    ``python tests/benchmarks/sail_chen_mooney.py`` reruns it."""
+    from routekit.backend.sail_eval import evaluate_sail
+
+    result = evaluate_sail(sail_subset, task, jobs=2, progress=False)
     rows = {r["front_end"]: r for r in result["rows"]}
     assert result["protocol"] == "leave-one-map-out"
     assert (result["criterion"], result["segmentation"], result["start_heading"]) == (
@@ -172,11 +232,49 @@ def test_leave_one_map_out_beats_chen_and_mooney(sail, task, published):
         "unknown",
     )
     assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"}
+    assert all(n > 0 for n in result["examples"].values()) and set(result["examples"]) == {"grid", "jelly", "l"}
+    if task == "paragraph":
+        assert result["data_segmentation"]["paragraphs"] == sum(result["examples"].values())
     assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
     best = rows["crf+constrained"]
     assert set(best["per_map"]) == {"grid", "jelly", "l"}
     assert best["accuracy"] == pytest.approx(sum(best["per_map"].values()) / 3, abs=0.01)
-    assert best["accuracy"] > published
-    assert best["accuracy"] >= rows["crf"]["accuracy"]
-    # grounding the actions in what the follower sees beats the count labels' exact decoder
-    assert rows["crf+grounded"]["accuracy"] > best["accuracy"]
+    rescored = _rescored(sail_subset, task, result["predictions"])
+    assert set(rescored) == set(rows)
+    for name, row in rows.items():
+        accuracy, per_map = rescored[name]
+        assert row["per_map"] == pytest.approx(per_map, abs=0.01), name
+        assert row["accuracy"] == pytest.approx(accuracy, abs=0.01), name
+
+
+def test_saved_result_beats_chen_and_mooney():
+    """The saved full run of the published protocol (notebooks/policy_results/sail_eval_unknown.json, whose figures
+    docs/sail.md and the README show: test_sail_docs.py and test_readme.py check them there) against Chen and
+    Mooney's figures: the exact decoder beats them on both tasks, and grounding the actions beats the exact decoder.
+    ``python tests/benchmarks/sail_chen_mooney.py`` reruns the protocol and checks the same, and that its rows are
+    the saved ones."""
+    import json
+
+    from conftest import ROOT
+
+    doc = json.loads((ROOT / "notebooks" / "policy_results" / "sail_eval_unknown.json").read_text())
+    assert doc["command"].startswith("routekit sail eval --data ../shared/data/sail --task both")
+    for task, published in (("single", 54.40), ("paragraph", 16.18)):  # Chen and Mooney (2011)
+        result = doc["result"][task]
+        rows = {r["front_end"]: r for r in result["rows"]}
+        assert result["protocol"] == "leave-one-map-out"
+        assert (result["criterion"], result["segmentation"], result["start_heading"]) == (
+            "pose" if task == "single" else "place",
+            "data",
+            "unknown",
+        )
+        assert (result["design"], result["seed"]) == ("inner", 0)  # evaluate_sail's defaults
+        assert set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"}
+        assert rows["crf+constrained"]["accuracy"] > rows["stand-still"]["accuracy"]
+        best = rows["crf+constrained"]
+        assert set(best["per_map"]) == {"grid", "jelly", "l"}
+        assert best["accuracy"] == pytest.approx(sum(best["per_map"].values()) / 3, abs=0.01)
+        assert best["accuracy"] > published
+        assert best["accuracy"] >= rows["crf"]["accuracy"]
+        # grounding the actions in what the follower sees beats the count labels' exact decoder
+        assert rows["crf+grounded"]["accuracy"] > best["accuracy"]
