@@ -1,7 +1,10 @@
 """The notebook, executed from scratch on the working tree's code, shows the figures `routekit compare --json` prints.
 
 Nothing here is a typed-in figure: the notebook's printed table, its final follow-through cell and its discussion
-table are each compared with the JSON of the same command (6 folds, seed 0, every office instruction).
+table are each compared with the JSON of its own run (6 folds, seed 0, every office instruction), and that run's
+printed table with the one the notebook was saved with (the README's headline reads it). That the command prints
+the same JSON as the notebook's call is checked on a slice of the corpus: the command only reads its arguments and
+calls ``compare_front_ends``, so the slice proves the same mapping without a second full cross-validation.
 """
 
 import ast
@@ -42,25 +45,57 @@ def _fmt(row: dict) -> list[float | None]:
     return out + [row["follow_through"]]
 
 
-@pytest.fixture(scope="module")
-def command_json():
-    """``routekit compare annotations/office --folds 6 --jobs 2 --json`` (the notebook's configuration)."""
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        assert main(["compare", str(OFFICE), "--folds", "6", "--jobs", "2", "--json"]) == 0
-    return json.loads(buf.getvalue())
+def _table4(nb) -> str:
+    """The printed Table 4 of an executed (or saved) notebook."""
+    return next(
+        "".join(o["text"])
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.outputs
+        if "Follow-through" in o.get("text", "")
+    )
 
 
-def test_front_ends_notebook_shows_the_commands_figures(tmp_path, monkeypatch, command_json):
+def test_front_ends_notebook_shows_the_commands_figures(tmp_path, monkeypatch):
+    saved = nbformat.read(ROOT / "notebooks" / "front_ends.ipynb", as_version=4)
     nb = nbformat.read(ROOT / "notebooks" / "front_ends.ipynb", as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell("import routekit; print(routekit.__file__)"))
+    nb.cells.append(nbformat.v4.new_code_cell("import json; print(json.dumps(result))"))  # the run's own JSON
     kernel = working_tree_kernel(tmp_path, monkeypatch)
     nbclient.NotebookClient(
         nb, timeout=900, kernel_name=kernel, resources={"metadata": {"path": str(ROOT / "notebooks")}}
     ).execute()
-    ran = Path(nb.cells[-1].outputs[0]["text"].strip()).resolve()
+    ran = Path(nb.cells[-2].outputs[0]["text"].strip()).resolve()
     assert ran == (ROOT / "__init__.py").resolve()  # the working tree's routekit ran
-    check_figures(nb, command_json)
+    result = json.loads(nb.cells[-1].outputs[0]["text"])
+    nb.cells = nb.cells[:-2]
+    assert (result["folds"], result["seed"], result["instructions"]) == (6, 0, 450)
+    check_figures(nb, result)
+    assert _table4(nb) == _table4(saved)  # the saved output is what the working tree computes
+
+
+def test_compare_command_prints_the_notebooks_call(tmp_path):
+    """``routekit compare CORPUS --folds 6 --jobs 2 --json`` prints what the notebook's ``compare_front_ends(...,
+    folds=6, seed=0, jobs=2)`` returns, on every 9th office instruction (a corpus folder with the office maps): the
+    command adds no option of its own, so its defaults are the library's."""
+    from routekit.backend.comparison import compare_front_ends
+    from routekit.backend.gold_paths import maps_for
+    from routekit.segment.corpus import read_corpus, write_jsonl
+
+    corpus = tmp_path / "office"
+    corpus.mkdir()
+    write_jsonl(read_corpus(OFFICE)[::9], corpus / "slice.jsonl")
+    (corpus / "maps").symlink_to(OFFICE / "maps", target_is_directory=True)
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        assert main(["compare", str(corpus), "--folds", "6", "--jobs", "2", "--json"]) == 0
+    printed = json.loads(buf.getvalue())
+    instructions = read_corpus(corpus)
+    call = compare_front_ends(
+        instructions, maps_for(instructions, corpus / "maps"), folds=6, seed=0, jobs=2, progress=False
+    )
+    assert printed == json.loads(json.dumps(call))
+    assert printed["instructions"] == 50 and len(printed["rows"]) == 4
 
 
 def check_figures(nb, command_json) -> None:
@@ -69,7 +104,7 @@ def check_figures(nb, command_json) -> None:
     expected = {r["front_end"]: r for r in command_json["rows"]}
 
     # the printed Table 4
-    table = next(o["text"] for c in code for o in c.outputs if "Follow-through" in o.get("text", ""))
+    table = _table4(nb)
     assert (
         f"{command_json['folds']}-fold cross-validation on {command_json['instructions']} instructions "
         f"(seed {command_json['seed']})"
