@@ -188,7 +188,18 @@ def test_compare_on_a_cluster_matches_the_local_run(small_corpus, cluster, capsy
     assert len(json.loads(local)["rows"]) == 4
 
 
-def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, capsys):
+def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, tmp_path, monkeypatch, capsys):
+    """``policy eval --env office`` on the cluster, twice, and with ``--jobs 2`` and ``--jobs 1`` locally: the same
+    JSON. The embedded corpus is replaced by every 9th office instruction (its maps beside it): the runs still
+    train and follow every fold (about 17 test directions each, the three configurations' units, the selection
+    row's chunkings), which is all the cluster changes; more directions per fold would only repeat the same units."""
+    import routekit.backend.cli as backend_cli
+
+    corpus = tmp_path / "office"
+    corpus.mkdir()
+    write_jsonl(read_corpus(OFFICE)[::9], corpus / "slice.jsonl")
+    (corpus / "maps").symlink_to(OFFICE / "maps", target_is_directory=True)
+    monkeypatch.setattr(backend_cli, "default_corpus", lambda: corpus)
     args = [
         "policy",
         "eval",
@@ -212,7 +223,9 @@ def test_policy_eval_on_a_cluster_matches_the_local_run(cluster, capsys):
         again = _json(args, capsys)  # the same workers, warm from the first run
     assert first == local and again == local
     assert _json(args + ["--jobs", "1"], capsys) == local  # policy's default --jobs is the machine's cores
-    assert {"complete", "complete+chunking-selection"} <= {r["config"] for r in json.loads(local)["rows"]}
+    rows = {r["config"]: r for r in json.loads(local)["rows"]}
+    assert {"complete", "complete+chunking-selection"} <= set(rows)
+    assert rows["complete"]["n"] == 50  # the slice's directions, every one followed
 
 
 # -- caches: a hit returns what recomputation would ------------------------------------------------------
