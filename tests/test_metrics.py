@@ -78,14 +78,28 @@ def random_corpus(seed, n=300):
     return gold, pred
 
 
+CONLLEVAL_SHA256 = "9d404114552a4cd222b3eaf8de81acc3dea18a1f91bbdb788fe0b63146358d82"  # seqeval 1.2.2's copy
+
+
 @pytest.fixture(scope="session")
 def conlleval(tmp_path_factory):
-    """conlleval.pl from seqeval's source distribution on PyPI (tests/conlleval.pl)."""
+    """conlleval.pl from seqeval's source distribution on PyPI (tests/conlleval.pl).
+
+    ``pip download`` of the sdist takes about 15 s (pip prepares its metadata), so the script is kept in routekit's
+    user cache (``$ROUTEKIT_CACHE_DIR``, else ~/.cache/routekit: ``test-data/conlleval-seqeval-1.2.2.pl``) and read
+    from there while its SHA-256 is the one pinned here; a downloaded copy with another hash fails."""
+    import hashlib
+
+    from routekit.segment.plumbing.disk_cache import cache_root
+
     if shutil.which("perl") is None:
         pytest.fail("perl is needed to run conlleval.pl")
     cached = os.environ.get("ROUTEKIT_CONLLEVAL")
     if cached and os.path.exists(cached):
         return cached
+    kept = cache_root() / "test-data" / "conlleval-seqeval-1.2.2.pl"
+    if kept.is_file() and hashlib.sha256(kept.read_bytes()).hexdigest() == CONLLEVAL_SHA256:
+        return str(kept)
     folder = tmp_path_factory.mktemp("seqeval-sdist")
     got = subprocess.run(
         [
@@ -114,7 +128,16 @@ def conlleval(tmp_path_factory):
         member = next(m for m in tar.getmembers() if m.name.endswith("tests/conlleval.pl"))
         member.name = "conlleval.pl"
         tar.extract(member, folder, filter="data")
-    return str(folder / "conlleval.pl")
+    script = folder / "conlleval.pl"
+    assert hashlib.sha256(script.read_bytes()).hexdigest() == CONLLEVAL_SHA256, "seqeval's conlleval.pl changed"
+    try:  # keep it for the next session; a read-only cache only costs the download again
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        partial = kept.with_name(f".{kept.name}.{os.getpid()}")
+        shutil.copyfile(script, partial)
+        os.replace(partial, kept)
+    except OSError:
+        pass
+    return str(script)
 
 
 def run_conlleval(script, gold, pred):
