@@ -142,12 +142,24 @@ def test_paragraphs_without_sentences_stay_in_the_denominator():
 def test_both_tasks_from_one_training_equal_the_separate_runs(monkeypatch):
     """``task="both"`` trains once per fold and follows both tasks: each task's rows must equal its own run's
     (the trainings do not depend on the task), so the shortcut cannot change a reported figure."""
+    import functools
+
     import routekit.follow.environments as environments
+    import routekit.follow.evaluation as evaluation
     from routekit.follow.evaluation import evaluate_sail
 
     data, stata = shared_data("sail"), shared_data("stata8")
-    full = environments.sail_episodes
-    monkeypatch.setattr(environments, "sail_episodes", lambda *a, **k: full(*a, **k)[::25])  # keep it quick
+    # keep it quick: every 25th episode, and the SDC tagger and each task's episodes built once for the three runs
+    # (both are deterministic and the same in every run; what differs is the training and following compared here)
+    full, built = environments.sail_episodes, {}
+
+    def episodes(*a, task="single", **k):
+        if task not in built:
+            built[task] = full(*a, task=task, **k)[::25]
+        return list(built[task])
+
+    monkeypatch.setattr(environments, "sail_episodes", episodes)
+    monkeypatch.setattr(evaluation, "sail_tagger", functools.cache(evaluation.sail_tagger))
     kw = dict(stata_dir=stata, rounds=1, configs=("complete", "random-destination"), train_limit=40, progress=False)
     both = evaluate_sail(data, task="both", **kw)
     single, paragraph = evaluate_sail(data, task="single", **kw), evaluate_sail(data, task="paragraph", **kw)
