@@ -327,7 +327,8 @@ def test_short_eval_on_stata8():
     data_dir = shared_data("stata8")
     # the shortest-path expert: this test is about the protocol's bookkeeping on the real floor, and the decoder's
     # sub-goals (a decoder per split) would take minutes; they are tested on the hand-made floor and in
-    # test_stata_policy.py
+    # test_stata_policy.py. Two jobs, as the commands' tests run (the 5-fold SDC tagger, the configurations and the
+    # random splits in parallel): results do not depend on them (test_stata_policy.py compares --jobs 1 and 2)
     result = evaluate_stata(
         data_dir,
         rounds=1,
@@ -336,6 +337,7 @@ def test_short_eval_on_stata8():
         split_rounds=1,
         progress=False,
         cuts="goal",
+        jobs=2,
     )
     split = result["split"]
     assert split["train"] + split["test"] == 150
