@@ -106,7 +106,7 @@ def test_conll2000_slice(tmp_path, capsys):
                 str(folder / "train.txt"),
                 str(folder / "test.txt"),
                 "--limit",
-                "1500",
+                "750",
                 "--max-iterations",
                 "60",
                 "--predictions",
@@ -118,7 +118,7 @@ def test_conll2000_slice(tmp_path, capsys):
     )
     res = json.loads(capsys.readouterr().out)
     assert set(res) >= {"precision", "recall", "f1", "train_s", "tag_tokens_per_s"}
-    assert res["f1"] > 85  # a sixth of the training data still chunks well
+    assert res["f1"] > 85  # a twelfth of the training data (750 of 8,936 sentences) still chunks well
     first = pred.read_text().splitlines()[0].split(" ")
     assert len(first) == 4 and first[0] == "Rockwell" and first[1] == "NNP"  # word POS gold predicted
 
