@@ -13,9 +13,10 @@ one training per fold, as ``routekit sail eval --task both`` does, and checks on
 * every row equals the saved run (notebooks/policy_results/sail_eval_unknown.json, whose figures docs/sail.md and
   the README show).
 
-It prints each task's rows and exits 1 naming each check that failed. About 3 minutes on 2 idle cores. The suite
-checks the same comparisons on the saved run (tests/test_sail.py::test_saved_result_beats_chen_and_mooney) and the
-protocol's bookkeeping on a subset of the corpus (test_leave_one_map_out_on_a_subset_scores_each_map_as_published).
+It prints each task's rows and exits 1 naming each check that failed (110 s wall on the shared 2-core machine).
+The suite checks the same comparisons on the saved run (tests/test_sail.py::test_saved_result_beats_chen_and_mooney)
+and the protocol's bookkeeping on a subset of the corpus
+(test_leave_one_map_out_on_a_subset_scores_each_map_as_published).
 """
 
 from __future__ import annotations
@@ -43,10 +44,7 @@ def checks(task: str, result: dict, saved: dict | None) -> list[str]:
             == ("pose" if task == "single" else "place", "data", "unknown"),
             "published criterion, data segmentation, unknown start heading",
         ),
-        (
-            set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"},
-            "the five rows",
-        ),
+        (set(rows) == {"stand-still", "crf", "crf+paper-viterbi", "crf+constrained", "crf+grounded"}, "the five rows"),
         (best["accuracy"] > rows["stand-still"]["accuracy"], "crf+constrained beats standing still"),
         (set(best["per_map"]) == {"grid", "jelly", "l"}, "one figure per map"),
         (abs(best["accuracy"] - sum(best["per_map"].values()) / 3) <= 0.01, "the figure is the maps' mean"),
