@@ -81,6 +81,27 @@ def corridor_doc() -> dict:
     }
 
 
+def stata_floor_of_rows(folder: Path, dest: Path, rows, annotators=("stefie10",)) -> Path:
+    """A floor directory of ``folder``'s layout (made at test time, never committed) holding only some subjects'
+    rows: the map, the CSV rows and the annotators' files, renumbered."""
+    import csv
+    import io
+    import shutil
+
+    shutil.copytree(folder / "map", dest / "map")
+    table = list(csv.reader(io.StringIO((folder / "directions.csv").read_text(encoding="utf-8"))))
+    with open(dest / "directions.csv", "w", newline="", encoding="utf-8") as fh:
+        csv.writer(fh).writerows([table[0]] + [table[1 + k] for k in rows])
+    for name in annotators:
+        (dest / "annotations" / name).mkdir(parents=True)
+        for new, k in enumerate(rows):
+            shutil.copy(
+                folder / "annotations" / name / f"subject_row_{k:02d}.xml",
+                dest / "annotations" / name / f"subject_row_{new:02d}.xml",
+            )
+    return dest
+
+
 def write_json(path: Path, doc) -> Path:
     path.write_text(json.dumps(doc, indent=1))
     return path

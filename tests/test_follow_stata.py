@@ -365,9 +365,17 @@ RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
 
 
 def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
+    """The notebook prints the saved results' rows and draws Fig. 5 from them; its live cells (the roadmap, a policy
+    trained on the start split's training directions and followed on a test direction, Fig. 6) read the floor
+    ROUTEKIT_STATA_DIR names: here stata8's map with 8 of its 15 subjects' rows, every route still written 8 times,
+    so those cells run the same code on 80 directions instead of 150 (nothing they print is a saved figure)."""
+    from conftest import stata_floor_of_rows
+
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
-    monkeypatch.setenv("ROUTEKIT_STATA_DIR", str(shared_data("stata8")))
+    monkeypatch.setenv(
+        "ROUTEKIT_STATA_DIR", str(stata_floor_of_rows(shared_data("stata8"), tmp_path / "floor", range(8)))
+    )
     work = tmp_path / "notebooks"
     (work / "policy_results").mkdir(parents=True)
     shutil.copy(RESULTS, work / "policy_results" / "stata.json")

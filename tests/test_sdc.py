@@ -1,7 +1,6 @@
 """SDCs: grouping rule on hand-made cases, training tags, scores, to_sdcs, the Stata loader and the tagger."""
 
 import json
-import shutil
 
 import pytest
 from conftest import shared_data
@@ -249,32 +248,15 @@ def test_sdc_eval_beats_the_peer_and_nears_agreement(capsys):
     assert r["rule_baseline"]["sdc"]["f1"] < r["sdc"]["f1"]
 
 
-def _floor_of_rows(folder, dest, rows):
-    """A floor directory of the same layout holding only some subjects' rows of ``folder`` (made here, never
-    committed): the CSV rows and stefie10's annotation files, renumbered."""
-    import csv
-    import io
-
-    (dest / "annotations" / "stefie10").mkdir(parents=True)
-    shutil.copytree(folder / "map", dest / "map")
-    table = list(csv.reader(io.StringIO((folder / "directions.csv").read_text(encoding="utf-8"))))
-    with open(dest / "directions.csv", "w", newline="", encoding="utf-8") as fh:
-        csv.writer(fh).writerows([table[0]] + [table[1 + k] for k in rows])
-    for new, k in enumerate(rows):
-        shutil.copy(
-            folder / "annotations" / "stefie10" / f"subject_row_{k:02d}.xml",
-            dest / "annotations" / "stefie10" / f"subject_row_{new:02d}.xml",
-        )
-    return dest
-
-
 def test_model_trained_on_one_floor_scores_another(tmp_path, capsys):
+    from conftest import stata_floor_of_rows
+
     from routekit.segment.plumbing.cli import main
 
     folder = shared_data("stata8")
     # train on twelve subjects, score the other three: no direction, and no writer, on both sides
-    train = _floor_of_rows(folder, tmp_path / "train", range(3, 15))
-    other = _floor_of_rows(folder, tmp_path / "other", range(3))
+    train = stata_floor_of_rows(folder, tmp_path / "train", range(3, 15))
+    other = stata_floor_of_rows(folder, tmp_path / "other", range(3))
     train_subjects = {d.subject for d in load_stata_floor(train).directions}
     other_floor = load_stata_floor(other)
     assert len(train_subjects) == 12 and not train_subjects & {d.subject for d in other_floor.directions}
