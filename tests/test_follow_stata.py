@@ -329,7 +329,8 @@ def test_short_eval_on_stata8():
     data_dir = shared_data("stata8")
     # the shortest-path expert: this test is about the protocol's bookkeeping on the real floor, and the decoder's
     # sub-goals (a decoder per split) would take minutes; they are tested on the hand-made floor and in
-    # test_stata_policy.py
+    # test_stata_policy.py. Two jobs, as the commands' tests run (the 5-fold SDC tagger, the configurations and the
+    # random splits in parallel): results do not depend on them (test_stata_policy.py compares --jobs 1 and 2)
     result = evaluate_stata(
         data_dir,
         rounds=1,
@@ -338,6 +339,7 @@ def test_short_eval_on_stata8():
         split_rounds=1,
         progress=False,
         cuts="goal",
+        jobs=2,
     )
     split = result["split"]
     assert split["train"] + split["test"] == 150
@@ -365,9 +367,17 @@ RESULTS = ROOT / "notebooks" / "policy_results" / "stata.json"
 
 
 def test_stata_notebook_runs_on_the_saved_results(tmp_path, monkeypatch):
+    """The notebook prints the saved results' rows and draws Fig. 5 from them; its live cells (the roadmap, a policy
+    trained on the start split's training directions and followed on a test direction, Fig. 6) read the floor
+    ROUTEKIT_STATA_DIR names: here stata8's map with 8 of its 15 subjects' rows, every route still written 8 times,
+    so those cells run the same code on 80 directions instead of 150 (nothing they print is a saved figure)."""
+    from conftest import stata_floor_of_rows
+
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
-    monkeypatch.setenv("ROUTEKIT_STATA_DIR", str(shared_data("stata8")))
+    monkeypatch.setenv(
+        "ROUTEKIT_STATA_DIR", str(stata_floor_of_rows(shared_data("stata8"), tmp_path / "floor", range(8)))
+    )
     work = tmp_path / "notebooks"
     (work / "policy_results").mkdir(parents=True)
     shutil.copy(RESULTS, work / "policy_results" / "stata.json")
