@@ -5,76 +5,42 @@
     python tests/benchmarks/save_result.py -o notebooks/policy_results/NAME.json -- \\
         python tests/benchmarks/stata_policy_speed.py --json      # a benchmark script that prints JSON
 
-The saved file is ``{"command", "wall_seconds", "peak_rss_kb", "provenance", "result"}``: the command as typed
-(``routekit ...``), the wall time and the peak resident memory of the command's processes (its workers included:
-the largest child's, as ``getrusage`` reports), and ``provenance`` -- routekit's version and commit (with a dirty
-flag), start and end time (UTC), the machine's cores and the ``--jobs`` given, the versions of python, numpy,
-python-crfsuite, scikit-learn, networkx and spaCy, and the SHA-256 of every file under each ``--data`` directory.
+The saved file is ``{"command", "argv", "wall_seconds", "peak_rss_kb", "provenance", "result"}``: the command as
+typed (``routekit ...``, shell-quoted with :func:`shlex.join` so that it re-runs as written) and its argv, the wall
+time and the peak resident memory of the command's processes (its workers included: the largest child's, as
+``getrusage`` reports), and ``provenance``, written by ``routekit.segment.plumbing.provenance`` (the one function
+for every saved result): the same four, routekit's version and commit (with a dirty flag), start and end time
+(UTC), the machine's cores and the ``--jobs`` given, the versions of python, numpy, python-crfsuite, scikit-learn,
+networkx and spaCy, and the SHA-256 of every file under each ``--data`` directory.
 The command's stderr (progress) passes through; a command that fails leaves no file.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
-import platform
-import resource
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _version(name: str) -> str | None:
-    from importlib import metadata
-
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
-
-
-def _data_files(command: list[str]) -> dict:
-    out = {}
-    for k, arg in enumerate(command[:-1]):
-        if arg == "--data":
-            base = Path(command[k + 1])
-            files = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() else [base]
-            for p in files:
-                out[str(p)] = hashlib.sha256(p.read_bytes()).hexdigest()
-    return out
-
-
-def _git(*args: str) -> str:
-    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+def _option(command: list[str], name: str) -> list[str]:
+    """Every value given to ``name`` in ``command`` (``--data DIR`` or ``--data=DIR``)."""
+    out = [command[k + 1] for k, a in enumerate(command[:-1]) if a == name]
+    return out + [a.split("=", 1)[1] for a in command if a.startswith(name + "=")]
 
 
 def provenance(command: list[str], started: float, ended: float) -> dict:
-    """The provenance block of a saved result (module docstring)."""
-    jobs = next((command[k + 1] for k, a in enumerate(command[:-1]) if a == "--jobs"), None)
-    return {
-        "routekit": _version("routekit"),
-        "commit": _git("rev-parse", "HEAD"),
-        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
-        "started": datetime.fromtimestamp(started, timezone.utc).isoformat(timespec="seconds"),
-        "ended": datetime.fromtimestamp(ended, timezone.utc).isoformat(timespec="seconds"),
-        "cores": os.cpu_count(),
-        "jobs": None if jobs is None else int(jobs),
-        "versions": {
-            "python": platform.python_version(),
-            "numpy": _version("numpy"),
-            "python-crfsuite": _version("python-crfsuite"),
-            "scikit-learn": _version("scikit-learn"),
-            "networkx": _version("networkx"),
-            "spacy": _version("spacy"),
-        },
-        "data_sha256": _data_files(command),
-    }
+    """The provenance block of a saved result: :func:`routekit.segment.plumbing.provenance.provenance`'s, on the
+    ``--data`` directories and the ``--jobs`` of ``command``."""
+    from routekit.segment.plumbing.provenance import provenance as block
+
+    jobs = _option(command, "--jobs")
+    return block(command, started, ended, data_dirs=_option(command, "--data"), jobs=jobs[0] if jobs else None)
 
 
 def main() -> int:
@@ -95,11 +61,13 @@ def main() -> int:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
         return proc.returncode
     result = json.loads(proc.stdout)
+    prov = provenance(command, started, ended)
     doc = {
-        "command": " ".join(command),
-        "wall_seconds": round(ended - started, 2),
-        "peak_rss_kb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
-        "provenance": provenance(command, started, ended),
+        "command": prov["command"],
+        "argv": prov["argv"],
+        "wall_seconds": prov["wall_seconds"],
+        "peak_rss_kb": prov["peak_rss_kb"],
+        "provenance": prov,
         "result": result,
     }
     tmp = args.output.with_suffix(args.output.suffix + ".tmp")

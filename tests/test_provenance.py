@@ -1,0 +1,86 @@
+"""The one provenance function (issue 36, item 1): every field the issue lists, the data files' SHA-256, the
+dirty flag of a checkout with an uncommitted change, and a command line that re-parses to its argv."""
+
+from __future__ import annotations
+
+import hashlib
+import shlex
+import subprocess
+import time
+
+import pytest
+
+from routekit.segment.plumbing.provenance import provenance
+
+ARGV = ["routekit", "policy", "eval", "--trainer", '{"learner": "softmax", "epochs": 3}', "--jobs", "2", "it's"]
+FIELDS = {
+    "command",
+    "argv",
+    "routekit",
+    "commit",
+    "dirty",
+    "started",
+    "ended",
+    "wall_seconds",
+    "peak_rss_kb",
+    "cores",
+    "jobs",
+    "versions",
+    "data_sha256",
+}
+
+
+def _git(repo, *args):
+    subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True)
+
+
+@pytest.fixture
+def repo(tmp_path):
+    r = tmp_path / "repo"
+    r.mkdir()
+    _git(r, "init", "-q")
+    (r / "a.txt").write_text("one\n")
+    _git(r, "add", "a.txt")
+    _git(r, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "first")
+    return r
+
+
+def test_every_field_the_issue_lists(tmp_path):
+    t = time.time()
+    block = provenance(ARGV, t, t + 1.5, jobs=2)
+    assert FIELDS <= set(block)
+    assert set(block["versions"]) == {"python", "numpy", "python-crfsuite", "scikit-learn", "networkx", "spacy"}
+    assert block["wall_seconds"] == 1.5 and block["jobs"] == 2 and block["cores"] >= 1
+    assert block["started"].endswith("+00:00") and block["started"] <= block["ended"]
+    assert isinstance(block["peak_rss_kb"], int)
+
+
+def test_the_command_reparses_to_its_argv():
+    block = provenance(ARGV, 0.0, 1.0)
+    assert shlex.split(block["command"]) == ARGV == block["argv"]
+
+
+def test_sha256_of_every_data_file(tmp_path):
+    data = tmp_path / "data"
+    (data / "sub").mkdir(parents=True)
+    (data / "sub" / "f.bin").write_bytes(b"\x00route\xff" * 1000)
+    (data / "g.txt").write_text("go left\n")
+    single = tmp_path / "alone.txt"
+    single.write_text("x")
+    block = provenance(ARGV, 0.0, 1.0, data_dirs=[data, single])
+    want = {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in (data / "g.txt", data / "sub" / "f.bin")}
+    want[str(single)] = hashlib.sha256(b"x").hexdigest()
+    assert block["data_sha256"] == want
+
+
+def test_the_dirty_flag_follows_an_uncommitted_change(repo):
+    clean = provenance(ARGV, 0.0, 1.0, repo=repo)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    assert clean["commit"] == head and clean["dirty"] is False
+    (repo / "a.txt").write_text("two\n")
+    assert provenance(ARGV, 0.0, 1.0, repo=repo)["dirty"] is True
+
+
+def test_outside_git_the_commit_is_unknown(tmp_path):
+    block = provenance(ARGV, 0.0, 1.0, repo=tmp_path)
+    assert block["commit"] is None and block["dirty"] is None
