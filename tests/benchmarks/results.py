@@ -1,0 +1,698 @@
+"""Every saved result of routekit, the command that makes it, and the docs tables it feeds: the one entry point.
+
+    python tests/benchmarks/results.py --list          # the registry: name, file, command (or why there is none)
+    python tests/benchmarks/results.py --run NAME      # regenerate one result through save_result.py (provenance)
+    python tests/benchmarks/results.py --render        # rewrite every docs table between the results markers
+    python tests/benchmarks/results.py --check         # exit 1, naming file, line and number, on any difference
+
+:data:`REGISTRY` maps a name to the command that writes ``notebooks/policy_results/NAME.json`` and the tables
+(``<!-- results:TABLE -->`` ... ``<!-- /results -->`` in docs/) rendered from it; a result whose command is
+unknown or obsolete says why instead. The tables are rendered by the topic modules (``stata_policy_tables.py``,
+``stata_decoder_tables.py``), which stay as libraries; this script is the one that renders and checks.
+
+``--check`` reads files only (it reruns no experiment):
+
+1. every marked table of docs/*.md and README.md, rendered again in memory, equals the page's
+   (``FILE:LINE: table NAME: 52 where the saved JSON gives 18``);
+2. a saved result with its predictions beside it equals their rescoring, where a rescorer exists (the decoder
+   rows: ``stata_decoder_tables.rescore``; the policy rows: ``tests/rescore.py`` when it is there);
+3. every figure of docs/*.md and README.md outside the markers -- a number with a decimal point or a percent
+   sign, in prose or a table, not in code -- has a saved source: it is, as printed (rounded to its shown
+   decimals), one of a saved JSON's values (or that value as a percentage, in minutes from seconds, in ms from
+   seconds, or in MB / GB from KB); else it is listed in :data:`ALLOWED` with the reason (a published paper's
+   figure, a constant of the method). ``FILE:LINE: 14.95 has no saved source``.
+
+``tests/test_results_registry.py`` runs ``--check``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import re
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+RESULTS = ROOT / "notebooks" / "policy_results"
+DATA = "../shared/data"
+
+
+def _module(name: str, path: Path):
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def policy_tables():
+    return _module("stata_policy_tables", HERE / "stata_policy_tables.py")
+
+
+def decoder_tables():
+    return _module("stata_decoder_tables", HERE / "stata_decoder_tables.py")
+
+
+@dataclass(frozen=True)
+class Result:
+    """A saved result: the command that writes it (``None``: see ``why``) and the docs tables it feeds."""
+
+    command: tuple[str, ...] | None
+    tables: tuple[str, ...] = ()
+    why: str = ""
+
+    def output(self, name: str) -> Path:
+        return RESULTS / f"{name}.json"
+
+
+def _eval(*args: str, env: str = "stata", data: str | None = "stata8") -> tuple[str, ...]:
+    base = ("routekit", "policy", "eval", "--env", env)
+    return base + (("--data", f"{DATA}/{data}") if data else ()) + args
+
+
+def _pred(name: str) -> tuple[str, ...]:
+    return ("--predictions", f"notebooks/policy_results/{name}.predictions.jsonl")
+
+
+REGISTRY: dict[str, Result] = {
+    "stata": Result(_eval("--json", "--jobs", "2", *_pred("stata")), ("stata", "stata_seeds", "stata_headline")),
+    "stata_seed1": Result(
+        _eval("--configs", "complete,supervised", "--seed", "1", "--json", "--jobs", "2"), ("stata_seeds",)
+    ),
+    "stata_seed2": Result(
+        _eval("--configs", "complete,supervised", "--seed", "2", "--json", "--jobs", "2"), ("stata_seeds",)
+    ),
+    "stata_loro_dagger": Result(
+        _eval(
+            "--protocol",
+            "leave-one-route-out",
+            "--configs",
+            "complete,supervised,random-destination",
+            "--json",
+            "--jobs",
+            "2",
+            *_pred("stata_loro_dagger"),
+        ),
+        ("stata_loro_dagger", "stata_headline", "stata_targets_34"),
+    ),
+    "stata_unseen_dagger": Result(
+        _eval(
+            "--protocol",
+            "unseen-regions",
+            "--configs",
+            "complete,random-destination",
+            "--json",
+            "--jobs",
+            "2",
+            *_pred("stata_unseen_dagger"),
+        ),
+        ("stata_unseen_dagger", "stata_targets_34"),
+    ),
+    "stata_fig5": Result(
+        _eval("--configs", "random-destination", "--splits", "150", "--split-rounds", "3", "--json", "--jobs", "2"),
+        ("stata_fig5", "stata_targets_34"),
+    ),
+    "stata_decoder_loro": Result(
+        _eval(
+            "--protocol",
+            "leave-one-route-out",
+            "--configs",
+            "global-decoder,random-destination",
+            "--json",
+            "--jobs",
+            "2",
+            *_pred("stata_decoder_loro"),
+        ),
+        ("stata_decoder_loro", "stata_headline"),
+    ),
+    "stata_decoder_unseen": Result(
+        _eval(
+            "--protocol",
+            "unseen-regions",
+            "--configs",
+            "global-decoder,random-destination",
+            "--json",
+            "--jobs",
+            "2",
+            *_pred("stata_decoder_unseen"),
+        ),
+        ("stata_decoder_unseen",),
+    ),
+    "stata_policy_diagnosis_before": Result(
+        ("python", "tests/benchmarks/stata_policy_diagnosis.py", "--rounds", "5", "--json"), ("stata_policy_diagnosis",)
+    ),
+    "stata_policy_diagnosis_after": Result(
+        (
+            "python",
+            "tests/benchmarks/stata_policy_diagnosis.py",
+            "--rounds",
+            "5",
+            "--expert",
+            "goal",
+            "--trainer",
+            '{"learner": "softmax", "max_sdc_steps": 20}',
+            "--json",
+        ),
+        ("stata_policy_diagnosis", "stata_targets_34"),
+    ),
+    "stata_policy_speed": Result(
+        ("python", "tests/benchmarks/stata_policy_speed.py", "--rounds", "5", "--json"),
+        ("stata_policy_speed", "stata_targets_34"),
+    ),
+    "office_after34": Result(
+        _eval("--rounds", "10", "--configs", "complete", "--jobs", "2", "--json", env="office", data=None),
+        ("office_sail_issue34",),
+    ),
+    "office_before34": Result(
+        None,
+        ("office_sail_issue34",),
+        why="the office run before issue 34's leaks were closed: its command is office_after34's on commit d7eab3c",
+    ),
+    "sail_after34": Result(
+        _eval(
+            "--task", "both", "--rounds", "5", "--configs", "complete", "--jobs", "2", "--json", env="sail", data="sail"
+        ),
+        ("office_sail_issue34",),
+    ),
+    "sail_before34": Result(
+        None,
+        ("office_sail_issue34",),
+        why="the SAIL run before issue 34's leaks were closed: its command is sail_after34's on commit d7eab3c",
+    ),
+    "office": Result(
+        _eval("--rounds", "10", "--jobs", "2", "--json", env="office", data=None),
+        why="every office row (the README's office table); saved before provenance: regenerate with --run",
+    ),
+    "sail_single": Result(
+        None,
+        why="the 'single' half of one `routekit policy eval --env sail --task both --rounds 5 --jobs 2 --json` run, "
+        "saved by hand before provenance; superseded by sail_after34 (the run is one file now)",
+    ),
+    "sail_paragraph": Result(
+        None, why="the 'paragraph' half of the run sail_single.json holds the other half of (see there)"
+    ),
+    "sail_eval_unknown": Result(
+        (
+            "routekit",
+            "sail",
+            "eval",
+            "--data",
+            f"{DATA}/sail",
+            "--task",
+            "both",
+            "--start-heading",
+            "unknown",
+            "--seed",
+            "0",
+            "--jobs",
+            "2",
+            "--json",
+        ),
+        why="docs/sail.md's tables (checked cell by cell by tests/test_sail_docs.py)",
+    ),
+    "sail_eval_given": Result(
+        (
+            "routekit",
+            "sail",
+            "eval",
+            "--data",
+            f"{DATA}/sail",
+            "--task",
+            "both",
+            "--start-heading",
+            "given",
+            "--seed",
+            "0",
+            "--jobs",
+            "2",
+            "--json",
+        ),
+        why="docs/sail.md's tables (checked cell by cell by tests/test_sail_docs.py)",
+    ),
+    "sail_eval_seeds": Result(
+        None,
+        why="ten `routekit sail eval` runs (2 conventions x seeds 0-4) merged by hand, times from /usr/bin/time; "
+        "no single command writes it",
+    ),
+    "stata_loro": Result(
+        None,
+        ("stata_loro_command",),
+        why="issue 33's leave-one-route-out run with receding-horizon; its predictions (loro.jsonl) were not kept and "
+        "its rows are superseded by stata_decoder_loro and stata_loro_dagger",
+    ),
+    "stata_decode_text_floor1": Result(
+        None,
+        why="a timing of `routekit policy decode` on /tmp/runs/stata8.decoder, a model file that was not kept "
+        "(stata_decode_text.py makes it again)",
+    ),
+    "stata_decoder_design_33": Result(
+        None,
+        ("stata_decoder_design_33",),
+        why="one stata_decoder_design.py run per row, each with its own --params, merged on commit 21478e7",
+    ),
+    "stata_decoder_factors_before": Result(
+        None,
+        ("stata_decoder_factors_before",),
+        why="stata_decoder_factors.py's output on the code before issue 33's fixes (the command is not in the file)",
+    ),
+    "stata_decoder_factors_unseen": Result(
+        ("python", "tests/benchmarks/stata_decoder_factors.py", "--protocol", "unseen-regions", "--json"),
+        ("stata_decoder_factors_unseen",),
+        why="saved without provenance; the command is the script's unseen-regions run",
+    ),
+}
+"""Saved result name (``notebooks/policy_results/NAME.json``) -> how it is made and the tables it feeds."""
+
+
+# -- rendering -------------------------------------------------------------------------------------------------
+def renderers() -> dict:
+    """Table name -> a function returning its markdown body, from every topic module."""
+    out = dict(policy_tables().TABLES)
+    dec = decoder_tables()
+    for name in ("stata_decoder_loro", "stata_decoder_unseen", "stata_decoder_factors_before",
+                 "stata_decoder_factors_unseen", "stata_decoder_design_33"):  # fmt: skip
+        out[name] = lambda n=name: dec.render_block(n)
+    out["stata_loro_command"] = stata_loro_command
+    return out
+
+
+def stata_loro_command() -> str:
+    """The command, time and memory of issue 25/26's leave-one-route-out run (its rows are typed in the page)."""
+    doc = json.loads((RESULTS / "stata_loro.json").read_text())
+    dec = doc["result"]["global_decoder"]["decode_seconds"]
+    return (
+        f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on 2 cores, {doc['peak_rss_kb'] / 1024:.0f} MB; "
+        f"decoding {1000 * dec['median']:.0f} ms median per direction."
+    )
+
+
+BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)((?:(?!<!-- results:).)*?)(<!-- /results -->)", re.S)
+"""A table's block: marker line, rendered body, end marker (``stata_policy_tables``'s)."""
+
+
+def pages() -> list[Path]:
+    return sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
+
+
+def render_text(text: str, tables: dict, problems: list, where: str) -> str:
+    def sub(m):
+        name = m.group(2)
+        line = text.count("\n", 0, m.start()) + 1
+        if name not in tables:
+            problems.append(f"{where}:{line}: table {name} is rendered by nothing in results.py")
+            return m.group(0)
+        try:
+            body = tables[name]()
+        except FileNotFoundError as exc:
+            problems.append(f"{where}:{line}: table {name} has no saved source ({exc.filename})")
+            return m.group(0)
+        return m.group(1) + body + "\n" + m.group(4)
+
+    return BLOCK.sub(sub, text)
+
+
+NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
+
+
+def first_difference(old: str, new: str) -> str:
+    """The first number of ``old`` that differs from ``new``'s, as ``'52 where the saved JSON gives 18'``."""
+    a, b = NUMBER.findall(old), NUMBER.findall(new)
+    for x, y in zip(a, b):
+        if x != y:
+            return f"{x} where the saved JSON gives {y}"
+    if len(a) != len(b):
+        return f"{len(a)} numbers where the saved JSON gives {len(b)}"
+    return "the text differs (no number does)"
+
+
+def check_tables(paths=None) -> list[str]:
+    tables = renderers()
+    problems: list[str] = []
+    for path in paths or pages():
+        text = path.read_text()
+        where = _rel(path)
+        new = render_text(text, tables, problems, where)
+        if new == text:
+            continue
+        for m_old, m_new in zip(BLOCK.finditer(text), BLOCK.finditer(new)):
+            if m_old.group(3) != m_new.group(3):
+                old_lines, new_lines = m_old.group(3).splitlines(), m_new.group(3).splitlines()
+                k = next(
+                    (i for i, (x, y) in enumerate(zip(old_lines, new_lines)) if x != y),
+                    min(len(old_lines), len(new_lines)),
+                )
+                line = text.count("\n", 0, m_old.start(3)) + 1 + k
+                problems.append(
+                    f"{where}:{line}: table {m_old.group(2)}: "
+                    f"{first_difference(chr(10).join(old_lines[k:]), chr(10).join(new_lines[k:]))}"
+                )
+    return problems
+
+
+def _rel(path: Path) -> str:
+    try:
+        return str(path.relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+# -- rescoring -------------------------------------------------------------------------------------------------
+def check_rescoring() -> tuple[list[str], list[str]]:
+    """(problems, notes): saved rows against the rescoring of the predictions beside them."""
+    problems, notes = [], []
+    dec = decoder_tables()
+    floor = ROOT.parent / "shared" / "data" / "stata8"
+    for name in dec.DECODER_RESULTS:
+        preds_path = RESULTS / f"{name}.predictions.jsonl"
+        if not preds_path.exists():
+            continue
+        if not floor.is_dir():
+            notes.append(f"{name}: not rescored ({floor} is not there)")
+            continue
+        doc = json.loads((RESULTS / f"{name}.json").read_text())
+        preds = [json.loads(x) for x in preds_path.read_text().splitlines()]
+        rescored = dec.rescore(preds, floor)
+        rows = {r["config"]: r for r in doc["result"]["rows"]}
+        for row, rec in rescored.items():
+            if row == "learned_minus_prior":
+                continue
+            for key, value in rec.items():
+                if rows.get(row, {}).get(key) != value:
+                    problems.append(
+                        f"{_rel(RESULTS / (name + '.json'))}: {row} {key} is {rows.get(row, {}).get(key)} "
+                        f"where its predictions rescore to {value}"
+                    )
+        if doc.get("rescored") != rescored:
+            problems.append(f"{_rel(RESULTS / (name + '.json'))}: its stored 'rescored' is not its predictions'")
+    policy = ROOT / "tests" / "rescore.py"
+    if policy.exists():
+        mod = _module("rescore", policy)
+        fn = getattr(mod, "check_saved", None)
+        if fn is None:
+            notes.append("tests/rescore.py has no check_saved(results_dir) -> problems: policy rows not rescored")
+        else:
+            problems += list(fn(RESULTS))
+    else:
+        notes.append("tests/rescore.py is not there yet: the policy rows' predictions are not rescored")
+    return problems, notes
+
+
+# -- figures without a saved source ----------------------------------------------------------------------------
+FIGURE = re.compile(r"(?<![\w.\-/#])(\d+(?:\.\d+)?)(\s?%)?(?![\w]|\.\d)")
+"""A number; it is a figure when it has a decimal point or a percent sign (a version ``0.2.0`` is not)."""
+
+ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
+    ("docs/benchmarks.md", "## The front door (issue 28's targets)"): (
+        "routekit demo's stages as demo_time.py printed them on 2026-12-18; that benchmark saves no JSON",
+        "54.65 37.1",
+    ),
+    ("docs/benchmarks.md", "## Limits"): (
+        "bench_limits.py's printed times and memory; that benchmark saves no JSON",
+        "5.83 4.32 11.60 133.1 6.5",
+    ),
+    ("docs/cluster.md", "## Overhead"): (
+        "bench_cluster.py's printed wall and overhead seconds; that benchmark saves no JSON",
+        "599.07 2.64 304.46 319.82",
+    ),
+    ("docs/cluster.md", "## History"): (
+        "earlier bench_cluster.py runs, kept as history; never saved",
+        "854.97 391.90 424.63 132.48 122.80 73.11 3.88 7.77 5.18",
+    ),
+    ("docs/decoding.md", "## Table 4"): (
+        "`routekit eval` (Table 4 on the office corpus) printed by the command the page shows; not saved as JSON",
+        "76.44 75.78 35.33",
+    ),
+    ("docs/decoding.md", "## Speed"): (
+        "bench_decoding.py's printed per-instruction times and ratios; that benchmark saves no JSON",
+        "0.148 1.376 3.62 8.19",
+    ),
+    ("docs/decoding.md", "## History"): ("earlier bench_decoding.py runs, kept as history; never saved", "3.85 10.13"),
+    ("docs/following.md", "## Office floors (Table I)"): (
+        "derived from office.json (means over its floors) or other seeds' and rounds' runs of the same command, not saved",
+        "64.67 51.78 64.22 47.78 51.11 44.89 96.67 9.83 8.15",
+    ),
+    ("docs/following.md", "## SAIL (Table I)"): (
+        "58.46: issue 14's count-label decoder (history, not saved); 3.51: the difference of two rows of the saved run",
+        "58.46 3.51",
+    ),
+    ("docs/following.md", "## Speed"): (
+        "bench_policy.py's printed DAgger training time; that benchmark saves no JSON",
+        "14.53",
+    ),
+    ("docs/following.md", "## History"): (
+        "office policy variants tried and not adopted (issue 20-34 history); their runs were not saved",
+        "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28",
+    ),
+    ("docs/front-end.md", "## The CRF and its settings"): (
+        "`routekit segment eval` on the office corpus (the settings sweep); printed, not saved as JSON",
+        "60.97 83.28 63.15 84.72 85.45 65.35 85.14 66.34 63.72 65.01 86.80 84.30 85.53 67.07 86.88 84.07",
+    ),
+    ("docs/front-end.md", "## The office corpus, Table 4's chunking columns"): (
+        "`routekit segment eval` / `routekit eval` on the office corpus, the page's command; printed, not saved as JSON",
+        "63.53 81.74 71.50 67.07 86.88 84.07 85.45 59.17 82.70 62.08 83.75",
+    ),
+    ("docs/front-end.md", "## CoNLL-2000"): (
+        "conll_template_selection.py and `routekit segment eval --corpus conll` printed these; not saved as JSON",
+        "93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38",
+    ),
+    ("docs/front-end.md", "## Speed"): (
+        "a one-off timing of routekit's CRF fit against CRFsuite alone; not saved",
+        "557.00 299.42",
+    ),
+    ("docs/front-end.md", "## History"): (
+        "earlier front-end runs (before BIOES, before the lexicon change), kept as history; never saved",
+        "71.50 37.11 35.33 93.88 93.96 93.97 94.38",
+    ),
+    ("docs/sail.md", "## Maps and count labels"): (
+        "`routekit sail check` / the corpus statistics the page's command prints; not saved as JSON",
+        "99.97 99.86",
+    ),
+    ("docs/sail.md", "## Grounded actions"): (
+        "`routekit sail` grounding statistics (readings per count label), printed by the page's command; not saved",
+        "94.44 2.216 95.14 2.224",
+    ),
+    ("docs/sail.md", "## Headline"): (
+        "issue 14's fixed designs (72.39 told the heading, 32.70 paragraphs), history; never saved",
+        "72.39 32.70",
+    ),
+    ("docs/sail.md", "## Protocol"): (
+        "standing still under the turn-only metric, printed by sail eval's baseline; not in the saved JSON",
+        "41.77",
+    ),
+    ("docs/sail.md", "### What each fold chooses on its training maps (`--design inner`, the default)"): (
+        "whole-corpus start-heading counts the page's command prints; not in the saved JSON",
+        "52.37 72.09",
+    ),
+    ("docs/sail.md", "## Results"): (
+        "70.08: the mean over sail_eval_seeds.json's seeds (tests/test_sail_docs.py checks it); 52.37 / 72.09 / 12.5: "
+        "an earlier per-map gap, not saved",
+        "70.08 52.37 72.09 12.5",
+    ),
+    ("docs/sail.md", "## History"): (
+        "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
+        "58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
+    ),
+    ("docs/sdc.md", "## SDCs and the tagger"): (
+        "`routekit sdc eval` on floor 8 (pinned by tests/test_cli_usage.py) and the original authors' published 56.25",
+        "58.86 56.25 3.65",
+    ),
+    ("docs/sdc.md", "## The floor as a map"): (
+        "`routekit stata map` statistics of floor 8 (edge metres, objects per node); printed, not saved as JSON",
+        "433.1 6.09",
+    ),
+    ("docs/stata-decoder.md", "## The place graph (`backend/stata/places.py`)"): (
+        "the place graph's spread distance printed by backend/stata/places.py's build; not saved",
+        "4.47",
+    ),
+    (
+        "docs/stata-decoder.md",
+        "## Before issue 33: the perceptron decoder with a place at every region (floor 8, tagger SDCs unless the row says gold)",
+    ): ("the mean of stata_loro.json's per-route gold-SDC figures over the five design routes (derived)", "25.34"),
+    ("docs/stata-decoder.md", "## A model file and typed sentences (`follow/stata/model_file.py`)"): (
+        "the --text timing before the WordNet memo and the space cache (history); that run was not saved",
+        "7.46 6.46 3.88",
+    ),
+    ("docs/stata-policy.md", "## History: the decoder's sub-goals (issue 26)"): (
+        "issue 26's DAgger run time, its run is in git's history only (commit 8737d23)",
+        "52.9",
+    ),
+    ("docs/stata-policy.md", "## History: the shortest-path expert (issues 20-25)"): (
+        "issues 20-25's runs of the shortest-path expert, kept as history; their JSON is in git's history only",
+        "20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
+    ),
+    ("README.md", "## How it compares"): (
+        "85.45 / 76.44 / 94.16 / 58.86 are the front end's, decoder's and SDC tagger's printed figures (docs pages say the commands); 94.38 (Sha & Pereira 2003) and 56.25 (the original CRF chunker) are published figures",
+        "85.45 76.44 94.16 94.38 58.86 56.25",
+    ),
+}
+"""(page, section heading) -> (why these figures have no saved source, the figures): the known orphans, each group
+with its reason. A figure not listed under its own section is still an orphan; saving the run that prints a group
+(and registering it) is how a group leaves this list."""
+
+
+PUBLISHED = (
+    ("routekit.segment.corpus", "PAPER_TABLE3"),
+    ("routekit.segment.corpus", "PAPER_CORPUS"),
+    ("routekit.backend.comparison", "PAPER_TABLE4"),
+    ("routekit.backend.sail_tables", "PUBLISHED"),
+    ("routekit.follow.evaluation", "PAPER_TABLE1"),
+    ("routekit.follow.stata.corpus_profile", "PAPER_CORPUS"),
+)
+"""The published figures the code records (module, name): a figure quoting one of them has that source."""
+
+
+def _numbers(obj, out: list) -> None:
+    if isinstance(obj, bool):
+        return
+    if isinstance(obj, (int, float)):
+        out.append(float(obj))
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            _numbers(v, out)
+    elif isinstance(obj, (list, tuple)):
+        for v in obj:
+            _numbers(v, out)
+
+
+def saved_values() -> list[float]:
+    """Every number of every saved JSON, with the derived units the docs print them in."""
+    raw: list[float] = []
+    for path in sorted(RESULTS.glob("*.json")):
+        _numbers(json.loads(path.read_text()), raw)
+    out = set()
+    for v in raw:
+        v = abs(v)
+        out.update((v, 100 * v, v / 60, 1000 * v, v / 1024, v / 1e6, v / 1024**2))
+    import importlib
+
+    for module, name in PUBLISHED:
+        published: list[float] = []
+        _numbers(getattr(importlib.import_module(module), name), published)
+        out.update(abs(v) for v in published)
+    return sorted(out)
+
+
+def _printed(values: list[float], decimals: int) -> set[str]:
+    return {f"{v:.{decimals}f}" for v in values}
+
+
+def prose(text: str) -> list[tuple[int, str]]:
+    """(line number, text) of the lines outside code blocks and result markers, inline code and comments blanked."""
+    out, fenced, marked = [], False, False
+    for n, line in enumerate(text.splitlines(), 1):
+        s = line.strip()
+        if s.startswith("```"):
+            fenced = not fenced
+            continue
+        if s.startswith("<!-- results:"):
+            marked = True
+        if s.startswith("<!-- /results -->"):
+            marked = False
+            continue
+        if fenced or marked:
+            continue
+        line = re.sub(r"`[^`]*`", " ", line)
+        line = re.sub(r"<!--.*?-->", " ", line)
+        line = re.sub(r"\]\([^)]*\)", "]", line)  # link targets
+        out.append((n, line))
+    return out
+
+
+def figures(text: str) -> list[tuple[int, str, str]]:
+    """(line, figure as printed, its number) of every figure in ``text``'s prose and tables."""
+    found = []
+    for n, line in prose(text):
+        for m in FIGURE.finditer(line):
+            if "." in m.group(1) or m.group(2):
+                found.append((n, m.group(0).strip(), m.group(1)))
+    return found
+
+
+def check_orphans(paths=None) -> list[str]:
+    values = saved_values()
+    cache: dict[int, set[str]] = {}
+    problems = []
+    for path in paths or pages():
+        where = _rel(path)
+        text = path.read_text()
+        heads = [(n, line) for n, line in prose(text) if line.startswith("#")]
+        for line, shown, number in figures(text):
+            head = next((h for n, h in reversed(heads) if n <= line), "(top)")
+            if number in ALLOWED.get((where, head), ("", ""))[1].split():
+                continue
+            d = len(number.split(".")[1]) if "." in number else 0
+            if d not in cache:
+                cache[d] = _printed(values, d)
+            if number not in cache[d]:
+                problems.append(f"{where}:{line}: {shown} has no saved source")
+    return problems
+
+
+# -- commands --------------------------------------------------------------------------------------------------
+def run(name: str) -> int:
+    res = REGISTRY[name]
+    if res.command is None:
+        print(f"results: {name} has no command: {res.why}", file=sys.stderr)
+        return 2
+    cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), "--", *res.command]
+    return subprocess.run(cmd, cwd=ROOT).returncode
+
+
+def render() -> int:
+    tables, problems = renderers(), []
+    for path in pages():
+        text = path.read_text()
+        new = render_text(text, tables, problems, _rel(path))
+        if new != text:
+            path.write_text(new)
+            print(f"rendered {_rel(path)}", file=sys.stderr)
+    for p in problems:
+        print(p, file=sys.stderr)
+    return 1 if problems else 0
+
+
+def check(paths=None) -> int:
+    problems = check_tables(paths)
+    rescored, notes = check_rescoring() if paths is None else ([], [])
+    problems += rescored + check_orphans(paths)
+    missing = [n for n in REGISTRY if not (RESULTS / f"{n}.json").exists()]
+    unregistered = sorted(p.stem for p in RESULTS.glob("*.json") if p.stem not in REGISTRY)
+    problems += [f"{n}: registered but notebooks/policy_results/{n}.json is not there" for n in missing]
+    problems += [f"notebooks/policy_results/{n}.json is in no REGISTRY entry" for n in unregistered]
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    for p in problems:
+        print(p, file=sys.stderr)
+    return 1 if problems else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--list", action="store_true")
+    g.add_argument("--run", metavar="NAME", choices=sorted(REGISTRY))
+    g.add_argument("--render", action="store_true")
+    g.add_argument("--check", action="store_true")
+    ap.add_argument("pages", nargs="*", type=Path, help="with --check: these pages only (tables and figures)")
+    args = ap.parse_args(argv)
+    if args.list:
+        for name, res in REGISTRY.items():
+            cmd = " ".join(res.command) if res.command else f"(none: {res.why})"
+            print(f"{name}\t{', '.join(res.tables) or '-'}\t{cmd}")
+        return 0
+    if args.run:
+        return run(args.run)
+    if args.render:
+        return render()
+    return check([p.resolve() for p in args.pages] or None)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
