@@ -622,7 +622,8 @@ def check_orphans(paths=None) -> list[str]:
     for path in paths or pages():
         where = _rel(path)
         text = path.read_text()
-        heads = [(n, line) for n, line in prose(text) if line.startswith("#")]
+        raw = text.splitlines()
+        heads = [(n, raw[n - 1]) for n, line in prose(text) if line.startswith("#")]
         for line, shown, number in figures(text):
             head = next((h for n, h in reversed(heads) if n <= line), "(top)")
             if number in ALLOWED.get((where, head), ("", ""))[1].split():
