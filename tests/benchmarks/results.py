@@ -243,7 +243,7 @@ REGISTRY: dict[str, Result] = {
     ),
     "stata_loro": Result(
         None,
-        ("stata_loro_command",),
+        ("stata_loro",),
         why="issue 33's leave-one-route-out run with receding-horizon; its predictions (loro.jsonl) were not kept and "
         "its rows are superseded by stata_decoder_loro and stata_loro_dagger",
     ),
@@ -277,20 +277,9 @@ def renderers() -> dict:
     out = dict(policy_tables().TABLES)
     dec = decoder_tables()
     for name in ("stata_decoder_loro", "stata_decoder_unseen", "stata_decoder_factors_before",
-                 "stata_decoder_factors_unseen", "stata_decoder_design_33"):  # fmt: skip
+                 "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro"):  # fmt: skip
         out[name] = lambda n=name: dec.render_block(n)
-    out["stata_loro_command"] = stata_loro_command
     return out
-
-
-def stata_loro_command() -> str:
-    """The command, time and memory of issue 25/26's leave-one-route-out run (its rows are typed in the page)."""
-    doc = json.loads((RESULTS / "stata_loro.json").read_text())
-    dec = doc["result"]["global_decoder"]["decode_seconds"]
-    return (
-        f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on 2 cores, {doc['peak_rss_kb'] / 1024:.0f} MB; "
-        f"decoding {1000 * dec['median']:.0f} ms median per direction."
-    )
 
 
 BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)((?:(?!<!-- results:).)*?)(<!-- /results -->)", re.S)

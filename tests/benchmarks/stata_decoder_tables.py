@@ -213,8 +213,20 @@ def design_table(doc: dict) -> str:
     return "\n".join(lines) + f"\n\n{doc['rows'][0]['directions']} training directions; {doc['note']}."
 
 
+def loro_command(doc: dict) -> str:
+    """The command, time and memory of issue 25/26's leave-one-route-out run (``stata_loro.json``; its rows are
+    typed in the page, as measured then)."""
+    dec = doc["result"]["global_decoder"]["decode_seconds"]
+    return (
+        f"`{doc['command']}`: {doc['wall_seconds'] / 60:.1f} min on 2 cores, {doc['peak_rss_kb'] / 1024:.0f} MB; "
+        f"decoding {1000 * dec['median']:.0f} ms median per direction."
+    )
+
+
 def render_block(name: str) -> str:
     doc = json.loads((RESULTS / f"{name}.json").read_text())
+    if name == "stata_loro":
+        return loro_command(doc)
     if name.startswith("stata_decoder_factors"):
         return factor_table(doc)
     if name.startswith("stata_decoder_design"):

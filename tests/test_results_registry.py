@@ -1,0 +1,77 @@
+"""tests/benchmarks/results.py (issue 36, item 2): every docs table is its saved JSON, every saved JSON is registered,
+every docs figure has a saved source (or an allow-listed reason), and ``--check`` names the file, line and number of
+a figure that changes. ``--check`` reads files only: it reruns no experiment."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import shutil
+import subprocess
+import sys
+
+from conftest import ROOT
+
+SCRIPT = ROOT / "tests" / "benchmarks" / "results.py"
+
+
+def _results():
+    if "results_registry" not in sys.modules:  # a dataclass's module must be importable by name
+        spec = importlib.util.spec_from_file_location("results_registry", SCRIPT)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["results_registry"] = mod
+        spec.loader.exec_module(mod)
+    return sys.modules["results_registry"]
+
+
+def test_check_passes_on_the_repository():
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--check"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_every_saved_result_is_registered_with_a_command_or_a_reason():
+    mod = _results()
+    saved = {p.stem for p in mod.RESULTS.glob("*.json")}
+    assert saved == set(mod.REGISTRY)
+    for name, res in mod.REGISTRY.items():
+        assert res.command or res.why, name
+        if res.command:
+            assert res.command[0] in ("routekit", "python"), name
+
+
+def _changed_copy(tmp_path, table: str):
+    """docs/stata-policy.md copied to tmp with the first number of table ``table``'s first data row changed."""
+    page = tmp_path / "stata-policy.md"
+    shutil.copy(ROOT / "docs" / "stata-policy.md", page)
+    text = page.read_text()
+    start = text.index(f"<!-- results:{table} -->")
+    row = text.index("\n| ", text.index("|---", start)) + 1
+    m = re.compile(r"\d+\.\d+").search(text, row)
+    old = m.group(0)
+    new = f"{float(old) + 1:.2f}"
+    page.write_text(text[: m.start()] + new + text[m.end() :])
+    return page, text.count("\n", 0, m.start()) + 1, old, new
+
+
+def test_check_fails_naming_a_changed_table_number(tmp_path):
+    page, line, old, new = _changed_copy(tmp_path, "stata")
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--check", str(page)], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert f"{page}:{line}: table stata: {new} where the saved JSON gives {old}" in proc.stderr
+
+
+def test_check_fails_naming_a_figure_without_a_saved_source(tmp_path):
+    page = tmp_path / "following.md"
+    text = (ROOT / "docs" / "following.md").read_text()
+    page.write_text(text + "\nA run took 14.95 minutes and reached 3.14159 %.\n")
+    line = text.count("\n") + 2
+    assert _results().main(["--check", str(page)]) == 1
+    problems = _results().check_orphans([page])
+    assert f"{page}:{line}: 14.95 has no saved source" in problems
+    assert f"{page}:{line}: 3.14159 % has no saved source" in problems
+
+
+def test_figures_in_code_and_in_markers_are_not_figures_of_the_prose():
+    mod = _results()
+    text = "a 1.5 % figure\n```\n2.25 in code\n```\n`3.75` inline\n<!-- results:x -->\n4.5\n<!-- /results -->\nv0.2.0\n"
+    assert [(n, shown) for n, shown, _ in mod.figures(text)] == [(1, "1.5 %")]
