@@ -10,6 +10,9 @@ between ``<!-- results:NAME -->`` and ``<!-- /results -->``. Beside a decoder re
 halves of the swapped control and the learned-minus-prior difference (with its paired standard error) from the end
 nodes alone, with its own point-to-polygon geometry (standard library only) -- only the roadmap's node positions
 and the region polygons are read from the floor.
+
+A library of ``tests/benchmarks/results.py``, the one entry point that renders and checks every page's tables
+(``results.py --render`` / ``--check``); this script's own ``--render`` / ``--check`` cover its pages only.
 """
 
 from __future__ import annotations

@@ -7,6 +7,9 @@
 
 Each table NAME renders between ``<!-- results:NAME -->`` and ``<!-- /results -->``; :data:`TABLES` says which
 saved files each one reads. ``tests/test_stata_policy.py`` runs ``--check``.
+
+A library of ``tests/benchmarks/results.py``, the one entry point that renders and checks every page's tables
+(``results.py --render`` / ``--check``); this script's own ``--render`` / ``--check`` cover its pages only.
 """
 
 from __future__ import annotations
