@@ -72,14 +72,13 @@ def peak_rss_kb() -> int:
 
 
 def _routekit_version(repo: Path) -> str | None:
-    v = _version("routekit")
-    if v is None:  # run from a checkout without installing: read the package's own __version__
-        init = repo / "__init__.py"
-        if init.is_file():
-            for line in init.read_text(encoding="utf-8").splitlines():
-                if line.startswith("__version__"):
-                    return line.split("=", 1)[1].strip().strip("\"'")
-    return v
+    """The ``__version__`` of the checkout that ran (its ``__init__.py``), else the installed distribution's."""
+    init = repo / "__init__.py"
+    if init.is_file():
+        for line in init.read_text(encoding="utf-8").splitlines():
+            if line.startswith("__version__"):
+                return line.split("=", 1)[1].strip().strip("\"'")
+    return _version("routekit")
 
 
 def _utc(t: float) -> str:
