@@ -22,7 +22,8 @@ unknown or obsolete says why instead. The tables are rendered by the topic modul
    seconds, or in MB / GB from KB); else it is listed in :data:`ALLOWED` with the reason (a published paper's
    figure, a constant of the method). ``FILE:LINE: 14.95 has no saved source``.
 
-``tests/test_results_registry.py`` runs ``--check``.
+It also fails when a saved file is in no registry entry, and when a file saved with its argv (``save_result.py``
+since issue 36) was made by another command than its entry's. ``tests/test_results_registry.py`` runs ``--check``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import argparse
 import importlib.util
 import json
 import re
+import shlex
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -648,6 +650,21 @@ def render() -> int:
     return 1 if problems else 0
 
 
+def registry_commands() -> list[str]:
+    """A saved file written with its argv (``save_result.py`` since issue 36) was made by its registered command."""
+    problems = []
+    for name, res in REGISTRY.items():
+        path = res.output(name)
+        if res.command is None or not path.exists():
+            continue
+        argv = json.loads(path.read_text()).get("argv")
+        if argv is not None and tuple(argv) != res.command:
+            problems.append(
+                f"{_rel(path)}: saved by {shlex.join(argv)!r}, the registry says {shlex.join(res.command)!r}"
+            )
+    return problems
+
+
 def check(paths=None) -> int:
     problems = check_tables(paths)
     rescored, notes = check_rescoring() if paths is None else ([], [])
@@ -656,6 +673,7 @@ def check(paths=None) -> int:
     unregistered = sorted(p.stem for p in RESULTS.glob("*.json") if p.stem not in REGISTRY)
     problems += [f"{n}: registered but notebooks/policy_results/{n}.json is not there" for n in missing]
     problems += [f"notebooks/policy_results/{n}.json is in no REGISTRY entry" for n in unregistered]
+    problems += registry_commands()
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     for p in problems:
