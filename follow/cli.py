@@ -419,6 +419,7 @@ def _cmd_eval(args) -> int:
                 train_limit=args.train_limit,
                 progress=not args.quiet,
                 kbest=5 if args.kbest is None else args.kbest,
+                predictions=bool(args.predictions),
                 **_trainer_params(args, inner=True),
                 **kwargs,
             )
@@ -430,9 +431,12 @@ def _cmd_eval(args) -> int:
                 jobs=args.jobs,
                 train_limit=args.train_limit,
                 progress=not args.quiet,
+                predictions=bool(args.predictions),
                 **_trainer_params(args),
                 **kwargs,
             )
+        if args.predictions and args.env != "stata":
+            _write_predictions(args.predictions, result.pop("predictions", []), "test items")
         history = result.pop("history", None)
         if args.history:
             import json
@@ -449,15 +453,16 @@ def _cmd_eval(args) -> int:
     return 0
 
 
-def _write_predictions(path, predictions) -> None:
-    """One JSON line per test direction: its id, route, subject, each decoder row's end node, the swapped-words
-    end, the decoded start heading and segments."""
+def _write_predictions(path, predictions, what: str = "directions") -> None:
+    """One JSON line per prediction record, sorted keys: Stata's per test direction (its id, route, subject, each
+    row's end node, the swapped-words end, the decoded start heading and segments); office's and SAIL's per
+    (test item, row) (:func:`routekit.follow.evaluation.evaluate_folds`)."""
     import json
 
     from routekit.segment.plumbing.atomic_write import atomic_write_text
 
     atomic_write_text(path, "".join(json.dumps(p, sort_keys=True) + "\n" for p in predictions))
-    print(f"wrote {path} ({len(predictions)} directions)", file=sys.stderr)
+    print(f"wrote {path} ({len(predictions)} {what})", file=sys.stderr)
 
 
 def _cmd_decode(args) -> int:
@@ -910,7 +915,8 @@ def register(sub) -> None:
         "--predictions",
         kind="out-file",
         metavar="FILE",
-        help="stata: write every test direction's decoded end, start heading and segments (JSON lines)",
+        help="write every test item's end and goal, by row and fold (JSON lines; stata: also the start "
+        "heading and segments), for tests/rescore.py",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_quiet_option(p)

@@ -258,6 +258,7 @@ def evaluate_folds(
     oracle_name: str = "complete+gold-chunks",
     average: bool = False,
     fold_params: dict | None = None,
+    predictions: bool = False,
     **trainer_params,
 ) -> tuple:
     """Table I rows over folds ``(name, training episodes, {"main": test episodes, "oracle": ...})``: pooled over
@@ -266,14 +267,22 @@ def evaluate_folds(
     history under ``NAME`` by fold.
     ``fold_params[name]`` overrides trainer parameters for one fold (the inner selection's passes). The
     (fold, configuration) pairs run in parallel. Returns ``(rows, histories)``; an unknown configuration, learner
-    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before any training."""
+    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before any training.
+    With ``predictions`` the history's ``"predictions"`` has one record per followed test item (:func:`_prediction`;
+    not the expected ``random-destination`` figures nor a chunking-selection row)."""
+    from .chunking_selection import ChunkingSelectionTest
+
     _check_configurations(configs, trainer_params)
     fold_params = fold_params or {}
     tasks = [
-        delayed(fold_config)(name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})})
+        delayed(fold_config)(
+            name, config, envs, train, tests, {**trainer_params, **fold_params.get(name, {})}, predictions
+        )
         for name, train, tests in folds
         for config in configs
     ]
+    test_sets = {name: tests for name, _, tests in folds}
+    records = []
     results = run_parallel(
         tasks, jobs=jobs, progress=progress, name="policy eval: fold x config", describe=lambda r: f"{r[0]} {r[1]}"
     )
@@ -287,6 +296,10 @@ def evaluate_folds(
         history[f"{fold}/{config}"] = hist
         for name, (ok, err, *details) in out.items():
             key = _row_of(name, config, oracle_name)
+            test = test_sets[fold][name]
+            if predictions and not isinstance(test, ChunkingSelectionTest):
+                ends = details.pop(0)
+                records += [_prediction(fold, key, e, end, envs) for e, end in zip(test, ends)]
             per_fold.setdefault(key, {})[fold] = (
                 float(np.mean(ok)) if ok else 0.0,
                 float(np.mean(err)) if err else 0.0,
@@ -304,7 +317,27 @@ def evaluate_folds(
     rows = tables.pop("main")
     if tables:  # other tasks' rows, from the same trainings
         history["task_rows"] = {n.split(":", 1)[1]: r for n, r in tables.items()}
+    if predictions:
+        history["predictions"] = sorted(records, key=lambda r: (r["table"], r["config"], r["fold"], r["id"]))
     return rows, history
+
+
+def _prediction(fold: str, key: tuple, episode: Episode, end, envs: dict) -> dict:
+    """One test item's record for ``--predictions``: its fold, table (``"main"``, or another task's name) and
+    row, its id and map, the end pose the policy reached (place, heading in degrees), and the goal: the office
+    (office floors) or the place and heading, None when it does not matter (SAIL)."""
+    goal = episode.goal
+    return {
+        "fold": fold,
+        "table": key[0].split(":", 1)[1] if ":" in key[0] else key[0],
+        "config": key[1],
+        "id": episode.id,
+        "map": episode.env,
+        "end": {"place": end.place, "heading": round(float(end.heading), 6)},
+        "goal": {"office": goal}
+        if isinstance(goal, str)
+        else {"place": goal.place, "heading": None if goal.heading is None else float(goal.heading)},
+    }
 
 
 def evaluate_office(
@@ -317,6 +350,7 @@ def evaluate_office(
     progress: bool = True,
     epochs: int | str = "inner",
     kbest: int = 5,
+    predictions: bool = False,
     **trainer_params,
 ) -> dict:
     """Leave-one-floor-out Table I on the embedded office corpus (module docstring); the ``policy eval`` JSON.
@@ -326,7 +360,8 @@ def evaluate_office(
     ``complete+chunking-selection`` row over the CRF's ``kbest`` best chunkings (with ``complete`` among the
     configurations; the JSON's ``chunking_selection`` has each fold's diagnostics); 0 leaves it out. An unknown
     configuration, learner, schedule or ``epochs`` raises :class:`~routekit.segment.plumbing.errors.ParameterError`
-    before the corpus is read."""
+    before the corpus is read. With ``predictions`` the JSON's ``predictions`` has every followed test item's end
+    and goal (:func:`evaluate_folds`)."""
     from routekit.backend.cli import default_corpus
     from routekit.segment.corpus import read_corpus
 
@@ -356,8 +391,10 @@ def evaluate_office(
         rounds=rounds,
         seed=seed,
         fold_params=fold_params,
+        predictions=predictions,
         **trainer_params,
     )
+    records = history.pop("predictions", None)
     return {
         "env": "office",
         "protocol": _office_protocol(
@@ -372,6 +409,7 @@ def evaluate_office(
         "paper_table1": {k: {"success": v[0], "mean_error_m": v[1]} for k, v in PAPER_TABLE1.items()},
         **({"epoch_selection": selection} if selection else {}),
         **({"chunking_selection": history.pop(SELECTION_ROW)} if SELECTION_ROW in history else {}),
+        **({"predictions": records} if predictions else {}),
         "history": history,
     }
 
@@ -476,6 +514,7 @@ def evaluate_sail(
     seed: int = 0,
     train_limit: int | None = None,
     progress: bool = True,
+    predictions: bool = False,
     **trainer_params,
 ) -> dict:
     """Leave-one-map-out Table I on SAIL: train on the single sentences of two maps, test on the third map's
@@ -484,7 +523,9 @@ def evaluate_sail(
     SDCs from the SDC tagger trained on ``stata_dir``; errors in grid steps. ``task="both"`` follows the single
     sentences and the paragraphs with the same trained policies and returns ``{"single": ..., "paragraph": ...}``
     (each as one task's result; the trainings do not depend on the task). An unknown task, configuration, learner
-    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before the tagger is trained."""
+    or schedule raises :class:`~routekit.segment.plumbing.errors.ParameterError` before the tagger is trained.
+    With ``predictions`` the (top-level) ``predictions`` has every followed test item's end and goal, each
+    with its task as ``table`` (:func:`evaluate_folds`)."""
     from routekit.backend.sail import SAIL_MAPS
 
     from .environments import SAIL_TASKS, sail_environments, sail_episodes
@@ -515,8 +556,13 @@ def evaluate_sail(
         rounds=rounds,
         seed=seed,
         average=True,
+        predictions=predictions,
         **trainer_params,
     )
+    records = history.pop("predictions", [])
+    for r in records:  # the test set "main" is the task's own
+        r["table"] = ("single" if task == "both" else task) if r["table"] == "main" else r["table"]
+    kept = {"predictions": records} if predictions else {}
 
     def result(t: str, rows: list) -> dict:
         return {
@@ -533,9 +579,14 @@ def evaluate_sail(
         }
 
     if task != "both":
-        return {**result(task, rows), "history": history}
+        return {**result(task, rows), **kept, "history": history}
     paragraph_rows = history.pop("task_rows")["paragraph"]
-    return {"single": result("single", rows), "paragraph": result("paragraph", paragraph_rows), "history": history}
+    return {
+        "single": result("single", rows),
+        "paragraph": result("paragraph", paragraph_rows),
+        **kept,
+        "history": history,
+    }
 
 
 def format_table(result: dict) -> str:

@@ -35,38 +35,9 @@ NAMES = {
 RADIUS = 5.0
 
 
-# -- geometry, standard library only ---------------------------------------------------------------------------
-def _seg_dist(p, a, b) -> float:
-    (px, py), (ax, ay), (bx, by) = p, a, b
-    dx, dy = bx - ax, by - ay
-    t = 0.0 if dx == dy == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy)))
-    return math.hypot(px - ax - t * dx, py - ay - t * dy)
-
-
-def _inside(p, poly) -> bool:
-    x, y = p
-    hit = False
-    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
-        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
-            hit = not hit
-    return hit
-
-
-def polygon_distance(p, poly) -> float:
-    """Metres from a point to a polygon (0 inside or on it)."""
-    edge = min(_seg_dist(p, a, b) for a, b in zip(poly, poly[1:] + poly[:1]))
-    return 0.0 if edge < 1e-9 or _inside(p, poly) else edge
-
-
-def regions(path: Path, resolution: float) -> dict:
-    """``regions.tag`` as ``{name: [(x, y) metres, ...]}`` (``tag:NAME polygon:x,y:x,y:...:``)."""
-    out = {}
-    for line in path.read_text().splitlines():
-        m = re.match(r"tag:(\S+)\s+polygon:(.*)", line.strip())
-        if m:
-            pts = [tuple(float(v) * resolution for v in c.split(",")) for c in m.group(2).strip(":").split(":") if c]
-            out[m.group(1)] = pts
-    return out
+# -- geometry, standard library only: tests/rescore.py's, shared with the policy rows' rescoring ----------------
+sys.path.insert(0, str(ROOT / "tests"))
+from rescore import polygon_distance, regions  # noqa: E402
 
 
 def rescore(predictions: list[dict], floor_dir: Path) -> dict:
