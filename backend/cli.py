@@ -287,8 +287,17 @@ def _cmd_compare(args) -> int:
         seed=args.seed,
         jobs=args.jobs,
         progress=not args.quiet,
+        predictions=bool(args.predictions),
         **crf_params_from_args(args),
     )
+    if args.predictions:
+        import json
+
+        from routekit.segment.plumbing.atomic_write import atomic_write_text
+
+        records = result.pop("predictions")
+        atomic_write_text(args.predictions, "".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+        print(f"wrote {args.predictions} ({len(records)} front end x instruction)", file=sys.stderr)
     if args.json:
         print_json(result)
     else:
@@ -554,6 +563,14 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="shuffling seed (default 0)")
     add_jobs_options(p, help="folds run in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    add_path_argument(
+        p,
+        "--predictions",
+        kind="out-file",
+        metavar="FILE",
+        help="write each front end's end place and goal office for every instruction (JSON lines), for "
+        "tests/rescore.py",
+    )
     add_crf_options(p, tag_scheme=False)
     add_quiet_option(p)
     p.set_defaults(func=_cmd_compare)

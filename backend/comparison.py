@@ -63,8 +63,13 @@ def follows_through(tags: Sequence[str], inst: Instruction, floor: Map, go: GoFu
     A labelling with a chunk that cannot execute fails, and so does one that ends anywhere else (another
     office, a hallway, or in front of the goal's door without entering it).
     """
+    return _followed(tags, inst, floor, go)[0]
+
+
+def _followed(tags: Sequence[str], inst: Instruction, floor: Map, go: GoFunction | None = None) -> tuple:
+    """``(follow-through success, end place or None when a chunk cannot execute)``."""
     end = execute_tags(tags, start_pose(inst), go or bind(floor))
-    return end is not None and floor.office_of(end.place) == inst.goal
+    return end is not None and floor.office_of(end.place) == inst.goal, None if end is None else end.place
 
 
 def _readable_crf(model):
@@ -86,8 +91,8 @@ def decode_fold(
     """Train on the fold's complement, then tag and execute its test instructions with every front end.
 
     ``front_end`` (a function returning an unfitted estimator) replaces ``CrfChunker(**crf_params)``.
-    Returns ``{"test": indices, front end: [(tags, success), ...]}``; the map-constrained rows are present
-    only when the front end's CRF weights can be read.
+    Returns ``{"test": indices, front end: [(tags, success), ...], "ends": {front end: [end place or None,
+    ...]}}``; the map-constrained rows are present only when the front end's CRF weights can be read.
     """
     train = [instructions[i] for i in complement(len(instructions), test)]
     model = front_end() if front_end is not None else CrfChunker(**(crf_params or {}))
@@ -95,7 +100,7 @@ def decode_fold(
     arrays = _readable_crf(model)
     gos = {name: bind(floor) for name, floor in maps.items()}
     rows = FRONT_ENDS if arrays is not None else FRONT_ENDS[:2]
-    out = {"test": test, **{f: [] for f in rows}}
+    out = {"test": test, **{f: [] for f in rows}, "ends": {f: [] for f in rows}}
     tested = [instructions[i] for i in test]
     labellings = {
         "baseline": RuleBaseline().predict([list(inst.tokens) for inst in tested]),
@@ -115,7 +120,9 @@ def decode_fold(
             labellings["crf+constrained"].append(list(best[0].tags) if best else plain)
     for row in rows:
         for inst, tags in zip(tested, labellings[row]):
-            out[row].append((tags, follows_through(tags, inst, maps[inst.map], gos[inst.map])))
+            success, end = _followed(tags, inst, maps[inst.map], gos[inst.map])
+            out[row].append((tags, success))
+            out["ends"][row].append(end)
     return out
 
 
@@ -128,6 +135,7 @@ def compare_front_ends(
     jobs: int = 1,
     progress: bool = True,
     front_end=None,
+    predictions: bool = False,
     **crf_params,
 ) -> dict:
     """Cross-validate every front end on the same folds; the ``routekit compare --json`` result.
@@ -136,7 +144,9 @@ def compare_front_ends(
     returning one, instead of ``CrfChunker(**crf_params)``.
 
     Returns ``{"folds", "seed", "instructions", "rows": [{"front_end", "exact", "overlap", "follow_through"}]}``;
-    ``exact`` is None for the baseline, which marks no chunk boundaries.
+    ``exact`` is None for the baseline, which marks no chunk boundaries. With ``predictions`` the result's
+    ``predictions`` has one record per (front end, instruction): its ``front_end``, ``fold``, ``id``, ``map``, the
+    ``end`` place its labelling reached (None when a chunk cannot execute) and the ``goal`` office.
     """
     missing = [i.id for i in instructions if i.map is None or i.start is None or i.goal is None]
     if missing:
@@ -149,14 +159,25 @@ def compare_front_ends(
     parts = fold_indices(len(instructions), folds, seed=seed)
     tasks = (delayed(decode_fold)(k, test, instructions, maps, crf_params, factory) for k, test in enumerate(parts))
     results = run_parallel(tasks, jobs=jobs, progress=progress, name="compare: fold")
-    rows = []
+    rows, records = [], []
     for front_end_row in [f for f in FRONT_ENDS if all(f in res for res in results)]:
         gold, pred, ok = [], [], 0
-        for res in results:
-            for i, (tags, success) in zip(res["test"], res[front_end_row]):
+        for k, res in enumerate(results):
+            for i, (tags, success), end in zip(res["test"], res[front_end_row], res["ends"][front_end_row]):
                 gold.append(list(instructions[i].labels))
                 pred.append(list(tags))
                 ok += success
+                inst = instructions[i]
+                records.append(
+                    {
+                        "front_end": front_end_row,
+                        "fold": k,
+                        "id": inst.id,
+                        "map": inst.map,
+                        "end": end,
+                        "goal": inst.goal,
+                    }
+                )
         rows.append(
             {
                 "front_end": front_end_row,
@@ -165,7 +186,8 @@ def compare_front_ends(
                 "follow_through": round(100.0 * ok / len(gold), 2),
             }
         )
-    return {"folds": len(parts), "seed": seed, "instructions": len(instructions), "rows": rows}
+    out = {"folds": len(parts), "seed": seed, "instructions": len(instructions), "rows": rows}
+    return {**out, "predictions": records} if predictions else out
 
 
 def format_table4(result: dict) -> str:

@@ -10,6 +10,9 @@ criterion, error distance or averaging shows as a difference between a command's
   (the positions computed here from the floor JSON's hallways and doors, :func:`office_places`); rows pooled over
   the folds. SAIL: success = the goal place, and the goal heading within a degree when it has one; error =
   grid steps between the places (``"x,y"`` ids); rows are the mean of the maps' figures.
+* :func:`rescore_follow_through`: ``routekit compare`` predictions (one line per front end and instruction: the
+  end place its labelling reached, None when a chunk cannot execute, and the goal office); follow-through = the
+  end is a door of the goal office.
 * :func:`rescore_stata`: ``policy eval --env stata`` predictions (one line per test direction: each row's end
   node, the goal region, ``partner`` and ``partner_goal`` and each row's ``swapped:ROW`` end). Success = the end
   node within 5 m of the goal region's polygon (0 inside), within 10 / 15 m, and the swapped-words control against
@@ -122,6 +125,19 @@ def rescore_folds(predictions: list[dict], office_maps=None) -> dict:
             err = math.hypot(ex - gx, ey - gy)
         per.setdefault((p["table"], p["config"]), {}).setdefault(p["fold"], []).append((ok, err))
     return _rows(per, average=not office)
+
+
+def rescore_follow_through(predictions: list[dict], office_maps) -> dict:
+    """``{front end: follow-through %}`` of ``routekit compare --predictions`` lines: the share of instructions
+    whose labelling ended (``end`` not None) at a door of the goal office."""
+    floors: dict = {}
+    per: dict = {}
+    for p in predictions:
+        if p["map"] not in floors:
+            floors[p["map"]] = office_places(Path(office_maps) / f"{p['map']}.json")[1]
+        ok = p["end"] is not None and floors[p["map"]].get(p["end"]) == p["goal"]
+        per.setdefault(p["front_end"], []).append(ok)
+    return {f: _r(100.0 * sum(v) / len(v)) for f, v in per.items()}
 
 
 # -- Stata -----------------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import OFFICE, ROOT, shared_data
-from rescore import read_predictions, regions, rescore_folds, rescore_stata
+from rescore import read_predictions, regions, rescore_folds, rescore_follow_through, rescore_stata
 
 from routekit.segment.plumbing.cli import main
 
@@ -57,6 +57,25 @@ def test_office_rows_are_what_their_predictions_rescore_to(tmp_path, capsys):
     assert {p["fold"] for p in predictions} == {"floor-a", "floor-b", "floor-c"}
     assert all(p["end"]["place"] and p["goal"]["office"] for p in predictions)
     _check_folds({"main": result["rows"]}, predictions, OFFICE / "maps")
+
+
+def test_office_follow_through_is_what_its_predictions_rescore_to(tmp_path, capsys):
+    """``routekit compare`` on every 9th office instruction: each front end's follow-through is the share of
+    its labellings' ends that its predictions place at a door of the goal office."""
+    from routekit.segment.corpus import read_corpus, write_jsonl
+
+    corpus = tmp_path / "office"
+    corpus.mkdir()
+    write_jsonl(read_corpus(OFFICE)[::9], corpus / "slice.jsonl")
+    (corpus / "maps").symlink_to(OFFICE / "maps", target_is_directory=True)
+    out = tmp_path / "predictions.jsonl"
+    assert main(["compare", str(corpus), "--folds", "3", "--json", "--quiet", "--predictions", str(out)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    predictions = read_predictions(out)
+    assert len(predictions) == len(result["rows"]) * result["instructions"]
+    assert {r["front_end"]: r["follow_through"] for r in result["rows"]} == rescore_follow_through(
+        predictions, OFFICE / "maps"
+    )
 
 
 @pytest.fixture(scope="module")
