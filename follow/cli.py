@@ -330,6 +330,10 @@ def _cmd_eval(args) -> int:
             "--kbest is for `policy eval --env office` without --model and takes a count >= 0 (0: no "
             "chunking-selection row)"
         )
+    if args.model and args.predictions:
+        raise UsageError(
+            "--predictions is for the per-fold evaluation (no --model) or, with --env stata, a decoder model file"
+        )
     if args.model:
         from .policy import LinearPolicy
 

@@ -78,6 +78,22 @@ def test_office_follow_through_is_what_its_predictions_rescore_to(tmp_path, caps
     )
 
 
+def test_stata_rows_are_what_their_predictions_rescore_to(tmp_path, capsys):
+    """``policy eval --env stata`` on stata8's map with 4 of its subjects' rows (the shortest-path expert, one
+    round): every row with ends is what its own predictions rescore to."""
+    from conftest import stata_floor_of_rows
+
+    floor_dir = stata_floor_of_rows(shared_data("stata8"), tmp_path / "floor", range(4))
+    result, predictions = _eval(
+        tmp_path,
+        capsys,
+        *("--env", "stata", "--data", str(floor_dir), "--rounds", "1", "--stata-expert", "goal"),
+        *("--configs", "complete,random-destination"),
+    )
+    assert len(predictions) == result["rows"][0]["n"]
+    _check_stata(result, predictions, floor_dir)
+
+
 @pytest.fixture(scope="module")
 def sail_slice(tmp_path_factory):
     """Every 8th SAIL paragraph and exactly its sentences (as tests/test_sail.py's ``sail_subset``)."""
@@ -138,10 +154,14 @@ def test_saved_rows_are_what_their_saved_predictions_rescore_to(name):
         _check_stata(result, predictions)
 
 
-def _check_stata(result: dict, predictions: list[dict]) -> None:
+def _check_stata(result: dict, predictions: list[dict], floor_dir=None) -> None:
+    """Every Stata row with ends is what they rescore to: success, within 10 / 15 m, inside the region, mean
+    error, and both halves of the swapped-words control where the predictions hold the swapped ends (the
+    decoder rows'; the policy rows' swapped ends are not written)."""
     from routekit.backend.stata.floor_map import load_stata_map  # the roadmap's node positions only
 
-    floor_dir = shared_data(Path(result["data"]).name)  # saved as ../shared/data/NAME from the repo root
+    if floor_dir is None:
+        floor_dir = shared_data(Path(result["data"]).name)  # saved as ../shared/data/NAME from the repo root
     floor_map = load_stata_map(floor_dir)
     g = floor_map.roadmap.graph
     node_xy = {n: (d["x"], d["y"]) for n, d in g.nodes(data=True)}
