@@ -382,16 +382,20 @@ def check_rescoring() -> tuple[list[str], list[str]]:
                     )
         if doc.get("rescored") != rescored:
             problems.append(f"{_rel(RESULTS / (name + '.json'))}: its stored 'rescored' is not its predictions'")
-    policy = ROOT / "tests" / "rescore.py"
-    if policy.exists():
-        mod = _module("rescore", policy)
-        fn = getattr(mod, "check_saved", None)
-        if fn is None:
-            notes.append("tests/rescore.py has no check_saved(results_dir) -> problems: policy rows not rescored")
-        else:
-            problems += list(fn(RESULTS))
-    else:
-        notes.append("tests/rescore.py is not there yet: the policy rows' predictions are not rescored")
+    # the policy rows (office, SAIL, Stata): tests/rescore.py's standard-library scorer, through the same checks
+    # tests/test_rescore_predictions.py runs on every saved NAME.predictions.jsonl
+    tests_dir = str(ROOT / "tests")
+    if tests_dir not in sys.path:
+        sys.path.insert(0, tests_dir)
+    checks = _module("test_rescore_predictions", ROOT / "tests" / "test_rescore_predictions.py")
+    for name in checks._saved_with_predictions():
+        try:
+            checks.test_saved_rows_are_what_their_saved_predictions_rescore_to(name)
+        except AssertionError as exc:
+            detail = " ".join(str(exc).split())[:300]
+            problems.append(
+                f"{_rel(RESULTS / (name + '.json'))}: a row differs from its predictions' rescoring: {detail}"
+            )
     return problems, notes
 
 
