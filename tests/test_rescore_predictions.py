@@ -91,6 +91,12 @@ def test_stata_rows_are_what_their_predictions_rescore_to(tmp_path, capsys):
         *("--configs", "complete,random-destination"),
     )
     assert len(predictions) == result["rows"][0]["n"]
+    # the policy's swapped-words rollouts are written too (one per direction with a partner), so both halves of
+    # its control are rescored below, against the original goal and against the partner's
+    swapped = [p for p in predictions if p.get("swapped:complete") is not None]
+    assert swapped and all(p["partner"] is not None and p["partner_goal"] for p in swapped)
+    complete = next(r for r in result["rows"] if r["config"] == "complete")
+    assert complete["swapped_words_success"] is not None and complete["swapped_words_partner_goal"] is not None
     _check_stata(result, predictions, floor_dir)
 
 

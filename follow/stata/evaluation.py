@@ -219,13 +219,7 @@ def _policy_row(env, floor, folds, partner, config: str, fold_results: list, tes
     sw_ok = [ok for r in fold_results if "task:swapped" in r[2] for ok in r[2]["task:swapped"][0]]
     row["swapped_words_success"] = round(100.0 * float(np.mean(sw_ok)), 2) if config != ORACLE and sw_ok else None
     # the same rollouts against the partner direction's goal: where the swapped words lead
-    sw_ends = [p for r in fold_results if "task:swapped" in r[2] for p in r[2]["task:swapped"][2]]
-    sw_ids = [
-        i
-        for name, _, te in folds
-        for i in te
-        if i in partner and "task:swapped" in next(r[2] for r in fold_results if r[0] == name)
-    ]
+    sw_ids, sw_ends = _swapped_ends(folds, partner, fold_results)
     if config != ORACLE and sw_ends:
         hits = [
             env.region_distance(floor.directions[partner[i]].goal_region, p.place) <= env.success_radius
@@ -236,6 +230,18 @@ def _policy_row(env, floor, folds, partner, config: str, fold_results: list, tes
     if own and config != ORACLE:
         row["own_training_success"] = round(100.0 * float(np.mean(own)), 2)
     return row
+
+
+def _swapped_ends(folds, partner: dict, fold_results: list) -> tuple[list, list]:
+    """The directions followed with their partner's words (in fold order) and the poses those rollouts ended at."""
+    ends = [p for r in fold_results if "task:swapped" in r[2] for p in r[2]["task:swapped"][2]]
+    ids = [
+        i
+        for name, _, te in folds
+        for i in te
+        if i in partner and "task:swapped" in next(r[2] for r in fold_results if r[0] == name)
+    ]
+    return ids, ends
 
 
 def _policy_rows(env, floor, folds, partner, policy_configs, results, test_all) -> tuple[list, dict, dict, dict]:
@@ -257,6 +263,9 @@ def _policy_rows(env, floor, folds, partner, policy_configs, results, test_all) 
         row = _policy_row(env, floor, folds, partner, config, fold_results, test_all)
         test_set = "oracle" if config == ORACLE else "main"
         policy_ends[config] = dict(zip(test_all, [p.place for r in fold_results for p in r[2][test_set][2]]))
+        sw_ids, sw_ends = _swapped_ends(folds, partner, fold_results)
+        if config != ORACLE and sw_ends:  # the swapped-words rollouts' ends, for a rescorer's two halves
+            policy_ends["swapped:" + config] = dict(zip(sw_ids, [p.place for p in sw_ends]))
         ok = [o for r in fold_results for o in r[2][test_set][0]]
         err = [e for r in fold_results for e in r[2][test_set][1]]
         per_route[config] = route_breakdown(floor, test_all, ok, err)
@@ -320,14 +329,17 @@ def _described(data, protocol, folds, rounds, seed, splits, split_rounds, max_st
     )
 
 
-def _prediction_lines(floor, test_all, global_result, policy_ends) -> list:
-    """One line per test direction: every row's end node, and the decoders' segments."""
+def _prediction_lines(floor, test_all, global_result, policy_ends, partner: dict) -> list:
+    """One line per test direction: every row's end node (``swapped:ROW``: the end of the rollout with the
+    ``partner``'s words), the partner and its goal, and the decoders' segments."""
     lines = {p["id"]: p for p in (global_result or {}).pop("predictions", [])}
     for i in test_all:
         line = lines.setdefault(
             i, {"id": i, "route": route_name(floor.directions[i]), "subject": floor.directions[i].subject}
         )
         line["goal"] = floor.directions[i].goal_region
+        line.setdefault("partner", partner.get(i))
+        line.setdefault("partner_goal", floor.directions[partner[i]].goal_region if i in partner else None)
         for config, by in policy_ends.items():
             line[config] = by.get(i)
     return [lines[i] for i in test_all]
@@ -482,7 +494,7 @@ def evaluate_stata(
     if global_result is not None:
         result["global_decoder"] = global_result
     if predictions:
-        result["predictions"] = _prediction_lines(floor, test_all, global_result, policy_ends)
+        result["predictions"] = _prediction_lines(floor, test_all, global_result, policy_ends, partner)
     if expert:
         result["expert_alone"] = expert
     result["seconds"] = {"table1": round(time.perf_counter() - started, 1)}
