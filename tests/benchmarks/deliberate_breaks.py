@@ -3,9 +3,11 @@
 Each entry below is one deliberate edit of the source, of a kind that would change a published figure, and the test
 that must fail with it in place. The script first runs every chosen break's test on the clean tree (each must pass:
 ``baseline: N passed``), then applies one edit at a time to the checkout, runs that test, restores the file (also
-on Ctrl-C) and prints whether the break was caught -- the test *failed* (failures, no errors: a collection error is
-not a catch) -- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
-Run it from a checkout installed in editable mode (``pip install -e '.[test]'``) with ``../shared/data`` beside it;
+on Ctrl-C) and prints whether the break was caught -- the named test *failed* (pytest's ``-rf`` summary names it;
+failures, no errors: a collection error, another test's failure or edited code that no longer runs is not a catch)
+-- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
+Run it from a checkout installed in editable mode (``pip install -e '.[test]'``), or with ``PYTHONPATH`` naming a
+directory whose ``routekit`` links to the checkout, with ``../shared/data`` beside it;
 the whole run takes about 2 minutes on 2 cores (each test alone, in a few seconds)::
 
     python tests/benchmarks/deliberate_breaks.py            # every break
@@ -251,32 +253,101 @@ BREAKS = [
         "            fold_train[name] = [data.train[i] for i in list(tr) + list(_te)]\n",
         "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest",
     ),
+    (
+        "SAIL success",
+        "a single sentence's goal is the path's final place, not its final pose (the heading is not checked)",
+        "follow/environments.py",
+        "    goal = _sail_goal(s.path, heading=True)\n",
+        "    goal = _sail_goal(s.path, heading=False)\n",
+        "tests/test_blind_spots_36.py::test_sail_single_sentences_succeed_at_the_final_pose_and_paragraphs_at_the_final_place",
+    ),
+    (
+        "SAIL success",
+        "a paragraph's goal is the path's final pose, not its final place (the heading is checked)",
+        "follow/environments.py",
+        "        _sail_goal(par.path, heading=False),\n",
+        "        _sail_goal(par.path, heading=True),\n",
+        "tests/test_blind_spots_36.py::test_sail_single_sentences_succeed_at_the_final_pose_and_paragraphs_at_the_final_place",
+    ),
+    (
+        "SAIL cross-fitting",
+        "a training decoding's CRF is fitted on the sentences it decodes, not on the ones it is given (in-sample)",
+        "backend/sail_reranker_training.py",
+        "        model = front_end().fit([e.sequence() for e in fit_on], [list(e.tags) for e in fit_on])\n",
+        "        model = front_end().fit([e.sequence() for e in sentences], [list(e.tags) for e in sentences])\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
+    (
+        "SAIL cross-fitting",
+        "the shared cross-fitting decodes each map's training sentences with a CRF fitted on that map",
+        "backend/sail_folds.py",
+        "        m: decode_training(by_map[m], fit_on, front_end, floor_of, start_heading, seed, model)\n",
+        "        m: decode_training(by_map[m], by_map[m], front_end, floor_of, start_heading, seed)\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
+    (
+        "SAIL cross-fitting",
+        "a fold trained on its own decodes each training map with a CRF fitted on that same map",
+        "backend/sail_reranker_training.py",
+        "                [e for e in train if e.map == m], [e for e in train if e.map != m], front_end, maps, start_heading, seed\n",
+        "                [e for e in train if e.map == m], [e for e in train if e.map == m], front_end, maps, start_heading, seed\n",
+        "tests/test_blind_spots_36.py::test_a_fold_trained_on_its_own_decodes_no_training_sentence_in_sample",
+    ),
+    (
+        "SAIL cross-fitting",
+        "the inner selection's half is decoded by a CRF fitted on that half",
+        "backend/sail_reranker_training.py",
+        "        decode_training(a, b, front_end, floor_of, start_heading, seed),\n",
+        "        decode_training(a, a, front_end, floor_of, start_heading, seed),\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
 ]
 
 
-def _pytest(test: str) -> tuple[int, str]:
-    """Run one test; its exit status and pytest's last line."""
+def _pytest(test: str) -> tuple[int, str, list[str]]:
+    """Run one test; its exit status, pytest's last line and its ``FAILED`` summary lines (``-rf``)."""
     r = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", test],
         cwd=ROOT,
         capture_output=True,
         text=True,
         env={**os.environ, "ROUTEKIT_REQUIRE_SHARED": "1"},
     )
     last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr.strip()[-200:]
-    return r.returncode, last
+    return r.returncode, last, [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED ")]
 
 
-def failed_for_the_break(code: int, last: str) -> bool:
+# exceptions that say the edited code no longer runs (a typo in the break, a name it lost), not that the test's
+# check saw the wrong figure: a failure with one of these is not a catch
+BROKEN_CODE = ("SyntaxError", "IndentationError", "NameError", "ImportError", "ModuleNotFoundError")
+
+
+def failed_for_the_break(code: int, last: str, failed: list[str] = (), test: str | None = None) -> bool:
     """A test caught a break when it *failed* (pytest's exit status 1, failures and no errors): an error in
-    collection or in a fixture, or no test run, is the break not reaching the assertion.
+    collection or in a fixture, or no test run, is the break not reaching the assertion. With ``test``, the
+    failure must also be that test's (its ``FAILED`` line of ``-rf``), and not the edited code failing to run
+    (:data:`BROKEN_CODE`).
 
     >>> failed_for_the_break(1, "1 failed in 3.2s"), failed_for_the_break(1, "1 failed, 1 error in 3.2s")
     (True, False)
     >>> failed_for_the_break(2, "1 error in 0.5s"), failed_for_the_break(5, "no tests ran in 0.1s")
     (False, False)
+    >>> t = "tests/t.py::test_a"
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a - AssertionError: assert 1 == 2"], t)
+    True
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a[fixed] - AssertionError"], t)
+    True
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_ab - AssertionError"], t)
+    False
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a - NameError: name 'x' is not defined"], t)
+    False
     """
-    return code == 1 and "failed" in last and "error" not in last
+    if not (code == 1 and "failed" in last and "error" not in last):
+        return False
+    if test is None:
+        return True
+    mine = [ln for ln in failed if ln == f"FAILED {test}" or ln.startswith((f"FAILED {test} ", f"FAILED {test}["))]
+    return len(mine) == len(failed) >= 1 and not any(f" - {e}" in ln for ln in mine for e in BROKEN_CODE)
 
 
 def run(index: int) -> bool:
@@ -289,10 +360,10 @@ def run(index: int) -> bool:
         raise SystemExit(f"{rel}: break {index} ({what}) no longer applies: the text it replaces is not there once")
     path.write_text(src.replace(old, new))
     try:
-        code, last = _pytest(test)
+        code, last, failed = _pytest(test)
     finally:
         path.write_text(src)
-    caught = failed_for_the_break(code, last)
+    caught = failed_for_the_break(code, last, failed, test)
     print(
         f"[{index}] {cls}: {what}: {'caught' if caught else 'NOT CAUGHT'} by {test.split('::')[1]} ({last})", flush=True
     )
@@ -304,7 +375,7 @@ def baseline(chosen) -> list[str]:
     only by a test that passes without it)."""
     bad = []
     for test in dict.fromkeys(BREAKS[k][5] for k in chosen):
-        code, last = _pytest(test)
+        code, last, _ = _pytest(test)
         if code != 0:
             print(f"baseline: {test} does not pass on the clean tree ({last})", flush=True)
             bad.append(test)
