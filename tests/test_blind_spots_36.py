@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import pytest
 from test_follow_sail import _grid
+from test_stata_decoder import floor_dir  # noqa: F401  (the hand-made floor with a third route)
 
 from routekit.backend.maps import Pose
 from routekit.follow.environments import SailEnvironment
@@ -120,3 +121,69 @@ def test_a_fold_trained_on_its_own_decodes_no_training_sentence_in_sample(tmp_pa
     _SeenCrf.in_sample, _SeenCrf.fits = [], []
     grounded_training(train, maps, _SeenCrf, "unknown", design=design)
     assert _SeenCrf.fits and _SeenCrf.in_sample == []
+
+
+# -- (c) the Stata controls: each paired with what it claims to measure -------------------------------------------
+
+
+def test_the_own_training_figure_is_the_policy_on_its_folds_training_directions(floor_dir, monkeypatch):  # noqa: F811
+    """``own_training_success`` (how far a policy is from its own training directions) rolls out each fold's
+    policy on that fold's *training* directions: a stand-in that succeeds exactly on the directions whose route
+    the fold does not test (leave-one-route-out) prints 100 %; the fold's test directions in their place print 0."""
+    import routekit.follow.stata.evaluation as stata_evaluation
+    from routekit.follow.stata.environment import route_name
+    from routekit.follow.stata.evaluation import evaluate_stata
+    from routekit.segment.stata import load_stata_floor
+
+    dirs = load_stata_floor(floor_dir).directions
+    route_of = lambda e: route_name(dirs[int(e.id.split("/")[1])])  # noqa: E731
+    seen = []
+
+    def stand_in(fold, config, envs, train, tests, params, keep_ends=False):
+        tested = {route_of(e) for e in tests["main"]}
+        out = {k: ([False] * len(v), [9.0] * len(v), [e.start for e in v]) for k, v in tests.items()}
+        own = tests["self"]
+        seen.append((tested, {route_of(e) for e in own}))
+        out["self"] = ([route_of(e) not in tested for e in own], [0.0] * len(own), [e.start for e in own])
+        return fold, config, out, [], False
+
+    monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
+    result = evaluate_stata(
+        floor_dir, rounds=1, splits=0, progress=False, configs=["complete"], protocol="leave-one-route-out"
+    )
+    row = {r["config"]: r for r in result["rows"]}["complete"]
+    assert len(seen) == len({route_name(d) for d in dirs}) and all(own for _, own in seen)
+    assert row["own_training_success"] == 100.0
+
+
+def test_the_decoder_rows_swapped_control_decodes_the_partners_words_from_the_own_start(monkeypatch):
+    """Each swapped decoder row decodes the *partner's* SDCs of the row's kind (tagger's or gold) from the
+    direction's own start, and its main rows the direction's own: a stand-in decoder that ends where the SDCs
+    it reads name (one label per direction and kind) tells which it was given."""
+    from types import SimpleNamespace
+
+    from routekit.follow.stata import decoder_evaluation, receding
+
+    def decoded(sdcs, start):
+        return SimpleNamespace(end=(sdcs, start), start_heading=0.0, segments=[], decodes=1)
+
+    decoder = SimpleNamespace(decode=lambda space, sdcs, start: decoded(sdcs, start))
+    prior = SimpleNamespace(decode=lambda space, sdcs, start: decoded(("prior",) + sdcs, start))
+    monkeypatch.setattr(receding, "follow_receding", lambda env, space, dec, sdcs, start, **kw: decoded(sdcs, start))
+    sdcs_of, gold = (lambda i: ("tagged", i)), {3: ("gold", 3), 7: ("gold", 7)}
+    ends = {row: {} for row in decoder_evaluation.DECODER_ROWS}
+    ends.update({"swapped:" + row: {} for row in decoder_evaluation.SWAPPED_ROWS})
+    d, detail = SimpleNamespace(index=3, start_region="A"), {}
+    decoder_evaluation._known_map(None, decoder, prior, sdcs_of, gold, d, {3: 7}, ends, detail)
+    decoder_evaluation._receding(None, None, decoder, sdcs_of, gold, d, {3: 7}, 1.0, ends, detail)
+    assert {row: e[3] for row, e in ends.items()} == {
+        "global-decoder": (("tagged", 3), "A"),
+        "global-decoder+gold-sdcs": (("gold", 3), "A"),
+        "global-decoder+prior": (("prior", "tagged", 3), "A"),
+        "receding-horizon": (("tagged", 3), "A"),
+        "receding-horizon+gold-sdcs": (("gold", 3), "A"),
+        "swapped:global-decoder": (("tagged", 7), "A"),
+        "swapped:global-decoder+gold-sdcs": (("gold", 7), "A"),
+        "swapped:global-decoder+prior": (("prior", "tagged", 7), "A"),
+        "swapped:receding-horizon": (("tagged", 7), "A"),
+    }
