@@ -365,6 +365,72 @@ BREAKS = [
         'criterion or "place"',
         "tests/test_sail_protocol.py::test_a_legal_end_elsewhere_fails_and_a_wrong_heading_fails_under_pose",
     ),
+    (
+        "swapped control",
+        "the decoder rows' partner-goal figure scored against the original goal",
+        "follow/stata/decoder_evaluation.py",
+        "        score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])[",
+        "        score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])[",
+        "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal",
+    ),
+    (
+        "swapped control",
+        "a decoder model's swapped-words figure scored against the partner's goal, not the original",
+        "follow/stata/model_evaluation.py",
+        'rec["swapped_words_success"] = score_ends(env, [dirs[i].goal_region for i in sw], [swapped[i] for i in sw])[',
+        'rec["swapped_words_success"] = score_ends(env, [dirs[partner[i]].goal_region for i in sw], '
+        "[swapped[i] for i in sw])[",
+        "tests/test_stata_model.py::test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal",
+    ),
+    (
+        "swapped control",
+        "a decoder model's partner-goal figure scored against the original goal",
+        "follow/stata/model_evaluation.py",
+        "            env, [dirs[partner[i]].goal_region for i in sw], [swapped[i] for i in sw]",
+        "            env, [dirs[i].goal_region for i in sw], [swapped[i] for i in sw]",
+        "tests/test_stata_model.py::test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal",
+    ),
+    (
+        "swapped control",
+        "the policy's swapped episodes carry the partner's goal (the original-goal figure scored against it)",
+        "follow/stata/swapped_words.py",
+        "        replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])),",
+        "        replace(episodes[i], goal=episodes[partner[i]].goal, sdcs=tuple(sdcs_of(partner[i])),",
+        "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal",
+    ),
+    (
+        "fold built",
+        "each SAIL fold's CRF (staged grounded folds) is trained on its test map too",
+        "backend/sail_folds.py",
+        "    train_of = {f: [e for e in trainable if e.map != f] for f in SAIL_MAPS}\n",
+        "    train_of = {f: list(trainable) for f in SAIL_MAPS}\n",
+        "tests/test_sail_grounded.py::test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker",
+    ),
+    (
+        "fold built",
+        "the inner selection validates each training map on a model that learned from it",
+        "backend/sail_reranker_training.py",
+        "        rest = [e for e in train if e.map != v]\n",
+        "        rest = list(train)\n",
+        "tests/test_sail_grounded.py::test_inner_selection_never_sees_the_held_out_map",
+    ),
+    (
+        "fold built",
+        "a Stata per-route fold's SDC tagger is trained on its test directions too",
+        "follow/stata/decoder_evaluation.py",
+        "            name, floor, gold, tr, sorted(set(te) | {partner[i] for i in te if i in partner}), tagger_factory\n",
+        "            name, floor, gold, list(tr) + list(te), sorted(set(te) | {partner[i] for i in te if i in partner}), "
+        "tagger_factory\n",
+        "tests/test_stata_decoder.py::test_leave_one_route_out_never_trains_on_the_held_out_route",
+    ),
+    (
+        "fold built",
+        "each SAIL fold (one fold at a time, any front end) trains on its test map too",
+        "backend/sail_folds.py",
+        "            [e for e in trainable if e.map != m],\n",
+        "            list(trainable),\n",
+        "tests/test_sail_protocol.py::test_no_test_map_sentence_reaches_its_folds_training_data",
+    ),
 ]
 
 
