@@ -128,31 +128,26 @@ def test_a_fold_trained_on_its_own_decodes_no_training_sentence_in_sample(tmp_pa
 
 def test_the_own_training_figure_is_the_policy_on_its_folds_training_directions(floor_dir, monkeypatch):  # noqa: F811
     """``own_training_success`` (how far a policy is from its own training directions) rolls out each fold's
-    policy on that fold's *training* directions: a stand-in that succeeds exactly on the directions whose route
-    the fold does not test (leave-one-route-out) prints 100 %; the fold's test directions in their place print 0."""
+    policy on that fold's *training* directions: a stand-in that succeeds exactly on the directions the fold does
+    not test prints 100 %; the fold's test directions in their place print 0 (start split: one fold)."""
     import routekit.follow.stata.evaluation as stata_evaluation
-    from routekit.follow.stata.environment import route_name
     from routekit.follow.stata.evaluation import evaluate_stata
-    from routekit.segment.stata import load_stata_floor
 
-    dirs = load_stata_floor(floor_dir).directions
-    route_of = lambda e: route_name(dirs[int(e.id.split("/")[1])])  # noqa: E731
+    index = lambda e: int(e.id.split("/")[1])  # noqa: E731
     seen = []
 
     def stand_in(fold, config, envs, train, tests, params, keep_ends=False):
-        tested = {route_of(e) for e in tests["main"]}
+        tested = {index(e) for e in tests["main"]}
         out = {k: ([False] * len(v), [9.0] * len(v), [e.start for e in v]) for k, v in tests.items()}
         own = tests["self"]
-        seen.append((tested, {route_of(e) for e in own}))
-        out["self"] = ([route_of(e) not in tested for e in own], [0.0] * len(own), [e.start for e in own])
+        seen.append((tested, {index(e) for e in own}))
+        out["self"] = ([index(e) not in tested for e in own], [0.0] * len(own), [e.start for e in own])
         return fold, config, out, [], False
 
     monkeypatch.setattr(stata_evaluation, "fold_config", stand_in)
-    result = evaluate_stata(
-        floor_dir, rounds=1, splits=0, progress=False, configs=["complete"], protocol="leave-one-route-out"
-    )
+    result = evaluate_stata(floor_dir, rounds=1, splits=0, progress=False, configs=["complete"])
     row = {r["config"]: r for r in result["rows"]}["complete"]
-    assert len(seen) == len({route_name(d) for d in dirs}) and all(own for _, own in seen)
+    assert seen and all(tested and own for tested, own in seen)
     assert row["own_training_success"] == 100.0
 
 

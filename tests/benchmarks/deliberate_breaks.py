@@ -431,6 +431,22 @@ BREAKS = [
         "            list(trainable),\n",
         "tests/test_sail_protocol.py::test_no_test_map_sentence_reaches_its_folds_training_data",
     ),
+    (
+        "baseline sees the goal",
+        "the Stata random destination is the goal region's anchor node",
+        "follow/stata/criteria.py",
+        "            per = [criteria(env, g, n) for n in env.nodes]\n",
+        "            per = [criteria(env, g, n) for n in [env.start_node(g)]]\n",
+        "tests/test_blind_spots.py::test_stata_random_destination_is_uniform_over_nodes",
+    ),
+    (
+        "baseline sees the goal",
+        "the SAIL random destination draws places only, never a heading",
+        "follow/evaluation.py",
+        "        headings = [0.0] if env.heading_step is None else list(np.arange(0.0, 360.0, env.heading_step))\n",
+        "        headings = [0.0]\n",
+        "tests/test_blind_spots.py::test_sail_random_destination_is_uniform_over_places_and_headings",
+    ),
 ]
 
 
