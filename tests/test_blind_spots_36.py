@@ -2,11 +2,14 @@
 a tiny fixture where the mistake changes the answer (expected values derived by hand, never read from what the code
 prints). tests/benchmarks/deliberate_breaks.py applies each mistake and requires the test named there to fail.
 
-(a) SAIL success: a single sentence succeeds at the path's final *pose* (place and heading), a paragraph at its
-final place -- in the follow episodes and in the backend protocol's choice of criterion per task;
-(b) the SAIL re-ranker's training candidates are decoded by a front end cross-fitted on the *other* training maps;
-(c) the Stata swapped-words control is scored against the original direction's goal, its partner figure against
-the partner's."""
+(a) SAIL success: a single sentence's episode succeeds at the path's final *pose* (place and heading), a
+paragraph's at its final place (the published criteria; backend's own criteria are checked in test_sail_protocol.py);
+(b) the SAIL re-ranker's training candidates are decoded by a front end cross-fitted on *other* sentences (the
+other training map, or the other half), never on the sentences decoded -- shared decodings or a fold's own;
+(c) the Stata controls paired with what they claim to measure: the own-training figure on the fold's training
+directions, and every swapped decoder row (receding-horizon included) decoding the partner's SDCs of its kind. The
+swapped figures' scoring against the original and the partner's goal is checked in test_stata_transfer.py,
+test_stata_model.py and test_stata_policy.py."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9).
+"""Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9; issue 36, item 5).
 
 Each entry below is one deliberate edit of the source, of a kind that would change a published figure, and the test
 that must fail with it in place. The script first runs every chosen break's test on the clean tree (each must pass:
@@ -8,7 +8,7 @@ failures, no errors: a collection error, another test's failure or edited code t
 -- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
 Run it from a checkout installed in editable mode (``pip install -e '.[test]'``), or with ``PYTHONPATH`` naming a
 directory whose ``routekit`` links to the checkout, with ``../shared/data`` beside it;
-the whole run takes about 2 minutes on 2 cores (each test alone, in a few seconds)::
+the whole run takes about 5 minutes on 2 cores (9 on a shared machine; each test alone, in a few seconds)::
 
     python tests/benchmarks/deliberate_breaks.py            # every break
     python tests/benchmarks/deliberate_breaks.py 0 7        # breaks 0 and 7
