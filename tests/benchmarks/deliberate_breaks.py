@@ -1,12 +1,14 @@
-"""Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9).
+"""Break the evaluation and learning code on purpose and check that a test catches each break (issue 28, item 9; issue 36, item 5).
 
 Each entry below is one deliberate edit of the source, of a kind that would change a published figure, and the test
 that must fail with it in place. The script first runs every chosen break's test on the clean tree (each must pass:
 ``baseline: N passed``), then applies one edit at a time to the checkout, runs that test, restores the file (also
-on Ctrl-C) and prints whether the break was caught -- the test *failed* (failures, no errors: a collection error is
-not a catch) -- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
-Run it from a checkout installed in editable mode (``pip install -e '.[test]'``) with ``../shared/data`` beside it;
-the whole run takes about 2 minutes on 2 cores (each test alone, in a few seconds)::
+on Ctrl-C) and prints whether the break was caught -- the named test *failed* (pytest's ``-rf`` summary names it;
+failures, no errors: a collection error, another test's failure or edited code that no longer runs is not a catch)
+-- and ``caught: K of M``; the exit status is 1 if a baseline test failed or any break went unnoticed.
+Run it from a checkout installed in editable mode (``pip install -e '.[test]'``), or with ``PYTHONPATH`` naming a
+directory whose ``routekit`` links to the checkout, with ``../shared/data`` beside it;
+the whole run takes about 5 minutes on 2 cores (9 on a shared machine; each test alone, in a few seconds)::
 
     python tests/benchmarks/deliberate_breaks.py            # every break
     python tests/benchmarks/deliberate_breaks.py 0 7        # breaks 0 and 7
@@ -251,32 +253,247 @@ BREAKS = [
         "            fold_train[name] = [data.train[i] for i in list(tr) + list(_te)]\n",
         "tests/test_follow_stata.py::test_table1_trains_on_the_split_and_tests_on_the_rest",
     ),
+    (
+        "SAIL success",
+        "a single sentence's goal is the path's final place, not its final pose (the heading is not checked)",
+        "follow/environments.py",
+        "    goal = _sail_goal(s.path, heading=True)\n",
+        "    goal = _sail_goal(s.path, heading=False)\n",
+        "tests/test_blind_spots_36.py::test_sail_single_sentences_succeed_at_the_final_pose_and_paragraphs_at_the_final_place",
+    ),
+    (
+        "SAIL success",
+        "a paragraph's goal is the path's final pose, not its final place (the heading is checked)",
+        "follow/environments.py",
+        "        _sail_goal(par.path, heading=False),\n",
+        "        _sail_goal(par.path, heading=True),\n",
+        "tests/test_blind_spots_36.py::test_sail_single_sentences_succeed_at_the_final_pose_and_paragraphs_at_the_final_place",
+    ),
+    (
+        "SAIL cross-fitting",
+        "a training decoding's CRF is fitted on the sentences it decodes, not on the ones it is given (in-sample)",
+        "backend/sail_reranker_training.py",
+        "        model = front_end().fit([e.sequence() for e in fit_on], [list(e.tags) for e in fit_on])\n",
+        "        model = front_end().fit([e.sequence() for e in sentences], [list(e.tags) for e in sentences])\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
+    (
+        "SAIL cross-fitting",
+        "the shared cross-fitting decodes each map's training sentences with a CRF fitted on that map",
+        "backend/sail_folds.py",
+        "        m: decode_training(by_map[m], fit_on, front_end, floor_of, start_heading, seed, model)\n",
+        "        m: decode_training(by_map[m], by_map[m], front_end, floor_of, start_heading, seed)\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
+    (
+        "SAIL cross-fitting",
+        "a fold trained on its own decodes each training map with a CRF fitted on that same map",
+        "backend/sail_reranker_training.py",
+        "                [e for e in train if e.map == m], [e for e in train if e.map != m], front_end, maps, start_heading, seed\n",
+        "                [e for e in train if e.map == m], [e for e in train if e.map == m], front_end, maps, start_heading, seed\n",
+        "tests/test_blind_spots_36.py::test_a_fold_trained_on_its_own_decodes_no_training_sentence_in_sample",
+    ),
+    (
+        "SAIL cross-fitting",
+        "the inner selection's half is decoded by a CRF fitted on that half",
+        "backend/sail_reranker_training.py",
+        "        decode_training(a, b, front_end, floor_of, start_heading, seed),\n",
+        "        decode_training(a, a, front_end, floor_of, start_heading, seed),\n",
+        "tests/test_blind_spots_36.py::test_no_front_end_decodes_a_sentence_it_was_fitted_on",
+    ),
+    (
+        "Stata controls",
+        "the policy's own-training figure rolls out on the fold's test directions, not its training ones",
+        "follow/stata/evaluation.py",
+        '"self": fold_train[name]}',
+        '"self": [main[i] for i in te]}',
+        "tests/test_blind_spots_36.py::test_the_own_training_figure_is_the_policy_on_its_folds_training_directions",
+    ),
+    (
+        "Stata controls",
+        "the decoder's swapped gold-SDC row decodes the direction's own gold SDCs, not the partner's",
+        "follow/stata/decoder_evaluation.py",
+        'ends["swapped:global-decoder+gold-sdcs"][i] = decoder.decode(space, gold[j], d.start_region).end',
+        'ends["swapped:global-decoder+gold-sdcs"][i] = decoder.decode(space, gold[i], d.start_region).end',
+        "tests/test_blind_spots_36.py::test_the_decoder_rows_swapped_control_decodes_the_partners_words_from_the_own_start",
+    ),
+    (
+        "Stata controls",
+        "the receding-horizon swapped row follows the direction's own SDCs, not the partner's",
+        "follow/stata/decoder_evaluation.py",
+        "            env, space, decoder, sdcs_of(swapped[i]), d.start_region, unknown_cost=cost\n",
+        "            env, space, decoder, sdcs_of(i), d.start_region, unknown_cost=cost\n",
+        "tests/test_blind_spots_36.py::test_the_decoder_rows_swapped_control_decodes_the_partners_words_from_the_own_start",
+    ),
+    (
+        "success decided",
+        "backend's office follow-through counts an end in any office as a success",
+        "backend/comparison.py",
+        "    return end is not None and floor.office_of(end.place) == inst.goal\n",
+        "    return end is not None and floor.office_of(end.place) is not None\n",
+        "tests/test_evaluation_protocols.py::test_hand_made_successes_and_failures",
+    ),
+    (
+        "success decided",
+        "the office policy succeeds at any door, not the goal office's",
+        "follow/environments.py",
+        "        return self.floor.office_of(pose.place) == episode.goal\n",
+        "        return self.floor.office_of(pose.place) is not None\n",
+        "tests/test_blind_spots.py::test_office_success_is_the_goal_door_and_error_the_straight_line",
+    ),
+    (
+        "success decided",
+        "the Stata table criterion counts within 6 m instead of 5 m",
+        "follow/stata/criteria.py",
+        '        "success": err <= radius,\n',
+        '        "success": err <= radius + 1.0,\n',
+        "tests/test_blind_spots.py::test_stata_policy_and_table_criteria_agree_at_five_metres",
+    ),
+    (
+        "success decided",
+        "backend's SAIL pose criterion ignores the final heading",
+        "backend/sail_protocol.py",
+        '    return criterion == "place" or h == -1 or end.heading == sail_pose(x, y, h).heading\n',
+        "    return True\n",
+        "tests/test_sail_protocol.py::test_a_legal_end_elsewhere_fails_and_a_wrong_heading_fails_under_pose",
+    ),
+    (
+        "success decided",
+        "backend's SAIL single sentences scored on the final place by default",
+        "backend/sail_eval.py",
+        'criterion or ("pose" if t == "single" else "place")',
+        'criterion or "place"',
+        "tests/test_sail_protocol.py::test_a_legal_end_elsewhere_fails_and_a_wrong_heading_fails_under_pose",
+    ),
+    (
+        "swapped control",
+        "the decoder rows' partner-goal figure scored against the original goal",
+        "follow/stata/decoder_evaluation.py",
+        "        score_ends(env, [floor.directions[swapped[i]].goal_region for i in sw_test], [sw[i] for i in sw_test])[",
+        "        score_ends(env, [floor.directions[i].goal_region for i in sw_test], [sw[i] for i in sw_test])[",
+        "tests/test_stata_transfer.py::test_each_half_of_the_swapped_control_is_scored_against_its_own_goal",
+    ),
+    (
+        "swapped control",
+        "a decoder model's swapped-words figure scored against the partner's goal, not the original",
+        "follow/stata/model_evaluation.py",
+        'rec["swapped_words_success"] = score_ends(env, [dirs[i].goal_region for i in sw], [swapped[i] for i in sw])[',
+        'rec["swapped_words_success"] = score_ends(env, [dirs[partner[i]].goal_region for i in sw], '
+        "[swapped[i] for i in sw])[",
+        "tests/test_stata_model.py::test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal",
+    ),
+    (
+        "swapped control",
+        "a decoder model's partner-goal figure scored against the original goal",
+        "follow/stata/model_evaluation.py",
+        "            env, [dirs[partner[i]].goal_region for i in sw], [swapped[i] for i in sw]",
+        "            env, [dirs[i].goal_region for i in sw], [swapped[i] for i in sw]",
+        "tests/test_stata_model.py::test_eval_scores_the_swapped_words_against_the_own_and_the_partners_goal",
+    ),
+    (
+        "swapped control",
+        "the policy's swapped episodes carry the partner's goal (the original-goal figure scored against it)",
+        "follow/stata/swapped_words.py",
+        "        replace(episodes[i], sdcs=tuple(sdcs_of(partner[i])),",
+        "        replace(episodes[i], goal=episodes[partner[i]].goal, sdcs=tuple(sdcs_of(partner[i])),",
+        "tests/test_stata_policy.py::test_policy_swapped_words_are_scored_against_the_original_goal",
+    ),
+    (
+        "fold built",
+        "each SAIL fold's CRF (staged grounded folds) is trained on its test map too",
+        "backend/sail_folds.py",
+        "    train_of = {f: [e for e in trainable if e.map != f] for f in SAIL_MAPS}\n",
+        "    train_of = {f: list(trainable) for f in SAIL_MAPS}\n",
+        "tests/test_sail_grounded.py::test_no_test_map_sentence_or_path_reaches_the_lexicon_or_the_reranker",
+    ),
+    (
+        "fold built",
+        "the inner selection validates each training map on a model that learned from it",
+        "backend/sail_reranker_training.py",
+        "        rest = [e for e in train if e.map != v]\n",
+        "        rest = list(train)\n",
+        "tests/test_sail_grounded.py::test_inner_selection_never_sees_the_held_out_map",
+    ),
+    (
+        "fold built",
+        "a Stata per-route fold's SDC tagger is trained on its test directions too",
+        "follow/stata/decoder_evaluation.py",
+        "            name, floor, gold, tr, sorted(set(te) | {partner[i] for i in te if i in partner}), tagger_factory\n",
+        "            name, floor, gold, list(tr) + list(te), sorted(set(te) | {partner[i] for i in te if i in partner}), "
+        "tagger_factory\n",
+        "tests/test_stata_decoder.py::test_leave_one_route_out_never_trains_on_the_held_out_route",
+    ),
+    (
+        "fold built",
+        "each SAIL fold (one fold at a time, any front end) trains on its test map too",
+        "backend/sail_folds.py",
+        "            [e for e in trainable if e.map != m],\n",
+        "            list(trainable),\n",
+        "tests/test_sail_protocol.py::test_no_test_map_sentence_reaches_its_folds_training_data",
+    ),
+    (
+        "baseline sees the goal",
+        "the Stata random destination is the goal region's anchor node",
+        "follow/stata/criteria.py",
+        "            per = [criteria(env, g, n) for n in env.nodes]\n",
+        "            per = [criteria(env, g, n) for n in [env.start_node(g)]]\n",
+        "tests/test_blind_spots.py::test_stata_random_destination_is_uniform_over_nodes",
+    ),
+    (
+        "baseline sees the goal",
+        "the SAIL random destination draws places only, never a heading",
+        "follow/evaluation.py",
+        "        headings = [0.0] if env.heading_step is None else list(np.arange(0.0, 360.0, env.heading_step))\n",
+        "        headings = [0.0]\n",
+        "tests/test_blind_spots.py::test_sail_random_destination_is_uniform_over_places_and_headings",
+    ),
 ]
 
 
-def _pytest(test: str) -> tuple[int, str]:
-    """Run one test; its exit status and pytest's last line."""
+def _pytest(test: str) -> tuple[int, str, list[str]]:
+    """Run one test; its exit status, pytest's last line and its ``FAILED`` summary lines (``-rf``)."""
     r = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", test],
         cwd=ROOT,
         capture_output=True,
         text=True,
         env={**os.environ, "ROUTEKIT_REQUIRE_SHARED": "1"},
     )
     last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr.strip()[-200:]
-    return r.returncode, last
+    return r.returncode, last, [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED ")]
 
 
-def failed_for_the_break(code: int, last: str) -> bool:
+# exceptions that say the edited code no longer runs (a typo in the break, a name it lost), not that the test's
+# check saw the wrong figure: a failure with one of these is not a catch
+BROKEN_CODE = ("SyntaxError", "IndentationError", "NameError", "ImportError", "ModuleNotFoundError")
+
+
+def failed_for_the_break(code: int, last: str, failed: list[str] = (), test: str | None = None) -> bool:
     """A test caught a break when it *failed* (pytest's exit status 1, failures and no errors): an error in
-    collection or in a fixture, or no test run, is the break not reaching the assertion.
+    collection or in a fixture, or no test run, is the break not reaching the assertion. With ``test``, the
+    failure must also be that test's (its ``FAILED`` line of ``-rf``), and not the edited code failing to run
+    (:data:`BROKEN_CODE`).
 
     >>> failed_for_the_break(1, "1 failed in 3.2s"), failed_for_the_break(1, "1 failed, 1 error in 3.2s")
     (True, False)
     >>> failed_for_the_break(2, "1 error in 0.5s"), failed_for_the_break(5, "no tests ran in 0.1s")
     (False, False)
+    >>> t = "tests/t.py::test_a"
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a - AssertionError: assert 1 == 2"], t)
+    True
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a[fixed] - AssertionError"], t)
+    True
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_ab - AssertionError"], t)
+    False
+    >>> failed_for_the_break(1, "1 failed in 1s", ["FAILED tests/t.py::test_a - NameError: name 'x' is not defined"], t)
+    False
     """
-    return code == 1 and "failed" in last and "error" not in last
+    if not (code == 1 and "failed" in last and "error" not in last):
+        return False
+    if test is None:
+        return True
+    mine = [ln for ln in failed if ln == f"FAILED {test}" or ln.startswith((f"FAILED {test} ", f"FAILED {test}["))]
+    return len(mine) == len(failed) >= 1 and not any(f" - {e}" in ln for ln in mine for e in BROKEN_CODE)
 
 
 def run(index: int) -> bool:
@@ -289,10 +506,10 @@ def run(index: int) -> bool:
         raise SystemExit(f"{rel}: break {index} ({what}) no longer applies: the text it replaces is not there once")
     path.write_text(src.replace(old, new))
     try:
-        code, last = _pytest(test)
+        code, last, failed = _pytest(test)
     finally:
         path.write_text(src)
-    caught = failed_for_the_break(code, last)
+    caught = failed_for_the_break(code, last, failed, test)
     print(
         f"[{index}] {cls}: {what}: {'caught' if caught else 'NOT CAUGHT'} by {test.split('::')[1]} ({last})", flush=True
     )
@@ -304,7 +521,7 @@ def baseline(chosen) -> list[str]:
     only by a test that passes without it)."""
     bad = []
     for test in dict.fromkeys(BREAKS[k][5] for k in chosen):
-        code, last = _pytest(test)
+        code, last, _ = _pytest(test)
         if code != 0:
             print(f"baseline: {test} does not pass on the clean tree ({last})", flush=True)
             bad.append(test)
