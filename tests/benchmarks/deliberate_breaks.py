@@ -329,8 +329,8 @@ BREAKS = [
         "success decided",
         "backend's office follow-through counts an end in any office as a success",
         "backend/comparison.py",
-        "    return end is not None and floor.office_of(end.place) == inst.goal\n",
-        "    return end is not None and floor.office_of(end.place) is not None\n",
+        "    return end is not None and floor.office_of(end.place) == inst.goal, None",
+        "    return end is not None and floor.office_of(end.place) is not None, None",
         "tests/test_evaluation_protocols.py::test_hand_made_successes_and_failures",
     ),
     (
