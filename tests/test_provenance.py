@@ -81,6 +81,20 @@ def test_the_dirty_flag_follows_an_uncommitted_change(repo):
     assert provenance(ARGV, 0.0, 1.0, repo=repo)["dirty"] is True
 
 
+def test_the_state_at_the_start_is_what_ran(repo):
+    """A command that rewrites a tracked output file (a predictions file saved beside its result) ran on a clean
+    checkout: the block records the state taken before it ran; a commit made meanwhile is named apart."""
+    from routekit.segment.plumbing.provenance import git_state
+
+    at_start = git_state(repo)
+    (repo / "a.txt").write_text("the command's own output\n")
+    block = provenance(ARGV, 0.0, 1.0, repo=repo, git_at_start=at_start)
+    assert block["dirty"] is False and block["commit"] == at_start[0] and "commit_at_end" not in block
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "second")
+    block = provenance(ARGV, 0.0, 1.0, repo=repo, git_at_start=at_start)
+    assert block["commit"] == at_start[0] and block["commit_at_end"] == git_state(repo)[0] != at_start[0]
+
+
 def test_outside_git_the_commit_is_unknown(tmp_path):
     block = provenance(ARGV, 0.0, 1.0, repo=tmp_path)
     assert block["commit"] is None and block["dirty"] is None

@@ -94,12 +94,17 @@ def provenance(
     jobs: int | str | None = None,
     peak_kb: int | None = None,
     repo: Path | None = None,
+    git_at_start: tuple[str, bool] | None = None,
 ) -> dict:
     """The provenance block (module docstring) of a command ``argv`` run from ``started`` to ``ended`` (epoch
     seconds) on the data under ``data_dirs`` with ``--jobs jobs``. ``peak_kb`` defaults to :func:`peak_rss_kb`;
-    ``repo`` (whose commit is recorded) to the routekit checkout this module lives in."""
+    ``repo`` (whose commit is recorded) to the routekit checkout this module lives in. ``git_at_start`` is
+    :func:`git_state` taken before the command ran: the code that ran is the checkout's at the start (the
+    command's own outputs, a tracked predictions file say, would otherwise make it look dirty at the end); a commit
+    made while it ran is recorded as ``commit_at_end``."""
     repo = Path(repo) if repo is not None else Path(__file__).resolve().parents[2]
-    commit, dirty = git_state(repo)
+    end_commit, end_dirty = git_state(repo)
+    commit, dirty = git_at_start if git_at_start is not None else (end_commit, end_dirty)
     return {
         "command": shlex.join(argv),
         "argv": list(argv),
@@ -114,4 +119,5 @@ def provenance(
         "jobs": None if jobs is None else int(jobs) if str(jobs).lstrip("-").isdigit() else jobs,
         "versions": package_versions(),
         "data_sha256": sha256_files(data_dirs),
+        **({"commit_at_end": end_commit} if end_commit != commit else {}),
     }

@@ -34,13 +34,20 @@ def _option(command: list[str], name: str) -> list[str]:
     return out + [a.split("=", 1)[1] for a in command if a.startswith(name + "=")]
 
 
-def provenance(command: list[str], started: float, ended: float) -> dict:
+def provenance(command: list[str], started: float, ended: float, git_at_start=None) -> dict:
     """The provenance block of a saved result: :func:`routekit.segment.plumbing.provenance.provenance`'s, on the
-    ``--data`` directories and the ``--jobs`` of ``command``."""
+    ``--data`` directories and the ``--jobs`` of ``command``, with the checkout's state when it started."""
     from routekit.segment.plumbing.provenance import provenance as block
 
     jobs = _option(command, "--jobs")
-    return block(command, started, ended, data_dirs=_option(command, "--data"), jobs=jobs[0] if jobs else None)
+    return block(
+        command,
+        started,
+        ended,
+        data_dirs=_option(command, "--data"),
+        jobs=jobs[0] if jobs else None,
+        git_at_start=git_at_start,
+    )
 
 
 def main() -> int:
@@ -51,6 +58,9 @@ def main() -> int:
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     if not command or command[0] not in ("routekit", "python"):
         ap.error("give the command after --, starting with routekit (or python, for a benchmark script)")
+    from routekit.segment.plumbing.provenance import git_state
+
+    at_start = git_state(Path(__file__).resolve().parents[2])
     started = time.time()
     argv = (
         [sys.executable, "-m", "routekit", *command[1:]] if command[0] == "routekit" else [sys.executable, *command[1:]]
@@ -61,7 +71,7 @@ def main() -> int:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
         return proc.returncode
     result = json.loads(proc.stdout)
-    prov = provenance(command, started, ended)
+    prov = provenance(command, started, ended, at_start)
     doc = {
         "command": prov["command"],
         "argv": prov["argv"],
