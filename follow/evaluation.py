@@ -296,7 +296,7 @@ def evaluate_folds(
         history[f"{fold}/{config}"] = hist
         for name, (ok, err, *details) in out.items():
             key = _row_of(name, config, oracle_name)
-            test = test_sets[fold][name]
+            test = test_sets[fold][name] if predictions else None  # looked up only to write its items' ends
             if predictions and not isinstance(test, ChunkingSelectionTest):
                 ends = details.pop(0)
                 records += [_prediction(fold, key, e, end, envs) for e, end in zip(test, ends)]

@@ -147,7 +147,7 @@ def test_selector_needs_both_outcomes():
 
 
 def test_a_row_test_set_becomes_its_own_row_after_the_oracle(monkeypatch):
-    def fake_fold_config(fold, config, envs, train, tests, params):
+    def fake_fold_config(fold, config, envs, train, tests, params, keep_ends=False):
         out = {"main": ([True, False], [0.0, 2.0])}
         if config == "complete":
             out["oracle"] = ([True, True], [0.0, 0.0])
