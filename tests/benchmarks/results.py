@@ -69,6 +69,8 @@ class Result:
     command: tuple[str, ...] | None
     tables: tuple[str, ...] = ()
     why: str = ""
+    reads: tuple[str, ...] = ()
+    """Data the command reads besides its ``--data`` directories (hashed into the provenance block)."""
 
     def output(self, name: str) -> Path:
         return RESULTS / f"{name}.json"
@@ -86,10 +88,12 @@ def _pred(name: str) -> tuple[str, ...]:
 REGISTRY: dict[str, Result] = {
     "stata": Result(_eval("--json", "--jobs", "2", *_pred("stata")), ("stata", "stata_seeds", "stata_headline")),
     "stata_seed1": Result(
-        _eval("--configs", "complete,supervised", "--seed", "1", "--json", "--jobs", "2"), ("stata_seeds",)
+        _eval("--configs", "complete,supervised", "--seed", "1", "--json", "--jobs", "2", *_pred("stata_seed1")),
+        ("stata_seeds",),
     ),
     "stata_seed2": Result(
-        _eval("--configs", "complete,supervised", "--seed", "2", "--json", "--jobs", "2"), ("stata_seeds",)
+        _eval("--configs", "complete,supervised", "--seed", "2", "--json", "--jobs", "2", *_pred("stata_seed2")),
+        ("stata_seeds",),
     ),
     "stata_loro_dagger": Result(
         _eval(
@@ -148,12 +152,17 @@ REGISTRY: dict[str, Result] = {
         ("stata_decoder_unseen",),
     ),
     "stata_policy_diagnosis_before": Result(
-        ("python", "tests/benchmarks/stata_policy_diagnosis.py", "--rounds", "5", "--json"), ("stata_policy_diagnosis",)
+        None,
+        ("stata_policy_diagnosis",),
+        why="the diagnosis before issue 34's changes: `python tests/benchmarks/stata_policy_diagnosis.py --rounds 5 "
+        "--json` on commit d7eab3c (on today's code the same command is another experiment)",
     ),
     "stata_policy_diagnosis_after": Result(
         (
             "python",
             "tests/benchmarks/stata_policy_diagnosis.py",
+            "--data",
+            f"{DATA}/stata8",
             "--rounds",
             "5",
             "--expert",
@@ -165,12 +174,24 @@ REGISTRY: dict[str, Result] = {
         ("stata_policy_diagnosis", "stata_targets_34"),
     ),
     "stata_policy_speed": Result(
-        ("python", "tests/benchmarks/stata_policy_speed.py", "--rounds", "5", "--json"),
+        ("python", "tests/benchmarks/stata_policy_speed.py", "--data", f"{DATA}/stata8", "--rounds", "5", "--json"),
         ("stata_policy_speed", "stata_targets_34"),
     ),
     "office_after34": Result(
-        _eval("--rounds", "10", "--configs", "complete", "--jobs", "2", "--json", env="office", data=None),
+        _eval(
+            "--rounds",
+            "10",
+            "--configs",
+            "complete",
+            "--jobs",
+            "2",
+            "--json",
+            *_pred("office_after34"),
+            env="office",
+            data=None,
+        ),
         ("office_sail_issue34",),
+        reads=("annotations/office",),
     ),
     "office_before34": Result(
         None,
@@ -179,9 +200,21 @@ REGISTRY: dict[str, Result] = {
     ),
     "sail_after34": Result(
         _eval(
-            "--task", "both", "--rounds", "5", "--configs", "complete", "--jobs", "2", "--json", env="sail", data="sail"
+            "--task",
+            "both",
+            "--rounds",
+            "5",
+            "--configs",
+            "complete",
+            "--jobs",
+            "2",
+            "--json",
+            *_pred("sail_after34"),
+            env="sail",
+            data="sail",
         ),
         ("office_sail_issue34",),
+        reads=(f"{DATA}/stata8",),
     ),
     "sail_before34": Result(
         None,
@@ -189,7 +222,8 @@ REGISTRY: dict[str, Result] = {
         why="the SAIL run before issue 34's leaks were closed: its command is sail_after34's on commit d7eab3c",
     ),
     "office": Result(
-        _eval("--rounds", "10", "--jobs", "2", "--json", env="office", data=None),
+        _eval("--rounds", "10", "--jobs", "2", "--json", *_pred("office"), env="office", data=None),
+        reads=("annotations/office",),
         why="every office row (the README's office table); saved before provenance: regenerate with --run",
     ),
     "sail_single": Result(
@@ -265,7 +299,15 @@ REGISTRY: dict[str, Result] = {
         why="stata_decoder_factors.py's output on the code before issue 33's fixes (the command is not in the file)",
     ),
     "stata_decoder_factors_unseen": Result(
-        ("python", "tests/benchmarks/stata_decoder_factors.py", "--protocol", "unseen-regions", "--json"),
+        (
+            "python",
+            "tests/benchmarks/stata_decoder_factors.py",
+            "--data",
+            f"{DATA}/stata8",
+            "--protocol",
+            "unseen-regions",
+            "--json",
+        ),
         ("stata_decoder_factors_unseen",),
         why="saved without provenance; the command is the script's unseen-regions run",
     ),
@@ -637,7 +679,8 @@ def run(name: str) -> int:
     if res.command is None:
         print(f"results: {name} has no command: {res.why}", file=sys.stderr)
         return 2
-    cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), "--", *res.command]
+    reads = [x for path in res.reads for x in ("--reads", path)]
+    cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), *reads, "--", *res.command]
     return subprocess.run(cmd, cwd=ROOT).returncode
 
 

@@ -11,7 +11,8 @@ time and the peak resident memory of the command's processes (its workers includ
 ``getrusage`` reports), and ``provenance``, written by ``routekit.segment.plumbing.provenance`` (the one function
 for every saved result): the same four, routekit's version and commit (with a dirty flag), start and end time
 (UTC), the machine's cores and the ``--jobs`` given, the versions of python, numpy, python-crfsuite, scikit-learn,
-networkx and spaCy, and the SHA-256 of every file under each ``--data`` directory.
+networkx and spaCy, and the SHA-256 of every file under each ``--data`` directory and each ``--reads`` path (the
+data a command reads without a ``--data`` option: the embedded office corpus, say).
 The command's stderr (progress) passes through; a command that fails leaves no file.
 """
 
@@ -34,9 +35,10 @@ def _option(command: list[str], name: str) -> list[str]:
     return out + [a.split("=", 1)[1] for a in command if a.startswith(name + "=")]
 
 
-def provenance(command: list[str], started: float, ended: float, git_at_start=None) -> dict:
+def provenance(command: list[str], started: float, ended: float, git_at_start=None, reads=()) -> dict:
     """The provenance block of a saved result: :func:`routekit.segment.plumbing.provenance.provenance`'s, on the
-    ``--data`` directories and the ``--jobs`` of ``command``, with the checkout's state when it started."""
+    ``--data`` directories of ``command`` and the other data it ``reads``, its ``--jobs``, with the checkout's state
+    when it started."""
     from routekit.segment.plumbing.provenance import provenance as block
 
     jobs = _option(command, "--jobs")
@@ -44,7 +46,7 @@ def provenance(command: list[str], started: float, ended: float, git_at_start=No
         command,
         started,
         ended,
-        data_dirs=_option(command, "--data"),
+        data_dirs=[*_option(command, "--data"), *reads],
         jobs=jobs[0] if jobs else None,
         git_at_start=git_at_start,
     )
@@ -53,6 +55,13 @@ def provenance(command: list[str], started: float, ended: float, git_at_start=No
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("-o", "--output", required=True, type=Path)
+    ap.add_argument(
+        "--reads",
+        action="append",
+        default=[],
+        metavar="PATH",
+        help="data the command reads besides its --data directories (hashed too); repeatable",
+    )
     ap.add_argument("command", nargs=argparse.REMAINDER, help="-- then the routekit command (prints JSON)")
     args = ap.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
@@ -71,7 +80,7 @@ def main() -> int:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
         return proc.returncode
     result = json.loads(proc.stdout)
-    prov = provenance(command, started, ended, at_start)
+    prov = provenance(command, started, ended, at_start, args.reads)
     doc = {
         "command": prov["command"],
         "argv": prov["argv"],
