@@ -226,6 +226,11 @@ REGISTRY: dict[str, Result] = {
         reads=("annotations/office",),
         why="every office row (the README's office table); saved before provenance: regenerate with --run",
     ),
+    "sail": Result(
+        _eval("--task", "both", "--rounds", "5", "--jobs", "2", "--json", *_pred("sail"), env="sail", data="sail"),
+        why="every SAIL policy row, both tasks (docs/following.md's SAIL table, notebooks/policy.ipynb)",
+        reads=(f"{DATA}/stata8",),
+    ),
     "sail_single": Result(
         None,
         why="the 'single' half of one `routekit policy eval --env sail --task both --rounds 5 --jobs 2 --json` run, "
