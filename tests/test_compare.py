@@ -30,7 +30,12 @@ def test_compare_json_and_table(tmp_path, capsys):
     assert rows["baseline"]["exact"] is None
     for _name, row in rows.items():
         assert set(row) == {"front_end", "exact", "overlap", "follow_through"}
-        assert 0 <= row["follow_through"] <= 100
+    # a second command on the same folds derives the chunking columns: `segment cv` with compare's seed and folds
+    assert main(["segment", "cv", str(small), "--folds", "3", "--max-iterations", "30", "--quiet", "--json"]) == 0
+    cv = json.loads(capsys.readouterr().out)
+    assert (cv["exact"], cv["overlap"]) == (rows["crf"]["exact"], rows["crf"]["overlap"])
+    assert main(["segment", "cv", str(small), "--front-end", "baseline", "--folds", "3", "--quiet", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["overlap"] == rows["baseline"]["overlap"]
     # the exact decoder's labellings always execute, so it follows at least as many as plain Viterbi
     assert rows["crf+constrained"]["follow_through"] >= rows["crf"]["follow_through"]
     assert main(args) == 0

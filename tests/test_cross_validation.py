@@ -60,7 +60,32 @@ def test_cv_result_shape_and_baseline_exact_is_null(small_office):
     assert base["exact"] is None and set(base["overlap"]) == {"precision", "recall", "f1"}
     crf = cross_validate(small_office, "crf", folds=3, progress=False, max_iterations=30)
     assert list(crf) == ["front_end", "folds", "exact", "overlap"] and crf["folds"] == 3
-    assert 0 < crf["exact"]["f1"] <= crf["overlap"]["f1"] <= 100
+    # the figures, derived apart from routekit's metric code: seqeval's conlleval-mode scores and its chunk reader
+    # over the same folds' pooled predictions (cross_val_predict, the same seed)
+    from seqeval.metrics import f1_score, precision_score, recall_score
+    from seqeval.metrics.sequence_labeling import get_entities
+
+    folds = cross_val_predict(
+        small_office, lambda: make_front_end("crf", max_iterations=30), folds=3, seed=0, progress=False
+    )
+    gold = [list(small_office[i].labels) for r in folds for i in r.test]
+    pred = [list(p) for r in folds for p in r.predicted]
+    for key, score in (("precision", precision_score), ("recall", recall_score), ("f1", f1_score)):
+        assert crf["exact"][key] == pytest.approx(100 * score(gold, pred), abs=0.01), key
+
+    def found(these, those):  # chunks of `these` that share a token with a same-label chunk of `those`
+        hits = total = 0
+        for a, b in zip(these, those):
+            ours, theirs = get_entities(a), get_entities(b)
+            total += len(ours)
+            hits += sum(any(t == u and s <= f2 and s2 <= f for u, s2, f2 in theirs) for t, s, f in ours)
+        return hits, total
+
+    (hp, tp), (hr, tr) = found(pred, gold), found(gold, pred)
+    precision, recall = 100 * hp / tp, 100 * hr / tr
+    assert crf["overlap"]["precision"] == pytest.approx(precision, abs=0.01)
+    assert crf["overlap"]["recall"] == pytest.approx(recall, abs=0.01)
+    assert crf["overlap"]["f1"] == pytest.approx(2 * precision * recall / (precision + recall), abs=0.01)
 
 
 def test_group_by_map(small_office):

@@ -447,6 +447,22 @@ BREAKS = [
         "        headings = [0.0]\n",
         "tests/test_blind_spots.py::test_sail_random_destination_is_uniform_over_places_and_headings",
     ),
+    (
+        "metric",
+        "overlap recall finds a gold chunk by any overlapping predicted chunk, whatever its label",
+        "segment/metrics.py",
+        "        cg += sum(any(q.label == c.label and q.overlaps(c) for q in pc) for c in gc)\n",
+        "        cg += sum(any(q.overlaps(c) for q in pc) for c in gc)\n",
+        "tests/test_cross_validation.py::test_cv_result_shape_and_baseline_exact_is_null",
+    ),
+    (
+        "folds",
+        "compare deals its folds with another seed than the one it reports (segment cv's folds differ)",
+        "backend/comparison.py",
+        "    parts = fold_indices(len(instructions), folds, seed=seed)\n",
+        "    parts = fold_indices(len(instructions), folds, seed=seed + 1)\n",
+        "tests/test_compare.py::test_compare_json_and_table",
+    ),
 ]
 
 
