@@ -284,7 +284,7 @@ def _exact_f1(gold, predicted) -> float:
     return exact_match(gold, predicted).f1
 
 
-def test_grid_search_over_the_crf_chunker_runs():
+def test_grid_search_over_the_crf_chunker_scores_what_a_hand_made_search_does():
     instructions = read_corpus(OFFICE)[:24]
     X_office = [i.sequence() for i in instructions]
     y_office = [list(i.labels) for i in instructions]
@@ -297,4 +297,15 @@ def test_grid_search_over_the_crf_chunker_runs():
     assert search.best_estimator_.get_params()["c2"] == search.best_params_["c2"]
     predicted = search.best_estimator_.predict(X_office[:3])
     assert [len(p) for p in predicted] == [len(x) for x in X_office[:3]]
-    assert 0.0 <= search.best_score_ <= 100.0
+    # the search's scores derived by hand: each c2 fitted on one half, scored on the other (cv=2 is unshuffled halves)
+    by_hand = []
+    for c2 in grid["c2"]:
+        scores = []
+        for test in (slice(0, 12), slice(12, 24)):
+            train = [k for k in range(24) if k not in range(24)[test]]
+            crf = CrfChunker(max_iterations=15, c2=c2).fit([X_office[k] for k in train], [y_office[k] for k in train])
+            scores.append(exact_match(y_office[test], crf.predict(X_office[test])).f1)
+        by_hand.append(np.mean(scores))
+    assert search.cv_results_["mean_test_score"] == pytest.approx(by_hand)
+    assert search.best_score_ == pytest.approx(max(by_hand))
+    assert search.best_params_["c2"] == grid["c2"][int(np.argmax(by_hand))]

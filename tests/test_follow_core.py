@@ -361,4 +361,6 @@ def test_success_depends_on_the_goal(env):
 def test_random_destination_is_one_place_in_all(env):
     s, e = random_destination({"corridor": env}, [_episode([], None, goal="105")])
     assert s == pytest.approx(1 / env.graph.number_of_nodes())
-    assert e > 0
+    # the expected error, derived: the mean distance of every place of the floor to office 105's door
+    goal = env.position("D105")
+    assert e == pytest.approx(np.mean([np.hypot(*(env.position(n) - goal)) for n in env.graph.nodes]))

@@ -463,6 +463,14 @@ BREAKS = [
         "    parts = fold_indices(len(instructions), folds, seed=seed + 1)\n",
         "tests/test_compare.py::test_compare_json_and_table",
     ),
+    (
+        "baseline sees the goal",
+        "the random destination's error is the median place's, not the mean over places",
+        "follow/evaluation.py",
+        "        errs.append(np.mean([env.error(e, p) for p in poses]))\n",
+        "        errs.append(np.median([env.error(e, p) for p in poses]))\n",
+        "tests/test_follow_core.py::test_random_destination_is_one_place_in_all",
+    ),
 ]
 
 
