@@ -71,6 +71,8 @@ class Result:
     why: str = ""
     reads: tuple[str, ...] = ()
     """Data the command reads besides its ``--data`` directories (hashed into the provenance block)."""
+    commit: str | None = None
+    """The commit whose code the command runs (a record of the code before a change); ``None``: this checkout's."""
 
     def output(self, name: str) -> Path:
         return RESULTS / f"{name}.json"
@@ -152,10 +154,11 @@ REGISTRY: dict[str, Result] = {
         ("stata_decoder_unseen",),
     ),
     "stata_policy_diagnosis_before": Result(
-        None,
+        ("python", "tests/benchmarks/stata_policy_diagnosis.py", "--data", f"{DATA}/stata8", "--rounds", "5", "--json"),
         ("stata_policy_diagnosis",),
-        why="the diagnosis before issue 34's changes: `python tests/benchmarks/stata_policy_diagnosis.py --rounds 5 "
-        "--json` on commit d7eab3c (on today's code the same command is another experiment)",
+        why="the diagnosis on the code before issue 34's changes (on today's code the same command is another "
+        "experiment)",
+        commit="d7eab3c8aa6adc711dbf4edc3eb21e826d70dfa6",
     ),
     "stata_policy_diagnosis_after": Result(
         (
@@ -194,9 +197,11 @@ REGISTRY: dict[str, Result] = {
         reads=("annotations/office",),
     ),
     "office_before34": Result(
-        None,
+        _eval("--rounds", "10", "--configs", "complete", "--jobs", "2", "--json", env="office", data=None),
         ("office_sail_issue34",),
-        why="the office run before issue 34's leaks were closed: its command is office_after34's on commit d7eab3c",
+        why="the office run on the code before issue 34 closed its leaks (commit d7eab3c wrote no predictions)",
+        reads=("annotations/office",),
+        commit="d7eab3c8aa6adc711dbf4edc3eb21e826d70dfa6",
     ),
     "sail_after34": Result(
         _eval(
@@ -217,9 +222,13 @@ REGISTRY: dict[str, Result] = {
         reads=(f"{DATA}/stata8",),
     ),
     "sail_before34": Result(
-        None,
+        _eval(
+            "--task", "both", "--rounds", "5", "--configs", "complete", "--jobs", "2", "--json", env="sail", data="sail"
+        ),
         ("office_sail_issue34",),
-        why="the SAIL run before issue 34's leaks were closed: its command is sail_after34's on commit d7eab3c",
+        why="the sail run on the code before issue 34 closed its leaks (commit d7eab3c wrote no predictions)",
+        reads=(f"{DATA}/stata8",),
+        commit="d7eab3c8aa6adc711dbf4edc3eb21e826d70dfa6",
     ),
     "office": Result(
         _eval("--rounds", "10", "--jobs", "2", "--json", *_pred("office"), env="office", data=None),
@@ -378,6 +387,7 @@ REGISTRY: dict[str, Result] = {
 def renderers() -> dict:
     """Table name -> a function returning its markdown body, from every topic module."""
     out = dict(policy_tables().TABLES)
+    out.update(_module("follow_tables", HERE / "follow_tables.py").TABLES)
     dec = decoder_tables()
     for name in ("stata_decoder_loro", "stata_decoder_unseen", "stata_decoder_factors_before",
                  "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro"):  # fmt: skip
@@ -739,8 +749,19 @@ def run(name: str) -> int:
         print(f"results: {name} has no command: {res.why}", file=sys.stderr)
         return 2
     reads = [x for path in res.reads for x in ("--reads", path)]
-    cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), *reads, "--", *res.command]
-    return subprocess.run(cmd, cwd=ROOT).returncode
+    if res.commit is None:
+        cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), *reads, "--", *res.command]
+        return subprocess.run(cmd, cwd=ROOT).returncode
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="routekit-results-") as tmp:
+        tree = Path(tmp) / res.commit
+        subprocess.run(["git", "worktree", "add", "--quiet", "--detach", str(tree), res.commit], cwd=ROOT, check=True)
+        try:
+            cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), "--checkout", str(tree)]
+            return subprocess.run([*cmd, *reads, "--", *res.command], cwd=ROOT).returncode
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False)
 
 
 def render() -> int:
@@ -799,6 +820,7 @@ def main(argv=None) -> int:
     if args.list:
         for name, res in REGISTRY.items():
             cmd = " ".join(res.command) if res.command else f"(none: {res.why})"
+            cmd += f" (on commit {res.commit[:7]})" if res.commit else ""
             print(f"{name}\t{', '.join(res.tables) or '-'}\t{cmd}")
         return 0
     if args.run:

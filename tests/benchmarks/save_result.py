@@ -13,6 +13,8 @@ for every saved result): the same four, routekit's version and commit (with a di
 (UTC), the machine's cores and the ``--jobs`` given, the versions of python, numpy, python-crfsuite, scikit-learn,
 networkx and spaCy, and the SHA-256 of every file under each ``--data`` directory and each ``--reads`` path (the
 data a command reads without a ``--data`` option: the embedded office corpus, say).
+``--checkout DIR`` runs another checkout's code (``results.py --run`` makes a worktree at a registered commit,
+for a record of the code before a change) from this directory, and records that checkout's commit.
 The command's stderr (progress) passes through; a command that fails leaves no file.
 """
 
@@ -23,6 +25,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -35,7 +38,7 @@ def _option(command: list[str], name: str) -> list[str]:
     return out + [a.split("=", 1)[1] for a in command if a.startswith(name + "=")]
 
 
-def provenance(command: list[str], started: float, ended: float, git_at_start=None, reads=()) -> dict:
+def provenance(command: list[str], started: float, ended: float, git_at_start=None, reads=(), repo=None) -> dict:
     """The provenance block of a saved result: :func:`routekit.segment.plumbing.provenance.provenance`'s, on the
     ``--data`` directories of ``command`` and the other data it ``reads``, its ``--jobs``, with the checkout's state
     when it started."""
@@ -49,12 +52,19 @@ def provenance(command: list[str], started: float, ended: float, git_at_start=No
         data_dirs=[*_option(command, "--data"), *reads],
         jobs=jobs[0] if jobs else None,
         git_at_start=git_at_start,
+        repo=repo,
     )
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("-o", "--output", required=True, type=Path)
+    ap.add_argument(
+        "--checkout",
+        type=Path,
+        metavar="DIR",
+        help="run that checkout's routekit (a worktree at an older commit, say) and record its commit",
+    )
     ap.add_argument(
         "--reads",
         action="append",
@@ -69,18 +79,26 @@ def main() -> int:
         ap.error("give the command after --, starting with routekit (or python, for a benchmark script)")
     from routekit.segment.plumbing.provenance import git_state
 
-    at_start = git_state(Path(__file__).resolve().parents[2])
+    checkout = args.checkout or Path(__file__).resolve().parents[2]
+    at_start = git_state(checkout)
     started = time.time()
     argv = (
         [sys.executable, "-m", "routekit", *command[1:]] if command[0] == "routekit" else [sys.executable, *command[1:]]
     )
-    proc = subprocess.run(argv, stdout=subprocess.PIPE, text=True)
+    env = None
+    if args.checkout:  # that checkout's routekit (and its benchmark scripts), run from here
+        link = Path(tempfile.mkdtemp(prefix="routekit-checkout-"))
+        (link / "routekit").symlink_to(args.checkout.resolve(), target_is_directory=True)
+        env = {**os.environ, "PYTHONPATH": str(link)}
+        if command[0] == "python" and len(argv) > 1 and not Path(argv[1]).is_absolute():
+            argv[1] = str(args.checkout.resolve() / argv[1])
+    proc = subprocess.run(argv, stdout=subprocess.PIPE, text=True, env=env)
     ended = time.time()
     if proc.returncode:
         print(f"save_result: the command exited {proc.returncode}; nothing written", file=sys.stderr)
         return proc.returncode
     result = json.loads(proc.stdout)
-    prov = provenance(command, started, ended, at_start, args.reads)
+    prov = provenance(command, started, ended, at_start, args.reads, repo=checkout)
     doc = {
         "command": prov["command"],
         "argv": prov["argv"],
