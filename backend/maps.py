@@ -221,6 +221,8 @@ def _check_top(doc: Any, src: str | None) -> str:
     for key in ("places", "hallways", "doors"):
         if not isinstance(doc.get(key), list):
             raise MapError(f'"{key}" must be a list', **top)
+    if not isinstance(doc.get("objects", []), list):
+        raise MapError(f'"objects" must be a list, got {type(doc["objects"]).__name__}', **top)
     return name
 
 

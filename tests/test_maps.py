@@ -88,6 +88,8 @@ def _broken(tmp_path, mutate, name="bad.json"):
         (lambda d: d["hallways"].append(["X1", "S"]), r"hallway X1-S: duplicate hallway"),
         (lambda d: d.update(schema="other/2"), r'"schema" must be'),
         (lambda d: d.pop("doors"), r'"doors" must be a list'),
+        (lambda d: d.update(objects=5), r'"objects" must be a list, got int'),
+        (lambda d: d.update(objects={"label": "desk"}), r'"objects" must be a list, got dict'),
     ],
 )
 def test_bad_maps_name_file_element_and_problem(tmp_path, mutate, message):
