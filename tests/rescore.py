@@ -18,13 +18,18 @@ criterion, error distance or averaging shows as a difference between a command's
   node within 5 m of the goal region's polygon (0 inside), within 10 / 15 m, and the swapped-words control against
   the original goal and against the partner's. Polygons from ``regions.tag`` (:func:`regions`); the roadmap's
   node positions are given (the roadmap is computed from the occupancy grid, not stored).
+* :func:`rescore_sail_eval`: ``routekit sail eval`` predictions (one line per task, front end and item: its end
+  pose) against the raw XML's paths: single sentences on the full pose (the place alone where the path's last
+  heading is -1), paragraphs on the place; per-map accuracies averaged over the three maps.
 """
 
 from __future__ import annotations
 
+import ast
 import json
 import math
 import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 DOOR_OFFSET_M = 1.0
@@ -206,3 +211,24 @@ def rescore_stata(predictions: list[dict], rows, node_xy: dict, polygons: dict) 
             )
         out[row] = {k: _r(v) if isinstance(v, float) else v for k, v in rec.items()}
     return out
+
+
+def rescore_sail_eval(data, lines: list[dict]) -> dict:
+    """``{(task, front_end): accuracy %}`` of ``routekit sail eval`` prediction lines, from ``data``'s raw XML
+    (ElementTree, ``ast``): a single sentence succeeds on the path's final pose (its place alone where the last
+    heading is -1), a paragraph on the final place; each map's share, then the mean over the maps."""
+    paths = {}
+    for task, name in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml")):
+        for ex in ET.parse(Path(data) / name).getroot().iter("example"):
+            paths[task, ex.get("map").lower(), ex.get("id")] = ast.literal_eval(ex.find("path").text.strip())
+    hits: dict = {}
+    for line in lines:
+        last = paths[line["task"], line["map"], line["id"]][-1]
+        end = line["end"]
+        place = end is not None and (end[0], end[1]) == (last[0], last[1])
+        ok = place if line["task"] == "paragraph" else place and (last[2] == -1 or end[2] == last[2])
+        hits.setdefault((line["task"], line["front_end"]), {}).setdefault(line["map"], []).append(ok)
+    return {
+        key: round(sum(round(100 * sum(v) / len(v), 2) for v in per_map.values()) / len(per_map), 2)
+        for key, per_map in hits.items()
+    }

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import OFFICE, ROOT, shared_data
-from rescore import read_predictions, regions, rescore_folds, rescore_follow_through, rescore_stata
+from rescore import read_predictions, regions, rescore_folds, rescore_follow_through, rescore_sail_eval, rescore_stata
 
 from routekit.segment.plumbing.cli import main
 
@@ -152,7 +152,16 @@ def test_saved_rows_are_what_their_saved_predictions_rescore_to(name):
     predictions = read_predictions(RESULTS / f"{name}.predictions.jsonl")
     result = doc["result"]
     env = result["env"] if "env" in result else "sail"
-    if env == "office":
+    if "front_end" in next(iter(result.get("single", result.get("paragraph", {"rows": [{}]}))["rows"]), {}):
+        # `routekit sail eval` (the front ends on SAIL): every row's accuracy against the raw XML's paths
+        rows = {
+            (t, r["front_end"]): r["accuracy"]
+            for t in ("single", "paragraph")
+            if t in result
+            for r in result[t]["rows"]
+        }
+        assert rescore_sail_eval(shared_data("sail"), predictions) == rows
+    elif env == "office":
         _check_folds({"main": result["rows"]}, predictions, OFFICE / "maps")
     elif env == "sail":
         _check_folds({t: result[t]["rows"] for t in ("single", "paragraph") if t in result}, predictions)

@@ -13,6 +13,7 @@ from collections import Counter
 
 import pytest
 from conftest import shared_data
+from rescore import rescore_sail_eval
 
 from routekit.backend.sail import execute_labels, load_sail_maps, read_sail_examples, sail_pose, sail_triple
 from routekit.backend.sail_eval import evaluate_sail
@@ -431,30 +432,6 @@ def test_corpus_paragraph_segmentation_report():
     assert sum(result["examples"].values()) == 706
 
 
-def rescore(data, lines: list[dict]) -> dict:
-    """An independent scorer: the raw XML's paths (ElementTree, ast) against each line's end pose. Single
-    sentences on the full pose (the place alone where the last heading is -1), paragraphs on the place; the
-    per-map accuracies (%) averaged over the three maps, per task and front end."""
-    import ast
-    import xml.etree.ElementTree as ET
-
-    paths = {}
-    for task, name in (("single", "SingleSentence.xml"), ("paragraph", "Paragraph.xml")):
-        for ex in ET.parse(data / name).getroot().iter("example"):
-            paths[task, ex.get("map").lower(), ex.get("id")] = ast.literal_eval(ex.find("path").text.strip())
-    hits: dict = {}
-    for line in lines:
-        last = paths[line["task"], line["map"], line["id"]][-1]
-        end = line["end"]
-        place = end is not None and (end[0], end[1]) == (last[0], last[1])
-        ok = place if line["task"] == "paragraph" else place and (last[2] == -1 or end[2] == last[2])
-        hits.setdefault((line["task"], line["front_end"]), {}).setdefault(line["map"], []).append(ok)
-    return {
-        key: round(sum(round(100 * sum(v) / len(v), 2) for v in per_map.values()) / len(per_map), 2)
-        for key, per_map in hits.items()
-    }
-
-
 @pytest.mark.parametrize("heading", ["unknown", "given"])
 def test_predictions_file_rescored_independently_gives_the_json_figures(data, tmp_path, capsys, heading):
     import ast
@@ -492,7 +469,7 @@ def test_predictions_file_rescored_independently_gives_the_json_figures(data, tm
         len(result[t]["rows"]) * sum(result[t]["examples"].values()) for t in ("single", "paragraph")
     )
     assert len({(x["task"], x["front_end"], x["map"], x["id"]) for x in lines}) == len(lines)
-    assert rescore(data, lines) == rows
+    assert rescore_sail_eval(data, lines) == rows
     starts = {
         ex.get("id"): ast.literal_eval(ex.find("path").text.strip())
         for name in ("SingleSentence.xml", "Paragraph.xml")
