@@ -29,6 +29,12 @@ def saved(name: str) -> dict:
     return doc
 
 
+def _seeds() -> dict:
+    """Every seed's runs: ``sail_eval_seeds.json``'s ``seeds`` (under ``result`` once saved by save_result.py)."""
+    doc = json.loads((SAVED / "sail_eval_seeds.json").read_text())
+    return doc.get("result", doc)["seeds"]
+
+
 def table(marker: str) -> list[list[str]]:
     """The cells of the first markdown table after ``marker`` (bold markers stripped), header and rule left out."""
     text = DOCS.read_text()
@@ -71,7 +77,7 @@ def test_docs_main_tables_are_both_conventions_of_the_saved_output(task, marker)
 
 
 def test_docs_seed_table_is_every_saved_seed():
-    seeds = saved("sail_eval_seeds.json")["seeds"]
+    seeds = _seeds()
     rows = table("**Seeds**")
     cols = [("single", "unknown"), ("single", "given"), ("paragraph", "unknown"), ("paragraph", "given")]
     values = {c: [] for c in cols}
@@ -134,7 +140,7 @@ def test_docs_sail_headline_figures_are_the_saved_output():
     text = DOCS.read_text()
     section = text[text.index("## Headline") : text.index("\n## ", text.index("## Headline") + 1)]
     unknown, given = saved("sail_eval_unknown.json")["result"], saved("sail_eval_given.json")["result"]
-    seeds = saved("sail_eval_seeds.json")["seeds"]
+    seeds = _seeds()
 
     def grounded(res, task):
         return next(r["accuracy"] for r in res[task]["rows"] if r["front_end"] == "crf+grounded")

@@ -343,9 +343,9 @@ REGISTRY: dict[str, Result] = {
         why="docs/sail.md's tables (checked cell by cell by tests/test_sail_docs.py)",
     ),
     "sail_eval_seeds": Result(
-        None,
-        why="ten `routekit sail eval` runs (2 conventions x seeds 0-4) merged by hand, times from /usr/bin/time; "
-        "no single command writes it",
+        ("python", "tests/benchmarks/sail_eval_seeds.py", "--data", f"{DATA}/sail", "--jobs", "2", "--json"),
+        why="docs/sail.md's seed table; the saved file is ten `routekit sail eval` runs merged by hand before this "
+        "script (times from /usr/bin/time): --run makes it again as one command",
     ),
     "stata_loro": Result(
         None,
