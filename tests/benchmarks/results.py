@@ -551,8 +551,8 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "58.46 3.51",
     ),
     ("docs/following.md", "## Speed"): (
-        "bench_policy.py's printed DAgger training time; that benchmark saves no JSON",
-        "14.53",
+        "bench_policy.py's printed DAgger training times; that benchmark saves no JSON",
+        "14.53 6.14",
     ),
     ("docs/following.md", "## History"): (
         "office policy variants tried and not adopted (issue 20-34 history); their runs were not saved",
@@ -753,7 +753,13 @@ def run(name: str) -> int:
     reads = [x for path in res.reads for x in ("--reads", path)]
     if res.commit is None:
         cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), *reads, "--", *res.command]
-        return subprocess.run(cmd, cwd=ROOT).returncode
+        status = subprocess.run(cmd, cwd=ROOT).returncode
+        dec = decoder_tables()
+        if status == 0 and name in dec.DECODER_RESULTS and (RESULTS / f"{name}.predictions.jsonl").exists():
+            # the decoder rows' derived figures (the paired learned-minus-prior difference) from its predictions
+            status = subprocess.run([sys.executable, str(HERE / "stata_decoder_tables.py"), "--rescore", name], cwd=ROOT,
+                                    stdout=subprocess.DEVNULL).returncode  # fmt: skip
+        return status
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="routekit-results-") as tmp:
