@@ -294,6 +294,24 @@ REGISTRY: dict[str, Result] = {
         ("routekit", "sdc", "eval", "--data", f"{DATA}/stata8", "--jobs", "2", "--json"),
         why="docs/sdc.md's tagger table and the README's SDC row",
     ),
+    "conll_test": Result(
+        (
+            "routekit",
+            "segment",
+            "conll",
+            f"{DATA}/conll2000/train.txt",
+            f"{DATA}/conll2000/test.txt",
+            "--template",
+            "conll-rich",
+            "--tag-scheme",
+            "bioes",
+            "--c2",
+            "0.1",
+            "--json",
+        ),
+        why="docs/front-end.md's CoNLL-2000 test-set figure (the setting chosen on train.txt) and the README's row",
+        reads=(f"{DATA}/conll2000",),
+    ),
     "sail_single": Result(
         None,
         why="the 'single' half of one `routekit policy eval --env sail --task both --rounds 5 --jobs 2 --json` run, "
