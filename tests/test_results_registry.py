@@ -75,3 +75,28 @@ def test_figures_in_code_and_in_markers_are_not_figures_of_the_prose():
     mod = _results()
     text = "a 1.5 % figure\n```\n2.25 in code\n```\n`3.75` inline\n<!-- results:x -->\n4.5\n<!-- /results -->\nv0.2.0\n"
     assert [(n, shown) for n, shown, _ in mod.figures(text)] == [(1, "1.5 %")]
+
+
+def test_a_picture_drawn_from_another_run_is_stale(tmp_path, monkeypatch):
+    """docs/stata-fig5.png records the SHA-256 of the JSON it was drawn from: a changed saved run (here a copy with
+    one split's figure changed) makes the repository's picture stale, and drawing it again from that run makes it
+    current."""
+    mod = _results()
+    assert mod.stale_pictures() == []
+    results = tmp_path / "policy_results"
+    results.mkdir()
+    doc = (mod.RESULTS / "stata_fig5.json").read_text()
+    changed = re.sub(r'"success": (\d+\.\d+)', lambda m: f'"success": {float(m.group(1)) + 1:.2f}', doc, count=1)
+    assert changed != doc
+    (results / "stata_fig5.json").write_text(changed)
+    monkeypatch.setattr(mod, "RESULTS", results)
+    (picture,) = mod.stale_pictures()
+    assert picture.startswith("docs/stata-fig5.png: drawn from notebooks/policy_results/stata_fig5.json sha256:")
+    drawn = tmp_path / "fig5.png"
+    script = ROOT / "tests" / "benchmarks" / "stata_fig5_figure.py"
+    subprocess.run(
+        [sys.executable, str(script), "--json", str(results / "stata_fig5.json"), "-o", str(drawn)], check=True
+    )
+    import hashlib
+
+    assert mod.picture_source(drawn).endswith(f"sha256:{hashlib.sha256(changed.encode()).hexdigest()}")

@@ -403,6 +403,38 @@ REGISTRY: dict[str, Result] = {
 """Saved result name (``notebooks/policy_results/NAME.json``) -> how it is made and the tables it feeds."""
 
 
+PICTURES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "docs/stata-fig5.png": ("stata_fig5", ("python", "tests/benchmarks/stata_fig5_figure.py"))
+}
+"""A docs picture -> the saved result it is drawn from and the command that draws it. The PNG's ``Source`` text
+chunk records that JSON's SHA-256 (the drawing script writes it): ``--check`` fails when it is not the saved
+file's, ``--render`` redraws the picture."""
+
+
+def picture_source(path: Path) -> str | None:
+    """The ``Source`` text chunk of a PNG (``None`` when it has none)."""
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return im.text.get("Source") if hasattr(im, "text") else None
+
+
+def stale_pictures() -> list[str]:
+    import hashlib
+
+    problems = []
+    for rel, (name, _) in PICTURES.items():
+        path, source = ROOT / rel, RESULTS / f"{name}.json"
+        if not path.exists():
+            problems.append(f"{rel}: missing (drawn from {_rel(source)}: results.py --render draws it)")
+            continue
+        want = f"{_rel(source)} sha256:{hashlib.sha256(source.read_bytes()).hexdigest()}"
+        got = picture_source(path)
+        if got != want:
+            problems.append(f"{rel}: drawn from {got or 'an unrecorded source'}, not from the saved {_rel(source)}")
+    return problems
+
+
 # -- rendering -------------------------------------------------------------------------------------------------
 def renderers() -> dict:
     """Table name -> a function returning its markdown body, from every topic module."""
@@ -791,6 +823,9 @@ def run(name: str) -> int:
 
 
 def render() -> int:
+    for stale in stale_pictures():
+        rel = stale.split(":", 1)[0]
+        subprocess.run([sys.executable, *PICTURES[rel][1][1:]], cwd=ROOT, check=True)
     tables, problems = renderers(), []
     for path in pages():
         text = path.read_text()
@@ -826,7 +861,7 @@ def check(paths=None) -> int:
     unregistered = sorted(p.stem for p in RESULTS.glob("*.json") if p.stem not in REGISTRY)
     problems += [f"{n}: registered but notebooks/policy_results/{n}.json is not there" for n in missing]
     problems += [f"notebooks/policy_results/{n}.json is in no REGISTRY entry" for n in unregistered]
-    problems += registry_commands()
+    problems += registry_commands() + stale_pictures()
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     for p in problems:

@@ -3,11 +3,15 @@ distance error over the splits (the complete policy), with the random-destinatio
 
     python tests/benchmarks/stata_fig5_figure.py [--json notebooks/policy_results/stata_fig5.json]
         [-o docs/stata-fig5.png]
+
+The PNG's ``Source`` text chunk names the JSON it was drawn from and that file's SHA-256, so
+``results.py --check`` can tell a picture drawn from an older run (``results.py --render`` redraws it).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -52,7 +56,12 @@ def main(argv=None) -> int:
     )
     fig.tight_layout()
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.output)
+    digest = hashlib.sha256(args.json.read_bytes()).hexdigest()
+    try:
+        shown = args.json.resolve().relative_to(ROOT)
+    except ValueError:
+        shown = args.json
+    fig.savefig(args.output, metadata={"Source": f"{shown} sha256:{digest}"})
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
