@@ -98,3 +98,34 @@ def test_the_state_at_the_start_is_what_ran(repo):
 def test_outside_git_the_commit_is_unknown(tmp_path):
     block = provenance(ARGV, 0.0, 1.0, repo=tmp_path)
     assert block["commit"] is None and block["dirty"] is None
+
+
+def test_save_result_runs_another_checkout_and_records_its_commit_and_the_data_it_reads(repo, tmp_path):
+    """``save_result.py --checkout DIR`` (what ``results.py --run`` does for a registered commit) runs DIR's script,
+    records DIR's commit, and hashes each ``--reads`` path besides the ``--data`` directories."""
+    import json
+    import sys
+
+    from conftest import ROOT
+
+    (repo / "bench.py").write_text('import json, sys\nprint(json.dumps({"argv": sys.argv[1:], "figure": 1.5}))\n')
+    _git(repo, "add", "bench.py")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "bench")
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    data, extra = tmp_path / "data", tmp_path / "corpus.txt"
+    data.mkdir()
+    (data / "d.txt").write_text("d\n")
+    extra.write_text("c\n")
+    out = tmp_path / "out.json"
+    script = ROOT / "tests" / "benchmarks" / "save_result.py"
+    cmd = [sys.executable, str(script), "-o", str(out), "--checkout", str(repo), "--reads", str(extra), "--"]
+    subprocess.run([*cmd, "python", "bench.py", "--data", str(data), "--jobs", "2"], check=True, cwd=tmp_path)
+    doc = json.loads(out.read_text())
+    assert doc["result"] == {"argv": ["--data", str(data), "--jobs", "2"], "figure": 1.5}  # the checkout's script ran
+    prov = doc["provenance"]
+    assert (prov["commit"], prov["dirty"], prov["jobs"]) == (head, False, 2)
+    assert prov["argv"] == ["python", "bench.py", "--data", str(data), "--jobs", "2"]
+    assert prov["data_sha256"] == {
+        str(data / "d.txt"): hashlib.sha256(b"d\n").hexdigest(),
+        str(extra): hashlib.sha256(b"c\n").hexdigest(),
+    }
