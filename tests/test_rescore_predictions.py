@@ -152,7 +152,11 @@ def test_saved_rows_are_what_their_saved_predictions_rescore_to(name):
     predictions = read_predictions(RESULTS / f"{name}.predictions.jsonl")
     result = doc["result"]
     env = result["env"] if "env" in result else "sail"
-    if "front_end" in next(iter(result.get("single", result.get("paragraph", {"rows": [{}]}))["rows"]), {}):
+    if "follow_through" in result.get("rows", [{}])[0]:
+        # `routekit compare` (Table 4 on the office corpus): each front end's follow-through from its ends
+        got = rescore_follow_through(predictions, OFFICE / "maps")
+        assert got == {r["front_end"]: r["follow_through"] for r in result["rows"]}
+    elif "front_end" in next(iter(result.get("single", result.get("paragraph", {"rows": [{}]}))["rows"]), {}):
         # `routekit sail eval` (the front ends on SAIL): every row's accuracy against the raw XML's paths
         rows = {
             (t, r["front_end"]): r["accuracy"]

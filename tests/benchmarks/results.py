@@ -583,10 +583,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "earlier bench_cluster.py runs, kept as history; never saved",
         "854.97 391.90 424.63 132.48 122.80 73.11 3.88 7.77 5.18",
     ),
-    ("docs/decoding.md", "## Table 4"): (
-        "`routekit eval` (Table 4 on the office corpus) printed by the command the page shows; not saved as JSON",
-        "76.44 75.78 35.33",
-    ),
     ("docs/decoding.md", "## Speed"): (
         "bench_decoding.py's printed per-instruction times and ratios; that benchmark saves no JSON",
         "0.148 1.376 3.62 8.19",
@@ -611,10 +607,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ("docs/front-end.md", "## The CRF and its settings"): (
         "`routekit segment eval` on the office corpus (the settings sweep); printed, not saved as JSON",
         "60.97 83.28 63.15 84.72 85.45 65.35 85.14 66.34 63.72 65.01 86.80 84.30 85.53 67.07 86.88 84.07",
-    ),
-    ("docs/front-end.md", "## The office corpus, Table 4's chunking columns"): (
-        "`routekit segment eval` / `routekit eval` on the office corpus, the page's command; printed, not saved as JSON",
-        "63.53 81.74 71.50 67.07 86.88 84.07 85.45 59.17 82.70 62.08 83.75",
     ),
     ("docs/front-end.md", "## CoNLL-2000"): (
         "conll_template_selection.py and `routekit segment eval --corpus conll` printed these; not saved as JSON",
@@ -657,10 +649,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
         "58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
     ),
-    ("docs/sdc.md", "## SDCs and the tagger"): (
-        "`routekit sdc eval` on floor 8 (pinned by tests/test_cli_usage.py) and the original authors' published 56.25",
-        "58.86 56.25 3.65",
-    ),
     ("docs/sdc.md", "## The floor as a map"): (
         "`routekit stata map` statistics of floor 8 (edge metres, objects per node); printed, not saved as JSON",
         "433.1 6.09",
@@ -686,8 +674,9 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
     ),
     ("README.md", "## How it compares"): (
-        "85.45 / 76.44 / 94.16 / 58.86 are the front end's, decoder's and SDC tagger's printed figures (docs pages say the commands); 94.38 (Sha & Pereira 2003) and 56.25 (the original CRF chunker) are published figures",
-        "85.45 76.44 94.16 94.38 58.86 56.25",
+        "94.16 is the CoNLL-2000 test-set F1 printed by the command docs/front-end.md shows; 94.38 (Sha & Pereira "
+        "2003) is a published figure",
+        "94.16 94.38",
     ),
 }
 """(page, section heading) -> (why these figures have no saved source, the figures): the known orphans, each group
