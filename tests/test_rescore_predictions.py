@@ -7,6 +7,7 @@ wrote), never a pinned number."""
 
 from __future__ import annotations
 
+import functools
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -173,18 +174,24 @@ def test_saved_rows_are_what_their_saved_predictions_rescore_to(name):
         _check_stata(result, predictions)
 
 
+@functools.lru_cache(maxsize=4)
+def _stata_geometry(floor_dir: str) -> tuple[dict, dict]:
+    """The roadmap's node positions and the regions' polygons of a floor (read once per floor and process: every
+    saved Stata result of the same floor shares them)."""
+    from routekit.backend.stata.floor_map import load_stata_map  # the roadmap's node positions only
+
+    floor_map = load_stata_map(Path(floor_dir))
+    node_xy = {n: (d["x"], d["y"]) for n, d in floor_map.roadmap.graph.nodes(data=True)}
+    return node_xy, regions(Path(floor_dir) / "map" / "regions.tag", floor_map.grid.resolution)
+
+
 def _check_stata(result: dict, predictions: list[dict], floor_dir=None) -> None:
     """Every Stata row with ends is what they rescore to: success, within 10 / 15 m, inside the region, mean
     error, and both halves of the swapped-words control where the predictions hold the swapped ends (the
     decoder rows'; the policy rows' swapped ends are not written)."""
-    from routekit.backend.stata.floor_map import load_stata_map  # the roadmap's node positions only
-
     if floor_dir is None:
         floor_dir = shared_data(Path(result["data"]).name)  # saved as ../shared/data/NAME from the repo root
-    floor_map = load_stata_map(floor_dir)
-    g = floor_map.roadmap.graph
-    node_xy = {n: (d["x"], d["y"]) for n, d in g.nodes(data=True)}
-    polygons = regions(floor_dir / "map" / "regions.tag", floor_map.grid.resolution)
+    node_xy, polygons = _stata_geometry(str(floor_dir))
     rows = [r for r in result["rows"] if r["config"] not in UNSCORED]
     rescored = rescore_stata(predictions, [r["config"] for r in rows], node_xy, polygons)
     assert set(rescored) == {r["config"] for r in rows}, "a row without ends in the predictions"

@@ -18,6 +18,7 @@ A library of ``tests/benchmarks/results.py``, the one entry point that renders a
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import re
@@ -43,17 +44,22 @@ sys.path.insert(0, str(ROOT / "tests"))
 from rescore import polygon_distance, regions  # noqa: E402
 
 
+@functools.lru_cache(maxsize=4)
+def _floor(floor_dir: str):
+    """The roadmap graph, the regions' polygons and the directions of a floor, read once per process."""
+    from routekit.backend.stata.floor_map import load_stata_map
+    from routekit.segment.stata import load_stata_floor
+
+    floor_map = load_stata_map(Path(floor_dir))
+    polys = regions(Path(floor_dir) / "map" / "regions.tag", floor_map.grid.resolution)
+    return floor_map.roadmap.graph, polys, load_stata_floor(Path(floor_dir)).directions
+
+
 def rescore(predictions: list[dict], floor_dir: Path) -> dict:
     """Per decoder row, recomputed from the predictions: success, within 10 / 15 m, swapped words against the
     original and the partner's goal; and the learned-minus-prior difference in success with its paired standard
     error over directions (module docstring)."""
-    from routekit.backend.stata.floor_map import load_stata_map
-    from routekit.segment.stata import load_stata_floor
-
-    floor_map = load_stata_map(floor_dir)
-    g = floor_map.roadmap.graph
-    polys = regions(floor_dir / "map" / "regions.tag", floor_map.grid.resolution)
-    dirs = load_stata_floor(floor_dir).directions
+    g, polys, dirs = _floor(str(floor_dir))
 
     def err(goal, node):
         return polygon_distance((g.nodes[node]["x"], g.nodes[node]["y"]), polys[goal])
