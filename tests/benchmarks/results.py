@@ -588,10 +588,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "0.148 1.376 3.62 8.19",
     ),
     ("docs/decoding.md", "## History"): ("earlier bench_decoding.py runs, kept as history; never saved", "3.85 10.13"),
-    ("docs/following.md", "## Office floors (Table I)"): (
-        "derived from office.json (means over its floors) or other seeds' and rounds' runs of the same command, not saved",
-        "64.67 51.78 64.22 47.78 51.11 44.89 96.67 9.83 8.15",
-    ),
     ("docs/following.md", "## SAIL (Table I)"): (
         "58.46: issue 14's count-label decoder (history, not saved); 3.51: the difference of two rows of the saved run",
         "58.46 3.51",
@@ -601,8 +597,9 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "14.53 6.14",
     ),
     ("docs/following.md", "## History"): (
-        "office policy variants tried and not adopted (issue 20-34 history); their runs were not saved",
-        "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28",
+        "office policy variants tried and not adopted, and the office runs before issue 34 closed the leaks (issue "
+        "20-34 history); those runs were not saved",
+        "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28 47.11 51.78 47.78 64.22 51.11 44.89 9.83 8.15 96.67 44.44 46.44",
     ),
     ("docs/front-end.md", "## The CRF and its settings"): (
         "`routekit segment eval` on the office corpus (the settings sweep); printed, not saved as JSON",
