@@ -568,8 +568,9 @@ FIGURE = re.compile(r"(?<![\w.\-/#])(\d+(?:\.\d+)?)(\s?%)?(?![\w]|\.\d)")
 
 ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ("docs/benchmarks.md", "## The front door (issue 28's targets)"): (
-        "routekit demo's stages as demo_time.py printed them on 2026-12-18; that benchmark saves no JSON",
-        "54.65 37.1",
+        "routekit demo's stages as demo_time.py printed them on 2026-12-18, and startup.py's times; those benchmarks "
+        "save no JSON",
+        "54.65 37.1 0.628",
     ),
     ("docs/benchmarks.md", "## Limits"): (
         "bench_limits.py's printed times and memory; that benchmark saves no JSON",
@@ -642,6 +643,11 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "an earlier per-map gap, not saved",
         "70.08 52.37 72.09 12.5",
     ),
+    ("docs/sail.md", "## Time"): (
+        "the 1-minute load averages when the seed runs started, noted beside sail_eval_seeds.json's times (the file "
+        "keeps only the one of its first run)",
+        "3.7 7.9",
+    ),
     ("docs/sail.md", "## History"): (
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
         "58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
@@ -668,7 +674,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/stata-policy.md", "## History: the shortest-path expert (issues 20-25)"): (
         "issues 20-25's runs of the shortest-path expert, kept as history; their JSON is in git's history only",
-        "20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
+        "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
     ),
     ("README.md", "## How it compares"): (
         "94.16 is the CoNLL-2000 test-set F1 printed by the command docs/front-end.md shows; 94.38 (Sha & Pereira "
