@@ -32,10 +32,10 @@ def test_policy_notebook_prints_the_saved_commands_rows(tmp_path, monkeypatch):
         resources={"metadata": {"path": str(work)}},
     ).execute()
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
-    for name in ("office", "sail_single", "sail_paragraph"):
+    for name, task in (("office", None), ("sail", "single"), ("sail", "paragraph")):
         doc = _saved(name)
         assert doc["command"] in text
-        for r in doc["result"]["rows"]:
+        for r in (doc["result"][task] if task else doc["result"])["rows"]:
             assert re.search(
                 rf"^{re.escape(r['config'])}\s+{r['success']:.2f}\s+{r['mean_error_m']:.2f}\s+{r['n']}\b", text, re.M
             ), (name, r)
@@ -58,15 +58,16 @@ def _docs_table(title_start: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    "name, lead",
+    "name, task, lead",
     [
-        ("office", "**Office floors, held out by map**"),
-        ("sail_single", "**SAIL, leave one map out, single sentences"),
-        ("sail_paragraph", "**SAIL paragraphs"),
+        ("office", None, "**Office floors, held out by map**"),
+        ("sail", "single", "**SAIL, leave one map out, single sentences"),
+        ("sail", "paragraph", "**SAIL paragraphs"),
     ],
 )
-def test_docs_follow_tables_are_the_saved_command_output(name, lead):
+def test_docs_follow_tables_are_the_saved_command_output(name, task, lead):
     rows = _docs_table(lead)
-    saved = {r["config"]: (r["success"], r["mean_error_m"], r["n"]) for r in _saved(name)["result"]["rows"]}
+    result = _saved(name)["result"]
+    saved = {r["config"]: (r["success"], r["mean_error_m"], r["n"]) for r in (result[task] if task else result)["rows"]}
     readme = {k.split(" (")[0]: v for k, v in rows.items()}
     assert readme and readme == {k: v for k, v in saved.items()}

@@ -104,7 +104,9 @@ def expected_headline() -> dict[str, tuple[float, float]]:
     from routekit.follow.evaluation import PAPER_TABLE1
     from routekit.follow.stata.criteria import KOLLAR_2010_WITHIN_15M
 
-    t4 = front_ends_table()
+    t4 = front_ends_table()  # the paper's rows, as the notebook prints them beside ours
+    table4 = {r["front_end"]: r for r in saved("compare_office.json")["result"]["rows"]}
+    assert float(t4["crf"][5]) == table4["crf"]["overlap"]["f1"]  # the executed notebook is the saved run
 
     def row(doc: dict, config: str, key: str = "success") -> float:
         return next(r[key] for r in doc["result"]["rows"] if r["config"] == config)
@@ -114,8 +116,8 @@ def expected_headline() -> dict[str, tuple[float, float]]:
         return next(r["accuracy"] for r in res["rows"] if r["front_end"] == "crf+grounded")
 
     return {
-        "office corpus, CRF chunker, overlap F1": (float(t4["crf"][5]), float(t4["CRFs"][5])),
-        "office corpus, follow-through %": (float(t4["crf+constrained"][6]), float(t4["CRFs"][6])),
+        "office corpus, CRF chunker, overlap F1": (table4["crf"]["overlap"]["f1"], float(t4["CRFs"][5])),
+        "office corpus, follow-through %": (table4["crf+constrained"]["follow_through"], float(t4["CRFs"][6])),
         "SAIL single sentences, full pose, start heading unknown": (
             grounded("sail_eval_unknown.json", "single"),
             PUBLISHED["Artzi & Zettlemoyer 2013"][0],
@@ -130,11 +132,11 @@ def expected_headline() -> dict[str, tuple[float, float]]:
         ),
         "office floors, DAgger policy": (row(saved("office.json"), "complete"), PAPER_TABLE1["complete"][0]),
         "SAIL single sentences, DAgger policy": (
-            row(saved("sail_single.json"), "complete"),
+            row({"result": saved("sail.json")["result"]["single"]}, "complete"),
             PUBLISHED["Chen & Mooney 2011"][0],
         ),
         "SAIL paragraphs, DAgger policy": (
-            row(saved("sail_paragraph.json"), "complete"),
+            row({"result": saved("sail.json")["result"]["paragraph"]}, "complete"),
             PUBLISHED["Chen & Mooney 2011"][1],
         ),
         "Stata floor 8, DAgger policy": (row(saved("stata.json"), "complete"), PAPER_TABLE1["complete"][0]),
@@ -161,6 +163,8 @@ def test_readme_headline_is_the_saved_output():
     line = next(x for x in sdc.splitlines() if x.startswith("routekit SDC tagger"))
     peer = next(x for x in sdc.splitlines() if x.startswith("peer: crf_chunker"))
     assert line.split()[-6] == tagger[0] and peer.split()[-6] == tagger[1]
+    sdc_run = saved("sdc_floor8.json")["result"]  # and the page's printout is the saved run's
+    assert float(tagger[0]) == sdc_run["sdc"]["f1"] and float(tagger[1]) == sdc_run["peer"]["sdc"]["f1"]
     checked |= {k for k in rows if k.startswith(("CoNLL-2000", "Stata floor 8, SDC tagger"))}
     assert checked == set(rows), "a headline row that no test checks"
     # the sentence under the table: the Stata floor's random destination and known-map decoder

@@ -321,6 +321,19 @@ def _tables():
     return mod
 
 
+def _follow_tables():
+    import importlib.util
+
+    import conftest as hand
+
+    spec = importlib.util.spec_from_file_location(
+        "follow_tables", hand.ROOT / "tests" / "benchmarks" / "follow_tables.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def test_docs_stata_tables_are_the_saved_command_output():
     """docs/stata-policy.md's tables and docs/following.md's Stata headline are the saved JSON, cell for cell
     (``stata_policy_tables.py --check``), and the saved runs are the commands and protocols the docs say."""
@@ -328,7 +341,8 @@ def test_docs_stata_tables_are_the_saved_command_output():
     for path in mod.DOCS:
         text = path.read_text()
         assert mod.render(text) == text, f"{path.name}: a table differs from its saved JSON (run --render)"
-        assert set(re.findall(r"<!-- results:([\w-]+) -->", text)) <= set(mod.TABLES)
+        others = set(_follow_tables().TABLES) if path.name == "following.md" else set()  # its office and SAIL tables
+        assert set(re.findall(r"<!-- results:([\w-]+) -->", text)) <= set(mod.TABLES) | others
     start, loro, unseen = mod.load("stata"), mod.load("stata_loro_dagger"), mod.load("stata_unseen_dagger")
     assert start["command"].startswith("routekit policy eval --env stata")
     assert "--protocol leave-one-route-out" in loro["command"] and "--protocol unseen-regions" in unseen["command"]

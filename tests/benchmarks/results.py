@@ -180,46 +180,12 @@ REGISTRY: dict[str, Result] = {
         ("python", "tests/benchmarks/stata_policy_speed.py", "--data", f"{DATA}/stata8", "--rounds", "5", "--json"),
         ("stata_policy_speed", "stata_targets_34"),
     ),
-    "office_after34": Result(
-        _eval(
-            "--rounds",
-            "10",
-            "--configs",
-            "complete",
-            "--jobs",
-            "2",
-            "--json",
-            *_pred("office_after34"),
-            env="office",
-            data=None,
-        ),
-        ("office_sail_issue34",),
-        reads=("annotations/office",),
-    ),
     "office_before34": Result(
         _eval("--rounds", "10", "--configs", "complete", "--jobs", "2", "--json", env="office", data=None),
         ("office_sail_issue34",),
         why="the office run on the code before issue 34 closed its leaks (commit d7eab3c wrote no predictions)",
         reads=("annotations/office",),
         commit="d7eab3c8aa6adc711dbf4edc3eb21e826d70dfa6",
-    ),
-    "sail_after34": Result(
-        _eval(
-            "--task",
-            "both",
-            "--rounds",
-            "5",
-            "--configs",
-            "complete",
-            "--jobs",
-            "2",
-            "--json",
-            *_pred("sail_after34"),
-            env="sail",
-            data="sail",
-        ),
-        ("office_sail_issue34",),
-        reads=(f"{DATA}/stata8",),
     ),
     "sail_before34": Result(
         _eval(
@@ -232,11 +198,13 @@ REGISTRY: dict[str, Result] = {
     ),
     "office": Result(
         _eval("--rounds", "10", "--jobs", "2", "--json", *_pred("office"), env="office", data=None),
+        ("office_table1", "office_sail_issue34"),
         reads=("annotations/office",),
-        why="every office row (the README's office table); saved before provenance: regenerate with --run",
+        why="every office row: docs/following.md's Table I, the README's office row, notebooks/policy.ipynb",
     ),
     "sail": Result(
         _eval("--task", "both", "--rounds", "5", "--jobs", "2", "--json", *_pred("sail"), env="sail", data="sail"),
+        ("sail_table1_single", "sail_table1_paragraph", "office_sail_issue34"),
         why="every SAIL policy row, both tasks (docs/following.md's SAIL table, notebooks/policy.ipynb)",
         reads=(f"{DATA}/stata8",),
     ),
@@ -311,14 +279,6 @@ REGISTRY: dict[str, Result] = {
         ),
         why="docs/front-end.md's CoNLL-2000 test-set figure (the setting chosen on train.txt) and the README's row",
         reads=(f"{DATA}/conll2000",),
-    ),
-    "sail_single": Result(
-        None,
-        why="the 'single' half of one `routekit policy eval --env sail --task both --rounds 5 --jobs 2 --json` run, "
-        "saved by hand before provenance; superseded by sail_after34 (the run is one file now)",
-    ),
-    "sail_paragraph": Result(
-        None, why="the 'paragraph' half of the run sail_single.json holds the other half of (see there)"
     ),
     "sail_eval_unknown": Result(
         (
@@ -586,12 +546,13 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/decoding.md", "## Speed"): (
         "bench_decoding.py's printed per-instruction times and ratios; that benchmark saves no JSON",
-        "0.148 1.376 3.62 8.19",
+        "0.148 1.376 3.62 8.19 0.315",
     ),
     ("docs/decoding.md", "## History"): ("earlier bench_decoding.py runs, kept as history; never saved", "3.85 10.13"),
     ("docs/following.md", "## SAIL (Table I)"): (
-        "58.46: issue 14's count-label decoder (history, not saved); 3.51: the difference of two rows of the saved run",
-        "58.46 3.51",
+        "the full SAIL run before issue 34 closed the leaks (its halves were saved by hand as sail_single/paragraph, "
+        "in git's history; today's code makes sail.json)",
+        "59.99 21.41 59.32 18.89",
     ),
     ("docs/following.md", "## Speed"): (
         "bench_policy.py's printed DAgger training times; that benchmark saves no JSON",
@@ -650,7 +611,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/sail.md", "## History"): (
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
-        "58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
+        "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
     ),
     ("docs/sdc.md", "## The floor as a map"): (
         "`routekit stata map` statistics of floor 8 (edge metres, objects per node); printed, not saved as JSON",

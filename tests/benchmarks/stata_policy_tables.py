@@ -230,15 +230,14 @@ def _office_sail_rows(doc: dict, env: str) -> dict:
 
 
 def other_envs() -> str:
-    """Office and SAIL (single sentences) before (commit d7eab3c) and after the leaks were closed."""
+    """Office and SAIL (single sentences) before (commit d7eab3c, ``--configs complete``) and after the leaks were
+    closed (the full runs' rows of the same configurations: each configuration trains and follows on its own, and
+    issue 34's ``--configs complete`` runs printed these rows to the digit)."""
     out = [
         "| environment | row | before: success % | after: success % | before: mean error | after: mean error |",
         "|---|---|---|---|---|---|",
     ]
-    for env, before, after in (
-        ("office", "office_before34", "office_after34"),
-        ("sail", "sail_before34", "sail_after34"),
-    ):
+    for env, before, after in (("office", "office_before34", "office"), ("sail", "sail_before34", "sail")):
         b, a = _office_sail_rows(load(before), env), _office_sail_rows(load(after), env)
         for c in [c for c in b if c in a]:
             out.append(
