@@ -637,11 +637,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "issues 20-25's runs of the shortest-path expert, kept as history; their JSON is in git's history only",
         "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
     ),
-    ("README.md", "## How it compares"): (
-        "94.16 is the CoNLL-2000 test-set F1 printed by the command docs/front-end.md shows; 94.38 (Sha & Pereira "
-        "2003) is a published figure",
-        "94.16 94.38",
-    ),
+    ("README.md", "## How it compares"): ("94.38 is Sha & Pereira's published CoNLL-2000 F1 (2003), quoted", "94.38"),
 }
 """(page, section heading) -> (why these figures have no saved source, the figures): the known orphans, each group
 with its reason. A figure not listed under its own section is still an orphan; saving the run that prints a group
