@@ -569,7 +569,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/front-end.md", "## CoNLL-2000"): (
         "conll_template_selection.py and `routekit segment eval --corpus conll` printed these; not saved as JSON",
-        "93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38",
+        "94.95 93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38",
     ),
     ("docs/front-end.md", "## Speed"): (
         "a one-off timing of routekit's CRF fit against CRFsuite alone; not saved",
@@ -603,11 +603,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "70.08: the mean over sail_eval_seeds.json's seeds (tests/test_sail_docs.py checks it); 52.37 / 72.09 / 12.5: "
         "an earlier per-map gap, not saved",
         "70.08 52.37 72.09 12.5",
-    ),
-    ("docs/sail.md", "## Time"): (
-        "the 1-minute load averages when the seed runs started, noted beside sail_eval_seeds.json's times (the file "
-        "keeps only the one of its first run)",
-        "3.7 7.9",
     ),
     ("docs/sail.md", "## History"): (
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
