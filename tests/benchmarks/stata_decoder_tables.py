@@ -163,7 +163,10 @@ FACTOR_NAMES = {
 
 
 def factor_table(doc: dict) -> str:
-    """The variants of ``stata_decoder_factors.py`` (tagger SDCs within 5 / 10 / 15 m, gold SDCs within 5 m)."""
+    """The variants of ``stata_decoder_factors.py`` (tagger SDCs within 5 / 10 / 15 m, gold SDCs within 5 m); the
+    script's JSON itself, or under ``result`` with the command's provenance (``save_result.py``)."""
+    made = doc
+    doc = doc.get("result", doc)
     rows = doc["rows"]
     lines = [
         "| variant | tagger SDCs, within 5 m % | within 10 m % | within 15 m % | gold SDCs, within 5 m % |",
@@ -181,6 +184,7 @@ def factor_table(doc: dict) -> str:
     chosen = ", ".join(f"{c} in {n}" for c, n in sorted(passes.items()))
     return "\n".join(lines) + (
         f"\n\n{doc['protocol']}, {rows['learned/tagger']['n']} directions; passes chosen inside the folds: {chosen}."
+        + (f" Made by `{made['command']}`: {made['wall_seconds'] / 60:.1f} minutes." if "command" in made else "")
     )
 
 
