@@ -129,3 +129,32 @@ def test_save_result_runs_another_checkout_and_records_its_commit_and_the_data_i
         str(data / "d.txt"): hashlib.sha256(b"d\n").hexdigest(),
         str(extra): hashlib.sha256(b"c\n").hexdigest(),
     }
+
+
+def test_save_result_runs_a_later_script_on_an_earlier_checkout_and_records_it(repo, tmp_path):
+    """``--script-from COMMIT`` (issue 33's factor script on its parent's code): the checkout stays at its commit,
+    the command runs COMMIT's version of the script on it, and the block names that script's commit and SHA-256."""
+    import json
+    import sys
+
+    from conftest import ROOT
+
+    text = b'import json, os\nprint(json.dumps({"code": open("a.txt").read(), "figure": 2.5}))\n'
+    (repo / "bench.py").write_bytes(text)
+    _git(repo, "add", "bench.py")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "bench")
+    later = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    (repo / "a.txt").write_text("two\n")
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-am", "code changes")
+    _git(repo, "checkout", "-q", "--detach", "HEAD~2")  # the code before the script was written
+    earlier = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    assert not (repo / "bench.py").exists()
+    out = tmp_path / "out.json"
+    script = ROOT / "tests" / "benchmarks" / "save_result.py"
+    cmd = [sys.executable, str(script), "-o", str(out), "--checkout", str(repo), "--script-from", later, "--"]
+    subprocess.run([*cmd, "python", "bench.py"], check=True, cwd=repo)
+    doc = json.loads(out.read_text())
+    assert doc["result"] == {"code": "one\n", "figure": 2.5}  # the later script, on the earlier code
+    prov = doc["provenance"]
+    assert (prov["commit"], prov["dirty"]) == (earlier, False)
+    assert prov["script_from"] == {"path": "bench.py", "commit": later, "sha256": hashlib.sha256(text).hexdigest()}

@@ -100,3 +100,29 @@ def test_a_picture_drawn_from_another_run_is_stale(tmp_path, monkeypatch):
     import hashlib
 
     assert mod.picture_source(drawn).endswith(f"sha256:{hashlib.sha256(changed.encode()).hexdigest()}")
+
+
+def test_one_run_per_row_runs_the_checkouts_script_once_per_params_in_order(tmp_path):
+    """The design-record driver: each element of ``--params-each`` is one run's ``--params``, every argument after
+    ``--`` goes to every run, the rows keep the order given, and the script is the one in the driver's checkout."""
+    import json
+
+    bench = tmp_path / "tests" / "benchmarks"
+    bench.mkdir(parents=True)
+    shutil.copy(ROOT / "tests" / "benchmarks" / "one_run_per_row.py", bench)
+    (bench / "design.py").write_text(
+        "import json, sys\n"
+        "a = sys.argv[1:]\n"
+        "p = json.loads(a[a.index('--params') + 1])\n"
+        "print(json.dumps({'params': p, 'twice': 2 * p['x'], 'rest': [x for x in a if x != '--params'][1:]}))\n"
+    )
+    each = [{"x": 3}, {"x": 1}, {"x": 2}]
+    argv = [sys.executable, str(bench / "one_run_per_row.py"), "--script", "tests/benchmarks/design.py"]
+    argv += ["--params-each", json.dumps(each), "--", "--jobs", "2"]
+    done = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, check=True)
+    out = json.loads(done.stdout)
+    assert [r["params"] for r in out["rows"]] == each
+    assert [r["twice"] for r in out["rows"]] == [6, 2, 4]
+    assert all(r["rest"] == ["--jobs", "2"] for r in out["rows"]) and out["args"] == ["--jobs", "2"]
+    bad = subprocess.run([*argv[:5], "[1, 2]"], capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "a JSON list of objects" in bad.stderr

@@ -73,6 +73,9 @@ class Result:
     """Data the command reads besides its ``--data`` directories (hashed into the provenance block)."""
     commit: str | None = None
     """The commit whose code the command runs (a record of the code before a change); ``None``: this checkout's."""
+    script_from: str | None = None
+    """With ``commit``: the commit whose version of the command's benchmark script runs on that code (a script
+    written after the code it measures, or a driver); ``save_result.py --script-from``."""
 
     def output(self, name: str) -> Path:
         return RESULTS / f"{name}.json"
@@ -85,6 +88,27 @@ def _eval(*args: str, env: str = "stata", data: str | None = "stata8") -> tuple[
 
 def _pred(name: str) -> tuple[str, ...]:
     return ("--predictions", f"notebooks/policy_results/{name}.predictions.jsonl")
+
+
+DESIGN_33 = [
+    {"learner": "perceptron", "rate": 0.05, "epochs": 0, "lexicon": False},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 0, "normalise": "factor", "lexicon": False},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 0, "normalise": "factor"},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 0, "normalise": "sdc"},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 0},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 3, "lexicon": False},
+    {"learner": "perceptron", "rate": 0.05, "epochs": 3},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 1.0, "learn": "all"},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 1.0, "lexicon": False, "learn_rows": "base"},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 1.0, "lexicon": False},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 1.0},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 3.0, "lexicon": False, "learn": "all"},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 3.0},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 30.0, "lexicon": False},
+    {"learner": "marginal", "epochs": 2, "rate": 0.1, "l2": 30.0},
+    {"learner": "marginal", "epochs": 2, "rate": 0.3, "l2": 1.0},
+]
+"""The decoder parameters of issue 33's design runs (docs/stata-decoder.md, "What was tried"), one row each."""
 
 
 REGISTRY: dict[str, Result] = {
@@ -325,26 +349,153 @@ REGISTRY: dict[str, Result] = {
         why="docs/sail.md's seed table; the saved file is ten `routekit sail eval` runs merged by hand before this "
         "script (times from /usr/bin/time): --run makes it again as one command",
     ),
+    "sail_labels": Result(
+        ("routekit", "sail", "labels", "--data", f"{DATA}/sail", "--json"),
+        why="docs/sail.md's count-label and grounded-reading statistics of the corpus",
+    ),
+    "stata8_map": Result(
+        ("routekit", "map", "show", "--stata", f"{DATA}/stata8", "--json", "-o", "out/stata8-floor.png"),
+        why="docs/sdc.md's statistics of floor 8's roadmap and objects (the picture goes to out/, not committed)",
+        reads=(f"{DATA}/stata8",),
+    ),
+    "crf_sweep_c1_0_c2_1": Result(
+        (
+            "routekit",
+            "segment",
+            "cv",
+            "annotations/office",
+            "--folds",
+            "6",
+            "--c1",
+            "0",
+            "--c2",
+            "1",
+            "--max-iterations",
+            "100",
+            "--jobs",
+            "2",
+            "--json",
+        ),  # fmt: skip
+        why="docs/front-end.md's settings sweep: c1 0, c2 1, 100 iterations, on the 6 reported folds",
+        reads=("annotations/office",),
+    ),
+    "crf_sweep_100_iterations": Result(
+        (
+            "routekit",
+            "segment",
+            "cv",
+            "annotations/office",
+            "--folds",
+            "6",
+            "--max-iterations",
+            "100",
+            "--jobs",
+            "2",
+            "--json",
+        ),  # fmt: skip
+        why="docs/front-end.md's settings sweep: c1 0.1, c2 0.1, 100 iterations, on the 6 reported folds",
+        reads=("annotations/office",),
+    ),
+    "crf_sweep_converged": Result(
+        (
+            "routekit",
+            "segment",
+            "cv",
+            "annotations/office",
+            "--folds",
+            "6",
+            "--max-iterations",
+            "0",
+            "--jobs",
+            "2",
+            "--json",
+        ),  # fmt: skip
+        why="docs/front-end.md's settings sweep: the default run to convergence, on the 6 reported folds",
+        reads=("annotations/office",),
+    ),
+    "crf_nested": Result(
+        (
+            "routekit",
+            "segment",
+            "tune",
+            "annotations/office",
+            "--folds",
+            "6",
+            "--inner-folds",
+            "3",
+            "--jobs",
+            "2",
+            "--json",
+        ),  # fmt: skip
+        why="docs/front-end.md's nested cross-validation of the CRF settings",
+        reads=("annotations/office",),
+    ),
     "stata_loro": Result(
-        None,
+        _eval(
+            "--protocol",
+            "leave-one-route-out",
+            "--configs",
+            "global-decoder,receding-horizon,random-destination",
+            "--json",
+            "--jobs",
+            "2",
+            *_pred("stata_loro"),
+        ),
         ("stata_loro",),
-        why="issue 33's leave-one-route-out run with receding-horizon; its predictions (loro.jsonl) were not kept and "
-        "its rows are superseded by stata_decoder_loro and stata_loro_dagger",
+        why="issues 25/26's leave-one-route-out run with receding-horizon, on the code that saved it (b53ce0a); its "
+        "rows are superseded by stata_decoder_loro and stata_loro_dagger",
+        commit="b53ce0aad2f207c7b3ce3e35ada6dc5276bb42f8",
     ),
     "stata_decode_text_floor1": Result(
-        None,
-        why="a timing of `routekit policy decode` on /tmp/runs/stata8.decoder, a model file that was not kept "
-        "(stata_decode_text.py makes it again)",
+        (
+            "python",
+            "tests/benchmarks/stata_decode_text.py",
+            "--data",
+            f"{DATA}/stata1-map",
+            "--train-data",
+            f"{DATA}/stata8",
+            "--start",
+            "R5",
+            "--text",
+            "Walk past the elevators and go to the tables near the windows.",
+            "--repeat",
+            "5",
+            "--json",
+        ),
+        why="docs/stata-decoder.md's --text timing on the map-only first floor, with a model trained on floor 8 "
+        "(a benchmark: run it on an idle machine)",
+        reads=(f"{DATA}/stata8",),
     ),
     "stata_decoder_design_33": Result(
-        None,
+        (
+            "python",
+            "tests/benchmarks/one_run_per_row.py",
+            "--script",
+            "tests/benchmarks/stata_decoder_design.py",
+            "--params-each",
+            json.dumps(DESIGN_33, separators=(",", ":")),
+            "--",
+            "--data",
+            f"{DATA}/stata8",
+            "--space",
+            '{"max_move": 30}',
+            "--jobs",
+            "2",
+            "--json",
+        ),
         ("stata_decoder_design_33",),
-        why="one stata_decoder_design.py run per row, each with its own --params, merged on commit 21478e7",
+        why="issue 33's design record: one stata_decoder_design.py run per row on the code of commit 21478e7, by "
+        "this checkout's one_run_per_row.py",
+        commit="21478e7d74287aa619ead35d4801cee9be495166",
+        script_from="HEAD",
     ),
     "stata_decoder_factors_before": Result(
-        None,
+        ("python", "tests/benchmarks/stata_decoder_factors.py", "--data", f"{DATA}/stata8", "--json"),
         ("stata_decoder_factors_before",),
-        why="stata_decoder_factors.py's output on the code before issue 33's fixes (the command is not in the file)",
+        why="the factor measurement on the code before issue 33's fixes: the script of 21478e7 (which added it) on "
+        "its parent's code",
+        commit="59c2cd85ce0b7485b545f3ed2a4b9f9bdc86004e",
+        script_from="21478e7d74287aa619ead35d4801cee9be495166",
     ),
     "stata_decoder_factors_unseen": Result(
         (
@@ -761,6 +912,7 @@ def run(name: str) -> int:
         subprocess.run(["git", "worktree", "add", "--quiet", "--detach", str(tree), res.commit], cwd=ROOT, check=True)
         try:
             cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), "--checkout", str(tree)]
+            cmd += ["--script-from", res.script_from] if res.script_from else []
             return subprocess.run([*cmd, *reads, "--", *res.command], cwd=ROOT).returncode
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False)

@@ -15,6 +15,10 @@ networkx and spaCy, and the SHA-256 of every file under each ``--data`` director
 data a command reads without a ``--data`` option: the embedded office corpus, say).
 ``--checkout DIR`` runs another checkout's code (``results.py --run`` makes a worktree at a registered commit,
 for a record of the code before a change) from this directory, and records that checkout's commit.
+``--script-from COMMIT`` (with ``--checkout``) first writes the benchmark script the command runs, as it is at
+``COMMIT``, into that checkout: a script that came after the code it measures (issue 33's factor script was written
+at 21478e7 and run on its parent's code) or a driver that runs the checkout's own script once per row; the block
+records it as ``script_from`` ``{"path", "commit", "sha256"}``.
 The command's stderr (progress) passes through; a command that fails leaves no file.
 """
 
@@ -72,13 +76,32 @@ def main() -> int:
         metavar="PATH",
         help="data the command reads besides its --data directories (hashed too); repeatable",
     )
+    ap.add_argument(
+        "--script-from",
+        metavar="COMMIT",
+        help="with --checkout: run the command's benchmark script as it is at COMMIT (recorded as script_from)",
+    )
     ap.add_argument("command", nargs=argparse.REMAINDER, help="-- then the routekit command (prints JSON)")
     args = ap.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     if not command or command[0] not in ("routekit", "python"):
         ap.error("give the command after --, starting with routekit (or python, for a benchmark script)")
+    if args.script_from and not (args.checkout and command[0] == "python" and len(command) > 1):
+        ap.error("--script-from needs --checkout and a python benchmark script command")
     from routekit.segment.plumbing.provenance import git_state
 
+    script_from = None
+    if args.script_from:
+        import hashlib
+
+        text = subprocess.run(
+            ["git", "show", f"{args.script_from}:{command[1]}"], cwd=args.checkout, capture_output=True, check=True
+        ).stdout
+        (args.checkout / command[1]).write_bytes(text)
+        commit = subprocess.run(
+            ["git", "rev-parse", args.script_from], cwd=args.checkout, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        script_from = {"path": command[1], "commit": commit, "sha256": hashlib.sha256(text).hexdigest()}
     checkout = args.checkout or Path(__file__).resolve().parents[2]
     at_start = git_state(checkout)
     started = time.time()
@@ -99,6 +122,8 @@ def main() -> int:
         return proc.returncode
     result = json.loads(proc.stdout)
     prov = provenance(command, started, ended, at_start, args.reads, repo=checkout)
+    if script_from:
+        prov["script_from"] = script_from
     doc = {
         "command": prov["command"],
         "argv": prov["argv"],

@@ -11,7 +11,11 @@ time goes.
         [--start R10] [--text "..."] [--repeat 5] [--json]
 
 Without ``--model`` a model is trained first (``policy train --env stata --config global-decoder``, 1-3 minutes on
-floor 8) into a temporary folder.
+floor 8) into a temporary folder, on ``--train-data`` (default ``--data``): a map-only floor such as the first
+floor's is timed with a model of floor 8::
+
+    python tests/benchmarks/stata_decode_text.py --data ../shared/data/stata1-map --train-data ../shared/data/stata8 \\
+        --start R5 --text "Walk past the elevators and go to the tables near the windows." --json
 """
 
 from __future__ import annotations
@@ -70,14 +74,19 @@ def run(argv: list[str]) -> tuple[float, subprocess.CompletedProcess]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", required=True, help="a Stata-style floor directory")
-    ap.add_argument("--model", help="a decoder model file (default: train one on --data first)")
+    ap.add_argument("--model", help="a decoder model file (default: train one on --train-data first)")
+    ap.add_argument(
+        "--train-data",
+        help="without --model: the floor (with directions) to train the model on (default --data); a map-only "
+        "floor's timing trains on another floor",
+    )
     ap.add_argument("--start", default="R10", help="start region (default R10)")
     ap.add_argument("--text", default=TEXT)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        model = args.model
+        model, trained = args.model, None
         if model is None:
             model = str(Path(tmp) / "bench.decoder")
             seconds, done = run(
@@ -91,7 +100,7 @@ def main() -> int:
                     "--config",
                     "global-decoder",
                     "--data",
-                    args.data,
+                    args.train_data or args.data,
                     "-o",
                     model,
                     "--quiet",
@@ -100,6 +109,7 @@ def main() -> int:
             if done.returncode:
                 sys.exit(done.stderr)
             print(f"trained {model} in {seconds:.1f} s", file=sys.stderr)
+            trained = {"floor": args.train_data or args.data, "seconds": round(seconds, 1)}
         argv = [
             "-m",
             "routekit",
@@ -138,6 +148,7 @@ def main() -> int:
             "target_s": 2.0,
             "stages_s": json.loads(stages.stdout),
             "load_average": list(os.getloadavg()),
+            "model_trained": trained,
         }
     if args.json:
         print(json.dumps(result, indent=2))

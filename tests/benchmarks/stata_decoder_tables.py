@@ -188,13 +188,31 @@ def factor_table(doc: dict) -> str:
     )
 
 
+DESIGN_CODE = {
+    "21478e7": "region-free places, start-only anchors; the marginal learner and the normalise option added",
+}
+"""What the code of a design record's commit was (the note under its table)."""
+
+
 def design_table(doc: dict) -> str:
-    """The rows of the design runs (``stata_decoder_design.py``)."""
+    """The rows of the design runs (``stata_decoder_design.py``): the merged rows of one run per row, or
+    ``one_run_per_row.py``'s output under ``result`` with the provenance of the whole record (``save_result.py``)."""
     lines = ["| decoder parameters | within 5 m % | within 10 m % | within 15 m % |", "|---|---|---|---|"]
-    for r in doc["rows"]:
+    rows = doc["result"]["rows"] if "result" in doc else doc["rows"]
+    for r in rows:
         params = ", ".join(f"{k} {v}" for k, v in r["params"].items())
         lines.append(f"| {params} | {r['within_5m']:.1f} | {r['within_10m']:.1f} | {r['within_15m']:.1f} |")
-    return "\n".join(lines) + f"\n\n{doc['rows'][0]['directions']} training directions; {doc['note']}."
+    if "result" not in doc:
+        return "\n".join(lines) + f"\n\n{rows[0]['directions']} training directions; {doc['note']}."
+    prov = doc["provenance"]
+    commit = prov["commit"][:7]
+    code = f" ({DESIGN_CODE[commit]})" if commit in DESIGN_CODE else ""
+    return "\n".join(lines) + (
+        f"\n\n{rows[0]['directions']} training directions; one `stata_decoder_design.py` run per row, on the code of "
+        f"commit {commit}{code}, all {len(rows)} by one command (`results.py --run stata_decoder_design_33`): "
+        f"{doc['wall_seconds'] / 60:.1f} minutes, {prov['jobs']} jobs on {prov['cores']} cores; the start split's "
+        "five training routes only, each held out in turn, gold SDCs."
+    )
 
 
 def loro_command(doc: dict) -> str:
