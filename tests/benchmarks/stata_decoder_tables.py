@@ -188,9 +188,7 @@ def factor_table(doc: dict) -> str:
     )
 
 
-DESIGN_CODE = {
-    "21478e7": "region-free places, start-only anchors; the marginal learner and the normalise option added",
-}
+DESIGN_CODE = {"21478e7": "region-free places, start-only anchors; the marginal learner and the normalise option added"}
 """What the code of a design record's commit was (the note under its table)."""
 
 
