@@ -462,6 +462,7 @@ REGISTRY: dict[str, Result] = {
             "5",
             "--json",
         ),
+        ("stata_decode_text_floor1",),
         why="docs/stata-decoder.md's --text timing on the map-only first floor, with a model trained on floor 8 "
         "(a benchmark: run it on an idle machine)",
         reads=(f"{DATA}/stata8",),
@@ -553,7 +554,8 @@ def renderers() -> dict:
     out.update(_module("follow_tables", HERE / "follow_tables.py").TABLES)
     dec = decoder_tables()
     for name in ("stata_decoder_loro", "stata_decoder_unseen", "stata_decoder_factors_before",
-                 "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro"):  # fmt: skip
+                 "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro",
+                 "stata_decode_text_floor1"):  # fmt: skip
         out[name] = lambda n=name: dec.render_block(n)
     return out
 

@@ -223,10 +223,38 @@ def loro_command(doc: dict) -> str:
     )
 
 
+STAGES = {
+    "imports": "imports",
+    "environment (roadmap, place graph)": "the environment (roadmap from its cache, free-space mask, place graph)",
+    "decoder and tagger built": "the decoder and the tagger built from the file",
+    "decoder space (disk cache)": "the decoder space from its disk cache",
+    "tokenised and tagged": "tokenising (importing spaCy) and tagging",
+    "decoded": "decoding",
+    "grounded objects and JSON": "grounded objects and JSON",
+}
+"""``stata_decode_text.py``'s stages, as the page names them (the model file's read and check is left out)."""
+
+
+def decode_text_speed(doc: dict) -> str:
+    """``stata_decode_text.py``'s timing of ``policy decode --text`` (under ``result``, with its provenance)."""
+    r, prov = doc["result"], doc["provenance"]
+    trained = r.get("model_trained") or {}
+    stages = "; ".join(f"{STAGES[k]} {v[0]:.2f} s" for k, v in r["stages_s"].items() if k in STAGES)
+    return (
+        f"`{doc['command']}` (each run a fresh process after a warm-up run; the model trained on "
+        f"{Path(trained.get('floor', '?')).name} first, in {trained.get('seconds', 0):.0f} s; {prov['started'][:10]}, "
+        f"load average {r['load_average'][0]:.1f} at the end): **{r['median_s']:.2f} s** median end to end over "
+        f"{r['runs']} runs (fastest {r['min_s']:.2f} s), against the issue's {r['target_s']:.0f} s: "
+        f"**{'met' if r['median_s'] <= r['target_s'] else 'missed'}**. By stage, in one more process: {stages}."
+    )
+
+
 def render_block(name: str) -> str:
     doc = json.loads((RESULTS / f"{name}.json").read_text())
     if name == "stata_loro":
         return loro_command(doc)
+    if name == "stata_decode_text_floor1":
+        return decode_text_speed(doc)
     if name.startswith("stata_decoder_factors"):
         return factor_table(doc)
     if name.startswith("stata_decoder_design"):
