@@ -29,14 +29,36 @@ def test_check_passes_on_the_repository():
     assert proc.returncode == 0, proc.stderr
 
 
-def test_every_saved_result_is_registered_with_a_command_or_a_reason():
+def test_every_saved_result_is_registered_with_the_command_that_makes_it():
     mod = _results()
     saved = {p.stem for p in mod.RESULTS.glob("*.json")}
     assert saved == set(mod.REGISTRY)
     for name, res in mod.REGISTRY.items():
-        assert res.command or res.why, name
-        if res.command:
-            assert res.command[0] in ("routekit", "python"), name
+        assert res.command, f"{name}: every saved result has the command that makes it again"
+        assert res.command[0] in ("routekit", "python"), name
+        assert res.script_from is None or res.commit, f"{name}: script_from runs on a registered commit's code"
+
+
+def test_a_saved_result_without_its_full_provenance_block_is_named(tmp_path, monkeypatch):
+    """``--check`` names a saved result that lacks the block, one that lacks a field, and one made dirty."""
+    import json
+
+    mod = _results()
+    monkeypatch.setattr(mod, "RESULTS", tmp_path)
+    name = next(iter(mod.REGISTRY))
+    full = {f: 1 for f in mod.PROVENANCE_FIELDS} | {"dirty": False, "commit": "abc"}
+    (tmp_path / f"{name}.json").write_text(json.dumps({"provenance": full, "result": {}}))
+    assert mod.missing_provenance() == []
+    (tmp_path / f"{name}.json").write_text(json.dumps({"result": {}}))
+    assert mod.missing_provenance() == [
+        f"{tmp_path / name}.json: no provenance block (results.py --run {name} makes it again)"
+    ]
+    (tmp_path / f"{name}.json").write_text(
+        json.dumps({"provenance": {k: v for k, v in full.items() if k != "versions"}})
+    )
+    assert "lacks versions" in mod.missing_provenance()[0]
+    (tmp_path / f"{name}.json").write_text(json.dumps({"provenance": full | {"dirty": True}}))
+    assert "uncommitted changes" in mod.missing_provenance()[0]
 
 
 def _changed_copy(tmp_path, table: str):
@@ -67,7 +89,7 @@ def test_check_fails_naming_a_figure_without_a_saved_source(tmp_path):
     line = text.count("\n") + 2
     assert _results().main(["--check", str(page)]) == 1
     problems = _results().check_orphans([page])
-    assert f"{page}:{line}: 14.95 has no saved source" in problems
+    assert f"{page}:{line}: 14.95 minutes has no saved source" in problems
     assert f"{page}:{line}: 3.14159 % has no saved source" in problems
 
 
@@ -126,3 +148,49 @@ def test_one_run_per_row_runs_the_checkouts_script_once_per_params_in_order(tmp_
     assert all(r["rest"] == ["--jobs", "2"] for r in out["rows"]) and out["args"] == ["--jobs", "2"]
     bad = subprocess.run([*argv[:5], "[1, 2]"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "a JSON list of objects" in bad.stderr
+
+
+def _two_results(tmp_path, monkeypatch):
+    """A registry of two saved results: ``alpha`` (a count of 24 and a decode time of 0.0188 s) and ``beta``
+    (a success of 61.25 %)."""
+    import json
+
+    mod = _results()
+    results = tmp_path / "results"
+    results.mkdir()
+    alpha = {"rows": [{"n": 24, "success": 40.0}], "decode_seconds": {"median": 0.0188}, "wall_seconds": 300.56}
+    (results / "alpha.json").write_text(json.dumps(alpha))
+    (results / "beta.json").write_text(json.dumps({"rows": [{"success": 61.25}]}))
+    monkeypatch.setattr(mod, "RESULTS", results)
+    monkeypatch.setattr(mod, "REGISTRY", {n: mod.Result(("routekit", n)) for n in ("alpha", "beta")})
+    monkeypatch.setattr(mod, "PAGE_SOURCES", {})
+    return mod
+
+
+def test_a_figure_only_another_pages_source_holds_has_no_saved_source(tmp_path, monkeypatch):
+    """A page's figures come from the results it names (or renders, or declares): beta's 61.25 on a page that
+    names alpha.json only is a coincidence, not a source."""
+    mod = _two_results(tmp_path, monkeypatch)
+    page = tmp_path / "page.md"
+    page.write_text("From `alpha.json`: 40.00 % success, and 61.25 % elsewhere.\n")
+    assert mod.check_orphans([page]) == [f"{page}:1: 61.25 % has no saved source"]
+    page.write_text("From `alpha.json` and `beta.json`: 40.00 % success, and 61.25 % elsewhere.\n")
+    assert mod.check_orphans([page]) == []
+
+
+def test_a_time_is_matched_against_saved_times_in_its_unit(tmp_path, monkeypatch):
+    """``24 ms`` is not alpha's count of 24: a figure printed with a unit of time matches only a saved time (a key
+    that says it is one) in that unit; 19 ms and 5.0 minutes are alpha's decode median and wall time."""
+    mod = _two_results(tmp_path, monkeypatch)
+    page = tmp_path / "page.md"
+    page.write_text("`alpha.json`: decoding 24 ms median, the run 5.0 min.\n")
+    assert mod.check_orphans([page]) == [f"{page}:1: 24 ms has no saved source"]
+    page.write_text("`alpha.json`: decoding 19 ms median, the run 5.0 min (301 s), 24 directions.\n")
+    assert mod.check_orphans([page]) == []
+
+
+def test_names_and_targets_are_not_figures():
+    """Algorithm 4.1 and Python 3.11 are names; ``<= 250 ms`` and ``target 94.0`` are goals the page states."""
+    mod = _results()
+    text = "Algorithm 4.1 on Python 3.11: 1.5 % (target 94.0: met), decoding <= 250 ms, took 19 ms.\n"
+    assert [shown for _, shown, _ in mod.figures(text)] == ["1.5 %", "19 ms"]

@@ -471,6 +471,22 @@ BREAKS = [
         "        errs.append(np.median([env.error(e, p) for p in poses]))\n",
         "tests/test_follow_core.py::test_random_destination_is_one_place_in_all",
     ),
+    (
+        "records",
+        "a docs figure may come from any saved result, not only from the results its page names",
+        "tests/benchmarks/results.py",
+        "    out = set(PAGE_SOURCES.get(name, ()))\n",
+        "    out = set(REGISTRY)\n",
+        "tests/test_results_registry.py::test_a_figure_only_another_pages_source_holds_has_no_saved_source",
+    ),
+    (
+        "records",
+        "a figure printed with a unit of time matches any saved number (24 ms against a count of 24)",
+        "tests/benchmarks/results.py",
+        "                cache[unit, d] = _printed(values[unit], d)\n",
+        "                cache[unit, d] = _printed(values[None], d)\n",
+        "tests/test_results_registry.py::test_a_time_is_matched_against_saved_times_in_its_unit",
+    ),
 ]
 
 

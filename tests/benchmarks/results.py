@@ -676,32 +676,39 @@ def check_rescoring() -> tuple[list[str], list[str]]:
 
 
 # -- figures without a saved source ----------------------------------------------------------------------------
-FIGURE = re.compile(r"(?<![\w.\-/#])(\d+(?:\.\d+)?)(\s?%)?(?![\w]|\.\d)")
-"""A number; it is a figure when it has a decimal point or a percent sign (a version ``0.2.0`` is not)."""
+FIGURE = re.compile(r"(?<![\w.\-/#])(\d+(?:\.\d+)?)(\s?%|\s?(?:ms|s|seconds|min|minutes|MB|GB)(?![\w-]))?(?![\w]|\.\d)")
+"""A number; it is a figure when it has a decimal point, a percent sign or a unit of time or memory (a version
+``0.2.0`` is not; ``24 ms`` is)."""
+
+UNITS = {"ms": "ms", "s": "s", "seconds": "s", "min": "min", "minutes": "min", "MB": "MB", "GB": "GB"}
+"""A figure's unit of time or memory, as it is printed -> the unit :func:`unit_values` gives values in."""
 
 ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ("docs/benchmarks.md", "## The front door (issue 28's targets)"): (
         "routekit demo's stages as demo_time.py printed them on 2026-12-18, and startup.py's times; those benchmarks "
         "save no JSON",
-        "54.65 37.1 0.628",
+        "54.65 37.1 0.628 90.0 9.1 0.140",
     ),
     ("docs/benchmarks.md", "## Limits"): (
         "bench_limits.py's printed times and memory; that benchmark saves no JSON",
-        "5.83 4.32 11.60 133.1 6.5",
+        "5.83 4.32 11.60 133.1 6.5 0.62 2.7",
     ),
     ("docs/cluster.md", "## Overhead"): (
         "bench_cluster.py's printed wall and overhead seconds; that benchmark saves no JSON",
-        "599.07 2.64 304.46 319.82",
+        "599.07 2.64 304.46 319.82 0.62 2.37 15.4 4.0 2.39",
     ),
     ("docs/cluster.md", "## History"): (
         "earlier bench_cluster.py runs, kept as history; never saved",
-        "854.97 391.90 424.63 132.48 122.80 73.11 3.88 7.77 5.18",
+        "854.97 391.90 424.63 132.48 122.80 73.11 3.88 7.77 5.18 2.85 1.76 2.00 9",
     ),
     ("docs/decoding.md", "## Speed"): (
         "bench_decoding.py's printed per-instruction times and ratios; that benchmark saves no JSON",
-        "0.148 1.376 3.62 8.19 0.315",
+        "0.148 1.376 3.62 8.19 0.315 1.021 1.794",
     ),
-    ("docs/decoding.md", "## History"): ("earlier bench_decoding.py runs, kept as history; never saved", "3.85 10.13"),
+    ("docs/decoding.md", "## History"): (
+        "earlier bench_decoding.py runs, kept as history; never saved",
+        "3.85 10.13 9.09",
+    ),
     ("docs/following.md", "## SAIL (Table I)"): (
         "the full SAIL run before issue 34 closed the leaks (its halves were saved by hand as sail_single/paragraph, "
         "in git's history; today's code makes sail.json)",
@@ -709,12 +716,12 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/following.md", "## Speed"): (
         "bench_policy.py's printed DAgger training times; that benchmark saves no JSON",
-        "14.53 6.14",
+        "14.53 6.14 3.33 0.40",
     ),
     ("docs/following.md", "## History"): (
         "office policy variants tried and not adopted, and the office runs before issue 34 closed the leaks (issue "
         "20-34 history); those runs were not saved",
-        "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28 47.11 51.78 47.78 64.22 51.11 44.89 9.83 8.15 96.67 44.44 46.44",
+        "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28 47.11 51.78 47.78 64.22 51.11 44.89 9.83 8.15 96.67 44.44 46.44 52.44 11.05 50.67",
     ),
     ("docs/front-end.md", "## The CRF and its settings"): (
         "`routekit segment eval` on the office corpus (the settings sweep); printed, not saved as JSON",
@@ -722,7 +729,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/front-end.md", "## CoNLL-2000"): (
         "conll_template_selection.py and `routekit segment eval --corpus conll` printed these; not saved as JSON",
-        "94.95 93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38",
+        "94.95 93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38 80 90 0.3 94.71 5 0.17 0.16",
     ),
     ("docs/front-end.md", "## Speed"): (
         "a one-off timing of routekit's CRF fit against CRFsuite alone; not saved",
@@ -730,7 +737,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/front-end.md", "## History"): (
         "earlier front-end runs (before BIOES, before the lexicon change), kept as history; never saved",
-        "71.50 37.11 35.33 93.88 93.96 93.97 94.38",
+        "71.50 37.11 35.33 93.88 93.96 93.97 94.38 72.47 0.3 1 0.32 0.27",
     ),
     ("docs/sail.md", "## Maps and count labels"): (
         "`routekit sail check` / the corpus statistics the page's command prints; not saved as JSON",
@@ -753,13 +760,14 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "52.37 72.09",
     ),
     ("docs/sail.md", "## Results"): (
-        "70.08: the mean over sail_eval_seeds.json's seeds (tests/test_sail_docs.py checks it); 52.37 / 72.09 / 12.5: "
-        "an earlier per-map gap, not saved",
-        "70.08 52.37 72.09 12.5",
+        "70.08 and 32.00: means over sail_eval_seeds.json's seeds (tests/test_sail_docs.py checks the mean row); 1.97: "
+        "the standard error of a per-map mean at seed 0 (derived); 52.37 / 72.09 / 12.5: an earlier per-map gap, not "
+        "saved",
+        "70.08 32.00 1.97 52.37 72.09 12.5",
     ),
     ("docs/sail.md", "## History"): (
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
-        "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22",
+        "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22 18.10 27.55 323 30.42 32.73 29.26 54.00 22.13 26.2 50.0 35 32 44 16",
     ),
     ("docs/sdc.md", "## The floor as a map"): (
         "`routekit stata map` statistics of floor 8 (edge metres, objects per node); printed, not saved as JSON",
@@ -772,10 +780,14 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     (
         "docs/stata-decoder.md",
         "## Before issue 33: the perceptron decoder with a place at every region (floor 8, tagger SDCs unless the row says gold)",
-    ): ("the mean of stata_loro.json's per-route gold-SDC figures over the five design routes (derived)", "25.34"),
+    ): (
+        "the mean of stata_loro.json's per-route gold-SDC figures over the five design routes, and the binomial "
+        "standard error of a 150-direction success rate (derived)",
+        "25.34 3.5",
+    ),
     ("docs/stata-decoder.md", "## A model file and typed sentences (`follow/stata/model_file.py`)"): (
         "the --text timing before the WordNet memo and the space cache (history); that run was not saved",
-        "7.46 6.46 3.88",
+        "7.46 6.46 3.88 16 2.39 1.3 0.002 0.8",
     ),
     ("docs/stata-policy.md", "## History: the decoder's sub-goals (issue 26)"): (
         "issue 26's DAgger run time, its run is in git's history only (commit 8737d23)",
@@ -783,7 +795,20 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/stata-policy.md", "## History: the shortest-path expert (issues 20-25)"): (
         "issues 20-25's runs of the shortest-path expert, kept as history; their JSON is in git's history only",
-        "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74",
+        "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74 111.5 7.1 21.54 4.3 66.67 3.97 49 51.5 30.5 8.3 12.7 0.4 20",
+    ),
+    ("docs/benchmarks.md", "# Benchmarks and diagnostics"): (
+        "constants: the CoNLL selection's 90 % training share and startup.py's 1.5 s target",
+        "90 1.5",
+    ),
+    ("docs/cluster.md", "# Running on a cluster"): (
+        "the Stata environment's size as bench_cluster.py scatters it; printed, not saved",
+        "4",
+    ),
+    ("docs/stata-decoder.md", "### Results, floor 8"): (
+        "3.5: the binomial standard error of a success rate near 25 % over 150 directions (derived); 8.0: the "
+        "before column's floor-1 figure, which issue 33 quoted; no run of it is kept",
+        "3.5 8.0",
     ),
     ("README.md", "## How it compares"): ("94.38 is Sha & Pereira's published CoNLL-2000 F1 (2003), quoted", "94.38"),
 }
@@ -816,22 +841,102 @@ def _numbers(obj, out: list) -> None:
             _numbers(v, out)
 
 
-def saved_values() -> list[float]:
-    """Every number of every saved JSON, with the derived units the docs print them in."""
-    raw: list[float] = []
-    for path in sorted(RESULTS.glob("*.json")):
-        _numbers(json.loads(path.read_text()), raw)
+def _with_units(raw: list[float]) -> set[float]:
     out = set()
     for v in raw:
         v = abs(v)
         out.update((v, 100 * v, v / 60, 1000 * v, v / 1024, v / 1e6, v / 1024**2))
+    return out
+
+
+def _published() -> set[float]:
     import importlib
 
+    out: set[float] = set()
     for module, name in PUBLISHED:
         published: list[float] = []
         _numbers(getattr(importlib.import_module(module), name), published)
         out.update(abs(v) for v in published)
-    return sorted(out)
+    return out
+
+
+def saved_values(names=None) -> list[float]:
+    """Every number of the saved JSON of ``names`` (default: every saved result), with the derived units the docs
+    print them in, and the published figures the code records."""
+    raw: list[float] = []
+    for path in sorted(RESULTS.glob("*.json")):
+        if names is None or path.stem in names:
+            _numbers(json.loads(path.read_text()), raw)
+    return sorted(_with_units(raw) | _published())
+
+
+TIMING_KEY = re.compile(r"second|_s$|^s$|wall|time|elapsed", re.I)
+MEMORY_KEY = re.compile(r"rss|_kb$|memory|_mb$|bytes", re.I)
+
+
+def _keyed(obj, path: tuple, out: dict) -> None:
+    if isinstance(obj, bool):
+        return
+    if isinstance(obj, (int, float)):
+        if any(TIMING_KEY.search(k) for k in path):
+            out["seconds"].append(abs(float(obj)))
+        memory = [k for k in path if MEMORY_KEY.search(k)]
+        if memory:
+            kb = any(re.search(r"rss|_kb$", k, re.I) for k in memory)
+            out["kb" if kb else "bytes_or_mb"].append(abs(float(obj)))
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            _keyed(v, (*path, str(k)), out)
+    elif isinstance(obj, (list, tuple)):
+        for v in obj:
+            _keyed(v, path, out)
+
+
+def unit_values(names) -> dict[str, list[float]]:
+    """The saved values a figure printed with a unit of time or memory can be, in that unit: a time only from a
+    key that says it is one (``wall_seconds``, ``decode_seconds``' median, ``stages_s``), in ms, s or minutes; a
+    memory only from a memory key (``peak_rss_kb``) in MB or GB. ``24 ms`` is not a count of 24."""
+    out: dict[str, list[float]] = {"seconds": [], "kb": [], "bytes_or_mb": []}
+    for path in sorted(RESULTS.glob("*.json")):
+        if path.stem in names:
+            _keyed(json.loads(path.read_text()), (), out)
+    t, kb, other = out["seconds"], out["kb"], out["bytes_or_mb"]
+    return {
+        "ms": [1000 * v for v in t] + t,
+        "s": t,
+        "min": [v / 60 for v in t] + t,
+        "MB": [v / 1024 for v in kb] + [v / 1000 for v in kb] + other + [v / 1e6 for v in other],
+        "GB": [v / 1024**2 for v in kb]
+        + [v / 1e6 for v in kb]
+        + other
+        + [v / 1e9 for v in other]
+        + [v / 1024 for v in other],
+    }
+
+
+PAGE_SOURCES: dict[str, tuple[str, ...]] = {
+    "README.md": ("compare_office", "conll_test", "sail_eval_unknown", "sail_eval_given", "sdc_floor8", "office",
+                  "sail", "stata", "stata_decoder_loro", "stata_policy_diagnosis_after"),
+    "following.md": ("compare_office", "sail_eval_unknown"),
+    "front-end.md": ("compare_office",),
+    "install.md": (),
+}  # fmt: skip
+"""Saved results a page quotes without naming their file (the README's headline table, say), by page file name."""
+
+
+def page_sources(text: str, name: str) -> set[str]:
+    """The saved results a page's figures may come from: each one whose file (``NAME.json``) or ``--run NAME`` the
+    page names, or whose table it renders, and its :data:`PAGE_SOURCES`. A figure that only some *other* page's
+    source happens to hold is a coincidence, not a source."""
+    out = set(PAGE_SOURCES.get(name, ()))
+    for n, res in REGISTRY.items():
+        if re.search(rf"(?<![\w-]){re.escape(n)}(?:\.json|\.predictions\.jsonl)", text) or re.search(
+            rf"--run {re.escape(n)}(?![\w-])", text
+        ):
+            out.add(n)
+        if any(f"<!-- results:{t} -->" in text for t in res.tables):
+            out.add(n)
+    return out
 
 
 def _printed(values: list[float], decimals: int) -> set[str]:
@@ -860,23 +965,41 @@ def prose(text: str) -> list[tuple[int, str]]:
     return out
 
 
+NAMED = re.compile(r"(?:Algorithm|Table|Section|Fig\.|Figure|Eq\.|equation|version|Python|spaCy|networkx)\s$")
+"""Words before a number that make it a name (Algorithm 4.1, Python 3.11), not a figure."""
+
+TARGET = re.compile(r"(?:<=|>=|<|>|target(?:s)?(?: of| is)?:?)\s*$", re.I)
+"""Words before a number that make it a target (``<= 250 ms``, ``target 94.0``): a goal the page states, not a
+measured figure."""
+
+
 def figures(text: str) -> list[tuple[int, str, str]]:
-    """(line, figure as printed, its number) of every figure in ``text``'s prose and tables."""
+    """(line, figure as printed, its number) of every figure in ``text``'s prose and tables; :func:`figure_unit`
+    tells a figure's unit from how it is printed."""
     found = []
     for n, line in prose(text):
         for m in FIGURE.finditer(line):
-            if "." in m.group(1) or m.group(2):
+            before = line[max(0, m.start() - 16) : m.start()]
+            if ("." in m.group(1) or m.group(2)) and not NAMED.search(before) and not TARGET.search(before):
                 found.append((n, m.group(0).strip(), m.group(1)))
     return found
 
 
+def figure_unit(shown: str) -> str | None:
+    """The unit of time or memory a figure is printed in (:data:`UNITS`' value), or ``None`` (a plain figure or
+    a percentage)."""
+    m = re.search(r"[A-Za-z]+$", shown)
+    return UNITS.get(m.group(0)) if m else None
+
+
 def check_orphans(paths=None) -> list[str]:
-    values = saved_values()
-    cache: dict[int, set[str]] = {}
     problems = []
     for path in paths or pages():
         where = _rel(path)
         text = path.read_text()
+        sources = page_sources(text, path.name)
+        values = {None: saved_values(sources), **unit_values(sources)}
+        cache: dict[tuple, set[str]] = {}
         raw = text.splitlines()
         heads = [(n, raw[n - 1]) for n, line in prose(text) if line.startswith("#")]
         for line, shown, number in figures(text):
@@ -884,9 +1007,10 @@ def check_orphans(paths=None) -> list[str]:
             if number in ALLOWED.get((where, head), ("", ""))[1].split():
                 continue
             d = len(number.split(".")[1]) if "." in number else 0
-            if d not in cache:
-                cache[d] = _printed(values, d)
-            if number not in cache[d]:
+            unit = figure_unit(shown)
+            if (unit, d) not in cache:
+                cache[unit, d] = _printed(values[unit], d)
+            if number not in cache[unit, d]:
                 problems.append(f"{where}:{line}: {shown} has no saved source")
     return problems
 
@@ -951,6 +1075,31 @@ def registry_commands() -> list[str]:
     return problems
 
 
+PROVENANCE_FIELDS = ("command", "argv", "routekit", "commit", "dirty", "started", "ended", "wall_seconds",
+                     "peak_rss_kb", "cores", "jobs", "versions", "data_sha256")  # fmt: skip
+"""The provenance block's fields (``routekit.segment.plumbing.provenance``): every saved result carries them all."""
+
+
+def missing_provenance() -> list[str]:
+    """Every registered saved result was made by its command through ``save_result.py``: it carries the full
+    provenance block, made on a clean checkout."""
+    problems = []
+    for name, res in REGISTRY.items():
+        path = res.output(name)
+        if not path.exists():
+            continue
+        prov = json.loads(path.read_text()).get("provenance")
+        if not isinstance(prov, dict):
+            problems.append(f"{_rel(path)}: no provenance block (results.py --run {name} makes it again)")
+            continue
+        gone = [f for f in PROVENANCE_FIELDS if f not in prov]
+        if gone:
+            problems.append(f"{_rel(path)}: its provenance block lacks {', '.join(gone)}")
+        elif prov["dirty"]:
+            problems.append(f"{_rel(path)}: made on a checkout with uncommitted changes (commit {prov['commit']})")
+    return problems
+
+
 def check(paths=None) -> int:
     problems = check_tables(paths)
     rescored, notes = check_rescoring() if paths is None else ([], [])
@@ -959,7 +1108,7 @@ def check(paths=None) -> int:
     unregistered = sorted(p.stem for p in RESULTS.glob("*.json") if p.stem not in REGISTRY)
     problems += [f"{n}: registered but notebooks/policy_results/{n}.json is not there" for n in missing]
     problems += [f"notebooks/policy_results/{n}.json is in no REGISTRY entry" for n in unregistered]
-    problems += registry_commands() + stale_pictures()
+    problems += registry_commands() + stale_pictures() + (missing_provenance() if paths is None else [])
     for n in notes:
         print(f"note: {n}", file=sys.stderr)
     for p in problems:
