@@ -17,10 +17,12 @@ the whole run takes about 5 minutes on 2 cores (9 on a shared machine; each test
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import subprocess
 import sys
+import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -569,16 +571,40 @@ def baseline(chosen) -> list[str]:
 
 
 def main(argv: list[str]) -> int:
+    """``[INDEX ...] [--list] [--json]``: every break (or those given); ``--json`` prints the summary as one JSON
+    object on stdout (the lines above go to stderr), which ``results.py --run deliberate_breaks`` saves."""
     if "--list" in argv:
         for k, (cls, what, rel, *_rest, test) in enumerate(BREAKS):
             print(f"[{k}] {cls}: {what} ({rel}) -> {test}")
         return 0
-    chosen = [int(a) for a in argv] or range(len(BREAKS))
+    as_json = "--json" in argv
+    if as_json:
+        sys.stdout = sys.stderr  # the progress lines; the JSON goes to the real stdout
+    started = time.perf_counter()
+    chosen = [int(a) for a in argv if a != "--json"] or range(len(BREAKS))
     tests = list(dict.fromkeys(BREAKS[k][5] for k in chosen))
     bad = baseline(chosen)
     print(f"baseline: {len(tests) - len(bad)} passed" + (f", {len(bad)} not" if bad else ""), flush=True)
-    missed = [k for k in chosen if BREAKS[k][5] in bad or not run(k)]
+    caught = {k: BREAKS[k][5] not in bad and run(k) for k in chosen}
+    missed = [k for k, c in caught.items() if not c]
     print(f"caught: {len(chosen) - len(missed)} of {len(chosen)}" + (f"; not caught: {missed}" if missed else ""))
+    if as_json:
+        sys.stdout = sys.__stdout__
+        per_break = [
+            {"index": k, "class": BREAKS[k][0], "what": BREAKS[k][1], "file": BREAKS[k][2], "test": BREAKS[k][5],
+             "caught": caught[k]}
+            for k in chosen
+        ]  # fmt: skip
+        summary = {
+            "breaks": len(chosen),
+            "baseline_tests": len(tests),
+            "baseline_passed": len(tests) - len(bad),
+            "caught": len(chosen) - len(missed),
+            "not_caught": missed,
+            "per_break": per_break,
+            "seconds": round(time.perf_counter() - started, 1),
+        }
+        print(json.dumps(summary, indent=1))
     return 1 if missed or bad else 0
 
 

@@ -430,6 +430,13 @@ REGISTRY: dict[str, Result] = {
         why="docs/front-end.md's nested cross-validation of the CRF settings",
         reads=("annotations/office",),
     ),
+    "deliberate_breaks": Result(
+        ("python", "tests/benchmarks/deliberate_breaks.py", "--json"),
+        ("deliberate_breaks",),
+        why="docs/benchmarks.md's deliberate-breaks record: the clean baseline of every break's test, then each break "
+        "applied alone and caught (or not) by its test; it edits the checkout it runs in and restores it (run it "
+        "in a worktree)",
+    ),
     "stata_loro": Result(
         _eval(
             "--protocol",
@@ -557,7 +564,28 @@ def renderers() -> dict:
                  "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro",
                  "stata_decode_text_floor1"):  # fmt: skip
         out[name] = lambda n=name: dec.render_block(n)
+    out["deliberate_breaks"] = breaks_record
     return out
+
+
+def breaks_record() -> str:
+    """docs/benchmarks.md's record of ``deliberate_breaks.py --json``: the baseline, the breaks caught per class."""
+    doc = json.loads((RESULTS / "deliberate_breaks.json").read_text())
+    r, prov = doc["result"], doc["provenance"]
+    classes: dict[str, list[int]] = {}
+    for b in r["per_break"]:
+        classes.setdefault(b["class"], [0, 0])
+        classes[b["class"]][0] += b["caught"]
+        classes[b["class"]][1] += 1
+    lines = ["| class of break | caught |", "|---|---|"]
+    lines += [f"| {c} | {k} of {n} |" for c, (k, n) in classes.items()]
+    missed = f"; not caught: {', '.join(map(str, r['not_caught']))}" if r["not_caught"] else ""
+    return "\n".join(lines) + (
+        f"\n\n`{doc['command']}` on commit {prov['commit'][:7]}, {prov['started'][:10]}: baseline "
+        f"{r['baseline_passed']} of {r['baseline_tests']} tests passed on the clean tree; caught "
+        f"{r['caught']} of {r['breaks']} breaks{missed}, in {doc['wall_seconds'] / 60:.1f} minutes on "
+        f"{prov['cores']} cores."
+    )
 
 
 BLOCK = re.compile(r"(<!-- results:([\w-]+) -->\n)((?:(?!<!-- results:).)*?)(<!-- /results -->)", re.S)
