@@ -756,7 +756,9 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "60.97 83.28 63.15 84.72 85.45 65.35 85.14 66.34 63.72 65.01 86.80 84.30 85.53 67.07 86.88 84.07",
     ),
     ("docs/front-end.md", "## CoNLL-2000"): (
-        "conll_template_selection.py and `routekit segment eval --corpus conll` printed these; not saved as JSON",
+        "conll_template_selection.py and `routekit segment eval --corpus conll` printed these (and differences of "
+        "them: 0.16, 0.17); not saved as JSON; 90 % and c2 0.3: constants of the protocol; 80 s and 5 minutes: "
+        "earlier timings",
         "94.95 93.73 93.38 93.56 93.5 214.02 94.43 94.25 94.34 134.07 94.61 94.44 94.52 249.28 94.35 94.26 94.30 106.99 94.46 94.47 143.03 94.55 94.40 94.48 474.10 94.83 94.66 94.75 648.01 94.84 94.69 94.77 454.18 94.92 187.66 94.94 245.85 94.53 94.62 736.45 94.74 94.65 259.00 94.19 94.13 94.16 262.92 94.38 80 90 0.3 94.71 5 0.17 0.16",
     ),
     ("docs/front-end.md", "## Speed"): (
@@ -764,7 +766,8 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "557.00 299.42",
     ),
     ("docs/front-end.md", "## History"): (
-        "earlier front-end runs (before BIOES, before the lexicon change), kept as history; never saved",
+        "earlier front-end runs and timings (before BIOES, before the lexicon change), kept as history; never saved "
+        "(0.3: a setting)",
         "71.50 37.11 35.33 93.88 93.96 93.97 94.38 72.47 0.3 1 0.32 0.27",
     ),
     ("docs/sail.md", "## Maps and count labels"): (
@@ -888,13 +891,24 @@ def _published() -> set[float]:
     return out
 
 
+_SAVED: dict = {}
+
+
+def _saved(path: Path):
+    """A saved JSON, read once per run of the check (keyed by path and modification time)."""
+    key = (path, path.stat().st_mtime_ns)
+    if key not in _SAVED:
+        _SAVED[key] = json.loads(path.read_text())
+    return _SAVED[key]
+
+
 def saved_values(names=None) -> list[float]:
     """Every number of the saved JSON of ``names`` (default: every saved result), with the derived units the docs
     print them in, and the published figures the code records."""
     raw: list[float] = []
     for path in sorted(RESULTS.glob("*.json")):
         if names is None or path.stem in names:
-            _numbers(json.loads(path.read_text()), raw)
+            _numbers(_saved(path), raw)
     return sorted(_with_units(raw) | _published())
 
 
@@ -927,7 +941,7 @@ def unit_values(names) -> dict[str, list[float]]:
     out: dict[str, list[float]] = {"seconds": [], "kb": [], "bytes_or_mb": []}
     for path in sorted(RESULTS.glob("*.json")):
         if path.stem in names:
-            _keyed(json.loads(path.read_text()), (), out)
+            _keyed(_saved(path), (), out)
     t, kb, other = out["seconds"], out["kb"], out["bytes_or_mb"]
     return {
         "ms": [1000 * v for v in t] + t,
