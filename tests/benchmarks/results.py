@@ -430,6 +430,29 @@ REGISTRY: dict[str, Result] = {
         why="docs/front-end.md's nested cross-validation of the CRF settings",
         reads=("annotations/office",),
     ),
+    "front_door_demo": Result(
+        ("python", "tests/benchmarks/demo_time.py", "--json"),
+        ("front_door",),
+        why="docs/benchmarks.md's front-door table: `routekit demo`'s wall time and stages (a benchmark: run it on an "
+        "idle machine)",
+        reads=("annotations/office",),
+    ),
+    "front_door_startup": Result(
+        ("python", "tests/benchmarks/startup.py", "--json"),
+        ("front_door",),
+        why="docs/benchmarks.md's front-door table: `routekit --help` and the slowest bad-input report",
+    ),
+    "front_door_interrupts": Result(
+        ("python", "tests/benchmarks/interrupts.py", "--json"),
+        ("front_door",),
+        why="docs/benchmarks.md's front-door table: one or two Ctrl-C to exit 130, no worker left",
+    ),
+    "limits": Result(
+        ("python", "tests/benchmarks/bench_limits.py", "--json"),
+        ("limits",),
+        why="docs/benchmarks.md's Limits table: long instructions and a 10,000-place floor",
+        reads=("annotations/office",),
+    ),
     "deliberate_breaks": Result(
         ("python", "tests/benchmarks/deliberate_breaks.py", "--json"),
         ("deliberate_breaks",),
@@ -564,6 +587,7 @@ def renderers() -> dict:
                  "stata_decoder_factors_unseen", "stata_decoder_design_33", "stata_loro",
                  "stata_decode_text_floor1"):  # fmt: skip
         out[name] = lambda n=name: dec.render_block(n)
+    out.update(_module("bench_tables", HERE / "bench_tables.py").TABLES)
     out["deliberate_breaks"] = breaks_record
     return out
 

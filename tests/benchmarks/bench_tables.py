@@ -1,0 +1,73 @@
+"""docs/benchmarks.md's tables, rendered from the saved benchmark runs (a library of ``results.py``).
+
+``front_door``: ``demo_time.py``, ``startup.py`` and ``interrupts.py`` (issue 28's targets); ``limits``:
+``bench_limits.py``. Each reads ``notebooks/policy_results/NAME.json`` as ``save_result.py`` wrote it (the
+script's JSON under ``result``, with its provenance).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parents[2] / "notebooks" / "policy_results"
+
+
+def _load(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def _when(doc: dict, load) -> str:
+    return f"{doc['provenance']['started'][:10]}, load average {load:.1f}"
+
+
+def front_door() -> str:
+    """The front door's targets: the demo's wall time and stages, ``--help``, the slowest bad-input report, Ctrl-C."""
+    demo, start, stop = _load("front_door_demo"), _load("front_door_startup"), _load("front_door_interrupts")
+    d, s, i = demo["result"], start["result"], stop["result"]
+    stages = ", ".join(f"{st['name']} {st['wall_s']:.1f} s" for st in d["stages"])
+    secs = [r["seconds"] for r in i["rows"]]
+    clean = all(r["clean"] for r in i["rows"]) and not i["half_written"]
+    return "\n".join(
+        [
+            "| what | target | measured | when |",
+            "|---|---|---|---|",
+            f"| `routekit demo`, wall (`demo_time.py`) | <= 60 s on 2 cores | {d['wall_s']:.2f} s "
+            f"({d['cpu_s']:.1f} CPU-s; stages: {stages}) | {_when(demo, d['load_before'][0])} before |",
+            f"| `routekit --help` (`startup.py`) | <= {s['help_target_s']} s | {s['help_s']:.3f} s | "
+            f"{_when(start, s['load_average'][0])} |",
+            f"| slowest report of a missing or bad input (`startup.py`) | <= {s['bad_input_target_s']} s | "
+            f"{s['bad_input_max_s']:.3f} s | {_when(start, s['load_average'][0])} |",
+            f"| one or two Ctrl-C to exit 130 (`interrupts.py`) | <= {i['target_s']:.0f} s, no worker left | "
+            f"{min(secs):.2f}-{max(secs):.2f} s, {'every run clean' if clean else 'NOT every run clean'} | "
+            f"{_when(stop, i['load_average'][0])} |",
+        ]
+    )
+
+
+def limits() -> str:
+    """``bench_limits.py``: long instructions through the front end and the decoders, and a 10,000-place floor."""
+    doc = _load("limits")
+    r = doc["result"]
+    lines = [
+        "| tokens | CRF tagging (s) | `paper_viterbi` (s) | `constrained_viterbi` (s) | `end_distribution` (s) |",
+        "|---|---|---|---|---|",
+    ]
+    for row in r["instruction_lengths"]:
+        lines.append(
+            f"| {row['tokens']:,} | {row['crf_tag_s']:.3f} | {row['paper_viterbi_s']:.3f} | "
+            f"{row['constrained_s']:.2f} ({row['constrained_us_per_token']:.0f} us/token) | "
+            f"{row['end_distribution_s']:.2f} ({row['end_distribution_us_per_token']:.0f} us/token) |"
+        )
+    big = r["big_map"]
+    return "\n".join(lines) + (
+        f"\n\nThe 10,000-token exact decode peaks at {r['peak_memory_mb_10000_tokens']:.1f} MB. A generated grid floor "
+        f"of {big['places']:,} places ({big['graph_nodes']:,} graph nodes with door junctions) loads in "
+        f"{big['load_s']:.2f} s; `go` takes {1000 * big['go_first_call_s']:.1f} ms the first time from a pose (a walk "
+        f"across the floor) and {1e6 * big['go_cached_s']:.0f} us cached; decoding 200 tokens from a corner touches "
+        f"{big['poses_reachable_from_corner']:,} poses (the pose table is filled lazily) and takes "
+        f"{big['constrained_200_tokens_s']:.1f} s. Made by `{doc['command']}` on {doc['provenance']['started'][:10]}."
+    )
+
+
+TABLES = {"front_door": front_door, "limits": limits}
