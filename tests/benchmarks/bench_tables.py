@@ -70,4 +70,21 @@ def limits() -> str:
     )
 
 
-TABLES = {"front_door": front_door, "limits": limits}
+def decoding_speed() -> str:
+    """``bench_decoding.py``: per-instruction latency of the decoders against CRFsuite's own tagging."""
+    doc = _load("decoding_speed")
+    r = doc["result"]
+    crf, exact, paper = r["crfsuite_tag"], r["constrained_viterbi"], r["paper_viterbi"]
+    return (
+        f"`{doc['command']}` ({doc['provenance']['started'][:10]}; each call timed best of 5): a CRF trained on every "
+        f"other office instruction decodes the {r['instructions']} held-out ones. CRFsuite's own tagging "
+        f"{crf['median_ms']:.3f} ms median / {crf['p95_ms']:.3f} ms 95th percentile per instruction; "
+        f"`constrained_viterbi` (state scores included) {exact['median_ms']:.3f} / {exact['p95_ms']:.3f} ms, that is "
+        f"**{r['constrained_over_crfsuite_median']:.2f}x** at the median and **{r['constrained_over_crfsuite_p95']:.2f}x** "
+        f"at the 95th percentile (target within 10x; earlier code in History); `paper_viterbi` "
+        f"{paper['median_ms']:.3f} / {paper['p95_ms']:.3f} ms. The map-free Viterbi labelling is illegal on the map "
+        f"for {100 * r['plain_viterbi_illegal_share']:.1f} % of the held-out instructions."
+    )
+
+
+TABLES = {"front_door": front_door, "limits": limits, "decoding_speed": decoding_speed}

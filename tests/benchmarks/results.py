@@ -453,6 +453,12 @@ REGISTRY: dict[str, Result] = {
         why="docs/benchmarks.md's Limits table: long instructions and a 10,000-place floor",
         reads=("annotations/office",),
     ),
+    "decoding_speed": Result(
+        ("python", "tests/benchmarks/bench_decoding.py", "--json"),
+        ("decoding_speed",),
+        why="docs/decoding.md's Speed section: the decoders' per-instruction latency against CRFsuite's tagging",
+        reads=("annotations/office",),
+    ),
     "deliberate_breaks": Result(
         ("python", "tests/benchmarks/deliberate_breaks.py", "--json"),
         ("deliberate_breaks",),
