@@ -87,4 +87,19 @@ def decoding_speed() -> str:
     )
 
 
-TABLES = {"front_door": front_door, "limits": limits, "decoding_speed": decoding_speed}
+def policy_speed() -> str:
+    """``bench_policy.py``: a fresh 2-round DAgger training over SAIL's grid and jelly maps, and its decisions."""
+    doc = _load("policy_speed")
+    r, t = doc["result"], doc["result"]["targets"]
+    return (
+        f"`{doc['command']}` ({doc['provenance']['started'][:10]}; SAIL's grid and jelly maps, "
+        f"{r['training_sentences']:,} training sentences, {r['jobs']} jobs): a fresh 2-round DAgger training took "
+        f"{r['fit_s']:.2f} s in all (the expert's canonical-path pass, then round 1, expert-driven, "
+        f"{r['round_1_s']:.2f} s with cold caches); one policy-driven DAgger round (round 2: rollouts, labels, "
+        f"aggregation, subgradient passes) took {r['dagger_round_s']:.2f} s (target <= {t['dagger_round_s']} s); the "
+        f"median decision (perceive, A_s, feature rows, costs, move; per rollout, median over every tenth sentence) "
+        f"{r['median_decision_ms']:.2f} ms (target <= {t['median_decision_ms']} ms)."
+    )
+
+
+TABLES = {"front_door": front_door, "limits": limits, "decoding_speed": decoding_speed, "policy_speed": policy_speed}

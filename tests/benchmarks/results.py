@@ -459,6 +459,22 @@ REGISTRY: dict[str, Result] = {
         why="docs/decoding.md's Speed section: the decoders' per-instruction latency against CRFsuite's tagging",
         reads=("annotations/office",),
     ),
+    "policy_speed": Result(
+        (
+            "python",
+            "tests/benchmarks/bench_policy.py",
+            "--data",
+            f"{DATA}/sail",
+            "--stata",
+            f"{DATA}/stata8",
+            "--jobs",
+            "2",
+            "--json",
+        ),  # fmt: skip
+        ("policy_speed",),
+        why="docs/following.md's Speed section: a DAgger round and a policy decision over SAIL",
+        reads=(f"{DATA}/stata8",),
+    ),
     "deliberate_breaks": Result(
         ("python", "tests/benchmarks/deliberate_breaks.py", "--json"),
         ("deliberate_breaks",),
