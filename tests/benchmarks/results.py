@@ -816,14 +816,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "(0.3: a setting)",
         "71.50 37.11 35.33 93.88 93.96 93.97 94.38 72.47 0.3 1 0.32 0.27",
     ),
-    ("docs/sail.md", "## Maps and count labels"): (
-        "`routekit sail check` / the corpus statistics the page's command prints; not saved as JSON",
-        "99.97 99.86",
-    ),
-    ("docs/sail.md", "## Grounded actions"): (
-        "`routekit sail` grounding statistics (readings per count label), printed by the page's command; not saved",
-        "94.44 2.216 95.14 2.224",
-    ),
     ("docs/sail.md", "## Headline"): (
         "issue 14's fixed designs (72.39 told the heading, 32.70 paragraphs), history; never saved",
         "72.39 32.70",
@@ -847,8 +839,8 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22 18.10 27.55 323 30.42 32.73 29.26 54.00 22.13 26.2 50.0 35 32 44 16",
     ),
     ("docs/sdc.md", "## The floor as a map"): (
-        "`routekit stata map` statistics of floor 8 (edge metres, objects per node); printed, not saved as JSON",
-        "433.1 6.09",
+        "the free-space threshold on the grid's occupancy, a constant of the method",
+        "0.09",
     ),
     ("docs/stata-decoder.md", "## The place graph (`backend/stata/places.py`)"): (
         "the place graph's spread distance printed by backend/stata/places.py's build; not saved",
