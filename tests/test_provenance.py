@@ -81,6 +81,20 @@ def test_the_dirty_flag_follows_an_uncommitted_change(repo):
     assert provenance(ARGV, 0.0, 1.0, repo=repo)["dirty"] is True
 
 
+def test_a_saved_result_rewritten_by_an_earlier_run_is_not_a_dirty_checkout(repo):
+    """Regenerating results one after another rewrites tracked files under notebooks/policy_results: the code
+    that runs is still the commit's, so the next run's block is clean; any other tracked change is dirty."""
+    saved = repo / "notebooks" / "policy_results" / "r.json"
+    saved.parent.mkdir(parents=True)
+    saved.write_text("{}\n")
+    _git(repo, "add", str(saved))
+    _git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "a result")
+    saved.write_text('{"made": "again"}\n')
+    assert provenance(ARGV, 0.0, 1.0, repo=repo)["dirty"] is False
+    (repo / "a.txt").write_text("code\n")
+    assert provenance(ARGV, 0.0, 1.0, repo=repo)["dirty"] is True
+
+
 def test_the_state_at_the_start_is_what_ran(repo):
     """A command that rewrites a tracked output file (a predictions file saved beside its result) ran on a clean
     checkout: the block records the state taken before it ran; a commit made meanwhile is named apart."""

@@ -1,7 +1,8 @@
 """The provenance block of a saved result: one function, :func:`provenance`, for every JSON a command saves.
 
 The block says how to make the file again and on what: the command line (shell-quoted, so that it re-runs as
-written, and its argv), routekit's version and commit with a dirty flag (uncommitted changes to tracked files),
+written, and its argv), routekit's version and commit with a dirty flag (uncommitted changes to tracked files other than
+the saved results themselves, :data:`RESULTS_DIR`),
 the start and end time (UTC), the wall seconds and the peak resident memory of the command's processes, the
 machine's cores and the ``--jobs`` given, the versions of python, numpy, python-crfsuite, scikit-learn, networkx
 and spaCy, and the SHA-256 of every data file read (every file under each data directory).
@@ -39,8 +40,14 @@ def package_versions() -> dict:
     return {"python": platform.python_version(), **{name: _version(name) for name in PACKAGES}}
 
 
+RESULTS_DIR = "notebooks/policy_results"
+"""Where the saved results live: a change there is an earlier command's output, not a change of the code that runs
+(a checkout that regenerates several results one after another is not dirty for the second)."""
+
+
 def git_state(repo: Path) -> tuple[str | None, bool | None]:
-    """The commit checked out in ``repo`` and whether a tracked file differs from it (``None``s outside git)."""
+    """The commit checked out in ``repo`` and whether a tracked file differs from it, the saved results under
+    :data:`RESULTS_DIR` aside (``None``s outside git)."""
 
     def git(*args: str) -> subprocess.CompletedProcess:
         return subprocess.run(["git", *args], cwd=repo, capture_output=True, text=True)
@@ -48,7 +55,7 @@ def git_state(repo: Path) -> tuple[str | None, bool | None]:
     head = git("rev-parse", "HEAD")
     if head.returncode:
         return None, None
-    status = git("status", "--porcelain", "--untracked-files=no")
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".", f":(exclude){RESULTS_DIR}")
     return head.stdout.strip(), bool(status.stdout.strip())
 
 

@@ -1,6 +1,6 @@
-"""docs/benchmarks.md's tables, rendered from the saved benchmark runs (a library of ``results.py``).
+"""Docs tables rendered from saved benchmark and front-end runs (a library of ``results.py``).
 
-``front_door``: ``demo_time.py``, ``startup.py`` and ``interrupts.py`` (issue 28's targets); ``limits``:
+``crf_nested``: docs/front-end.md's nested selection of the CRF settings (``routekit segment tune``); ``front_door``: ``demo_time.py``, ``startup.py`` and ``interrupts.py`` (issue 28's targets); ``limits``:
 ``bench_limits.py``. Each reads ``notebooks/policy_results/NAME.json`` as ``save_result.py`` wrote it (the
 script's JSON under ``result``, with its provenance).
 """
@@ -102,4 +102,54 @@ def policy_speed() -> str:
     )
 
 
-TABLES = {"front_door": front_door, "limits": limits, "decoding_speed": decoding_speed, "policy_speed": policy_speed}
+def _setting(p: dict) -> str:
+    return f"c1 {p['c1']:g}, c2 {p['c2']:g}, {p['max_iterations']} iterations"
+
+
+def crf_nested() -> str:
+    """``routekit segment tune``: the nested row, the untuned default's, and what each outer fold chose."""
+    doc = _load("crf_nested")
+    r = doc["result"]
+
+    def row(name, rec):
+        e, o = rec["exact"], rec["overlap"]
+        return (
+            f"| {name} | {e['precision']:.2f} | {e['recall']:.2f} | **{e['f1']:.2f}** | {o['precision']:.2f} | "
+            f"{o['recall']:.2f} | **{o['f1']:.2f}** |"
+        )
+
+    chose: dict[str, list[int]] = {_setting(g): [] for g in r["grid"]}
+    for f in r["outer_folds"]:
+        chose[_setting(f["chosen"])].append(f["fold"] + 1)
+    said = "; ".join(
+        f"outer folds {', '.join(map(str, folds))} chose {name}" if folds else f"no fold chose {name}"
+        for name, folds in chose.items()
+    )
+    de = r["default"]["exact"]["f1"] - r["nested"]["exact"]["f1"]
+    do = r["nested"]["overlap"]["f1"] - r["default"]["overlap"]["f1"]
+    gap = (
+        f"The nested figure is {abs(de):.2f} exact F1 {'below' if de > 0 else 'above'} the default's and "
+        f"{abs(do):.2f} {'above' if do > 0 else 'below'} it on overlap."
+    )
+    return "\n".join(
+        [
+            f"| CRF (Table 2 features), {r['folds']} outer folds | exact P | exact R | exact F1 | overlap P | "
+            "overlap R | overlap F1 |",
+            "|---|---|---|---|---|---|---|",
+            row("nested: setting chosen inside each training part", r["nested"]),
+            row(f"untuned default ({_setting(r['default']['params'])})", r["default"]),
+        ]
+    ) + (
+        f"\n\n{said[0].upper() + said[1:]}. {gap} Made by `{doc['command']}` ({len(r['grid'])} settings, "
+        f"{r['inner_folds']} inner folds, seed {r['seed']}, selected by {r['select_by']} F1): "
+        f"{doc['wall_seconds'] / 60:.1f} minutes, {doc['provenance']['jobs']} jobs on {doc['provenance']['cores']} cores."
+    )
+
+
+TABLES = {
+    "crf_nested": crf_nested,
+    "front_door": front_door,
+    "limits": limits,
+    "decoding_speed": decoding_speed,
+    "policy_speed": policy_speed,
+}

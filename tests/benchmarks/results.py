@@ -427,6 +427,7 @@ REGISTRY: dict[str, Result] = {
             "2",
             "--json",
         ),  # fmt: skip
+        ("crf_nested",),
         why="docs/front-end.md's nested cross-validation of the CRF settings",
         reads=("annotations/office",),
     ),
@@ -798,8 +799,8 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "60.89 37.11 48.89 58.71 58.38 17.65 51.88 3.28 47.11 51.78 47.78 64.22 51.11 44.89 9.83 8.15 96.67 44.44 46.44 52.44 11.05 50.67",
     ),
     ("docs/front-end.md", "## The CRF and its settings"): (
-        "`routekit segment eval` on the office corpus (the settings sweep); printed, not saved as JSON",
-        "60.97 83.28 63.15 84.72 85.45 65.35 85.14 66.34 63.72 65.01 86.80 84.30 85.53 67.07 86.88 84.07",
+        "a one-off timing of OWL-QN (687 s, one job) against the 200-iteration L-BFGS cap (23 s, two jobs); not saved",
+        "687 23",
     ),
     ("docs/front-end.md", "## CoNLL-2000"): (
         "conll_template_selection.py and `routekit segment eval --corpus conll` printed these (and differences of "
@@ -856,7 +857,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/stata-decoder.md", "## A model file and typed sentences (`follow/stata/model_file.py`)"): (
         "the --text timing before the WordNet memo and the space cache (history); that run was not saved",
-        "7.46 6.46 3.88 16 2.39 1.3 0.002 0.8",
+        "7.46 6.46 3.88 16 2.39 1.3 0.002 0.8 0.44 1.03",
     ),
     ("docs/stata-policy.md", "## History: the decoder's sub-goals (issue 26)"): (
         "issue 26's DAgger run time, its run is in git's history only (commit 8737d23)",
