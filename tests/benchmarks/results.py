@@ -16,11 +16,15 @@ unknown or obsolete says why instead. The tables are rendered by the topic modul
    (``FILE:LINE: table NAME: 52 where the saved JSON gives 18``);
 2. a saved result with its predictions beside it equals their rescoring, where a rescorer exists (the decoder
    rows: ``stata_decoder_tables.rescore``; the policy rows: ``tests/rescore.py`` when it is there);
-3. every figure of docs/*.md and README.md outside the markers -- a number with a decimal point or a percent
-   sign, in prose or a table, not in code -- has a saved source: it is, as printed (rounded to its shown
-   decimals), one of a saved JSON's values (or that value as a percentage, in minutes from seconds, in ms from
-   seconds, or in MB / GB from KB); else it is listed in :data:`ALLOWED` with the reason (a published paper's
-   figure, a constant of the method). ``FILE:LINE: 14.95 has no saved source``.
+3. every figure of docs/*.md and README.md outside the markers -- a number with a decimal point, a percent
+   sign or a unit of time or memory, in prose or a table, not in code, not a name (Algorithm 4.1) or a target
+   (``<= 250 ms``) -- has a saved source: it is, as printed (rounded to its shown decimals), one of the values of
+   the saved results its page names, renders or declares (:func:`page_sources`), or that value as a percentage;
+   a figure printed in ms, s, minutes, MB or GB only matches a saved time or memory (:func:`unit_values`) in that
+   unit; else it is listed in :data:`ALLOWED` with the reason (a published paper's figure, a constant of the
+   method, history). ``FILE:LINE: 14.95 minutes has no saved source``;
+4. every registered result carries the full provenance block, made on a clean checkout
+   (:func:`missing_provenance`).
 
 It also fails when a saved file is in no registry entry, and when a file saved with its argv (``save_result.py``
 since issue 36) was made by another command than its entry's. ``tests/test_results_registry.py`` runs ``--check``.
