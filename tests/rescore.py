@@ -206,9 +206,11 @@ def rescore_stata(predictions: list[dict], rows, node_xy: dict, polygons: dict) 
             rec["swapped_words_success"] = (
                 100.0 * sum(err(p["goal"], p["swapped:" + row]) <= RADIUS for p in sw) / len(sw)
             )
-            rec["swapped_words_partner_goal"] = (
-                100.0 * sum(err(p["partner_goal"], p["swapped:" + row]) <= RADIUS for p in sw) / len(sw)
-            )
+            paired = [p for p in sw if "partner_goal" in p]  # issue-25 predictions name no partner goal
+            if paired:
+                rec["swapped_words_partner_goal"] = (
+                    100.0 * sum(err(p["partner_goal"], p["swapped:" + row]) <= RADIUS for p in paired) / len(paired)
+                )
         out[row] = {k: _r(v) if isinstance(v, float) else v for k, v in rec.items()}
     return out
 

@@ -841,7 +841,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/sail.md", "## History"): (
         "earlier SAIL designs and their runs (issues 11-34), kept as history; never saved",
-        "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22 18.10 27.55 323 30.42 32.73 29.26 54.00 22.13 26.2 50.0 35 32 44 16",
+        "61.02 58.46 64.73 66.21 29.11 64.69 27.54 27.69 32.70 31.71 67.64 67.87 67.74 32.55 32.99 28.82 12.54 17.39 9.59 10.65 41.77 56.53 54.58 67.75 55.61 56.17 63.42 56.36 71.08 66.45 73.64 16.44 22.54 35.02 71.95 72.09 72.39 71.85 73.63 71.68 75.04 31.30 31.22 18.10 27.55 323 30.42 32.73 29.26 54.00 22.13 26.2 50.0 35 32 44 16 8",
     ),
     ("docs/sdc.md", "## The floor as a map"): (
         "the free-space threshold on the grid's occupancy, a constant of the method",
@@ -856,8 +856,9 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "## Before issue 33: the perceptron decoder with a place at every region (floor 8, tagger SDCs unless the row says gold)",
     ): (
         "the mean of stata_loro.json's per-route gold-SDC figures over the five design routes, and the binomial "
-        "standard error of a 150-direction success rate (derived)",
-        "25.34 3.5",
+        "standard error of a 150-direction success rate (derived); 52 ms and 18.8 minutes: the first stata_loro "
+        "run's time (b53ce0a's file, in git's history)",
+        "25.34 3.5 52 18.8",
     ),
     ("docs/stata-decoder.md", "## A model file and typed sentences (`follow/stata/model_file.py`)"): (
         "the --text timing before the WordNet memo and the space cache (history); that run was not saved",
@@ -869,7 +870,7 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ),
     ("docs/stata-policy.md", "## History: the shortest-path expert (issues 20-25)"): (
         "issues 20-25's runs of the shortest-path expert, kept as history; their JSON is in git's history only",
-        "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74 111.5 7.1 21.54 4.3 66.67 3.97 49 51.5 30.5 8.3 12.7 0.4 20",
+        "42.67 20.21 161.6 21.22 21.26 22.10 29.84 21.69 20.36 19.35 21.97 41.5 12.55 41.13 116.2 6.4 382.6 548.8 489.2 12.93 22.25 30.40 43.26 12.94 4.04 21.74 111.5 7.1 21.54 4.3 66.67 3.97 49 51.5 30.5 8.3 12.7 0.4 20 2.7 6.6",
     ),
     ("docs/benchmarks.md", "# Benchmarks and diagnostics"): (
         "constants: the CoNLL selection's 90 % training share and startup.py's 1.5 s target",
@@ -880,9 +881,10 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "4",
     ),
     ("docs/stata-decoder.md", "### Results, floor 8"): (
-        "3.5: the binomial standard error of a success rate near 25 % over 150 directions (derived); 8.0: the "
-        "before column's floor-1 figure, which issue 33 quoted; no run of it is kept",
-        "3.5 8.0",
+        "3.5: the binomial standard error of a success rate near 25 % over 150 directions (derived); the before "
+        "column: 8.0, the floor-1 figure issue 33 quoted (no run of it is kept), and 52 ms / 1130 s, the first "
+        "stata_loro run's (b53ce0a's file, in git's history; the run made again is rendered below)",
+        "3.5 8.0 52 1130",
     ),
     ("README.md", "## How it compares"): ("94.38 is Sha & Pereira's published CoNLL-2000 F1 (2003), quoted", "94.38"),
 }
@@ -956,6 +958,7 @@ def saved_values(names=None) -> list[float]:
 
 
 TIMING_KEY = re.compile(r"second|_s$|^s$|wall|time|elapsed", re.I)
+MS_KEY = re.compile(r"_ms$|^ms$", re.I)
 MEMORY_KEY = re.compile(r"rss|_kb$|memory|_mb$|bytes", re.I)
 
 
@@ -963,7 +966,9 @@ def _keyed(obj, path: tuple, out: dict) -> None:
     if isinstance(obj, bool):
         return
     if isinstance(obj, (int, float)):
-        if any(TIMING_KEY.search(k) for k in path):
+        if any(MS_KEY.search(k) for k in path):
+            out["ms"].append(abs(float(obj)))
+        elif any(TIMING_KEY.search(k) for k in path):
             out["seconds"].append(abs(float(obj)))
         memory = [k for k in path if MEMORY_KEY.search(k)]
         if memory:
@@ -979,17 +984,18 @@ def _keyed(obj, path: tuple, out: dict) -> None:
 
 def unit_values(names) -> dict[str, list[float]]:
     """The saved values a figure printed with a unit of time or memory can be, in that unit: a time only from a
-    key that says it is one (``wall_seconds``, ``decode_seconds``' median, ``stages_s``), in ms, s or minutes; a
+    key that says it is one (``wall_seconds``, ``decode_seconds``' median, ``stages_s``; ``*_ms`` in ms), in ms, s
+    or minutes; a
     memory only from a memory key (``peak_rss_kb``) in MB or GB. ``24 ms`` is not a count of 24."""
-    out: dict[str, list[float]] = {"seconds": [], "kb": [], "bytes_or_mb": []}
+    out: dict[str, list[float]] = {"seconds": [], "ms": [], "kb": [], "bytes_or_mb": []}
     for path in sorted(RESULTS.glob("*.json")):
         if path.stem in names:
             _keyed(_saved(path), (), out)
-    t, kb, other = out["seconds"], out["kb"], out["bytes_or_mb"]
+    t, ms, kb, other = out["seconds"], out["ms"], out["kb"], out["bytes_or_mb"]
     return {
-        "ms": [1000 * v for v in t] + t,
-        "s": t,
-        "min": [v / 60 for v in t] + t,
+        "ms": [1000 * v for v in t] + ms,
+        "s": t + [v / 1000 for v in ms],
+        "min": [v / 60 for v in t],
         "MB": [v / 1024 for v in kb] + [v / 1000 for v in kb] + other + [v / 1e6 for v in other],
         "GB": [v / 1024**2 for v in kb]
         + [v / 1e6 for v in kb]
@@ -1123,7 +1129,12 @@ def run(name: str) -> int:
         subprocess.run(["git", "worktree", "add", "--quiet", "--detach", str(tree), res.commit], cwd=ROOT, check=True)
         try:
             cmd = [sys.executable, str(HERE / "save_result.py"), "-o", str(res.output(name)), "--checkout", str(tree)]
-            cmd += ["--script-from", res.script_from] if res.script_from else []
+            if res.script_from:  # resolved here: "HEAD" is this checkout's, not the worktree's
+                rev = ["git", "rev-parse", res.script_from]
+                cmd += [
+                    "--script-from",
+                    subprocess.run(rev, cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip(),
+                ]
             return subprocess.run([*cmd, *reads, "--", *res.command], cwd=ROOT).returncode
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=False)
