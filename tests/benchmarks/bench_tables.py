@@ -8,9 +8,12 @@ script's JSON under ``result``, with its provenance).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parents[2] / "notebooks" / "policy_results"
+DEMO_TARGET_S = 60
+"""Issue 28's target for ``routekit demo`` on 2 cores (``demo_time.py`` records no target of its own)."""
 
 
 def _load(name: str) -> dict:
@@ -25,22 +28,28 @@ def front_door() -> str:
     """The front door's targets: the demo's wall time and stages, ``--help``, the slowest bad-input report, Ctrl-C."""
     demo, start, stop = _load("front_door_demo"), _load("front_door_startup"), _load("front_door_interrupts")
     d, s, i = demo["result"], start["result"], stop["result"]
-    stages = ", ".join(f"{st['name']} {st['wall_s']:.1f} s" for st in d["stages"])
+    stages = ", ".join(f"{re.split(r'[:(,;]', st['name'])[0].strip()} {st['wall_s']:.1f} s" for st in d["stages"])
     secs = [r["seconds"] for r in i["rows"]]
     clean = all(r["clean"] for r in i["rows"]) and not i["half_written"]
+
+    def status(ok: bool) -> str:
+        return "met" if ok else "**missed**"
+
     return "\n".join(
         [
-            "| what | target | measured | when |",
-            "|---|---|---|---|",
-            f"| `routekit demo`, wall (`demo_time.py`) | <= 60 s on 2 cores | {d['wall_s']:.2f} s "
-            f"({d['cpu_s']:.1f} CPU-s; stages: {stages}) | {_when(demo, d['load_before'][0])} before |",
+            "| what | target | measured | | when |",
+            "|---|---|---|---|---|",
+            f"| `routekit demo`, wall (`demo_time.py`) | <= {DEMO_TARGET_S} s on 2 cores | {d['wall_s']:.2f} s "
+            f"({d['cpu_s']:.1f} CPU-s; stages: {stages}) | {status(d['wall_s'] <= DEMO_TARGET_S)} | "
+            f"{_when(demo, d['load_before'][0])} before |",
             f"| `routekit --help` (`startup.py`) | <= {s['help_target_s']} s | {s['help_s']:.3f} s | "
-            f"{_when(start, s['load_average'][0])} |",
+            f"{status(s['help_s'] <= s['help_target_s'])} | {_when(start, s['load_average'][0])} |",
             f"| slowest report of a missing or bad input (`startup.py`) | <= {s['bad_input_target_s']} s | "
-            f"{s['bad_input_max_s']:.3f} s | {_when(start, s['load_average'][0])} |",
+            f"{s['bad_input_max_s']:.3f} s | {status(s['bad_input_max_s'] <= s['bad_input_target_s'])} | "
+            f"{_when(start, s['load_average'][0])} |",
             f"| one or two Ctrl-C to exit 130 (`interrupts.py`) | <= {i['target_s']:.0f} s, no worker left | "
             f"{min(secs):.2f}-{max(secs):.2f} s, {'every run clean' if clean else 'NOT every run clean'} | "
-            f"{_when(stop, i['load_average'][0])} |",
+            f"{status(max(secs) <= i['target_s'] and clean)} | {_when(stop, i['load_average'][0])} |",
         ]
     )
 
@@ -60,8 +69,11 @@ def limits() -> str:
             f"{row['end_distribution_s']:.2f} ({row['end_distribution_us_per_token']:.0f} us/token) |"
         )
     big = r["big_map"]
+    per = [row["constrained_us_per_token"] for row in r["instruction_lengths"]]
+    dist = [row["end_distribution_us_per_token"] for row in r["instruction_lengths"]]
     return "\n".join(lines) + (
-        f"\n\nThe 10,000-token exact decode peaks at {r['peak_memory_mb_10000_tokens']:.1f} MB. A generated grid floor "
+        f"\n\nPer token, the exact decode costs {min(per):.0f}-{max(per):.0f} us and the end distribution "
+        f"{min(dist):.0f}-{max(dist):.0f} us over these lengths. The 10,000-token exact decode peaks at {r['peak_memory_mb_10000_tokens']:.1f} MB. A generated grid floor "
         f"of {big['places']:,} places ({big['graph_nodes']:,} graph nodes with door junctions) loads in "
         f"{big['load_s']:.2f} s; `go` takes {1000 * big['go_first_call_s']:.1f} ms the first time from a pose (a walk "
         f"across the floor) and {1e6 * big['go_cached_s']:.0f} us cached; decoding 200 tokens from a corner touches "

@@ -763,15 +763,6 @@ UNITS = {"ms": "ms", "s": "s", "seconds": "s", "min": "min", "minutes": "min", "
 """A figure's unit of time or memory, as it is printed -> the unit :func:`unit_values` gives values in."""
 
 ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
-    ("docs/benchmarks.md", "## The front door (issue 28's targets)"): (
-        "routekit demo's stages as demo_time.py printed them on 2026-12-18, and startup.py's times; those benchmarks "
-        "save no JSON",
-        "54.65 37.1 0.628 90.0 9.1 0.140",
-    ),
-    ("docs/benchmarks.md", "## Limits"): (
-        "bench_limits.py's printed times and memory; that benchmark saves no JSON",
-        "5.83 4.32 11.60 133.1 6.5 0.62 2.7",
-    ),
     ("docs/cluster.md", "## Overhead"): (
         "bench_cluster.py's printed wall and overhead seconds; that benchmark saves no JSON",
         "599.07 2.64 304.46 319.82 0.62 2.37 15.4 4.0 2.39",
@@ -779,10 +770,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
     ("docs/cluster.md", "## History"): (
         "earlier bench_cluster.py runs, kept as history; never saved",
         "854.97 391.90 424.63 132.48 122.80 73.11 3.88 7.77 5.18 2.85 1.76 2.00 9",
-    ),
-    ("docs/decoding.md", "## Speed"): (
-        "bench_decoding.py's printed per-instruction times and ratios; that benchmark saves no JSON",
-        "0.148 1.376 3.62 8.19 0.315 1.021 1.794",
     ),
     ("docs/decoding.md", "## History"): (
         "earlier bench_decoding.py runs, kept as history; never saved",
