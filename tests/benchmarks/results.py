@@ -780,10 +780,6 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "in git's history; today's code makes sail.json)",
         "59.99 21.41 59.32 18.89",
     ),
-    ("docs/following.md", "## Speed"): (
-        "bench_policy.py's printed DAgger training times; that benchmark saves no JSON",
-        "14.53 6.14 3.33 0.40",
-    ),
     ("docs/following.md", "## History"): (
         "office policy variants tried and not adopted, and the office runs before issue 34 closed the leaks (issue "
         "20-34 history); those runs were not saved",
