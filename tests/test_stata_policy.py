@@ -341,7 +341,8 @@ def test_docs_stata_tables_are_the_saved_command_output():
     for path in mod.DOCS:
         text = path.read_text()
         assert mod.render(text) == text, f"{path.name}: a table differs from its saved JSON (run --render)"
-        others = set(_follow_tables().TABLES) if path.name == "following.md" else set()  # its office and SAIL tables
+        # following.md's office and SAIL tables, and its policy speed (bench_tables.py)
+        others = set(_follow_tables().TABLES) | {"policy_speed"} if path.name == "following.md" else set()
         assert set(re.findall(r"<!-- results:([\w-]+) -->", text)) <= set(mod.TABLES) | others
     start, loro, unseen = mod.load("stata"), mod.load("stata_loro_dagger"), mod.load("stata_unseen_dagger")
     assert start["command"].startswith("routekit policy eval --env stata")

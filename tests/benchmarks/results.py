@@ -844,8 +844,9 @@ ALLOWED: dict[tuple[str, str], tuple[str, str]] = {
         "25.34 3.5 52 18.8",
     ),
     ("docs/stata-decoder.md", "## A model file and typed sentences (`follow/stata/model_file.py`)"): (
-        "the --text timing before the WordNet memo and the space cache (history); that run was not saved",
-        "7.46 6.46 3.88 16 2.39 1.3 0.002 0.8 0.44 1.03",
+        "the --text timing before the WordNet memo and the space cache (history), and 3.31: an earlier run of today's "
+        "command, superseded by the saved one; those runs were not saved",
+        "7.46 6.46 3.88 16 2.39 1.3 0.002 0.8 0.44 1.03 3.31",
     ),
     ("docs/stata-policy.md", "## History: the decoder's sub-goals (issue 26)"): (
         "issue 26's DAgger run time, its run is in git's history only (commit 8737d23)",
