@@ -94,6 +94,11 @@ def _pred(name: str) -> tuple[str, ...]:
     return ("--predictions", f"notebooks/policy_results/{name}.predictions.jsonl")
 
 
+def _office(verb: str, *args: str) -> tuple[str, ...]:
+    """``routekit segment VERB`` on the office corpus, its 6 reported folds, 2 jobs, JSON."""
+    return ("routekit", "segment", verb, "annotations/office", "--folds", "6", *args, "--jobs", "2", "--json")
+
+
 DESIGN_33 = [
     {"learner": "perceptron", "rate": 0.05, "epochs": 0, "lexicon": False},
     {"learner": "perceptron", "rate": 0.05, "epochs": 0, "normalise": "factor", "lexicon": False},
@@ -253,36 +258,12 @@ REGISTRY: dict[str, Result] = {
         reads=("annotations/office",),
     ),
     "front_end_by_map": Result(
-        (
-            "routekit",
-            "segment",
-            "cv",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--group-by",
-            "map",
-            "--jobs",
-            "2",
-            "--json",
-        ),
+        _office("cv", "--group-by", "map"),
         why="docs/front-end.md: the CRF trained on two floors, tested on the third",
         reads=("annotations/office",),
     ),
     "front_end_by_subject": Result(
-        (
-            "routekit",
-            "segment",
-            "cv",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--group-by",
-            "subject",
-            "--jobs",
-            "2",
-            "--json",
-        ),
+        _office("cv", "--group-by", "subject"),
         why="docs/front-end.md: no writer in both training and test folds",
         reads=("annotations/office",),
     ),
@@ -363,74 +344,22 @@ REGISTRY: dict[str, Result] = {
         reads=(f"{DATA}/stata8",),
     ),
     "crf_sweep_c1_0_c2_1": Result(
-        (
-            "routekit",
-            "segment",
-            "cv",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--c1",
-            "0",
-            "--c2",
-            "1",
-            "--max-iterations",
-            "100",
-            "--jobs",
-            "2",
-            "--json",
-        ),  # fmt: skip
+        _office("cv", "--c1", "0", "--c2", "1", "--max-iterations", "100"),
         why="docs/front-end.md's settings sweep: c1 0, c2 1, 100 iterations, on the 6 reported folds",
         reads=("annotations/office",),
     ),
     "crf_sweep_100_iterations": Result(
-        (
-            "routekit",
-            "segment",
-            "cv",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--max-iterations",
-            "100",
-            "--jobs",
-            "2",
-            "--json",
-        ),  # fmt: skip
+        _office("cv", "--max-iterations", "100"),
         why="docs/front-end.md's settings sweep: c1 0.1, c2 0.1, 100 iterations, on the 6 reported folds",
         reads=("annotations/office",),
     ),
     "crf_sweep_converged": Result(
-        (
-            "routekit",
-            "segment",
-            "cv",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--max-iterations",
-            "0",
-            "--jobs",
-            "2",
-            "--json",
-        ),  # fmt: skip
+        _office("cv", "--max-iterations", "0"),
         why="docs/front-end.md's settings sweep: the default run to convergence, on the 6 reported folds",
         reads=("annotations/office",),
     ),
     "crf_nested": Result(
-        (
-            "routekit",
-            "segment",
-            "tune",
-            "annotations/office",
-            "--folds",
-            "6",
-            "--inner-folds",
-            "3",
-            "--jobs",
-            "2",
-            "--json",
-        ),  # fmt: skip
+        _office("tune", "--inner-folds", "3"),
         ("crf_nested",),
         why="docs/front-end.md's nested cross-validation of the CRF settings",
         reads=("annotations/office",),
