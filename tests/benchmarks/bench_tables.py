@@ -29,6 +29,9 @@ def front_door() -> str:
     demo, start, stop = _load("front_door_demo"), _load("front_door_startup"), _load("front_door_interrupts")
     d, s, i = demo["result"], start["result"], stop["result"]
     stages = ", ".join(f"{re.split(r'[:(,;]', st['name'])[0].strip()} {st['wall_s']:.1f} s" for st in d["stages"])
+    runs = ""
+    if len(d.get("runs_s", [])) > 1:
+        runs = f"; the median of {len(d['runs_s'])} runs: {', '.join(f'{x:.2f}' for x in d['runs_s'])} s"
     secs = [r["seconds"] for r in i["rows"]]
     clean = all(r["clean"] for r in i["rows"]) and not i["half_written"]
 
@@ -40,7 +43,7 @@ def front_door() -> str:
             "| what | target | measured | | when |",
             "|---|---|---|---|---|",
             f"| `routekit demo`, wall (`demo_time.py`) | <= {DEMO_TARGET_S} s on 2 cores | {d['wall_s']:.2f} s "
-            f"({d['cpu_s']:.1f} CPU-s; stages: {stages}) | {status(d['wall_s'] <= DEMO_TARGET_S)} | "
+            f"({d['cpu_s']:.1f} CPU-s; stages: {stages}){runs} | {status(d['wall_s'] <= DEMO_TARGET_S)} | "
             f"{_when(demo, d['load_before'][0])} before |",
             f"| `routekit --help` (`startup.py`) | <= {s['help_target_s']} s | {s['help_s']:.3f} s | "
             f"{status(s['help_s'] <= s['help_target_s'])} | {_when(start, s['load_average'][0])} |",

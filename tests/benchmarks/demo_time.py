@@ -6,7 +6,10 @@ whole process tree (the command and its worker processes, sampled with psutil ev
 before routekit are counted too). The machine's load average before and after says whether other work shared
 the cores: on a machine shared with other jobs the wall time grows with their load, the CPU seconds do not.
 
-    python tests/benchmarks/demo_time.py [--json]
+    python tests/benchmarks/demo_time.py [--repeat 3] [--json]
+
+With ``--repeat N`` the demo runs N times and the report is the median run's (every run's wall time in
+``runs_s``).
 """
 
 from __future__ import annotations
@@ -93,8 +96,23 @@ def run_demo() -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="runs of the demo (default 1); the report is the median run's, with every run's wall time in 'runs_s' "
+        "(this machine's timings vary between runs by tens of percent)",
+    )
     args = ap.parse_args()
-    r = run_demo()
+    if args.repeat < 1:
+        ap.error("--repeat: give 1 or more")
+    runs = []
+    for k in range(args.repeat):
+        runs.append(run_demo())
+        if args.repeat > 1:
+            print(f"  run {k + 1}/{args.repeat}: {runs[-1]['wall_s']:.1f} s", file=sys.stderr, flush=True)
+    r = sorted(runs, key=lambda x: x["wall_s"])[(len(runs) - 1) // 2]  # the median run (the lower of two middles)
+    r = {**r, "runs_s": [x["wall_s"] for x in runs], "returncode": max(x["returncode"] for x in runs)}
     if args.json:
         print(json.dumps(r, indent=2))
         return 0 if r["returncode"] == 0 else 1

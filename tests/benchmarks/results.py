@@ -365,7 +365,7 @@ REGISTRY: dict[str, Result] = {
         reads=("annotations/office",),
     ),
     "front_door_demo": Result(
-        ("python", "tests/benchmarks/demo_time.py", "--json"),
+        ("python", "tests/benchmarks/demo_time.py", "--repeat", "3", "--json"),
         ("front_door",),
         why="docs/benchmarks.md's front-door table: `routekit demo`'s wall time and stages (a benchmark: run it on an "
         "idle machine)",
