@@ -172,3 +172,19 @@ def test_save_result_runs_a_later_script_on_an_earlier_checkout_and_records_it(r
     prov = doc["provenance"]
     assert (prov["commit"], prov["dirty"]) == (earlier, False)
     assert prov["script_from"] == {"path": "bench.py", "commit": later, "sha256": hashlib.sha256(text).hexdigest()}
+
+
+def test_a_script_from_a_commit_that_lacks_it_is_a_one_line_error(repo, tmp_path):
+    """``--script-from`` naming a commit without the script: exit 2, one line naming the commit and the path, and
+    nothing written."""
+    import sys
+
+    from conftest import ROOT
+
+    out = tmp_path / "out.json"
+    script = ROOT / "tests" / "benchmarks" / "save_result.py"
+    cmd = [sys.executable, str(script), "-o", str(out), "--checkout", str(repo), "--script-from", "HEAD", "--"]
+    done = subprocess.run([*cmd, "python", "bench.py"], capture_output=True, text=True, cwd=repo)
+    assert done.returncode == 2 and not out.exists()
+    last = done.stderr.strip().splitlines()[-1]
+    assert "--script-from: HEAD:bench.py is not in" in last and "Traceback" not in done.stderr

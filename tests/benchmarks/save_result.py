@@ -94,9 +94,13 @@ def main() -> int:
     if args.script_from:
         import hashlib
 
-        text = subprocess.run(
-            ["git", "show", f"{args.script_from}:{command[1]}"], cwd=args.checkout, capture_output=True, check=True
-        ).stdout
+        shown = subprocess.run(
+            ["git", "show", f"{args.script_from}:{command[1]}"], cwd=args.checkout, capture_output=True
+        )
+        if shown.returncode:
+            why = shown.stderr.decode(errors="replace").strip().splitlines()[-1:] or ["git show failed"]
+            ap.error(f"--script-from: {args.script_from}:{command[1]} is not in {args.checkout}'s history ({why[0]})")
+        text = shown.stdout
         (args.checkout / command[1]).write_bytes(text)
         commit = subprocess.run(
             ["git", "rev-parse", args.script_from], cwd=args.checkout, capture_output=True, text=True, check=True
