@@ -310,28 +310,22 @@ def test_goal_alignment_ends_in_the_goal_whatever_the_weights(floor_dir):
     assert missed > 0
 
 
-def _tables():
+def _benchmark_module(name: str):
+    """``tests/benchmarks/NAME.py`` imported as a module (the benchmark scripts are not a package)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location(
-        "stata_policy_tables", hand.ROOT / "tests" / "benchmarks" / "stata_policy_tables.py"
-    )
+    spec = importlib.util.spec_from_file_location(name, hand.ROOT / "tests" / "benchmarks" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _tables():
+    return _benchmark_module("stata_policy_tables")
 
 
 def _follow_tables():
-    import importlib.util
-
-    import conftest as hand
-
-    spec = importlib.util.spec_from_file_location(
-        "follow_tables", hand.ROOT / "tests" / "benchmarks" / "follow_tables.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _benchmark_module("follow_tables")
 
 
 def test_docs_stata_tables_are_the_saved_command_output():
